@@ -1,0 +1,30 @@
+"""The `openral` CLI: composes stages and picks a reporter; no logic of its own.
+
+Each command lives in `openral_cfg/commands/<name>.py` and registers itself on `app`.
+Exit codes: 0 ok, 1 findings or rejection, 2 usage, 3 runtime fault (run only).
+"""
+
+from __future__ import annotations
+
+import typer
+
+from openral_cfg.commands import bench, lint, plan, run, schema
+
+app = typer.Typer(
+    name="openral",
+    help="Lint robot descriptions, compile them into safety-checked plans, render and run them.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+for _module in (lint, schema, plan, run, bench):
+    _module.register(app)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,31 @@
+"""LaunchOptions: the flags a plan is compiled with."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from openral_cfg.description.models import RosName
+
+
+class Override(BaseModel):
+    """One `--set component.param=value`; the value is kept as the user's text and parsed
+    against the component's parameter model at compile time."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    component: str
+    param: str
+    value: str
+
+
+class LaunchOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    enable_octomap: bool = False
+    enable_octomap_kernel_check: bool = True
+    # True when the user typed --enable-octomap-kernel-check: a robot without capsules is
+    # then rejected instead of warned about (the check was asked for and cannot run).
+    octomap_kernel_check_explicit: bool = False
+    enable_object_detector: bool = False
+    scene: RosName | None = Field(default="kitchen")
+    overrides: tuple[Override, ...] = ()

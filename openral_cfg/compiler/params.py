@@ -1,0 +1,215 @@
+"""Typed parameter models, one per component kind.
+
+These are the contract between compile and run: the compiler fills them (from the
+description, the options and ``--set`` overrides, each validated here), the runtime
+component of the same kind reads only its own node's params. Overridable scalars are
+the top-level fields of each model; nested tuples are derived and not overridable.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from openral_cfg.description.models import (
+    CollisionGeometry,
+    Finite,
+    Intrinsics,
+    JointSpec,
+    PositiveFinite,
+    RosName,
+)
+
+Topic = Annotated[str, Field(pattern=r"^(/[A-Za-z][A-Za-z0-9_]*)+$", max_length=256)]
+Rate = Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
+Probability = Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
+
+KernelCheck = Literal["envelope", "self_collision", "world_voxel"]
+BASELINE_CHECKS: tuple[KernelCheck, ...] = ("envelope", "self_collision")
+
+
+class Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Pose2D(Params):
+    """Planar pose of the robot root in the scene's world frame."""
+
+    xyz: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
+    yaw_deg: Finite = 0.0
+
+
+class SimJoint(Params):
+    name: RosName
+    sim_joint_name: RosName
+    role: str
+
+
+class MujocoSimParams(Params):
+    rate_hz: Rate = 50.0  # control rate: one step() advances physics by 1/rate_hz
+    physics_dt: Annotated[float, Field(gt=0, le=0.01)] = 0.002
+    robot_mjcf: str  # relative to the robots dir, e.g. "panda_mobile/panda_mobile.xml"
+    scene: RosName | None = "kitchen"
+    base_body: RosName
+    base_frame: RosName
+    odom_frame: RosName
+    map_frame: RosName
+    joints: tuple[SimJoint, ...]
+    home_joint_positions: dict[str, float] = Field(default_factory=dict)
+    # The only topic whose commands reach the actuators; the plan shows it explicitly.
+    command_topic: Topic = "/openral/kernel/joint_command"
+    joint_states_topic: Topic = "/openral/joint_states"
+
+
+class BridgeCamera(Params):
+    sensor: RosName
+    modality: Literal["rgb", "depth"]
+    mjcf_camera: RosName
+    frame_id: RosName
+    intrinsics: Intrinsics
+    rate_hz: Rate
+    range_min_m: PositiveFinite | None = None
+    range_max_m: PositiveFinite | None = None
+    image_topic: Topic | None = None  # rgb
+    depth_topic: Topic | None = None  # depth
+    points_topic: Topic | None = None  # depth
+    segmentation_topic: Topic | None = None  # rgb, sim only, when the detector needs it
+
+
+class TfBroadcast(Params):
+    parent: RosName
+    child: RosName
+    sensor: RosName
+    mjcf_camera: RosName
+
+
+class SimSensorBridgeParams(Params):
+    rate_hz: Rate = 50.0  # tick rate; each camera renders at its own rate_hz
+    base_frame: RosName
+    base_body: RosName
+    render_scale: Annotated[float, Field(gt=0, le=4)] = 1.0
+    shadows: bool = False
+    cameras: tuple[BridgeCamera, ...]
+    tf_broadcasts: tuple[TfBroadcast, ...]
+
+
+class OctomapServerParams(Params):
+    rate_hz: Rate = 5.0
+    resolution: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05
+    max_range_m: Annotated[float, Field(gt=0, le=20)] = 4.0
+    occupancy_threshold: Probability = 0.6
+    prob_hit: Probability = 0.7
+    prob_miss: Probability = 0.4
+    clamping_min: Probability = 0.12
+    clamping_max: Probability = 0.97
+    speckle_filter: bool = True
+    map_frame: RosName
+    sensor_frame: RosName
+    cloud_topic: Topic
+    octree_topic: Topic = "/openral/octomap/octree"
+
+
+class VoxelBridgeParams(Params):
+    rate_hz: Rate = 5.0
+    base_frame: RosName
+    map_frame: RosName
+    # Box in base_frame coordinates covering the workspace in front of the robot.
+    box_min_base: tuple[Finite, Finite, Finite] = (-0.4, -1.2, -0.1)
+    box_max_base: tuple[Finite, Finite, Finite] = (1.6, 1.2, 2.0)
+    max_cells: Annotated[int, Field(gt=0)] = 262_144
+    octree_topic: Topic = "/openral/octomap/octree"
+    voxels_topic: Topic = "/openral/world_voxels"
+
+
+class ObjectDetectorParams(Params):
+    rate_hz: Rate = 5.0
+    sensor_id: RosName
+    image_topic: Topic
+    segmentation_topic: Topic
+    detections_topic: Topic = "/openral/perception/objects"
+    min_visible_pixels: Annotated[int, Field(ge=1)] = 150
+    box_jitter_px: Annotated[float, Field(ge=0, le=50)] = 0.0
+    drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    false_positive_rate: Annotated[float, Field(ge=0, le=5)] = 0.0
+
+
+class LiftCamera(Params):
+    sensor_id: RosName
+    frame_id: RosName
+    intrinsics: Intrinsics
+
+
+class WorldStateParams(Params):
+    rate_hz: Rate = 5.0
+    map_frame: RosName
+    base_frame: RosName
+    cameras: tuple[LiftCamera, ...]  # intrinsics resolved by sensor_id
+    detections_topic: Topic = "/openral/perception/objects"
+    voxels_topic: Topic = "/openral/world_voxels"
+    objects_topic: Topic = "/openral/world_state/detected_objects"
+    min_voxels: Annotated[int, Field(ge=1)] = 2
+    voxel_staleness_s: Annotated[float, Field(gt=0, le=10)] = 1.0
+    merge_distance_m: Annotated[float, Field(gt=0, le=1)] = 0.08
+    evict_after_ticks: Annotated[int, Field(ge=1)] = 25
+
+
+class KernelPosture(Params):
+    """What the safety kernel checks. Decided by compiler.posture.decide_posture only."""
+
+    checks: tuple[KernelCheck, ...]
+    world_voxel_enabled: bool
+    max_joint_speed_factor: Annotated[float, Field(gt=0, le=1)]
+    world_voxel_margin_m: Annotated[float, Field(ge=0, le=0.5)]
+    world_voxel_max_cells: Annotated[int, Field(gt=0)]
+    world_voxel_deadline_s: Annotated[float, Field(gt=0, le=5.0)]
+
+
+class SafetyKernelParams(Params):
+    rate_hz: Rate = 50.0
+    posture: KernelPosture
+    base_frame: RosName
+    joints: tuple[JointSpec, ...]
+    collision_geometry: tuple[CollisionGeometry, ...]
+    allowed_collision_pairs: tuple[tuple[RosName, RosName], ...]
+    joint_states_topic: Topic = "/openral/joint_states"
+    command_in_topic: Topic = "/openral/task/joint_command"
+    command_out_topic: Topic = "/openral/kernel/joint_command"
+    status_topic: Topic = "/openral/kernel/status"
+    voxels_topic: Topic | None = None  # set iff posture.world_voxel_enabled
+
+
+class ScriptedTarget(Params):
+    t: Annotated[float, Field(ge=0)]
+    positions: dict[RosName, Finite]
+
+
+class TaskControllerParams(Params):
+    rate_hz: Rate = 50.0
+    home_joint_positions: dict[str, float]
+    script: tuple[ScriptedTarget, ...] = ()
+    joint_states_topic: Topic = "/openral/joint_states"
+    command_topic: Topic = "/openral/task/joint_command"
+
+
+ComponentKind = Literal[
+    "mujoco_sim",
+    "sim_sensor_bridge",
+    "octomap_server",
+    "voxel_bridge",
+    "object_detector",
+    "world_state",
+    "safety_kernel",
+    "task_controller",
+]
+
+PARAMS_BY_KIND: dict[str, type[Params]] = {
+    "mujoco_sim": MujocoSimParams,
+    "sim_sensor_bridge": SimSensorBridgeParams,
+    "octomap_server": OctomapServerParams,
+    "voxel_bridge": VoxelBridgeParams,
+    "object_detector": ObjectDetectorParams,
+    "world_state": WorldStateParams,
+    "safety_kernel": SafetyKernelParams,
+    "task_controller": TaskControllerParams,
+}

@@ -1,0 +1,118 @@
+"""RuntimePlan: the reviewable, hashed artifact between compile and render/run.
+
+Render and run read only this. Serialisation is canonical (sorted keys, no timestamps,
+no absolute paths) so two compiles of the same input are byte-identical and a hand edit
+is caught by `plan_hash`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any, Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.params import (
+    PARAMS_BY_KIND,
+    ComponentKind,
+    KernelPosture,
+    Params,
+    TfBroadcast,
+)
+from openral_cfg.description.models import Intrinsics, RosName
+from openral_cfg.diagnostics import Diagnostic
+
+PLAN_VERSION = 1
+P = TypeVar("P", bound=Params)
+
+
+class Artifact(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RobotRef(Artifact):
+    name: RosName
+    description_path: str  # relative to the robots dir, e.g. "panda_mobile/robot.yaml"
+    embodiment_kind: str
+    base_frame: RosName
+    odom_frame: RosName
+    map_frame: RosName
+
+
+class DetectionCamera(Artifact):
+    sensor_id: RosName
+    image_topic: str
+    frame_id: RosName
+    mjcf_camera: RosName | None
+    intrinsics: Intrinsics
+
+
+RejectionReason = Literal[
+    "framed_on_robot_link", "no_optical_frame", "no_mjcf_camera", "mjcf_camera_missing"
+]
+
+
+class RejectedCamera(Artifact):
+    sensor: RosName
+    reason: RejectionReason
+    detail: str
+
+
+class ComponentNode(Artifact):
+    name: RosName
+    kind: ComponentKind
+    params: dict[str, Any]
+    publishes: tuple[str, ...]
+    subscribes: tuple[str, ...]
+
+    @model_validator(mode="after")
+    def _params_fit_kind(self) -> ComponentNode:
+        PARAMS_BY_KIND[self.kind].model_validate(self.params)
+        return self
+
+    def typed(self, model: type[P]) -> P:
+        if PARAMS_BY_KIND[self.kind] is not model:
+            raise TypeError(f"component {self.name} is a {self.kind}, not {model.__name__}")
+        return model.model_validate(self.params)
+
+
+class RuntimePlan(Artifact):
+    plan_version: Literal[1] = PLAN_VERSION
+    robot: RobotRef
+    options: LaunchOptions
+    scene: RosName | None
+    detection_camera: DetectionCamera | None
+    rejected_cameras: tuple[RejectedCamera, ...]
+    # Every liftable RGB camera in sensor order (the first is the detection camera); the
+    # lifter may use all of them, only the detector is pinned to one.
+    liftable_cameras: tuple[RosName, ...] = ()
+    tf_broadcasts: tuple[TfBroadcast, ...]
+    kernel: KernelPosture
+    components: tuple[ComponentNode, ...]
+    # Topics published outside the plan (hardware drivers) for robots without a sim.
+    external_topics: tuple[str, ...] = ()
+    diagnostics: tuple[Diagnostic, ...] = ()
+    plan_hash: str = ""
+
+    def component(self, kind: str) -> ComponentNode | None:
+        return next((c for c in self.components if c.kind == kind), None)
+
+
+def canonical_json(data: Any) -> str:
+    return json.dumps(data, sort_keys=True, indent=2, ensure_ascii=False) + "\n"
+
+
+def content_hash(plan: RuntimePlan) -> str:
+    """sha256 over the canonical JSON of everything but plan_hash itself."""
+    body = plan.model_dump(mode="json", exclude={"plan_hash"})
+    return hashlib.sha256(canonical_json(body).encode("utf-8")).hexdigest()
+
+
+def seal(plan: RuntimePlan) -> RuntimePlan:
+    return plan.model_copy(update={"plan_hash": content_hash(plan)})
+
+
+def plan_to_json(plan: RuntimePlan) -> str:
+    return canonical_json(plan.model_dump(mode="json"))

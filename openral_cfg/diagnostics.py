@@ -1,0 +1,166 @@
+"""Diagnostics: one result type shared by every stage, the stable code table, reporters.
+
+Codes are stable and never reused: a retired code stays in CODES with ``retired=True``.
+Ranges: OR1xx load (YAML), OR2xx schema (pydantic), OR3xx lint (semantics + MJCF),
+OR4xx compile, OR5xx run, OR6xx scene files.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict
+
+Severity = Literal["error", "warning", "info"]
+
+
+@dataclass(frozen=True)
+class CodeInfo:
+    code: str
+    name: str
+    severity: Severity
+    summary: str
+    retired: bool = False
+
+
+_TABLE: tuple[CodeInfo, ...] = (
+    # --- load: the file and its YAML -------------------------------------------------
+    CodeInfo("OR101", "file-too-large", "error", "file exceeds the 1 MiB limit"),
+    CodeInfo("OR102", "invalid-utf8", "error", "file is not valid UTF-8"),
+    CodeInfo("OR103", "empty-file", "error", "file is empty or holds only comments"),
+    CodeInfo("OR104", "yaml-syntax", "error", "YAML syntax error"),
+    CodeInfo("OR105", "top-level-not-mapping", "error", "top level of the document is not a mapping"),
+    CodeInfo("OR106", "duplicate-key", "error", "a mapping repeats a key"),
+    CodeInfo("OR107", "unsafe-tag", "error", "a YAML tag that is not plain data (never constructed)"),
+    CodeInfo("OR108", "alias-limit", "error", "alias expansion exceeds the limit (billion laughs)"),
+    CodeInfo("OR109", "yaml11-boolean", "error", "on/off/yes/no read as a boolean where text is expected"),
+    CodeInfo("OR110", "file-unreadable", "error", "file does not exist or cannot be read"),
+    CodeInfo("OR111", "multiple-documents", "error", "file holds more than one YAML document"),
+    # --- schema: pydantic validation mapped to source positions -----------------------
+    CodeInfo("OR201", "unknown-key", "error", "key not allowed here"),
+    CodeInfo("OR202", "wrong-type", "error", "value has the wrong type"),
+    CodeInfo("OR203", "missing-field", "error", "required field is missing"),
+    CodeInfo("OR204", "out-of-range", "error", "value outside its allowed range"),
+    CodeInfo("OR205", "invalid-ros-name", "error", "name is not a valid ROS name [A-Za-z][A-Za-z0-9_]*"),
+    CodeInfo("OR206", "invalid-choice", "error", "value is not one of the allowed choices"),
+    CodeInfo("OR207", "invalid-value", "error", "value fails a model constraint"),
+    CodeInfo("OR208", "unsupported-schema-version", "error", "schema_version not supported"),
+    # --- lint: semantics over a valid description and its MJCF ------------------------
+    CodeInfo("OR301", "duplicate-sensor", "error", "two sensors share a name"),
+    CodeInfo("OR302", "duplicate-joint", "error", "two joints share a name"),
+    CodeInfo("OR303", "duplicate-link", "error", "a link is the child of more than one joint"),
+    CodeInfo("OR304", "global-frame-camera", "error", "camera frame_id is world/map/odom"),
+    CodeInfo("OR305", "optical-frame-without-mjcf-camera", "error",
+             "RGB camera with an *_optical_frame but no metadata.mjcf_camera"),
+    CodeInfo("OR306", "mjcf-camera-missing", "error", "metadata.mjcf_camera not a camera in the MJCF"),
+    CodeInfo("OR307", "intrinsics-fovy-mismatch", "error", "fy disagrees with the MJCF camera fovy > 1 %"),
+    CodeInfo("OR308", "principal-point-outside", "error", "cx/cy outside the image"),
+    CodeInfo("OR309", "sim-joint-missing", "error", "sim_joint_name is not a joint in the MJCF"),
+    CodeInfo("OR310", "base-body-missing", "error", "sim.base_body is not a body in the MJCF"),
+    CodeInfo("OR311", "collision-unknown-link", "error", "collision geometry names an unknown link"),
+    CodeInfo("OR312", "allowed-pair-unknown-link", "error", "allowed collision pair names an unknown link"),
+    CodeInfo("OR313", "kinematics-mismatch", "error", "robot.yaml kinematics disagree with the MJCF"),
+    CodeInfo("OR314", "no-liftable-camera", "warning", "no liftable RGB camera: the detector cannot run"),
+    CodeInfo("OR315", "no-depth-sensor", "info", "no depth sensor: OctoMap cannot be enabled"),
+    CodeInfo("OR316", "mjcf-unloadable", "error", "the robot's MJCF is missing or does not compile"),
+    CodeInfo("OR317", "unknown-frame", "error", "a frame is neither a link nor a declared optical frame"),
+    CodeInfo("OR318", "lint-strict-warning", "error", "a warning promoted by --strict"),
+    # --- compile: flags + description -> plan ----------------------------------------
+    CodeInfo("OR401", "detector-without-voxel-source", "error",
+             "--enable-object-detector without --enable-octomap: nothing to lift against"),
+    CodeInfo("OR402", "detector-without-liftable-camera", "error",
+             "--enable-object-detector but no liftable RGB camera"),
+    CodeInfo("OR403", "octomap-without-depth", "error", "--enable-octomap but no depth sensor"),
+    CodeInfo("OR404", "kernel-weaker-than-baseline", "error",
+             "a value would make the safety kernel weaker than its baseline"),
+    CodeInfo("OR405", "kernel-check-without-capsules", "error",
+             "--enable-octomap-kernel-check given but the robot declares no collision capsules"),
+    CodeInfo("OR406", "kernel-voxel-check-unavailable", "warning",
+             "octomap on, robot has no capsules: the kernel's voxel check cannot run"),
+    CodeInfo("OR407", "unknown-override", "error", "--set names an unknown component or parameter"),
+    CodeInfo("OR408", "invalid-override", "error", "--set value fails the parameter's model"),
+    CodeInfo("OR409", "topic-without-publisher", "error", "a subscribed topic has no publisher"),
+    CodeInfo("OR410", "topic-multiple-publishers", "error", "a topic has more than one publisher"),
+    CodeInfo("OR411", "invalid-graph-name", "error", "component name or topic is not a valid ROS name"),
+    CodeInfo("OR412", "duplicate-component", "error", "two components share a name"),
+    CodeInfo("OR413", "robot-not-found", "error", "robot name does not resolve inside --robots-dir"),
+    CodeInfo("OR414", "description-invalid", "error", "the robot description has lint errors"),
+    CodeInfo("OR415", "scene-unavailable", "error", "scene requested for a robot without an MJCF, or unknown"),
+    # --- run ---------------------------------------------------------------------------
+    CodeInfo("OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"),
+    CodeInfo("OR502", "plan-posture-below-baseline", "error", "plan kernel posture weaker than baseline"),
+    CodeInfo("OR503", "plan-file-invalid", "error", "plan file is not a valid RuntimePlan"),
+    CodeInfo("OR504", "component-fault", "error", "a component raised during the run"),
+    CodeInfo("OR505", "model-compile-error", "error", "MuJoCo could not compile the composed model"),
+    # --- scene files -----------------------------------------------------------------
+    CodeInfo("OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"),
+    CodeInfo("OR602", "scene-invalid", "error", "scene.yaml fails its model"),
+)
+
+CODES: dict[str, CodeInfo] = {c.code: c for c in _TABLE}
+
+
+class Diagnostic(BaseModel):
+    """One finding. Positions are 1-based; 0 means "whole file"."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    code: str
+    severity: Severity
+    path: str
+    line: int = 0
+    col: int = 0
+    message: str
+    hint: str | None = None
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity == "error"
+
+    def sort_key(self) -> tuple[str, int, int, str]:
+        return (self.path, self.line, self.col, self.code)
+
+
+def diag(
+    code: str,
+    message: str,
+    *,
+    path: str,
+    line: int = 0,
+    col: int = 0,
+    hint: str | None = None,
+    severity: Severity | None = None,
+) -> Diagnostic:
+    """Build a Diagnostic whose severity defaults to the code's table entry."""
+    info = CODES[code]  # KeyError here is a programming error: every code is in the table
+    return Diagnostic(
+        code=code,
+        severity=severity or info.severity,
+        path=path,
+        line=line,
+        col=col,
+        message=message,
+        hint=hint,
+    )
+
+
+def has_errors(diagnostics: Iterable[Diagnostic]) -> bool:
+    return any(d.is_error for d in diagnostics)
+
+
+def format_text(d: Diagnostic) -> str:
+    head = f"{d.path}:{d.line}:{d.col}: {d.code} {d.severity}: {d.message}"
+    return head if not d.hint else f"{head}\n  hint: {d.hint}"
+
+
+def render_text(diagnostics: Sequence[Diagnostic]) -> str:
+    return "\n".join(format_text(d) for d in sorted(diagnostics, key=Diagnostic.sort_key))
+
+
+def render_json(diagnostics: Sequence[Diagnostic], files: int) -> str:
+    ordered = sorted(diagnostics, key=Diagnostic.sort_key)
+    payload = {"files": files, "diagnostics": [d.model_dump() for d in ordered]}
+    return json.dumps(payload, indent=2, sort_keys=True)

@@ -1,0 +1,169 @@
+"""Typed in-process messages. Every message carries `stamp` (sim time, seconds).
+
+Arrays are numpy; frames are ROS names. Index orders are documented where they matter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class JointState:
+    stamp: float
+    names: tuple[str, ...]  # robot.yaml joint names
+    positions: np.ndarray  # (n,)
+    velocities: np.ndarray  # (n,)
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    stamp: float
+    names: tuple[str, ...]
+    positions: np.ndarray  # (n,) position targets
+    source: str  # component name that produced it
+
+
+@dataclass(frozen=True)
+class TransformStamped:
+    stamp: float
+    parent: str
+    child: str
+    matrix: np.ndarray  # (4, 4) T_parent_from_child
+
+
+@dataclass(frozen=True)
+class TFMessage:
+    stamp: float
+    transforms: tuple[TransformStamped, ...]
+
+
+@dataclass(frozen=True)
+class Image:
+    stamp: float
+    sensor: str
+    frame_id: str
+    data: np.ndarray  # (h, w, 3) uint8 RGB
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class DepthImage:
+    stamp: float
+    sensor: str
+    frame_id: str
+    data: np.ndarray  # (h, w) float32 metres along the optical z axis; 0 = no return
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """Sim-only: per-pixel object label ids for the detector; never leaves the sim side."""
+
+    stamp: float
+    sensor: str
+    ids: np.ndarray  # (h, w) int32, 0 = background, k = labels[k]
+    labels: dict[int, str]
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    stamp: float
+    sensor: str
+    frame_id: str  # the optical frame
+    points: np.ndarray  # (n, 3) float32, finite, in frame_id
+
+
+@dataclass(frozen=True)
+class OctreeHandle:
+    """The live pyoctomap OcTree, shared in-process (ROS would serialise it)."""
+
+    stamp: float
+    frame_id: str
+    resolution: float
+    tree: object
+    n_updates: int
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """Dense occupancy in `frame_id`. Cell (i, j, k) spans origin + (i, j, k)·resolution
+    to origin + (i+1, j+1, k+1)·resolution; `occupancy` is uint8 (1 = occupied) of shape
+    `size` = (nx, ny, nz), C order (k fastest). status != "ok" means no usable cells."""
+
+    stamp: float
+    frame_id: str
+    origin: np.ndarray  # (3,) min corner
+    resolution: float
+    size: tuple[int, int, int]
+    occupancy: np.ndarray  # (nx, ny, nz) uint8
+    status: Literal["ok", "over_capacity", "empty"] = "ok"
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Detection2D:
+    label: str
+    confidence: float
+    bbox_xyxy: tuple[float, float, float, float]  # pixels in the detector's image
+    sensor_id: str
+    stamp: float
+    image_width: int
+    image_height: int
+
+
+@dataclass(frozen=True)
+class Detections:
+    stamp: float
+    sensor_id: str
+    detections: tuple[Detection2D, ...]
+
+
+@dataclass(frozen=True)
+class DetectedObject:
+    track_id: int
+    label: str
+    xyz: tuple[float, float, float]  # centre, map frame
+    extent: tuple[float, float, float]
+    confidence: float
+    frame_id: str
+    observations: int
+    last_seen: float
+
+
+@dataclass(frozen=True)
+class SkippedDetection:
+    label: str
+    sensor_id: str
+    stamp: float
+    reason: Literal["stale_voxels", "no_voxels", "tf_missing", "too_few_voxels", "unknown_sensor_id"]
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class WorldObjects:
+    stamp: float
+    objects: tuple[DetectedObject, ...]
+    skipped: tuple[SkippedDetection, ...] = ()
+
+
+@dataclass(frozen=True)
+class KernelStatus:
+    stamp: float
+    state: Literal["ok", "rejected", "estop", "refused"]
+    kind: Literal["envelope", "self", "world", "stale", "no_grid", "over_capacity", "nan", "tf", ""]
+    detail: str = ""
+    links: tuple[str, ...] = ()
+    cell: tuple[int, int, int] | None = None
+    min_distance_m: float | None = None
+    step: int = 0
+    extra: dict[str, float] = field(default_factory=dict)
