@@ -32,19 +32,28 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo("OR102", "invalid-utf8", "error", "file is not valid UTF-8"),
     CodeInfo("OR103", "empty-file", "error", "file is empty or holds only comments"),
     CodeInfo("OR104", "yaml-syntax", "error", "YAML syntax error"),
-    CodeInfo("OR105", "top-level-not-mapping", "error", "top level of the document is not a mapping"),
+    CodeInfo(
+        "OR105", "top-level-not-mapping", "error", "top level of the document is not a mapping"
+    ),
     CodeInfo("OR106", "duplicate-key", "error", "a mapping repeats a key"),
-    CodeInfo("OR107", "unsafe-tag", "error", "a YAML tag that is not plain data (never constructed)"),
+    CodeInfo(
+        "OR107", "unsafe-tag", "error", "a YAML tag that is not plain data (never constructed)"
+    ),
     CodeInfo("OR108", "alias-limit", "error", "alias expansion exceeds the limit (billion laughs)"),
-    CodeInfo("OR109", "yaml11-boolean", "error", "on/off/yes/no read as a boolean where text is expected"),
+    CodeInfo(
+        "OR109", "yaml11-boolean", "error", "on/off/yes/no read as a boolean where text is expected"
+    ),
     CodeInfo("OR110", "file-unreadable", "error", "file does not exist or cannot be read"),
     CodeInfo("OR111", "multiple-documents", "error", "file holds more than one YAML document"),
+    CodeInfo("OR112", "nesting-limit", "error", "mappings/lists nested deeper than the limit (64)"),
     # --- schema: pydantic validation mapped to source positions -----------------------
     CodeInfo("OR201", "unknown-key", "error", "key not allowed here"),
     CodeInfo("OR202", "wrong-type", "error", "value has the wrong type"),
     CodeInfo("OR203", "missing-field", "error", "required field is missing"),
     CodeInfo("OR204", "out-of-range", "error", "value outside its allowed range"),
-    CodeInfo("OR205", "invalid-ros-name", "error", "name is not a valid ROS name [A-Za-z][A-Za-z0-9_]*"),
+    CodeInfo(
+        "OR205", "invalid-ros-name", "error", "name is not a valid ROS name [A-Za-z][A-Za-z0-9_]*"
+    ),
     CodeInfo("OR206", "invalid-choice", "error", "value is not one of the allowed choices"),
     CodeInfo("OR207", "invalid-value", "error", "value fails a model constraint"),
     CodeInfo("OR208", "unsupported-schema-version", "error", "schema_version not supported"),
@@ -53,50 +62,116 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo("OR302", "duplicate-joint", "error", "two joints share a name"),
     CodeInfo("OR303", "duplicate-link", "error", "a link is the child of more than one joint"),
     CodeInfo("OR304", "global-frame-camera", "error", "camera frame_id is world/map/odom"),
-    CodeInfo("OR305", "optical-frame-without-mjcf-camera", "error",
-             "RGB camera with an *_optical_frame but no metadata.mjcf_camera"),
-    CodeInfo("OR306", "mjcf-camera-missing", "error", "metadata.mjcf_camera not a camera in the MJCF"),
-    CodeInfo("OR307", "intrinsics-fovy-mismatch", "error", "fy disagrees with the MJCF camera fovy > 1 %"),
+    CodeInfo(
+        "OR305",
+        "optical-frame-without-mjcf-camera",
+        "error",
+        "RGB camera with an *_optical_frame but no metadata.mjcf_camera",
+    ),
+    CodeInfo(
+        "OR306", "mjcf-camera-missing", "error", "metadata.mjcf_camera not a camera in the MJCF"
+    ),
+    CodeInfo(
+        "OR307", "intrinsics-fovy-mismatch", "error", "fy disagrees with the MJCF camera fovy > 1 %"
+    ),
     CodeInfo("OR308", "principal-point-outside", "error", "cx/cy outside the image"),
     CodeInfo("OR309", "sim-joint-missing", "error", "sim_joint_name is not a joint in the MJCF"),
     CodeInfo("OR310", "base-body-missing", "error", "sim.base_body is not a body in the MJCF"),
-    CodeInfo("OR311", "collision-unknown-link", "error", "collision geometry names an unknown link"),
-    CodeInfo("OR312", "allowed-pair-unknown-link", "error", "allowed collision pair names an unknown link"),
-    CodeInfo("OR313", "kinematics-mismatch", "error", "robot.yaml kinematics disagree with the MJCF"),
-    CodeInfo("OR314", "no-liftable-camera", "warning", "no liftable RGB camera: the detector cannot run"),
+    CodeInfo(
+        "OR311", "collision-unknown-link", "error", "collision geometry names an unknown link"
+    ),
+    CodeInfo(
+        "OR312",
+        "allowed-pair-unknown-link",
+        "error",
+        "allowed collision pair names an unknown link",
+    ),
+    CodeInfo(
+        "OR313", "kinematics-mismatch", "error", "robot.yaml kinematics disagree with the MJCF"
+    ),
+    CodeInfo(
+        "OR314", "no-liftable-camera", "warning", "no liftable RGB camera: the detector cannot run"
+    ),
     CodeInfo("OR315", "no-depth-sensor", "info", "no depth sensor: OctoMap cannot be enabled"),
-    CodeInfo("OR316", "mjcf-unloadable", "error", "the robot's MJCF is missing or does not compile"),
-    CodeInfo("OR317", "unknown-frame", "error", "a frame is neither a link nor a declared optical frame"),
+    CodeInfo(
+        "OR316", "mjcf-unloadable", "error", "the robot's MJCF is missing or does not compile"
+    ),
+    CodeInfo(
+        "OR317", "unknown-frame", "error", "a frame is neither a link nor a declared optical frame"
+    ),
     CodeInfo("OR318", "lint-strict-warning", "error", "a warning promoted by --strict"),
+    CodeInfo(
+        "OR319",
+        "home-position-invalid",
+        "error",
+        "sim.home_joint_positions names no simulated joint, or is outside its limits",
+    ),
     # --- compile: flags + description -> plan ----------------------------------------
-    CodeInfo("OR401", "detector-without-voxel-source", "error",
-             "--enable-object-detector without --enable-octomap: nothing to lift against"),
-    CodeInfo("OR402", "detector-without-liftable-camera", "error",
-             "--enable-object-detector but no liftable RGB camera"),
+    CodeInfo(
+        "OR401",
+        "detector-without-voxel-source",
+        "error",
+        "--enable-object-detector without --enable-octomap: nothing to lift against",
+    ),
+    CodeInfo(
+        "OR402",
+        "detector-without-liftable-camera",
+        "error",
+        "--enable-object-detector but no liftable RGB camera",
+    ),
     CodeInfo("OR403", "octomap-without-depth", "error", "--enable-octomap but no depth sensor"),
-    CodeInfo("OR404", "kernel-weaker-than-baseline", "error",
-             "a value would make the safety kernel weaker than its baseline"),
-    CodeInfo("OR405", "kernel-check-without-capsules", "error",
-             "--enable-octomap-kernel-check given but the robot declares no collision capsules"),
-    CodeInfo("OR406", "kernel-voxel-check-unavailable", "warning",
-             "octomap on, robot has no capsules: the kernel's voxel check cannot run"),
+    CodeInfo(
+        "OR404",
+        "kernel-weaker-than-baseline",
+        "error",
+        "a value would make the safety kernel weaker than its baseline",
+    ),
+    CodeInfo(
+        "OR405",
+        "kernel-check-without-capsules",
+        "error",
+        "--enable-octomap-kernel-check given but the robot declares no collision capsules",
+    ),
+    CodeInfo(
+        "OR406",
+        "kernel-voxel-check-unavailable",
+        "warning",
+        "octomap on, robot has no capsules: the kernel's voxel check cannot run",
+    ),
     CodeInfo("OR407", "unknown-override", "error", "--set names an unknown component or parameter"),
     CodeInfo("OR408", "invalid-override", "error", "--set value fails the parameter's model"),
     CodeInfo("OR409", "topic-without-publisher", "error", "a subscribed topic has no publisher"),
     CodeInfo("OR410", "topic-multiple-publishers", "error", "a topic has more than one publisher"),
-    CodeInfo("OR411", "invalid-graph-name", "error", "component name or topic is not a valid ROS name"),
+    CodeInfo(
+        "OR411", "invalid-graph-name", "error", "component name or topic is not a valid ROS name"
+    ),
     CodeInfo("OR412", "duplicate-component", "error", "two components share a name"),
-    CodeInfo("OR413", "robot-not-found", "error", "robot name does not resolve inside --robots-dir"),
+    CodeInfo(
+        "OR413", "robot-not-found", "error", "robot name does not resolve inside --robots-dir"
+    ),
     CodeInfo("OR414", "description-invalid", "error", "the robot description has lint errors"),
-    CodeInfo("OR415", "scene-unavailable", "error", "scene requested for a robot without an MJCF, or unknown"),
+    CodeInfo(
+        "OR415",
+        "scene-unavailable",
+        "error",
+        "scene requested for a robot without an MJCF, or unknown",
+    ),
     # --- run ---------------------------------------------------------------------------
-    CodeInfo("OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"),
-    CodeInfo("OR502", "plan-posture-below-baseline", "error", "plan kernel posture weaker than baseline"),
+    CodeInfo(
+        "OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"
+    ),
+    CodeInfo(
+        "OR502", "plan-posture-below-baseline", "error", "plan kernel posture weaker than baseline"
+    ),
     CodeInfo("OR503", "plan-file-invalid", "error", "plan file is not a valid RuntimePlan"),
     CodeInfo("OR504", "component-fault", "error", "a component raised during the run"),
-    CodeInfo("OR505", "model-compile-error", "error", "MuJoCo could not compile the composed model"),
+    CodeInfo(
+        "OR505", "model-compile-error", "error", "MuJoCo could not compile the composed model"
+    ),
     # --- scene files -----------------------------------------------------------------
-    CodeInfo("OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"),
+    CodeInfo(
+        "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"
+    ),
     CodeInfo("OR602", "scene-invalid", "error", "scene.yaml fails its model"),
 )
 

@@ -1,9 +1,81 @@
-"""`openral lint` (being written)."""
+"""`openral lint [PATH ...]`: load, validate and lint robot descriptions.
+
+Exit 0 when no finding is an error, 1 otherwise (including a path that does not exist,
+OR110), 2 for usage errors (typer's own). ``--strict`` adds an OR318 error for every
+warning, so warnings fail CI without changing what the warning itself says.
+"""
 
 from __future__ import annotations
 
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
 import typer
+
+from openral_cfg.diagnostics import Diagnostic, diag, has_errors, render_json, render_text
+from openral_cfg.lint.pipeline import find_robot_files, lint_file
+
+DEFAULT_PATH = Path("robots")
+
+
+class OutputFormat(StrEnum):
+    text = "text"
+    json = "json"
+
+
+def promote_warnings(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
+    """One OR318 error beside each warning (--strict)."""
+    return [
+        diag(
+            "OR318",
+            f"warning {d.code} is an error under --strict: {d.message}",
+            path=d.path,
+            line=d.line,
+            col=d.col,
+        )
+        for d in diagnostics
+        if d.severity == "warning"
+    ]
+
+
+def summary(files: int, diagnostics: list[Diagnostic]) -> str:
+    counts = {s: sum(d.severity == s for d in diagnostics) for s in ("error", "warning", "info")}
+    noun = "file" if files == 1 else "files"
+    return (
+        f"openral lint: {files} {noun}, {counts['error']} errors, "
+        f"{counts['warning']} warnings, {counts['info']} info"
+    )
+
+
+def lint_command(
+    paths: Annotated[
+        list[Path] | None,
+        typer.Argument(
+            help="robot.yaml files or directories searched for robot.yaml (default: robots/)",
+            show_default=False,
+        ),
+    ] = None,
+    output_format: Annotated[
+        OutputFormat, typer.Option("--format", help="text for people, json for tools")
+    ] = OutputFormat.text,
+    strict: Annotated[bool, typer.Option("--strict", help="warnings fail too")] = False,
+) -> None:
+    """Check robot descriptions: YAML safety, schema, and semantics against the MJCF."""
+    files = find_robot_files(paths or [DEFAULT_PATH])
+    found: list[Diagnostic] = []
+    for path in files:
+        found.extend(lint_file(path).diagnostics)
+    if strict:
+        found.extend(promote_warnings(found))
+    if output_format is OutputFormat.json:
+        typer.echo(render_json(found, files=len(files)))
+    else:
+        if found:
+            typer.echo(render_text(found))
+        typer.echo(summary(len(files), found))
+    raise typer.Exit(1 if has_errors(found) else 0)
 
 
 def register(app: typer.Typer) -> None:
-    """Register the command on the CLI app (filled in by the owner of this command)."""
+    app.command("lint")(lint_command)

@@ -1,9 +1,97 @@
-"""`openral schema` (being written)."""
+"""`openral schema [--check] [--dir DIR]`: write (or verify) the generated JSON Schemas.
+
+``SCHEMAS`` maps a file name to a builder; another model's schema is one more entry.
+Output is deterministic (sorted keys, indent 2, trailing newline) so the committed files
+can be compared byte for byte and a drifted model fails ``--check`` in CI.
+"""
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
 import typer
+from pydantic import BaseModel
+
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.description.models import RobotDescription
+from openral_cfg.runtime.report import RunReport
+from openral_cfg.runtime.scene import scene_json_schema
+
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+DEFAULT_DIR = Path("schemas")
+
+
+def model_schema(model: type[BaseModel], file_name: str, title: str) -> dict[str, Any]:
+    """A model's JSON Schema with the dialect, a stable $id and a title."""
+    schema = model.model_json_schema()
+    schema["$schema"] = JSON_SCHEMA_DIALECT
+    schema["$id"] = f"urn:openral-cfg:schema:{file_name}"
+    schema["title"] = title
+    return schema
+
+
+def robot_schema() -> dict[str, Any]:
+    return model_schema(RobotDescription, "robot.schema.json", "openral robot.yaml")
+
+
+def plan_schema() -> dict[str, Any]:
+    return model_schema(RuntimePlan, "plan.schema.json", "openral RuntimePlan")
+
+
+# file name -> builder. Add a schema by adding one line here.
+SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
+    "robot.schema.json": robot_schema,
+    "plan.schema.json": plan_schema,
+    "scene.schema.json": scene_json_schema,
+    "report.schema.json": lambda: model_schema(RunReport, "report.schema.json", "RunReport"),
+}
+
+
+def render(schema: dict[str, Any]) -> str:
+    return json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+def stale_files(directory: Path) -> list[str]:
+    """Names of schema files that are missing or differ from what the models generate."""
+    stale = []
+    for name, build in sorted(SCHEMAS.items()):
+        target = directory / name
+        try:
+            current = target.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            current = None
+        if current != render(build()):
+            stale.append(name)
+    return stale
+
+
+def schema_command(
+    check: Annotated[
+        bool, typer.Option("--check", help="exit 1 if a committed schema is out of date")
+    ] = False,
+    directory: Annotated[
+        Path, typer.Option("--dir", help="where the schema files live")
+    ] = DEFAULT_DIR,
+) -> None:
+    """Generate the JSON Schemas of robot.yaml and the other file formats from the models."""
+    if check:
+        stale = stale_files(directory)
+        for name in stale:
+            typer.echo(
+                f"{directory / name}: out of date; regenerate with `openral schema`", err=True
+            )
+        if stale:
+            raise typer.Exit(1)
+        typer.echo(f"{len(SCHEMAS)} schemas up to date in {directory}")
+        return
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, build in sorted(SCHEMAS.items()):
+        (directory / name).write_text(render(build()), encoding="utf-8")
+        typer.echo(f"wrote {directory / name}")
 
 
 def register(app: typer.Typer) -> None:
-    """Register the command on the CLI app (filled in by the owner of this command)."""
+    app.command("schema")(schema_command)

@@ -159,10 +159,10 @@ class KernelPosture(Params):
 
     checks: tuple[KernelCheck, ...]
     world_voxel_enabled: bool
-    max_joint_speed_factor: Annotated[float, Field(gt=0, le=1)]
-    world_voxel_margin_m: Annotated[float, Field(ge=0, le=0.5)]
+    max_joint_speed_factor: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
+    world_voxel_margin_m: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)]
     world_voxel_max_cells: Annotated[int, Field(gt=0)]
-    world_voxel_deadline_s: Annotated[float, Field(gt=0, le=5.0)]
+    world_voxel_deadline_s: Annotated[float, Field(gt=0, le=5.0, allow_inf_nan=False)]
 
 
 class SafetyKernelParams(Params):

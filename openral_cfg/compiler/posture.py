@@ -66,11 +66,13 @@ def baseline_violations(posture: KernelPosture, safety_floor: SafetySpec) -> lis
         problems.append("world_voxel_enabled disagrees with the world_voxel check")
     for knob, direction in KNOB_DIRECTION.items():
         value, floor = getattr(posture, knob), getattr(safety_floor, knob)
-        if direction == "min" and value > floor:
+        # Comparisons are written as "not (allowed)" so a NaN, which compares False with
+        # everything, counts as a violation instead of slipping through.
+        if direction == "min" and not value <= floor:
             problems.append(f"{knob}={value} is above robot.yaml's {floor} (it may only go down)")
-        elif direction == "max" and value < floor:
+        elif direction == "max" and not value >= floor:
             problems.append(f"{knob}={value} is below robot.yaml's {floor} (it may only go up)")
-        elif direction == "any" and value <= 0:
+        elif direction == "any" and not value > 0:
             problems.append(f"{knob}={value} must be positive")
     return problems
 

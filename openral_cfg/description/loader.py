@@ -10,6 +10,8 @@ pass. The robot's MJCF text is read here too so later stages stay pure.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -38,6 +40,12 @@ _YAML11_BOOLS = frozenset({"y", "yes", "n", "no", "on", "off"})
 _NULLS = frozenset({"", "~", "null", "Null", "NULL"})
 _TRUE = frozenset({"true", "True", "TRUE"})
 _FALSE = frozenset({"false", "False", "FALSE"})
+_WORDS: dict[str, bool | None] = {
+    **dict.fromkeys(_NULLS),
+    **dict.fromkeys(_TRUE, True),
+    **dict.fromkeys(_FALSE, False),
+}
+_NUMBER_START = frozenset("0123456789+-.")
 _INT = re.compile(r"[-+]?[0-9]+")
 _OCT = re.compile(r"0o[0-7]+")
 _HEX = re.compile(r"0x[0-9a-fA-F]+")
@@ -50,7 +58,8 @@ _NAN = re.compile(r"\.(nan|NaN|NAN)")
 class SourceDoc:
     """Parsed robot.yaml. ``positions`` maps a data path such as ``("sensors", 0,
     "frame_id")`` to the 1-based (line, col) of that key (or list item); ``()`` is the
-    document's top-level mapping."""
+    document's top-level mapping. ``data`` may be shared by docs of identical files:
+    treat it as read-only."""
 
     path: Path
     display: str
@@ -58,6 +67,7 @@ class SourceDoc:
     positions: Mapping[PathKey, Position]
     mjcf_path: Path | None = None
     mjcf_text: str | None = None
+    sha256: str = ""  # of the robot.yaml bytes: equal files validate once (validate.py)
 
     def pos(self, key: PathKey) -> Position:
         """Position of ``key``, or of its nearest recorded parent."""
@@ -90,6 +100,13 @@ class _Resolver(BaseResolver):
         if kind is ScalarNode:
             return _PLAIN if implicit[0] else _TAG + "str"
         return _TAG + ("seq" if kind is SequenceNode else "map")
+
+    # Path-based resolvers are unused; skipping their bookkeeping saves a call per node.
+    def descend_resolver(self, current_node: Any, current_index: Any) -> None:
+        pass
+
+    def ascend_resolver(self) -> None:
+        pass
 
 
 def _parser_class() -> type:
@@ -135,12 +152,11 @@ def _mark(node: Node) -> Position:
 
 def resolve_plain(text: str) -> Any:
     """A plain scalar under YAML 1.2's core schema (so ``on`` stays a string)."""
-    if text in _NULLS:
-        return None
-    if text in _TRUE:
-        return True
-    if text in _FALSE:
-        return False
+    if text in _WORDS:
+        return _WORDS[text]
+    # Every number starts with a digit, a sign or a dot; most scalars are names.
+    if text[0] not in _NUMBER_START:
+        return text
     if _INT.fullmatch(text):
         return int(text)
     if _OCT.fullmatch(text):
@@ -170,6 +186,9 @@ class _Builder:
     positions: dict[PathKey, Position] = field(default_factory=dict)
     diagnostics: list[Diagnostic] = field(default_factory=list)
     expanded: int = 0
+    # The last mapping key met outside any alias: aliases lose their own position in the
+    # node tree, so limit findings point at the key whose value expands them.
+    _where: Position = (1, 1)
     _seen: set[int] = field(default_factory=set)
     _stack: set[int] = field(default_factory=set)
 
@@ -179,34 +198,42 @@ class _Builder:
         )
 
     def build(self, node: Node, path: PathKey, depth: int, in_alias: bool) -> Any:
-        if id(node) in self._stack:
-            self.report("OR108", "an alias refers to a node that contains it", _mark(node))
+        if type(node) is ScalarNode:
+            # A scalar contains nothing, so it cannot multiply an expansion or close a
+            # loop: only collections need the alias bookkeeping below.
+            if in_alias:
+                self._count_expansion()
+            return self._scalar(node)
+        nid = id(node)
+        if nid in self._stack:
+            self.report("OR108", "an alias refers to a node that contains it", self._where)
             raise _Abort
         # A node object met twice is an alias; everything under it counts as expansion.
-        in_alias = in_alias or id(node) in self._seen
+        in_alias = in_alias or nid in self._seen
         if in_alias:
-            self.expanded += 1
-            if self.expanded > MAX_ALIAS_NODES:
-                self.report(
-                    "OR108",
-                    f"alias expansion visits more than {MAX_ALIAS_NODES} nodes",
-                    _mark(node),
-                    hint="robot.yaml needs no anchors or aliases; write the values out",
-                )
-                raise _Abort
+            self._count_expansion()
         if depth > MAX_DEPTH:
             self.report("OR112", f"nesting deeper than {MAX_DEPTH} levels", _mark(node))
             raise _Abort
-        self._seen.add(id(node))
-        self._stack.add(id(node))
+        self._seen.add(nid)
+        self._stack.add(nid)
         try:
-            return self._build_kind(node, path, depth, in_alias)
+            return self._collection(node, path, depth, in_alias)
         finally:
-            self._stack.discard(id(node))
+            self._stack.discard(nid)
 
-    def _build_kind(self, node: Node, path: PathKey, depth: int, in_alias: bool) -> Any:
-        if isinstance(node, ScalarNode):
-            return self._scalar(node)
+    def _count_expansion(self) -> None:
+        self.expanded += 1
+        if self.expanded > MAX_ALIAS_NODES:
+            self.report(
+                "OR108",
+                f"alias expansion visits more than {MAX_ALIAS_NODES} nodes",
+                self._where,
+                hint="robot.yaml needs no anchors or aliases; write the values out",
+            )
+            raise _Abort
+
+    def _collection(self, node: Node, path: PathKey, depth: int, in_alias: bool) -> Any:
         expected = _TAG + ("seq" if isinstance(node, SequenceNode) else "map")
         if node.tag != expected:
             self._unsafe(node)
@@ -240,6 +267,8 @@ class _Builder:
                 continue
             first_seen[key] = kpos
             self.positions.setdefault((*path, key), kpos)
+            if not in_alias:
+                self._where = kpos
             out[key] = self.build(vnode, (*path, key), depth + 1, in_alias)
         return out
 
@@ -250,14 +279,15 @@ class _Builder:
         if knode.tag not in (_PLAIN, _TAG + "str"):
             self._unsafe(knode)
             return None
-        if knode.tag == _PLAIN:
+        if knode.tag == _PLAIN and len(knode.value) <= 3:
             self._check_yaml11(knode)
         # Keys stay text: field names and joint names, never numbers or booleans.
         return str(knode.value)
 
     def _scalar(self, node: ScalarNode) -> Any:
         if node.tag == _PLAIN:
-            self._check_yaml11(node)
+            if len(node.value) <= 3:  # y/n/no/on/yes/off: the only YAML 1.1 boolean words
+                self._check_yaml11(node)
             return resolve_plain(node.value)
         if node.tag == _TAG + "str":
             return node.value
@@ -381,28 +411,38 @@ def _too_large(display: str, limit: int) -> Diagnostic:
     )
 
 
-def load(path: Path, display: str | None = None) -> LoadResult:
-    """Read and parse one robot.yaml (and its MJCF text). Never raises on bad input."""
-    shown = display if display is not None else str(path)
-    raw, problems = _read_bytes(path, shown, MAX_FILE_BYTES)
-    if raw is None:
-        return LoadResult(None, tuple(problems))
-    text, problems = _decode(raw, shown)
+@dataclass(frozen=True)
+class _Parsed:
+    """The path-independent outcome of parsing some bytes (diagnostics have path "")."""
+
+    data: dict[str, Any] | None
+    positions: Mapping[PathKey, Position]
+    problems: tuple[Diagnostic, ...]
+
+
+# Parses by sha256 of the file's bytes: identical copies of a description (a fleet of one
+# robot) parse once. Entries are small; the bound keeps a huge tree walk from growing it.
+_PARSED: dict[str, _Parsed] = {}
+_PARSED_MAX = 1024
+
+
+def _parse(raw: bytes) -> _Parsed:
+    text, problems = _decode(raw, "")
     if text is None:
-        return LoadResult(None, tuple(problems))
-    root, problems = _compose(text, shown)
+        return _Parsed(None, {}, tuple(problems))
+    root, problems = _compose(text, "")
     if root is None or (isinstance(root, ScalarNode) and root.tag == _PLAIN and root.value == ""):
         if not problems:
             problems = [
                 diag(
                     "OR103",
                     "the file holds no YAML content",
-                    path=shown,
+                    path="",
                     hint="start from robots/<name>/robot.yaml of a shipped robot",
                 )
             ]
-        return LoadResult(None, tuple(problems))
-    builder = _Builder(shown)
+        return _Parsed(None, {}, tuple(problems))
+    builder = _Builder("")
     builder.positions[()] = _mark(root)
     try:
         data = builder.build(root, (), 0, False)
@@ -410,19 +450,42 @@ def load(path: Path, display: str | None = None) -> LoadResult:
         data = None
     problems.extend(builder.diagnostics)
     if not problems and not isinstance(data, dict):
+        line, col = _mark(root)
         problems.append(
             diag(
                 "OR105",
                 "the top level must be a mapping of fields",
-                path=shown,
-                line=_mark(root)[0],
-                col=_mark(root)[1],
+                path="",
+                line=line,
+                col=col,
                 hint="start with 'schema_version: 1'",
             )
         )
     if problems or not isinstance(data, dict):
+        return _Parsed(None, builder.positions, tuple(problems))
+    return _Parsed(data, builder.positions, ())
+
+
+def load(path: Path, display: str | None = None) -> LoadResult:
+    """Read and parse one robot.yaml (and its MJCF text). Never raises on bad input.
+    ``display`` is the path shown in diagnostics (default: ``str(path)``)."""
+    shown = display if display is not None else str(path)
+    raw, problems = _read_bytes(path, shown, MAX_FILE_BYTES)
+    if raw is None:
         return LoadResult(None, tuple(problems))
-    doc = SourceDoc(path=path, display=shown, data=data, positions=builder.positions)
+    key = hashlib.sha256(raw).hexdigest()
+    parsed = _PARSED.get(key)
+    if parsed is None:
+        parsed = _parse(raw)
+        if len(_PARSED) < _PARSED_MAX:
+            _PARSED[key] = parsed
+    if parsed.data is None:
+        return LoadResult(
+            None, tuple(d.model_copy(update={"path": shown}) for d in parsed.problems)
+        )
+    doc = SourceDoc(
+        path=path, display=shown, data=parsed.data, positions=parsed.positions, sha256=key
+    )
     return _with_mjcf(doc)
 
 
@@ -457,7 +520,7 @@ def _with_mjcf(doc: SourceDoc) -> LoadResult:
                 ),
             ),
         )
-    return LoadResult(SourceDoc(doc.path, doc.display, doc.data, doc.positions, target, text))
+    return LoadResult(dataclasses.replace(doc, mjcf_path=target, mjcf_text=text))
 
 
 def _plain_relative(rel: str) -> bool:

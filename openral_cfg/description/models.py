@@ -14,7 +14,14 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StringConstraints,
+    field_validator,
+    model_validator,
+)
 
 ROS_NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_]*$"
 SUPPORTED_SCHEMA_VERSIONS = (1,)
@@ -57,7 +64,10 @@ class JointSpec(Frozen):
             raise ValueError(f"a {self.joint_type} joint needs velocity_limit")
         if self.joint_type in ("revolute", "prismatic") and self.position_limits is None:
             raise ValueError(f"a {self.joint_type} joint needs position_limits")
-        if self.position_limits is not None and not self.position_limits[0] < self.position_limits[1]:
+        if (
+            self.position_limits is not None
+            and not self.position_limits[0] < self.position_limits[1]
+        ):
             raise ValueError("position_limits must be [lower, upper] with lower < upper")
         if math.sqrt(sum(a * a for a in self.axis_xyz)) < 1e-9:
             raise ValueError("axis_xyz must not be the zero vector")
@@ -176,6 +186,14 @@ class RobotDescription(Frozen):
     allowed_collision_pairs: tuple[tuple[RosName, RosName], ...] = ()
     safety: SafetySpec = SafetySpec()
     sim: SimSpec | None = None
+
+    @field_validator("schema_version", mode="before")
+    @classmethod
+    def _version_is_an_int(cls, v: object) -> object:
+        # Literal[1] alone accepts True (True == 1); the JSON Schema's const does not.
+        if isinstance(v, bool):
+            raise ValueError("schema_version must be the integer 1")
+        return v
 
     @property
     def links(self) -> frozenset[str]:

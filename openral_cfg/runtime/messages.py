@@ -145,7 +145,9 @@ class SkippedDetection:
     label: str
     sensor_id: str
     stamp: float
-    reason: Literal["stale_voxels", "no_voxels", "tf_missing", "too_few_voxels", "unknown_sensor_id"]
+    reason: Literal[
+        "stale_voxels", "no_voxels", "tf_missing", "too_few_voxels", "unknown_sensor_id"
+    ]
     detail: str = ""
 
 

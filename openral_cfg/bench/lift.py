@@ -1,0 +1,309 @@
+"""`openral bench lift`: latency and accuracy of the object lift (runtime/lifter.py).
+
+Dataset (docs/lift-dataset.md): the default kitchen run of panda_mobile with
+--enable-octomap --no-enable-octomap-kernel-check --enable-object-detector, stepped for
+``--sim-seconds``. Real depth from the sim -> octomap_server -> voxel_bridge grid; the
+real detections of the detector camera; TF at the detection stamp; ground truth from
+MuJoCo (SimWorld.ground_truth, the centre of each object's geom bounding box).
+
+Scaling to ``--voxels N``: the grid holds a few thousand occupied cells, so distractor
+voxels are added on the same 5 cm lattice until there are N: 80 % outside the camera's
+view (behind it or beside the frustum, as most of a large map is for any one camera) and
+20 % in view but BEHIND the visible surfaces (real voxels pushed 0.3-2 m further along
+their viewing ray), which the z-buffer must reject. They never change a correct lift;
+the accuracy figures are therefore the kitchen's own. Boxes are repeated cyclically to
+``--detections M`` if the frame has fewer.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from openral_cfg.runtime.lifter import (
+    BoxQuery,
+    LiftConfig,
+    LiftResult,
+    PinholeCamera,
+    lift_boxes,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_ROBOTS = ROOT / "robots"
+DEFAULT_SCENES = ROOT / "scenes"
+
+
+@dataclass(frozen=True)
+class LiftDataset:
+    occupied_centers_base: np.ndarray  # (n, 3)
+    resolution: float
+    intrinsics: np.ndarray  # [fx, fy, cx, cy, width, height]
+    t_cam_from_base: np.ndarray  # (4, 4), at the detection stamp
+    t_map_from_base: np.ndarray  # (4, 4), at the detection stamp
+    boxes: np.ndarray  # (m, 4) pixel [x0, y0, x1, y1), x1/y1 exclusive
+    labels: np.ndarray  # (m,) str
+    image_size: tuple[int, int]
+    gt_centers_map: np.ndarray  # (m, 3)
+    visible_fraction: np.ndarray  # (m,) visible / unoccluded pixels, NaN if unknown
+
+    @property
+    def camera(self) -> PinholeCamera:
+        fx, fy, cx, cy, w, h = (float(v) for v in self.intrinsics)
+        return PinholeCamera(fx, fy, cx, cy, int(w), int(h))
+
+    def queries(self) -> list[BoxQuery]:
+        return [BoxQuery(str(lab), (float(b[0]), float(b[1]), float(b[2]), float(b[3])),
+                         self.image_size) for lab, b in zip(self.labels, self.boxes, strict=True)]
+
+    def save(self, path: Path) -> None:
+        np.savez(path, occupied_centers_base=self.occupied_centers_base,
+                 intrinsics=self.intrinsics, T_cam_from_base=self.t_cam_from_base,
+                 T_map_from_base=self.t_map_from_base, boxes=self.boxes,
+                 labels=self.labels.astype(str), gt_centers_map=self.gt_centers_map,
+                 resolution=np.float64(self.resolution),
+                 image_size=np.array(self.image_size), visible_fraction=self.visible_fraction)
+
+
+def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = DEFAULT_ROBOTS,
+                    scenes_dir: Path = DEFAULT_SCENES) -> list[LiftDataset]:
+    """Run the default kitchen plan; one dataset per detection frame that had a grid."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
+    from openral_cfg.compiler.compile import compile_plan
+    from openral_cfg.compiler.options import LaunchOptions
+    from openral_cfg.compiler.params import (
+        ObjectDetectorParams,
+        SimSensorBridgeParams,
+        WorldStateParams,
+    )
+    from openral_cfg.lint.pipeline import lint_file
+    from openral_cfg.runtime.bus import Bus
+    from openral_cfg.runtime.component import RuntimeContext
+    from openral_cfg.runtime.executor import build
+    from openral_cfg.runtime.tf import TfBuffer
+
+    linted = lint_file(robots_dir / "panda_mobile" / "robot.yaml", robots_dir)
+    if linted.description is None:
+        raise RuntimeError(f"panda_mobile does not lint: {linted.diagnostics}")
+    options = LaunchOptions(scene="kitchen", enable_octomap=True,
+                            enable_octomap_kernel_check=False, enable_object_detector=True)
+    compiled = compile_plan(linted.description, linted.mjcf, options, "panda_mobile/robot.yaml")
+    plan = compiled.plan
+    if plan is None:
+        raise RuntimeError(f"kitchen plan rejected: {compiled.diagnostics}")
+    det_node, ws_node = plan.component("object_detector"), plan.component("world_state")
+    assert det_node is not None and ws_node is not None
+    det_p, ws_p = det_node.typed(ObjectDetectorParams), ws_node.typed(WorldStateParams)
+    lift_cam = next(c for c in ws_p.cameras if c.sensor_id == det_p.sensor_id)
+    bridge_node = plan.component("sim_sensor_bridge")
+    assert bridge_node is not None
+    mjcf_cam = next(c.mjcf_camera for c in bridge_node.typed(SimSensorBridgeParams).cameras
+                    if c.sensor == det_p.sensor_id)
+    bus = Bus()
+    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=seed, robots_dir=robots_dir,
+                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
+    executor = build(plan, ctx)
+    dets = bus.subscribe(det_p.detections_topic, "bench_lift")
+    frames: list[LiftDataset] = []
+
+    def on_tick(t: float) -> None:
+        grid = bus.latest(ws_p.voxels_topic)
+        for msg in dets.drain():
+            if grid is None or grid.status != "ok" or not msg.detections:
+                continue
+            seg = bus.latest(det_p.segmentation_topic)
+            frames.append(_frame(ctx, ws_p, lift_cam, grid, msg, seg, mjcf_cam))
+
+    with executor:
+        result = executor.run(sim_seconds, on_tick=on_tick)
+    if not result.ok:
+        raise RuntimeError(f"kitchen run failed: {result.fault}")
+    if not frames:
+        raise RuntimeError("the kitchen run produced no detection frame with a voxel grid")
+    return frames
+
+
+def _frame(ctx, ws_p, lift_cam, grid, msg, seg, mjcf_cam: str) -> LiftDataset:
+    """One detection frame: grid centres in base at the detection stamp, TF, truth."""
+    from openral_cfg.geometry import invert_transform, transform_points
+    from openral_cfg.runtime.voxels import grid_centres
+
+    stamp = msg.stamp
+    tf = ctx.tf
+    t_cam_from_base = tf.lookup(lift_cam.frame_id, ws_p.base_frame, stamp)
+    t_map_from_base = tf.lookup(ws_p.map_frame, ws_p.base_frame, stamp)
+    t_map_from_grid = tf.lookup(ws_p.map_frame, grid.frame_id, grid.stamp)
+    centres = transform_points(invert_transform(t_map_from_base) @ t_map_from_grid,
+                               grid_centres(grid.occupancy, grid.origin, grid.resolution))
+    world = ctx.resources["sim_world"]
+    truth = world.ground_truth()
+    dets = msg.detections
+    k = lift_cam.intrinsics
+    seen = _visible_fraction(world, seg, mjcf_cam) if seg is not None and \
+        seg.stamp == stamp else {}
+    return LiftDataset(
+        occupied_centers_base=centres, resolution=float(grid.resolution),
+        intrinsics=np.array([k.fx, k.fy, k.cx, k.cy, k.width, k.height], dtype=float),
+        t_cam_from_base=t_cam_from_base, t_map_from_base=t_map_from_base,
+        boxes=np.array([d.bbox_xyxy for d in dets], dtype=float),
+        labels=np.array([d.label for d in dets]),
+        image_size=(dets[0].image_width, dets[0].image_height),
+        gt_centers_map=np.array([truth[d.label] for d in dets]),
+        visible_fraction=np.array([seen.get(d.label, np.nan) for d in dets]),
+    )
+
+
+def _visible_fraction(world, seg, mjcf_cam: str) -> dict[str, float]:
+    """label -> visible pixels / pixels with every other geom hidden: the frame's own
+    segmentation against one extra render per object in which every other geom is fully
+    transparent (MuJoCo does not draw alpha-0 geoms)."""
+    import mujoco
+
+    model, data = world.model, world.data
+    h, w = seg.ids.shape
+    geom_rgba, mat_rgba = model.geom_rgba.copy(), model.mat_rgba.copy()
+    out: dict[str, float] = {}
+    with mujoco.Renderer(model, h, w) as renderer:
+        renderer.enable_segmentation_rendering()
+        try:
+            for k, label in seg.labels.items():  # one render per object (six), not per pixel
+                mine = world.geom_label_ids == k
+                model.geom_rgba[~mine, 3] = 0.0
+                model.mat_rgba[:, 3] = 0.0
+                own = np.unique(model.geom_matid[mine & (model.geom_matid >= 0)])
+                model.mat_rgba[own, 3] = 1.0
+                renderer.update_scene(data, camera=world.camera_id(mjcf_cam))
+                alone = renderer.render()[:, :, 0]
+                full = int(np.isin(alone, np.flatnonzero(mine)).sum())
+                out[label] = float((seg.ids == k).sum()) / full if full else float("nan")
+                model.geom_rgba[:], model.mat_rgba[:] = geom_rgba, mat_rgba
+        finally:
+            model.geom_rgba[:], model.mat_rgba[:] = geom_rgba, mat_rgba
+    return out
+
+
+def scale_up(ds: LiftDataset, n_voxels: int, n_detections: int, seed: int = 0) -> LiftDataset:
+    """Distractors (module doc) up to ``n_voxels``, boxes cycled up to ``n_detections``."""
+    rng = np.random.default_rng(seed)
+    real = np.asarray(ds.occupied_centers_base, dtype=np.float64)
+    extra = max(n_voxels - real.shape[0], 0)
+    res = ds.resolution
+    n_behind = extra // 5 if real.shape[0] else 0
+    t_base_from_cam = np.linalg.inv(ds.t_cam_from_base)
+    cam_origin = t_base_from_cam[:3, 3]
+    behind = np.zeros((0, 3))
+    if n_behind:
+        src = real[rng.integers(0, real.shape[0], n_behind)]
+        ray = src - cam_origin
+        ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+        behind = src + ray * rng.uniform(0.3, 2.0, (n_behind, 1))
+    # Outside the view: a shell behind the camera (optical z < 0), in base coordinates.
+    n_out = extra - n_behind
+    local = rng.uniform([-4.0, -3.0, -4.0], [4.0, 3.0, -0.2], (n_out, 3))
+    outside = local @ t_base_from_cam[:3, :3].T + cam_origin
+    distract = np.floor(np.concatenate([behind, outside]) / res) * res + res / 2.0
+    centres = np.concatenate([real, distract])
+    # Voxel bridges emit cells in grid (C) order; keep that memory coherence.
+    order = np.lexsort((centres[:, 2], centres[:, 1], centres[:, 0]))
+    centres = centres[order]
+    m = ds.boxes.shape[0]
+    idx = np.arange(max(n_detections, 1)) % max(m, 1)
+    return LiftDataset(centres, res, ds.intrinsics, ds.t_cam_from_base, ds.t_map_from_base,
+                       ds.boxes[idx], ds.labels[idx], ds.image_size, ds.gt_centers_map[idx],
+                       ds.visible_fraction[idx])
+
+
+def measure(ds: LiftDataset, repeats: int, cfg: LiftConfig | None = None) -> dict[str, float]:
+    """Latency over ``repeats`` full lift calls (all boxes at once) and accuracy of one."""
+    cam, queries = ds.camera, ds.queries()
+    centres = np.ascontiguousarray(ds.occupied_centers_base, dtype=np.float64)
+    times = []
+    results = []
+    for _ in range(max(repeats, 1)):
+        t0 = time.perf_counter()
+        results = lift_boxes(centres, ds.resolution, cam, ds.t_cam_from_base,
+                             ds.t_map_from_base, queries, cfg)
+        times.append((time.perf_counter() - t0) * 1e3)
+    errors, lifted = [], 0
+    half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
+    for res, gt, ok in zip(results, ds.gt_centers_map, half, strict=True):
+        if isinstance(res, LiftResult):
+            lifted += 1
+            if ok:
+                errors.append(float(np.linalg.norm(res.center_map - gt)))
+    ts = sorted(times)
+    return {
+        "median_ms": statistics.median(ts),
+        "p95_ms": float(np.percentile(ts, 95)),
+        "median_error_m": statistics.median(errors) if errors else float("nan"),
+        "p95_error_m": float(np.percentile(errors, 95)) if errors else float("nan"),
+        "voxels": int(centres.shape[0]),
+        "detections": len(queries),
+        "lifted": lifted,
+        "scored": len(errors),
+        "repeats": len(times),
+    }
+
+
+def accuracy_over(frames: list[LiftDataset], cfg: LiftConfig | None = None
+                  ) -> dict[str, float]:
+    """Centre error over every frame's objects that are at least half visible."""
+    errors: list[float] = []
+    for ds in frames:
+        results = lift_boxes(ds.occupied_centers_base, ds.resolution, ds.camera,
+                             ds.t_cam_from_base, ds.t_map_from_base, ds.queries(), cfg)
+        half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
+        errors += [float(np.linalg.norm(r.center_map - gt)) for r, gt, ok
+                   in zip(results, ds.gt_centers_map, half, strict=True)
+                   if ok and isinstance(r, LiftResult)]
+    return {
+        "median_error_m": statistics.median(errors) if errors else float("nan"),
+        "p95_error_m": float(np.percentile(errors, 95)) if errors else float("nan"),
+        "scored": len(errors),
+        "voxels": int(frames[-1].occupied_centers_base.shape[0]),
+    }
+
+
+def register(bench_app: typer.Typer) -> None:
+    @bench_app.command("lift")
+    def lift(
+        voxels: Annotated[int, typer.Option(help="occupied voxels after scaling")] = 262_144,
+        detections: Annotated[int, typer.Option(help="boxes per lift call")] = 10,
+        fmt: Annotated[str, typer.Option("--format", help="text or json")] = "text",
+        dump: Annotated[Path | None, typer.Option(help="write the dataset as .npz")] = None,
+        repeats: Annotated[int, typer.Option(help="timed lift calls")] = 200,
+        sim_seconds: Annotated[float, typer.Option(help="kitchen run before sampling")] = 2.0,
+        seed: Annotated[int, typer.Option()] = 0,
+    ) -> None:
+        """Lift latency (median/p95 ms) and 3-D centre error (median/p95 m) in the kitchen."""
+        if fmt not in ("text", "json"):
+            raise typer.BadParameter("--format must be text or json")
+        frames = collect_kitchen(sim_seconds, seed)
+        base = frames[-1]
+        accuracy = accuracy_over(frames)
+        ds = scale_up(base, voxels, detections, seed)
+        out = measure(ds, repeats)
+        # Accuracy is reported on the kitchen frame itself (each object once); the scaled
+        # set repeats boxes and only adds occluded / out-of-view voxels.
+        out["median_error_m"] = accuracy["median_error_m"]
+        out["p95_error_m"] = accuracy["p95_error_m"]
+        out["kitchen_objects_scored"] = accuracy["scored"]
+        out["kitchen_voxels"] = accuracy["voxels"]
+        out["scaled_median_error_m"] = measure(ds, 1)["median_error_m"]
+        if dump is not None:
+            ds.save(dump)
+        if fmt == "json":
+            typer.echo(json.dumps(out, indent=2, sort_keys=True))
+            return
+        typer.echo(f"lift: {out['voxels']} voxels x {out['detections']} detections, "
+                   f"{out['repeats']} calls")
+        typer.echo(f"  latency  median {out['median_ms']:.3f} ms   p95 {out['p95_ms']:.3f} ms")
+        typer.echo(f"  error    median {out['median_error_m'] * 100:.2f} cm   p95 "
+                   f"{out['p95_error_m'] * 100:.2f} cm  ({accuracy['scored']} kitchen objects)")

@@ -1,0 +1,241 @@
+"""compile_plan: RobotDescription + MjcfFacts + LaunchOptions -> sealed RuntimePlan.
+
+Pure and deterministic: no files, no clock, no MuJoCo. Every rejection is collected and
+returned together (the user fixes them in one pass), and a rejected compile returns no
+plan at all, so there is nothing half-valid to render or run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydantic import ValidationError
+
+from openral_cfg.compiler import cameras as cam
+from openral_cfg.compiler.graph import NodeInputs, build_nodes, check_graph, external_topics
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
+from openral_cfg.compiler.params import KernelPosture
+from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
+from openral_cfg.compiler.posture import baseline_violations, decide_posture
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
+from openral_cfg.diagnostics import Diagnostic, diag, has_errors
+
+
+@dataclass(frozen=True)
+class CompileResult:
+    plan: RuntimePlan | None
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.plan is not None
+
+
+def compile_plan(
+    description: RobotDescription,
+    mjcf: MjcfFacts | None,
+    options: LaunchOptions,
+    description_path: str,
+) -> CompileResult:
+    """The sealed plan, or None with every error found. ``description_path`` is relative
+    to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic."""
+    path = description_path
+    derivation = cam.derive_cameras(description, mjcf)
+    cloud = cloud_source(description, mjcf)
+    found = flag_rejections(description, options, derivation, cloud, path)
+    overrides = parse_overrides(options.overrides, present_kinds(description, options), path)
+    found += overrides.diagnostics
+    posture, posture_found = kernel_posture(description, options, overrides, path)
+    found += posture_found
+    if has_errors(found) or posture is None:
+        return _rejected(found)
+
+    inputs = NodeInputs(
+        description=description,
+        mjcf=mjcf,
+        options=options,
+        path=path,
+        cameras=derivation,
+        cloud_source=cloud,
+        tfs=cam.tf_broadcasts(description, mjcf, derivation),
+        posture=posture,
+    )
+    nodes, node_found = build_nodes(inputs, overrides.params)
+    found += node_found
+    external = external_topics(inputs)
+    found += check_graph(nodes, external, path)
+    if has_errors(found):
+        return _rejected(found)
+
+    warnings = tuple(sorted(found, key=Diagnostic.sort_key))
+    plan = RuntimePlan(
+        robot=RobotRef(
+            name=description.name,
+            description_path=path,
+            embodiment_kind=description.embodiment_kind,
+            base_frame=description.base_frame,
+            odom_frame=description.odom_frame,
+            map_frame=description.map_frame,
+        ),
+        options=options,
+        scene=options.scene,
+        detection_camera=derivation.detection,
+        rejected_cameras=derivation.rejected,
+        liftable_cameras=tuple(s.name for s in derivation.liftable),
+        tf_broadcasts=inputs.tfs,
+        kernel=posture,
+        components=tuple(nodes),
+        external_topics=external,
+        diagnostics=warnings,
+    )
+    return CompileResult(plan=seal(plan), diagnostics=warnings)
+
+
+def _rejected(found: list[Diagnostic]) -> CompileResult:
+    return CompileResult(plan=None, diagnostics=tuple(sorted(found, key=Diagnostic.sort_key)))
+
+
+# --- derivations ------------------------------------------------------------------------
+
+
+def cloud_source(description: RobotDescription, mjcf: MjcfFacts | None) -> SensorSpec | None:
+    """The depth sensor OctoMap integrates: the first one that something publishes
+    (in sim: one the bridge can render; on hardware: the driver's)."""
+    if description.sim is None:
+        return next((s for s in description.sensors if s.modality == "depth"), None)
+    return next((s for s in cam.bridged_cameras(description, mjcf) if s.modality == "depth"), None)
+
+
+def present_kinds(description: RobotDescription, options: LaunchOptions) -> frozenset[str]:
+    kinds = {"task_controller", "safety_kernel"}
+    if description.sim is not None:
+        kinds |= {"mujoco_sim", "sim_sensor_bridge"}
+    if options.enable_octomap:
+        kinds |= {"octomap_server", "voxel_bridge"}
+    if options.enable_object_detector:
+        kinds |= {"object_detector", "world_state"}
+    return frozenset(kinds)
+
+
+# --- rejections -------------------------------------------------------------------------
+
+
+def flag_rejections(
+    description: RobotDescription,
+    options: LaunchOptions,
+    derivation: cam.CameraDerivation,
+    cloud: SensorSpec | None,
+    path: str,
+) -> list[Diagnostic]:
+    """OR401, OR402, OR403, OR405, OR406, OR415: flag combinations this robot cannot run."""
+    found: list[Diagnostic] = []
+    if options.enable_object_detector and not options.enable_octomap:
+        found.append(
+            diag(
+                "OR401",
+                "--enable-object-detector needs a world voxel map to lift detections against, "
+                "and OctoMap is off",
+                path=path,
+                hint="pass --enable-octomap, and --no-enable-octomap-kernel-check to keep the "
+                "kernel's voxel check off",
+            )
+        )
+    if options.enable_object_detector and derivation.detection is None:
+        found.append(_no_liftable_camera(description, derivation, path))
+    if options.enable_octomap and cloud is None:
+        has_depth = any(s.modality == "depth" for s in description.sensors)
+        found.append(
+            diag(
+                "OR403",
+                "--enable-octomap needs a depth sensor to build the map"
+                + (
+                    ", and no depth sensor's metadata.mjcf_camera is in the MJCF"
+                    if has_depth
+                    else ", and the robot declares none"
+                ),
+                path=path,
+                hint="add a depth sensor with metadata.mjcf_camera, or drop --enable-octomap",
+            )
+        )
+    voxel_check_wanted = options.enable_octomap and options.enable_octomap_kernel_check
+    if voxel_check_wanted and not description.has_capsules:
+        if options.octomap_kernel_check_explicit:
+            found.append(
+                diag(
+                    "OR405",
+                    "--enable-octomap-kernel-check was given, but the robot declares no collision "
+                    "capsules, so the kernel's capsule-vs-voxel check cannot run",
+                    path=path,
+                    hint="add capsule collision_geometry to robot.yaml, or pass "
+                    "--no-enable-octomap-kernel-check",
+                )
+            )
+        else:
+            found.append(
+                diag(
+                    "OR406",
+                    "OctoMap is on but the robot declares no collision capsules: the kernel runs "
+                    "its baseline checks (envelope, self_collision) without the voxel check",
+                    path=path,
+                    hint="add capsule collision_geometry to robot.yaml to enable the voxel check",
+                )
+            )
+    if options.scene is not None and description.sim is None:
+        found.append(
+            diag(
+                "OR415",
+                f"scene {options.scene} requested, but robot {description.name} has no sim block "
+                "(no MJCF to place into a scene)",
+                path=path,
+                hint="drop --scene, or add a sim: block with the robot's MJCF",
+            )
+        )
+    return found
+
+
+def _no_liftable_camera(
+    description: RobotDescription, derivation: cam.CameraDerivation, path: str
+) -> Diagnostic:
+    reasons = "; ".join(f"{r.sensor}: {r.reason} ({r.detail})" for r in derivation.rejected)
+    return diag(
+        "OR402",
+        "--enable-object-detector but the robot has no liftable RGB camera"
+        + (f": {reasons}" if reasons else ": it declares no RGB camera"),
+        path=path,
+        hint="give one RGB camera a dedicated <camera>_optical_frame frame_id"
+        + (" and a metadata.mjcf_camera that exists in the MJCF" if description.sim else ""),
+    )
+
+
+def kernel_posture(
+    description: RobotDescription,
+    options: LaunchOptions,
+    overrides: ParsedOverrides,
+    path: str,
+) -> tuple[KernelPosture | None, list[Diagnostic]]:
+    """decide_posture, then the kernel knob overrides, then the baseline check (OR404)."""
+    posture = decide_posture(
+        options.enable_octomap,
+        options.enable_octomap_kernel_check,
+        description.has_capsules,
+        description.safety,
+    )
+    if overrides.kernel_knobs:
+        try:
+            posture = KernelPosture.model_validate(
+                {**posture.model_dump(), **overrides.kernel_knobs}
+            )
+        except ValidationError as exc:  # per-field values were checked; belt and braces
+            return None, [diag("OR408", f"kernel override: {exc.errors()[0]['msg']}", path=path)]
+    found = [
+        diag(
+            "OR404",
+            f"this would make the kernel weaker than the baseline: {problem}",
+            path=path,
+            hint="a --set on safety_kernel may only tighten robot.yaml's safety block: lower "
+            "max_joint_speed_factor or world_voxel_deadline_s, raise world_voxel_margin_m",
+        )
+        for problem in baseline_violations(posture, description.safety)
+    ]
+    return (None if found else posture), found

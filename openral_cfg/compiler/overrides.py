@@ -1,0 +1,237 @@
+"""Typed `--set component.param=value` overrides.
+
+A value is parsed from the user's text as a YAML-1.2-style scalar (or a JSON list) and
+then validated against the declared type of that field in the component's params model,
+so `--set octomap_server.resolution=fast` is a compile error, never a runtime surprise.
+
+What is overridable is deliberately narrow: top-level tunables only. Topics and frames
+are the graph's wiring, and rewiring by flag could route the task controller's commands
+around the safety kernel, so they are derived, never set. The safety kernel accepts only
+its posture knobs, and those may only tighten (checked by posture.baseline_violations).
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Annotated, Any, Literal, get_args, get_origin
+
+from pydantic import BaseModel, TypeAdapter, ValidationError
+
+from openral_cfg.compiler.options import Override
+from openral_cfg.compiler.params import PARAMS_BY_KIND, KernelPosture, Params
+from openral_cfg.compiler.posture import KNOB_DIRECTION
+from openral_cfg.diagnostics import Diagnostic, diag
+
+KERNEL = "safety_kernel"
+
+# Fields that look like scalars but are derived from robot.yaml or from another
+# component; overriding them would make the plan disagree with its own description.
+DERIVED_FIELDS = frozenset({"robot_mjcf", "scene", "base_body", "sensor_id", "max_cells"})
+
+# Which flag (or robot.yaml block) brings a component into a plan: the hint for an
+# override that names a component this plan does not run.
+ADDED_BY: Mapping[str, str] = {
+    "mujoco_sim": "a `sim:` block in robot.yaml",
+    "sim_sensor_bridge": "a `sim:` block in robot.yaml",
+    "octomap_server": "--enable-octomap",
+    "voxel_bridge": "--enable-octomap",
+    "object_detector": "--enable-object-detector",
+    "world_state": "--enable-object-detector",
+}
+
+_SET_FLAG = re.compile(r"^(?P<component>[^.=\s]+)\.(?P<param>[^.=\s]+)=(?P<value>.*)$", re.S)
+_INT = re.compile(r"^[-+]?[0-9]+$")
+_FLOAT = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
+
+
+def parse_set_flag(text: str) -> Override:
+    """`component.param=value` -> Override; ValueError (a usage error) otherwise."""
+    match = _SET_FLAG.match(text)
+    if match is None:
+        raise ValueError(f"--set expects component.param=value, got {text!r}")
+    return Override(**match.groupdict())
+
+
+def parse_scalar(text: str) -> Any:
+    """YAML-1.2 core-schema scalars, lists as JSON, anything else as a plain string.
+
+    1.2, not 1.1: `on`/`yes` stay strings (YAML 1.1 turning them into booleans is a
+    known trap). Non-finite numbers are not accepted as numbers.
+    """
+    stripped = text.strip()
+    if stripped in ("true", "True", "TRUE"):
+        return True
+    if stripped in ("false", "False", "FALSE"):
+        return False
+    if stripped in ("null", "Null", "NULL", "~"):
+        return None
+    if _INT.match(stripped):
+        return int(stripped)
+    if _FLOAT.match(stripped):
+        return float(stripped)
+    if stripped.startswith(("[", '"')):
+        try:
+            return json.loads(stripped, parse_constant=_reject_constant)
+        except ValueError:
+            return text  # not JSON after all; let the field's type decide
+    return text
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a finite number")
+
+
+def _is_plain(annotation: Any) -> bool:
+    """Scalars and tuples/lists of scalars: no models, no mappings."""
+    origin = get_origin(annotation)
+    if origin is Literal:
+        return True
+    if origin is Annotated:
+        return _is_plain(get_args(annotation)[0])
+    if origin in (dict, Mapping):
+        return False
+    if origin is not None:
+        return all(_is_plain(a) for a in get_args(annotation) if a is not Ellipsis)
+    return not (isinstance(annotation, type) and issubclass(annotation, BaseModel | dict))
+
+
+def overridable_fields(kind: str) -> tuple[str, ...]:
+    """The params an override may set for a component kind, in declaration order."""
+    if kind == KERNEL:
+        return tuple(KNOB_DIRECTION)
+    model = PARAMS_BY_KIND[kind]
+    return tuple(
+        name
+        for name, info in model.model_fields.items()
+        if not name.endswith(("_topic", "_frame"))
+        and name not in DERIVED_FIELDS
+        and _is_plain(info.annotation)
+    )
+
+
+def _field_adapter(kind: str, param: str) -> TypeAdapter[Any]:
+    model: type[BaseModel] = KernelPosture if kind == KERNEL else PARAMS_BY_KIND[kind]
+    info = model.model_fields[param]
+    # info.annotation has the constraints stripped; re-attach them so `gt=0` etc. hold.
+    annotated = Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
+    return TypeAdapter(annotated)
+
+
+@dataclass(frozen=True)
+class ParsedOverrides:
+    """Validated values: per component kind (params updates) and the kernel's knobs."""
+
+    params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    kernel_knobs: Mapping[str, Any] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+
+def parse_overrides(
+    overrides: Iterable[Override], present: frozenset[str], path: str
+) -> ParsedOverrides:
+    """Validate every override against this plan's components; collect every problem.
+
+    A later override of the same param wins, like any repeated command-line flag.
+    """
+    params: dict[str, dict[str, Any]] = {}
+    knobs: dict[str, Any] = {}
+    found: list[Diagnostic] = []
+    for o in overrides:
+        problem = _unknown(o, present, path)
+        if problem is not None:
+            found.append(problem)
+            continue
+        value = parse_scalar(o.value)
+        try:
+            checked = _field_adapter(o.component, o.param).validate_python(value)
+        except ValidationError as exc:
+            reason = "; ".join(e["msg"] for e in exc.errors())
+            found.append(
+                diag(
+                    "OR408",
+                    f"--set {o.component}.{o.param}={o.value}: {reason}",
+                    path=path,
+                    hint=f"give a value of type {_type_name(o.component, o.param)}",
+                )
+            )
+            continue
+        if isinstance(checked, float) and not math.isfinite(checked):
+            found.append(diag("OR408", f"--set {o.component}.{o.param}: not finite", path=path))
+            continue
+        if o.component == KERNEL:
+            knobs[o.param] = checked
+        else:
+            params.setdefault(o.component, {})[o.param] = checked
+    return ParsedOverrides(params=params, kernel_knobs=knobs, diagnostics=tuple(found))
+
+
+def _unknown(o: Override, present: frozenset[str], path: str) -> Diagnostic | None:
+    flag = f"--set {o.component}.{o.param}"
+    if o.component not in PARAMS_BY_KIND:
+        return diag(
+            "OR407",
+            f"{flag}: no component kind {o.component!r}",
+            path=path,
+            hint=_did_you_mean(o.component, sorted(PARAMS_BY_KIND)),
+        )
+    if o.component not in present:
+        return diag(
+            "OR407",
+            f"{flag}: {o.component} is not part of this plan",
+            path=path,
+            hint=f"{o.component} is added by {ADDED_BY.get(o.component, 'the robot')}",
+        )
+    allowed = overridable_fields(o.component)
+    if o.param not in allowed:
+        model = KernelPosture if o.component == KERNEL else PARAMS_BY_KIND[o.component]
+        known = o.param in PARAMS_BY_KIND[o.component].model_fields or (
+            o.param in model.model_fields
+        )
+        why = (
+            "is set by the compiler (from robot.yaml and the plan's wiring), not by --set"
+            if known
+            else "is not a parameter"
+        )
+        listed = f"overridable: {', '.join(allowed)}"
+        hint = _did_you_mean(o.param, list(allowed))
+        return diag(
+            "OR407",
+            f"{flag}: {o.param} of {o.component} {why}",
+            path=path,
+            hint=f"{hint} {listed}" if hint else listed,
+        )
+    return None
+
+
+def _did_you_mean(word: str, choices: list[str]) -> str | None:
+    close = difflib.get_close_matches(word, choices, n=1)
+    return f"did you mean {close[0]!r}?" if close else None
+
+
+_BOUNDS = (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+
+
+def _type_name(kind: str, param: str) -> str:
+    """A readable type for the hint, e.g. `float (> 0, <= 1000)`."""
+    model: type[BaseModel] = KernelPosture if kind == KERNEL else PARAMS_BY_KIND[kind]
+    info = model.model_fields[param]
+    bounds = [
+        f"{symbol} {getattr(m, attr)}"
+        for m in info.metadata
+        for attr, symbol in _BOUNDS
+        if getattr(m, attr, None) is not None
+    ]
+    base = getattr(info.annotation, "__name__", str(info.annotation))
+    return f"{base} ({', '.join(bounds)})" if bounds else base
+
+
+def apply_param_overrides(params: Params, updates: Mapping[str, Any]) -> Params:
+    """Re-validate the whole model with the updates so nothing bypasses its checks."""
+    if not updates:
+        return params
+    return type(params).model_validate({**params.model_dump(), **updates})

@@ -1,0 +1,61 @@
+"""Uniqueness rules: sensor names, joint names, and each link's single parent joint."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from openral_cfg.diagnostics import Diagnostic
+from openral_cfg.lint.context import LintInput
+
+
+def _repeated_names(
+    ctx: LintInput, section: str, names: Sequence[str], code: str, what: str
+) -> list[Diagnostic]:
+    """One finding per repeat of a name in ``section``, pointing back at its first use."""
+    seen: dict[str, int] = {}
+    out = []
+    for i, name in enumerate(names):
+        first = seen.setdefault(name, i)
+        if first != i:
+            line = ctx.doc.pos((section, first, "name"))[0]
+            out.append(
+                ctx.report(
+                    code,
+                    f"{what} '{name}' is declared twice",
+                    (section, i, "name"),
+                    f"first declared on line {line}",
+                )
+            )
+    return out
+
+
+def duplicate_sensor(ctx: LintInput) -> list[Diagnostic]:
+    """OR301: sensor names key topics and sensor_id, so two sensors cannot share one."""
+    names = [s.name for s in ctx.description.sensors]
+    return _repeated_names(ctx, "sensors", names, "OR301", "sensor")
+
+
+def duplicate_joint(ctx: LintInput) -> list[Diagnostic]:
+    """OR302: joint names key the kernel's envelope and joint states."""
+    names = [j.name for j in ctx.description.joints]
+    return _repeated_names(ctx, "joints", names, "OR302", "joint")
+
+
+def duplicate_link(ctx: LintInput) -> list[Diagnostic]:
+    """OR303: a link with two parent joints makes the kinematic tree a graph."""
+    parent_of: dict[str, int] = {}
+    out = []
+    for i, joint in enumerate(ctx.description.joints):
+        first = parent_of.setdefault(joint.child_link, i)
+        if first != i:
+            other = ctx.description.joints[first].name
+            out.append(
+                ctx.report(
+                    "OR303",
+                    f"link '{joint.child_link}' is the child of joints '{other}' and "
+                    f"'{joint.name}'",
+                    ("joints", i, "child_link"),
+                    "every link has exactly one parent joint",
+                )
+            )
+    return out

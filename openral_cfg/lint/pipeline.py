@@ -1,0 +1,63 @@
+"""load -> validate -> MJCF facts -> lint, for one file; and finding robot files."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from openral_cfg.description.loader import load
+from openral_cfg.description.mjcf import mjcf_facts
+from openral_cfg.description.models import MjcfFacts, RobotDescription
+from openral_cfg.description.validate import validate
+from openral_cfg.diagnostics import Diagnostic
+from openral_cfg.lint.context import LintInput
+from openral_cfg.lint.rules import lint
+
+ROBOT_FILE = "robot.yaml"
+
+
+@dataclass(frozen=True)
+class LintResult:
+    """``description`` is set whenever the file validated, even if lint found errors;
+    callers decide with ``diagnostics``."""
+
+    path: str
+    description: RobotDescription | None
+    mjcf: MjcfFacts | None
+    diagnostics: tuple[Diagnostic, ...]
+
+
+def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
+    """Every finding for one robot.yaml. ``robots_dir`` anchors ``MjcfFacts.path``
+    (default: the robot folder's parent). Never raises on bad input."""
+    shown = str(path)
+    loaded = load(path, shown)
+    found = list(loaded.diagnostics)
+    if loaded.doc is None:
+        return LintResult(shown, None, None, tuple(found))
+    checked = validate(loaded.doc)
+    found.extend(checked.diagnostics)
+    if checked.description is None:
+        return LintResult(shown, None, None, tuple(found))
+    facts = mjcf_facts(loaded.doc, robots_dir) if checked.description.sim else None
+    if facts is not None:
+        found.extend(facts.diagnostics)
+    ctx = LintInput(
+        loaded.doc, checked.description, facts and facts.facts, facts and facts.compiled
+    )
+    found.extend(lint(ctx))
+    ordered = tuple(sorted(found, key=Diagnostic.sort_key))
+    return LintResult(shown, checked.description, ctx.mjcf, ordered)
+
+
+def find_robot_files(paths: Iterable[Path]) -> list[Path]:
+    """A directory is searched recursively for robot.yaml; a file (or a path that does
+    not exist, so the loader reports it) is taken as given. Sorted, without repeats."""
+    out: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            out.extend(sorted(p.rglob(ROBOT_FILE)))
+        else:
+            out.append(p)
+    return list(dict.fromkeys(out))

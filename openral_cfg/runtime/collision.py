@@ -1,0 +1,151 @@
+"""Distances for the safety kernel: segment-segment, capsule-capsule, capsule-vs-voxels.
+
+Everything is vectorised over leading axes; no Python loop runs per cell or per pair.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS = 1e-24  # squared length below which a segment is a point (1e-12 m: far below noise)
+_PARALLEL = 1e-12  # relative: sin² of the angle below which two segments count as parallel
+
+
+def segment_distance(
+    p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray
+) -> np.ndarray:
+    """Shortest distance between segments [p1, q1] and [p2, q2], broadcasting over the
+    leading axes of (..., 3) inputs. Degenerate (zero-length) segments are points.
+
+    Closed form of the clamped least-squares problem (Ericson, RTCD §5.1.9), with the
+    branches turned into masks so a whole batch is one pass."""
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = np.einsum("...i,...i->...", d1, d1)
+    e = np.einsum("...i,...i->...", d2, d2)
+    f = np.einsum("...i,...i->...", d2, r)
+    c = np.einsum("...i,...i->...", d1, r)
+    b = np.einsum("...i,...i->...", d1, d2)
+    a_ok = a > _EPS
+    e_ok = e > _EPS
+    a_safe = np.where(a_ok, a, 1.0)
+    e_safe = np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    # Non-parallel: the unclamped minimiser on the first segment; parallel: any s (take 0).
+    general = denom > _PARALLEL * a_safe * e_safe
+    s = np.where(general, np.clip((b * f - c * e) / np.where(general, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_safe
+    # t outside [0, 1]: clamp it and re-solve s for that end of the second segment.
+    s = np.where(t < 0.0, np.clip(-c / a_safe, 0.0, 1.0), s)
+    s = np.where(t > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s)
+    t = np.clip(t, 0.0, 1.0)
+    # Degenerate cases: second segment a point -> project it onto the first, and so on.
+    s = np.where(e_ok, s, np.clip(-c / a_safe, 0.0, 1.0))
+    t = np.where(e_ok, np.where(a_ok, t, np.clip(f / e_safe, 0.0, 1.0)), 0.0)
+    s = np.where(a_ok, s, 0.0)
+    diff = (p1 + d1 * s[..., None]) - (p2 + d2 * t[..., None])
+    return np.sqrt(np.einsum("...i,...i->...", diff, diff))
+
+
+def point_segment_distance_sq(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Squared distance of (N, 3) points to the segment [a, b]."""
+    d = b - a
+    dd = float(d @ d)
+    rel = points - a
+    t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > _EPS else np.zeros(len(points))
+    diff = rel - t[:, None] * d
+    return np.einsum("ij,ij->i", diff, diff)
+
+
+def self_collision_pairs(
+    links: tuple[str, ...], allowed: tuple[tuple[str, str], ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i < j) of capsules to test: on different links and not an allowed
+    (unordered) link pair. Two shapes on one link are rigidly attached and never tested."""
+    allowed_set = {frozenset(p) for p in allowed}
+    pi, pj = [], []
+    for i in range(len(links)):
+        for j in range(i + 1, len(links)):
+            if links[i] != links[j] and frozenset((links[i], links[j])) not in allowed_set:
+                pi.append(i)
+                pj.append(j)
+    return np.array(pi, dtype=np.intp), np.array(pj, dtype=np.intp)
+
+
+def capsule_pair_clearance(
+    start: np.ndarray, end: np.ndarray, radius: np.ndarray, pi: np.ndarray, pj: np.ndarray
+) -> np.ndarray:
+    """Surface-to-surface clearance (B, P) of capsule pairs; negative means overlap."""
+    dist = segment_distance(start[:, pi], end[:, pi], start[:, pj], end[:, pj])
+    return dist - radius[pi] - radius[pj]
+
+
+@dataclass(frozen=True)
+class VoxelHit:
+    capsule: int
+    cell: tuple[int, int, int]
+    clearance_m: float  # dist(segment, cell centre) - radius - half diagonal
+
+
+def capsules_vs_grid(
+    start: np.ndarray,
+    end: np.ndarray,
+    radius: np.ndarray,
+    occupancy: np.ndarray,
+    origin: np.ndarray,
+    resolution: float,
+    margin: float,
+) -> VoxelHit | None:
+    """Closest occupied cell among those within reach of any capsule, or None.
+
+    ``start``/``end`` (G, 3) are capsule segments in the grid's frame. A cell counts as
+    touching when dist(segment, cell centre) < radius + margin + half diagonal (√3/2·res):
+    the half diagonal covers every point of the cube, so the test is conservative. Only
+    the cells whose centres lie in the capsule's inflated AABB are visited (a slice of the
+    occupancy array, then the occupied ones among them). The returned hit is the cell with
+    the least clearance among the touching ones, so ``clearance_m < margin`` holds iff
+    a hit is returned."""
+    half_diag = 0.5 * np.sqrt(3.0) * resolution
+    reach = radius + margin + half_diag
+    shape = np.asarray(occupancy.shape)
+    inv = 1.0 / resolution
+    # Cell centre i sits at origin + (i + 0.5)·res; index bounds of centres in [lo, hi].
+    lo_f = (np.minimum(start, end) - reach[:, None] - origin) * inv - 0.5
+    hi_f = (np.maximum(start, end) + reach[:, None] - origin) * inv - 0.5
+    lo = np.maximum(np.ceil(lo_f), 0).astype(np.intp)
+    hi = np.minimum(np.floor(hi_f), shape - 1).astype(np.intp) + 1
+    best: VoxelHit | None = None
+    for g in range(len(radius)):
+        i0, j0, k0 = lo[g]
+        i1, j1, k1 = hi[g]
+        if i1 <= i0 or j1 <= j0 or k1 <= k0:
+            continue  # AABB outside the grid
+        ii, jj, kk = np.nonzero(occupancy[i0:i1, j0:j1, k0:k1])
+        if ii.size == 0:
+            continue
+        # Centres relative to the segment start, built per axis to avoid a stack copy.
+        base = origin + (np.array((i0, j0, k0)) + 0.5) * resolution - start[g]
+        rel = np.empty((ii.size, 3))
+        np.multiply(ii, resolution, out=rel[:, 0])
+        np.multiply(jj, resolution, out=rel[:, 1])
+        np.multiply(kk, resolution, out=rel[:, 2])
+        rel += base
+        d = end[g] - start[g]
+        dd = float(d @ d)
+        if dd > _EPS:
+            t = rel @ d
+            t *= 1.0 / dd
+            np.clip(t, 0.0, 1.0, out=t)
+            rel -= t[:, None] * d
+        dist_sq = np.einsum("ij,ij->i", rel, rel)
+        m = int(np.argmin(dist_sq))
+        if dist_sq[m] >= reach[g] * reach[g]:
+            continue
+        clearance = float(np.sqrt(dist_sq[m]) - radius[g] - half_diag)
+        if best is None or clearance < best.clearance_m:
+            cell = (int(ii[m] + i0), int(jj[m] + j0), int(kk[m] + k0))
+            best = VoxelHit(g, cell, clearance)
+    return best

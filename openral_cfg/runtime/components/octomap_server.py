@@ -1,0 +1,133 @@
+"""octomap_server: integrates depth point clouds into a pyoctomap OcTree in the map frame.
+
+Per cloud on ``cloud_topic`` (optical frame): T_map_from_optical is looked up in TF AT
+THE CLOUD'S STAMP, the points go to the map frame, and ``OcTree.insertPointCloud`` casts
+a ray from the sensor origin (the optical frame's origin in map) to every point: cells
+along the ray are updated as misses (free space is cleared), the end cell as a hit;
+rays longer than ``max_range_m`` are truncated and their end is not marked occupied.
+A cloud whose pose TF cannot give is dropped (counted in ``dropped``), never inserted
+with a pose from another moment.
+
+Speckle filter (``speckle_filter``): after each insertion, an occupied finest-level leaf
+with no occupied leaf among its 26 neighbours is an isolated return (depth noise at
+silhouette edges, a single stray ray) that would become a phantom voxel for the lifter
+and the kernel. Its log-odds is reset to 0 (p = 0.5, below the occupancy threshold):
+the cell is no longer occupied, but it is not declared free either, and real geometry
+that keeps being hit reappears as soon as it has an occupied neighbour. Neighbour tests
+are vectorised over integer cell keys.
+
+Publishes an ``OctreeHandle`` on ``octree_topic`` after every tick that inserted a cloud.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyoctomap
+
+from openral_cfg.compiler.params import OctomapServerParams
+from openral_cfg.geometry import transform_points
+from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.messages import OctreeHandle, PointCloud
+from openral_cfg.runtime.tf import TfError
+from openral_cfg.runtime.voxels import expand_leaves
+
+_STEPS = (-1, 0, 1)
+_NEIGHBOURS = np.array(
+    [(i, j, k) for i in _STEPS for j in _STEPS for k in _STEPS if (i, j, k) != (0, 0, 0)],
+    dtype=np.int64,
+)
+
+
+def make_tree(p: OctomapServerParams) -> pyoctomap.OcTree:
+    tree = pyoctomap.OcTree(p.resolution)
+    tree.setProbHit(p.prob_hit)
+    tree.setProbMiss(p.prob_miss)
+    tree.setClampingThresMin(p.clamping_min)
+    tree.setClampingThresMax(p.clamping_max)
+    tree.setOccupancyThres(p.occupancy_threshold)
+    return tree
+
+
+def _all_occupied(tree: pyoctomap.OcTree) -> tuple[np.ndarray, np.ndarray]:
+    coords: list[list[float]] = []
+    sizes: list[float] = []
+    for leaf in tree.begin_leafs():  # pyoctomap's C++ leaf iterator (no bulk export)
+        if tree.isNodeOccupied(leaf):
+            coords.append(leaf.getCoordinate())
+            sizes.append(leaf.getSize())
+    if not coords:
+        return np.zeros((0, 3)), np.zeros(0)
+    return np.asarray(coords), np.asarray(sizes)
+
+
+def _encode(keys: np.ndarray) -> np.ndarray:
+    """Pack integer cell keys (n, 3), each in [-2^20, 2^20), into sortable int64."""
+    k = keys + (1 << 20)
+    return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+
+
+def speckles(centres: np.ndarray, sizes: np.ndarray, resolution: float) -> np.ndarray:
+    """Centres of occupied finest leaves without an occupied 26-neighbour. Pruned
+    (larger) leaves are never speckles, but count as neighbours through their cells."""
+    if centres.shape[0] == 0:
+        return np.zeros((0, 3))
+    cells = expand_leaves(centres, sizes, resolution)
+    table = np.sort(_encode(np.floor(cells / resolution).astype(np.int64)))
+    fine = np.rint(sizes / resolution) <= 1
+    cand = centres[fine]
+    keys = np.floor(cand / resolution).astype(np.int64)
+    neigh = _encode((keys[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3))
+    pos = np.clip(np.searchsorted(table, neigh), 0, table.size - 1)
+    has = (table[pos] == neigh).reshape(-1, len(_NEIGHBOURS)).any(axis=1)
+    return cand[~has]
+
+
+@register("octomap_server")
+class OctomapServer(Component[OctomapServerParams]):
+    params_model = OctomapServerParams
+
+    def start(self) -> None:
+        self.tree = make_tree(self.params)
+        self._clouds = self.ctx.bus.subscribe(self.params.cloud_topic, self.name)
+        self.n_updates = 0
+        self.dropped = 0
+        self.speckles_removed = 0
+        self.last_stamp: float | None = None
+
+    def insert(self, cloud: PointCloud) -> bool:
+        """Integrate one cloud; False (and counted) if TF has no pose at its stamp."""
+        p = self.params
+        try:
+            t_map_from_opt = self.ctx.tf.lookup(p.map_frame, cloud.frame_id, cloud.stamp)
+        except TfError:
+            self.dropped += 1
+            return False
+        pts = np.asarray(cloud.points, dtype=np.float64).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        origin = np.ascontiguousarray(t_map_from_opt[:3, 3], dtype=np.float64)
+        if pts.shape[0]:
+            world = np.ascontiguousarray(transform_points(t_map_from_opt, pts))
+            self.tree.insertPointCloud(world, origin, max_range=p.max_range_m)
+        if p.speckle_filter:
+            self.speckles_removed += self._filter_speckles()
+        self.n_updates += 1
+        self.last_stamp = float(cloud.stamp)
+        return True
+
+    def _filter_speckles(self) -> int:
+        centres, sizes = _all_occupied(self.tree)
+        found = speckles(centres, sizes, self.params.resolution)
+        for c in found:  # only the (few) speckles themselves are touched one by one
+            node = self.tree.search(np.ascontiguousarray(c, dtype=np.float64))
+            if node is not None:
+                node.setLogOdds(0.0)
+        if found.shape[0]:
+            self.tree.updateInnerOccupancy()
+        return int(found.shape[0])
+
+    def step(self, t: float) -> None:
+        inserted = [c for c in self._clouds.drain() if self.insert(c)]
+        if inserted and self.last_stamp is not None:
+            self.ctx.bus.publish(self.params.octree_topic, OctreeHandle(
+                stamp=self.last_stamp, frame_id=self.params.map_frame,
+                resolution=self.params.resolution, tree=self.tree, n_updates=self.n_updates))

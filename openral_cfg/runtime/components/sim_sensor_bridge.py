@@ -1,0 +1,260 @@
+"""sim_sensor_bridge: renders the robot's MuJoCo cameras and broadcasts their optical frames.
+
+Conventions (see docs/runtime.md):
+
+- Pixel (u, v) covers [u, u+1) x [v, v+1); its centre is (u + 0.5, v + 0.5). Intrinsics
+  are in these continuous coordinates, which is how MuJoCo projects: a camera of vertical
+  field of view ``fovy`` rendering W x H has cx = W/2, cy = H/2, fx = fy = H/(2 tan(fovy/2)).
+  ``start()`` checks every camera's intrinsics against its MJCF camera, so a point cloud
+  built with them lands on the rendered geometry.
+- Depth is metric z along the optical axis (MuJoCo's renderer linearises the z-buffer to
+  eye-space depth, not the distance along the ray); 0 = no return or out of range.
+- TF: ``base_frame -> <camera>_optical_frame`` only for the plan's ``tf_broadcasts``, from
+  the live MuJoCo camera pose. Cameras framed on a robot link get none: their frame
+  belongs to the robot's state publisher.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
+from openral_cfg.description.models import Intrinsics
+from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
+from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.components.mujoco_sim import SIM_WORLD, base_pose
+from openral_cfg.runtime.messages import (
+    DepthImage,
+    Image,
+    PointCloud,
+    Segmentation,
+    TFMessage,
+    TransformStamped,
+)
+from openral_cfg.runtime.sim_world import SimWorld
+
+F_TOLERANCE = 5e-3  # relative; robot.yaml focal lengths are written to ~4 decimals
+C_TOLERANCE_PX = 0.5
+
+_OPTICAL = np.eye(4)
+_OPTICAL[:3, :3] = R_MUJOCO_CAMERA_FROM_OPTICAL
+_GEOM = int(mujoco.mjtObj.mjOBJ_GEOM)
+
+
+class CameraMismatchError(ValueError):
+    """robot.yaml's intrinsics disagree with the MJCF camera the bridge renders."""
+
+
+@dataclass(frozen=True)
+class Scaled:
+    """Intrinsics of the image actually rendered (robot.yaml's, times render_scale)."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+def scale_intrinsics(k: Intrinsics, scale: float) -> Scaled:
+    w, h = max(1, round(k.width * scale)), max(1, round(k.height * scale))
+    sx, sy = w / k.width, h / k.height  # exact ratios: the rounded size rules
+    return Scaled(w, h, k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy)
+
+
+def check_intrinsics(cam: BridgeCamera, k: Scaled, fovy_deg: float) -> None:
+    f = k.height / (2.0 * np.tan(np.radians(fovy_deg) / 2.0))
+    problems = [
+        f"{name}={val:.4f} but the MJCF camera gives {want:.4f}"
+        for name, val, want, tol in (
+            ("fx", k.fx, f, F_TOLERANCE * f), ("fy", k.fy, f, F_TOLERANCE * f),
+            ("cx", k.cx, k.width / 2, C_TOLERANCE_PX), ("cy", k.cy, k.height / 2, C_TOLERANCE_PX),
+        )
+        if abs(val - want) > tol
+    ]
+    if problems:
+        raise CameraMismatchError(
+            f"camera {cam.sensor} (MJCF {cam.mjcf_camera}, fovy {fovy_deg:g} deg, "
+            f"{k.width}x{k.height}): " + "; ".join(problems)
+        )
+
+
+def optical_poses(world: SimWorld, base_id: int, cam_ids: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) T_base_from_optical for MuJoCo cameras ``cam_ids``, from the live pose."""
+    d = world.data
+    t_world_cam = np.zeros((cam_ids.size, 4, 4))
+    t_world_cam[:, :3, :3] = d.cam_xmat[cam_ids].reshape(-1, 3, 3)
+    t_world_cam[:, :3, 3] = d.cam_xpos[cam_ids]
+    t_world_cam[:, 3, 3] = 1.0
+    return invert_transform(base_pose(world, base_id)) @ t_world_cam @ _OPTICAL
+
+
+def ray_grid(k: Scaled) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel (x/z, y/z) in the optical frame, at pixel centres."""
+    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
+    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
+    return np.broadcast_to(u, (k.height, k.width)), np.broadcast_to(v[:, None], (k.height, k.width))
+
+
+class _Camera:
+    """One bridged camera: its render size, schedule and precomputed rays."""
+
+    def __init__(self, spec: BridgeCamera, world: SimWorld, scale: float) -> None:
+        self.spec = spec
+        self.cam_id = world.camera_id(spec.mjcf_camera)
+        self.k = scale_intrinsics(spec.intrinsics, scale)
+        check_intrinsics(spec, self.k, float(world.model.cam_fovy[self.cam_id]))
+        self.rays = ray_grid(self.k) if spec.modality == "depth" else None
+        self.last_slot = -1  # index of the last rate period rendered
+        self.frames = 0
+        self.render_ms = 0.0  # wall time spent rendering and publishing (benchmarks)
+
+    def due(self, t: float) -> bool:
+        # Period n covers [n/rate, (n+1)/rate); render once per period, at its first tick.
+        # The epsilon absorbs float error of t = k/base_rate (exact-period boundaries).
+        slot = int(np.floor(t * self.spec.rate_hz + 1e-9))
+        if slot <= self.last_slot:
+            return False
+        self.last_slot = slot
+        return True
+
+
+@register("sim_sensor_bridge")
+class SimSensorBridge(Component[SimSensorBridgeParams]):
+    params_model = SimSensorBridgeParams
+
+    def start(self) -> None:
+        world = self.ctx.resources.get(SIM_WORLD)
+        if world is None:
+            raise RuntimeError("sim_sensor_bridge needs a mujoco_sim earlier in the plan")
+        self.world: SimWorld = world
+        p = self.params
+        self._base_id = world.body_id(p.base_body)
+        self.cameras = [_Camera(c, world, p.render_scale) for c in p.cameras]
+        for tf in p.tf_broadcasts:
+            if tf.parent != p.base_frame:
+                raise ValueError(f"TF broadcast {tf.child} has parent {tf.parent}, "
+                                 f"not the bridge's base frame {p.base_frame}")
+        self._tf_children = tuple(tf.child for tf in p.tf_broadcasts)
+        self._tf_cams = np.array([world.camera_id(tf.mjcf_camera) for tf in p.tf_broadcasts],
+                                 dtype=np.int64)
+        self._robot_geom = np.zeros(world.model.ngeom + 1, dtype=bool)  # [-1] = background
+        self._robot_geom[world.robot_geom_ids] = True
+        self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
+        self._renderers = self._make_renderers()
+
+    def _make_renderers(self) -> dict[tuple[int, int], mujoco.Renderer]:
+        vis = self.world.model.vis
+        sizes = sorted({(c.k.height, c.k.width) for c in self.cameras})
+        if sizes:  # the offscreen buffer must hold the largest image
+            vis.global_.offheight = max(vis.global_.offheight, max(h for h, _ in sizes))
+            vis.global_.offwidth = max(vis.global_.offwidth, max(w for _, w in sizes))
+        out: dict[tuple[int, int], mujoco.Renderer] = {}
+        for h, w in sizes:
+            r = mujoco.Renderer(self.world.model, height=h, width=w)
+            # Shadows cost a second pass per light; the scene still decides which lights
+            # cast them (castshadow, <quality shadowsize>), the flag only allows them.
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.params.shadows
+            out[(h, w)] = r
+        return out
+
+    # -- stepping ------------------------------------------------------------------
+    def step(self, t: float) -> None:
+        self._broadcast(t)
+        bus = self.ctx.bus
+        for cam in self.cameras:
+            s = cam.spec
+            wanted = [topic for topic in (s.image_topic, s.segmentation_topic, s.depth_topic,
+                                          s.points_topic) if topic and bus.has_subscribers(topic)]
+            if not wanted or not cam.due(t):
+                continue
+            t0 = time.perf_counter()
+            renderer = self._renderers[(cam.k.height, cam.k.width)]
+            renderer.update_scene(self.world.data, camera=cam.cam_id)
+            if s.modality == "rgb":
+                self._rgb(cam, renderer, t, wanted)
+            else:
+                self._depth(cam, renderer, t)
+            cam.frames += 1
+            cam.render_ms += (time.perf_counter() - t0) * 1e3
+
+    def _broadcast(self, t: float) -> None:
+        if not self._tf_children:
+            return
+        poses = optical_poses(self.world, self._base_id, self._tf_cams)
+        base = self.params.base_frame
+        self.ctx.broadcast(TFMessage(stamp=t, transforms=tuple(
+            TransformStamped(t, base, child, pose)
+            for child, pose in zip(self._tf_children, poses, strict=True)
+        )))
+
+    def _rgb(self, cam: _Camera, renderer: mujoco.Renderer, t: float, wanted: list[str]) -> None:
+        s, k = cam.spec, cam.k
+        if s.image_topic in wanted:
+            self.ctx.bus.publish(s.image_topic, Image(
+                stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=renderer.render(),
+                fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
+            ))
+        if s.segmentation_topic in wanted:
+            geom = self._geom_ids(renderer)
+            self.ctx.bus.publish(s.segmentation_topic, Segmentation(
+                stamp=t, sensor=s.sensor, ids=self._label_of_geom[geom],
+                labels=dict(self.world.labels),
+            ))
+
+    def _depth(self, cam: _Camera, renderer: mujoco.Renderer, t: float) -> None:
+        s, k = cam.spec, cam.k
+        renderer.enable_depth_rendering()
+        try:
+            z = renderer.render()
+        finally:
+            renderer.disable_depth_rendering()
+        geom = self._geom_ids(renderer)
+        lo, hi = s.range_min_m or 0.0, s.range_max_m or np.inf
+        # Background pixels carry the far-plane depth, not a return; range limits are the
+        # sensor's, as a real depth camera reports 0 outside them.
+        valid = (geom >= 0) & (z >= lo) & (z <= hi) & np.isfinite(z)
+        depth = np.where(valid, z, 0.0).astype(np.float32)
+        if s.depth_topic:
+            self.ctx.bus.publish(s.depth_topic, DepthImage(
+                stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=depth,
+                fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
+            ))
+        if s.points_topic:
+            # The robot seeing itself is not an obstacle: drop its own pixels here (the
+            # depth image keeps them, as a real sensor's would).
+            keep = valid & ~self._robot_geom[geom]
+            assert cam.rays is not None
+            zk = depth[keep]
+            pts = np.stack([cam.rays[0][keep] * zk, cam.rays[1][keep] * zk, zk], axis=1)
+            self.ctx.bus.publish(s.points_topic, PointCloud(
+                stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
+            ))
+
+    def _geom_ids(self, renderer: mujoco.Renderer) -> np.ndarray:
+        """Per-pixel geom id, -1 where no geom (background, or a non-geom object)."""
+        renderer.enable_segmentation_rendering()
+        try:
+            seg = renderer.render()
+        finally:
+            renderer.disable_segmentation_rendering()
+        return np.where(seg[..., 1] == _GEOM, seg[..., 0], -1).astype(np.int64)
+
+    # -- introspection -------------------------------------------------------------
+    def frame_counts(self) -> dict[str, int]:
+        return {c.spec.sensor: c.frames for c in self.cameras}
+
+    def render_ms(self) -> dict[str, float]:
+        return {c.spec.sensor: c.render_ms for c in self.cameras}
+
+    def close(self) -> None:
+        for r in getattr(self, "_renderers", {}).values():
+            with contextlib.suppress(Exception):  # close must not raise (dying GL context)
+                r.close()
+        self._renderers = {}

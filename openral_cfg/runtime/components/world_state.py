@@ -1,0 +1,247 @@
+"""world_state: lifts 2-D detections against the voxel map and keeps an object memory.
+
+Per Detections message (one camera, one stamp):
+
+- intrinsics by ``sensor_id`` from the plan's ``cameras`` (unknown -> "unknown_sensor_id");
+- the newest VoxelGrid: none or without usable cells -> "no_voxels"; its stamp more
+  than ``voxel_staleness_s`` from the detection's -> "stale_voxels";
+- TF AT THE DETECTION'S STAMP: T_cam_from_base = lookup(camera frame, base, stamp) and
+  T_map_from_base = lookup(map, base, stamp); plus T_map_from_grid at the GRID's stamp,
+  because the grid's cells are base-frame coordinates of the base pose when the grid was
+  made, and the base may have moved since (any TfError -> "tf_missing"). The camera pose
+  is never taken from "latest": at 0.5 m/s one 5 Hz tick of lag is 10 cm.
+- one lifter call for all boxes of the message (projection shared), lifter.lift_boxes.
+
+Memory: a lifted object merges into the track with the same label whose centre is within
+``merge_distance_m`` or whose box overlaps it (nearest wins), else opens a track.
+Position and extent are a running mean over the first 5 observations and then an
+exponential average (weight 0.2, so a moved object follows within a few frames);
+confidence is the max seen; observations counts merges. Eviction: a track that should be
+in view of the camera (its centre in front of the camera and inside the image) but has no
+same-label box around its projection in that camera's message counts a miss; after
+``evict_after_ticks`` consecutive misses it is dropped (no occlusion reasoning: an object
+hidden behind another for that long is forgotten, and re-found when seen again).
+
+Publishes WorldObjects on ``objects_topic`` every tick (the bus keeps the latest), and
+exposes ``detected_objects`` and ``skipped`` (recent skips, newest last).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+from openral_cfg.geometry import invert_transform
+from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.lifter import (
+    BoxQuery,
+    LiftConfig,
+    LiftResult,
+    PinholeCamera,
+    lift_boxes,
+    scale_box,
+)
+from openral_cfg.runtime.messages import (
+    DetectedObject,
+    Detection2D,
+    Detections,
+    SkippedDetection,
+    VoxelGrid,
+    WorldObjects,
+)
+from openral_cfg.runtime.tf import TfError
+from openral_cfg.runtime.voxels import grid_centres
+
+EMA_AFTER = 5
+EMA_WEIGHT = 0.2
+SKIP_HISTORY = 256
+
+
+@dataclass
+class Track:
+    track_id: int
+    label: str
+    xyz: np.ndarray
+    extent: np.ndarray
+    confidence: float
+    observations: int
+    last_seen: float
+    misses: int = 0
+
+    def absorb(self, xyz: np.ndarray, extent: np.ndarray, conf: float, stamp: float) -> None:
+        self.observations += 1
+        w = 1.0 / self.observations if self.observations <= EMA_AFTER else EMA_WEIGHT
+        self.xyz = (1.0 - w) * self.xyz + w * xyz
+        self.extent = (1.0 - w) * self.extent + w * extent
+        self.confidence = max(self.confidence, conf)
+        self.last_seen = max(self.last_seen, stamp)
+        self.misses = 0
+
+    def frozen(self, frame_id: str) -> DetectedObject:
+        return DetectedObject(
+            track_id=self.track_id, label=self.label,
+            xyz=(float(self.xyz[0]), float(self.xyz[1]), float(self.xyz[2])),
+            extent=(float(self.extent[0]), float(self.extent[1]), float(self.extent[2])),
+            confidence=float(self.confidence), frame_id=frame_id,
+            observations=self.observations, last_seen=float(self.last_seen))
+
+
+def pinhole(cam: LiftCamera) -> PinholeCamera:
+    k = cam.intrinsics
+    return PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
+
+
+class _GridCache:
+    """Occupied centres of the latest grid, computed once per grid and shared by every
+    lift until the next grid. Stored as (3, n) float32 rows; the lifter is handed the
+    transposed view, which it reads without a copy."""
+
+    def __init__(self) -> None:
+        self.grid: VoxelGrid | None = None
+        self.rows = np.zeros((3, 0), dtype=np.float32)
+
+    def update(self, grid: VoxelGrid) -> None:
+        if grid is self.grid:
+            return
+        self.grid = grid
+        if grid.status == "ok":
+            c = grid_centres(grid.occupancy, grid.origin, grid.resolution)
+            self.rows = np.ascontiguousarray(c.T, dtype=np.float32)
+        else:
+            self.rows = np.zeros((3, 0), dtype=np.float32)
+
+
+@register("world_state")
+class WorldState(Component[WorldStateParams]):
+    params_model = WorldStateParams
+
+    def start(self) -> None:
+        p = self.params
+        self._dets = self.ctx.bus.subscribe(p.detections_topic, self.name)
+        self._voxels = self.ctx.bus.subscribe(p.voxels_topic, self.name)
+        self.cameras = {c.sensor_id: c for c in p.cameras}
+        self.cfg = LiftConfig(min_voxels=p.min_voxels)
+        self.cache = _GridCache()
+        self.tracks: dict[int, Track] = {}
+        self._next_id = 1
+        self.skipped: deque[SkippedDetection] = deque(maxlen=SKIP_HISTORY)
+        self.lifted = 0
+
+    @property
+    def detected_objects(self) -> tuple[DetectedObject, ...]:
+        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks))
+
+    def step(self, t: float) -> None:
+        for grid in self._voxels.drain():
+            self.cache.update(grid)
+        tick_skips: list[SkippedDetection] = []
+        for msg in self._dets.drain():
+            tick_skips.extend(self.process(msg))
+        self.skipped.extend(tick_skips)
+        self.ctx.bus.publish(self.params.objects_topic, WorldObjects(
+            stamp=t, objects=self.detected_objects, skipped=tuple(tick_skips)))
+
+    # -- one message -------------------------------------------------------------
+    def process(self, msg: Detections) -> list[SkippedDetection]:
+        by_sensor: dict[tuple[str, float], list[Detection2D]] = {}
+        for det in msg.detections:
+            by_sensor.setdefault((det.sensor_id, float(det.stamp)), []).append(det)
+        skips: list[SkippedDetection] = []
+        for (sensor_id, stamp), dets in by_sensor.items():
+            skips.extend(self._process_camera(sensor_id, stamp, dets))
+        return skips
+
+    def _process_camera(self, sensor_id: str, stamp: float, dets: list[Detection2D]
+                        ) -> list[SkippedDetection]:
+        def skip_all(reason, detail):
+            return [SkippedDetection(d.label, sensor_id, stamp, reason, detail) for d in dets]
+
+        cam = self.cameras.get(sensor_id)
+        if cam is None:
+            return skip_all("unknown_sensor_id", f"no lift camera {sensor_id!r} in the plan "
+                            f"(known: {', '.join(sorted(self.cameras)) or 'none'})")
+        grid = self.cache.grid
+        if grid is None or grid.status != "ok":
+            detail = "no voxel grid received" if grid is None else \
+                f"voxel grid status {grid.status}: {grid.detail}"
+            return skip_all("no_voxels", detail)
+        age = abs(stamp - grid.stamp)
+        if age > self.params.voxel_staleness_s:
+            return skip_all("stale_voxels", f"voxel grid is {age:.3f} s from the detection "
+                            f"(limit {self.params.voxel_staleness_s:g} s)")
+        p = self.params
+        try:
+            t_cam_from_base = self.ctx.tf.lookup(cam.frame_id, p.base_frame, stamp)
+            t_map_from_base = self.ctx.tf.lookup(p.map_frame, p.base_frame, stamp)
+            t_map_from_grid = self.ctx.tf.lookup(p.map_frame, grid.frame_id, grid.stamp)
+        except TfError as exc:
+            return skip_all("tf_missing", str(exc))
+        # Grid cells -> base at the detection stamp (the base may have moved since).
+        t_base_from_grid = invert_transform(t_map_from_base) @ t_map_from_grid
+        camera = pinhole(cam)
+        queries = [BoxQuery(d.label, d.bbox_xyxy, (d.image_width, d.image_height))
+                   for d in dets]
+        results = lift_boxes(self.cache.rows.T, grid.resolution, camera,
+                             t_cam_from_base @ t_base_from_grid, t_map_from_grid, queries,
+                             self.cfg)
+        skips: list[SkippedDetection] = []
+        for det, res in zip(dets, results, strict=True):
+            if isinstance(res, LiftResult):
+                self._merge(det, res, stamp)
+                self.lifted += 1
+            else:
+                skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
+                                              res.detail))
+        self._age_tracks(dets, camera, t_cam_from_base @ invert_transform(t_map_from_base))
+        return skips
+
+    # -- memory ------------------------------------------------------------------
+    def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> None:
+        best, best_d = None, np.inf
+        for tr in self.tracks.values():
+            if tr.label != det.label:
+                continue
+            d = float(np.linalg.norm(tr.xyz - res.center_map))
+            overlap = bool(np.all(np.abs(tr.xyz - res.center_map)
+                                  < (tr.extent + res.extent) / 2.0))
+            if (d < self.params.merge_distance_m or overlap) and d < best_d:
+                best, best_d = tr, d
+        if best is not None:
+            best.absorb(res.center_map, res.extent, det.confidence, stamp)
+            return
+        self.tracks[self._next_id] = Track(self._next_id, det.label, res.center_map.copy(),
+                                           res.extent.copy(), det.confidence, 1, stamp)
+        self._next_id += 1
+
+    def _age_tracks(self, dets: list[Detection2D], camera: PinholeCamera,
+                    t_cam_from_map: np.ndarray) -> None:
+        """Count a miss for every track this camera should see but no same-label box
+        covers; evict after evict_after_ticks consecutive misses."""
+        if not self.tracks:
+            return
+        ids = sorted(self.tracks)
+        xyz = np.array([self.tracks[i].xyz for i in ids])
+        cam = xyz @ t_cam_from_map[:3, :3].T + t_cam_from_map[:3, 3]
+        z = np.maximum(cam[:, 2], 1e-9)
+        u = camera.fx * cam[:, 0] / z + camera.cx
+        v = camera.fy * cam[:, 1] / z + camera.cy
+        in_view = (cam[:, 2] > 0.05) & (u >= 0) & (u < camera.width) & (v >= 0) \
+            & (v < camera.height)
+        boxes = [(d.label, scale_box(BoxQuery(d.label, d.bbox_xyxy,
+                                              (d.image_width, d.image_height)), camera))
+                 for d in dets]
+        for n, tid in enumerate(ids):  # tracks (a handful), not voxels
+            if not in_view[n]:
+                continue
+            tr = self.tracks[tid]
+            seen = any(lab == tr.label and b[0] <= u[n] < b[2] and b[1] <= v[n] < b[3]
+                       for lab, b in boxes)
+            if seen:
+                tr.misses = 0
+                continue
+            tr.misses += 1
+            if tr.misses >= self.params.evict_after_ticks:
+                del self.tracks[tid]

@@ -1,0 +1,213 @@
+"""Build a plan's components and step them deterministically on a simulated clock.
+
+Schedule: a base tick at the highest component rate; tick k is sim time k / base_hz.
+Component i steps at tick k iff its period counter floor(k · rate_i / base_hz) advanced
+(always at k = 0), computed with exact fractions, so a 10 Hz camera under a 50 Hz
+simulator steps on ticks 0, 5, 10, ... and rates that do not divide the base rate still
+step on a fixed, reproducible set of ticks. Within a tick, components step in plan order.
+
+Faults: if a component raises (in start or step), the executor stops stepping, closes
+every component (each close guarded) and returns a ``ComponentFault`` in the result, so
+a broken component never leaves the run hanging or half-closed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+import traceback
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.runtime import components as _components
+from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext
+
+OnTick = Callable[[float], bool | None]  # return True to stop after this tick
+
+
+class BuildError(RuntimeError):
+    """A plan component could not be constructed; names the component and its kind."""
+
+
+@dataclass(frozen=True)
+class ComponentFault:
+    component_name: str
+    exception: BaseException
+    phase: str  # "start" or "step"
+    sim_time: float
+    traceback: str
+
+    def __str__(self) -> str:
+        return (f"{self.component_name} failed in {self.phase} at t={self.sim_time:.3f} s: "
+                f"{type(self.exception).__name__}: {self.exception}")
+
+
+@dataclass
+class Timing:
+    """Wall time spent in one component's step()."""
+
+    calls: int = 0
+    total_ms: float = 0.0
+
+    @property
+    def mean_ms(self) -> float:
+        return self.total_ms / self.calls if self.calls else 0.0
+
+
+@dataclass(frozen=True)
+class RunResult:
+    ticks: int
+    sim_time: float
+    fault: ComponentFault | None
+    timings: dict[str, Timing] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.fault is None
+
+
+def component_rng(seed: int, name: str) -> np.random.Generator:
+    """A component's own stream: independent of plan order and of other components'
+    draws, stable across runs and Python versions (crc32, unlike hash(), is unsalted)."""
+    return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
+
+
+def _fraction(rate_hz: float) -> Fraction:
+    return Fraction(rate_hz).limit_denominator(1_000_000)
+
+
+class Executor:
+    def __init__(self, components: list[Component[Any]]) -> None:
+        if not components:
+            raise BuildError("the plan has no components to run")
+        self._components = components
+        self._rates = [_fraction(c.rate_hz) for c in components]
+        self.base_hz = max(self._rates)
+        self.timings = {c.name: Timing() for c in components}
+        self._tick = 0  # next tick to run
+        self._started = False
+        self._closed = False
+        self.fault: ComponentFault | None = None
+
+    # -- access ------------------------------------------------------------------------
+    def component(self, name: str) -> Component[Any]:
+        for c in self._components:
+            if c.name == name:
+                return c
+        raise KeyError(f"no component named {name!r} (have: "
+                       f"{', '.join(c.name for c in self._components)})")
+
+    @property
+    def components(self) -> tuple[Component[Any], ...]:
+        return tuple(self._components)
+
+    @property
+    def sim_time(self) -> float:
+        """Time of the last tick run (0.0 before the first)."""
+        return float(max(self._tick - 1, 0) / self.base_hz)
+
+    def due(self, index: int, tick: int) -> bool:
+        rate = self._rates[index]
+        return tick == 0 or (tick * rate // self.base_hz) != ((tick - 1) * rate // self.base_hz)
+
+    # -- running -----------------------------------------------------------------------
+    def start(self) -> ComponentFault | None:
+        if self._started:
+            return self.fault
+        self._started = True
+        for c in self._components:
+            try:
+                c.start()
+            except Exception as exc:
+                self._fail(c, exc, "start", 0.0)
+                break
+        return self.fault
+
+    def run(self, duration_s: float, on_tick: OnTick | None = None) -> RunResult:
+        """Run ticks up to and including sim time (time so far + duration_s)."""
+        if self._closed:
+            raise RuntimeError("executor is closed")
+        first = self._tick
+        if self.start() is None:
+            # Ticks are counted, never accumulated as floats: the last tick is the one
+            # nearest to (time of the last tick run) + duration.
+            done = max(first - 1, 0)
+            last = done + round(Fraction(duration_s) * self.base_hz)
+            while self._tick <= last and self.fault is None:
+                t = float(self._tick / self.base_hz)
+                self._step_tick(t)
+                self._tick += 1
+                if self.fault is None and on_tick is not None and on_tick(t):
+                    break
+        return RunResult(ticks=self._tick - first, sim_time=self.sim_time, fault=self.fault,
+                         timings=dict(self.timings))
+
+    def _step_tick(self, t: float) -> None:
+        for i, c in enumerate(self._components):
+            if not self.due(i, self._tick):
+                continue
+            t0 = time.perf_counter()
+            try:
+                c.step(t)
+            except Exception as exc:
+                self._fail(c, exc, "step", t)
+                return
+            finally:
+                timing = self.timings[c.name]
+                timing.calls += 1
+                timing.total_ms += (time.perf_counter() - t0) * 1e3
+
+    def _fail(self, c: Component[Any], exc: Exception, phase: str, t: float) -> None:
+        self.fault = ComponentFault(
+            component_name=c.name, exception=exc, phase=phase, sim_time=t,
+            traceback="".join(traceback.format_exception(exc)),
+        )
+        self.close()
+
+    def close(self) -> None:
+        """Close every component in reverse plan order; never raises."""
+        if self._closed:
+            return
+        self._closed = True
+        _close_all(self._components)
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _close_all(components: list[Component[Any]]) -> None:
+    """Close in reverse order (dependents before what they use); never raises."""
+    for c in reversed(components):
+        with contextlib.suppress(Exception):  # one failing close must not skip the rest
+            c.close()
+
+
+def build(plan: RuntimePlan, ctx: RuntimeContext) -> Executor:
+    """Construct every component of ``plan`` in plan order (through the registry)."""
+    _components.load_all()
+    missing = [n for n in plan.components if n.kind not in REGISTRY]
+    if missing:
+        raise BuildError("no runtime implementation for component kind(s) "
+                         + ", ".join(f"{n.kind} (component {n.name})" for n in missing))
+    built: list[Component[Any]] = []
+    for node in plan.components:
+        try:
+            comp = REGISTRY[node.kind](node, ctx)
+        except Exception as exc:
+            _close_all(built)
+            raise BuildError(f"cannot build component {node.name} ({node.kind}): "
+                             f"{type(exc).__name__}: {exc}") from exc
+        # Set before start(); components needing randomness in __init__ can call
+        # component_rng(ctx.seed, self.name) themselves and get the same stream.
+        comp.rng = component_rng(ctx.seed, node.name)  # type: ignore[attr-defined]
+        built.append(comp)
+    return Executor(built)

@@ -1,0 +1,76 @@
+"""recall_object: look an object up in the world state's memory by label.
+
+Ranking: exact label matches (case-insensitive, surrounding whitespace ignored) come
+before substring matches ("mug" also finds "coffee_mug", ranked after every "mug");
+within a kind, higher confidence first, then the most recently seen, then the lowest
+track id, so the order is total and stable. An empty result always carries a reason,
+so "nothing found" is never confused with "nothing asked".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Literal
+
+from openral_cfg.runtime.messages import DetectedObject, WorldObjects
+
+MatchKind = Literal["exact", "substring"]
+
+
+@dataclass(frozen=True)
+class RecallMatch:
+    label: str
+    xyz: tuple[float, float, float]  # map frame
+    extent: tuple[float, float, float]
+    confidence: float
+    last_seen: float
+    match: MatchKind
+    track_id: int = 0
+    frame_id: str = "map"
+
+
+@dataclass(frozen=True)
+class RecallResult:
+    label: str
+    found: bool
+    matches: tuple[RecallMatch, ...]
+    reason: str = ""
+
+    @property
+    def best(self) -> RecallMatch | None:
+        return self.matches[0] if self.matches else None
+
+
+def _norm(text: str) -> str:
+    return text.strip().casefold()
+
+
+def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
+                  label: str) -> RecallResult:
+    """All remembered objects matching ``label``, best first (see module doc)."""
+    if isinstance(objects, WorldObjects):
+        objects = objects.objects
+    pool = tuple(objects or ())
+    query = _norm(label)
+    if not query:
+        return RecallResult(label, False, (), "empty query label")
+    if not pool:
+        return RecallResult(label, False, (), "the world state holds no objects")
+    ranked: list[tuple[int, float, float, int, RecallMatch]] = []
+    for obj in pool:
+        name = _norm(obj.label)
+        kind: MatchKind | None = "exact" if name == query else (
+            "substring" if query in name else None)
+        if kind is None:
+            continue
+        m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,
+                        obj.track_id, obj.frame_id)
+        ranked.append((0 if kind == "exact" else 1, -obj.confidence, -obj.last_seen,
+                       obj.track_id, m))
+    if not ranked:
+        known = ", ".join(sorted({o.label for o in pool}))
+        return RecallResult(label, False, (), f"no object labelled like {label!r} "
+                            f"(known: {known})")
+    ranked.sort(key=lambda r: r[:4])
+    return RecallResult(label, True, tuple(r[4] for r in ranked))

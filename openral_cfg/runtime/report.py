@@ -1,0 +1,161 @@
+"""RunReport: what one `openral run` did, as data (JSON Schema: schemas/report.schema.json).
+
+The report is built from the plan, the bus and the components after the run; it never
+reads robot.yaml. ``docs/report.md`` explains how to read each field.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.params import KernelCheck
+
+REPORT_VERSION = 1
+Vec3 = tuple[float, float, float]
+
+
+class ReportModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class EStop(ReportModel):
+    triggered: bool
+    step: int | None = None  # kernel tick (1 = its first) at which it latched
+    sim_time: float | None = None
+    kind: Literal["envelope", "self", "world"] | None = None
+    links: tuple[str, ...] = ()  # links (self/world) or the joint (envelope)
+    min_distance_m: float | None = None  # clearance when it tripped (negative = overlap)
+    cell: tuple[int, int, int] | None = None  # world: the voxel grid cell (i, j, k)
+    detail: str = ""
+
+
+class KernelReport(ReportModel):
+    checks: tuple[KernelCheck, ...]
+    world_voxel_enabled: bool
+    estop: EStop
+    accepted_commands: int = 0
+    # Commands not forwarded, by reason (no_grid, stale, over_capacity, nan, tf, ...,
+    # "estopped" = refused because the E-stop was latched).
+    rejected_commands: dict[str, int] = Field(default_factory=dict)
+    check_ms_mean: float = 0.0
+    check_ms_max: float = 0.0
+
+
+class DetectedObjectReport(ReportModel):
+    label: str
+    xyz: Vec3
+    extent: Vec3
+    confidence: float
+    frame_id: str
+    track_id: int = 0
+    observations: int = 0
+
+
+class RecallMatch(ReportModel):
+    label: str
+    match: Literal["exact", "substring"]
+    xyz: Vec3  # map frame
+    confidence: float
+    frame_id: str
+
+
+class RecallReport(ReportModel):
+    label: str
+    found: bool
+    reason: str = ""  # why nothing was found (empty when found)
+    matches: tuple[RecallMatch, ...] = ()  # best first
+
+
+class GroundTruthObject(ReportModel):
+    label: str
+    xyz: Vec3  # geometric centre in the map frame (= the MuJoCo world in sim)
+    # Distance from the nearest detected object of the same label; None if not detected.
+    lift_error_m: float | None = None
+
+
+class ComponentTiming(ReportModel):
+    calls: int
+    total_ms: float
+    mean_ms: float
+
+
+class TimingReport(ReportModel):
+    sim_s: float
+    wall_s: float  # stepping only
+    build_s: float = 0.0  # constructing and starting components (model, renderers)
+    rtf: float  # sim seconds per wall second while stepping
+    components: dict[str, ComponentTiming] = Field(default_factory=dict)
+
+
+class FaultReport(ReportModel):
+    component: str
+    phase: str
+    sim_time: float
+    message: str
+
+
+class RunReport(ReportModel):
+    report_version: Literal[1] = REPORT_VERSION
+    plan_hash: str
+    robot: str
+    scene: str | None
+    options: LaunchOptions
+    seed: int
+    duration_s: float
+    completed: bool  # ran the requested duration without a component fault
+    kernel: KernelReport
+    detected_objects: tuple[DetectedObjectReport, ...] = ()
+    recall: RecallReport | None = None
+    ground_truth: tuple[GroundTruthObject, ...] = ()
+    timing: TimingReport
+    topics: dict[str, int] = Field(default_factory=dict)  # messages published per topic
+    fault: FaultReport | None = None
+
+
+def render_text(report: RunReport) -> str:
+    """A short summary for people; the JSON report is the complete record."""
+    k = report.kernel
+    lines = [
+        f"run {report.robot} in {report.scene or 'an empty world'}: "
+        f"{report.timing.sim_s:.2f} s sim in {report.timing.wall_s:.2f} s wall "
+        f"(rtf {report.timing.rtf:.2f}), plan {report.plan_hash[:12]}",
+        f"kernel: {', '.join(k.checks)}; {k.accepted_commands} commands forwarded"
+        + (f", rejected {dict(sorted(k.rejected_commands.items()))}"
+           if k.rejected_commands else ""),
+    ]
+    e = k.estop
+    if e.triggered:
+        dist = f", clearance {e.min_distance_m:+.3f} m" if e.min_distance_m is not None else ""
+        lines.append(f"E-STOP at step {e.step} (t={e.sim_time:.3f} s): {e.kind} "
+                     f"[{', '.join(e.links)}]{dist} - {e.detail}")
+    else:
+        lines.append("no E-stop")
+    voxels = report.topics.get("/openral/world_voxels", 0)
+    lines.append(f"world voxel grids published: {voxels}")
+    if report.detected_objects:
+        lines.append("detected objects:")
+        truth = {g.label: g for g in report.ground_truth}
+        for o in report.detected_objects:
+            err = truth.get(o.label)
+            tail = (f"  (lift error {err.lift_error_m * 100:.1f} cm)"
+                    if err is not None and err.lift_error_m is not None else "")
+            lines.append(f"  {o.label:<12} ({o.xyz[0]:+.3f}, {o.xyz[1]:+.3f}, {o.xyz[2]:+.3f}) "
+                         f"{o.frame_id} conf {o.confidence:.2f}{tail}")
+    else:
+        lines.append("detected objects: none")
+    if report.recall is not None:
+        r = report.recall
+        where = "; ".join(f"({m.xyz[0]:+.3f}, {m.xyz[1]:+.3f}, {m.xyz[2]:+.3f})"
+                          for m in r.matches)
+        lines.append(f"recall {r.label!r}: "
+                     + (f"found {where}" if r.found else f"not found ({r.reason})"))
+    if report.fault is not None:
+        f = report.fault
+        lines.append(f"FAULT in {f.component} ({f.phase}, t={f.sim_time:.3f} s): {f.message}")
+    costly = sorted(report.timing.components.items(), key=lambda kv: -kv[1].total_ms)[:4]
+    if costly:
+        lines.append("cost: " + ", ".join(f"{n} {c.mean_ms:.2f} ms/step" for n, c in costly))
+    return "\n".join(lines)

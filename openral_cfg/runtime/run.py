@@ -1,0 +1,338 @@
+"""The run stage: RuntimePlan -> RunReport (+ the artefacts written by ``--out``).
+
+Order matters and is the safety argument: the plan is verified (content hash, OR501;
+kernel posture and wiring against the baseline, OR502) before any component is
+constructed, so a tampered or weakened plan starts nothing. Only then are the components
+built (executor.build) and stepped; the safety kernel re-checks its posture in start().
+
+Exit codes carried in ``RunOutcome.exit_code``: 0 the run completed (an E-stop is an
+outcome, not a failure), 1 the plan was rejected, 3 a runtime fault (a component raised,
+or the world could not be built).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from openral_cfg.compiler.params import (
+    SafetyKernelParams,
+    TaskControllerParams,
+    WorldStateParams,
+)
+from openral_cfg.compiler.plan import RuntimePlan, content_hash, plan_to_json
+from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.components.safety_kernel import KernelRefused, posture_problems
+from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
+from openral_cfg.runtime.report import (
+    ComponentTiming,
+    DetectedObjectReport,
+    EStop,
+    FaultReport,
+    GroundTruthObject,
+    KernelReport,
+    RecallMatch,
+    RecallReport,
+    RunReport,
+    TimingReport,
+)
+from openral_cfg.runtime.tf import TfBuffer
+
+MAX_PLAN_BYTES = 8 * 1024 * 1024
+SIM_WORLD = "sim_world"  # the resource key mujoco_sim stores its world under
+PLAN_HASH_VERIFIED = "plan_hash_verified"  # read by safety_kernel.start()
+OnTick = Callable[[float], bool | None]
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    robots_dir: Path
+    scenes_dir: Path
+    duration_s: float = 4.0
+    seed: int = 0
+    recall: str | None = None
+
+
+@dataclass
+class RunOutcome:
+    exit_code: int
+    report: RunReport | None = None
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    # For the overlay: the detection camera's last image and what was drawn on it.
+    detection_image: Image | None = None
+    detections: Any = None  # runtime.messages.Detections | None
+    image_from_map: np.ndarray | None = None  # T_optical_from_map at the image stamp
+
+
+# -- verification (before anything is built) ----------------------------------------------
+
+def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
+    """Parse a plan file; every failure is an OR503 diagnostic, never an exception."""
+    shown = str(path)
+    try:
+        if path.stat().st_size > MAX_PLAN_BYTES:
+            return diag("OR503", f"plan file exceeds {MAX_PLAN_BYTES} bytes", path=shown)
+        text = path.read_text(encoding="utf-8")
+        data = json.loads(text)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        return diag("OR503", f"cannot read the plan: {exc}", path=shown,
+                    hint="pass a file written by `openral plan --format json`")
+    try:
+        return RuntimePlan.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+        return diag("OR503", f"not a valid RuntimePlan: {where}: {first['msg']} "
+                    f"({exc.error_count()} error(s))", path=shown,
+                    hint="regenerate it with `openral plan --format json`")
+
+
+def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
+    """OR501 (hash) and OR502 (kernel weaker than baseline or bypassable)."""
+    found: list[Diagnostic] = []
+    actual = content_hash(plan)
+    if actual != plan.plan_hash:
+        found.append(diag("OR501", f"plan_hash {plan.plan_hash[:16] or '(empty)'}... does not "
+                          f"match the content ({actual[:16]}...): the plan was edited after "
+                          "compile", path=shown, hint="recompile with `openral plan`"))
+    for problem in kernel_wiring_problems(plan):
+        found.append(diag("OR502", problem, path=shown,
+                          hint="the baseline is {envelope, self_collision}; recompile the plan"))
+    return found
+
+
+def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
+    """The kernel exists, its posture is the plan's and not below baseline, and it is
+    the only way a command reaches the simulator."""
+    nodes = [c for c in plan.components if c.kind == "safety_kernel"]
+    if len(nodes) != 1:
+        return [f"the plan has {len(nodes)} safety_kernel components (exactly 1 required)"]
+    try:
+        kernel = nodes[0].typed(SafetyKernelParams)
+    except ValidationError as exc:
+        return [f"safety_kernel params invalid: {exc.errors()[0]['msg']}"]
+    problems = posture_problems(kernel)
+    if kernel.posture != plan.kernel:
+        problems.append("the safety_kernel's posture differs from the plan's kernel posture")
+    for node in plan.components:
+        if node.name != nodes[0].name and kernel.command_out_topic in node.publishes:
+            problems.append(f"{node.name} publishes on {kernel.command_out_topic}, "
+                            "bypassing the kernel")
+        if node.kind == "mujoco_sim" and node.params.get("command_topic") != \
+                kernel.command_out_topic:
+            problems.append(f"{node.name} does not read the kernel's output topic")
+    return problems
+
+
+# -- running ----------------------------------------------------------------------------
+
+def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
+             shown: str = "<plan>") -> RunOutcome:
+    rejected = verify_plan(plan, shown)
+    if rejected:
+        return RunOutcome(exit_code=1, diagnostics=rejected)
+    bus = Bus()
+    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=settings.seed,
+                         robots_dir=settings.robots_dir, scenes_dir=settings.scenes_dir,
+                         plan_hash=plan.plan_hash)
+    ctx.resources[PLAN_HASH_VERIFIED] = plan.plan_hash
+    taps = _TopicWatch(plan)
+    bus.add_tap(taps)
+    t_build = time.perf_counter()
+    try:
+        ex = executor_mod.build(plan, ctx)
+    except executor_mod.BuildError as exc:
+        code = "OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504"
+        return RunOutcome(exit_code=3, diagnostics=[diag(code, str(exc), path=shown)])
+    with ex:
+        # start() (renderer contexts, initial poses) counts as setup, not as stepping:
+        # the RTF is about the steady state. A start fault is returned by run() below.
+        ex.start()
+        build_s = time.perf_counter() - t_build
+        t0 = time.perf_counter()
+        result = ex.run(settings.duration_s, on_tick)
+        wall = time.perf_counter() - t0
+        outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
+    fault = result.fault
+    if fault is not None and isinstance(fault.exception, KernelRefused):
+        outcome.exit_code = 1
+        outcome.diagnostics.append(diag("OR502", str(fault.exception), path=shown))
+    elif fault is not None:
+        outcome.exit_code = 3
+        outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
+    return outcome
+
+
+class _TopicWatch:
+    """Bus tap: keeps the last detections and image for the overlay, nothing else."""
+
+    def __init__(self, plan: RuntimePlan) -> None:
+        cam = plan.detection_camera
+        self.image_topic = cam.image_topic if cam else None
+        detector = plan.component("object_detector")
+        self.detections_topic = detector.params.get("detections_topic") if detector else None
+        self.image: Image | None = None
+        self.detections: Any = None
+
+    def __call__(self, topic: str, msg: Any) -> None:
+        if topic == self.image_topic:
+            self.image = msg
+        elif topic == self.detections_topic:
+            self.detections = msg
+
+
+def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: Any,
+             result: Any, wall: float, build_s: float, watch: _TopicWatch) -> RunOutcome:
+    kernel_node = plan.component("safety_kernel")
+    assert kernel_node is not None  # verify_plan guarantees it
+    kernel = _component(ex, kernel_node.name)
+    status: KernelStatus | None = getattr(kernel, "estop", None)
+    estop = EStop(triggered=False)
+    if status is not None:
+        estop = EStop(triggered=True, step=status.step, sim_time=status.stamp,
+                      kind=status.kind if status.kind in ("envelope", "self", "world") else None,
+                      links=status.links, min_distance_m=status.min_distance_m,
+                      cell=status.cell, detail=status.detail)
+    runs = max(getattr(kernel, "checks_run", 0), 1)
+    kernel_report = KernelReport(
+        checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
+        estop=estop, accepted_commands=getattr(kernel, "accepted", 0),
+        rejected_commands=dict(getattr(kernel, "rejected", {})),
+        check_ms_mean=getattr(kernel, "check_ms_total", 0.0) / runs,
+        check_ms_max=getattr(kernel, "check_ms_max", 0.0),
+    )
+    objects = _world_objects(plan, ctx.bus)
+    detected = tuple(
+        DetectedObjectReport(label=o.label, xyz=_vec(o.xyz), extent=_vec(o.extent),
+                             confidence=float(o.confidence), frame_id=o.frame_id,
+                             track_id=o.track_id, observations=o.observations)
+        for o in objects
+    )
+    recall = _recall(objects, settings.recall) if settings.recall is not None else None
+    truth = _ground_truth(ctx, objects)
+    timings = {name: ComponentTiming(calls=t.calls, total_ms=round(t.total_ms, 3),
+                                     mean_ms=round(t.mean_ms, 4))
+               for name, t in result.timings.items()}
+    fault = None
+    if result.fault is not None:
+        f = result.fault
+        fault = FaultReport(component=f.component_name, phase=f.phase, sim_time=f.sim_time,
+                            message=f"{type(f.exception).__name__}: {f.exception}")
+    report = RunReport(
+        plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
+        options=plan.options, seed=settings.seed, duration_s=settings.duration_s,
+        completed=result.fault is None, kernel=kernel_report, detected_objects=detected,
+        recall=recall, ground_truth=truth,
+        timing=TimingReport(sim_s=result.sim_time, wall_s=round(wall, 4),
+                            build_s=round(build_s, 4),
+                            rtf=round(result.sim_time / wall, 3) if wall > 0 else 0.0,
+                            components=timings),
+        topics=_topic_counts(plan, ctx.bus), fault=fault,
+    )
+    outcome = RunOutcome(exit_code=0, report=report, detection_image=watch.image,
+                         detections=watch.detections)
+    if watch.image is not None:
+        try:
+            outcome.image_from_map = ctx.tf.lookup(watch.image.frame_id, plan.robot.map_frame,
+                                                   watch.image.stamp)
+        except LookupError:
+            outcome.image_from_map = None
+    return outcome
+
+
+def _component(ex: Any, name: str) -> Any:
+    try:
+        return ex.component(name)
+    except KeyError:
+        return None
+
+
+def _vec(v: Any) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _world_objects(plan: RuntimePlan, bus: Bus) -> tuple[DetectedObject, ...]:
+    node = plan.component("world_state")
+    if node is None:
+        return ()
+    latest = bus.latest(node.typed(WorldStateParams).objects_topic)
+    return latest.objects if isinstance(latest, WorldObjects) else ()
+
+
+def _recall(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
+    from openral_cfg.runtime.recall import recall_object
+
+    result = recall_object(objects, label)
+    return RecallReport(label=label, found=result.found, reason=result.reason, matches=tuple(
+        RecallMatch(label=m.label, match=m.match, xyz=_vec(m.xyz),
+                    confidence=float(m.confidence), frame_id=m.frame_id)
+        for m in result.matches))
+
+
+def _ground_truth(ctx: RuntimeContext,
+                  objects: tuple[DetectedObject, ...]) -> tuple[GroundTruthObject, ...]:
+    world = ctx.resources.get(SIM_WORLD)
+    if world is None:
+        return ()
+    out = []
+    for label, xyz in world.ground_truth().items():
+        same = [np.asarray(o.xyz) for o in objects if o.label == label]
+        err = min(float(np.linalg.norm(p - xyz)) for p in same) if same else None
+        out.append(GroundTruthObject(label=label, xyz=_vec(xyz),
+                                     lift_error_m=None if err is None else round(err, 5)))
+    return tuple(out)
+
+
+def _topic_counts(plan: RuntimePlan, bus: Bus) -> dict[str, int]:
+    topics = sorted({t for c in plan.components for t in (*c.publishes, *c.subscribes)})
+    return {t: bus.count(t) for t in topics}
+
+
+# -- artefacts --------------------------------------------------------------------------
+
+def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list[Path]:
+    """plan.json, report.json and (when the detection camera produced an image)
+    detection.png; returns the paths written."""
+    from openral_cfg.runtime.overlay import render_overlay
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [out_dir / "plan.json"]
+    written[0].write_text(plan_to_json(plan), encoding="utf-8")
+    if outcome.report is not None:
+        path = out_dir / "report.json"
+        path.write_text(report_to_json(outcome.report), encoding="utf-8")
+        written.append(path)
+    if outcome.detection_image is not None and outcome.report is not None:
+        path = out_dir / "detection.png"
+        render_overlay(outcome.detection_image, outcome.detections,
+                       outcome.report.detected_objects, outcome.image_from_map).save(path)
+        written.append(path)
+    return written
+
+
+def report_to_json(report: RunReport) -> str:
+    return json.dumps(report.model_dump(mode="json"), indent=2, sort_keys=True) + "\n"
+
+
+def task_script_plan(plan: RuntimePlan, script: list[dict[str, Any]]) -> RuntimePlan:
+    """A copy of ``plan`` whose task controller plays ``script``, resealed. For tests and
+    demos that need motion; it goes through the same kernel as every command."""
+    from openral_cfg.compiler.plan import seal
+
+    comps = []
+    for c in plan.components:
+        if c.kind == "task_controller":
+            params = TaskControllerParams.model_validate({**c.params, "script": script})
+            c = c.model_copy(update={"params": params.model_dump(mode="json")})
+        comps.append(c)
+    return seal(plan.model_copy(update={"components": tuple(comps)}))

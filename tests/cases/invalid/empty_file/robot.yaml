@@ -1,0 +1,4 @@
+# test case invalid/empty_file: findings in expected.txt
+# only a comment
+
+# and another

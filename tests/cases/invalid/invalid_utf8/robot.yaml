@@ -1,0 +1,4 @@
+schema_version: 1
+name: tiny_arm
+# café latin-1
+embodiment_kind: other

@@ -1,0 +1,194 @@
+"""`openral run` end to end on MuJoCo: kernel outcomes, the lift, plan refusal, faults."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from openral_cfg.cli import app
+from openral_cfg.commands.run import compile_for_run
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.compiler.posture import is_baseline
+from openral_cfg.runtime.components.task_controller import TaskController
+from openral_cfg.runtime.report import RunReport
+from openral_cfg.runtime.run import RunOutcome, RunSettings, run_plan, task_script_plan
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS = ROOT / "robots"
+SCENES = ROOT / "scenes"
+SETTINGS = RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0, seed=0)
+MAIN_FLAGS = ["--enable-octomap", "--no-enable-octomap-kernel-check",
+              "--enable-object-detector", "--recall", "mug"]
+runner = CliRunner()
+
+pytestmark = pytest.mark.sim
+
+
+def _plan(**flags: Any) -> RuntimePlan:
+    plan, found, _ = compile_for_run("panda_mobile", ROBOTS, LaunchOptions(**flags), False)
+    assert plan is not None, found
+    return plan
+
+
+def _run(plan: RuntimePlan, duration: float = 2.0, recall: str | None = None) -> RunOutcome:
+    settings = RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=duration,
+                           recall=recall)
+    return run_plan(plan, settings)
+
+
+@pytest.fixture(scope="module")
+def main_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+    out = tmp_path_factory.mktemp("main_run")
+    result = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                                 *MAIN_FLAGS, "--duration", "3", "--format", "json",
+                                 "--out", str(out)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout), out
+
+
+@pytest.fixture(scope="module")
+def baseline_run() -> RunOutcome:
+    return _run(_plan(enable_octomap=False), duration=1.0)
+
+
+def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
+    plan = _plan(enable_octomap=True)
+    assert "world_voxel" in plan.kernel.checks
+    task = plan.component("task_controller")
+    assert task is not None and task.params["script"] == []  # nothing but holding home
+    outcome = _run(plan, duration=0.5)
+    assert outcome.exit_code == 0 and outcome.report is not None
+    estop = outcome.report.kernel.estop
+    assert estop.triggered and estop.kind == "world"
+    assert estop.step is not None and estop.step <= 2
+    assert estop.links and estop.cell is not None
+    assert estop.min_distance_m is not None and estop.min_distance_m < 0.02
+    assert outcome.report.kernel.accepted_commands == 0  # nothing ever reached the robot
+
+
+def test_main_run_lifts_and_recalls_the_mug(main_run: tuple[dict[str, Any], Path],
+                                            baseline_run: RunOutcome) -> None:
+    report, _ = main_run
+    assert baseline_run.report is not None
+    k = report["kernel"]
+    assert k["estop"]["triggered"] is False
+    # The kernel is exactly the --no-enable-octomap kernel, plus a perception topic.
+    assert k["checks"] == list(baseline_run.report.kernel.checks) == ["envelope",
+                                                                      "self_collision"]
+    assert k["world_voxel_enabled"] is False
+    assert report["topics"]["/openral/world_voxels"] > 0
+    assert "mug" in {o["label"] for o in report["detected_objects"]}
+    truth = {g["label"]: np.array(g["xyz"]) for g in report["ground_truth"]}
+    recall = report["recall"]
+    assert recall["label"] == "mug" and recall["found"]
+    best = np.array(recall["matches"][0]["xyz"])
+    assert np.linalg.norm(best - truth["mug"]) < 0.03
+
+
+def test_main_run_outputs(main_run: tuple[dict[str, Any], Path]) -> None:
+    report, out = main_run
+    assert {p.name for p in out.iterdir()} == {"plan.json", "report.json", "detection.png"}
+    assert json.loads((out / "report.json").read_text()) == report
+    schema = json.loads((ROOT / "schemas" / "report.schema.json").read_text())
+    jsonschema.validate(report, schema)
+    RunReport.model_validate(report)
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["plan_hash"] == report["plan_hash"]
+    from PIL import Image
+
+    with Image.open(out / "detection.png") as img:
+        assert img.size == (320, 240)
+
+
+def test_no_octomap_is_the_baseline(baseline_run: RunOutcome) -> None:
+    report = baseline_run.report
+    assert report is not None and baseline_run.exit_code == 0
+    plan = _plan(enable_octomap=False)
+    assert is_baseline(plan.kernel)
+    assert report.topics.get("/openral/world_voxels", 0) == 0
+    assert not report.kernel.estop.triggered
+    assert report.kernel.accepted_commands > 0 and report.kernel.rejected_commands == {}
+
+
+def test_folding_the_arm_into_itself_estops_self() -> None:
+    script = [{"t": 1.5, "positions": {"panda_joint4": -3.0, "panda_joint6": 0.5}}]
+    outcome = _run(task_script_plan(_plan(enable_octomap=False), script), duration=2.0)
+    assert outcome.report is not None
+    estop = outcome.report.kernel.estop
+    assert estop.triggered and estop.kind == "self" and len(estop.links) == 2
+    assert outcome.report.kernel.accepted_commands > 10  # it moved first, then stopped
+
+
+def test_command_beyond_a_joint_limit_estops_envelope() -> None:
+    # Home has the finger at its 0.04 m limit; a slow (0.02 m/s) opening passes the speed
+    # bound and crosses the position limit on the first moving tick.
+    script = [{"t": 0.5, "positions": {"panda_finger_joint1": 0.05}}]
+    outcome = _run(task_script_plan(_plan(enable_octomap=False), script), duration=0.5)
+    assert outcome.report is not None
+    estop = outcome.report.kernel.estop
+    assert estop.triggered and estop.kind == "envelope"
+    assert estop.links == ("panda_finger_joint1",) and estop.step == 2
+    assert "outside" in estop.detail
+
+
+def test_a_jump_estops_on_speed() -> None:
+    script = [{"t": 0.5, "positions": {"panda_joint1": 0.0}},
+              {"t": 0.5, "positions": {"panda_joint1": 0.8}}]  # a step: 40 rad/s
+    outcome = _run(task_script_plan(_plan(enable_octomap=False), script), duration=1.0)
+    assert outcome.report is not None
+    estop = outcome.report.kernel.estop
+    assert estop.kind == "envelope" and "would move" in estop.detail
+    assert estop.sim_time == pytest.approx(0.5, abs=0.03)
+
+
+def test_component_fault_exits_3_names_it_and_does_not_hang(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    def boom(self: TaskController, t: float) -> None:
+        if t >= 0.2:
+            raise RuntimeError("injected failure")
+
+    monkeypatch.setattr(TaskController, "step", boom)
+    started = time.monotonic()
+    result = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                                 "--duration", "30", "--format", "json"],
+                           catch_exceptions=False)
+    assert result.exit_code == 3
+    assert time.monotonic() - started < 60
+    report = json.loads(result.stdout)
+    assert report["fault"]["component"] == "task_controller"
+    assert "injected failure" in report["fault"]["message"]
+    assert report["completed"] is False
+    assert report["timing"]["sim_s"] == pytest.approx(0.2, abs=0.03)
+
+
+def test_same_seed_same_report() -> None:
+    plan = _plan(enable_octomap=True, enable_octomap_kernel_check=False,
+                 enable_object_detector=True)
+    a, b = (_run(plan, duration=1.0, recall="mug").report for _ in range(2))
+    assert a is not None and b is not None
+    strip: Any = {"timing": True, "kernel": {"check_ms_mean", "check_ms_max"}}  # wall clock
+    assert a.model_dump(exclude=strip) == b.model_dump(exclude=strip)
+
+
+def test_a_compiled_plan_file_runs(tmp_path: Path) -> None:
+    plan = runner.invoke(app, ["plan", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                               "--format", "json"], catch_exceptions=False)
+    assert plan.exit_code == 0, plan.output
+    path = tmp_path / "plan.json"
+    path.write_text(plan.stdout)
+    result = runner.invoke(app, ["run", str(path), "--robots-dir", str(ROBOTS),
+                                 "--duration", "0.2"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "no E-stop" in result.stdout and "envelope, self_collision" in result.stdout

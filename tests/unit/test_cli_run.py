@@ -1,0 +1,162 @@
+"""`openral run`: usage errors, plan-file rejections (OR501/502/503) start nothing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from openral_cfg.cli import app
+from openral_cfg.compiler.compile import compile_plan
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
+from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.runtime import component as component_mod
+from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.runtime.run import kernel_wiring_problems, verify_plan
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS = ROOT / "robots"
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def plan() -> RuntimePlan:
+    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
+    assert linted.description is not None
+    result = compile_plan(linted.description, linted.mjcf, LaunchOptions(enable_octomap=True),
+                          "panda_mobile/robot.yaml")
+    assert result.plan is not None
+    return result.plan
+
+
+@pytest.fixture
+def nothing_built(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """Record any attempt to build or construct a component (there must be none)."""
+    calls: list[str] = []
+
+    def no_build(*args: Any, **kwargs: Any) -> Any:
+        calls.append("build")
+        raise AssertionError("executor.build called for a rejected plan")
+
+    def no_init(self: Any, node: Any, ctx: Any) -> None:
+        calls.append(node.name)
+        raise AssertionError("component constructed for a rejected plan")
+
+    monkeypatch.setattr(executor_mod, "build", no_build)
+    monkeypatch.setattr(component_mod.Component, "__init__", no_init)
+    return calls
+
+
+def _weaken(plan: RuntimePlan) -> RuntimePlan:
+    """Drop self_collision by hand, in the plan and in the kernel node, and reseal."""
+    checks = ("envelope",)
+    kernel = plan.kernel.model_copy(update={"checks": checks})
+    comps = []
+    for c in plan.components:
+        if c.kind == "safety_kernel":
+            params = {**c.params, "posture": {**c.params["posture"], "checks": list(checks)}}
+            c = c.model_copy(update={"params": params})
+        comps.append(c)
+    return seal(plan.model_copy(update={"kernel": kernel, "components": tuple(comps)}))
+
+
+def _run(*args: str) -> Any:
+    return runner.invoke(app, ["run", *args], catch_exceptions=False)
+
+
+def test_hash_mismatch_is_or501_and_starts_nothing(tmp_path: Path, plan: RuntimePlan,
+                                                   nothing_built: list[str]) -> None:
+    data = json.loads(plan_to_json(plan))
+    data["components"][-1]["params"]["rate_hz"] = 10.0  # edited after compile
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(data))
+    result = _run(str(path), "--robots-dir", str(ROBOTS))
+    assert result.exit_code == 1
+    assert "OR501" in result.output and "Traceback" not in result.output
+    assert nothing_built == []
+
+
+def test_posture_below_baseline_is_or502_even_with_a_good_hash(
+        tmp_path: Path, plan: RuntimePlan, nothing_built: list[str]) -> None:
+    weak = _weaken(plan)
+    path = tmp_path / "plan.json"
+    path.write_text(plan_to_json(weak))
+    result = _run(str(path), "--robots-dir", str(ROBOTS), "--format", "json")
+    assert result.exit_code == 1
+    payload = json.loads(result.stdout)
+    codes = {d["code"] for d in payload["diagnostics"]}
+    assert codes == {"OR502"}
+    assert nothing_built == []
+
+
+def test_kernel_bypass_is_or502(plan: RuntimePlan) -> None:
+    comps = []
+    for c in plan.components:
+        if c.kind == "mujoco_sim":
+            c = c.model_copy(update={"params": {**c.params,
+                                                "command_topic": "/openral/task/joint_command"}})
+        comps.append(c)
+    bypass = seal(plan.model_copy(update={"components": tuple(comps)}))
+    assert any("does not read" in p for p in kernel_wiring_problems(bypass))
+    assert [d.code for d in verify_plan(bypass)] == ["OR502"]
+
+
+def test_compiled_plan_verifies(plan: RuntimePlan) -> None:
+    assert verify_plan(plan) == []
+
+
+@pytest.mark.parametrize("content", ["{not json", "[]", '{"plan_version": 1}', ""])
+def test_invalid_plan_file_is_or503(tmp_path: Path, content: str,
+                                    nothing_built: list[str]) -> None:
+    path = tmp_path / "plan.json"
+    path.write_text(content)
+    result = _run(str(path))
+    assert result.exit_code == 1
+    assert "OR503" in result.output and "Traceback" not in result.output
+    assert nothing_built == []
+
+
+def test_missing_plan_file_is_or503(tmp_path: Path, nothing_built: list[str]) -> None:
+    result = _run(str(tmp_path / "nope.json"))
+    assert result.exit_code == 1 and "OR503" in result.output
+
+
+@pytest.mark.parametrize("args", [
+    [],  # neither a plan file nor --robot
+    ["plan.json", "--robot", "panda_mobile"],  # both
+    ["plan.json", "--enable-octomap"],  # plan flags with a plan file
+    ["--robot", "panda_mobile", "--set", "nonsense"],
+    ["--robot", "panda_mobile", "--duration", "-1"],
+])
+def test_usage_errors_exit_2(args: list[str], nothing_built: list[str]) -> None:
+    result = runner.invoke(app, ["run", *args])
+    assert result.exit_code == 2, result.output
+    assert nothing_built == []
+
+
+def test_unknown_robot_is_rejected(nothing_built: list[str]) -> None:
+    result = _run("--robot", "no_such_robot", "--robots-dir", str(ROBOTS))
+    assert result.exit_code == 1 and "OR413" in result.output
+
+
+def test_robot_path_escaping_robots_dir_is_rejected(nothing_built: list[str]) -> None:
+    result = _run("--robot", "../robots/panda_mobile", "--robots-dir", str(ROBOTS))
+    assert result.exit_code == 1 and "OR413" in result.output
+
+
+def test_compile_rejection_is_reported(nothing_built: list[str]) -> None:
+    # The detector without a voxel map has nothing to lift against: OR401 at compile.
+    result = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                  "--enable-object-detector")
+    assert result.exit_code == 1 and "OR401" in result.output
+
+
+def test_committed_report_schema_matches_the_model() -> None:
+    from openral_cfg.commands.schema import SCHEMAS
+
+    committed = json.loads((ROOT / "schemas" / "report.schema.json").read_text())
+    assert committed == SCHEMAS["report.schema.json"]()

@@ -1,0 +1,180 @@
+"""runtime/lifter.py on synthetic voxel scenes: a camera 1.2 m up looking along +x of the
+base, pitched 30 degrees down, at cylinders standing on a counter in front of a wall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from openral_cfg.geometry import invert_transform, make_transform, rot_y
+from openral_cfg.runtime.lifter import (
+    BoxQuery,
+    LiftResult,
+    LiftSkip,
+    PinholeCamera,
+    lift_boxes,
+)
+
+RES = 0.05
+CAM = PinholeCamera(207.8461, 207.8461, 160.0, 120.0, 320, 240)
+COUNTER_Z = 0.9
+
+
+def camera_pose(x: float = 0.0, pitch_deg: float = 30.0) -> np.ndarray:
+    """T_cam_from_base for an optical camera at (x, 0, 1.2) looking along +x."""
+    base_from_opt0 = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    t_base_from_cam = make_transform(rot_y(np.radians(pitch_deg)) @ base_from_opt0,
+                                     [x, 0.0, 1.2])
+    return invert_transform(t_base_from_cam)
+
+
+def voxelise(points: np.ndarray) -> np.ndarray:
+    keys = np.unique(np.floor(points / RES).astype(np.int64), axis=0)
+    return (keys + 0.5) * RES
+
+
+SENSOR = np.array([-0.1, 0.2, 1.0])  # the depth sensor that built the map (not the camera)
+
+
+def cylinder(centre_xy, radius=0.04, height=0.1, n=6000, seed=0) -> np.ndarray:
+    """Surface points (side and top) of an upright cylinder on the counter, as a depth
+    sensor at SENSOR sees them: only the surface facing the sensor gets voxels."""
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(0, 2 * np.pi, n)
+    side = np.column_stack([centre_xy[0] + radius * np.cos(th), centre_xy[1] + radius * np.sin(th),
+                            COUNTER_Z + 0.005 + rng.uniform(0, height, n)])
+    side_n = np.column_stack([np.cos(th), np.sin(th), np.zeros(n)])
+    r = radius * np.sqrt(rng.uniform(0, 1, n // 3))
+    t2 = rng.uniform(0, 2 * np.pi, n // 3)
+    top = np.column_stack([centre_xy[0] + r * np.cos(t2), centre_xy[1] + r * np.sin(t2),
+                           np.full(n // 3, COUNTER_Z + 0.005 + height)])
+    top_n = np.tile([0.0, 0.0, 1.0], (n // 3, 1))
+    pts, normals = np.concatenate([side, top]), np.concatenate([side_n, top_n])
+    return pts[np.einsum("ij,ij->i", normals, SENSOR - pts) > 0]
+
+
+def full_cylinder(centre_xy, radius=0.04, height=0.1) -> np.ndarray:
+    """Corner points of the whole cylinder, for the 2-D box (the camera sees its outline)."""
+    th = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ring = np.column_stack([centre_xy[0] + radius * np.cos(th), centre_xy[1] + radius * np.sin(th)])
+    z0, z1 = COUNTER_Z + 0.005, COUNTER_Z + 0.005 + height
+    return np.concatenate([np.column_stack([ring, np.full(64, z0)]),
+                           np.column_stack([ring, np.full(64, z1)])])
+
+
+def surroundings() -> np.ndarray:
+    g = np.mgrid[0.5:1.8:0.02, -0.8:0.8:0.02].reshape(2, -1).T
+    counter = np.column_stack([g, np.full(len(g), COUNTER_Z - 0.01)])
+    w = np.mgrid[-0.8:0.8:0.02, 0.9:2.0:0.02].reshape(2, -1).T
+    wall = np.column_stack([np.full(len(w), 1.8), w])
+    return np.concatenate([counter, wall])
+
+
+def box_of(points: np.ndarray, t_cam_from_base: np.ndarray) -> tuple[float, ...]:
+    p = points @ t_cam_from_base[:3, :3].T + t_cam_from_base[:3, 3]
+    u = CAM.fx * p[:, 0] / p[:, 2] + CAM.cx
+    v = CAM.fy * p[:, 1] / p[:, 2] + CAM.cy
+    return (float(np.floor(u.min())), float(np.floor(v.min())),
+            float(np.floor(u.max()) + 1), float(np.floor(v.max()) + 1))
+
+
+def centre_of(xy, height=0.1) -> np.ndarray:
+    return np.array([xy[0], xy[1], COUNTER_Z + 0.005 + height / 2])
+
+
+def lift(voxels, boxes, t_cam=None, size=(320, 240), **kw):
+    t_cam = camera_pose() if t_cam is None else t_cam
+    queries = [BoxQuery(f"o{i}", b, size) for i, b in enumerate(boxes)]
+    return lift_boxes(voxels, RES, CAM, t_cam, np.eye(4), queries, **kw)
+
+
+@pytest.mark.parametrize("xy", [(1.0, 0.0), (1.2, 0.3), (0.9, -0.35), (1.4, -0.1)])
+def test_centre_within_tolerance(xy):
+    obj = cylinder(xy)
+    voxels = voxelise(np.concatenate([obj, surroundings()]))
+    (res,) = lift(voxels, [box_of(full_cylinder(xy), camera_pose())])
+    assert isinstance(res, LiftResult)
+    assert np.linalg.norm(res.center_map - centre_of(xy)) < 0.04
+    assert res.n_voxels >= 2
+
+
+def test_several_boxes_share_one_projection_and_keep_order():
+    xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
+    objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
+    voxels = voxelise(np.concatenate([*objs, surroundings()]))
+    results = lift(voxels, [box_of(full_cylinder(xy), camera_pose()) for xy in xys])
+    assert [r.label for r in results] == ["o0", "o1", "o2"]
+    for r, xy in zip(results, xys, strict=True):
+        assert isinstance(r, LiftResult)
+        assert np.linalg.norm(r.center_map - centre_of(xy)) < 0.04
+
+
+def test_voxels_behind_the_camera_are_ignored():
+    obj = cylinder((1.0, 0.0))
+    voxels = voxelise(np.concatenate([obj, surroundings()]))
+    box = box_of(full_cylinder((1.0, 0.0)), camera_pose())
+    # Point-mirror everything through the camera centre: behind the camera, these
+    # project onto exactly the same pixels (with negative depth) and, if not culled,
+    # would be nearer than anything in front.
+    t_base_from_cam = invert_transform(camera_pose())
+    origin = t_base_from_cam[:3, 3]
+    mirrored = 2 * origin - voxels
+    (clean,) = lift(voxels, [box])
+    (noisy,) = lift(np.concatenate([voxels, mirrored]), [box])
+    assert isinstance(clean, LiftResult) and isinstance(noisy, LiftResult)
+    np.testing.assert_allclose(noisy.center_map, clean.center_map, atol=1e-9)
+    (only_behind,) = lift(mirrored, [box])
+    assert isinstance(only_behind, LiftSkip) and only_behind.reason == "too_few_voxels"
+
+
+def test_occluded_background_cluster_is_not_chosen_over_the_visible_object():
+    xy = (0.9, 0.0)
+    obj = cylinder(xy)
+    box = box_of(full_cylinder(xy), camera_pose())
+    # A big block hidden right behind the object, filling the rest of the box's view.
+    rng = np.random.default_rng(3)
+    hidden = rng.uniform([1.05, -0.12, COUNTER_Z], [1.3, 0.12, COUNTER_Z + 0.3], (20000, 3))
+    voxels = voxelise(np.concatenate([obj, hidden, surroundings()]))
+    (res,) = lift(voxels, [box])
+    assert isinstance(res, LiftResult)
+    assert np.linalg.norm(res.center_map - centre_of(xy)) < 0.04
+    # The occlusion-blind estimate (every voxel projecting into the box) is far off.
+    t = camera_pose()
+    p = voxels @ t[:3, :3].T + t[:3, 3]
+    u, v = CAM.fx * p[:, 0] / p[:, 2] + CAM.cx, CAM.fy * p[:, 1] / p[:, 2] + CAM.cy
+    inside = (p[:, 2] > 0) & (u >= box[0]) & (u < box[2]) & (v >= box[1]) & (v < box[3])
+    assert np.linalg.norm(voxels[inside].mean(axis=0) - centre_of(xy)) > 0.05
+
+
+def test_box_from_a_detector_image_of_another_size_is_rescaled():
+    obj = cylinder((1.1, 0.15))
+    voxels = voxelise(np.concatenate([obj, surroundings()]))
+    box = box_of(full_cylinder((1.1, 0.15)), camera_pose())
+    (native,) = lift(voxels, [box])
+    (scaled,) = lift(voxels, [tuple(2 * c for c in box)], size=(640, 480))
+    assert isinstance(native, LiftResult) and isinstance(scaled, LiftResult)
+    np.testing.assert_allclose(scaled.center_map, native.center_map, atol=1e-9)
+    # Not rescaling would point at a different place altogether.
+    (wrong,) = lift(voxels, [tuple(2 * c for c in box)], size=(320, 240))
+    assert not isinstance(wrong, LiftResult) or \
+        np.linalg.norm(wrong.center_map - native.center_map) > 0.1
+
+
+def test_box_over_empty_space_is_skipped_with_a_reason():
+    voxels = voxelise(cylinder((1.0, 0.0)))
+    (res,) = lift(voxels, [(0.0, 0.0, 20.0, 20.0)])
+    assert isinstance(res, LiftSkip) and res.reason == "too_few_voxels"
+    assert lift(np.zeros((0, 3)), [(0.0, 0.0, 20.0, 20.0)])[0].reason == "too_few_voxels"
+    assert lift(voxels, []) == []
+
+
+def test_map_frame_output_uses_t_map_from_base():
+    xy = (1.0, 0.1)
+    obj = cylinder(xy)
+    voxels = voxelise(np.concatenate([obj, surroundings()]))
+    t_map_from_base = make_transform(np.eye(3), [3.0, -2.0, 0.0])
+    (res,) = lift_boxes(voxels, RES, CAM, camera_pose(), t_map_from_base,
+                        [BoxQuery("o", box_of(full_cylinder(xy), camera_pose()), (320, 240))])
+    assert isinstance(res, LiftResult)
+    assert np.linalg.norm(res.center_map - (centre_of(xy) + [3.0, -2.0, 0.0])) < 0.04
+    assert np.all(res.extent > 0)

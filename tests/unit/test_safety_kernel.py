@@ -1,0 +1,321 @@
+"""The safety kernel's decisions: forward, fail-closed rejections, latched E-stops."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from openral_cfg.compiler.compile import compile_plan
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
+from openral_cfg.geometry import make_transform
+from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.collision import capsule_pair_clearance, self_collision_pairs
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.components.safety_kernel import KernelRefused, SafetyKernel
+from openral_cfg.runtime.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.runtime.messages import (
+    JointCommand,
+    JointState,
+    KernelStatus,
+    TransformStamped,
+    VoxelGrid,
+)
+from openral_cfg.runtime.tf import TfBuffer
+
+ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
+        "panda_joint7": 0.785, "panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
+RES = 0.05
+ORIGIN = np.array([-0.4, -1.0, -0.1])
+SHAPE = (40, 40, 48)
+
+
+def _plan(enable_octomap: bool) -> RuntimePlan:
+    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
+    assert linted.description is not None
+    result = compile_plan(linted.description, linted.mjcf,
+                          LaunchOptions(enable_octomap=enable_octomap), "panda_mobile/robot.yaml")
+    assert result.plan is not None
+    return result.plan
+
+
+@pytest.fixture(scope="module")
+def world_node() -> ComponentNode:
+    node = _plan(True).component("safety_kernel")
+    assert node is not None
+    return node
+
+
+@pytest.fixture(scope="module")
+def baseline_node() -> ComponentNode:
+    node = _plan(False).component("safety_kernel")
+    assert node is not None
+    return node
+
+
+class Rig:
+    """A kernel on its own bus, fed by hand."""
+
+    def __init__(self, node: ComponentNode) -> None:
+        self.bus = Bus()
+        self.tf = TfBuffer()
+        ctx = RuntimeContext(bus=self.bus, tf=self.tf, seed=0, robots_dir=ROBOTS,
+                             scenes_dir=ROBOTS, plan_hash="0" * 64)
+        self.kernel = SafetyKernel(node, ctx)
+        self.p: SafetyKernelParams = self.kernel.params
+        self.names = self.kernel.tree.movable_names
+        self.out = self.bus.subscribe(self.p.command_out_topic, "test")
+        self.status = self.bus.subscribe(self.p.status_topic, "test")
+        self.kernel.start()
+        self.status.drain()
+
+    def q(self, **overrides: float) -> np.ndarray:
+        values = {**HOME, **overrides}
+        return np.array([values.get(n, 0.0) for n in self.names])
+
+    def state(self, t: float, q: np.ndarray) -> None:
+        self.bus.publish(self.p.joint_states_topic,
+                         JointState(t, self.names, q, np.zeros_like(q)))
+
+    def grid(self, t: float, occ: np.ndarray | None = None, **kw: object) -> None:
+        occ = np.zeros(SHAPE, np.uint8) if occ is None else occ
+        fields = {"stamp": t, "frame_id": "base_link", "origin": ORIGIN, "resolution": RES,
+                  "size": occ.shape, "occupancy": occ, **kw}
+        self.bus.publish("/openral/world_voxels", VoxelGrid(**fields))  # type: ignore[arg-type]
+
+    def command(self, t: float, q: np.ndarray) -> JointCommand:
+        cmd = JointCommand(t, self.names, q, "test")
+        self.bus.publish(self.p.command_in_topic, cmd)
+        return cmd
+
+    def tick(self, t: float) -> tuple[list[JointCommand], list[KernelStatus]]:
+        self.kernel.step(t)
+        return self.out.drain(), self.status.drain()
+
+
+def test_clear_command_is_forwarded_unchanged(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    rig.state(0.0, rig.q())
+    rig.grid(0.0)
+    cmd = rig.command(0.0, rig.q())
+    out, status = rig.tick(0.0)
+    assert out == [cmd] and status == []
+
+
+@pytest.mark.parametrize(
+    ("setup", "kind"),
+    [
+        ("no_state", "nan"),
+        ("nan_state", "nan"),
+        ("stale_state", "nan"),
+        ("nan_command", "nan"),
+        ("no_grid", "no_grid"),
+        ("empty_grid", "no_grid"),
+        ("stale_grid", "stale"),
+        ("over_capacity", "over_capacity"),
+        ("too_many_cells", "over_capacity"),
+        ("missing_tf", "tf"),
+    ],
+)
+def test_fail_closed_rejects_without_latching(world_node, setup: str, kind: str) -> None:
+    rig = Rig(world_node)
+    t = 2.0
+    q = rig.q()
+    if setup == "stale_state":
+        rig.state(t - 0.5, q.copy())  # the simulator stopped publishing
+    elif setup != "no_state":
+        rig.state(t, q.copy() if setup != "nan_state" else np.full_like(q, np.nan))
+    if setup == "stale_grid":
+        rig.grid(t - 1.5)
+    elif setup == "over_capacity":
+        rig.grid(t, status="over_capacity", detail="300000 cells")
+    elif setup == "empty_grid":
+        rig.grid(t, status="empty")
+    elif setup == "too_many_cells":
+        big = np.zeros((65, 64, 64), np.uint8)
+        rig.grid(t, big)
+    elif setup == "missing_tf":
+        rig.grid(t, frame_id="map")
+    elif setup != "no_grid":
+        rig.grid(t)
+    cmd_q = q.copy()
+    if setup == "nan_command":
+        cmd_q[3] = np.nan
+    rig.command(t, cmd_q)
+    out, status = rig.tick(t)
+    assert out == []
+    assert [(s.state, s.kind) for s in status] == [("rejected", kind)]
+    assert rig.kernel.estop is None  # not latched: a fixed input gets through again
+    rig.state(t, q)
+    rig.grid(t)
+    rig.command(t, q)
+    out, _ = rig.tick(t)
+    assert len(out) == 1
+
+
+def test_grid_in_another_frame_uses_tf(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    # map -> base_link: the base is 3 m along x in map; the grid is in map.
+    rig.tf.set_transform(TransformStamped(0.0, "map", "base_link",
+                                          make_transform(None, (3.0, 0.0, 0.0))), static=True)
+    occ = np.zeros(SHAPE, np.uint8)
+    rig.state(0.0, rig.q())
+    rig.grid(0.0, occ, frame_id="map")
+    rig.command(0.0, rig.q())
+    out, _ = rig.tick(0.0)
+    assert len(out) == 1
+    # The same cells that are clear in map frame (base 3 m away) would hit in base_link.
+    start, _ = rig.kernel.capsules.segments(rig.kernel.tree.link_poses(rig.q()))
+    cell = np.floor((start[0, 0] + (3.0, 0, 0) - ORIGIN) / RES).astype(int)
+    occ2 = np.zeros((80, 40, 48), np.uint8)
+    occ2[tuple(cell)] = 1
+    rig.grid(0.02, occ2, frame_id="map")
+    rig.state(0.02, rig.q())
+    rig.tick(0.02)
+    assert rig.kernel.estop is not None and rig.kernel.estop.kind == "world"
+
+
+def test_envelope_position_limit_latches_until_reset(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    rig.state(0.0, rig.q())
+    rig.grid(0.0)
+    rig.command(0.0, rig.q(panda_joint4=0.1))  # upper limit is -0.0698
+    out, status = rig.tick(0.0)
+    assert out == []
+    assert status[0].state == "estop" and status[0].kind == "envelope"
+    assert status[0].links == ("panda_joint4",) and status[0].step == 1
+    # Latched: a perfectly good command is refused, silently (the E-stop stays latest).
+    rig.state(0.02, rig.q())
+    rig.grid(0.02)
+    rig.command(0.02, rig.q())
+    out, status = rig.tick(0.02)
+    assert out == [] and status == []
+    assert rig.bus.latest(rig.p.status_topic).state == "estop"
+    rig.kernel.reset()
+    rig.command(0.04, rig.q())
+    out, _ = rig.tick(0.04)
+    assert len(out) == 1
+
+
+def test_envelope_velocity(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    rig.state(0.0, rig.q())
+    rig.grid(0.0)
+    dt = 1.0 / rig.p.rate_hz
+    vmax = 2.175 * rig.p.posture.max_joint_speed_factor
+    # Just under the bound per period passes; each accepted target becomes the reference.
+    ok = rig.q(panda_joint1=0.99 * vmax * dt)
+    rig.command(0.0, ok)
+    out, _ = rig.tick(0.0)
+    assert len(out) == 1
+    ok2 = rig.q(panda_joint1=1.98 * vmax * dt)
+    rig.command(dt, ok2)
+    out, _ = rig.tick(dt)
+    assert len(out) == 1
+    rig.command(2 * dt, rig.q(panda_joint1=3.5 * vmax * dt))  # 1.52 x the bound
+    out, status = rig.tick(2 * dt)
+    assert out == [] and status[0].kind == "envelope" and "would move" in status[0].detail
+
+
+def test_unknown_joint_is_rejected(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    rig.state(0.0, rig.q())
+    rig.grid(0.0)
+    rig.bus.publish(rig.p.command_in_topic,
+                    JointCommand(0.0, ("not_a_joint",), np.zeros(1), "test"))
+    out, status = rig.tick(0.0)
+    assert out == [] and status[0].state == "rejected" and status[0].kind == "envelope"
+
+
+def _fold_boundary(rig: Rig) -> float:
+    """panda_joint6 value (with joint4 = -3.0) where the arm starts touching itself."""
+    tree, caps = rig.kernel.tree, rig.kernel.capsules
+    pi, pj = self_collision_pairs(caps.links, rig.p.allowed_collision_pairs)
+
+    def clearance(j6: float) -> float:
+        s, e = caps.segments(tree.link_poses(rig.q(panda_joint4=-3.0, panda_joint6=j6)))
+        return float(capsule_pair_clearance(s, e, caps.radius, pi, pj).min())
+
+    lo, hi = 0.5, 1.571  # colliding, clear
+    assert clearance(lo) < 0 < clearance(hi)
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if clearance(mid) < 0 else (lo, mid)
+    return hi
+
+
+def test_self_collision_commanded(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    j6 = _fold_boundary(rig)
+    near = rig.q(panda_joint4=-3.0, panda_joint6=j6 + 0.005)
+    rig.state(0.0, near)
+    rig.grid(0.0)
+    rig.command(0.0, rig.q(panda_joint4=-3.0, panda_joint6=j6 - 0.005))
+    out, status = rig.tick(0.0)
+    assert out == []
+    assert status[0].kind == "self" and status[0].min_distance_m < 0
+    assert "commanded" in status[0].detail and len(status[0].links) == 2
+
+
+def test_self_collision_measured_without_any_command(baseline_node: ComponentNode) -> None:
+    rig = Rig(baseline_node)
+    rig.state(0.0, rig.q(panda_joint4=-3.0, panda_joint6=0.5))
+    _, status = rig.tick(0.0)
+    assert status[0].state == "estop" and status[0].kind == "self"
+    assert "measured" in status[0].detail
+
+
+def test_world_voxel_hit_reports_cell_and_link(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    q = rig.q()
+    _start, end = rig.kernel.capsules.segments(rig.kernel.tree.link_poses(q))
+    tip = end[0, 6]  # panda_link7's capsule end
+    cell = tuple(int(c) for c in np.floor((tip - ORIGIN) / RES))
+    occ = np.zeros(SHAPE, np.uint8)
+    occ[cell] = 1
+    rig.state(0.0, q)
+    rig.grid(0.0, occ)
+    _out, status = rig.tick(0.0)
+    assert status[0].state == "estop" and status[0].kind == "world"
+    assert status[0].cell == cell and status[0].links == ("panda_link7",)
+    assert status[0].min_distance_m < rig.p.posture.world_voxel_margin_m
+
+
+def test_baseline_kernel_needs_no_grid(baseline_node: ComponentNode) -> None:
+    rig = Rig(baseline_node)
+    assert rig.p.voxels_topic is None
+    rig.state(0.0, rig.q())
+    rig.command(0.0, rig.q())
+    out, status = rig.tick(0.0)
+    assert len(out) == 1 and status == []
+
+
+def test_posture_below_baseline_refuses_to_start(baseline_node: ComponentNode) -> None:
+    params = dict(baseline_node.params)
+    params["posture"] = {**params["posture"], "checks": ["envelope"]}
+    weak = baseline_node.model_copy(update={"params": params})
+    bus = Bus()
+    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
+                         scenes_dir=ROBOTS, plan_hash="0" * 64)
+    kernel = SafetyKernel(weak, ctx)
+    with pytest.raises(KernelRefused, match="self_collision"):
+        kernel.start()
+    assert bus.latest("/openral/kernel/status").state == "refused"
+
+
+def test_no_plan_hash_refuses_to_start(baseline_node: ComponentNode) -> None:
+    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
+                         scenes_dir=ROBOTS, plan_hash="")
+    with pytest.raises(KernelRefused, match="plan hash"):
+        SafetyKernel(baseline_node, ctx).start()
+
+
+def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
+    p = SafetyKernelParams.model_validate(world_node.params)
+    caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
+    assert len(caps) == 7

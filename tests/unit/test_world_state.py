@@ -1,0 +1,203 @@
+"""world_state on synthetic data: TF at the detection stamp (moving base), skip reasons,
+merging and eviction. The voxel grid is built by hand in the base frame."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.description.models import Intrinsics
+from openral_cfg.geometry import invert_transform, make_transform
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.components.world_state import WorldState
+from openral_cfg.runtime.lifter import BoxQuery, LiftResult, lift_boxes
+from openral_cfg.runtime.messages import (
+    Detection2D,
+    Detections,
+    TransformStamped,
+    VoxelGrid,
+    WorldObjects,
+)
+from openral_cfg.runtime.recall import recall_object
+from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_lifter import (  # noqa: E402
+    CAM,
+    RES,
+    box_of,
+    camera_pose,
+    centre_of,
+    cylinder,
+    full_cylinder,
+    surroundings,
+)
+
+SPEED = 0.5  # m/s sideways (map y): motion across the view, where a stale pose shows
+OBJ_MAP = (2.5, 0.1)  # the object's xy in map: 1 m ahead of the base at t = 1
+BOX_MIN = np.array([-0.4, -1.2, -0.1])
+BOX_MAX = np.array([2.4, 1.2, 2.0])
+
+
+def base_xy(t: float) -> np.ndarray:
+    return np.array([1.5, -0.5 + SPEED * t, 0.0])
+
+
+def make_tf(until: float = 3.0, with_camera: bool = True) -> TfBuffer:
+    tf = TfBuffer(history_s=10.0)
+    tf.set_transform(TransformStamped(0.0, "map", "odom", np.eye(4)), static=True)
+    for t in np.arange(0.0, until + 1e-9, 0.02):
+        tf.set_transform(TransformStamped(float(t), "odom", "base_link",
+                                          make_transform(None, base_xy(t))))
+        if with_camera:
+            tf.set_transform(TransformStamped(float(t), "base_link", "cam_optical_frame",
+                                              invert_transform(camera_pose())))
+    return tf
+
+
+def scene_map() -> tuple[np.ndarray, np.ndarray]:
+    """Map-frame surface points (as the depth sensor sees them) and the object outline."""
+    shift = base_xy(1.0)
+    local = (OBJ_MAP[0] - shift[0], OBJ_MAP[1] - shift[1])  # test_lifter's layout at t=1
+    return (np.concatenate([cylinder(local), surroundings()]) + shift,
+            full_cylinder(local) + shift)
+
+
+def grid_at(stamp: float, points_map: np.ndarray) -> VoxelGrid:
+    t_base_from_map = make_transform(None, -base_xy(stamp))
+    pts = points_map @ t_base_from_map[:3, :3].T + t_base_from_map[:3, 3]
+    size = grid_size(BOX_MIN, BOX_MAX, RES)
+    return VoxelGrid(stamp=stamp, frame_id="base_link", origin=BOX_MIN, resolution=RES,
+                     size=size, occupancy=bin_points(pts, BOX_MIN, RES, size))
+
+
+def detection(stamp: float, outline_map: np.ndarray, sensor: str = "cam",
+              label: str = "mug") -> Detection2D:
+    t_cam_from_map = camera_pose() @ make_transform(None, -base_xy(stamp))
+    box = box_of(outline_map, t_cam_from_map)
+    return Detection2D(label, 0.9, box, sensor, stamp, 320, 240)
+
+
+def world_state(tf: TfBuffer, bus: Bus | None = None, **overrides) -> WorldState:
+    k = Intrinsics(width=CAM.width, height=CAM.height, fx=CAM.fx, fy=CAM.fy, cx=CAM.cx,
+                   cy=CAM.cy)
+    params = WorldStateParams(map_frame="map", base_frame="base_link",
+                              cameras=(LiftCamera(sensor_id="cam", frame_id="cam_optical_frame",
+                                                  intrinsics=k),), **overrides)
+    node = ComponentNode(name="world_state", kind="world_state",
+                         params=params.model_dump(mode="json"),
+                         publishes=(params.objects_topic,),
+                         subscribes=(params.detections_topic, params.voxels_topic))
+    ctx = RuntimeContext(bus=bus or Bus(), tf=tf, seed=0, robots_dir=Path("."),
+                         scenes_dir=Path("."), plan_hash="")
+    ws = WorldState(node, ctx)
+    ws.start()
+    return ws
+
+
+def feed(ws: WorldState, t: float, grid: VoxelGrid | None, dets: list[Detection2D]) -> None:
+    p = ws.params
+    if grid is not None:
+        ws.ctx.bus.publish(p.voxels_topic, grid)
+    if dets:
+        ws.ctx.bus.publish(p.detections_topic, Detections(dets[0].stamp, dets[0].sensor_id,
+                                                          tuple(dets)))
+    ws.step(t)
+
+
+def truth_map() -> np.ndarray:
+    return centre_of(OBJ_MAP)
+
+
+def test_lift_uses_tf_at_the_detection_stamp_while_the_base_moves():
+    tf = make_tf()
+    points, outline = scene_map()
+    ws = world_state(tf)
+    stamp = 1.0
+    # The grid is 0.2 s older than the detection: the base moved 10 cm in between.
+    feed(ws, 1.2, grid_at(0.8, points), [detection(stamp, outline)])
+    (obj,) = ws.detected_objects
+    at_stamp_error = np.linalg.norm(np.array(obj.xyz) - truth_map())
+    assert at_stamp_error < 0.03
+
+    # The same lift with the latest TF (what a "lookup latest" would give at t = 1.2).
+    latest = 1.2
+    grid = grid_at(0.8, points)
+    centres_grid = grid_centres(grid.occupancy, grid.origin, grid.resolution)
+    t_map_from_base_latest = tf.lookup("map", "base_link", latest)
+    t_map_from_grid = tf.lookup("map", "base_link", 0.8)
+    t_base_from_grid = invert_transform(t_map_from_base_latest) @ t_map_from_grid
+    centres = centres_grid @ t_base_from_grid[:3, :3].T + t_base_from_grid[:3, 3]
+    det = detection(stamp, outline)
+    (wrong,) = lift_boxes(centres, RES, CAM, tf.lookup("cam_optical_frame", "base_link", latest),
+                          t_map_from_base_latest, [BoxQuery("mug", det.bbox_xyxy, (320, 240))])
+    # 0.2 s at 0.5 m/s is 10 cm of base motion across the view.
+    assert not isinstance(wrong, LiftResult) or \
+        np.linalg.norm(wrong.center_map - truth_map()) > max(0.05, 2 * at_stamp_error)
+
+
+def test_skip_reasons_no_voxels_stale_unknown_sensor_and_tf_missing():
+    points, outline = scene_map()
+    ws = world_state(make_tf())
+    feed(ws, 1.0, None, [detection(1.0, outline)])
+    assert [s.reason for s in ws.skipped] == ["no_voxels"]
+    feed(ws, 2.0, grid_at(0.5, points), [detection(2.0, outline)])
+    assert ws.skipped[-1].reason == "stale_voxels"
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline, sensor="front_depth")])
+    assert ws.skipped[-1].reason == "unknown_sensor_id"
+    assert ws.detected_objects == ()
+
+    no_cam = world_state(make_tf(with_camera=False))
+    feed(no_cam, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    assert no_cam.skipped[-1].reason == "tf_missing"
+    # A stamp the TF buffer cannot answer (beyond its newest transform) is refused too.
+    ws2 = world_state(make_tf(until=1.0))
+    feed(ws2, 2.0, grid_at(1.5, points), [detection(1.5, outline)])
+    assert ws2.skipped[-1].reason == "tf_missing"
+
+
+def test_over_capacity_grid_is_no_voxels():
+    _, outline = scene_map()
+    ws = world_state(make_tf())
+    grid = VoxelGrid(stamp=1.0, frame_id="base_link", origin=BOX_MIN, resolution=RES,
+                     size=(1, 1, 1), occupancy=np.zeros((0, 0, 0), np.uint8),
+                     status="over_capacity", detail="too big")
+    feed(ws, 1.0, grid, [detection(1.0, outline)])
+    assert ws.skipped[-1].reason == "no_voxels"
+    assert "over_capacity" in ws.skipped[-1].detail
+
+
+def test_repeated_detections_merge_into_one_track_and_publish_each_tick():
+    points, outline = scene_map()
+    bus = Bus()
+    ws = world_state(make_tf(), bus)
+    for i, t in enumerate((1.0, 1.2, 1.4)):
+        feed(ws, t, grid_at(t, points), [detection(t, outline)])
+        msg = bus.latest(ws.params.objects_topic)
+        assert isinstance(msg, WorldObjects) and msg.stamp == t
+        assert len(msg.objects) == 1 and msg.objects[0].observations == i + 1
+    ws.step(1.6)  # no new detection: still published, memory kept
+    assert bus.latest(ws.params.objects_topic).stamp == 1.6
+    (obj,) = ws.detected_objects
+    assert obj.observations == 3 and obj.last_seen == pytest.approx(1.4)
+    assert recall_object(ws.detected_objects, "mug").found
+
+
+def test_track_in_view_but_not_seen_is_evicted():
+    points, outline = scene_map()
+    ws = world_state(make_tf(), evict_after_ticks=3)
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    assert len(ws.detected_objects) == 1
+    for k in range(3):  # frames that show a bowl in a corner and no mug
+        stamp = 1.1 + 0.02 * k
+        assert len(ws.detected_objects) == 1
+        feed(ws, stamp, grid_at(1.1, points),
+             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
+    assert ws.detected_objects == ()
