@@ -6,6 +6,12 @@ Exit codes: 0 ok, 1 findings or rejection, 2 usage, 3 runtime fault (run only).
 
 from __future__ import annotations
 
+import os
+
+# Headless by default: the CLI renders with MuJoCo's EGL backend unless the user chose
+# another. This must happen before anything imports mujoco (lint does, for MJCF facts).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import typer
 
 from openral_cfg.commands import bench, lint, plan, run, schema

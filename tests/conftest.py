@@ -10,3 +10,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = REPO_ROOT / "robots"
 SCENES_DIR = REPO_ROOT / "scenes"
+
+# CI explores the same examples every run (a red CI must be reproducible); local runs keep
+# hypothesis' random search so new counterexamples still turn up during development.
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")

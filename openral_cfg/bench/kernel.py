@@ -27,7 +27,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsules_vs_grid
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.runtime.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
 from openral_cfg.runtime.tf import TfBuffer
 

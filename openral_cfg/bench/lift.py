@@ -23,7 +23,7 @@ import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import typer
@@ -34,7 +34,15 @@ from openral_cfg.runtime.lifter import (
     LiftResult,
     PinholeCamera,
     lift_boxes,
+    scale_box,
+    voxel_set_from_points,
 )
+
+if TYPE_CHECKING:  # MuJoCo-side types only; the module imports them late (MUJOCO_GL)
+    from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+    from openral_cfg.runtime.component import RuntimeContext
+    from openral_cfg.runtime.messages import Detections, Segmentation, VoxelGrid
+    from openral_cfg.runtime.sim_world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_ROBOTS = ROOT / "robots"
@@ -130,7 +138,8 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = 
     return frames
 
 
-def _frame(ctx, ws_p, lift_cam, grid, msg, seg, mjcf_cam: str) -> LiftDataset:
+def _frame(ctx: RuntimeContext, ws_p: WorldStateParams, lift_cam: LiftCamera, grid: VoxelGrid,
+           msg: Detections, seg: Segmentation | None, mjcf_cam: str) -> LiftDataset:
     """One detection frame: grid centres in base at the detection stamp, TF, truth."""
     from openral_cfg.geometry import invert_transform, transform_points
     from openral_cfg.runtime.voxels import grid_centres
@@ -160,7 +169,7 @@ def _frame(ctx, ws_p, lift_cam, grid, msg, seg, mjcf_cam: str) -> LiftDataset:
     )
 
 
-def _visible_fraction(world, seg, mjcf_cam: str) -> dict[str, float]:
+def _visible_fraction(world: SimWorld, seg: Segmentation, mjcf_cam: str) -> dict[str, float]:
     """label -> visible pixels / pixels with every other geom hidden: the frame's own
     segmentation against one extra render per object in which every other geom is fully
     transparent (MuJoCo does not draw alpha-0 geoms)."""
@@ -221,49 +230,110 @@ def scale_up(ds: LiftDataset, n_voxels: int, n_detections: int, seed: int = 0) -
 
 
 def measure(ds: LiftDataset, repeats: int, cfg: LiftConfig | None = None) -> dict[str, float]:
-    """Latency over ``repeats`` full lift calls (all boxes at once) and accuracy of one."""
+    """Latency over ``repeats`` lift calls (all boxes at once), two input layouts timed
+    alternately so both see the same machine load:
+
+    - ``median_ms``/``p95_ms``: from the npz layout, (n, 3) float64 centres; the lifter
+      pays for its (3, n) float32 copy in every call;
+    - ``prepared_*``: from a VoxelSet (block-grouped float32 rows), which is how
+      world_state calls it: it builds the set once per grid, not per detection frame
+      (``index_build_ms``, here from points; world_state builds it from the dense grid
+      by a reshape, ~1 ms for the kitchen grid, ~45 ms for a full 262,144-cell one).
+    """
     cam, queries = ds.camera, ds.queries()
     centres = np.ascontiguousarray(ds.occupied_centers_base, dtype=np.float64)
-    times = []
-    results = []
+    t0 = time.perf_counter()
+    voxel_set = voxel_set_from_points(centres, ds.resolution)
+    build_ms = (time.perf_counter() - t0) * 1e3
+    times: list[float] = []
+    prepared: list[float] = []
+    results: list = []
     for _ in range(max(repeats, 1)):
-        t0 = time.perf_counter()
-        results = lift_boxes(centres, ds.resolution, cam, ds.t_cam_from_base,
-                             ds.t_map_from_base, queries, cfg)
-        times.append((time.perf_counter() - t0) * 1e3)
-    errors, lifted = [], 0
-    half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
-    for res, gt, ok in zip(results, ds.gt_centers_map, half, strict=True):
-        if isinstance(res, LiftResult):
-            lifted += 1
-            if ok:
-                errors.append(float(np.linalg.norm(res.center_map - gt)))
-    ts = sorted(times)
+        for data, sink in ((centres, times), (voxel_set, prepared)):
+            t0 = time.perf_counter()
+            results = lift_boxes(data, ds.resolution, cam, ds.t_cam_from_base,
+                                 ds.t_map_from_base, queries, cfg)
+            sink.append((time.perf_counter() - t0) * 1e3)
+    errors = _errors(ds, results)
     return {
-        "median_ms": statistics.median(ts),
-        "p95_ms": float(np.percentile(ts, 95)),
+        "median_ms": statistics.median(times),
+        "p95_ms": float(np.percentile(times, 95)),
+        "prepared_median_ms": statistics.median(prepared),
+        "prepared_p95_ms": float(np.percentile(prepared, 95)),
+        "index_build_ms": build_ms,
         "median_error_m": statistics.median(errors) if errors else float("nan"),
         "p95_error_m": float(np.percentile(errors, 95)) if errors else float("nan"),
         "voxels": int(centres.shape[0]),
         "detections": len(queries),
-        "lifted": lifted,
+        "lifted": sum(isinstance(r, LiftResult) for r in results),
         "scored": len(errors),
         "repeats": len(times),
     }
+
+
+def _errors(ds: LiftDataset, results: list) -> list[float]:
+    """Centre errors of the lifted boxes whose object is at least half visible."""
+    half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
+    return [float(np.linalg.norm(r.center_map - gt)) for r, gt, ok
+            in zip(results, ds.gt_centers_map, half, strict=True)
+            if ok and isinstance(r, LiftResult)]
+
+
+def naive_errors(ds: LiftDataset) -> list[float]:
+    """The occlusion-blind lift for comparison: the mean of every voxel in front of the
+    camera whose centre projects into the box (what ignoring the z-buffer gives)."""
+    cam = ds.camera
+    t = ds.t_cam_from_base
+    p = ds.occupied_centers_base @ t[:3, :3].T + t[:3, 3]
+    front = p[:, 2] > 0.05
+    z = np.where(front, p[:, 2], 1.0)
+    u = cam.fx * p[:, 0] / z + cam.cx
+    v = cam.fy * p[:, 1] / z + cam.cy
+    t_map_from_cam = ds.t_map_from_base @ np.linalg.inv(t)
+    out = []
+    half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
+    for q, gt, ok in zip(ds.queries(), ds.gt_centers_map, half, strict=True):
+        b = scale_box(q, cam)
+        inside = front & (u >= b[0]) & (u < b[2]) & (v >= b[1]) & (v < b[3])
+        if ok and inside.any():  # one mask per box (ten), not per voxel
+            c = p[inside].mean(axis=0)
+            out.append(float(np.linalg.norm(t_map_from_cam[:3, :3] @ c
+                                            + t_map_from_cam[:3, 3] - gt)))
+    return out
+
+
+def _max_shift(base: LiftDataset, scaled: LiftDataset) -> float:
+    """Largest change of a lifted centre caused by the distractors (0 when the z-buffer
+    and culling reject them all), over the base frame's boxes."""
+    m = base.boxes.shape[0]
+    args = (base.resolution, base.camera, base.t_cam_from_base, base.t_map_from_base,
+            base.queries())
+    plain = lift_boxes(base.occupied_centers_base, *args)
+    noisy = lift_boxes(scaled.occupied_centers_base, *args)
+    shifts = [float(np.linalg.norm(a.center_map - b.center_map)) for a, b in
+              zip(plain[:m], noisy[:m], strict=True)
+              if isinstance(a, LiftResult) and isinstance(b, LiftResult)]
+    kinds_differ = any(type(a) is not type(b) for a, b in zip(plain, noisy, strict=True))
+    return float("inf") if kinds_differ else max(shifts, default=0.0)
 
 
 def accuracy_over(frames: list[LiftDataset], cfg: LiftConfig | None = None
                   ) -> dict[str, float]:
     """Centre error over every frame's objects that are at least half visible."""
     errors: list[float] = []
+    naive: list[float] = []
+    boxes = lifted = 0
     for ds in frames:
         results = lift_boxes(ds.occupied_centers_base, ds.resolution, ds.camera,
                              ds.t_cam_from_base, ds.t_map_from_base, ds.queries(), cfg)
-        half = np.nan_to_num(ds.visible_fraction, nan=1.0) >= 0.5
-        errors += [float(np.linalg.norm(r.center_map - gt)) for r, gt, ok
-                   in zip(results, ds.gt_centers_map, half, strict=True)
-                   if ok and isinstance(r, LiftResult)]
+        errors += _errors(ds, results)
+        naive += naive_errors(ds)
+        boxes += len(results)
+        lifted += sum(isinstance(r, LiftResult) for r in results)
     return {
+        "boxes": boxes,
+        "lifted": lifted,
+        "naive_median_error_m": statistics.median(naive) if naive else float("nan"),
         "median_error_m": statistics.median(errors) if errors else float("nan"),
         "p95_error_m": float(np.percentile(errors, 95)) if errors else float("nan"),
         "scored": len(errors),
@@ -295,8 +365,12 @@ def register(bench_app: typer.Typer) -> None:
         out["median_error_m"] = accuracy["median_error_m"]
         out["p95_error_m"] = accuracy["p95_error_m"]
         out["kitchen_objects_scored"] = accuracy["scored"]
+        out["kitchen_frames"] = len(frames)
+        out["kitchen_boxes"] = accuracy["boxes"]
+        out["kitchen_lifted"] = accuracy["lifted"]
+        out["naive_median_error_m"] = accuracy["naive_median_error_m"]
         out["kitchen_voxels"] = accuracy["voxels"]
-        out["scaled_median_error_m"] = measure(ds, 1)["median_error_m"]
+        out["scaled_max_shift_m"] = _max_shift(base, ds)
         if dump is not None:
             ds.save(dump)
         if fmt == "json":
@@ -304,6 +378,11 @@ def register(bench_app: typer.Typer) -> None:
             return
         typer.echo(f"lift: {out['voxels']} voxels x {out['detections']} detections, "
                    f"{out['repeats']} calls")
-        typer.echo(f"  latency  median {out['median_ms']:.3f} ms   p95 {out['p95_ms']:.3f} ms")
+        typer.echo(f"  latency  median {out['median_ms']:.3f} ms   p95 {out['p95_ms']:.3f} ms"
+                   "  (float64 (n, 3) input)")
+        typer.echo(f"           median {out['prepared_median_ms']:.3f} ms   p95 "
+                   f"{out['prepared_p95_ms']:.3f} ms  (VoxelSet, as world_state calls it)")
         typer.echo(f"  error    median {out['median_error_m'] * 100:.2f} cm   p95 "
-                   f"{out['p95_error_m'] * 100:.2f} cm  ({accuracy['scored']} kitchen objects)")
+                   f"{out['p95_error_m'] * 100:.2f} cm  ({accuracy['scored']} object lifts in "
+                   f"{len(frames)} kitchen frames; occlusion-blind median "
+                   f"{out['naive_median_error_m'] * 100:.2f} cm)")

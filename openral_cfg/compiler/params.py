@@ -90,6 +90,9 @@ class SimSensorBridgeParams(Params):
     base_body: RosName
     render_scale: Annotated[float, Field(gt=0, le=4)] = 1.0
     shadows: bool = False
+    # Offscreen multisampling (MSAA). Off by default: on a CPU renderer 4x MSAA triples the
+    # cost of an RGB frame, and blended edge pixels would corrupt segmentation ids.
+    msaa_samples: Annotated[int, Field(ge=0, le=16)] = 0
     cameras: tuple[BridgeCamera, ...]
     tf_broadcasts: tuple[TfBroadcast, ...]
 
@@ -104,6 +107,9 @@ class OctomapServerParams(Params):
     clamping_min: Probability = 0.12
     clamping_max: Probability = 0.97
     speckle_filter: bool = True
+    # OctoMap's computeDiscreteUpdate: endpoints are merged per cell before ray casting,
+    # one ray per occupied cell instead of per pixel (same map at this resolution).
+    discretize: bool = True
     map_frame: RosName
     sensor_frame: RosName
     cloud_topic: Topic

@@ -81,7 +81,7 @@ def validate(doc: SourceDoc) -> ValidateResult:
 
 
 def _validate(doc: SourceDoc) -> ValidateResult:
-    found = _bool_schema_version(doc)
+    found: list[Diagnostic] = []
     try:
         text = json.dumps(doc.data, allow_nan=True)
         description = RobotDescription.model_validate_json(text, strict=True)
@@ -90,21 +90,6 @@ def _validate(doc: SourceDoc) -> ValidateResult:
         description = None
     ordered = tuple(sorted(found, key=Diagnostic.sort_key))
     return ValidateResult(None if ordered else description, ordered)
-
-
-def _bool_schema_version(doc: SourceDoc) -> list[Diagnostic]:
-    # pydantic's Literal[1] accepts ``true`` (True == 1 in Python) while the JSON Schema's
-    # ``const: 1`` does not; refuse it here so the two agree.
-    if isinstance(doc.data.get("schema_version"), bool):
-        return [
-            diag(
-                "OR208",
-                "schema_version must be the number 1, not a boolean",
-                hint="write schema_version: 1",
-                **doc.at(("schema_version",)),
-            )
-        ]
-    return []
 
 
 def _data_path(data: Any, loc: Iterable[str | int]) -> PathKey:

@@ -23,12 +23,8 @@ import numpy as np
 from openral_cfg.description.mjcf import CompiledMjcf
 from openral_cfg.description.models import JointSpec
 from openral_cfg.diagnostics import Diagnostic
-from openral_cfg.geometry import (
-    axis_angle_to_matrix,
-    make_transform,
-    rotation_angle_deg,
-    rpy_to_matrix,
-)
+from openral_cfg.geometry import rotation_angle_deg
+from openral_cfg.kinematics import KinematicTree
 from openral_cfg.lint.context import LintInput
 
 POSITION_TOLERANCE_M = 1e-3
@@ -43,17 +39,6 @@ class Divergence:
     joint_index: int
     message: str
     hint: str
-
-
-def joint_transform(joint: JointSpec, q: float) -> np.ndarray:
-    """Parent link frame -> child link frame at joint position ``q``."""
-    t = make_transform(rpy_to_matrix(joint.origin_rpy), joint.origin_xyz)
-    if joint.joint_type == "fixed" or q == 0.0:
-        return t
-    if joint.joint_type == "prismatic":
-        axis = np.asarray(joint.axis_xyz, dtype=float)
-        return t @ make_transform(translation=axis / np.linalg.norm(axis) * q)
-    return t @ make_transform(axis_angle_to_matrix(joint.axis_xyz, q))
 
 
 def tree_order(joints: tuple[JointSpec, ...], base_frame: str) -> list[int]:
@@ -106,6 +91,16 @@ def _compare(
     configs: list[dict[int, float]] = [dict.fromkeys(qpos_adr, 0.0)]
     for _ in range(RANDOM_CONFIGURATIONS):
         configs.append({i: _sample(joints[i], rng) for i in order if i in qpos_adr})
+    # One FK convention for the whole project: the kernel's batched joint transforms, here
+    # composed along the forward tree in file order (so the first divergence is reported).
+    fk = KinematicTree(joints, base_frame)
+    q_batch = np.zeros((len(configs), len(fk.movable_names)))
+    for c, q in enumerate(configs):
+        for i, value in q.items():
+            col = fk.column(joints[i].name)
+            if col is not None:
+                q_batch[c, col] = value
+    local = fk.joint_transforms(q_batch)  # (configs, joints, 4, 4)
     worst: tuple[int, int, float, float] | None = None  # (tree pos, config, mm, deg)
     for c, q in enumerate(configs):
         data.qpos[:] = model.qpos0
@@ -117,7 +112,7 @@ def _compare(
         frames: dict[str, np.ndarray] = {base_frame: np.eye(4)}
         for k, i in enumerate(order):
             j = joints[i]
-            frames[j.child_link] = frames[j.parent_link] @ joint_transform(j, q.get(i, 0.0))
+            frames[j.child_link] = frames[j.parent_link] @ local[c, i]
             body = bodies.get(i)
             if body is None or (worst is not None and k >= worst[0]):
                 continue

@@ -6,11 +6,14 @@ it never sees robot.yaml or the CLI flags.
 
 from __future__ import annotations
 
+import zlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Generic, TypeVar
+
+import numpy as np
 
 from openral_cfg.compiler.params import Params
 from openral_cfg.compiler.plan import ComponentNode
@@ -47,6 +50,7 @@ class Component(ABC, Generic[P]):
         self.name = node.name
         self.ctx = ctx
         self.params: P = node.typed(self.params_model)  # type: ignore[assignment]
+        self.rng: np.random.Generator = component_rng(ctx.seed, node.name)
 
     @property
     def rate_hz(self) -> float:
@@ -61,6 +65,12 @@ class Component(ABC, Generic[P]):
 
     def close(self) -> None:
         """Release resources; must not raise."""
+
+
+def component_rng(seed: int, name: str) -> np.random.Generator:
+    """A component's own stream: independent of plan order and of other components'
+    draws, stable across runs and Python versions (crc32, unlike hash(), is unsalted)."""
+    return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
 
 
 REGISTRY: dict[str, type[Component[Any]]] = {}

@@ -16,13 +16,10 @@ from __future__ import annotations
 import contextlib
 import time
 import traceback
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
-
-import numpy as np
 
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.runtime import components as _components
@@ -70,12 +67,6 @@ class RunResult:
     @property
     def ok(self) -> bool:
         return self.fault is None
-
-
-def component_rng(seed: int, name: str) -> np.random.Generator:
-    """A component's own stream: independent of plan order and of other components'
-    draws, stable across runs and Python versions (crc32, unlike hash(), is unsalted)."""
-    return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
 
 
 def _fraction(rate_hz: float) -> Fraction:
@@ -206,8 +197,5 @@ def build(plan: RuntimePlan, ctx: RuntimeContext) -> Executor:
             _close_all(built)
             raise BuildError(f"cannot build component {node.name} ({node.kind}): "
                              f"{type(exc).__name__}: {exc}") from exc
-        # Set before start(); components needing randomness in __init__ can call
-        # component_rng(ctx.seed, self.name) themselves and get the same stream.
-        comp.rng = component_rng(ctx.seed, node.name)  # type: ignore[attr-defined]
         built.append(comp)
     return Executor(built)

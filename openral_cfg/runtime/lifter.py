@@ -14,7 +14,9 @@ Pipeline (see docs/perception.md for the reasoning and the numbers):
    surviving voxel is splatted over its whole projected footprint into a coarse depth
    buffer (``block_px`` pixels per cell) with ``np.minimum.at``. Splatting the footprint
    rather than the centre pixel is what stops a counter or wall from showing through
-   the gaps between an object's voxels.
+   the gaps between an object's voxels. The nearest 10 % are splatted first; later
+   voxels that this partial buffer already hides over their whole footprint are dropped
+   unsplatted (exact: see _splat).
 4. Visibility. A voxel is visible when, in at least one cell of its footprint, it lies
    within ``visibility_tol_voxels`` voxels of the nearest depth there.
 5. Per box. The object's front depth is a low quantile of the z-buffer over the inner
@@ -32,12 +34,16 @@ Pipeline (see docs/perception.md for the reasoning and the numbers):
    of its centre, gain 0.5) and of an upright cylinder's front half (2r/pi, gain 0.64).
    Laterally the 2-D box is far more precise than 5 cm voxels, so the centre is placed
    on the ray through the box centre at that depth.
-7. Extent: the member voxels plus their mirror image through the centre (the unseen
-   back half), as map-axis-aligned cubes.
+7. Extent: a camera-aligned block as wide and high as the box at the centre depth and
+   ``size`` deep, as its map-axis-aligned bounds (the box outlines the object to a
+   pixel, the voxels only to 5 cm).
 
-Input layout: ``centers_base`` may be any (n, 3) float array; the lifter works on a
-(3, n) float32 copy. A caller that keeps its voxels as contiguous (3, n) float32 rows
-and passes ``rows.T`` skips that copy (world_state does, once per grid).
+Input: ``centers_base`` is any (n, 3) float array (the lifter makes a (3, n) float32
+copy per call) or, the fast path, a ``VoxelSet``: the same centres grouped into blocks
+of 8³ cells, made once per grid (``voxel_set_from_grid``, a reshape, no sort). A lift
+then tests each block's bounding sphere against the near plane and the boxes' frustum
+first, so voxels behind the camera or out of view are never touched one by one.
+world_state keeps one VoxelSet per VoxelGrid.
 """
 
 from __future__ import annotations
@@ -99,6 +105,8 @@ class LiftConfig:
     block_px: int = 4  # z-buffer cell size: a 5 cm voxel at 2 m still spans ~1.3 cells
     near_m: float = 0.05  # voxels closer than this are treated as behind the camera
     max_footprint_cells: int = 24  # cap per axis: only voxels < ~0.2 m away hit it
+    occluder_fraction: float = 0.1  # nearest share splatted first (see _splat)
+    two_pass_min_voxels: int = 2000  # below this one pass is cheaper
     visibility_tol_voxels: float = 1.0
     inner_fraction: float = 0.5  # the inner part of a box used for the front depth
     member_fraction: float = 0.6  # the part of a box member voxels must touch (step 5)
@@ -111,7 +119,7 @@ class LiftConfig:
 class _Projected:
     """Culled voxels in camera terms; every array has one entry per kept voxel."""
 
-    index: np.ndarray  # (k,) index into the caller's voxel array
+    index: np.ndarray  # (k,) index into the caller's voxels (VoxelSet: into its rows)
     xyz: np.ndarray  # (k, 3) float32 optical-frame centres
     u: np.ndarray  # (k,) float32 pixel centre
     v: np.ndarray
@@ -119,6 +127,91 @@ class _Projected:
     cell_x1: np.ndarray
     cell_y0: np.ndarray
     cell_y1: np.ndarray
+
+
+@dataclass(frozen=True)
+class VoxelSet:
+    """Occupied voxel centres grouped into cubic blocks of ``block_cells``³ cells, made
+    once per grid (world_state does, per VoxelGrid) and shared by every lift until the
+    next grid. A lift first tests each block's bounding sphere against the near plane
+    and the boxes' frustum (a few hundred spheres), so voxels behind the camera or
+    outside the view are never touched one by one."""
+
+    rows: np.ndarray  # (3, n) float32 centres, block by block
+    starts: np.ndarray  # (b + 1,) int64: block i holds rows[:, starts[i]:starts[i + 1]]
+    block_centres: np.ndarray  # (3, b) float32
+    block_radius: float  # bounding sphere of a block's voxel cubes
+
+    @property
+    def size(self) -> int:
+        return int(self.rows.shape[1])
+
+    def candidates(self, t_cam_from_base: np.ndarray, camera: PinholeCamera,
+                   boxes_px: np.ndarray, near: float) -> np.ndarray:
+        """Indices (into rows) of the voxels of every block that may be in view."""
+        if self.starts.size <= 1:
+            return np.zeros(0, dtype=np.int64)
+        r = t_cam_from_base[:3, :3].astype(np.float32)
+        t = t_cam_from_base[:3, 3].astype(np.float32)[:, None]
+        cam = r @ self.block_centres + t  # (3, b): a few hundred blocks, BLAS-free size
+        ahead = np.flatnonzero(cam[2] > np.float32(near - self.block_radius))
+        keep = ahead[_frustum_keep(cam[:, ahead], self.block_radius, camera, boxes_px)]
+        lo, hi = self.starts[keep], self.starts[keep + 1]
+        lengths = hi - lo
+        # Concatenated aranges lo..hi of the kept blocks, without a Python loop.
+        offsets = np.repeat(lo - np.cumsum(lengths) + lengths, lengths)
+        return offsets + np.arange(int(lengths.sum()), dtype=np.int64)
+
+
+def _voxel_set(centres: np.ndarray, block_ids: np.ndarray, n_blocks: int,
+               block_centres: np.ndarray, block_edge: float, resolution: float) -> VoxelSet:
+    counts = np.bincount(block_ids, minlength=n_blocks)
+    starts = np.zeros(n_blocks + 1, dtype=np.int64)
+    np.cumsum(counts, out=starts[1:])
+    used = np.flatnonzero(counts)  # drop empty blocks: their spheres would only cost
+    starts = np.append(starts[used], starts[-1])
+    radius = 0.5 * math.sqrt(3.0) * (block_edge + resolution)
+    return VoxelSet(np.ascontiguousarray(centres.T, dtype=np.float32), starts,
+                    np.ascontiguousarray(block_centres[used].T, dtype=np.float32), radius)
+
+
+def voxel_set_from_grid(occupancy: np.ndarray, origin: np.ndarray, resolution: float,
+                        block_cells: int = 8) -> VoxelSet:
+    """From a dense (nx, ny, nz) grid, block-ordered by a reshape (no sort): pad to
+    whole blocks, view as (bx, b, by, b, bz, b), move the block axes first, np.nonzero."""
+    b = block_cells
+    n = np.array(occupancy.shape)
+    nb = -(-n // b)
+    padded = np.zeros(tuple(nb * b), dtype=bool)
+    padded[: n[0], : n[1], : n[2]] = occupancy > 0
+    blocks = padded.reshape(nb[0], b, nb[1], b, nb[2], b).transpose(0, 2, 4, 1, 3, 5)
+    bi, bj, bk, i, j, k = np.nonzero(blocks)
+    ijk = np.stack([bi * b + i, bj * b + j, bk * b + k], axis=1)
+    centres = (ijk + 0.5) * resolution + np.asarray(origin, dtype=np.float64)
+    ids = (bi * nb[1] + bj) * nb[2] + bk
+    grid = np.stack(np.meshgrid(np.arange(nb[0]), np.arange(nb[1]), np.arange(nb[2]),
+                                indexing="ij"), -1).reshape(-1, 3)
+    block_centres = (grid + 0.5) * b * resolution + np.asarray(origin, dtype=np.float64)
+    return _voxel_set(centres, ids, int(nb.prod()), block_centres, b * resolution, resolution)
+
+
+def voxel_set_from_points(centres: np.ndarray, resolution: float, block_cells: int = 8
+                          ) -> VoxelSet:
+    """From arbitrary (n, 3) centres (one sort by block key)."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    if c.shape[0] == 0:
+        return VoxelSet(np.zeros((3, 0), np.float32), np.zeros(1, np.int64),
+                        np.zeros((3, 0), np.float32), 0.0)
+    edge = block_cells * resolution
+    key = np.floor(c / edge).astype(np.int64) + (1 << 20)
+    packed = (key[:, 0] << 42) | (key[:, 1] << 21) | key[:, 2]  # 1-D keys: a fast unique
+    uniq, inverse = np.unique(packed, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    n_blocks = int(uniq.size)
+    mask = (1 << 21) - 1
+    cube = np.stack([uniq >> 42, (uniq >> 21) & mask, uniq & mask], axis=1) - (1 << 20)
+    block_centres = (cube + 0.5) * edge
+    return _voxel_set(c[order], inverse[order], n_blocks, block_centres, edge, resolution)
 
 
 def scale_box(box: BoxQuery, camera: PinholeCamera) -> np.ndarray:
@@ -158,13 +251,14 @@ def _front_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
     return idx, out
 
 
-def _frustum_keep(cam: np.ndarray, resolution: float, camera: PinholeCamera,
+def _frustum_keep(cam: np.ndarray, radius: float, camera: PinholeCamera,
                   boxes_px: np.ndarray) -> np.ndarray:
-    """Positions (into ``cam``) of voxels whose bounding sphere reaches the frustum of
-    the rectangle around all boxes: four planes through the optical centre, a few
-    row-wise ops each, so the per-voxel footprint work only runs on what can matter."""
+    """Positions (into ``cam``) of spheres of ``radius`` (voxels, or blocks of them)
+    that reach the frustum of the rectangle around all boxes: four planes through the
+    optical centre, a few row-wise ops each, so the per-voxel footprint work only runs
+    on what can matter."""
     x, y, z = cam
-    rad = np.float32(0.5 * math.sqrt(3.0) * resolution)
+    rad = np.float32(radius)
     keep = np.ones(z.shape, dtype=bool)
     limits = ((x, boxes_px[:, 0].min(), boxes_px[:, 2].max(), camera.cx, camera.fx),
               (y, boxes_px[:, 1].min(), boxes_px[:, 3].max(), camera.cy, camera.fy))
@@ -179,15 +273,22 @@ def _frustum_keep(cam: np.ndarray, resolution: float, camera: PinholeCamera,
 
 
 def _project(
-    centers_base: np.ndarray,
+    centers_base: np.ndarray | VoxelSet,
     resolution: float,
     camera: PinholeCamera,
     t_cam_from_base: np.ndarray,
     boxes_px: np.ndarray,
     cfg: LiftConfig,
 ) -> _Projected:
-    idx, cam = _front_rows(centers_base, t_cam_from_base, max(cfg.near_m, 0.5 * resolution))
-    sel = _frustum_keep(cam, resolution, camera, boxes_px)
+    near = max(cfg.near_m, 0.5 * resolution)
+    if isinstance(centers_base, VoxelSet):
+        first = centers_base.candidates(t_cam_from_base, camera, boxes_px, near)
+        idx, cam = _front_rows(np.take(centers_base.rows, first, axis=1).T, t_cam_from_base,
+                               near)
+        idx = first[idx]
+    else:
+        idx, cam = _front_rows(centers_base, t_cam_from_base, near)
+    sel = _frustum_keep(cam, 0.5 * math.sqrt(3.0) * resolution, camera, boxes_px)
     idx = idx[sel]
     x, y, z = np.take(cam, sel, axis=1)
     inv_z = np.float32(1.0) / z
@@ -216,7 +317,8 @@ def _project(
     return _Projected(idx[k], xyz, u[k], v[k], cx0[k], cx1[k], cy0[k], cy1[k])
 
 
-def _box_cells(box_px: np.ndarray, block: int, ncx: int, ncy: int) -> tuple[int, int, int, int]:
+def _box_cells(box_px: np.ndarray | tuple[float, ...], block: int, ncx: int, ncy: int
+               ) -> tuple[int, int, int, int]:
     """Inclusive cell range covered by an exclusive pixel box, clipped to the buffer."""
     # Plain Python scalars: np.clip on scalars costs microseconds per call.
     x0 = min(max(math.floor(box_px[0] / block), 0), ncx - 1)
@@ -226,7 +328,8 @@ def _box_cells(box_px: np.ndarray, block: int, ncx: int, ncy: int) -> tuple[int,
     return x0, y0, x1, y1
 
 
-def _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, block, ncx, ncy) -> np.ndarray:
+def _touches_boxes(cx0: np.ndarray, cx1: np.ndarray, cy0: np.ndarray, cy1: np.ndarray,
+                   boxes_px: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
     """Does each footprint rectangle overlap the union of boxes? Summed-area table."""
     mask = np.zeros((ncy, ncx), dtype=np.int32)
     for box in boxes_px:  # one slice per box (M boxes), not per voxel
@@ -234,41 +337,109 @@ def _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, block, ncx, ncy) -> np.ndarray:
         mask[y0 : y1 + 1, x0 : x1 + 1] = 1
     sat = np.zeros((ncy + 1, ncx + 1), dtype=np.int32)
     sat[1:, 1:] = mask.cumsum(0).cumsum(1)
-    total = sat[cy1 + 1, cx1 + 1] - sat[cy0, cx1 + 1] - sat[cy1 + 1, cx0] + sat[cy0, cx0]
+    # Flat indices and np.take: 1-D gathers are several times faster than sat[i, j].
+    flat = sat.ravel()
+    top = cy0 * (ncx + 1)
+    bottom = (cy1 + 1) * (ncx + 1)
+    right = cx1 + 1
+    total = (np.take(flat, bottom + right) - np.take(flat, top + right)
+             - np.take(flat, bottom + cx0) + np.take(flat, top + cx0))
     return total > 0
 
 
-def _splat(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float):
-    """Coarse z-buffer over the voxels' footprints, and which voxels are visible.
-
-    Every (voxel, footprint cell) pair is enumerated flat with np.repeat (no grouping by
-    footprint size, no masks), the buffer is a np.minimum.at scatter over the pairs, and
-    a voxel is visible if any of its pairs is within ``tol`` of its cell's minimum."""
-    zbuf = np.full(ncy * ncx, np.inf, dtype=np.float32)
-    k = p.xyz.shape[0]
-    if k == 0:
-        return zbuf.reshape(ncy, ncx), np.zeros(0, dtype=bool)
-    depth = np.ascontiguousarray(p.xyz[:, 2])
-    wx = np.minimum(p.cell_x1 - p.cell_x0 + 1, cfg.max_footprint_cells)
-    wy = np.minimum(p.cell_y1 - p.cell_y0 + 1, cfg.max_footprint_cells)
+def _pairs(p: _Projected, sel: np.ndarray, ncx: int, max_cells: int
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every (voxel, footprint cell) pair of the voxels ``sel``, enumerated flat with
+    np.repeat (no grouping by footprint size, no masks): the owner's position in
+    ``sel``, the flat cell index, and each voxel's first pair (for reduceat)."""
+    x0, y0 = p.cell_x0[sel], p.cell_y0[sel]
+    wx = np.minimum(p.cell_x1[sel] - x0 + 1, max_cells)
+    wy = np.minimum(p.cell_y1[sel] - y0 + 1, max_cells)
     counts = wx * wy
-    starts = np.zeros(k, dtype=np.int64)
+    starts = np.zeros(sel.size, dtype=np.int64)
     np.cumsum(counts[:-1], out=starts[1:])
-    owner = np.repeat(np.arange(k, dtype=np.int32), counts)
+    owner = np.repeat(np.arange(sel.size, dtype=np.int32), counts)
     local = np.arange(owner.size, dtype=np.int32) - np.repeat(starts, counts).astype(np.int32)
     w_own = wx[owner]
     oy = local // w_own
     ox = local - oy * w_own
-    cells = (p.cell_y0[owner] + oy) * ncx + (p.cell_x0[owner] + ox)
-    d = depth[owner]
-    np.minimum.at(zbuf, cells, d)
-    near = d <= zbuf[cells] + np.float32(tol)
-    visible = np.logical_or.reduceat(near, starts)
+    cells = (y0[owner] + oy) * ncx + (x0[owner] + ox)
+    return owner, cells, starts
+
+
+def _window_max(zbuf: np.ndarray, r: int) -> np.ndarray:
+    """Max of the buffer over the (2r+1)² window around each cell; cells outside the
+    image count as -inf (they are never part of a clipped footprint). Separable, as
+    2(2r+1) whole-array maxima of shifted views (the loops run over window offsets)."""
+    h, w = zbuf.shape
+    padded = np.pad(zbuf, r, constant_values=-np.inf)
+    rows = padded[0:h].copy()
+    for i in range(1, 2 * r + 1):
+        np.maximum(rows, padded[i : i + h], out=rows)
+    out = rows[:, 0:w].copy()
+    for j in range(1, 2 * r + 1):
+        np.maximum(out, rows[:, j : j + w], out=out)
+    return out
+
+
+def _hidden(p: _Projected, rest: np.ndarray, depth: np.ndarray, zbuf: np.ndarray,
+            tol: float, max_cells: int) -> np.ndarray:
+    """For voxels ``rest``: deeper (by more than tol) than the buffer's MAX over a
+    window around the footprint centre that covers the whole footprint?"""
+    ncx = zbuf.shape[1]
+    x0, x1, y0, y1 = p.cell_x0[rest], p.cell_x1[rest], p.cell_y0[rest], p.cell_y1[rest]
+    ccx, ccy = (x0 + x1) // 2, (y0 + y1) // 2
+    radius = np.maximum(np.maximum(ccx - x0, x1 - ccx), np.maximum(ccy - y0, y1 - ccy))
+    hidden = np.zeros(rest.size, dtype=bool)
+    for r in np.unique(radius):  # a handful of footprint radii, not voxels
+        if r <= max_cells:
+            m = np.flatnonzero(radius == r)
+            bound = _window_max(zbuf, int(r)).ravel()[ccy[m] * ncx + ccx[m]]
+            hidden[m] = depth[rest[m]] > bound + np.float32(tol)
+    return hidden
+
+
+def _splat(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Coarse z-buffer over the voxels' footprints, and which voxels are visible.
+
+    np.minimum.at scatters each voxel's depth over its footprint's cells; a voxel is
+    visible if any of its cells holds a minimum within ``tol`` of its depth.
+
+    Two passes, exactly the result of one: the nearest ``occluder_fraction`` of the
+    voxels are splatted first. A later voxel deeper than the MAX of that partial buffer
+    over a window covering its footprint, plus tol, is hidden everywhere in the final
+    buffer too (more splats only lower it) and can never be a cell's minimum, so it is
+    dropped without enumerating its cells. Voxels deep behind a surface (most of the
+    in-view voxels of a big map) cost one gather instead of a splat."""
+    zbuf = np.full(ncy * ncx, np.inf, dtype=np.float32)
+    k = p.xyz.shape[0]
+    visible = np.zeros(k, dtype=bool)
+    if k == 0:
+        return zbuf.reshape(ncy, ncx), visible
+    depth = np.ascontiguousarray(p.xyz[:, 2])
+    passes = [np.arange(k)]
+    if k > cfg.two_pass_min_voxels:
+        q = int(cfg.occluder_fraction * (k - 1))
+        cut = np.partition(depth, q)[q]
+        passes = [np.flatnonzero(depth <= cut), np.flatnonzero(depth > cut)]
+    done = []
+    for n, sel in enumerate(passes):
+        if n:  # the later pass: drop what the first pass already hides
+            sel = sel[~_hidden(p, sel, depth, zbuf.reshape(ncy, ncx), tol,
+                               cfg.max_footprint_cells)]
+        owner, cells, starts = _pairs(p, sel, ncx, cfg.max_footprint_cells)
+        np.minimum.at(zbuf, cells, depth[sel][owner])
+        done.append((sel, owner, cells, starts))
+    for sel, owner, cells, starts in done:
+        if sel.size:
+            near = depth[sel][owner] <= zbuf[cells] + np.float32(tol)
+            visible[sel] = np.logical_or.reduceat(near, starts)
     return zbuf.reshape(ncy, ncx), visible
 
 
 def lift_boxes(
-    centers_base: np.ndarray,
+    centers_base: np.ndarray | VoxelSet,
     resolution: float,
     camera: PinholeCamera,
     t_cam_from_base: np.ndarray,
@@ -278,14 +449,16 @@ def lift_boxes(
 ) -> list[LiftResult | LiftSkip]:
     """Lift every box of one camera at one stamp; one result or skip per box, in order.
 
-    ``centers_base``: (n, 3) occupied voxel centres in the base frame; ``resolution``:
-    the voxel edge. The transforms must be the ones at the detection's stamp."""
+    ``centers_base``: (n, 3) occupied voxel centres in the base frame, or a VoxelSet of
+    them (made once per grid; the fast path); ``resolution``: the voxel edge. The
+    transforms must be the ones at the detection's stamp."""
     cfg = cfg or LiftConfig()
     if not boxes:
         return []
     boxes_px = np.stack([scale_box(b, camera) for b in boxes])
-    centers = np.asarray(centers_base).reshape(-1, 3)
-    if centers.shape[0] == 0:
+    centers = centers_base if isinstance(centers_base, VoxelSet) else \
+        np.asarray(centers_base).reshape(-1, 3)
+    if (centers.size if isinstance(centers, VoxelSet) else centers.shape[0]) == 0:
         return [LiftSkip(b.label, "too_few_voxels", "no occupied voxels") for b in boxes]
     p = _project(centers, resolution, camera, t_cam_from_base, boxes_px, cfg)
     ncx = -(-camera.width // cfg.block_px)
@@ -317,8 +490,10 @@ def _front_depth(box_px: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> float
     return math.nan
 
 
-def _lift_all(boxes, boxes_px, fronts, p: _Projected, vis, camera: PinholeCamera,
-              resolution, t_map_from_cam, cfg: LiftConfig, tol, shape):
+def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarray,
+              p: _Projected, vis: np.ndarray, camera: PinholeCamera, resolution: float,
+              t_map_from_cam: np.ndarray, cfg: LiftConfig, tol: float,
+              shape: tuple[int, int]) -> list[LiftResult | LiftSkip]:
     """All boxes at once: (m boxes) x (visible voxels) masks instead of a loop of small
     numpy calls per box."""
     ncy, ncx = shape
@@ -357,7 +532,7 @@ def _lift_all(boxes, boxes_px, fronts, p: _Projected, vis, camera: PinholeCamera
                            (cym - camera.cy) / camera.fy * depth_c, depth_c], axis=1)
     rot, trans = t_map_from_cam[:3, :3], t_map_from_cam[:3, 3]
     centre_map = centre_cam @ rot.T + trans
-    pts_map = p.xyz[vis].astype(np.float64) @ rot.T + trans  # (k, 3)
+    extent = _extents(boxes_px, depth_c, size, camera, rot)
     out: list[LiftResult | LiftSkip] = []
     for i, box in enumerate(boxes):
         if not ok_front[i]:
@@ -367,11 +542,17 @@ def _lift_all(boxes, boxes_px, fronts, p: _Projected, vis, camera: PinholeCamera
             out.append(LiftSkip(box.label, "too_few_voxels",
                                 f"{counts[i]} visible voxel(s) in the box, need {cfg.min_voxels}"))
             continue
-        # Extent: the voxels seen plus their mirror image through the centre (the
-        # hidden back half), as map-axis-aligned cubes.
-        mine = pts_map[member[i]]
-        lo = np.minimum(mine.min(axis=0), 2.0 * centre_map[i] - mine.max(axis=0))
-        hi = np.maximum(mine.max(axis=0), 2.0 * centre_map[i] - mine.min(axis=0))
-        out.append(LiftResult(box.label, centre_map[i], hi - lo + resolution,
-                              int(counts[i]), float(fronts[i])))
+        out.append(LiftResult(box.label, centre_map[i], extent[i], int(counts[i]),
+                              float(fronts[i])))
     return out
+
+
+def _extents(boxes_px: np.ndarray, depth_c: np.ndarray, size: np.ndarray,
+             camera: PinholeCamera, rot_map_from_cam: np.ndarray) -> np.ndarray:
+    """(m, 3) map-axis-aligned extents: a camera-aligned block as wide and high as the
+    box at the centre depth and ``size`` deep, rotated into map. The box measures an
+    object's outline to a pixel; its voxels only to 5 cm."""
+    half = np.stack([(boxes_px[:, 2] - boxes_px[:, 0]) * depth_c / camera.fx,
+                     (boxes_px[:, 3] - boxes_px[:, 1]) * depth_c / camera.fy, size], axis=1) / 2
+    # |R| @ half is the half-size of the rotated block's axis-aligned bounds.
+    return 2.0 * half @ np.abs(rot_map_from_cam).T

@@ -85,13 +85,17 @@ class PointCloud:
 
 @dataclass(frozen=True)
 class OctreeHandle:
-    """The live pyoctomap OcTree, shared in-process (ROS would serialise it)."""
+    """The live pyoctomap OcTree, shared in-process (ROS would serialise it), with a
+    snapshot of its occupied leaves at ``stamp`` so consumers never walk the tree again
+    (pyoctomap has no bulk export: a walk is a per-leaf Python loop)."""
 
     stamp: float
     frame_id: str
     resolution: float
     tree: object
     n_updates: int
+    occupied_centres: np.ndarray  # (k, 3) leaf centres in frame_id
+    occupied_sizes: np.ndarray  # (k,) leaf edge lengths (> resolution for pruned leaves)
 
 
 @dataclass(frozen=True)

@@ -33,24 +33,36 @@ def project(points_map: np.ndarray, optical_from_map: np.ndarray, img: Image) ->
     return uv
 
 
+def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str,
+           colour: tuple[int, int, int]) -> None:
+    """Text on a dark plate, so it stays legible over any background."""
+    x0, y0, x1, y1 = draw.textbbox(xy, text)
+    draw.rectangle((x0 - 2, y0 - 1, x1 + 2, y1 + 1), fill=(20, 20, 20))
+    draw.text(xy, text, fill=colour)
+
+
 def render_overlay(img: Image, detections: Any, objects: Sequence[DetectedObjectReport],
                    optical_from_map: np.ndarray | None) -> PILImage.Image:
-    canvas = PILImage.fromarray(np.ascontiguousarray(img.data, dtype=np.uint8), "RGB")
-    draw = ImageDraw.Draw(canvas)
     h, w = img.data.shape[:2]
+    # Small sim images are upscaled (nearest, pixels stay honest) so labels are readable.
+    k = max(1, 640 // max(w, 1))
+    canvas = PILImage.fromarray(np.ascontiguousarray(img.data, dtype=np.uint8), "RGB")
+    canvas = canvas.resize((w * k, h * k), PILImage.Resampling.NEAREST)
+    draw = ImageDraw.Draw(canvas)
     for det in getattr(detections, "detections", ()):
         # Boxes are in the detector's image; rescale if it ran at another size.
-        sx, sy = w / max(det.image_width, 1), h / max(det.image_height, 1)
+        sx, sy = k * w / max(det.image_width, 1), k * h / max(det.image_height, 1)
         x0, y0, x1, y1 = det.bbox_xyxy
         draw.rectangle((x0 * sx, y0 * sy, x1 * sx, y1 * sy), outline=BOX, width=2)
-        draw.text((x0 * sx + 2, max(y0 * sy - 11, 0)), f"{det.label} {det.confidence:.2f}",
-                  fill=BOX)
+        _label(draw, (x0 * sx + 2, max(y0 * sy - 13, 0)), f"{det.label} {det.confidence:.2f}",
+               BOX)
     if optical_from_map is not None and objects:
-        uv = project(np.array([o.xyz for o in objects], dtype=float), optical_from_map, img)
-        for o, (u, v) in zip(objects, uv, strict=True):
-            if not (np.isfinite(u) and np.isfinite(v)) or not (0 <= u < w and 0 <= v < h):
+        uv = k * project(np.array([o.xyz for o in objects], dtype=float), optical_from_map, img)
+        for (u, v) in uv:
+            if not (np.isfinite(u) and np.isfinite(v)) or not (0 <= u < k * w and 0 <= v < k * h):
                 continue
-            draw.line((u - CROSS_PX, v, u + CROSS_PX, v), fill=CENTRE, width=2)
-            draw.line((u, v - CROSS_PX, u, v + CROSS_PX), fill=CENTRE, width=2)
-            draw.text((u + CROSS_PX + 1, v + 1), f"{o.label} (lifted)", fill=CENTRE)
+            draw.line((u - CROSS_PX, v, u + CROSS_PX, v), fill=CENTRE, width=3)
+            draw.line((u, v - CROSS_PX, u, v + CROSS_PX), fill=CENTRE, width=3)
+    _label(draw, (6, k * h - 16), "green: 2-D detections   magenta +: lifted 3-D centres",
+           (230, 230, 230))
     return canvas

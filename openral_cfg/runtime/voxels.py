@@ -11,25 +11,39 @@ transform into the grid frame, binning) is vectorised.
 from __future__ import annotations
 
 import numpy as np
+import pyoctomap
 
 
-def occupied_leaves(tree, bbx_min: np.ndarray, bbx_max: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (k, 3) and edge lengths (k,) of the occupied leaves touching a map-frame box.
+def occupied_leaves(tree: pyoctomap.OcTree, bbx_min: np.ndarray | None = None,
+                    bbx_max: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (k, 3) and edge lengths (k,) of the occupied leaves, of the whole tree or
+    of those touching a map-frame box.
 
     A leaf pruned to a larger cube (all eight children equal) is one entry with a larger
     edge; ``expand_leaves`` turns it back into finest cells."""
     coords: list[list[float]] = []
     sizes: list[float] = []
-    lo = np.asarray(bbx_min, dtype=np.float64)
-    hi = np.asarray(bbx_max, dtype=np.float64)
-    for leaf in tree.begin_leafs_bbx(lo, hi):  # pyoctomap's C++ iterator; see module doc
+    if bbx_min is None or bbx_max is None:
+        leaves = tree.begin_leafs()
+    else:
+        lo = np.asarray(bbx_min, dtype=np.float64)
+        hi = np.asarray(bbx_max, dtype=np.float64)
+        leaves = tree.begin_leafs_bbx(lo, hi)
+    for leaf in leaves:  # pyoctomap's C++ iterator; see module doc
         if tree.isNodeOccupied(leaf):
             coords.append(leaf.getCoordinate())
             sizes.append(leaf.getSize())
     if not coords:
         return np.zeros((0, 3)), np.zeros(0)
     return np.asarray(coords, dtype=np.float64), np.asarray(sizes, dtype=np.float64)
+
+
+def leaves_in_box(centres: np.ndarray, sizes: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The leaves (cubes) that overlap the axis-aligned box [lo, hi]."""
+    half = sizes[:, None] / 2.0
+    keep = np.all((centres + half >= lo) & (centres - half <= hi), axis=1)
+    return centres[keep], sizes[keep]
 
 
 def expand_leaves(centres: np.ndarray, sizes: np.ndarray, resolution: float) -> np.ndarray:

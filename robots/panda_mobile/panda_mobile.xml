@@ -28,8 +28,11 @@
           <camera name="robot0_agentview_left" pos="-0.03 0.42 1.16" xyaxes="-0.4420059671 -0.8970121097 0.0 0.5279466919 -0.2601476453 0.80845253" fovy="60.0"/>
           <geom type="box" pos="-0.03 -0.42 1.16" size="0.02 0.03 0.015" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
           <camera name="robot0_agentview_right" pos="-0.03 -0.42 1.16" xyaxes="0.4420059671 -0.8970121097 0.0 0.5279466919 0.2601476453 0.80845253" fovy="60.0"/>
-          <geom type="box" pos="-0.14 0.2 0.96" size="0.02 0.03 0.015" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
-          <camera name="robot0_front_depth" pos="-0.14 0.2 0.96" xyaxes="0.0243829925 -0.9997026906 0.0 0.401770367 0.0097992772 0.915688018" fovy="58.0"/>
+          <!-- depth camera mast: high and central, so it sees past the arm at home -->
+          <geom type="box" pos="-0.28 0 1.32" size="0.02 0.02 0.14" rgba="0.7 0.72 0.75 1" contype="2" conaffinity="1"/>
+          <geom type="box" pos="-0.165 0 1.472" size="0.115 0.02 0.01" rgba="0.7 0.72 0.75 1" contype="2" conaffinity="1"/>
+          <geom type="box" pos="-0.05 0 1.45" size="0.03 0.02 0.012" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
+          <camera name="robot0_front_depth" pos="-0.05 0.0 1.45" xyaxes="0.0000000000 -1.0000000000 0.0000000000 0.7719302356 0.0000000000 0.6357072529" fovy="58.0"/>
           <body name="mobilebase0_column" pos="0.1 0.0 0.0">
             <inertial pos="0 0 0.0715" mass="3" diaginertia="0.01 0.01 0.01"/>
             <geom type="cylinder" pos="0 0 0.0715" size="0.085 0.0715" rgba="0.3 0.3 0.33 1" contype="2" conaffinity="1"/>

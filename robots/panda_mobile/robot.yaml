@@ -3,9 +3,10 @@
 # panda_mobile.xml). Link frames equal the MJCF body frames: base_link = mobilebase0_base,
 # panda_linkN = robot0_linkN, panda_link8 = robot0_link8, panda_hand = robot0_hand,
 # panda_leftfinger/rightfinger = gripper0_leftfinger/rightfinger.
-# The three role-base joints are the planar pose of base_link in the odom frame
-# (mobilebase0_origin = the MJCF root at the start pose); they are not part of the
-# base_link-rooted tree.
+# The three role-base joints move base_link relative to mobilebase0_origin, the MJCF
+# root that the scene places at its start pose; odom is the MuJoCo world (DESIGN §4), so
+# odom -> base_link is the start pose composed with these joints. They are not part of
+# the base_link-rooted tree.
 schema_version: 1
 name: panda_mobile
 embodiment_kind: mobile_manipulator

@@ -1,10 +1,9 @@
 """The cross-frame lift in the kitchen (ADR-0052), and its three failure modes.
 
 Plan: panda_mobile, kitchen, --enable-octomap --no-enable-octomap-kernel-check
---enable-object-detector, compiled with compile_plan and run in-process. The front depth
-sensor cannot see the whole counter from the start pose (bowl and apple are beside its
-view), so the main run first turns the base right for one second (a look-around) and
-back; the map is kept in the map frame, so everything mapped stays liftable.
+--enable-object-detector, compiled with compile_plan and run in-process from the start
+pose with the arm at home: the map is built only by the body-mounted depth camera, the
+detections come only from the agentview RGB camera, and the lift joins them across frames.
 """
 
 from __future__ import annotations
@@ -38,7 +37,6 @@ ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
 SCENES = ROOT / "scenes"
 VOXELS = "/openral/world_voxels"
-LOOK_RIGHT = -0.45  # rad of base yaw for the look-around
 
 pytestmark = pytest.mark.sim
 
@@ -82,11 +80,7 @@ def run(h: Harness, seconds: float) -> None:
 @pytest.fixture(scope="module")
 def main_run() -> Harness:
     h = start_harness(lift_plan(), ROBOTS, SCENES)
-    run(h, 1.0)
-    h.move_base(0.0, 0.0, LOOK_RIGHT)
-    run(h, 1.0)
-    h.move_base(0.0, 0.0, -LOOK_RIGHT)
-    run(h, 1.6)
+    run(h, 3.0)
     return h
 
 
@@ -112,7 +106,7 @@ def test_every_half_visible_object_is_lifted_within_2cm(main_run: Harness):
     seg = main_run.ctx.bus.latest(seg_topic)
     seen = _visible_fraction(main_run.world, seg, mjcf_cam)
     wanted = sorted(label for label, f in seen.items() if f >= 0.5)
-    assert len(wanted) >= 4
+    assert len(wanted) == 6  # every object in the kitchen is at least half visible
     truth = main_run.world.ground_truth()
     objects = {o.label: o for o in world_state(main_run).detected_objects}
     assert set(wanted) <= set(objects), (wanted, sorted(objects))
@@ -134,7 +128,17 @@ def test_recall_mug_resolves(main_run: Harness):
 # -- the three ADR-0052 causes, reintroduced one at a time ---------------------------
 
 def test_without_the_voxel_map_nothing_lifts():
-    h = start_harness(kitchen_plan(enable_object_detector=True), ROBOTS, SCENES)
+    # The compiler refuses this combination outright ...
+    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
+    refused = compile_plan(linted.description, linted.mjcf,
+                           LaunchOptions(scene="kitchen", enable_object_detector=True),
+                           "panda_mobile/robot.yaml")
+    assert refused.plan is None and refused.diagnostics
+    # ... so reintroduce it by hand: the lift plan without octomap_server/voxel_bridge.
+    plan = lift_plan()
+    plan = plan.model_copy(update={"components": tuple(
+        n for n in plan.components if n.kind not in ("octomap_server", "voxel_bridge"))})
+    h = start_harness(plan, ROBOTS, SCENES)
     run(h, 1.5)
     ws = world_state(h)
     assert ws.detected_objects == ()

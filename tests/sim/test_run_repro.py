@@ -88,6 +88,9 @@ def test_main_run_lifts_and_recalls_the_mug(main_run: tuple[dict[str, Any], Path
     assert k["checks"] == list(baseline_run.report.kernel.checks) == ["envelope",
                                                                       "self_collision"]
     assert k["world_voxel_enabled"] is False
+    main_plan = _plan(enable_octomap=True, enable_octomap_kernel_check=False,
+                      enable_object_detector=True)
+    assert main_plan.kernel == _plan(enable_octomap=False).kernel  # every knob, not just checks
     assert report["topics"]["/openral/world_voxels"] > 0
     assert "mug" in {o["label"] for o in report["detected_objects"]}
     truth = {g["label"]: np.array(g["xyz"]) for g in report["ground_truth"]}
@@ -109,7 +112,7 @@ def test_main_run_outputs(main_run: tuple[dict[str, Any], Path]) -> None:
     from PIL import Image
 
     with Image.open(out / "detection.png") as img:
-        assert img.size == (320, 240)
+        assert img.size == (640, 480)  # the 320x240 camera image, upscaled 2x for labels
 
 
 def test_no_octomap_is_the_baseline(baseline_run: RunOutcome) -> None:

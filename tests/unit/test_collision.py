@@ -37,14 +37,17 @@ def test_segment_distance_matches_brute_force(p1, q1, p2, q2, case) -> None:
         q2 = p2 + 0.7 * (q1 - p1)
     d = float(segment_distance(p1, q1, p2, q2))
     brute = _brute(p1, q1, p2, q2)
-    # Analytic is exact: never above the sampled minimum, below it by at most the
-    # sampling step times the first segment's length.
+    # Analytic is exact up to rounding: never above the sampled minimum, below it by at
+    # most the sampling step. Nearly (anti)parallel segments lose a few digits in the
+    # closed form (seen: 8e-7 m for segments 1e-6 rad from parallel), so compare at 1 um,
+    # three orders below the kernel's millimetre-scale margins.
+    tol = 1e-6
     step = np.linalg.norm(q1 - p1) / (len(SAMPLES) - 1)
-    assert d <= brute + 1e-9
-    assert d >= brute - step - 1e-9
+    assert d <= brute + tol
+    assert d >= brute - step - tol
     # Symmetric in the two segments and in each segment's direction.
-    assert abs(d - float(segment_distance(p2, q2, p1, q1))) < 1e-9
-    assert abs(d - float(segment_distance(q1, p1, q2, p2))) < 1e-9
+    assert abs(d - float(segment_distance(p2, q2, p1, q1))) < tol
+    assert abs(d - float(segment_distance(q1, p1, q2, p2))) < tol
 
 
 def test_segment_distance_known_cases() -> None:

@@ -13,8 +13,8 @@ from openral_cfg.compiler.params import KernelPosture, TaskControllerParams
 from openral_cfg.compiler.plan import ComponentNode, RobotRef, RuntimePlan
 from openral_cfg.runtime import components
 from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext
-from openral_cfg.runtime.executor import BuildError, ComponentFault, build, component_rng
+from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext, component_rng
+from openral_cfg.runtime.executor import BuildError, ComponentFault, build
 from openral_cfg.runtime.tf import TfBuffer
 
 KIND = "task_controller"  # a real kind (nodes are validated); its class is swapped below

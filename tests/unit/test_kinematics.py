@@ -11,7 +11,7 @@ import yaml
 
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.geometry import make_transform, rot_z
-from openral_cfg.runtime.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 
 ROBOT_DIR = Path(__file__).resolve().parents[2] / "robots" / "panda_mobile"
 # robot.yaml link -> MJCF body (the robot.yaml header documents this correspondence).

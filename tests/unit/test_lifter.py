@@ -176,5 +176,68 @@ def test_map_frame_output_uses_t_map_from_base():
     (res,) = lift_boxes(voxels, RES, CAM, camera_pose(), t_map_from_base,
                         [BoxQuery("o", box_of(full_cylinder(xy), camera_pose()), (320, 240))])
     assert isinstance(res, LiftResult)
-    assert np.linalg.norm(res.center_map - (centre_of(xy) + [3.0, -2.0, 0.0])) < 0.04
+    assert np.linalg.norm(res.center_map - np.add(centre_of(xy), [3.0, -2.0, 0.0])) < 0.04
     assert np.all(res.extent > 0)
+
+
+def lift_internals_kept(voxels: np.ndarray, boxes_px: np.ndarray) -> int:
+    from openral_cfg.runtime.lifter import LiftConfig, _project
+
+    return len(_project(voxels, RES, CAM, camera_pose(), boxes_px, LiftConfig()).index)
+
+
+def test_two_pass_z_buffer_gives_exactly_the_one_pass_result():
+    from openral_cfg.runtime.lifter import LiftConfig
+
+    xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
+    objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
+    # Thousands of voxels right behind the objects along the camera's rays (inside their
+    # boxes, hidden): the second pass culls them without splatting.
+    rng = np.random.default_rng(5)
+    front = voxelise(np.concatenate(objs))
+    origin = invert_transform(camera_pose())[:3, 3]
+    rays = (front - origin) / np.linalg.norm(front - origin, axis=1, keepdims=True)
+    pick = rng.integers(0, len(front), 20000)
+    behind = front[pick] + rays[pick] * rng.uniform(0.15, 2.0, (20000, 1))
+    behind += rng.normal(0.0, 0.03, behind.shape)
+    voxels = voxelise(np.concatenate([*objs, surroundings(), behind]))
+    boxes_px = np.array([box_of(full_cylinder(xy), camera_pose()) for xy in xys])
+    assert lift_internals_kept(voxels, boxes_px) > 2000  # really the two-pass regime
+    boxes = [box_of(full_cylinder(xy), camera_pose()) for xy in xys]
+    two = lift(voxels, boxes, cfg=LiftConfig())
+    one = lift(voxels, boxes, cfg=LiftConfig(two_pass_min_voxels=10**9))
+    for a, b in zip(two, one, strict=True):
+        assert isinstance(a, LiftResult) and isinstance(b, LiftResult)
+        np.testing.assert_array_equal(a.center_map, b.center_map)
+        assert a.n_voxels == b.n_voxels
+
+
+def test_voxel_set_from_points_or_grid_lifts_like_the_plain_array():
+    from openral_cfg.runtime.lifter import voxel_set_from_grid, voxel_set_from_points
+    from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
+
+    xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
+    objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
+    pts = np.concatenate([*objs, surroundings()])
+    # Far-away clutter behind the camera and beside the view, in blocks of its own.
+    rng = np.random.default_rng(9)
+    clutter = rng.uniform([-3.0, -3.0, 0.0], [-0.5, 3.0, 2.0], (5000, 3))
+    origin, top = np.array([-3.0, -3.0, 0.0]), np.array([2.0, 3.0, 2.5])
+    size = grid_size(origin, top, RES)
+    occ = bin_points(np.concatenate([pts, clutter]), origin, RES, size)
+    centres = grid_centres(occ, origin, RES)
+    boxes = [box_of(full_cylinder(xy), camera_pose()) for xy in xys]
+    plain = lift(centres, boxes)
+    for voxel_set in (voxel_set_from_grid(occ, origin, RES),
+                      voxel_set_from_points(centres, RES)):
+        assert voxel_set.size == centres.shape[0]
+        # Every voxel lies inside its block's bounding sphere (the culling's premise).
+        for i in range(voxel_set.starts.size - 1):
+            block = voxel_set.rows[:, voxel_set.starts[i]:voxel_set.starts[i + 1]]
+            dist = np.linalg.norm(block - voxel_set.block_centres[:, i:i + 1], axis=0)
+            assert dist.max() <= voxel_set.block_radius
+        for a, b in zip(lift(voxel_set, boxes), plain, strict=True):
+            assert isinstance(a, LiftResult) and isinstance(b, LiftResult)
+            np.testing.assert_allclose(a.center_map, b.center_map, atol=1e-6)
+    empty = voxel_set_from_points(np.zeros((0, 3)), RES)
+    assert lift(empty, boxes)[0].reason == "too_few_voxels"

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from openral_cfg.description.models import JointSpec
-from openral_cfg.lint.kinematics import joint_transform, tree_order
+from openral_cfg.kinematics import KinematicTree
+from openral_cfg.lint.kinematics import tree_order
 from openral_cfg.lint.pipeline import lint_file
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
@@ -25,6 +26,12 @@ def joint(**fields: object) -> JointSpec:
         "velocity_limit": 1.0,
     }
     return JointSpec.model_validate(base | fields)
+
+
+def joint_transform(spec: JointSpec, q: float) -> np.ndarray:
+    """The shared FK's parent -> child transform of one joint at ``q``."""
+    tree = KinematicTree((spec,), spec.parent_link)
+    return tree.joint_transforms(np.full((1, len(tree.movable_names)), q))[0, 0]
 
 
 def test_revolute_rotates_after_the_origin() -> None:

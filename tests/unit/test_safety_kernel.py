@@ -12,12 +12,12 @@ from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
 from openral_cfg.geometry import make_transform
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsule_pair_clearance, self_collision_pairs
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import KernelRefused, SafetyKernel
-from openral_cfg.runtime.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.messages import (
     JointCommand,
     JointState,

@@ -106,3 +106,34 @@ def test_name_clash_attaches_with_prefix_and_lookups_use_own_names(tmp_path: Pat
         g for g in range(world.model.ngeom) if world.robot_body_mask[world.model.geom_bodyid[g]]
     }
     assert not world.robot_body_mask[world.objects["thing"]]
+
+
+def test_robot_alone_without_a_scene() -> None:
+    world = compose(None, ROBOT_XML, "two_cam_sim", physics_dt=0.001)
+    assert world.scene is None and world.objects == {} and world.ground_truth() == {}
+    assert world.robot_prefix == "" and world.model.opt.timestep == 0.001
+    assert world.robot_geom_ids.size == world.model.ngeom  # everything is robot
+
+
+def test_intrinsics_scaling_and_the_mjcf_camera_check() -> None:
+    from openral_cfg.compiler.params import BridgeCamera
+    from openral_cfg.description.models import Intrinsics
+    from openral_cfg.runtime.components.sim_sensor_bridge import (
+        CameraMismatchError,
+        check_intrinsics,
+        ray_grid,
+        scale_intrinsics,
+    )
+
+    k = Intrinsics(width=320, height=240, fx=207.8461, fy=207.8461, cx=160.0, cy=120.0)
+    half = scale_intrinsics(k, 0.5)
+    assert (half.width, half.height, half.fx, half.cx, half.cy) == (160, 120, 207.8461 / 2,
+                                                                   80.0, 60.0)
+    cam = BridgeCamera(sensor="c", modality="rgb", mjcf_camera="m", frame_id="c_optical_frame",
+                       intrinsics=k, rate_hz=10.0)
+    check_intrinsics(cam, half, 60.0)  # fovy 60 deg: f = 60 / tan(30 deg) at 120 px
+    with pytest.raises(CameraMismatchError, match="fovy 75"):
+        check_intrinsics(cam, half, 75.0)
+    x, y = ray_grid(half)
+    assert x.shape == y.shape == (120, 160)
+    assert x[0, 79] == pytest.approx(-0.5 / half.fx) and x[0, 80] == pytest.approx(0.5 / half.fx)

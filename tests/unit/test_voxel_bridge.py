@@ -51,7 +51,8 @@ def tf_buffer(base_xyz=(0.3, 0.0, 0.0), yaw=0.0, stamps=(0.0, 1.0)) -> TfBuffer:
 def wall_cloud(x: float = 1.0, stamp: float = 0.5, half: float = 0.5) -> PointCloud:
     """A (2·half) x (1.2·half) wall at map x = ``x`` around the sensor's axis, in the
     optical frame, dense enough to hit every cell it crosses."""
-    ys, zs = np.meshgrid(np.arange(-half, half, 0.01), np.arange(1 - 0.6 * half, 1 + 0.6 * half, 0.01))
+    ys, zs = np.meshgrid(np.arange(-half, half, 0.01),
+                         np.arange(1 - 0.6 * half, 1 + 0.6 * half, 0.01))
     pts_map = np.column_stack([np.full(ys.size, x), ys.ravel(), zs.ravel()])
     pts_opt = (pts_map - [0.0, 0.0, 1.0]) @ R_MAP_FROM_OPT  # R^T (p - t)
     return PointCloud(stamp, "depth", "depth_optical_frame", pts_opt.astype(np.float32))

@@ -3,11 +3,22 @@ merging and eviction. The voxel grid is built by hand in the base frame."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# tests/unit is on sys.path (pytest's prepend import mode, no __init__.py).
+from test_lifter import (
+    CAM,
+    RES,
+    box_of,
+    camera_pose,
+    centre_of,
+    cylinder,
+    full_cylinder,
+    surroundings,
+)
 
 from openral_cfg.compiler.params import LiftCamera, WorldStateParams
 from openral_cfg.compiler.plan import ComponentNode
@@ -27,18 +38,6 @@ from openral_cfg.runtime.messages import (
 from openral_cfg.runtime.recall import recall_object
 from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_lifter import (  # noqa: E402
-    CAM,
-    RES,
-    box_of,
-    camera_pose,
-    centre_of,
-    cylinder,
-    full_cylinder,
-    surroundings,
-)
 
 SPEED = 0.5  # m/s sideways (map y): motion across the view, where a stale pose shows
 OBJ_MAP = (2.5, 0.1)  # the object's xy in map: 1 m ahead of the base at t = 1
@@ -201,3 +200,69 @@ def test_track_in_view_but_not_seen_is_evicted():
         feed(ws, stamp, grid_at(1.1, points),
              [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
     assert ws.detected_objects == ()
+
+
+# -- the (sim) detector that feeds it ---------------------------------------------------
+
+def detector(seed: int = 0, **overrides):
+    from openral_cfg.compiler.params import ObjectDetectorParams
+    from openral_cfg.runtime.components.object_detector import ObjectDetector
+
+    params = ObjectDetectorParams(sensor_id="cam", image_topic="/openral/cameras/cam/image",
+                                  segmentation_topic="/openral/cameras/cam/segmentation",
+                                  min_visible_pixels=4, **overrides)
+    n = ComponentNode(name="object_detector", kind="object_detector",
+                      params=params.model_dump(mode="json"),
+                      publishes=(params.detections_topic,),
+                      subscribes=(params.image_topic, params.segmentation_topic))
+    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=seed, robots_dir=Path("."),
+                         scenes_dir=Path("."), plan_hash="")
+    d = ObjectDetector(n, ctx)
+    d.start()
+    return d
+
+
+def frame(stamp: float, sensor: str = "cam"):
+    from openral_cfg.runtime.messages import Image, Segmentation
+
+    ids = np.zeros((240, 320), dtype=np.int32)
+    ids[100:120, 10:20] = 1  # mug: columns 10..19, rows 100..119
+    ids[5:6, 5:7] = 2  # two pixels of a bowl: below min_visible_pixels
+    img = Image(stamp, sensor, f"{sensor}_optical_frame", np.zeros((240, 320, 3), np.uint8),
+                CAM.fx, CAM.fy, CAM.cx, CAM.cy)
+    return img, Segmentation(stamp, sensor, ids, {1: "mug", 2: "bowl"})
+
+
+def run_detector(d, *frames):
+    out = d.ctx.bus.subscribe(d.params.detections_topic, "probe")
+    for img, seg in frames:
+        d.ctx.bus.publish(d.params.image_topic, img)
+        d.ctx.bus.publish(d.params.segmentation_topic, seg)
+        d.step(img.stamp)
+    return out.drain()
+
+
+def test_detector_boxes_are_exclusive_and_stamped_with_its_camera_and_the_image():
+    (msg,) = run_detector(detector(), frame(0.4))
+    (det,) = msg.detections
+    assert det.label == "mug" and det.bbox_xyxy == (10.0, 100.0, 20.0, 120.0)
+    assert det.sensor_id == "cam" and det.stamp == 0.4 and msg.stamp == 0.4
+    assert (det.image_width, det.image_height) == (320, 240)
+    assert not hasattr(det, "xyz")  # no 3-D ground truth leaves the detector
+
+
+def test_detector_ignores_images_of_another_sensor():
+    assert run_detector(detector(), frame(0.4, sensor="front_depth")) == []
+
+
+def test_detector_noise_is_seeded_per_component():
+    noisy = {"box_jitter_px": 2.0, "false_positive_rate": 1.0}
+    boxes = [tuple(d.bbox_xyxy for d in m.detections)
+             for m in run_detector(detector(7, **noisy), frame(0.2), frame(0.4))]
+    again = [tuple(d.bbox_xyxy for d in m.detections)
+             for m in run_detector(detector(7, **noisy), frame(0.2), frame(0.4))]
+    other = [tuple(d.bbox_xyxy for d in m.detections)
+             for m in run_detector(detector(8, **noisy), frame(0.2), frame(0.4))]
+    assert boxes == again and boxes != other
+    assert all(m.detections == () for m in run_detector(
+        detector(drop_probability=0.999999), frame(0.2)))

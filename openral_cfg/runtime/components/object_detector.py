@@ -25,7 +25,6 @@ import numpy as np
 
 from openral_cfg.compiler.params import ObjectDetectorParams
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.executor import component_rng
 from openral_cfg.runtime.messages import Detection2D, Detections, Image, Segmentation
 
 
@@ -72,9 +71,6 @@ class ObjectDetector(Component[ObjectDetectorParams]):
         self._images = self.ctx.bus.subscribe(p.image_topic, self.name)
         self._segs = self.ctx.bus.subscribe(p.segmentation_topic, self.name)
         self._pending: dict[float, Image] = {}
-        # The executor's per-component stream (seed, name); built here too so the detector
-        # also works outside an executor (unit tests).
-        self.rng = component_rng(self.ctx.seed, self.name)
         self.published = 0
 
     def step(self, t: float) -> None:
@@ -93,13 +89,15 @@ class ObjectDetector(Component[ObjectDetectorParams]):
 
     def detect(self, img: Image, seg: Segmentation) -> Detections:
         p = self.params
-        h, w = seg.ids.shape
+        h, w = img.data.shape[:2]  # boxes are in the image's pixels
+        sh, sw = seg.ids.shape
+        scale = np.array([w / sw, h / sh, w / sw, h / sh])  # 1 unless rendered apart
         dets: list[Detection2D] = []
         for label, box, pixels in boxes_from_segmentation(seg.ids, seg.labels,
                                                           p.min_visible_pixels):
             if p.drop_probability > 0 and self.rng.random() < p.drop_probability:
                 continue
-            arr = np.asarray(box)
+            arr = np.asarray(box) * scale
             if p.box_jitter_px > 0:
                 arr = arr + self.rng.normal(0.0, p.box_jitter_px, 4)
             clipped = _clip_box(arr, w, h)

@@ -29,7 +29,7 @@ from openral_cfg.geometry import transform_points
 from openral_cfg.runtime.component import Component, register
 from openral_cfg.runtime.messages import OctreeHandle, PointCloud
 from openral_cfg.runtime.tf import TfError
-from openral_cfg.runtime.voxels import expand_leaves
+from openral_cfg.runtime.voxels import expand_leaves, occupied_leaves
 
 _STEPS = (-1, 0, 1)
 _NEIGHBOURS = np.array(
@@ -48,22 +48,14 @@ def make_tree(p: OctomapServerParams) -> pyoctomap.OcTree:
     return tree
 
 
-def _all_occupied(tree: pyoctomap.OcTree) -> tuple[np.ndarray, np.ndarray]:
-    coords: list[list[float]] = []
-    sizes: list[float] = []
-    for leaf in tree.begin_leafs():  # pyoctomap's C++ leaf iterator (no bulk export)
-        if tree.isNodeOccupied(leaf):
-            coords.append(leaf.getCoordinate())
-            sizes.append(leaf.getSize())
-    if not coords:
-        return np.zeros((0, 3)), np.zeros(0)
-    return np.asarray(coords), np.asarray(sizes)
-
-
 def _encode(keys: np.ndarray) -> np.ndarray:
     """Pack integer cell keys (n, 3), each in [-2^20, 2^20), into sortable int64."""
     k = keys + (1 << 20)
     return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+
+
+def _keys(centres: np.ndarray, resolution: float) -> np.ndarray:
+    return np.floor(centres / resolution).astype(np.int64)
 
 
 def speckles(centres: np.ndarray, sizes: np.ndarray, resolution: float) -> np.ndarray:
@@ -72,10 +64,10 @@ def speckles(centres: np.ndarray, sizes: np.ndarray, resolution: float) -> np.nd
     if centres.shape[0] == 0:
         return np.zeros((0, 3))
     cells = expand_leaves(centres, sizes, resolution)
-    table = np.sort(_encode(np.floor(cells / resolution).astype(np.int64)))
+    table = np.sort(_encode(_keys(cells, resolution)))
     fine = np.rint(sizes / resolution) <= 1
     cand = centres[fine]
-    keys = np.floor(cand / resolution).astype(np.int64)
+    keys = _keys(cand, resolution)
     neigh = _encode((keys[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3))
     pos = np.clip(np.searchsorted(table, neigh), 0, table.size - 1)
     has = (table[pos] == neigh).reshape(-1, len(_NEIGHBOURS)).any(axis=1)
@@ -107,7 +99,10 @@ class OctomapServer(Component[OctomapServerParams]):
         origin = np.ascontiguousarray(t_map_from_opt[:3, 3], dtype=np.float64)
         if pts.shape[0]:
             world = np.ascontiguousarray(transform_points(t_map_from_opt, pts))
-            self.tree.insertPointCloud(world, origin, max_range=p.max_range_m)
+            self.tree.insertPointCloud(
+                world, origin, max_range=p.max_range_m, discretize=p.discretize
+            )
+        self._occupied = occupied_leaves(self.tree)
         if p.speckle_filter:
             self.speckles_removed += self._filter_speckles()
         self.n_updates += 1
@@ -115,7 +110,7 @@ class OctomapServer(Component[OctomapServerParams]):
         return True
 
     def _filter_speckles(self) -> int:
-        centres, sizes = _all_occupied(self.tree)
+        centres, sizes = self._occupied
         found = speckles(centres, sizes, self.params.resolution)
         for c in found:  # only the (few) speckles themselves are touched one by one
             node = self.tree.search(np.ascontiguousarray(c, dtype=np.float64))
@@ -123,11 +118,18 @@ class OctomapServer(Component[OctomapServerParams]):
                 node.setLogOdds(0.0)
         if found.shape[0]:
             self.tree.updateInnerOccupancy()
+            # Speckles are finest leaves, so dropping their rows gives the same snapshot
+            # a second walk of the tree would.
+            keep = ~np.isin(_encode(_keys(centres, self.params.resolution)),
+                            _encode(_keys(found, self.params.resolution)))
+            self._occupied = (centres[keep], sizes[keep])
         return int(found.shape[0])
 
     def step(self, t: float) -> None:
         inserted = [c for c in self._clouds.drain() if self.insert(c)]
         if inserted and self.last_stamp is not None:
+            centres, sizes = self._occupied
             self.ctx.bus.publish(self.params.octree_topic, OctreeHandle(
                 stamp=self.last_stamp, frame_id=self.params.map_frame,
-                resolution=self.params.resolution, tree=self.tree, n_updates=self.n_updates))
+                resolution=self.params.resolution, tree=self.tree, n_updates=self.n_updates,
+                occupied_centres=centres, occupied_sizes=sizes))

@@ -43,7 +43,7 @@ from openral_cfg.runtime.collision import (
     self_collision_pairs,
 )
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime

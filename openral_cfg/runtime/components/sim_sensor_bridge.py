@@ -20,7 +20,6 @@ import contextlib
 import time
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
@@ -36,6 +35,7 @@ from openral_cfg.runtime.messages import (
     TFMessage,
     TransformStamped,
 )
+from openral_cfg.runtime.offscreen import OffscreenRenderer
 from openral_cfg.runtime.sim_world import SimWorld
 
 F_TOLERANCE = 5e-3  # relative; robot.yaml focal lengths are written to ~4 decimals
@@ -43,7 +43,6 @@ C_TOLERANCE_PX = 0.5
 
 _OPTICAL = np.eye(4)
 _OPTICAL[:3, :3] = R_MUJOCO_CAMERA_FROM_OPTICAL
-_GEOM = int(mujoco.mjtObj.mjOBJ_GEOM)
 
 
 class CameraMismatchError(ValueError):
@@ -149,20 +148,17 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
         self._renderers = self._make_renderers()
 
-    def _make_renderers(self) -> dict[tuple[int, int], mujoco.Renderer]:
+    def _make_renderers(self) -> dict[tuple[int, int], OffscreenRenderer]:
         vis = self.world.model.vis
+        vis.quality.offsamples = self.params.msaa_samples
         sizes = sorted({(c.k.height, c.k.width) for c in self.cameras})
         if sizes:  # the offscreen buffer must hold the largest image
             vis.global_.offheight = max(vis.global_.offheight, max(h for h, _ in sizes))
             vis.global_.offwidth = max(vis.global_.offwidth, max(w for _, w in sizes))
-        out: dict[tuple[int, int], mujoco.Renderer] = {}
-        for h, w in sizes:
-            r = mujoco.Renderer(self.world.model, height=h, width=w)
-            # Shadows cost a second pass per light; the scene still decides which lights
-            # cast them (castshadow, <quality shadowsize>), the flag only allows them.
-            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.params.shadows
-            out[(h, w)] = r
-        return out
+        # Shadows cost a second pass per light; the scene still decides which lights cast
+        # them (castshadow, <quality shadowsize>), the flag only allows them.
+        return {(h, w): OffscreenRenderer(self.world.model, w, h, shadows=self.params.shadows)
+                for h, w in sizes}
 
     # -- stepping ------------------------------------------------------------------
     def step(self, t: float) -> None:
@@ -176,7 +172,6 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
                 continue
             t0 = time.perf_counter()
             renderer = self._renderers[(cam.k.height, cam.k.width)]
-            renderer.update_scene(self.world.data, camera=cam.cam_id)
             if s.modality == "rgb":
                 self._rgb(cam, renderer, t, wanted)
             else:
@@ -194,28 +189,26 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             for child, pose in zip(self._tf_children, poses, strict=True)
         )))
 
-    def _rgb(self, cam: _Camera, renderer: mujoco.Renderer, t: float, wanted: list[str]) -> None:
-        s, k = cam.spec, cam.k
+    def _rgb(self, cam: _Camera, renderer: OffscreenRenderer, t: float,
+             wanted: list[str]) -> None:
+        s, k, data = cam.spec, cam.k, self.world.data
         if s.image_topic in wanted:
             self.ctx.bus.publish(s.image_topic, Image(
-                stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=renderer.render(),
-                fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
+                stamp=t, sensor=s.sensor, frame_id=s.frame_id,
+                data=renderer.rgb(data, cam.cam_id), fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
         if s.segmentation_topic in wanted:
-            geom = self._geom_ids(renderer)
+            # A second pass: shaded colour and id colour cannot share one render.
+            geom = renderer.geom_ids(data, cam.cam_id)
             self.ctx.bus.publish(s.segmentation_topic, Segmentation(
                 stamp=t, sensor=s.sensor, ids=self._label_of_geom[geom],
                 labels=dict(self.world.labels),
             ))
 
-    def _depth(self, cam: _Camera, renderer: mujoco.Renderer, t: float) -> None:
+    def _depth(self, cam: _Camera, renderer: OffscreenRenderer, t: float) -> None:
         s, k = cam.spec, cam.k
-        renderer.enable_depth_rendering()
-        try:
-            z = renderer.render()
-        finally:
-            renderer.disable_depth_rendering()
-        geom = self._geom_ids(renderer)
+        # One pass gives both: the depth pass renders id colours anyway (see offscreen.py).
+        z, geom = renderer.depth_and_geom_ids(self.world.data, cam.cam_id)
         lo, hi = s.range_min_m or 0.0, s.range_max_m or np.inf
         # Background pixels carry the far-plane depth, not a return; range limits are the
         # sensor's, as a real depth camera reports 0 outside them.
@@ -236,15 +229,6 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             self.ctx.bus.publish(s.points_topic, PointCloud(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
             ))
-
-    def _geom_ids(self, renderer: mujoco.Renderer) -> np.ndarray:
-        """Per-pixel geom id, -1 where no geom (background, or a non-geom object)."""
-        renderer.enable_segmentation_rendering()
-        try:
-            seg = renderer.render()
-        finally:
-            renderer.disable_segmentation_rendering()
-        return np.where(seg[..., 1] == _GEOM, seg[..., 0], -1).astype(np.int64)
 
     # -- introspection -------------------------------------------------------------
     def frame_counts(self) -> dict[str, int]:

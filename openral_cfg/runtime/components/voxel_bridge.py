@@ -8,7 +8,7 @@ Its resolution is the octree's. Cell (i, j, k) spans origin + (i, j, k)·res .. 
 looked up AT that stamp: the octree is a map-frame model as of its last cloud.
 
 Lowering: the box's corners go to the map frame, the octree's occupied leaves inside
-that map-frame bounding box are read (voxels.occupied_leaves), pruned leaves are
+that map-frame bounding box are taken from the handle's snapshot, pruned leaves are
 expanded so a large block fills every cell it covers, the centres go map -> base and
 are binned. When base is rotated relative to map (yaw not a multiple of 90 degrees) the
 two lattices do not line up and one centre per map cell could leave holes in the base
@@ -33,7 +33,7 @@ from openral_cfg.runtime.voxels import (
     box_corners,
     expand_leaves,
     grid_size,
-    occupied_leaves,
+    leaves_in_box,
 )
 
 _HALF_OFFSETS = np.array(
@@ -46,13 +46,16 @@ def _lattice_aligned(rotation: np.ndarray) -> bool:
     return bool(np.all(np.isclose(np.abs(rotation), np.rint(np.abs(rotation)), atol=1e-6)))
 
 
-def lower(tree, resolution: float, t_base_from_map: np.ndarray, box_min: np.ndarray,
-          box_max: np.ndarray) -> np.ndarray:
-    """Occupancy (nx, ny, nz) uint8 of the box (base frame) from the octree (map frame)."""
+def lower(handle: OctreeHandle, t_base_from_map: np.ndarray,
+          box_min: np.ndarray, box_max: np.ndarray) -> np.ndarray:
+    """Occupancy (nx, ny, nz) uint8 of the box (base frame) from the octree's occupied
+    leaves (map frame)."""
+    resolution = float(handle.resolution)
     size = grid_size(box_min, box_max, resolution)
     t_map_from_base = invert_transform(t_base_from_map)
     corners = transform_points(t_map_from_base, box_corners(box_min, box_max))
-    centres, sizes = occupied_leaves(tree, corners.min(axis=0), corners.max(axis=0))
+    centres, sizes = leaves_in_box(handle.occupied_centres, handle.occupied_sizes,
+                                   corners.min(axis=0), corners.max(axis=0))
     cells = expand_leaves(centres, sizes, resolution)
     if not _lattice_aligned(t_base_from_map[:3, :3]):
         cells = (cells[:, None, :] + _HALF_OFFSETS[None] * resolution).reshape(-1, 3)
@@ -104,7 +107,7 @@ class VoxelBridge(Component[VoxelBridgeParams]):
         except TfError:
             self.tf_missing += 1
             return None
-        occ = lower(handle.tree, res, t_base_from_map, box_min, box_max)
+        occ = lower(handle, t_base_from_map, box_min, box_max)
         status = "ok" if occ.any() else "empty"
         return VoxelGrid(stamp=handle.stamp, frame_id=p.base_frame, origin=box_min,
                          resolution=res, size=size, occupancy=occ, status=status)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -43,6 +44,8 @@ from openral_cfg.runtime.lifter import (
     PinholeCamera,
     lift_boxes,
     scale_box,
+    voxel_set_from_grid,
+    voxel_set_from_points,
 )
 from openral_cfg.runtime.messages import (
     DetectedObject,
@@ -53,8 +56,8 @@ from openral_cfg.runtime.messages import (
     WorldObjects,
 )
 from openral_cfg.runtime.tf import TfError
-from openral_cfg.runtime.voxels import grid_centres
 
+SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_id"]
 EMA_AFTER = 5
 EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
@@ -95,23 +98,21 @@ def pinhole(cam: LiftCamera) -> PinholeCamera:
 
 
 class _GridCache:
-    """Occupied centres of the latest grid, computed once per grid and shared by every
-    lift until the next grid. Stored as (3, n) float32 rows; the lifter is handed the
-    transposed view, which it reads without a copy."""
+    """The latest grid's occupied cells as a lifter VoxelSet (block-grouped float32
+    rows), built once per grid and shared by every lift until the next grid."""
 
     def __init__(self) -> None:
         self.grid: VoxelGrid | None = None
-        self.rows = np.zeros((3, 0), dtype=np.float32)
+        self.voxels = voxel_set_from_points(np.zeros((0, 3)), 1.0)
 
     def update(self, grid: VoxelGrid) -> None:
         if grid is self.grid:
             return
         self.grid = grid
         if grid.status == "ok":
-            c = grid_centres(grid.occupancy, grid.origin, grid.resolution)
-            self.rows = np.ascontiguousarray(c.T, dtype=np.float32)
+            self.voxels = voxel_set_from_grid(grid.occupancy, grid.origin, grid.resolution)
         else:
-            self.rows = np.zeros((3, 0), dtype=np.float32)
+            self.voxels = voxel_set_from_points(np.zeros((0, 3)), grid.resolution)
 
 
 @register("world_state")
@@ -156,7 +157,7 @@ class WorldState(Component[WorldStateParams]):
 
     def _process_camera(self, sensor_id: str, stamp: float, dets: list[Detection2D]
                         ) -> list[SkippedDetection]:
-        def skip_all(reason, detail):
+        def skip_all(reason: SkipReason, detail: str) -> list[SkippedDetection]:
             return [SkippedDetection(d.label, sensor_id, stamp, reason, detail) for d in dets]
 
         cam = self.cameras.get(sensor_id)
@@ -184,7 +185,7 @@ class WorldState(Component[WorldStateParams]):
         camera = pinhole(cam)
         queries = [BoxQuery(d.label, d.bbox_xyxy, (d.image_width, d.image_height))
                    for d in dets]
-        results = lift_boxes(self.cache.rows.T, grid.resolution, camera,
+        results = lift_boxes(self.cache.voxels, grid.resolution, camera,
                              t_cam_from_base @ t_base_from_grid, t_map_from_grid, queries,
                              self.cfg)
         skips: list[SkippedDetection] = []
