@@ -22,12 +22,12 @@ import typer
 from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsules_vs_grid
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
 from openral_cfg.runtime.tf import TfBuffer
 

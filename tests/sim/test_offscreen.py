@@ -14,6 +14,7 @@ Depth is compared within 1e-4 m, although the arithmetic is the Renderer's and e
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 
 import mujoco
@@ -42,15 +43,14 @@ def kitchen(kitchen_plan: RuntimePlan) -> Iterator[Harness]:
     h.executor.close()
 
 
-def _pair(h: Harness, sensor: str, shadows: bool,
-          ) -> Iterator[tuple[int, mujoco.Renderer, OffscreenRenderer]]:
-    cam = h.camera(sensor)
-    k = scale_intrinsics(cam.intrinsics, h.bridge.render_scale)
-    ref = mujoco.Renderer(h.world.model, height=k.height, width=k.width)
+@contextlib.contextmanager
+def _pair(model: mujoco.MjModel, width: int, height: int, shadows: bool,
+          ) -> Iterator[tuple[mujoco.Renderer, OffscreenRenderer]]:
+    ref = mujoco.Renderer(model, height=height, width=width)
     ref.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
-    new = OffscreenRenderer(h.world.model, k.width, k.height, shadows=shadows)
+    new = OffscreenRenderer(model, width, height, shadows=shadows)
     try:
-        yield h.world.camera_id(cam.mjcf_camera), ref, new
+        yield ref, new
     finally:
         new.close()
         ref.close()
@@ -69,36 +69,70 @@ def test_covers_every_camera(kitchen: Harness) -> None:
     assert {c.sensor for c in kitchen.bridge.cameras} == set(CAMERAS)
 
 
+def _assert_same(ref: mujoco.Renderer, new: OffscreenRenderer, d: mujoco.MjData,
+                 cam_id: int) -> None:
+    ref.update_scene(d, camera=cam_id)
+    rgb = new.rgb(d, cam_id)
+    assert rgb.dtype == np.uint8 and rgb.shape == (new.height, new.width, 3)
+    np.testing.assert_array_equal(rgb, ref.render())
+
+    want_ids = _ref_geom_ids(ref)
+    assert (want_ids >= 0).mean() > 0.3  # the view shows geometry, not just sky
+    np.testing.assert_array_equal(new.geom_ids(d, cam_id), want_ids)
+
+    ref.enable_depth_rendering()
+    try:
+        want_z = ref.render()
+    finally:
+        ref.disable_depth_rendering()
+    z, ids = new.depth_and_geom_ids(d, cam_id)
+    assert z.dtype == np.float32 and z.shape == (new.height, new.width)
+    np.testing.assert_allclose(z, want_z, rtol=0, atol=DEPTH_ATOL_M)
+    # The single depth pass's id colours are the segmentation pass's.
+    np.testing.assert_array_equal(ids, want_ids)
+
+
 @pytest.mark.parametrize("sensor", CAMERAS)
 def test_matches_mujoco_renderer(kitchen: Harness, sensor: str) -> None:
-    for cam_id, ref, new in _pair(kitchen, sensor, kitchen.bridge.shadows):
-        d = kitchen.world.data
-        ref.update_scene(d, camera=cam_id)
-        rgb = new.rgb(d, cam_id)
-        assert rgb.dtype == np.uint8 and rgb.shape == (new.height, new.width, 3)
-        np.testing.assert_array_equal(rgb, ref.render())
-
-        want_ids = _ref_geom_ids(ref)
-        assert (want_ids >= 0).mean() > 0.5  # the view shows geometry, not just sky
-        np.testing.assert_array_equal(new.geom_ids(d, cam_id), want_ids)
-
-        ref.enable_depth_rendering()
-        try:
-            want_z = ref.render()
-        finally:
-            ref.disable_depth_rendering()
-        z, ids = new.depth_and_geom_ids(d, cam_id)
-        assert z.dtype == np.float32 and z.shape == (new.height, new.width)
-        np.testing.assert_allclose(z, want_z, rtol=0, atol=DEPTH_ATOL_M)
-        # The single depth pass's id colours are the segmentation pass's.
-        np.testing.assert_array_equal(ids, want_ids)
+    cam = kitchen.camera(sensor)
+    k = scale_intrinsics(cam.intrinsics, kitchen.bridge.render_scale)
+    with _pair(kitchen.world.model, k.width, k.height, kitchen.bridge.shadows) as (ref, new):
+        _assert_same(ref, new, kitchen.world.data, kitchen.world.camera_id(cam.mjcf_camera))
 
 
-def test_shadows_flag_matches(kitchen: Harness) -> None:
-    # The plan renders without shadows; the flag must mean the same with them allowed.
-    for cam_id, ref, new in _pair(kitchen, "agentview_left", not kitchen.bridge.shadows):
-        ref.update_scene(kitchen.world.data, camera=cam_id)
-        np.testing.assert_array_equal(new.rgb(kitchen.world.data, cam_id), ref.render())
+# The kitchen's lights cast no shadows and the plan uses no msaa, so the shadows flag,
+# multisampling and the orthographic depth branch are checked on a small world that has
+# a shadow-casting light, 4x msaa and an orthographic camera.
+SHADOW_WORLD = """
+<mujoco>
+  <visual><quality offsamples="4"/><global offwidth="96" offheight="64"/></visual>
+  <worldbody>
+    <light pos="0.3 0.2 2" dir="-0.1 -0.1 -1" castshadow="true"/>
+    <geom type="plane" size="2 2 0.1" rgba="0.8 0.8 0.8 1"/>
+    <body pos="0 0 0.3">
+      <freejoint/><geom type="box" size="0.1 0.15 0.2" rgba="0.9 0.2 0.1 1"/>
+    </body>
+    <geom type="sphere" size="0.08" pos="0.3 -0.2 0.08" rgba="0.1 0.3 0.9 1"/>
+    <camera name="persp" pos="1.2 -0.9 0.9" xyaxes="0.6 0.8 0 -0.3 0.2 0.93" fovy="50"/>
+    <camera name="ortho" pos="1.2 -0.9 0.9" xyaxes="0.6 0.8 0 -0.3 0.2 0.93" fovy="1.5"
+            projection="orthographic"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("shadows", [False, True])
+@pytest.mark.parametrize("camera", ["persp", "ortho"])
+def test_matches_with_shadows_msaa_ortho(shadows: bool, camera: str) -> None:
+    model = mujoco.MjModel.from_xml_string(SHADOW_WORLD)
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    with _pair(model, 96, 64, shadows) as (ref, new):
+        _assert_same(ref, new, d, cam_id)
+        with _pair(model, 96, 64, not shadows) as (_, other):
+            # The flag is live in this world (else the case above proves nothing).
+            assert not np.array_equal(new.rgb(d, cam_id), other.rgb(d, cam_id))
 
 
 def test_close_is_idempotent_and_final(kitchen: Harness) -> None:

@@ -37,13 +37,13 @@ import numpy as np
 from openral_cfg.compiler.params import BASELINE_CHECKS, SafetyKernelParams
 from openral_cfg.compiler.posture import baseline_violations
 from openral_cfg.description.models import SafetySpec
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.collision import (
     capsule_pair_clearance,
     capsules_vs_grid,
     self_collision_pairs,
 )
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
