@@ -129,21 +129,37 @@ def build_nodes(
                 hint="bring the value into the component's range",
             )
         ]
-    nodes: list[ComponentNode] = []
+    final: dict[ComponentKind, Params] = {}
     found: list[Diagnostic] = []
     for kind in COMPONENT_ORDER:
         params = built.get(kind)
         if params is None:
             continue
         try:
-            params = apply_param_overrides(params, param_overrides.get(kind, {}))
+            final[kind] = apply_param_overrides(params, param_overrides.get(kind, {}))
         except ValidationError as exc:
             found.append(
                 diag("OR408", f"--set on {kind}: {exc.errors()[0]['msg']}", path=inputs.path)
             )
-            continue
-        nodes.append(make_node(kind, params))
-    return nodes, found
+    _link_segmentation_rate(final)
+    return [make_node(kind, params) for kind, params in final.items()], found
+
+
+def _link_segmentation_rate(final: dict[ComponentKind, Params]) -> None:
+    """The bridge renders the detector's segmentation at the detector's final rate (after
+    --set), never faster than the camera: a frame the detector would skip is not drawn."""
+    bridge, detector = final.get("sim_sensor_bridge"), final.get("object_detector")
+    if not isinstance(bridge, SimSensorBridgeParams) or not isinstance(
+        detector, ObjectDetectorParams
+    ):
+        return
+    cameras = tuple(
+        c.model_copy(update={"segmentation_rate_hz": min(c.rate_hz, detector.rate_hz)})
+        if c.segmentation_topic is not None
+        else c
+        for c in bridge.cameras
+    )
+    final["sim_sensor_bridge"] = bridge.model_copy(update={"cameras": cameras})
 
 
 def _component_params(inputs: NodeInputs) -> dict[ComponentKind, Params]:
@@ -241,6 +257,7 @@ def _bridge(inputs: NodeInputs) -> SimSensorBridgeParams:
 def _bridge_camera(s: SensorSpec, segmented: str | None) -> BridgeCamera:
     assert s.intrinsics is not None and s.metadata.mjcf_camera is not None
     rgb = s.modality == "rgb"
+    seg = s.name == segmented
     return BridgeCamera(
         sensor=s.name,
         modality="rgb" if rgb else "depth",
@@ -254,7 +271,7 @@ def _bridge_camera(s: SensorSpec, segmented: str | None) -> BridgeCamera:
         depth_topic=None if rgb else cam.depth_topic(s.name),
         points_topic=None if rgb else cam.points_topic(s.name),
         # Ground-truth segmentation is rendered only for the camera the detector reads.
-        segmentation_topic=cam.segmentation_topic(s.name) if s.name == segmented else None,
+        segmentation_topic=cam.segmentation_topic(s.name) if seg else None,
     )
 
 

@@ -75,6 +75,9 @@ class BridgeCamera(Params):
     depth_topic: Topic | None = None  # depth
     points_topic: Topic | None = None  # depth
     segmentation_topic: Topic | None = None  # rgb, sim only, when the detector needs it
+    # The segmentation pass stands in for the detector's inference, so it runs at the
+    # detector's rate (on frames of this camera), not at the camera's.
+    segmentation_rate_hz: Rate | None = None
 
 
 class TfBroadcast(Params):

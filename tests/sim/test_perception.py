@@ -198,3 +198,14 @@ def test_detection_stamped_with_the_depth_sensor_is_refused_or_wrong(main_run: H
     assert len(skips) + len(new) >= 1
     assert all(e > 0.05 for e in errors), errors
     assert WorldStateParams.model_fields["cameras"]  # the plan's field this relies on
+
+
+def test_segmentation_follows_the_detector_not_the_camera(main_run: Harness):
+    seg_topic, _ = detector_view(main_run)
+    image_topic = main_run.plan.detection_camera.image_topic
+    bus = main_run.ctx.bus
+    # Ticks t = 0 .. 3.0 s inclusive: the 10 Hz camera renders 31 frames, the 5 Hz
+    # detector's segmentation pass 16 (t = 0, 0.2, ...), one detection message each.
+    assert bus.count(image_topic) == 31
+    assert bus.count(seg_topic) == 16
+    assert bus.count("/openral/perception/objects") == 16

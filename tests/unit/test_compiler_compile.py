@@ -6,11 +6,12 @@ import pytest
 from robot_fixtures import FIXTURES, fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.params import (
     MujocoSimParams,
     OctomapServerParams,
     SafetyKernelParams,
+    SimSensorBridgeParams,
     VoxelBridgeParams,
 )
 from openral_cfg.compiler.plan import content_hash, plan_to_json
@@ -194,3 +195,25 @@ def test_a_description_value_no_component_accepts_is_a_finding_not_a_crash() -> 
     assert result.plan is None
     assert [d.code for d in result.diagnostics] == ["OR414"]
     assert "BridgeCamera" in result.diagnostics[0].message
+
+
+def _segmentation_rates(plan) -> dict[str, float | None]:
+    bridge = plan.component("sim_sensor_bridge")
+    assert bridge is not None
+    return {c.sensor: c.segmentation_rate_hz
+            for c in bridge.typed(SimSensorBridgeParams).cameras if c.segmentation_topic}
+
+
+def test_segmentation_is_rendered_at_the_detectors_rate() -> None:
+    detect = {"enable_octomap": True, "enable_object_detector": True}
+    plan = _plan(**detect)
+    assert plan.detection_camera is not None
+    sensor = plan.detection_camera.sensor_id
+    assert _segmentation_rates(plan) == {sensor: 5.0}  # detector default 5 Hz, camera 10 Hz
+    slower = _plan(**detect, overrides=(Override(component="object_detector", param="rate_hz",
+                                                 value="2"),))
+    assert _segmentation_rates(slower) == {sensor: 2.0}
+    faster = _plan(**detect, overrides=(Override(component="object_detector", param="rate_hz",
+                                                 value="30"),))
+    assert _segmentation_rates(faster) == {sensor: 10.0}  # never faster than the camera
+    assert _segmentation_rates(_plan()) == {}  # no detector: no segmentation at all

@@ -111,6 +111,7 @@ class _Camera:
         check_intrinsics(spec, self.k, float(world.model.cam_fovy[self.cam_id]))
         self.rays = ray_grid(self.k) if spec.modality == "depth" else None
         self.last_slot = -1  # index of the last rate period rendered
+        self.last_seg_slot = -1  # likewise for the segmentation pass (its own rate)
         self.frames = 0
         self.render_ms = 0.0  # wall time spent rendering and publishing (benchmarks)
 
@@ -121,6 +122,16 @@ class _Camera:
         if slot <= self.last_slot:
             return False
         self.last_slot = slot
+        return True
+
+    def segmentation_due(self, t: float) -> bool:
+        """Asked only on frames this camera renders, so a segmentation always has an
+        image of the same stamp to pair with."""
+        rate = self.spec.segmentation_rate_hz or self.spec.rate_hz
+        slot = int(np.floor(t * rate + 1e-9))
+        if slot <= self.last_seg_slot:
+            return False
+        self.last_seg_slot = slot
         return True
 
 
@@ -197,7 +208,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id,
                 data=renderer.rgb(data, cam.cam_id), fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
-        if s.segmentation_topic in wanted:
+        if s.segmentation_topic in wanted and cam.segmentation_due(t):
             # A second pass: shaded colour and id colour cannot share one render.
             geom = renderer.geom_ids(data, cam.cam_id)
             self.ctx.bus.publish(s.segmentation_topic, Segmentation(
