@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors, render_json, render_text
-from openral_cfg.lint.pipeline import find_robot_files, lint_file
+from openral_cfg.lint.pipeline import find_robot_files, lint_files
 
 DEFAULT_PATH = Path("robots")
 
@@ -63,9 +63,7 @@ def lint_command(
 ) -> None:
     """Check robot descriptions: YAML safety, schema, and semantics against the MJCF."""
     files = find_robot_files(paths or [DEFAULT_PATH])
-    found: list[Diagnostic] = []
-    for path in files:
-        found.extend(lint_file(path).diagnostics)
+    found = [d for per_file in lint_files(files) for d in per_file]
     if strict:
         found.extend(promote_warnings(found))
     if output_format is OutputFormat.json:

@@ -1,8 +1,10 @@
-"""load -> validate -> MJCF facts -> lint, for one file; and finding robot files."""
+"""load -> validate -> MJCF facts -> lint, for one file or many; and finding robot files."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import multiprocessing as mp
+import os
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,6 +51,26 @@ def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
     found.extend(lint(ctx))
     ordered = tuple(sorted(found, key=Diagnostic.sort_key))
     return LintResult(shown, checked.description, ctx.mjcf, ordered)
+
+
+# Below this many files a worker pool costs more to start than it saves.
+PARALLEL_FROM = 32
+
+
+def lint_files(paths: Sequence[Path]) -> list[tuple[Diagnostic, ...]]:
+    """Diagnostics of each file, in input order. Many files are spread over the CPUs:
+    parsing YAML is CPU-bound, and forked workers share the parent's imports (MuJoCo's
+    included), so a pool of N roughly divides the wall time by N."""
+    workers = os.cpu_count() or 1
+    if workers <= 1 or len(paths) < PARALLEL_FROM or "fork" not in mp.get_all_start_methods():
+        return [lint_file(p).diagnostics for p in paths]
+    chunk = max(1, len(paths) // (4 * workers))
+    with mp.get_context("fork").Pool(workers) as pool:
+        return pool.map(_diagnostics_of, paths, chunksize=chunk)
+
+
+def _diagnostics_of(path: Path) -> tuple[Diagnostic, ...]:
+    return lint_file(path).diagnostics
 
 
 def find_robot_files(paths: Iterable[Path]) -> list[Path]:
