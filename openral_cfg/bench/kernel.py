@@ -19,11 +19,10 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.compose import compile_robot
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsules_vs_grid
 from openral_cfg.runtime.component import RuntimeContext
@@ -52,14 +51,10 @@ def kitchen_like_grid(seed: int = 0) -> np.ndarray:
 
 
 def kernel_params(robots_dir: Path, robot: str) -> SafetyKernelParams:
-    linted = lint_file(robots_dir / robot / "robot.yaml", robots_dir)
-    if linted.description is None:
-        raise typer.BadParameter(f"{robot} does not validate", param_hint="--robot")
-    result = compile_plan(linted.description, linted.mjcf, LaunchOptions(enable_octomap=True),
-                          f"{robot}/robot.yaml")
-    if result.plan is None:
+    compiled = compile_robot(robot, robots_dir, LaunchOptions(enable_octomap=True))
+    if compiled.plan is None:
         raise typer.BadParameter(f"{robot} does not compile", param_hint="--robot")
-    node = result.plan.component("safety_kernel")
+    node = compiled.plan.component("safety_kernel")
     assert node is not None
     return node.typed(SafetyKernelParams)
 

@@ -24,24 +24,27 @@ GOAL_RTF = 3.0
 def run_bench(robots_dir: Path, scenes_dir: Path, robot: str, duration: float,
               repeats: int) -> dict[str, object]:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from openral_cfg.commands.run import compile_for_run
+    from openral_cfg.compose import compile_robot
     from openral_cfg.runtime.run import RunSettings, run_plan
 
     options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                             enable_object_detector=True)
-    plan, found, resolved = compile_for_run(robot, robots_dir, options, False)
+    compiled = compile_robot(robot, robots_dir, options)
+    plan = compiled.plan
     if plan is None:
-        raise typer.BadParameter("; ".join(d.message for d in found), param_hint="--robot")
-    settings = RunSettings(robots_dir=resolved, scenes_dir=scenes_dir, duration_s=duration,
-                           recall="mug")
+        raise typer.BadParameter("; ".join(d.message for d in compiled.diagnostics),
+                                 param_hint="--robot")
+    settings = RunSettings(robots_dir=compiled.robots_dir, scenes_dir=scenes_dir,
+                           duration_s=duration, recall="mug")
     runs = []
     for _ in range(repeats):
         outcome = run_plan(plan, settings)
         if outcome.report is None:
             raise typer.BadParameter("; ".join(d.message for d in outcome.diagnostics))
         runs.append(outcome.report)
-    best = max(runs, key=lambda r: r.timing.rtf)
-    t = best.timing
+    # The median run, not the best: on a shared VM the spread is the honest part.
+    median = sorted(runs, key=lambda r: r.timing.rtf)[len(runs) // 2]
+    t = median.timing
     components = {
         name: {"mean_ms": c.mean_ms, "calls": c.calls,
                "ms_per_sim_s": round(c.total_ms / max(t.sim_s, 1e-9), 2),
@@ -52,8 +55,8 @@ def run_bench(robots_dir: Path, scenes_dir: Path, robot: str, duration: float,
         "robot": robot, "sim_s": t.sim_s, "wall_s": t.wall_s, "build_s": t.build_s,
         "rtf": t.rtf, "rtf_all_runs": [r.timing.rtf for r in runs], "goal_rtf": GOAL_RTF,
         "cpus": os.cpu_count(), "components": components,
-        "kernel_check_ms_mean": best.kernel.check_ms_mean,
-        "recall_found": bool(best.recall and best.recall.found),
+        "kernel_check_ms_mean": median.kernel.check_ms_mean,
+        "recall_found": bool(median.recall and median.recall.found),
     }
 
 

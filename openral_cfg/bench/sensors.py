@@ -21,11 +21,10 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.compose import compile_robot
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.sim_sensor_bridge import SimSensorBridge
@@ -36,15 +35,11 @@ SIM_KINDS = ("mujoco_sim", "sim_sensor_bridge")
 
 
 def sensor_plan(robots_dir: Path, robot: str, shadows: bool, scene: str) -> RuntimePlan:
-    linted = lint_file(robots_dir / robot / "robot.yaml", robots_dir)
-    if linted.description is None:
-        raise typer.BadParameter(f"{robot} does not validate", param_hint="--robot")
-    result = compile_plan(linted.description, linted.mjcf, LaunchOptions(scene=scene),
-                          f"{robot}/robot.yaml")
-    if result.plan is None:
+    compiled = compile_robot(robot, robots_dir, LaunchOptions(scene=scene), scene_given=True)
+    if compiled.plan is None:
         raise typer.BadParameter(f"{robot}'s default plan is rejected", param_hint="--robot")
     nodes = []
-    for node in result.plan.components:
+    for node in compiled.plan.components:
         if node.kind not in SIM_KINDS:
             continue
         if node.kind == "sim_sensor_bridge":
@@ -54,7 +49,7 @@ def sensor_plan(robots_dir: Path, robot: str, shadows: bool, scene: str) -> Runt
     if len(nodes) != len(SIM_KINDS):
         raise typer.BadParameter(f"{robot}'s plan has no simulator and sensor bridge",
                                  param_hint="--robot")
-    return result.plan.model_copy(update={"components": tuple(nodes)})
+    return compiled.plan.model_copy(update={"components": tuple(nodes)})
 
 
 def _timed(step: Callable[[float], None], out: list[float]) -> Callable[[float], None]:

@@ -1,8 +1,8 @@
 """`openral run [PLAN_FILE] --robot NAME ...`: run a plan's components on MuJoCo.
 
 Either a plan file (validated OR503, hash OR501, posture OR502; nothing starts on
-failure) or ``--robot`` (compiled exactly as `openral plan` does: resolve, lint_file,
-compile_plan). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
+failure) or ``--robot`` (compiled exactly as `openral plan` does:
+compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
 3 runtime fault. ``--format json`` puts the report, and nothing else, on stdout.
 """
 
@@ -16,44 +16,15 @@ from typing import Annotated
 import typer
 from pydantic import ValidationError
 
-from openral_cfg.commands.plan import DEFAULT_SCENE, resolve_robot, scene_problem
-from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import parse_set_flag
-from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.diagnostics import Diagnostic, diag, has_errors, render_json, render_text
-from openral_cfg.lint import pipeline
+from openral_cfg.compose import DEFAULT_SCENE, compile_robot
+from openral_cfg.diagnostics import Diagnostic, render_json, render_text
 
 
 class RunFormat(StrEnum):
     text = "text"
     json = "json"
-
-
-def compile_for_run(robot: str, robots_dir: Path | None, options: LaunchOptions,
-                    scene_given: bool) -> tuple[RuntimePlan | None, list[Diagnostic], Path]:
-    """The `openral plan` composition; returns the plan (or None), diagnostics and the
-    robots dir the robot resolved in."""
-    resolved = resolve_robot(robot, robots_dir)
-    if isinstance(resolved, Diagnostic):
-        return None, [resolved], robots_dir or Path("robots")
-    linted = pipeline.lint_file(resolved.file, resolved.robots_dir)
-    if has_errors(linted.diagnostics) or linted.description is None:
-        return None, [*linted.diagnostics, diag(
-            "OR414", f"{resolved.description_path} has lint errors; nothing run",
-            path=resolved.description_path, hint=f"run `openral lint {resolved.file}`")], \
-            resolved.robots_dir
-    description = linted.description
-    if not scene_given and description.sim is None:
-        options = options.model_copy(update={"scene": None})
-    result = compile_plan(description, linted.mjcf, options, resolved.description_path)
-    found = [*linted.diagnostics, *result.diagnostics]
-    unknown = scene_problem(options.scene, resolved.robots_dir, resolved.description_path)
-    if unknown is not None and description.sim is not None:
-        found.append(unknown)
-    if result.plan is None or has_errors(found):
-        return None, found, resolved.robots_dir
-    return result.plan, found, resolved.robots_dir
 
 
 class _Progress:
@@ -155,14 +126,12 @@ def run_command(
             )
         except (ValueError, ValidationError) as exc:
             raise typer.BadParameter(str(exc).splitlines()[0]) from exc
-        plan, found, resolved_dir = compile_for_run(robot, robots_dir, options,
-                                                    scene is not None)
-        shown = robot
+        compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None)
+        plan, shown, resolved_dir = compiled.plan, robot, compiled.robots_dir
         if plan is None:
-            raise _reject(found, output_format)
-        warnings = [d for d in found if not d.is_error]
-        if warnings and output_format is RunFormat.text:
-            typer.echo(render_text(warnings), err=True)
+            raise _reject(list(compiled.diagnostics), output_format)
+        if compiled.diagnostics and output_format is RunFormat.text:
+            typer.echo(render_text(list(compiled.diagnostics)), err=True)
     else:
         assert plan_file is not None
         loaded = load_plan_file(plan_file)

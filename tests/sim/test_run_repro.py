@@ -17,10 +17,10 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.commands.run import compile_for_run
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.posture import is_baseline
+from openral_cfg.compose import compile_robot
 from openral_cfg.runtime.components.task_controller import TaskController
 from openral_cfg.runtime.report import RunReport
 from openral_cfg.runtime.run import RunOutcome, RunSettings, run_plan, task_script_plan
@@ -37,9 +37,9 @@ pytestmark = pytest.mark.sim
 
 
 def _plan(**flags: Any) -> RuntimePlan:
-    plan, found, _ = compile_for_run("panda_mobile", ROBOTS, LaunchOptions(**flags), False)
-    assert plan is not None, found
-    return plan
+    compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(**flags))
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
 
 
 def _run(plan: RuntimePlan, duration: float = 2.0, recall: str | None = None) -> RunOutcome:

@@ -1,0 +1,123 @@
+"""Robot name -> RuntimePlan: the stage composition shared by `plan`, `run` and the
+benchmarks (resolve the robot inside robots-dir, lint, compile, check the scene).
+
+Kept out of the compiler so the compiler stays a pure function of its typed input; this
+module is the one place that decides how a robot on disk becomes that input.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from openral_cfg.compiler.compile import compile_plan
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.description.models import ROS_NAME_PATTERN
+from openral_cfg.diagnostics import Diagnostic, diag, has_errors
+from openral_cfg.lint.pipeline import lint_file
+
+ROBOT_FILE = "robot.yaml"
+DEFAULT_ROBOTS_DIR = Path("robots")
+DEFAULT_SCENE = "kitchen"
+SCENE_SUFFIXES = (".xml", ".yaml")
+_NAME = re.compile(ROS_NAME_PATTERN)
+
+
+@dataclass(frozen=True)
+class ResolvedRobot:
+    file: Path
+    robots_dir: Path
+    description_path: str  # relative to robots_dir, "/"-separated: goes into the plan
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """``plan`` is None when lint or compile found errors. ``diagnostics`` holds the
+    errors then, and otherwise the lint warnings and the compiler's own findings."""
+
+    plan: RuntimePlan | None
+    diagnostics: tuple[Diagnostic, ...]
+    robots_dir: Path
+
+
+def is_path_argument(robot: str) -> bool:
+    return "/" in robot or "\\" in robot or robot.endswith(".yaml")
+
+
+def resolve_robot(robot: str, robots_dir: Path | None) -> ResolvedRobot | Diagnostic:
+    """A NAME is <robots-dir>/<NAME>/robot.yaml and must resolve inside robots-dir
+    (after symlinks); a PATH names a robot.yaml, anchored at --robots-dir if given, else
+    at the robot folder's parent, and must resolve inside that anchor too."""
+    if is_path_argument(robot):
+        file = Path(robot)
+        if file.is_dir():  # a robot folder stands for its robot.yaml
+            file = file / ROBOT_FILE
+        root = robots_dir if robots_dir is not None else file.parent.parent
+    else:
+        root = robots_dir if robots_dir is not None else DEFAULT_ROBOTS_DIR
+        if not _NAME.match(robot):
+            return _not_found(robot, f"--robot {robot!r} is not a ROS name", root)
+        file = root / robot / ROBOT_FILE
+    resolved, anchor = file.resolve(), root.resolve()
+    if not resolved.is_relative_to(anchor):
+        return _not_found(robot, f"--robot {robot!r} resolves outside {root}", root)
+    if not resolved.is_file():
+        return _not_found(robot, f"no {ROBOT_FILE} for --robot {robot!r} in {root}", root)
+    return ResolvedRobot(
+        file=file, robots_dir=root, description_path=resolved.relative_to(anchor).as_posix()
+    )
+
+
+def _not_found(robot: str, message: str, root: Path) -> Diagnostic:
+    known = sorted(p.parent.name for p in root.glob(f"*/{ROBOT_FILE}")) if root.is_dir() else []
+    hint = f"robots in {root}: {', '.join(known)}" if known else "pass --robots-dir DIR"
+    return diag("OR413", message, path=robot, hint=hint)
+
+
+def scene_problem(scene: str | None, robots_dir: Path, path: str) -> Diagnostic | None:
+    """OR415 for a scene that is not in the scenes/ folder beside robots/ (when there is
+    one: fixture robot dirs have none, and run reports a missing scene file again)."""
+    scenes = robots_dir.parent / "scenes"
+    if scene is None or not scenes.is_dir():
+        return None
+    if any((scenes / f"{scene}{suffix}").is_file() for suffix in SCENE_SUFFIXES):
+        return None
+    known = sorted({p.stem for p in scenes.iterdir() if p.suffix in SCENE_SUFFIXES})
+    return diag(
+        "OR415",
+        f"unknown scene {scene!r}",
+        path=path,
+        hint=f"scenes in {scenes}: {', '.join(known) or 'none'}",
+    )
+
+
+def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
+                  scene_given: bool = False) -> Compiled:
+    """resolve -> lint -> compile. Without an explicit scene a robot with no MJCF gets
+    none (there is nothing to place), a simulated one the options' scene."""
+    resolved = resolve_robot(robot, robots_dir)
+    if isinstance(resolved, Diagnostic):
+        return Compiled(None, (resolved,), robots_dir or DEFAULT_ROBOTS_DIR)
+    linted = lint_file(resolved.file, resolved.robots_dir)
+    if has_errors(linted.diagnostics) or linted.description is None:
+        refusal = diag(
+            "OR414",
+            f"{resolved.description_path} has lint errors; no plan compiled",
+            path=resolved.description_path,
+            hint=f"run `openral lint {resolved.file}`",
+        )
+        return Compiled(None, (*linted.diagnostics, refusal), resolved.robots_dir)
+    description = linted.description
+    if not scene_given and description.sim is None:
+        options = options.model_copy(update={"scene": None})
+    result = compile_plan(description, linted.mjcf, options, resolved.description_path)
+    # Lint warnings travel with the plan; info findings are for `openral lint` to show.
+    found = [d for d in linted.diagnostics if d.severity == "warning"]
+    found.extend(result.diagnostics)
+    unknown = scene_problem(options.scene, resolved.robots_dir, resolved.description_path)
+    if unknown is not None and description.sim is not None:
+        found.append(unknown)
+    plan = None if result.plan is None or has_errors(found) else result.plan
+    return Compiled(plan, tuple(found), resolved.robots_dir)
