@@ -7,8 +7,6 @@ compile), then render. Exit 0 compiled (written to stdout or, atomically, to -o 
 
 from __future__ import annotations
 
-import os
-import tempfile
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -16,6 +14,7 @@ from typing import Annotated
 import typer
 from pydantic import ValidationError
 
+from openral_cfg.atomic import write_atomically
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import parse_set_flag
 from openral_cfg.compose import DEFAULT_SCENE, compile_robot
@@ -34,21 +33,6 @@ class PlanFormat(StrEnum):
 
 # The CLI's choices and the renderer's formats must be the same set.
 assert {f.value for f in PlanFormat} == set(FORMATS)
-
-
-def write_atomically(target: Path, text: str) -> None:
-    """Temp file in the target's folder + os.replace: a reader never sees half a plan,
-    and a failed write leaves the previous file untouched."""
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _fail(diagnostics: list[Diagnostic] | tuple[Diagnostic, ...]) -> typer.Exit:

@@ -12,6 +12,7 @@ or the world could not be built).
 
 from __future__ import annotations
 
+import io
 import json
 import time
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from openral_cfg.atomic import write_atomically, write_bytes_atomically
 from openral_cfg.compiler.params import (
     SafetyKernelParams,
     TaskControllerParams,
@@ -307,15 +309,17 @@ def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list
 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [out_dir / "plan.json"]
-    written[0].write_text(plan_to_json(plan), encoding="utf-8")
+    write_atomically(written[0], plan_to_json(plan))
     if outcome.report is not None:
         path = out_dir / "report.json"
-        path.write_text(report_to_json(outcome.report), encoding="utf-8")
+        write_atomically(path, report_to_json(outcome.report))
         written.append(path)
     if outcome.detection_image is not None and outcome.report is not None:
         path = out_dir / "detection.png"
+        png = io.BytesIO()
         render_overlay(outcome.detection_image, outcome.detections,
-                       outcome.report.detected_objects, outcome.image_from_map).save(path)
+                       outcome.report.detected_objects, outcome.image_from_map).save(png, "PNG")
+        write_bytes_atomically(path, png.getvalue())
         written.append(path)
     return written
 
