@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from openral_cfg import atomic
 from openral_cfg.cli import app
-from openral_cfg.commands import plan as plan_command
 from openral_cfg.description.models import MjcfFacts
 from openral_cfg.lint.pipeline import lint_file
 
@@ -98,7 +98,7 @@ def test_output_file_is_written_atomically(tmp_path: Path, monkeypatch: pytest.M
         assert Path(src).parent == tmp_path  # temp file in the same folder
         real_replace(src, dst)
 
-    monkeypatch.setattr(plan_command.os, "replace", spy)
+    monkeypatch.setattr(atomic.os, "replace", spy)
     code, out, _ = run(*fixture_args(), "--format", "json", "-o", str(target))
     assert code == 0 and out == ""
     assert replaced and replaced[0][1] == str(target)
@@ -113,7 +113,7 @@ def test_failed_write_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.Mon
     def boom(src: str, dst: str) -> None:
         raise OSError("disk full")
 
-    monkeypatch.setattr(plan_command.os, "replace", boom)
+    monkeypatch.setattr(atomic.os, "replace", boom)
     code, _, err = run(*fixture_args(), "-o", str(target))
     assert code == 1 and "disk full" in err
     assert target.read_text() == "old\n"
@@ -210,3 +210,14 @@ def test_overrides_are_typed(tmp_path: Path) -> None:
 def test_every_format_from_the_cli(fmt: str) -> None:
     code, out, _ = run(*fixture_args(), "--format", fmt)
     assert code == 0 and out.endswith("\n")
+
+
+def test_output_file_gets_the_usual_permissions(tmp_path: Path) -> None:
+    target = tmp_path / "plan.json"
+    old = os.umask(0o022)
+    try:
+        code, _, _ = run(*fixture_args(), "--format", "json", "-o", str(target))
+    finally:
+        os.umask(old)
+    assert code == 0
+    assert target.stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
