@@ -147,6 +147,13 @@ def parse_overrides(
             found.append(problem)
             continue
         value = parse_scalar(o.value)
+        if o.component == KERNEL:
+            knob, problem = _kernel_knob(o, value, path)
+            if problem is not None:
+                found.append(problem)
+            else:
+                knobs[o.param] = knob
+            continue
         try:
             checked = _field_adapter(o.component, o.param).validate_python(value)
         except ValidationError as exc:
@@ -163,11 +170,43 @@ def parse_overrides(
         if isinstance(checked, float) and not math.isfinite(checked):
             found.append(diag("OR408", f"--set {o.component}.{o.param}: not finite", path=path))
             continue
-        if o.component == KERNEL:
-            knobs[o.param] = checked
-        else:
-            params.setdefault(o.component, {})[o.param] = checked
+        params.setdefault(o.component, {})[o.param] = checked
     return ParsedOverrides(params=params, kernel_knobs=knobs, diagnostics=tuple(found))
+
+
+def _kernel_knob(o: Override, value: Any, path: str) -> tuple[Any, Diagnostic | None]:
+    """A kernel knob: not a number is OR408; a number past the knob's bounds (a negative
+    margin, a speed factor above 1, a deadline of 0 or infinity) is OR404, because those
+    bounds are the floors below which the kernel would be weaker than its baseline (the
+    cell budget's bounds are validity, not safety: OR408).
+    Whether the value tightens robot.yaml's own setting is checked later, on the posture."""
+    info = KernelPosture.model_fields[o.param]
+    try:
+        number = TypeAdapter(info.annotation).validate_python(value)
+    except ValidationError:
+        return None, diag(
+            "OR408",
+            f"--set {o.component}.{o.param}={o.value}: not a number",
+            path=path,
+            hint=f"give a value of type {_type_name(o.component, o.param)}",
+        )
+    try:
+        checked = _field_adapter(o.component, o.param).validate_python(number)
+    except ValidationError as exc:
+        reason = "; ".join(e["msg"] for e in exc.errors())
+        if KNOB_DIRECTION[o.param] == "any":  # a work budget: invalid, but not a loosening
+            return None, diag("OR408", f"--set {o.component}.{o.param}={o.value}: {reason}",
+                              path=path, hint=f"give a value of type "
+                              f"{_type_name(o.component, o.param)}")
+        return None, diag(
+            "OR404",
+            f"--set {o.component}.{o.param}={o.value} would make the kernel weaker than the "
+            f"baseline: {reason}",
+            path=path,
+            hint=f"{o.param} must be {_type_name(o.component, o.param)}, and may only tighten "
+            "robot.yaml's safety block",
+        )
+    return checked, None
 
 
 def _unknown(o: Override, present: frozenset[str], path: str) -> Diagnostic | None:

@@ -5,20 +5,28 @@ camera at one stamp, so the voxels are projected ONCE and shared by all boxes.
 
 Pipeline (see docs/perception.md for the reasoning and the numbers):
 
-1. Project. Voxel centres (base frame) go to the optical frame with T_cam_from_base.
-   Voxels behind the camera (z <= near) or whose footprint misses the image are dropped.
+1. Project and cull in one pass. Voxel centres (base frame) go to the optical frame
+   with T_cam_from_base; one mask drops voxels behind the camera (z <= near) and
+   voxels whose bounding sphere misses the frustum of the rectangle around all boxes.
+   For plain (n, 3) input a single float64 matrix-vector product over the whole array
+   (no copy of it) first drops what is behind the camera, with a small margin; the
+   exact float32 test follows on the survivors only.
 2. Cull. Only voxels whose projected footprint touches some box can matter for any box,
    as a visible surface or as an occluder; a summed-area table of the union of boxes
    answers that with four gathers per voxel.
 3. Z-buffer. A voxel is a cube that covers several pixels at close range, so each
    surviving voxel is splatted over its whole projected footprint into a coarse depth
-   buffer (``block_px`` pixels per cell) with ``np.minimum.at``. Splatting the footprint
-   rather than the centre pixel is what stops a counter or wall from showing through
-   the gaps between an object's voxels. The nearest 10 % are splatted first; later
-   voxels that this partial buffer already hides over their whole footprint are dropped
-   unsplatted (exact: see _splat).
+   buffer (``block_px`` pixels per cell). Splatting the footprint rather than the
+   centre pixel is what stops a counter or wall from showing through the gaps between
+   an object's voxels. A footprint rectangle is the union of four (possibly
+   overlapping) power-of-two rectangles, so the splat is four ``np.minimum.at`` writes
+   per voxel into a pyramid of power-of-two levels, which is then pushed down to the
+   cell level (min is idempotent, so overlaps are harmless): the exact per-cell minimum
+   without enumerating (voxel, cell) pairs (see _zbuffer).
 4. Visibility. A voxel is visible when, in at least one cell of its footprint, it lies
-   within ``visibility_tol_voxels`` voxels of the nearest depth there.
+   within ``visibility_tol_voxels`` voxels of the nearest depth there, i.e. when the
+   MAX of the buffer over its footprint is at least its depth minus the tolerance: a
+   2-D sparse table of the buffer answers that with the same four gathers.
 5. Per box. The object's front depth is a low quantile of the z-buffer over the inner
    part of the box (the corners of a box show the counter or wall around the object).
    The object's size across the ray is the box's smaller metric side at that depth
@@ -38,12 +46,14 @@ Pipeline (see docs/perception.md for the reasoning and the numbers):
    ``size`` deep, as its map-axis-aligned bounds (the box outlines the object to a
    pixel, the voxels only to 5 cm).
 
-Input: ``centers_base`` is any (n, 3) float array (the lifter makes a (3, n) float32
-copy per call) or, the fast path, a ``VoxelSet``: the same centres grouped into blocks
-of 8³ cells, made once per grid (``voxel_set_from_grid``, a reshape, no sort). A lift
-then tests each block's bounding sphere against the near plane and the boxes' frustum
-first, so voxels behind the camera or out of view are never touched one by one.
-world_state keeps one VoxelSet per VoxelGrid.
+Input: ``centers_base`` is any (n, 3) float array (read in place by the depth pass;
+only the voxels in front of the camera are gathered and converted to float32) or, the
+fast path, a ``VoxelSet``: the same centres grouped into blocks of 8³ cells, made once
+per grid (``voxel_set_from_grid``, a reshape, no sort). A lift then tests each block's
+bounding sphere against the near plane and the boxes' frustum first, so voxels behind
+the camera or out of view are never touched one by one. world_state keeps one VoxelSet
+per VoxelGrid. Both inputs give bit-identical float32 optical coordinates, hence the
+same lifts.
 """
 
 from __future__ import annotations
@@ -56,6 +66,10 @@ from typing import Literal
 import numpy as np
 
 from openral_cfg.geometry import invert_transform
+
+# Rows per chunk of the plain-input depth pass: the float64 chunk (768 kB) and its
+# float32 copy stay in a core's 2 MB L2 cache while they are read several times.
+_CHUNK = 32768
 
 
 @dataclass(frozen=True)
@@ -105,8 +119,6 @@ class LiftConfig:
     block_px: int = 4  # z-buffer cell size: a 5 cm voxel at 2 m still spans ~1.3 cells
     near_m: float = 0.05  # voxels closer than this are treated as behind the camera
     max_footprint_cells: int = 24  # cap per axis: only voxels < ~0.2 m away hit it
-    occluder_fraction: float = 0.1  # nearest share splatted first (see _splat)
-    two_pass_min_voxels: int = 2000  # below this one pass is cheaper
     visibility_tol_voxels: float = 1.0
     inner_fraction: float = 0.5  # the inner part of a box used for the front depth
     member_fraction: float = 0.6  # the part of a box member voxels must touch (step 5)
@@ -120,10 +132,8 @@ class _Projected:
     """Culled voxels in camera terms; every array has one entry per kept voxel."""
 
     index: np.ndarray  # (k,) index into the caller's voxels (VoxelSet: into its rows)
-    xyz: np.ndarray  # (k, 3) float32 optical-frame centres
-    u: np.ndarray  # (k,) float32 pixel centre
-    v: np.ndarray
-    cell_x0: np.ndarray  # (k,) int32 footprint in z-buffer cells, inclusive
+    depth: np.ndarray  # (k,) float32 optical z of the centre
+    cell_x0: np.ndarray  # (k,) intp footprint in z-buffer cells, inclusive
     cell_x1: np.ndarray
     cell_y0: np.ndarray
     cell_y1: np.ndarray
@@ -154,8 +164,8 @@ class VoxelSet:
         r = t_cam_from_base[:3, :3].astype(np.float32)
         t = t_cam_from_base[:3, 3].astype(np.float32)[:, None]
         cam = r @ self.block_centres + t  # (3, b): a few hundred blocks, BLAS-free size
-        ahead = np.flatnonzero(cam[2] > np.float32(near - self.block_radius))
-        keep = ahead[_frustum_keep(cam[:, ahead], self.block_radius, camera, boxes_px)]
+        ahead = cam[2] > np.float32(near - self.block_radius)
+        keep = np.flatnonzero(ahead & _frustum_mask(cam, self.block_radius, camera, boxes_px))
         lo, hi = self.starts[keep], self.starts[keep + 1]
         lengths = hi - lo
         # Concatenated aranges lo..hi of the kept blocks, without a Python loop.
@@ -223,53 +233,91 @@ def scale_box(box: BoxQuery, camera: PinholeCamera) -> np.ndarray:
     return np.array([x0 * sx, y0 * sy, x1 * sx, y1 * sy], dtype=np.float64)
 
 
-def _front_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: float
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the voxels in front of the camera and their (3, k) float32 optical
-    coordinates.
+def _scale_boxes(boxes: Sequence[BoxQuery], camera: PinholeCamera) -> np.ndarray:
+    """(m, 4) scale_box of every box, as two small arrays instead of m tiny ones."""
+    xyxy = np.array([b.bbox_xyxy for b in boxes], dtype=np.float64)
+    size = np.array([b.image_size for b in boxes], dtype=np.float64)
+    scale = np.array([camera.width, camera.height], dtype=np.float64) / size
+    return xyxy * np.tile(scale, 2)
 
-    Depth first, then x and y only for the survivors: in a large map most voxels are
-    behind any one camera. Row-wise multiply-adds on contiguous (3, n) rows; both matmul
-    layouts are slower here ((n, 3) @ (3, 3) is too thin for BLAS, and (3, 3) @ (3, n)
-    starts BLAS threads that lose badly on a loaded 2-core machine)."""
-    rows = np.ascontiguousarray(centers_base.T, dtype=np.float32)
+
+def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the (n, 3) voxels in front of the camera and their (3, k) float32
+    base-frame rows, the layout a VoxelSet stores (same values, so both inputs give
+    identical lifts).
+
+    In chunks of _CHUNK rows: each is cast into one reused (3, chunk) float32 buffer
+    (a transposing copy that stays in the L2 cache), its depth row computed there, and
+    only the voxels in front gathered; in a large map most voxels are behind any one
+    camera. No BLAS: (n, 3) @ (3,) runs multi-threaded in OpenBLAS and stalls for
+    milliseconds whenever the other core of this 2-core machine is busy; and no
+    full-length temporaries."""
     r = t_cam_from_base[:3, :3].astype(np.float32)
     t = t_cam_from_base[:3, 3].astype(np.float32)
-    z = rows[0] * r[2, 0]
-    z += rows[1] * r[2, 1]
-    z += rows[2] * r[2, 2]
-    z += t[2]
-    idx = np.flatnonzero(z > np.float32(near))
-    sub = np.take(rows, idx, axis=1)  # ~5x faster than rows[:, idx] for 2-D gathers
-    out = np.empty((3, idx.size), dtype=np.float32)
-    for i in range(2):  # x and y rows, not a per-voxel loop
-        np.multiply(sub[0], r[i, 0], out=out[i])
-        out[i] += sub[1] * r[i, 1]
-        out[i] += sub[2] * r[i, 2]
-        out[i] += t[i]
-    out[2] = z[idx]
-    return idx, out
+    n = centers_base.shape[0]
+    width = min(n, _CHUNK)
+    buf = np.empty((3, width), dtype=np.float32)
+    depth = np.empty(width, dtype=np.float32)
+    tmp = np.empty(width, dtype=np.float32)
+    found: list[np.ndarray] = []
+    rows: list[np.ndarray] = []
+    for start in range(0, n, _CHUNK):  # n / 32768 chunks, not voxels
+        stop = min(start + _CHUNK, n)
+        m = stop - start
+        chunk, z, scratch = buf[:, :m], depth[:m], tmp[:m]
+        chunk[...] = centers_base[start:stop].T  # cast and transpose in one copy
+        np.multiply(chunk[0], r[2, 0], out=z)  # _optical_row's order of operations
+        np.multiply(chunk[1], r[2, 1], out=scratch)
+        z += scratch
+        np.multiply(chunk[2], r[2, 2], out=scratch)
+        z += scratch
+        z += t[2]
+        ahead = np.flatnonzero(z > np.float32(near))
+        rows.append(np.take(chunk, ahead, axis=1))
+        ahead += start
+        found.append(ahead)
+    return np.concatenate(found), np.concatenate(rows, axis=1)
 
 
-def _frustum_keep(cam: np.ndarray, radius: float, camera: PinholeCamera,
-                  boxes_px: np.ndarray) -> np.ndarray:
-    """Positions (into ``cam``) of spheres of ``radius`` (voxels, or blocks of them)
-    that reach the frustum of the rectangle around all boxes: four planes through the
-    optical centre, a few row-wise ops each, so the per-voxel footprint work only runs
-    on what can matter."""
-    x, y, z = cam
+def _optical_row(rows: np.ndarray, r: np.ndarray, t: np.ndarray, i: int,
+                 tmp: np.ndarray) -> np.ndarray:
+    """Row i of R @ rows + t in float32, in one fixed order of operations (so a voxel
+    gets the same coordinates whichever input layout and subset it came in)."""
+    out = rows[0] * r[i, 0]
+    np.multiply(rows[1], r[i, 1], out=tmp)
+    out += tmp
+    np.multiply(rows[2], r[i, 2], out=tmp)
+    out += tmp
+    out += t[i]
+    return out
+
+
+def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
+                  boxes_px: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+    """Which spheres of ``radius`` (voxels, or blocks of them) reach the frustum of the
+    rectangle around all boxes: four planes through the optical centre, a few row-wise
+    ops each with reused buffers, and-ed into ``keep`` when given."""
+    x, y, z = cam[0], cam[1], cam[2]
     rad = np.float32(radius)
-    keep = np.ones(z.shape, dtype=bool)
+    keep = np.ones(z.shape, dtype=bool) if keep is None else keep
+    dist = np.empty_like(z)
+    inside = np.empty(z.shape, dtype=bool)
     limits = ((x, boxes_px[:, 0].min(), boxes_px[:, 2].max(), camera.cx, camera.fx),
               (y, boxes_px[:, 1].min(), boxes_px[:, 3].max(), camera.cy, camera.fy))
     for row, lo, hi, c, f in limits:
-        # Plane row = a·z; signed distance (row - a·z)/hypot(1, a), inward positive.
-        for a, sign in (((lo - c) / f, 1.0), ((hi - c) / f, -1.0)):
-            dist = row - np.float32(a) * z
-            if sign < 0:
-                np.negative(dist, out=dist)
-            keep &= dist >= -rad * np.float32(math.hypot(1.0, a))
-    return np.flatnonzero(keep)
+        # Plane row = a·z; signed distance (row - a·z)/hypot(1, a), inward positive:
+        # on the low side row - a·z >= -r·hypot, on the high side <= +r·hypot.
+        for a, low in (((lo - c) / f, True), ((hi - c) / f, False)):
+            np.multiply(z, np.float32(a), out=dist)
+            np.subtract(row, dist, out=dist)
+            bound = rad * np.float32(math.hypot(1.0, a))
+            if low:
+                np.greater_equal(dist, -bound, out=inside)
+            else:
+                np.less_equal(dist, bound, out=inside)
+            keep &= inside
+    return keep
 
 
 def _project(
@@ -282,18 +330,28 @@ def _project(
 ) -> _Projected:
     near = max(cfg.near_m, 0.5 * resolution)
     if isinstance(centers_base, VoxelSet):
-        first = centers_base.candidates(t_cam_from_base, camera, boxes_px, near)
-        idx, cam = _front_rows(np.take(centers_base.rows, first, axis=1).T, t_cam_from_base,
-                               near)
-        idx = first[idx]
+        idx = centers_base.candidates(t_cam_from_base, camera, boxes_px, near)
+        rows = np.take(centers_base.rows, idx, axis=1)  # ~5x faster than rows[:, idx]
     else:
-        idx, cam = _front_rows(centers_base, t_cam_from_base, near)
-    sel = _frustum_keep(cam, 0.5 * math.sqrt(3.0) * resolution, camera, boxes_px)
+        idx, rows = _plain_rows(centers_base, t_cam_from_base, near)
+    r = t_cam_from_base[:3, :3].astype(np.float32)
+    t = t_cam_from_base[:3, 3].astype(np.float32)
+    tmp = np.empty(idx.size, dtype=np.float32)
+    cam = [_optical_row(rows, r, t, i, tmp) for i in range(3)]
+    # Depth and frustum in one mask, then ONE gather of what survives both.
+    sel = np.flatnonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
+                                       boxes_px, cam[2] > np.float32(near)))
     idx = idx[sel]
-    x, y, z = np.take(cam, sel, axis=1)
+    x, y, z = (np.take(row, sel) for row in cam)
     inv_z = np.float32(1.0) / z
-    u = np.float32(camera.fx) * x * inv_z + np.float32(camera.cx)
-    v = np.float32(camera.fy) * y * inv_z + np.float32(camera.cy)
+    # u = fx·x/z + cx and v likewise, in place on the fresh gathers (same rounding as
+    # fx * x * inv_z + cx evaluated left to right).
+    u = np.multiply(x, np.float32(camera.fx), out=x)
+    u *= inv_z
+    u += np.float32(camera.cx)
+    v = np.multiply(y, np.float32(camera.fy), out=y)
+    v *= inv_z
+    v += np.float32(camera.cy)
     # Half-size of the cube's image, measured at its front face so it never under-covers.
     half = np.float32(0.5 * resolution) / np.maximum(z - np.float32(0.5 * resolution),
                                                      np.float32(cfg.near_m))
@@ -302,19 +360,25 @@ def _project(
     b = np.float32(cfg.block_px)
     ncx = -(-camera.width // cfg.block_px)
     ncy = -(-camera.height // cfg.block_px)
-    cx0 = np.floor((u - hu) / b).astype(np.int32)
-    cx1 = np.floor((u + hu) / b).astype(np.int32)
-    cy0 = np.floor((v - hv) / b).astype(np.int32)
-    cy1 = np.floor((v + hv) / b).astype(np.int32)
+    cx0, cx1 = _cells(u, hu, b), _cells(u, -hu, b)
+    cy0, cy1 = _cells(v, hv, b), _cells(v, -hv, b)
     in_image = (cx1 >= 0) & (cx0 < ncx) & (cy1 >= 0) & (cy0 < ncy)
     np.clip(cx0, 0, ncx - 1, out=cx0)
     np.clip(cx1, 0, ncx - 1, out=cx1)
     np.clip(cy0, 0, ncy - 1, out=cy0)
     np.clip(cy1, 0, ncy - 1, out=cy1)
-    keep = in_image & _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, cfg.block_px, ncx, ncy)
-    k = np.flatnonzero(keep)
-    xyz = np.take(np.stack([x, y, z]), k, axis=1).T
-    return _Projected(idx[k], xyz, u[k], v[k], cx0[k], cx1[k], cy0[k], cy1[k])
+    in_image &= _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, cfg.block_px, ncx, ncy)
+    k = np.flatnonzero(in_image)
+    return _Projected(idx[k], z[k], cx0[k], cx1[k], cy0[k], cy1[k])
+
+
+def _cells(centre: np.ndarray, minus_half: np.ndarray, block: np.float32) -> np.ndarray:
+    """floor((centre - minus_half) / block) as intp: one footprint edge in cells (intp,
+    because every later use is an index, and np.take casts other index types first)."""
+    edge = centre - minus_half
+    edge /= block
+    np.floor(edge, out=edge)
+    return edge.astype(np.intp)
 
 
 def _box_cells(box_px: np.ndarray | tuple[float, ...], block: int, ncx: int, ncy: int
@@ -328,13 +392,22 @@ def _box_cells(box_px: np.ndarray | tuple[float, ...], block: int, ncx: int, ncy
     return x0, y0, x1, y1
 
 
+def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
+    """(m, 4) int64 [x0, y0, x1, y1] of _box_cells for every rectangle at once."""
+    lo = np.floor(rects[:, :2] / block).astype(np.int64)
+    hi = np.ceil(rects[:, 2:] / block).astype(np.int64) - 1
+    top = np.array([ncx - 1, ncy - 1])
+    lo = np.minimum(np.maximum(lo, 0), top)
+    hi = np.minimum(np.maximum(hi, lo), top)
+    return np.concatenate([lo, hi], axis=1)
+
+
 def _touches_boxes(cx0: np.ndarray, cx1: np.ndarray, cy0: np.ndarray, cy1: np.ndarray,
                    boxes_px: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
     """Does each footprint rectangle overlap the union of boxes? Summed-area table."""
     mask = np.zeros((ncy, ncx), dtype=np.int32)
-    for box in boxes_px:  # one slice per box (M boxes), not per voxel
-        x0, y0, x1, y1 = _box_cells(box, block, ncx, ncy)
-        mask[y0 : y1 + 1, x0 : x1 + 1] = 1
+    for x0, y0, x1, y1 in _box_cells_all(boxes_px, block, ncx, ncy).tolist():
+        mask[y0 : y1 + 1, x0 : x1 + 1] = 1  # one slice per box (M boxes), not per voxel
     sat = np.zeros((ncy + 1, ncx + 1), dtype=np.int32)
     sat[1:, 1:] = mask.cumsum(0).cumsum(1)
     # Flat indices and np.take: 1-D gathers are several times faster than sat[i, j].
@@ -342,100 +415,72 @@ def _touches_boxes(cx0: np.ndarray, cx1: np.ndarray, cy0: np.ndarray, cy1: np.nd
     top = cy0 * (ncx + 1)
     bottom = (cy1 + 1) * (ncx + 1)
     right = cx1 + 1
-    total = (np.take(flat, bottom + right) - np.take(flat, top + right)
-             - np.take(flat, bottom + cx0) + np.take(flat, top + cx0))
+    total = np.take(flat, bottom + right)
+    total -= np.take(flat, top + right)
+    total -= np.take(flat, bottom + cx0)
+    total += np.take(flat, top + cx0)
     return total > 0
 
 
-def _pairs(p: _Projected, sel: np.ndarray, ncx: int, max_cells: int
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every (voxel, footprint cell) pair of the voxels ``sel``, enumerated flat with
-    np.repeat (no grouping by footprint size, no masks): the owner's position in
-    ``sel``, the flat cell index, and each voxel's first pair (for reduceat)."""
-    x0, y0 = p.cell_x0[sel], p.cell_y0[sel]
-    wx = np.minimum(p.cell_x1[sel] - x0 + 1, max_cells)
-    wy = np.minimum(p.cell_y1[sel] - y0 + 1, max_cells)
-    counts = wx * wy
-    starts = np.zeros(sel.size, dtype=np.int64)
-    np.cumsum(counts[:-1], out=starts[1:])
-    owner = np.repeat(np.arange(sel.size, dtype=np.int32), counts)
-    local = np.arange(owner.size, dtype=np.int32) - np.repeat(starts, counts).astype(np.int32)
-    w_own = wx[owner]
-    oy = local // w_own
-    ox = local - oy * w_own
-    cells = (y0[owner] + oy) * ncx + (x0[owner] + ox)
-    return owner, cells, starts
-
-
-def _window_max(zbuf: np.ndarray, r: int) -> np.ndarray:
-    """Max of the buffer over the (2r+1)² window around each cell; cells outside the
-    image count as -inf (they are never part of a clipped footprint). Separable, as
-    2(2r+1) whole-array maxima of shifted views (the loops run over window offsets)."""
-    h, w = zbuf.shape
-    padded = np.pad(zbuf, r, constant_values=-np.inf)
-    rows = padded[0:h].copy()
-    for i in range(1, 2 * r + 1):
-        np.maximum(rows, padded[i : i + h], out=rows)
-    out = rows[:, 0:w].copy()
-    for j in range(1, 2 * r + 1):
-        np.maximum(out, rows[:, j : j + w], out=out)
-    return out
-
-
-def _hidden(p: _Projected, rest: np.ndarray, depth: np.ndarray, zbuf: np.ndarray,
-            tol: float, max_cells: int) -> np.ndarray:
-    """For voxels ``rest``: deeper (by more than tol) than the buffer's MAX over a
-    window around the footprint centre that covers the whole footprint?"""
-    ncx = zbuf.shape[1]
-    x0, x1, y0, y1 = p.cell_x0[rest], p.cell_x1[rest], p.cell_y0[rest], p.cell_y1[rest]
-    ccx, ccy = (x0 + x1) // 2, (y0 + y1) // 2
-    radius = np.maximum(np.maximum(ccx - x0, x1 - ccx), np.maximum(ccy - y0, y1 - ccy))
-    hidden = np.zeros(rest.size, dtype=bool)
-    for r in np.unique(radius):  # a handful of footprint radii, not voxels
-        if r <= max_cells:
-            m = np.flatnonzero(radius == r)
-            bound = _window_max(zbuf, int(r)).ravel()[ccy[m] * ncx + ccx[m]]
-            hidden[m] = depth[rest[m]] > bound + np.float32(tol)
-    return hidden
-
-
-def _splat(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
-           ) -> tuple[np.ndarray, np.ndarray]:
+def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
+             ) -> tuple[np.ndarray, np.ndarray]:
     """Coarse z-buffer over the voxels' footprints, and which voxels are visible.
 
-    np.minimum.at scatters each voxel's depth over its footprint's cells; a voxel is
-    visible if any of its cells holds a minimum within ``tol`` of its depth.
+    A footprint of w x h cells (each capped at ``max_footprint_cells``) is covered by the
+    four 2^kx x 2^ky rectangles at its corners, kx = floor(log2 w), ky = floor(log2 h).
+    Splat: ``np.minimum.at`` writes each voxel's depth at its four corner anchors in a
+    pyramid S[kx, ky] (S[kx, ky][y, x] = the min over depths covering the 2^kx x 2^ky
+    rectangle anchored there), then each level is pushed into the two half-size
+    rectangles it consists of, down to S[0, 0], the per-cell minimum. Four writes per
+    voxel instead of one per footprint cell, and no per-voxel enumeration of cells.
 
-    Two passes, exactly the result of one: the nearest ``occluder_fraction`` of the
-    voxels are splatted first. A later voxel deeper than the MAX of that partial buffer
-    over a window covering its footprint, plus tol, is hidden everywhere in the final
-    buffer too (more splats only lower it) and can never be a cell's minimum, so it is
-    dropped without enumerating its cells. Voxels deep behind a surface (most of the
-    in-view voxels of a big map) cost one gather instead of a splat."""
-    zbuf = np.full(ncy * ncx, np.inf, dtype=np.float32)
-    k = p.xyz.shape[0]
-    visible = np.zeros(k, dtype=bool)
+    Visibility: a voxel is visible if ANY cell of its footprint holds a minimum within
+    ``tol`` of its depth, i.e. if depth <= max(footprint) + tol (rounding is monotone,
+    so this is the per-cell test exactly). The max over the footprint is the max of a
+    2-D sparse table of the buffer at the same four anchors."""
+    k = p.depth.size
+    zbuf = np.full((ncy, ncx), np.inf, dtype=np.float32)
     if k == 0:
-        return zbuf.reshape(ncy, ncx), visible
-    depth = np.ascontiguousarray(p.xyz[:, 2])
-    passes = [np.arange(k)]
-    if k > cfg.two_pass_min_voxels:
-        q = int(cfg.occluder_fraction * (k - 1))
-        cut = np.partition(depth, q)[q]
-        passes = [np.flatnonzero(depth <= cut), np.flatnonzero(depth > cut)]
-    done = []
-    for n, sel in enumerate(passes):
-        if n:  # the later pass: drop what the first pass already hides
-            sel = sel[~_hidden(p, sel, depth, zbuf.reshape(ncy, ncx), tol,
-                               cfg.max_footprint_cells)]
-        owner, cells, starts = _pairs(p, sel, ncx, cfg.max_footprint_cells)
-        np.minimum.at(zbuf, cells, depth[sel][owner])
-        done.append((sel, owner, cells, starts))
-    for sel, owner, cells, starts in done:
-        if sel.size:
-            near = depth[sel][owner] <= zbuf[cells] + np.float32(tol)
-            visible[sel] = np.logical_or.reduceat(near, starts)
-    return zbuf.reshape(ncy, ncx), visible
+        return zbuf, np.zeros(0, dtype=bool)
+    cap = cfg.max_footprint_cells
+    w = np.minimum(p.cell_x1 - p.cell_x0 + 1, cap)
+    h = np.minimum(p.cell_y1 - p.cell_y0 + 1, cap)
+    # frexp gives w = m·2^e with m in [0.5, 1): floor(log2 w) = e - 1, exact for ints.
+    kx = np.frexp(w)[1] - 1
+    ky = np.frexp(h)[1] - 1
+    nkx, nky = int(kx.max()) + 1, int(ky.max()) + 1
+    plane = ncy * ncx
+    corner = (kx * nky + ky) * plane + p.cell_y0 * ncx + p.cell_x0
+    dx = w - np.left_shift(1, kx)  # offset of the far anchors (0 for a power of two)
+    dy = (h - np.left_shift(1, ky)) * ncx
+    anchors = np.concatenate([corner, corner + dx, corner + dy, corner + dx + dy])
+    levels = np.full((nkx, nky, ncy, ncx), np.inf, dtype=np.float32)
+    np.minimum.at(levels.reshape(-1), anchors, np.tile(p.depth, 4))
+    for lx in range(nkx - 1, 0, -1):  # log2(footprint) levels, not voxels
+        s = 1 << (lx - 1)
+        np.minimum(levels[lx - 1], levels[lx], out=levels[lx - 1])
+        np.minimum(levels[lx - 1, :, :, s:], levels[lx, :, :, :-s],
+                   out=levels[lx - 1, :, :, s:])
+    column = levels[0]
+    for ly in range(nky - 1, 0, -1):
+        s = 1 << (ly - 1)
+        np.minimum(column[ly - 1], column[ly], out=column[ly - 1])
+        np.minimum(column[ly - 1, s:], column[ly, :-s], out=column[ly - 1, s:])
+    zbuf[:] = column[0]
+    # Sparse table of maxima, same layout: M[kx, ky][y, x] = max over the rectangle.
+    # Entries whose rectangle leaves the buffer are never read (anchors stay inside).
+    table = np.full((nkx, nky, ncy, ncx), -np.inf, dtype=np.float32)
+    table[0, 0] = zbuf
+    for lx in range(1, nkx):
+        s = 1 << (lx - 1)
+        np.maximum(table[lx - 1, 0, :, :-s], table[lx - 1, 0, :, s:],
+                   out=table[lx, 0, :, :-s])
+    for ly in range(1, nky):
+        s = 1 << (ly - 1)
+        np.maximum(table[:, ly - 1, :-s], table[:, ly - 1, s:], out=table[:, ly, :-s])
+    best = np.take(table.reshape(-1), anchors).reshape(4, k).max(axis=0)
+    best += np.float32(tol)
+    return zbuf, p.depth <= best
 
 
 def lift_boxes(
@@ -455,7 +500,7 @@ def lift_boxes(
     cfg = cfg or LiftConfig()
     if not boxes:
         return []
-    boxes_px = np.stack([scale_box(b, camera) for b in boxes])
+    boxes_px = _scale_boxes(boxes, camera)
     centers = centers_base if isinstance(centers_base, VoxelSet) else \
         np.asarray(centers_base).reshape(-1, 3)
     if (centers.size if isinstance(centers, VoxelSet) else centers.shape[0]) == 0:
@@ -464,30 +509,53 @@ def lift_boxes(
     ncx = -(-camera.width // cfg.block_px)
     ncy = -(-camera.height // cfg.block_px)
     tol = cfg.visibility_tol_voxels * resolution
-    zbuf, visible = _splat(p, ncx, ncy, cfg, tol)
+    zbuf, visible = _zbuffer(p, ncx, ncy, cfg, tol)
     vis = np.flatnonzero(visible)
     t_map_from_cam = t_map_from_base @ invert_transform(t_cam_from_base)
-    fronts = np.array([_front_depth(bp, zbuf, cfg) for bp in boxes_px])
+    fronts = _front_depths(boxes_px, zbuf, cfg)
     return _lift_all(boxes, boxes_px, fronts, p, vis, camera, resolution, t_map_from_cam,
                      cfg, tol, zbuf.shape)
 
 
-def _front_depth(box_px: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> float:
-    """A low quantile of the z-buffer over the inner part of the box (its corners show
-    the surroundings, not the object); the whole box if the inner part is empty; NaN
-    if nothing is visible in the box at all."""
+def _front_depths(boxes_px: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np.ndarray:
+    """Per box, a low quantile of the z-buffer over the inner part of the box (its
+    corners show the surroundings, not the object); the whole box if the inner part is
+    empty; NaN if nothing is visible in the box at all.
+
+    All inner rectangles at once: their cells gathered into one (m, cells) array padded
+    with inf, sorted per row (inf sorts last, so the first ``count`` entries of a row
+    are its finite cells and the quantile is a plain index). The rare box whose inner
+    part is empty falls back to its whole box, one at a time."""
     ncy, ncx = zbuf.shape
-    cxm, cym = (box_px[0] + box_px[2]) / 2.0, (box_px[1] + box_px[3]) / 2.0
-    hw = max((box_px[2] - box_px[0]) * cfg.inner_fraction / 2.0, cfg.block_px / 2.0)
-    hh = max((box_px[3] - box_px[1]) * cfg.inner_fraction / 2.0, cfg.block_px / 2.0)
-    for rect in ((cxm - hw, cym - hh, cxm + hw, cym + hh), tuple(box_px)):
-        x0, y0, x1, y1 = _box_cells(rect, cfg.block_px, ncx, ncy)
-        cells = zbuf[y0 : y1 + 1, x0 : x1 + 1].ravel()
-        cells = cells[np.isfinite(cells)]
-        if cells.size:
-            q = int(cfg.front_quantile * (cells.size - 1))
-            return float(np.partition(cells, q)[q])  # a low quantile without a full sort
-    return math.nan
+    centre = (boxes_px[:, :2] + boxes_px[:, 2:]) / 2.0
+    size = np.stack([boxes_px[:, 2] - boxes_px[:, 0], boxes_px[:, 3] - boxes_px[:, 1]], 1)
+    half = np.maximum(size * cfg.inner_fraction / 2.0, cfg.block_px / 2.0)
+    inner = np.concatenate([centre - half, centre + half], axis=1)
+    fronts = _low_quantiles(_box_cells_all(inner, cfg.block_px, ncx, ncy), zbuf, cfg)
+    for i in np.flatnonzero(np.isnan(fronts)):  # only boxes with an empty inner part
+        whole = _box_cells_all(boxes_px[i : i + 1], cfg.block_px, ncx, ncy)
+        fronts[i] = _low_quantiles(whole, zbuf, cfg)[0]
+    return fronts
+
+
+def _low_quantiles(cells: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np.ndarray:
+    """``front_quantile`` of the finite buffer cells in each inclusive cell rectangle
+    (m, 4) [x0, y0, x1, y1]; NaN where none is finite. The same element as the
+    per-rectangle np.partition at int(q * (count - 1))."""
+    ncx = zbuf.shape[1]
+    x0, y0, x1, y1 = (cells[:, i, None, None] for i in range(4))
+    wide = int((cells[:, 2] - cells[:, 0]).max()) + 1
+    high = int((cells[:, 3] - cells[:, 1]).max()) + 1
+    ys = y0 + np.arange(high)[None, :, None]
+    xs = x0 + np.arange(wide)[None, None, :]
+    inside = (ys <= y1) & (xs <= x1)
+    flat = np.minimum(ys, y1) * ncx + np.minimum(xs, x1)  # clamped: always a real cell
+    vals = np.where(inside, np.take(zbuf.reshape(-1), flat), np.float32(np.inf))
+    vals = np.sort(vals.reshape(cells.shape[0], -1), axis=1)
+    count = np.isfinite(vals).sum(axis=1)
+    q = (cfg.front_quantile * (count - 1)).astype(np.int64)  # int(): truncation, as before
+    pick = np.take_along_axis(vals, np.maximum(q, 0)[:, None], axis=1)[:, 0]
+    return np.where(count > 0, pick.astype(np.float64), np.nan)
 
 
 def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarray,
@@ -502,7 +570,7 @@ def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarra
     centre = (boxes_px[:, :2] + boxes_px[:, 2:]) / 2.0
     half = (boxes_px[:, 2:] - boxes_px[:, :2]) * (cfg.member_fraction / 2.0)
     shrunk = np.concatenate([centre - half, centre + half], axis=1)
-    cells = np.array([_box_cells(bp, cfg.block_px, ncx, ncy) for bp in shrunk])
+    cells = _box_cells_all(shrunk, cfg.block_px, ncx, ncy)
     bx0, by0, bx1, by1 = (cells[:, i, None] for i in range(4))
     ok_front = np.isfinite(fronts)
     front = np.where(ok_front, fronts, 0.0)
@@ -519,7 +587,7 @@ def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarra
     size = np.maximum(np.minimum((boxes_px[:, 2] - boxes_px[:, 0]) * scale / camera.fx,
                                  (boxes_px[:, 3] - boxes_px[:, 1]) * scale / camera.fy),
                       resolution)
-    d = p.xyz[vis, 2].astype(np.float64)[None, :]
+    d = p.depth[vis].astype(np.float64)[None, :]
     member = ((p.cell_x1[vis] >= bx0) & (p.cell_x0[vis] <= bx1)
               & (p.cell_y1[vis] >= by0) & (p.cell_y0[vis] <= by1)
               & (d >= (front - tol)[:, None]) & (d <= (front + size + tol)[:, None]))

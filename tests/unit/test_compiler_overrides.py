@@ -109,14 +109,31 @@ def test_override_of_a_component_not_in_the_plan_names_the_flag(component: str, 
         "octomap_server.speckle_filter=maybe",
         "voxel_bridge.box_min_base=[1, 2]",
         "mujoco_sim.rate_hz=[1]",
-        "safety_kernel.world_voxel_max_cells=-5",
-        "safety_kernel.max_joint_speed_factor=2",
+        "safety_kernel.world_voxel_max_cells=-5",  # a budget, not a safety floor
+        "safety_kernel.world_voxel_margin_m=wide",
     ],
 )
 def test_values_failing_the_model_are_or408(setting: str) -> None:
     result = _compile(setting, enable_octomap=True)
     assert result.plan is None
     assert [d.code for d in result.diagnostics] == ["OR408"]
+
+
+@pytest.mark.parametrize(
+    "setting",
+    [
+        "safety_kernel.world_voxel_margin_m=-0.01",  # a negative margin
+        "safety_kernel.max_joint_speed_factor=2",  # a speed factor above 1
+        "safety_kernel.world_voxel_deadline_s=0",  # a staleness deadline of 0 ...
+        "safety_kernel.world_voxel_deadline_s=inf",  # ... or infinity
+        "safety_kernel.world_voxel_margin_m=nan",
+    ],
+)
+def test_kernel_knobs_past_their_floor_are_or404(setting: str) -> None:
+    result = _compile(setting, enable_octomap=True)
+    assert result.plan is None
+    assert [d.code for d in result.diagnostics] == ["OR404"]
+    assert "weaker than the baseline" in result.diagnostics[0].message
 
 
 @pytest.mark.parametrize(

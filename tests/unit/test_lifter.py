@@ -186,13 +186,57 @@ def lift_internals_kept(voxels: np.ndarray, boxes_px: np.ndarray) -> int:
     return len(_project(voxels, RES, CAM, camera_pose(), boxes_px, LiftConfig()).index)
 
 
-def test_two_pass_z_buffer_gives_exactly_the_one_pass_result():
-    from openral_cfg.runtime.lifter import LiftConfig
+def brute_zbuffer(p, ncx: int, ncy: int, cfg, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reference z-buffer: every (voxel, footprint cell) pair enumerated explicitly
+    (footprints capped at max_footprint_cells from their first cell), one minimum.at,
+    and visibility as "within tol of the minimum in at least one of its cells"."""
+    cap = cfg.max_footprint_cells
+    w = np.minimum(p.cell_x1 - p.cell_x0 + 1, cap)
+    h = np.minimum(p.cell_y1 - p.cell_y0 + 1, cap)
+    oy, ox = np.mgrid[0:cap, 0:cap]
+    inside = (ox[None] < w[:, None, None]) & (oy[None] < h[:, None, None])
+    owner, yy, xx = np.nonzero(inside)
+    cells = (p.cell_y0[owner] + yy) * ncx + p.cell_x0[owner] + xx
+    zbuf = np.full(ncy * ncx, np.inf, dtype=np.float32)
+    np.minimum.at(zbuf, cells, p.depth[owner])
+    near = p.depth[owner] <= zbuf[cells] + np.float32(tol)
+    visible = np.zeros(p.depth.size, dtype=bool)
+    visible[owner[near]] = True
+    return zbuf.reshape(ncy, ncx), visible
+
+
+def test_pyramid_z_buffer_equals_the_per_cell_splat():
+    from openral_cfg.runtime.lifter import LiftConfig, _Projected, _zbuffer
+
+    rng = np.random.default_rng(11)
+    ncx, ncy, k = 80, 60, 4000
+    cfg = LiftConfig(max_footprint_cells=9)  # some footprints exceed the cap
+    # Footprints of every size 1..14 cells, many of them at and clipped by the edges.
+    x0 = rng.integers(0, ncx, k).astype(np.int32)
+    y0 = rng.integers(0, ncy, k).astype(np.int32)
+    x1 = np.minimum(x0 + rng.integers(0, 14, k), ncx - 1).astype(np.int32)
+    y1 = np.minimum(y0 + rng.integers(0, 14, k), ncy - 1).astype(np.int32)
+    # Coarse depths: ties and near-ties at the tolerance are common.
+    depth = (rng.integers(20, 80, k) * 0.025).astype(np.float32)
+    p = _Projected(np.arange(k), depth, x0, x1, y0, y1)
+    for tol in (0.0, 0.05):
+        zbuf, visible = _zbuffer(p, ncx, ncy, cfg, tol)
+        ref_zbuf, ref_visible = brute_zbuffer(p, ncx, ncy, cfg, tol)
+        np.testing.assert_array_equal(zbuf, ref_zbuf)
+        np.testing.assert_array_equal(visible, ref_visible)
+        assert 0 < visible.sum() < k  # both outcomes really occur
+    zbuf, visible = _zbuffer(_Projected(*(a[:0] for a in (p.index, depth, x0, x1, y0, y1))),
+                             ncx, ncy, cfg, 0.05)
+    assert np.isinf(zbuf).all() and visible.size == 0
+
+
+def test_hidden_voxels_behind_objects_lift_like_the_per_cell_z_buffer(monkeypatch):
+    from openral_cfg.runtime import lifter
 
     xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
     objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
     # Thousands of voxels right behind the objects along the camera's rays (inside their
-    # boxes, hidden): the second pass culls them without splatting.
+    # boxes, hidden): the z-buffer must reject them all.
     rng = np.random.default_rng(5)
     front = voxelise(np.concatenate(objs))
     origin = invert_transform(camera_pose())[:3, 3]
@@ -202,11 +246,12 @@ def test_two_pass_z_buffer_gives_exactly_the_one_pass_result():
     behind += rng.normal(0.0, 0.03, behind.shape)
     voxels = voxelise(np.concatenate([*objs, surroundings(), behind]))
     boxes_px = np.array([box_of(full_cylinder(xy), camera_pose()) for xy in xys])
-    assert lift_internals_kept(voxels, boxes_px) > 2000  # really the two-pass regime
+    assert lift_internals_kept(voxels, boxes_px) > 2000  # many voxels reach the z-buffer
     boxes = [box_of(full_cylinder(xy), camera_pose()) for xy in xys]
-    two = lift(voxels, boxes, cfg=LiftConfig())
-    one = lift(voxels, boxes, cfg=LiftConfig(two_pass_min_voxels=10**9))
-    for a, b in zip(two, one, strict=True):
+    fast = lift(voxels, boxes)
+    monkeypatch.setattr(lifter, "_zbuffer", brute_zbuffer)
+    ref = lift(voxels, boxes)
+    for a, b in zip(fast, ref, strict=True):
         assert isinstance(a, LiftResult) and isinstance(b, LiftResult)
         np.testing.assert_array_equal(a.center_map, b.center_map)
         assert a.n_voxels == b.n_voxels

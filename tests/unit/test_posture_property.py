@@ -251,7 +251,9 @@ def test_kernel_overrides_only_tighten(case: Case, knob: str, value: float, octo
     }
     codes = {d.code for d in result.diagnostics if d.is_error}
     if not bounds[knob]:
-        assert codes == {"OR408"}
+        # Past a safety floor is a weaker kernel (OR404); the cell budget's bounds are
+        # only validity (OR408).
+        assert codes == ({"OR408"} if knob == "world_voxel_max_cells" else {"OR404"})
     elif not tighter[knob]:
         assert codes == {"OR404"}
     else:
