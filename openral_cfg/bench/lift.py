@@ -233,8 +233,9 @@ def measure(ds: LiftDataset, repeats: int, cfg: LiftConfig | None = None) -> dic
     """Latency over ``repeats`` lift calls (all boxes at once), two input layouts timed
     alternately so both see the same machine load:
 
-    - ``median_ms``/``p95_ms``: from the npz layout, (n, 3) float64 centres; the lifter
-      pays for its (3, n) float32 copy in every call;
+    - ``median_ms``/``p95_ms``: from the npz layout, (n, 3) float64 centres; every call
+      reads the whole array (a chunked float32 depth pass) and gathers the voxels in
+      front of the camera;
     - ``prepared_*``: from a VoxelSet (block-grouped float32 rows), which is how
       world_state calls it: it builds the set once per grid, not per detection frame
       (``index_build_ms``, here from points; world_state builds it from the dense grid

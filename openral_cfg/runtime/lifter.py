@@ -5,12 +5,11 @@ camera at one stamp, so the voxels are projected ONCE and shared by all boxes.
 
 Pipeline (see docs/perception.md for the reasoning and the numbers):
 
-1. Project and cull in one pass. Voxel centres (base frame) go to the optical frame
-   with T_cam_from_base; one mask drops voxels behind the camera (z <= near) and
-   voxels whose bounding sphere misses the frustum of the rectangle around all boxes.
-   For plain (n, 3) input a single float64 matrix-vector product over the whole array
-   (no copy of it) first drops what is behind the camera, with a small margin; the
-   exact float32 test follows on the survivors only.
+1. Project and cull in one mask. Voxel centres (base frame) go to the optical frame
+   with T_cam_from_base (float32); one mask drops voxels behind the camera
+   (z <= near) and voxels whose bounding sphere misses the frustum of the rectangle
+   around all boxes, and one gather keeps the rest. Plain (n, 3) input is read once,
+   chunk by chunk, and only the voxels in front of the camera are gathered.
 2. Cull. Only voxels whose projected footprint touches some box can matter for any box,
    as a visible surface or as an occluder; a summed-area table of the union of boxes
    answers that with four gathers per voxel.
@@ -46,9 +45,9 @@ Pipeline (see docs/perception.md for the reasoning and the numbers):
    ``size`` deep, as its map-axis-aligned bounds (the box outlines the object to a
    pixel, the voxels only to 5 cm).
 
-Input: ``centers_base`` is any (n, 3) float array (read in place by the depth pass;
-only the voxels in front of the camera are gathered and converted to float32) or, the
-fast path, a ``VoxelSet``: the same centres grouped into blocks of 8³ cells, made once
+Input: ``centers_base`` is any (n, 3) float array (read once per call in chunks that
+are cast to float32 in a reused buffer; only the voxels in front of the camera are
+kept) or, the fast path, a ``VoxelSet``: the same centres grouped into blocks of 8³ cells, made once
 per grid (``voxel_set_from_grid``, a reshape, no sort). A lift then tests each block's
 bounding sphere against the near plane and the boxes' frustum first, so voxels behind
 the camera or out of view are never touched one by one. world_state keeps one VoxelSet
@@ -144,8 +143,9 @@ class VoxelSet:
     """Occupied voxel centres grouped into cubic blocks of ``block_cells``³ cells, made
     once per grid (world_state does, per VoxelGrid) and shared by every lift until the
     next grid. A lift first tests each block's bounding sphere against the near plane
-    and the boxes' frustum (a few hundred spheres), so voxels behind the camera or
-    outside the view are never touched one by one."""
+    and the boxes' frustum (one sphere per block, ~4,000 for the bench's 262,144
+    voxels), so voxels behind the camera or outside the view are never touched one by
+    one."""
 
     rows: np.ndarray  # (3, n) float32 centres, block by block
     starts: np.ndarray  # (b + 1,) int64: block i holds rows[:, starts[i]:starts[i + 1]]
@@ -162,8 +162,11 @@ class VoxelSet:
         if self.starts.size <= 1:
             return np.zeros(0, dtype=np.int64)
         r = t_cam_from_base[:3, :3].astype(np.float32)
-        t = t_cam_from_base[:3, 3].astype(np.float32)[:, None]
-        cam = r @ self.block_centres + t  # (3, b): a few hundred blocks, BLAS-free size
+        t = t_cam_from_base[:3, 3].astype(np.float32)
+        # Row-wise, not r @ centres: a big map's block count would reach OpenBLAS's
+        # threading threshold (see _plain_rows for why that hurts here).
+        tmp = np.empty(self.block_centres.shape[1], dtype=np.float32)
+        cam = np.stack([_optical_row(self.block_centres, r, t, i, tmp) for i in range(3)])
         ahead = cam[2] > np.float32(near - self.block_radius)
         keep = np.flatnonzero(ahead & _frustum_mask(cam, self.block_radius, camera, boxes_px))
         lo, hi = self.starts[keep], self.starts[keep + 1]
@@ -381,19 +384,9 @@ def _cells(centre: np.ndarray, minus_half: np.ndarray, block: np.float32) -> np.
     return edge.astype(np.intp)
 
 
-def _box_cells(box_px: np.ndarray | tuple[float, ...], block: int, ncx: int, ncy: int
-               ) -> tuple[int, int, int, int]:
-    """Inclusive cell range covered by an exclusive pixel box, clipped to the buffer."""
-    # Plain Python scalars: np.clip on scalars costs microseconds per call.
-    x0 = min(max(math.floor(box_px[0] / block), 0), ncx - 1)
-    y0 = min(max(math.floor(box_px[1] / block), 0), ncy - 1)
-    x1 = min(max(math.ceil(box_px[2] / block) - 1, x0), ncx - 1)
-    y1 = min(max(math.ceil(box_px[3] / block) - 1, y0), ncy - 1)
-    return x0, y0, x1, y1
-
-
 def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
-    """(m, 4) int64 [x0, y0, x1, y1] of _box_cells for every rectangle at once."""
+    """(m, 4) int64 [x0, y0, x1, y1]: the inclusive cell range each exclusive pixel
+    rectangle covers, clipped to the buffer (at least one cell), all rectangles at once."""
     lo = np.floor(rects[:, :2] / block).astype(np.int64)
     hi = np.ceil(rects[:, 2:] / block).astype(np.int64) - 1
     top = np.array([ncx - 1, ncy - 1])
