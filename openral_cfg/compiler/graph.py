@@ -15,7 +15,7 @@ import posixpath
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, get_args
 
 from pydantic import ValidationError
 
@@ -61,19 +61,8 @@ Topics = tuple[tuple[str, ...], tuple[str, ...]]  # (publishes, subscribes)
 
 JOINT_STATES = "/openral/joint_states"
 
-# Plan order is start/step order at run time: the simulator first (it owns the world the
-# bridge renders), perception in data-flow order, then the controller, and the kernel
-# last so it filters the command the controller produced in the same tick.
-COMPONENT_ORDER: tuple[ComponentKind, ...] = (
-    "mujoco_sim",
-    "sim_sensor_bridge",
-    "octomap_server",
-    "voxel_bridge",
-    "object_detector",
-    "world_state",
-    "task_controller",
-    "safety_kernel",
-)
+# Plan order is start/step order at run time: ComponentKind lists the kinds in it.
+COMPONENT_ORDER: tuple[ComponentKind, ...] = get_args(ComponentKind)
 
 
 @dataclass(frozen=True)

@@ -201,6 +201,9 @@ class TaskControllerParams(Params):
     command_topic: Topic = "/openral/task/joint_command"
 
 
+# In run order (the plan's component order, compiler/graph.py): the simulator first (it
+# owns the world the bridge renders), perception in data-flow order, then the controller,
+# and the kernel last so it filters the command the controller produced in the same tick.
 ComponentKind = Literal[
     "mujoco_sim",
     "sim_sensor_bridge",
@@ -208,8 +211,8 @@ ComponentKind = Literal[
     "voxel_bridge",
     "object_detector",
     "world_state",
-    "safety_kernel",
     "task_controller",
+    "safety_kernel",
 ]
 
 PARAMS_BY_KIND: dict[str, type[Params]] = {

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from typing import get_args
+
 import pytest
 from robot_fixtures import fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import overridable_fields, parse_scalar, parse_set_flag
-from openral_cfg.compiler.params import OctomapServerParams, VoxelBridgeParams
+from openral_cfg.compiler.params import ComponentKind, OctomapServerParams, VoxelBridgeParams
 
 
 def _compile(*sets: str, **flags: bool):
@@ -164,15 +166,7 @@ def test_overridable_surface_is_small_and_topic_free() -> None:
         "world_voxel_margin_m",
         "world_voxel_max_cells",
     )
-    for kind in (
-        "mujoco_sim",
-        "sim_sensor_bridge",
-        "octomap_server",
-        "voxel_bridge",
-        "object_detector",
-        "world_state",
-        "task_controller",
-    ):
+    for kind in get_args(ComponentKind):
         fields = overridable_fields(kind)
         assert not any(f.endswith(("_topic", "_frame")) for f in fields), kind
     assert "cameras" not in overridable_fields("sim_sensor_bridge")
