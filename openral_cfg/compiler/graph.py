@@ -299,15 +299,22 @@ def wiring(params: Params) -> Topics:
     raise TypeError(f"no wiring for {type(params).__name__}")
 
 
+def node_topics(params: Params) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A node's (publishes, subscribes) as the plan records them: sorted, unique. The
+    runtime re-derives them with this to check a plan file's declared lists."""
+    pubs, subs = wiring(params)
+    return tuple(sorted(set(pubs))), tuple(sorted(set(subs)))
+
+
 def make_node(kind: ComponentKind, params: Params, name: str | None = None) -> ComponentNode:
     """A plan node; its name is its kind unless told otherwise."""
-    pubs, subs = wiring(params)
+    pubs, subs = node_topics(params)
     return ComponentNode(
         name=name or kind,
         kind=kind,
         params=params.model_dump(mode="json"),
-        publishes=tuple(sorted(set(pubs))),
-        subscribes=tuple(sorted(set(subs))),
+        publishes=pubs,
+        subscribes=subs,
     )
 
 

@@ -7,10 +7,10 @@ that was edited (or produced by a buggy compiler) still cannot run a weaker kern
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 from openral_cfg.compiler.params import BASELINE_CHECKS, KernelCheck, KernelPosture
-from openral_cfg.description.models import SafetySpec
+from openral_cfg.description.models import CollisionGeometry, SafetySpec
 
 # The knobs an override may change, and the direction that makes the kernel stricter.
 # "min" = the value may only go down (slower joints, less time before a stale voxel map
@@ -22,6 +22,12 @@ KNOB_DIRECTION: Mapping[str, str] = {
     "world_voxel_margin_m": "max",
     "world_voxel_max_cells": "any",
 }
+
+
+def has_capsules(geometry: Iterable[CollisionGeometry]) -> bool:
+    """Whether the voxel check has anything to test (spheres alone are not enough: the
+    kernel's world check is capsule-vs-voxel)."""
+    return any(g.shape.shape == "capsule" for g in geometry)
 
 
 def decide_posture(

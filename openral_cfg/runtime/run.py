@@ -24,17 +24,26 @@ import numpy as np
 from pydantic import ValidationError
 
 from openral_cfg.atomic import write_atomically, write_bytes_atomically
+from openral_cfg.compiler.graph import check_graph, node_topics
 from openral_cfg.compiler.params import (
+    PARAMS_BY_KIND,
+    MujocoSimParams,
+    Params,
     SafetyKernelParams,
     TaskControllerParams,
     WorldStateParams,
 )
-from openral_cfg.compiler.plan import RuntimePlan, content_hash, plan_to_json
+from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, plan_to_json
+from openral_cfg.compiler.posture import decide_posture, has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.safety_kernel import KernelRefused, posture_problems
+from openral_cfg.runtime.components.safety_kernel import (
+    RUNTIME_FLOOR,
+    KernelRefused,
+    posture_problems,
+)
 from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.runtime.report import (
     ComponentTiming,
@@ -114,25 +123,52 @@ def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
 
 
 def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
-    """The kernel exists, its posture is the plan's and not below baseline, and it is
-    the only way a command reaches the simulator."""
-    nodes = [c for c in plan.components if c.kind == "safety_kernel"]
-    if len(nodes) != 1:
-        return [f"the plan has {len(nodes)} safety_kernel components (exactly 1 required)"]
-    try:
-        kernel = nodes[0].typed(SafetyKernelParams)
-    except ValidationError as exc:
-        return [f"safety_kernel params invalid: {exc.errors()[0]['msg']}"]
-    problems = posture_problems(kernel)
+    """The kernel exists, its posture is the plan's, the one the options decide, and not
+    below baseline, and it is the only way a command reaches the simulator.
+
+    Wiring is re-derived from each node's typed params (what the component will really
+    subscribe to and publish), never taken from the node's declared topic lists, and the
+    compiler's graph checks run again on it: one publisher per topic means nothing but
+    the kernel can feed the simulator's command topic."""
+    problems: list[str] = []
+    typed: list[tuple[ComponentNode, Params]] = []
+    for node in plan.components:
+        try:
+            params = PARAMS_BY_KIND[node.kind].model_validate(node.params)
+        except ValidationError as exc:
+            return [f"{node.name} params invalid: {exc.errors()[0]['msg']}"]
+        pubs, subs = node_topics(params)
+        if pubs != node.publishes or subs != node.subscribes:
+            problems.append(f"{node.name}'s declared topics differ from its params")
+        typed.append((node.model_copy(update={"publishes": pubs, "subscribes": subs}), params))
+    problems += [d.message for d in check_graph([n for n, _ in typed], plan.external_topics,
+                                                "<plan>") if d.is_error]
+    kernels = [p for n, p in typed if isinstance(p, SafetyKernelParams)]
+    if len(kernels) != 1:
+        return [*problems, f"the plan has {len(kernels)} safety_kernel components "
+                "(exactly 1 required)"]
+    kernel = kernels[0]
+    problems += posture_problems(kernel)
     if kernel.posture != plan.kernel:
         problems.append("the safety_kernel's posture differs from the plan's kernel posture")
-    for node in plan.components:
-        if node.name != nodes[0].name and kernel.command_out_topic in node.publishes:
-            problems.append(f"{node.name} publishes on {kernel.command_out_topic}, "
-                            "bypassing the kernel")
-        if node.kind == "mujoco_sim" and node.params.get("command_topic") != \
-                kernel.command_out_topic:
-            problems.append(f"{node.name} does not read the kernel's output topic")
+    decided = decide_posture(plan.options.enable_octomap, plan.options.enable_octomap_kernel_check,
+                             has_capsules(kernel.collision_geometry), RUNTIME_FLOOR)
+    if (decided.checks, decided.world_voxel_enabled) != (kernel.posture.checks,
+                                                         kernel.posture.world_voxel_enabled):
+        problems.append(f"the kernel runs {list(kernel.posture.checks)} but the plan's options "
+                        f"decide {list(decided.checks)}")
+    for node, params in typed:
+        if isinstance(params, MujocoSimParams):
+            if params.command_topic != kernel.command_out_topic:
+                problems.append(f"{node.name} does not read the kernel's output topic")
+            # One forwarded target per simulator step at most: a slower kernel would let
+            # each target jump further than the speed limit allows per step.
+            if kernel.rate_hz < params.rate_hz:
+                problems.append(f"the kernel runs at {kernel.rate_hz} Hz, slower than "
+                                f"{node.name} ({params.rate_hz} Hz)")
+        if isinstance(params, TaskControllerParams) and \
+                params.command_topic != kernel.command_in_topic:
+            problems.append(f"{node.name} does not send its commands to the kernel")
     return problems
 
 

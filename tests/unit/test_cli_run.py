@@ -102,7 +102,64 @@ def test_kernel_bypass_is_or502(plan: RuntimePlan) -> None:
         comps.append(c)
     bypass = seal(plan.model_copy(update={"components": tuple(comps)}))
     assert any("does not read" in p for p in kernel_wiring_problems(bypass))
-    assert [d.code for d in verify_plan(bypass)] == ["OR502"]
+    assert {d.code for d in verify_plan(bypass)} == {"OR502"}
+
+
+def _edited(plan: RuntimePlan, kind: str, params: dict[str, Any] | None = None,
+            **node: Any) -> RuntimePlan:
+    """The plan with one node changed and the hash recomputed: a deliberate edit that the
+    hash alone cannot catch."""
+    comps = []
+    for c in plan.components:
+        if c.kind == kind:
+            update = dict(node)
+            if params is not None:
+                update["params"] = {**c.params, **params}
+            c = c.model_copy(update=update)
+        comps.append(c)
+    return seal(plan.model_copy(update={"components": tuple(comps)}))
+
+
+KERNEL_OUT = "/openral/kernel/joint_command"
+
+
+@pytest.mark.parametrize(
+    ("kind", "params", "node"),
+    [
+        # The controller talks straight to the simulator; its declared topics left alone.
+        ("task_controller", {"command_topic": KERNEL_OUT}, {}),
+        # ... and also declares it, under the kernel's name, so a name check would pass.
+        ("task_controller", {"command_topic": KERNEL_OUT},
+         {"name": "safety_kernel", "publishes": (KERNEL_OUT,)}),
+        # The kernel listens where nobody talks; the controller feeds the simulator.
+        ("safety_kernel", {"command_in_topic": "/openral/nothing"}, {}),
+        # A kernel slower than the simulator lets each target jump further per step.
+        ("safety_kernel", {"rate_hz": 1.0}, {}),
+    ],
+)
+def test_resealed_bypasses_are_or502(plan: RuntimePlan, kind: str, params: dict[str, Any],
+                                     node: dict[str, Any]) -> None:
+    edited = _edited(plan, kind, params, **node)
+    assert kernel_wiring_problems(edited)
+    assert {d.code for d in verify_plan(edited)} == {"OR502"}
+
+
+def test_world_voxel_dropped_against_the_options_is_or502(plan: RuntimePlan) -> None:
+    assert plan.kernel.world_voxel_enabled  # --enable-octomap, check on, capsules
+    weaker = plan.kernel.model_copy(update={"checks": ("envelope", "self_collision"),
+                                            "world_voxel_enabled": False})
+    comps = tuple(
+        c.model_copy(update={"params": {**c.params, "posture": weaker.model_dump(mode="json"),
+                                        "voxels_topic": None},
+                             "subscribes": tuple(t for t in c.subscribes
+                                                 if t != "/openral/world_voxels")})
+        if c.kind == "safety_kernel" else c
+        for c in plan.components
+    )
+    edited = seal(plan.model_copy(update={"kernel": weaker, "components": comps}))
+    problems = kernel_wiring_problems(edited)
+    assert any("options decide" in p for p in problems), problems
+    assert {d.code for d in verify_plan(edited)} == {"OR502"}
 
 
 def test_compiled_plan_verifies(plan: RuntimePlan) -> None:
