@@ -98,13 +98,71 @@ class Rig:
         return self.out.drain(), self.status.drain()
 
 
-def test_clear_command_is_forwarded_unchanged(world_node: ComponentNode) -> None:
+def test_clear_command_is_forwarded_as_the_kernels_own_copy(world_node: ComponentNode) -> None:
     rig = Rig(world_node)
     rig.state(0.0, rig.q())
     rig.grid(0.0)
     cmd = rig.command(0.0, rig.q())
     out, status = rig.tick(0.0)
-    assert out == [cmd] and status == []
+    assert status == [] and len(out) == 1
+    sent = out[0]
+    assert sent.names == cmd.names and sent.stamp == cmd.stamp and sent.source == "safety_kernel"
+    np.testing.assert_array_equal(sent.positions, cmd.positions)
+    cmd.positions[0] += 1.0  # the publisher mutates its array afterwards ...
+    assert sent.positions[0] != cmd.positions[0]  # ... and what was forwarded does not move
+
+
+def test_one_command_per_period_bounds_speed_however_fast_commands_come(
+        world_node: ComponentNode) -> None:
+    """Twenty commands in one kernel period, each a full legal step further: only the
+    newest is a candidate, so the target cannot run twenty steps ahead."""
+    rig = Rig(world_node)
+    q = rig.q()
+    rig.state(0.0, q)
+    rig.grid(0.0)
+    step = rig.kernel._max_step[0] * 0.9
+    for k in range(1, 21):
+        target = q.copy()
+        target[0] += k * step
+        rig.command(0.0, target)
+    out, status = rig.tick(0.0)
+    assert out == []  # the newest is twenty steps away: over the speed limit
+    assert status and status[-1].kind == "envelope"
+    assert rig.kernel.rejected["superseded"] == 19
+
+
+def test_left_out_joints_are_checked_at_their_held_targets(
+        baseline_node: ComponentNode) -> None:
+    """The arm was walked, one joint per command, towards a fold: joint4's held target is
+    -3.0 while the measured arm still lags at home. A command naming only joint6 must be
+    checked with joint4 at -3.0 (where the servo is taking it), not at its measured value."""
+    rig = Rig(baseline_node)
+    home = rig.q()
+    rig.state(0.0, home)
+    k = rig.kernel
+    j4, j6 = k.tree.column("panda_joint4"), k.tree.column("panda_joint6")
+    k._ref[:] = home
+    k._ref[j4], k._ref[j6] = -3.0, 0.61
+    k._commanded[:] = True
+    only_j6 = JointCommand(stamp=0.0, names=("panda_joint6",), positions=np.array([0.6]),
+                           source="t")
+    rig.bus.publish(rig.p.command_in_topic, only_j6)
+    out, _ = rig.tick(0.0)
+    assert out == [] and k.estop is not None and k.estop.kind == "self"
+
+
+def test_empty_or_future_inputs_are_rejected(world_node: ComponentNode) -> None:
+    rig = Rig(world_node)
+    rig.state(0.5, rig.q())  # stamped in the future of the kernel's clock
+    rig.grid(0.0)
+    rig.command(0.0, rig.q())
+    out, status = rig.tick(0.0)
+    assert out == [] and status[-1].kind == "nan"
+    rig.state(0.0, rig.q())
+    empty = JointCommand(stamp=0.0, names=(), positions=np.zeros(0), source="t")
+    rig.kernel.ctx.bus.publish(rig.kernel.params.command_in_topic, empty)
+    out, status = rig.tick(0.0)
+    assert out == [] and status[-1].kind == "envelope" and rig.kernel.estop is None
 
 
 @pytest.mark.parametrize(

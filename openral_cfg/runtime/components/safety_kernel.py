@@ -152,7 +152,13 @@ class SafetyKernel(Component[SafetyKernelParams]):
         # The measured configuration is checked once per tick: batched with the first
         # command's target when one reaches the geometry checks, alone otherwise.
         self._measured_pending = self.estop is None and state_ok and self._geometry_on
-        for cmd in commands:
+        # Only the newest command of a tick is a candidate: the simulator applies the newest
+        # target anyway, and forwarding at most one per period is what makes the per-period
+        # step bound a speed bound (a controller running faster than the kernel must not
+        # stack several full steps into one period).
+        if len(commands) > 1:
+            self.rejected["superseded"] = self.rejected.get("superseded", 0) + len(commands) - 1
+        for cmd in commands[-1:]:
             self._handle(cmd, t, state_ok)
         if self._measured_pending and self.estop is None:
             self._batch[0] = self._q_now
@@ -168,7 +174,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
         joint the kernel does not know, holds a NaN, or is older than STATE_MAX_AGE_S (a
         simulator or driver that stopped publishing must not freeze the kernel's view)."""
         s = self._state
-        if s is None or not t - s.stamp <= STATE_MAX_AGE_S:
+        if s is None or not 0.0 <= t - s.stamp <= STATE_MAX_AGE_S:  # future stamps too
             return False
         cols = self._columns(s.names)
         if cols is None or s.positions.shape != (len(s.names),):
@@ -188,18 +194,20 @@ class SafetyKernel(Component[SafetyKernelParams]):
                          f"{STATE_MAX_AGE_S} s, NaN, or unknown joints): the configuration "
                          "is unknown")
             return
-        cols = self._columns(cmd.names)
+        names = tuple(cmd.names)
+        cols = self._columns(names) if names else None
         if cols is None:
-            self._reject(t, "envelope", f"command names a joint the kernel does not know: "
-                                        f"{sorted(set(cmd.names) - set(self.tree.movable_names))}")
+            unknown = sorted(set(names) - set(self.tree.movable_names))
+            self._reject(t, "envelope", f"command names no joint, or one the kernel does not "
+                                        f"know: {unknown}")
             return
         pos = np.asarray(cmd.positions, dtype=float)
-        if pos.shape != (len(cmd.names),) or not np.all(np.isfinite(pos)):
+        if pos.shape != (len(names),) or not np.all(np.isfinite(pos)):
             self._reject(t, "nan", "command has a NaN/inf or a length that mismatches its names")
             return
         if self._world and not self._grid_usable(t):
             return
-        if "envelope" in self._checks and not self._envelope_ok(cols, pos, cmd.names, t):
+        if "envelope" in self._checks and not self._envelope_ok(cols, pos, names, t):
             self._count("envelope")
             return
         # One period's motion is bounded by the envelope, so the target is tested as a
@@ -210,7 +218,9 @@ class SafetyKernel(Component[SafetyKernelParams]):
             self._measured_pending = False
         else:
             q, which = self._batch[1:], ("commanded",)
-        q[-1] = self._q_now
+        # Joints this command leaves out keep chasing their last accepted targets, so that
+        # is where they are checked, not where they happen to be measured now.
+        q[-1] = np.where(self._commanded, self._ref, self._q_now)
         q[-1, cols] = pos
         if not self._check_geometry(q, t, which):
             self._count(self.estop.kind if self.estop is not None else "self")
@@ -218,7 +228,10 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self._ref[cols] = pos
         self._commanded[cols] = True
         self.accepted += 1
-        self.ctx.bus.publish(self.params.command_out_topic, cmd)
+        # Forward a copy the kernel owns: a publisher mutating its array after publishing
+        # must not change what the simulator applies.
+        self.ctx.bus.publish(self.params.command_out_topic, JointCommand(
+            stamp=cmd.stamp, names=names, positions=pos.copy(), source=self.name))
 
     # -- checks ------------------------------------------------------------------------
     def _envelope_ok(self, cols: np.ndarray, pos: np.ndarray, names: tuple[str, ...],
