@@ -199,6 +199,7 @@ def _kernel(inputs: NodeInputs) -> SafetyKernelParams:
     return SafetyKernelParams(
         posture=inputs.posture,
         base_frame=d.base_frame,
+        map_frame=d.map_frame,
         joints=d.joints,
         collision_geometry=d.collision_geometry,
         allowed_collision_pairs=d.allowed_collision_pairs,

@@ -178,6 +178,9 @@ class SafetyKernelParams(Params):
     rate_hz: Rate = 50.0
     posture: KernelPosture
     base_frame: RosName
+    # A grid in base_frame describes the base as it was at the grid's stamp; the kernel
+    # moves it to the base's pose now through this frame.
+    map_frame: RosName = "map"
     joints: tuple[JointSpec, ...]
     collision_geometry: tuple[CollisionGeometry, ...]
     allowed_collision_pairs: tuple[tuple[RosName, RosName], ...]

@@ -61,9 +61,12 @@ def baseline_node() -> ComponentNode:
 class Rig:
     """A kernel on its own bus, fed by hand."""
 
-    def __init__(self, node: ComponentNode) -> None:
+    def __init__(self, node: ComponentNode, base_tf: bool = True) -> None:
         self.bus = Bus()
         self.tf = TfBuffer()
+        if base_tf:  # a base that stays at the map origin (grids in base_link need TF)
+            self.tf.set_transform(TransformStamped(0.0, "map", "base_link", np.eye(4)),
+                                  static=True)
         ctx = RuntimeContext(bus=self.bus, tf=self.tf, seed=0, robots_dir=ROBOTS,
                              scenes_dir=ROBOTS, plan_hash="0" * 64)
         self.kernel = SafetyKernel(node, ctx)
@@ -198,7 +201,7 @@ def test_fail_closed_rejects_without_latching(world_node, setup: str, kind: str)
         big = np.zeros((65, 64, 64), np.uint8)
         rig.grid(t, big)
     elif setup == "missing_tf":
-        rig.grid(t, frame_id="map")
+        rig.grid(t, frame_id="elsewhere")  # a frame TF has never heard of
     elif setup != "no_grid":
         rig.grid(t)
     cmd_q = q.copy()
@@ -217,7 +220,7 @@ def test_fail_closed_rejects_without_latching(world_node, setup: str, kind: str)
 
 
 def test_grid_in_another_frame_uses_tf(world_node: ComponentNode) -> None:
-    rig = Rig(world_node)
+    rig = Rig(world_node, base_tf=False)
     # map -> base_link: the base is 3 m along x in map; the grid is in map.
     rig.tf.set_transform(TransformStamped(0.0, "map", "base_link",
                                           make_transform(None, (3.0, 0.0, 0.0))), static=True)
@@ -236,6 +239,26 @@ def test_grid_in_another_frame_uses_tf(world_node: ComponentNode) -> None:
     rig.state(0.02, rig.q())
     rig.tick(0.02)
     assert rig.kernel.estop is not None and rig.kernel.estop.kind == "world"
+
+
+def test_base_frame_grid_follows_the_world_when_the_base_moves(
+        world_node: ComponentNode) -> None:
+    """A base_link grid describes the base as it was at the grid's stamp (0.6 s, base at
+    x = 0). By t = 1.0 the base has driven 0.5 m forward, onto an obstacle the grid shows
+    0.5 m ahead of link7: the kernel must see it where it now is, at the capsule."""
+    rig = Rig(world_node, base_tf=False)
+    for t, x in ((0.0, 0.0), (0.6, 0.0), (1.0, 0.5)):
+        rig.tf.set_transform(TransformStamped(t, "map", "base_link",
+                                              make_transform(None, (x, 0.0, 0.0))))
+    start, _ = rig.kernel.capsules.segments(rig.kernel.tree.link_poses(rig.q()))
+    occ = np.zeros(SHAPE, np.uint8)
+    cell = np.floor((start[0, 6] + (0.5, 0.0, 0.0) - ORIGIN) / RES).astype(int)
+    occ[tuple(cell)] = 1  # 0.5 m ahead of link7 in the base frame at the grid's stamp
+    rig.grid(0.6, occ)  # 0.4 s old at t = 1.0: within the 1 s deadline
+    rig.state(1.0, rig.q())
+    rig.command(1.0, rig.q())
+    out, _ = rig.tick(1.0)
+    assert out == [] and rig.kernel.estop is not None and rig.kernel.estop.kind == "world"
 
 
 def test_envelope_position_limit_latches_until_reset(world_node: ComponentNode) -> None:

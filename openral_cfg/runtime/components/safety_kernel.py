@@ -55,7 +55,6 @@ RUNTIME_FLOOR = SafetySpec(
 
 
 STATE_MAX_AGE_S = 0.1  # a joint state older than this (5 periods at 50 Hz) is unknown
-_SAME_FRAME = np.eye(4)  # identity marker: the grid is already in base_frame
 
 
 class KernelRefused(RuntimeError):
@@ -292,9 +291,8 @@ class SafetyKernel(Component[SafetyKernelParams]):
         t_grid = self._grid_from_base(grid, t)
         if t_grid is None:
             return True
-        if t_grid is not _SAME_FRAME:
-            start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
-            end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
+        start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
+        end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
         margin = self.params.posture.world_voxel_margin_m
         hit = capsules_vs_grid(start, end, self.capsules.radius, grid.occupancy,
                                grid.origin, grid.resolution, margin)
@@ -306,12 +304,16 @@ class SafetyKernel(Component[SafetyKernelParams]):
         return False
 
     def _grid_from_base(self, grid: VoxelGrid, t: float) -> np.ndarray | None:
-        """T_grid_from_base at ``t`` (``_SAME_FRAME`` when no transform is needed), or
-        None when TF cannot answer."""
-        if grid.frame_id == self.params.base_frame:
-            return _SAME_FRAME
+        """T_grid_from_base(now), or None when TF cannot answer. A grid in base_frame is
+        the base frame AT THE GRID'S STAMP: if the base has moved since, its cells must move
+        with the world, not with the robot (0.1 m at 0.5 m/s and a 0.2 s old grid)."""
+        p = self.params
         try:
-            return self.ctx.tf.lookup(grid.frame_id, self.params.base_frame, t)
+            if grid.frame_id == p.base_frame:
+                then_from_map = self.ctx.tf.lookup(p.base_frame, p.map_frame, grid.stamp)
+                map_from_now = self.ctx.tf.lookup(p.map_frame, p.base_frame, t)
+                return then_from_map @ map_from_now
+            return self.ctx.tf.lookup(grid.frame_id, p.base_frame, t)
         except LookupError:
             return None
 
