@@ -156,6 +156,18 @@ _TABLE: tuple[CodeInfo, ...] = (
         "error",
         "scene requested for a robot without an MJCF, or unknown",
     ),
+    CodeInfo(
+        "OR416",
+        "self-collision-checks-nothing",
+        "warning",
+        "collision geometry on several links, but every pair of them is allowed",
+    ),
+    CodeInfo(
+        "OR417",
+        "self-collision-nothing-to-test",
+        "warning",
+        "collision geometry on fewer than two links: the self-collision check tests no pair",
+    ),
     # --- run ---------------------------------------------------------------------------
     CodeInfo(
         "OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"

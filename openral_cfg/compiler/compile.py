@@ -17,7 +17,7 @@ from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
 from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
-from openral_cfg.compiler.posture import baseline_violations, decide_posture
+from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
@@ -48,6 +48,7 @@ def compile_plan(
     found += overrides.diagnostics
     posture, posture_found = kernel_posture(description, options, overrides, path)
     found += posture_found
+    found += self_collision_coverage(description, path)
     if has_errors(found) or posture is None:
         return _rejected(found)
 
@@ -206,6 +207,24 @@ def _no_liftable_camera(
         hint="give one RGB camera a dedicated <camera>_optical_frame frame_id"
         + (" and a metadata.mjcf_camera that exists in the MJCF" if description.sim else ""),
     )
+
+
+def self_collision_coverage(description: RobotDescription, path: str) -> list[Diagnostic]:
+    """Say so when the baseline's self_collision check tests nothing: OR416 when robot.yaml
+    allows every pair of its collision links, OR417 when there are fewer than two. Both
+    are warnings, not refusals: two adjacent links that touch by design really have no
+    pair to test, and only the author knows which case this is. The summary shows them."""
+    links, pairs = testable_link_pairs(description.collision_geometry,
+                                       description.allowed_collision_pairs)
+    if links >= 2 and pairs == 0:
+        return [diag("OR416", f"allowed_collision_pairs allows every pair of the {links} links "
+                     "with collision geometry: the self-collision check would test nothing",
+                     path=path, hint="allow only pairs that touch at rest (e.g. adjacent links)")]
+    if links < 2:
+        return [diag("OR417", f"collision geometry on {links} link(s): the self-collision "
+                     "check has no pair to test", path=path,
+                     hint="declare collision_geometry for the robot's links")]
+    return []
 
 
 def kernel_posture(

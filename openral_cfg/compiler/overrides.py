@@ -31,7 +31,11 @@ KERNEL = "safety_kernel"
 
 # Fields that look like scalars but are derived from robot.yaml or from another
 # component; overriding them would make the plan disagree with its own description.
-DERIVED_FIELDS = frozenset({"robot_mjcf", "scene", "base_body", "sensor_id", "max_cells"})
+# Derived from the description, or (the voxel box) the kernel's field of view: a box moved
+# off the arm would leave the voxel check looking at empty space while it reports "on".
+DERIVED_FIELDS = frozenset(
+    {"robot_mjcf", "scene", "base_body", "sensor_id", "max_cells", "box_min_base", "box_max_base"}
+)
 
 # Which flag (or robot.yaml block) brings a component into a plan: the hint for an
 # override that names a component this plan does not run.

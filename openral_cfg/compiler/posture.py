@@ -30,6 +30,22 @@ def has_capsules(geometry: Iterable[CollisionGeometry]) -> bool:
     return any(g.shape.shape == "capsule" for g in geometry)
 
 
+def testable_link_pairs(
+    geometry: Iterable[CollisionGeometry], allowed: Iterable[tuple[str, str]]
+) -> tuple[int, int]:
+    """(links with collision geometry, link pairs the self-collision check tests): a
+    self_collision check whose allowed pairs cover every pair tests nothing at all."""
+    links = sorted({g.link_name for g in geometry})
+    allowed_set = {frozenset(p) for p in allowed}
+    pairs = sum(
+        1
+        for i, a in enumerate(links)
+        for b in links[i + 1 :]
+        if frozenset((a, b)) not in allowed_set
+    )
+    return len(links), pairs
+
+
 def decide_posture(
     enable_octomap: bool,
     enable_octomap_kernel_check: bool,

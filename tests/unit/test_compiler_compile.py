@@ -54,7 +54,8 @@ def test_baseline_plan_components_and_wiring() -> None:
     assert kernel.publishes == ("/openral/kernel/joint_command", "/openral/kernel/status")
     kp = kernel.typed(SafetyKernelParams)
     assert kp.voxels_topic is None
-    assert [g.link_name for g in kp.collision_geometry] == ["mast_link", "gripper_link"]
+    links = [g.link_name for g in kp.collision_geometry]
+    assert links == ["mast_link", "gripper_link", "mount_link"]
     assert kp.allowed_collision_pairs == (("mast_link", "gripper_link"),)
     assert plan.external_topics == ()
 
@@ -217,3 +218,20 @@ def test_segmentation_is_rendered_at_the_detectors_rate() -> None:
                                                  value="30"),))
     assert _segmentation_rates(faster) == {sensor: 10.0}  # never faster than the camera
     assert _segmentation_rates(_plan()) == {}  # no detector: no segmentation at all
+
+
+def test_a_self_collision_check_that_tests_nothing_is_said() -> None:
+    description, mjcf = fixture_robot("twocam")
+    links = ["mast_link", "gripper_link", "mount_link"]
+    every_pair = tuple((a, b) for i, a in enumerate(links) for b in links[i + 1:])
+    for update, code in ((every_pair, "OR416"), (None, "OR417")):
+        changed = (description.model_copy(update={"allowed_collision_pairs": update})
+                   if update is not None
+                   else description.model_copy(update={"collision_geometry": ()}))
+        result = compile_plan(changed, mjcf, LaunchOptions(), PATH)
+        assert result.plan is not None  # a warning: two touching links may be all there is
+        assert code in [d.code for d in result.plan.diagnostics]
+        assert "self_collision" in result.plan.kernel.checks
+    clean = compile_plan(description, mjcf, LaunchOptions(), PATH)
+    assert clean.plan is not None
+    assert not {"OR416", "OR417"} & {d.code for d in clean.plan.diagnostics}

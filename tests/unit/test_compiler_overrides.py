@@ -57,7 +57,7 @@ def test_a_valid_override_lands_in_the_node() -> None:
     result = _compile(
         "octomap_server.resolution=0.1",
         "octomap_server.speckle_filter=false",
-        "voxel_bridge.box_min_base=[-1, -1, 0]",
+        "voxel_bridge.rate_hz=2",
         enable_octomap=True,
     )
     assert result.plan is not None
@@ -66,7 +66,7 @@ def test_a_valid_override_lands_in_the_node() -> None:
     assert octomap is not None and voxels is not None
     params = octomap.typed(OctomapServerParams)
     assert params.resolution == 0.1 and params.speckle_filter is False
-    assert voxels.typed(VoxelBridgeParams).box_min_base == (-1.0, -1.0, 0.0)
+    assert voxels.typed(VoxelBridgeParams).rate_hz == 2.0
     assert result.plan.options.overrides[0].value == "0.1"  # recorded as typed by the user
 
 
@@ -109,7 +109,6 @@ def test_override_of_a_component_not_in_the_plan_names_the_flag(component: str, 
         "octomap_server.resolution=fast",
         "octomap_server.resolution=9",  # above the model's bound
         "octomap_server.speckle_filter=maybe",
-        "voxel_bridge.box_min_base=[1, 2]",
         "mujoco_sim.rate_hz=[1]",
         "safety_kernel.world_voxel_max_cells=-5",  # a budget, not a safety floor
         "safety_kernel.world_voxel_margin_m=wide",
@@ -145,6 +144,9 @@ def test_kernel_knobs_past_their_floor_are_or404(setting: str) -> None:
         "task_controller.command_topic=/openral/kernel/joint_command",
         "safety_kernel.command_in_topic=/x",
         "safety_kernel.rate_hz=1",
+        # The voxel box is the kernel's field of view: moved off the arm, the voxel check
+        # would look at empty space while the plan says it is on.
+        "voxel_bridge.box_min_base=[-0.4, -1.2, 1.3]",
         "mujoco_sim.robot_mjcf=other.xml",
         "voxel_bridge.max_cells=99999999",  # the kernel's budget, set via safety_kernel
         "octomap_server.sensor_frame=base_link",
