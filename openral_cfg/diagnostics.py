@@ -8,6 +8,7 @@ OR4xx compile, OR5xx run, OR6xx scene files.
 from __future__ import annotations
 
 import json
+import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -238,9 +239,26 @@ def has_errors(diagnostics: Iterable[Diagnostic]) -> bool:
     return any(d.is_error for d in diagnostics)
 
 
+_UNSAFE_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
+
+
+def printable(text: str) -> str:
+    """Text safe for one terminal line: control, format (e.g. U+202E) and line-separator
+    characters are escaped, so a key or path from a hostile file cannot forge a second
+    diagnostic line or drive the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if unicodedata.category(c) not in _UNSAFE_CATEGORIES
+        else c.encode("unicode_escape").decode("ascii")
+        for c in text
+    )
+
+
 def format_text(d: Diagnostic) -> str:
-    head = f"{d.path}:{d.line}:{d.col}: {d.code} {d.severity}: {d.message}"
-    return head if not d.hint else f"{head}\n  hint: {d.hint}"
+    head = (f"{printable(d.path)}:{d.line}:{d.col}: {d.code} {d.severity}: "
+            f"{printable(d.message)}")
+    return head if not d.hint else f"{head}\n  hint: {printable(d.hint)}"
 
 
 def render_text(diagnostics: Sequence[Diagnostic]) -> str:

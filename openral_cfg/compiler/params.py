@@ -49,7 +49,12 @@ class SimJoint(Params):
 class MujocoSimParams(Params):
     rate_hz: Rate = 50.0  # control rate: one step() advances physics by 1/rate_hz
     physics_dt: Annotated[float, Field(gt=0, le=0.01)] = 0.002
-    robot_mjcf: str  # relative to the robots dir, e.g. "panda_mobile/panda_mobile.xml"
+    # Relative to the robots dir, e.g. "panda_mobile/panda_mobile.xml"; never absolute or
+    # climbing out of it (a plan file is user-editable, its hash is no signature).
+    robot_mjcf: Annotated[
+        str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)*\.xml$",
+                   max_length=256)
+    ]
     scene: RosName | None = "kitchen"
     base_body: RosName
     base_frame: RosName

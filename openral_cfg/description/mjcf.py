@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import hashlib
 import os
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from openral_cfg.description.loader import SourceDoc
+from openral_cfg.description.mjcf_guard import mjcf_problems
 from openral_cfg.description.models import MjcfCamera, MjcfFacts
 from openral_cfg.diagnostics import Diagnostic, diag
-
-_EXTERNAL = re.compile(r"<\s*include\b|\bfile\s*=", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -57,8 +55,9 @@ def compile_mjcf(text: str) -> CompiledMjcf | str:
 
 
 def _compile_uncached(key: str, text: str) -> CompiledMjcf | str:
-    if _EXTERNAL.search(text):
-        return "MJCF <include> and file= assets are not supported: a robot's MJCF is one file"
+    problems = mjcf_problems(text)
+    if problems:
+        return "; ".join(dict.fromkeys(problems))
     import mujoco  # lazy: robots without an MJCF never import it
 
     try:

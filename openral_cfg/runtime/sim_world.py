@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from openral_cfg.compiler.params import Pose2D
+from openral_cfg.description.mjcf_guard import mjcf_problems
 from openral_cfg.runtime.scene import SceneDescription, load_scene
 
 # Spec element lists whose names share one namespace per type in a compiled model.
@@ -52,10 +53,25 @@ def _names(spec: mujoco.MjSpec) -> dict[str, set[str]]:
     return out
 
 
+MAX_MJCF_BYTES = 4 * 1024 * 1024
+
+
 def _load_spec(path: Path, role: str) -> mujoco.MjSpec:
-    """Parse and compile one file alone, so any error is pinned to that file."""
+    """Parse and compile one file alone, so any error is pinned to that file. The text is
+    read once and passed through the same guard lint applies (no file references, bounded
+    textures and replication), and MuJoCo compiles exactly that text."""
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
+        if not path.is_file() or path.stat().st_size > MAX_MJCF_BYTES:
+            raise SimCompositionError(f"{path}: the {role} MJCF is missing, not a regular "
+                                      f"file, or over {MAX_MJCF_BYTES} bytes")
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SimCompositionError(f"{path}: cannot read the {role} MJCF: {exc}") from exc
+    problems = mjcf_problems(text)
+    if problems:
+        raise SimCompositionError(f"{path}: the {role} MJCF is refused: {problems[0]}")
+    try:
+        spec = mujoco.MjSpec.from_string(text)
         spec.compile()
     except (ValueError, RuntimeError) as exc:
         raise SimCompositionError(f"{path}: MuJoCo rejected the {role} MJCF: {exc}") from exc
