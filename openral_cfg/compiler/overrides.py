@@ -61,6 +61,15 @@ def parse_set_flag(text: str) -> Override:
     return Override(**match.groupdict())
 
 
+MAX_VALUE_CHARS = 1000
+
+
+def _shown(value: str) -> str:
+    """The user's value as quoted back in a message: bounded, so a huge value stays
+    a readable one-line diagnostic."""
+    return value if len(value) <= 60 else f"{value[:40]}...({len(value)} characters)"
+
+
 def parse_scalar(text: str) -> Any:
     """YAML-1.2 core-schema scalars, lists as JSON, anything else as a plain string.
 
@@ -68,6 +77,8 @@ def parse_scalar(text: str) -> Any:
     known trap). Non-finite numbers are not accepted as numbers.
     """
     stripped = text.strip()
+    if len(stripped) > MAX_VALUE_CHARS:
+        return text  # no parameter takes a value this long; the field's type refuses it
     if stripped in ("true", "True", "TRUE"):
         return True
     if stripped in ("false", "False", "FALSE"):
@@ -81,7 +92,7 @@ def parse_scalar(text: str) -> Any:
     if stripped.startswith(("[", '"')):
         try:
             return json.loads(stripped, parse_constant=_reject_constant)
-        except ValueError:
+        except (ValueError, RecursionError):
             return text  # not JSON after all; let the field's type decide
     return text
 
@@ -165,7 +176,7 @@ def parse_overrides(
             found.append(
                 diag(
                     "OR408",
-                    f"--set {o.component}.{o.param}={o.value}: {reason}",
+                    f"--set {o.component}.{o.param}={_shown(o.value)}: {reason}",
                     path=path,
                     hint=f"give a value of type {_type_name(o.component, o.param)}",
                 )
@@ -190,7 +201,7 @@ def _kernel_knob(o: Override, value: Any, path: str) -> tuple[Any, Diagnostic | 
     except ValidationError:
         return None, diag(
             "OR408",
-            f"--set {o.component}.{o.param}={o.value}: not a number",
+            f"--set {o.component}.{o.param}={_shown(o.value)}: not a number",
             path=path,
             hint=f"give a value of type {_type_name(o.component, o.param)}",
         )
@@ -199,13 +210,13 @@ def _kernel_knob(o: Override, value: Any, path: str) -> tuple[Any, Diagnostic | 
     except ValidationError as exc:
         reason = "; ".join(e["msg"] for e in exc.errors())
         if KNOB_DIRECTION[o.param] == "any":  # a work budget: invalid, but not a loosening
-            return None, diag("OR408", f"--set {o.component}.{o.param}={o.value}: {reason}",
+            return None, diag("OR408", f"--set {o.component}.{o.param}={_shown(o.value)}: {reason}",
                               path=path, hint=f"give a value of type "
                               f"{_type_name(o.component, o.param)}")
         return None, diag(
             "OR404",
-            f"--set {o.component}.{o.param}={o.value} would make the kernel weaker than the "
-            f"baseline: {reason}",
+            f"--set {o.component}.{o.param}={_shown(o.value)} would make the kernel weaker "
+            f"than the baseline: {reason}",
             path=path,
             hint=f"{o.param} must be {_type_name(o.component, o.param)}, and may only tighten "
             "robot.yaml's safety block",

@@ -150,6 +150,9 @@ def _mark(node: Node) -> Position:
     return (node.start_mark.line + 1, node.start_mark.column + 1)
 
 
+MAX_NUMBER_CHARS = 400
+
+
 def resolve_plain(text: str) -> Any:
     """A plain scalar under YAML 1.2's core schema (so ``on`` stays a string)."""
     if text in _WORDS:
@@ -157,6 +160,10 @@ def resolve_plain(text: str) -> Any:
     # Every number starts with a digit, a sign or a dot; most scalars are names.
     if text[0] not in _NUMBER_START:
         return text
+    # Python refuses int() of more than 4300 digits; no field wants such a number, so it
+    # reads as infinite and the field's bound reports it (OR204), never a traceback.
+    if len(text) > MAX_NUMBER_CHARS and text[0] in _NUMBER_START:
+        return float("-inf") if text.startswith("-") else float("inf")
     if _INT.fullmatch(text):
         return int(text)
     if _OCT.fullmatch(text):
@@ -493,7 +500,7 @@ def _with_mjcf(doc: SourceDoc) -> LoadResult:
     """Attach the MJCF text named by ``sim.mjcf`` when that path is safe to read."""
     sim = doc.data.get("sim")
     rel = sim.get("mjcf") if isinstance(sim, dict) else None
-    if not isinstance(rel, str) or not _plain_relative(rel):
+    if not isinstance(rel, str) or not _plain_relative(rel) or "\0" in rel:
         return LoadResult(doc)  # absent, or validate reports the unsafe path (OR207)
     where = doc.at(("sim", "mjcf"))
     folder = doc.path.parent.resolve()

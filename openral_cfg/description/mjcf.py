@@ -96,7 +96,7 @@ def mjcf_facts(doc: SourceDoc, robots_dir: Path | None = None) -> MjcfResult:
     if isinstance(compiled, str):
         found = diag(
             "OR316",
-            f"MJCF {rel} does not compile: {compiled}",
+            f"MJCF {rel} cannot be used: {compiled}",
             hint="the MJCF must compile on its own (mujoco.MjModel.from_xml_string)",
             **doc.at(("sim", "mjcf")),
         )

@@ -33,10 +33,10 @@ def mjcf_problems(text: str) -> list[str]:
         tag = element.tag if isinstance(element.tag, str) else ""
         if tag == "include":
             problems.append("<include> reads another file: a robot's MJCF is one file")
-        for attr in element.attrib:
-            if attr.lower().startswith("file"):
-                problems.append(f"<{tag} {attr}=...> reads a file: a robot's MJCF is one file "
-                                "built from primitives")
+        files = [a for a in element.attrib if a.lower().startswith("file")]
+        if files:
+            problems.append(f"<{tag} {' '.join(files)}> reads files: a robot's MJCF is one "
+                            "file built from primitives")
         if tag in ("texture", "hfield"):
             problems += _too_big(element, tag)
     if count > MAX_ELEMENTS:

@@ -161,6 +161,8 @@ class SimSpec(Frozen):
     @model_validator(mode="after")
     def _mjcf_stays_in_robot_dir(self) -> SimSpec:
         parts = self.mjcf.replace("\\", "/").split("/")
+        if any(not c.isprintable() for c in self.mjcf):
+            raise ValueError("sim.mjcf must not contain control characters")
         if self.mjcf.startswith(("/", "\\")) or ":" in self.mjcf or ".." in parts:
             raise ValueError("sim.mjcf must be a relative path inside the robot's folder")
         if not self.mjcf.endswith(".xml"):

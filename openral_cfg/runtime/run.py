@@ -91,6 +91,9 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
     """Parse a plan file; every failure is an OR503 diagnostic, never an exception."""
     shown = str(path)
     try:
+        if not path.is_file():  # a FIFO or device would block or never end
+            return diag("OR503", "the plan is not a regular file", path=shown,
+                        hint="pass a file written by `openral plan --format json`")
         if path.stat().st_size > MAX_PLAN_BYTES:
             return diag("OR503", f"plan file exceeds {MAX_PLAN_BYTES} bytes", path=shown)
         text = path.read_text(encoding="utf-8")
