@@ -107,6 +107,12 @@ _TABLE: tuple[CodeInfo, ...] = (
         "error",
         "sim.home_joint_positions names no simulated joint, or is outside its limits",
     ),
+    CodeInfo(
+        "OR320",
+        "link-unreachable",
+        "error",
+        "a joint's parent link is not reachable from base_frame (typo or loop)",
+    ),
     # --- compile: flags + description -> plan ----------------------------------------
     CodeInfo(
         "OR401",

@@ -79,8 +79,9 @@ class JointSpec(Frozen):
 
 
 class Intrinsics(Frozen):
-    width: Annotated[int, Field(gt=0, le=16384)]
-    height: Annotated[int, Field(gt=0, le=16384)]
+    # 4096 bounds what one simulated frame may cost (a 16k² render takes gigabytes).
+    width: Annotated[int, Field(gt=0, le=4096)]
+    height: Annotated[int, Field(gt=0, le=4096)]
     fx: PositiveFinite
     fy: PositiveFinite
     cx: PositiveFinite
@@ -188,6 +189,16 @@ class RobotDescription(Frozen):
     allowed_collision_pairs: tuple[tuple[RosName, RosName], ...] = ()
     safety: SafetySpec = SafetySpec()
     sim: SimSpec | None = None
+
+    @model_validator(mode="after")
+    def _frames_are_distinct(self) -> RobotDescription:
+        # map -> odom -> base_link is a chain of three different frames (REP-105); a robot
+        # that names two of them alike would make TF a loop at run time.
+        frames = (self.map_frame, self.odom_frame, self.base_frame)
+        if len(set(frames)) != 3:
+            raise ValueError("map_frame, odom_frame and base_frame must be three different "
+                             f"frames, got {frames}")
+        return self
 
     @field_validator("schema_version", mode="before")
     @classmethod

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.lint.context import LintInput
+from openral_cfg.lint.kinematics import tree_order
 
 
 def _repeated_names(
@@ -59,3 +61,24 @@ def duplicate_link(ctx: LintInput) -> list[Diagnostic]:
                 )
             )
     return out
+
+
+def link_unreachable(ctx: LintInput) -> list[Diagnostic]:
+    """OR320: every arm link hangs off base_frame. A joint whose parent is not reachable
+    (a typo, or a loop back into the arm) leaves its links without a pose: the kernel
+    could not place their capsules."""
+    joints = ctx.description.joints
+    reached = set(tree_order(joints, ctx.description.base_frame))
+    # A link with two parents is OR303's finding; the second parent is not a new one.
+    parents = Counter(j.child_link for j in joints)
+    return [
+        ctx.report(
+            "OR320",
+            f"joint '{j.name}' ({j.parent_link} -> {j.child_link}) is not reachable from "
+            f"base_frame '{ctx.description.base_frame}'",
+            ("joints", i, "parent_link"),
+            "every non-base joint's parent must be base_frame or a link below it, with no loop",
+        )
+        for i, j in enumerate(joints)
+        if j.role != "base" and i not in reached and parents[j.child_link] == 1
+    ]

@@ -29,6 +29,7 @@ RULES: dict[str, Rule] = {
     "OR315": cameras.no_depth_sensor,
     "OR317": frames.unknown_frame,
     "OR319": sim.home_position_invalid,
+    "OR320": names.link_unreachable,
 }
 
 
