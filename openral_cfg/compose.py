@@ -76,15 +76,17 @@ def _not_found(robot: str, message: str, root: Path) -> Diagnostic:
     return diag("OR413", message, path=robot, hint=hint)
 
 
-def scene_problem(scene: str | None, robots_dir: Path, path: str) -> Diagnostic | None:
-    """OR415 for a scene that is not in the scenes/ folder beside robots/ (when there is
-    one: fixture robot dirs have none, and run reports a missing scene file again)."""
-    scenes = robots_dir.parent / "scenes"
-    if scene is None or not scenes.is_dir():
+def scene_problem(scene: str | None, scenes: Path, path: str,
+                  required: bool = False) -> Diagnostic | None:
+    """OR415 for a scene that is not in the scenes folder. `plan` only checks when that
+    folder exists (a plan can be compiled where its scenes are not); `run` needs the file
+    and passes ``required``."""
+    if scene is None or (not required and not scenes.is_dir()):
         return None
     if any((scenes / f"{scene}{suffix}").is_file() for suffix in SCENE_SUFFIXES):
         return None
-    known = sorted({p.stem for p in scenes.iterdir() if p.suffix in SCENE_SUFFIXES})
+    known = (sorted({p.stem for p in scenes.iterdir() if p.suffix in SCENE_SUFFIXES})
+             if scenes.is_dir() else [])
     return diag(
         "OR415",
         f"unknown scene {scene!r}",
@@ -94,9 +96,11 @@ def scene_problem(scene: str | None, robots_dir: Path, path: str) -> Diagnostic 
 
 
 def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
-                  scene_given: bool = False) -> Compiled:
+                  scene_given: bool = False, scenes_dir: Path | None = None,
+                  require_scene: bool = False) -> Compiled:
     """resolve -> lint -> compile. Without an explicit scene a robot with no MJCF gets
-    none (there is nothing to place), a simulated one the options' scene."""
+    none (there is nothing to place), a simulated one the options' scene. The scene is
+    looked up in ``scenes_dir`` (default: scenes/ beside the robots dir)."""
     resolved = resolve_robot(robot, robots_dir)
     if isinstance(resolved, Diagnostic):
         return Compiled(None, (resolved,), robots_dir or DEFAULT_ROBOTS_DIR)
@@ -116,7 +120,8 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
     # Lint warnings travel with the plan; info findings are for `openral lint` to show.
     found = [d for d in linted.diagnostics if d.severity == "warning"]
     found.extend(result.diagnostics)
-    unknown = scene_problem(options.scene, resolved.robots_dir, resolved.description_path)
+    scenes = scenes_dir if scenes_dir is not None else resolved.robots_dir.parent / "scenes"
+    unknown = scene_problem(options.scene, scenes, resolved.description_path, require_scene)
     if unknown is not None and description.sim is not None:
         found.append(unknown)
     plan = None if result.plan is None or has_errors(found) else result.plan

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import parse_set_flag
-from openral_cfg.compose import DEFAULT_SCENE, compile_robot
+from openral_cfg.compose import DEFAULT_SCENE, compile_robot, scene_problem
 from openral_cfg.diagnostics import Diagnostic, render_json, render_text
 
 
@@ -126,7 +126,8 @@ def run_command(
             )
         except (ValueError, ValidationError) as exc:
             raise typer.BadParameter(str(exc).splitlines()[0]) from exc
-        compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None)
+        compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None,
+                                 scenes_dir=scenes_dir, require_scene=True)
         plan, shown, resolved_dir = compiled.plan, robot, compiled.robots_dir
         if plan is None:
             raise _reject(list(compiled.diagnostics), output_format)
@@ -139,6 +140,10 @@ def run_command(
             raise _reject([loaded], output_format)
         plan, shown = loaded, str(plan_file)
         resolved_dir = robots_dir or Path("robots")
+        missing = scene_problem(plan.scene, scenes_dir or resolved_dir.parent / "scenes",
+                                shown, required=True)
+        if missing is not None:
+            raise _reject([missing], output_format)
 
     settings = RunSettings(robots_dir=resolved_dir,
                            scenes_dir=scenes_dir or resolved_dir.parent / "scenes",

@@ -217,3 +217,14 @@ def test_committed_report_schema_matches_the_model() -> None:
 
     committed = json.loads((ROOT / "schemas" / "report.schema.json").read_text())
     assert committed == SCHEMAS["report.schema.json"]()
+
+
+def test_a_missing_scene_is_or415_before_anything_runs(tmp_path: Path,
+                                                       nothing_built: list[str]) -> None:
+    result = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                                 "--scene", "nope"])
+    assert result.exit_code == 1 and "OR415" in result.output
+    result = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                                 "--scenes-dir", str(tmp_path)])
+    assert result.exit_code == 1 and "OR415" in result.output
+    assert nothing_built == []
