@@ -27,7 +27,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsules_vs_grid
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
+from openral_cfg.runtime.messages import JointCommand, JointState, TransformStamped, VoxelGrid
 from openral_cfg.runtime.tf import TfBuffer
 
 GRID_SHAPE = (64, 64, 64)
@@ -104,7 +104,11 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
         dense.append((time.perf_counter() - t0) * 1e3)
 
     bus = Bus()
-    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=robots_dir,
+    tf = TfBuffer()
+    # A base standing at the map origin: the kernel moves base_link grids through TF.
+    tf.set_transform(TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),
+                     static=True)
+    ctx = RuntimeContext(bus=bus, tf=tf, seed=0, robots_dir=robots_dir,
                          scenes_dir=robots_dir, plan_hash="bench")
     node = ComponentNode(name="safety_kernel", kind="safety_kernel",
                          params=params.model_dump(mode="json"), publishes=(), subscribes=())
@@ -131,7 +135,8 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
         "grid_cells": int(occ.size),
         "occupied_cells": int(occ.sum()),
         "resolution_m": RESOLUTION,
-        "clear": hit is None and kernel.estop is None,
+        # Every tick forwarded: a rejected command (no grid, no TF) would time nothing.
+        "clear": hit is None and kernel.estop is None and kernel.accepted == iterations,
         "accepted": kernel.accepted,
         "voxel_check": _stats(bare),
         "voxel_check_all_occupied": _stats(dense),
