@@ -400,3 +400,15 @@ def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
     p = SafetyKernelParams.model_validate(world_node.params)
     caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
     assert len(caps) == 7
+
+
+def test_a_measured_joint_past_its_limit_estops_without_a_command(
+        baseline_node: ComponentNode) -> None:
+    rig = Rig(baseline_node)
+    rig.state(0.0, rig.q(panda_joint4=-0.0698 + 0.005))  # within servo slack of the limit
+    rig.tick(0.0)
+    assert rig.kernel.estop is None
+    rig.state(0.02, rig.q(panda_joint4=0.05))  # well past the upper limit -0.0698
+    rig.tick(0.02)
+    assert rig.kernel.estop is not None and rig.kernel.estop.kind == "envelope"
+    assert rig.kernel.estop.links == ("panda_joint4",)

@@ -54,6 +54,8 @@ RUNTIME_FLOOR = SafetySpec(
 )
 
 
+MEASURED_SLACK_RAD = 0.01
+MEASURED_SLACK_M = 0.002
 STATE_MAX_AGE_S = 0.1  # a joint state older than this (5 periods at 50 Hz) is unknown
 
 
@@ -91,6 +93,9 @@ class SafetyKernel(Component[SafetyKernelParams]):
                              for j in movable])
         self._hi = np.array([j.position_limits[1] if j.position_limits else np.inf
                              for j in movable])
+        # Servo overshoot a measured position may show past a limit before it is a breach.
+        self._slack = np.array([MEASURED_SLACK_M if j.joint_type == "prismatic"
+                                else MEASURED_SLACK_RAD for j in movable])
         vmax = np.array([j.velocity_limit or 0.0 for j in movable])
         self._max_step = vmax * p.posture.max_joint_speed_factor / p.rate_hz
         self._checks = frozenset(p.posture.checks)
@@ -148,6 +153,8 @@ class SafetyKernel(Component[SafetyKernelParams]):
         commands: list[JointCommand] = self._cmd_sub.drain()
         started = time.perf_counter()
         state_ok = self._update_state(t)
+        if state_ok and self.estop is None and "envelope" in self._checks:
+            self._measured_within_limits(t)
         # The measured configuration is checked once per tick: batched with the first
         # command's target when one reaches the geometry checks, alone otherwise.
         self._measured_pending = self.estop is None and state_ok and self._geometry_on
@@ -253,6 +260,16 @@ class SafetyKernel(Component[SafetyKernelParams]):
                        f"{names[i]} would move at {speed:.3f}/s > {limit:.3f}/s", None)
             return False
         return True
+
+    def _measured_within_limits(self, t: float) -> None:
+        """A measured joint beyond its limit (by more than servo overshoot) means the robot
+        already left its envelope, whatever was commanded: E-stop."""
+        over = (self._q_now < self._lo - self._slack) | (self._q_now > self._hi + self._slack)
+        if over.any():
+            i = int(np.argmax(over))
+            name = self.tree.movable_names[i]
+            self._trip(t, "envelope", (name,), f"measured {name}={self._q_now[i]:.4f} outside "
+                       f"[{self._lo[i]:.4f}, {self._hi[i]:.4f}]", None)
 
     def _check_geometry(self, q: np.ndarray, t: float, which: tuple[str, ...]) -> bool:
         """Self and world checks at each row of ``q`` (labelled by ``which``), in row
