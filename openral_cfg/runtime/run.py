@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
-from openral_cfg.atomic import write_atomically, write_bytes_atomically
+from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.graph import check_graph, node_topics
 from openral_cfg.compiler.params import (
     PARAMS_BY_KIND,
@@ -346,20 +346,21 @@ def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list
     detection.png; returns the paths written."""
     from openral_cfg.runtime.overlay import render_overlay
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = [out_dir / "plan.json"]
-    write_atomically(written[0], plan_to_json(plan))
+    # Everything is rendered before anything is written, so a failure while rendering
+    # leaves the folder as it was; each file is then replaced atomically.
+    files: dict[str, bytes] = {"plan.json": plan_to_json(plan).encode("utf-8")}
     if outcome.report is not None:
-        path = out_dir / "report.json"
-        write_atomically(path, report_to_json(outcome.report))
-        written.append(path)
+        files["report.json"] = report_to_json(outcome.report).encode("utf-8")
     if outcome.detection_image is not None and outcome.report is not None:
-        path = out_dir / "detection.png"
         png = io.BytesIO()
         render_overlay(outcome.detection_image, outcome.detections,
                        outcome.report.detected_objects, outcome.image_from_map).save(png, "PNG")
-        write_bytes_atomically(path, png.getvalue())
-        written.append(path)
+        files["detection.png"] = png.getvalue()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, data in files.items():
+        write_bytes_atomically(out_dir / name, data)
+        written.append(out_dir / name)
     return written
 
 
