@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors, render_json, render_text
-from openral_cfg.lint.pipeline import find_robot_files, lint_files
+from openral_cfg.lint.pipeline import ROBOT_FILE, find_robot_files, lint_files
 
 DEFAULT_PATH = Path("robots")
 
@@ -62,8 +62,16 @@ def lint_command(
     strict: Annotated[bool, typer.Option("--strict", help="warnings fail too")] = False,
 ) -> None:
     """Check robot descriptions: YAML safety, schema, and semantics against the MJCF."""
-    files = find_robot_files(paths or [DEFAULT_PATH])
+    roots = paths or [DEFAULT_PATH]
+    files = find_robot_files(roots)
     found = [d for per_file in lint_files(files) for d in per_file]
+    # A folder with nothing to lint is a mistake (a typo, the wrong checkout), not a pass.
+    found += [
+        diag("OR110", f"no {ROBOT_FILE} under {root}", path=str(root),
+             hint="pass robot folders, robot.yaml files, or a folder that holds them")
+        for root in roots
+        if root.is_dir() and not any(f.is_file() for f in root.rglob(ROBOT_FILE))
+    ]
     if strict:
         found.extend(promote_warnings(found))
     if output_format is OutputFormat.json:

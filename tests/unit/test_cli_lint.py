@@ -114,3 +114,9 @@ def test_shipped_robots_lint_clean() -> None:
     result = runner.invoke(real_app, ["lint", "--strict", str(REPO / "robots")])
     assert result.exit_code == 0, result.output
     assert "2 files" in result.output
+
+
+def test_a_folder_without_robot_files_is_an_error(app: typer.Typer, tmp_path: Path) -> None:
+    (tmp_path / "robots").mkdir()
+    code, out = run(app, str(tmp_path / "robots"))
+    assert code == 1 and "OR110" in out and "no robot.yaml under" in out
