@@ -16,9 +16,8 @@ from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
-from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.lint.pipeline import ROBOT_FILE, lint_file
 
-ROBOT_FILE = "robot.yaml"
 DEFAULT_ROBOTS_DIR = Path("robots")
 DEFAULT_SCENE = "kitchen"
 SCENE_SUFFIXES = (".xml", ".yaml")

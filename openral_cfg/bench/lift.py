@@ -84,25 +84,22 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = 
                     scenes_dir: Path = DEFAULT_SCENES) -> list[LiftDataset]:
     """Run the default kitchen plan; one dataset per detection frame that had a grid."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
-    from openral_cfg.compiler.compile import compile_plan
     from openral_cfg.compiler.options import LaunchOptions
     from openral_cfg.compiler.params import (
         ObjectDetectorParams,
         SimSensorBridgeParams,
         WorldStateParams,
     )
-    from openral_cfg.lint.pipeline import lint_file
+    from openral_cfg.compose import compile_robot
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.runtime.executor import build
     from openral_cfg.runtime.tf import TfBuffer
 
-    linted = lint_file(robots_dir / "panda_mobile" / "robot.yaml", robots_dir)
-    if linted.description is None:
-        raise RuntimeError(f"panda_mobile does not lint: {linted.diagnostics}")
     options = LaunchOptions(scene="kitchen", enable_octomap=True,
                             enable_octomap_kernel_check=False, enable_object_detector=True)
-    compiled = compile_plan(linted.description, linted.mjcf, options, "panda_mobile/robot.yaml")
+    compiled = compile_robot("panda_mobile", robots_dir, options, scene_given=True,
+                             scenes_dir=scenes_dir)
     plan = compiled.plan
     if plan is None:
         raise RuntimeError(f"kitchen plan rejected: {compiled.diagnostics}")

@@ -24,12 +24,6 @@ KNOB_DIRECTION: Mapping[str, str] = {
 }
 
 
-def has_capsules(geometry: Iterable[CollisionGeometry]) -> bool:
-    """Whether the voxel check has anything to test (spheres alone are not enough: the
-    kernel's world check is capsule-vs-voxel)."""
-    return any(g.shape.shape == "capsule" for g in geometry)
-
-
 def testable_link_pairs(
     geometry: Iterable[CollisionGeometry], allowed: Iterable[tuple[str, str]]
 ) -> tuple[int, int]:

@@ -12,6 +12,7 @@ second, unchecked channel into the sensor bridge; a new key gets a typed field h
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import Annotated, Literal
 
 from pydantic import (
@@ -144,6 +145,12 @@ class CollisionGeometry(Frozen):
     origin_xyz_rpy: tuple[Finite, Finite, Finite, Finite, Finite, Finite] = (0.0,) * 6
 
 
+def has_capsules(geometry: Iterable[CollisionGeometry]) -> bool:
+    """Whether the voxel check has anything to test (spheres alone are not enough: the
+    kernel's world check is capsule-vs-voxel)."""
+    return any(g.shape.shape == "capsule" for g in geometry)
+
+
 class SafetySpec(Frozen):
     """Kernel parameters. Ranges here are the floors the compiler also enforces on
     overrides: none of them can be loosened below a conservative kernel."""
@@ -218,7 +225,7 @@ class RobotDescription(Frozen):
 
     @property
     def has_capsules(self) -> bool:
-        return any(g.shape.shape == "capsule" for g in self.collision_geometry)
+        return has_capsules(self.collision_geometry)
 
 
 class MjcfCamera(Frozen):

@@ -34,7 +34,8 @@ from openral_cfg.compiler.params import (
     WorldStateParams,
 )
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, plan_to_json
-from openral_cfg.compiler.posture import decide_posture, has_capsules
+from openral_cfg.compiler.posture import decide_posture
+from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus

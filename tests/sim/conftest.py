@@ -20,11 +20,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.compile import compile_plan
+from openral_cfg import compose
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.bus import Bus, Subscription
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.mujoco_sim import MujocoSim
@@ -47,16 +46,12 @@ def compile_robot(robots_dir: Path, robot: str, scene: str, segment_all: bool = 
     """The robot's real plan, cut down to the simulator and the bridge. ``segment_all``
     gives every optical-framed RGB camera a segmentation topic (the compiler gives one
     only to the detector's camera), so tests can check each camera's projection."""
-    linted = lint_file(robots_dir / robot / "robot.yaml", robots_dir)
-    assert linted.description is not None, linted.diagnostics
-    result = compile_plan(linted.description, linted.mjcf,
-                          LaunchOptions(scene=scene, enable_octomap=True,
-                                        enable_octomap_kernel_check=False,
-                                        enable_object_detector=True),
-                          f"{robot}/robot.yaml")
-    assert result.plan is not None, result.diagnostics
+    options = LaunchOptions(scene=scene, enable_octomap=True,
+                            enable_octomap_kernel_check=False, enable_object_detector=True)
+    compiled = compose.compile_robot(robot, robots_dir, options, scene_given=True)
+    assert compiled.plan is not None, compiled.diagnostics
     nodes = []
-    for node in result.plan.components:
+    for node in compiled.plan.components:
         if node.kind not in kinds:
             continue
         if segment_all and node.kind == "sim_sensor_bridge":
@@ -68,7 +63,7 @@ def compile_robot(robots_dir: Path, robot: str, scene: str, segment_all: bool = 
                 "publishes": tuple(sorted(set(node.publishes) | set(extra))),
             })
         nodes.append(node)
-    return result.plan.model_copy(update={"components": tuple(nodes)})
+    return compiled.plan.model_copy(update={"components": tuple(nodes)})
 
 
 def _segmented(c: BridgeCamera) -> BridgeCamera:

@@ -28,6 +28,7 @@ from openral_cfg.compiler.params import (
     WorldStateParams,
 )
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.compose import compile_robot
 from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.components.world_state import WorldState
 from openral_cfg.runtime.messages import Detection2D, Detections
@@ -42,12 +43,9 @@ pytestmark = pytest.mark.sim
 
 
 def kitchen_plan(**flags: bool) -> RuntimePlan:
-    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
-    assert linted.description is not None, linted.diagnostics
-    options = LaunchOptions(scene="kitchen", **flags)
-    result = compile_plan(linted.description, linted.mjcf, options, "panda_mobile/robot.yaml")
-    assert result.plan is not None, result.diagnostics
-    return result.plan
+    compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(scene="kitchen", **flags))
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
 
 
 def lift_plan() -> RuntimePlan:

@@ -10,10 +10,9 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
-from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.compose import compile_robot
 from openral_cfg.runtime import component as component_mod
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.run import kernel_wiring_problems, verify_plan
@@ -25,12 +24,9 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def plan() -> RuntimePlan:
-    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
-    assert linted.description is not None
-    result = compile_plan(linted.description, linted.mjcf, LaunchOptions(enable_octomap=True),
-                          "panda_mobile/robot.yaml")
-    assert result.plan is not None
-    return result.plan
+    compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(enable_octomap=True))
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
 
 
 @pytest.fixture

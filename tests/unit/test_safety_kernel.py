@@ -7,13 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
+from openral_cfg.compose import compile_robot
 from openral_cfg.geometry import make_transform
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.lint.pipeline import lint_file
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsule_pair_clearance, self_collision_pairs
 from openral_cfg.runtime.component import RuntimeContext
@@ -36,12 +35,9 @@ SHAPE = (40, 40, 48)
 
 
 def _plan(enable_octomap: bool) -> RuntimePlan:
-    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
-    assert linted.description is not None
-    result = compile_plan(linted.description, linted.mjcf,
-                          LaunchOptions(enable_octomap=enable_octomap), "panda_mobile/robot.yaml")
-    assert result.plan is not None
-    return result.plan
+    compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(enable_octomap=enable_octomap))
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
 
 
 @pytest.fixture(scope="module")
