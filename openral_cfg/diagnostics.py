@@ -175,6 +175,9 @@ _TABLE: tuple[CodeInfo, ...] = (
         "warning",
         "collision geometry on fewer than two links: the self-collision check tests no pair",
     ),
+    CodeInfo(
+        "OR440", "topic-type-conflict", "error", "two ports declare one topic with different types"
+    ),
     # --- run ---------------------------------------------------------------------------
     CodeInfo(
         "OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"
@@ -186,6 +189,23 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo("OR504", "component-fault", "error", "a component raised during the run"),
     CodeInfo(
         "OR505", "model-compile-error", "error", "MuJoCo could not compile the composed model"
+    ),
+    CodeInfo(
+        "OR506", "port-undeclared-publish", "error",
+        "a component opened a publisher on a topic its plan node does not publish",
+    ),
+    CodeInfo(
+        "OR507", "port-undeclared-subscribe", "error",
+        "a component subscribed to a topic its plan node does not subscribe to",
+    ),
+    CodeInfo(
+        "OR508", "plan-topics-mismatch", "error",
+        "the plan's topic table differs from the one its components' params give",
+    ),
+    CodeInfo("OR509", "record-failed", "error", "the rosbag2 recording could not be written"),
+    CodeInfo(
+        "OR510", "kernel-unverified", "error",
+        "the safety kernel was built without the token plan verification produces",
     ),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(

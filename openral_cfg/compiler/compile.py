@@ -12,7 +12,13 @@ from dataclasses import dataclass
 from pydantic import ValidationError
 
 from openral_cfg.compiler import cameras as cam
-from openral_cfg.compiler.graph import NodeInputs, build_nodes, check_graph, external_topics
+from openral_cfg.compiler.graph import (
+    NodeInputs,
+    build_nodes,
+    check_graph,
+    external_topics,
+    topic_table,
+)
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
@@ -66,6 +72,8 @@ def compile_plan(
     found += node_found
     external = external_topics(inputs)
     found += check_graph(nodes, external, path)
+    topics, type_found = topic_table(nodes, path) if not has_errors(found) else ((), [])
+    found += type_found
     if has_errors(found):
         return _rejected(found)
 
@@ -88,6 +96,7 @@ def compile_plan(
         kernel=posture,
         components=tuple(nodes),
         external_topics=external,
+        topics=topics,
         diagnostics=warnings,
     )
     return CompileResult(plan=seal(plan), diagnostics=warnings)

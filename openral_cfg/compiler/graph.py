@@ -23,6 +23,7 @@ from openral_cfg.compiler import cameras as cam
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import apply_param_overrides
 from openral_cfg.compiler.params import (
+    PARAMS_BY_KIND,
     BridgeCamera,
     ComponentKind,
     KernelPosture,
@@ -39,7 +40,7 @@ from openral_cfg.compiler.params import (
     VoxelBridgeParams,
     WorldStateParams,
 )
-from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.compiler.plan import ComponentNode, TopicDecl
 from openral_cfg.description.models import (
     ROS_NAME_PATTERN,
     MjcfFacts,
@@ -49,9 +50,10 @@ from openral_cfg.description.models import (
 from openral_cfg.diagnostics import Diagnostic, diag
 
 TF = "/tf"
-# /tf is the one topic with several publishers (as in ROS): each broadcaster owns its own
-# frames. Every other topic has exactly one writer.
-MULTI_PUBLISHER_TOPICS = frozenset({TF})
+TF_STATIC = "/tf_static"
+# /tf and /tf_static are the topics with several publishers (as in ROS): each broadcaster
+# owns its own frames. Every other topic has exactly one writer.
+MULTI_PUBLISHER_TOPICS = frozenset({TF, TF_STATIC})
 
 _NAME = re.compile(ROS_NAME_PATTERN)
 _TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
@@ -88,7 +90,7 @@ def external_topics(inputs: NodeInputs) -> tuple[str, ...]:
     d = inputs.description
     if d.sim is not None:
         return ()
-    topics = {JOINT_STATES, TF}
+    topics = {JOINT_STATES, TF, TF_STATIC}
     for s in d.sensors:
         if s.modality == "rgb":
             topics.add(cam.image_topic(s.name))
@@ -268,36 +270,102 @@ def _bridge_camera(s: SensorSpec, segmented: str | None) -> BridgeCamera:
 # --- wiring and checks ------------------------------------------------------------
 
 
-def wiring(params: Params) -> Topics:
-    """(publishes, subscribes) of a component, read from its own params."""
+# The ROS 2 message type of each port (openral_cfg/msgs names them; the compiler only
+# needs the strings). One table: a topic's type is decided by the role it plays here.
+JOINT_STATE = "sensor_msgs/msg/JointState"
+JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+IMAGE = "sensor_msgs/msg/Image"
+POINT_CLOUD2 = "sensor_msgs/msg/PointCloud2"
+SEGMENTATION = "openral_msgs/msg/LabelledSegmentation"
+OCTOMAP = "octomap_msgs/msg/Octomap"
+VOXEL_GRID = "openral_msgs/msg/VoxelGrid"
+DETECTION2D_ARRAY = "vision_msgs/msg/Detection2DArray"
+WORLD_OBJECTS = "openral_msgs/msg/WorldObjects"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+
+Port = tuple[str, str]  # (topic, ROS 2 message type)
+TypedTopics = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
+_TF_IN: tuple[Port, ...] = ((TF, TF_MESSAGE), (TF_STATIC, TF_MESSAGE))
+
+
+def typed_wiring(params: Params) -> TypedTopics:
+    """(publishes, subscribes) of a component with each port's message type, read from
+    its own params. TF users subscribe to /tf and /tf_static (their own buffer)."""
     match params:
         case MujocoSimParams():
-            return (params.joint_states_topic, TF), (params.command_topic,)
+            # map -> odom is fixed: /tf_static; odom -> base_link moves: /tf.
+            return ((params.joint_states_topic, JOINT_STATE), (TF, TF_MESSAGE),
+                    (TF_STATIC, TF_MESSAGE)), ((params.command_topic, JOINT_TRAJECTORY),)
         case SimSensorBridgeParams():
-            streams = [
-                t
-                for c in params.cameras
-                for t in (c.image_topic, c.segmentation_topic, c.depth_topic, c.points_topic)
-                if t is not None
-            ]
-            return (*([TF] if params.tf_broadcasts else []), *streams), ()
+            streams: list[Port] = []
+            for c in params.cameras:
+                streams += [(t, kind) for t, kind in (
+                    (c.image_topic, IMAGE), (c.segmentation_topic, SEGMENTATION),
+                    (c.depth_topic, IMAGE), (c.points_topic, POINT_CLOUD2)) if t is not None]
+            tf: list[Port] = [(TF, TF_MESSAGE)] if params.tf_broadcasts else []
+            return (*tf, *streams), ()
         case OctomapServerParams():
-            return (params.octree_topic,), (params.cloud_topic, TF)
+            return ((params.octree_topic, OCTOMAP),), ((params.cloud_topic, POINT_CLOUD2),
+                                                       *_TF_IN)
         case VoxelBridgeParams():
-            return (params.voxels_topic,), (params.octree_topic, TF)
+            return ((params.voxels_topic, VOXEL_GRID),), ((params.octree_topic, OCTOMAP),
+                                                          *_TF_IN)
         case ObjectDetectorParams():
-            return (params.detections_topic,), (params.image_topic, params.segmentation_topic)
+            return ((params.detections_topic, DETECTION2D_ARRAY),), (
+                (params.image_topic, IMAGE), (params.segmentation_topic, SEGMENTATION))
         case WorldStateParams():
-            return (params.objects_topic,), (params.detections_topic, params.voxels_topic, TF)
+            return ((params.objects_topic, WORLD_OBJECTS),), (
+                (params.detections_topic, DETECTION2D_ARRAY), (params.voxels_topic, VOXEL_GRID),
+                *_TF_IN)
         case SafetyKernelParams():
             # The voxel input exists only when the check runs: with it off, the kernel is
             # exactly the baseline kernel, not one that reads voxels and ignores them.
-            voxels = (params.voxels_topic,) if params.voxels_topic is not None else ()
-            inputs = (params.joint_states_topic, params.command_in_topic, TF, *voxels)
-            return (params.command_out_topic, params.status_topic), inputs
+            voxels: tuple[Port, ...] = ((params.voxels_topic, VOXEL_GRID),) \
+                if params.voxels_topic is not None else ()
+            inputs = ((params.joint_states_topic, JOINT_STATE),
+                      (params.command_in_topic, JOINT_TRAJECTORY), *_TF_IN, *voxels)
+            return ((params.command_out_topic, JOINT_TRAJECTORY),
+                    (params.status_topic, DIAGNOSTIC_ARRAY)), inputs
         case TaskControllerParams():
-            return (params.command_topic,), (params.joint_states_topic,)
+            return ((params.command_topic, JOINT_TRAJECTORY),), (
+                (params.joint_states_topic, JOINT_STATE),)
     raise TypeError(f"no wiring for {type(params).__name__}")
+
+
+def wiring(params: Params) -> Topics:
+    """(publishes, subscribes) topic names of a component, read from its own params."""
+    pubs, subs = typed_wiring(params)
+    return tuple(t for t, _ in pubs), tuple(t for t, _ in subs)
+
+
+_SENSOR_TYPES = frozenset({IMAGE, POINT_CLOUD2, SEGMENTATION})
+
+
+def topic_qos(topic: str, msg_type: str) -> str:
+    if topic == TF_STATIC:
+        return "transient_local"
+    return "sensor_data" if msg_type in _SENSOR_TYPES else "reliable"
+
+
+def topic_table(nodes: Sequence[ComponentNode], path: str
+                ) -> tuple[tuple[TopicDecl, ...], list[Diagnostic]]:
+    """Every topic a node publishes or subscribes, with its one message type (OR440 when
+    two ports disagree on a topic's type: one side could not decode the other)."""
+    seen: dict[str, tuple[str, str]] = {}  # topic -> (type, first node declaring it)
+    found: list[Diagnostic] = []
+    for node in nodes:
+        params = PARAMS_BY_KIND[node.kind].model_validate(node.params)
+        pubs, subs = typed_wiring(params)
+        for topic, msg_type in (*pubs, *subs):
+            first = seen.setdefault(topic, (msg_type, node.name))
+            if first[0] != msg_type:
+                found.append(diag(
+                    "OR440", f"{node.name} declares {topic} as {msg_type} but {first[1]} "
+                    f"declares it as {first[0]}", path=path,
+                    hint="every port of a topic carries the same ROS 2 message type"))
+    return tuple(TopicDecl(name=t, msg_type=ty, qos=topic_qos(t, ty))  # type: ignore[arg-type]
+                 for t, (ty, _) in sorted(seen.items())), found
 
 
 def node_topics(params: Params) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -352,7 +420,7 @@ def check_graph(
                     "OR410",
                     f"topic {topic} has {len(names)} publishers: {', '.join(names)}",
                     path=path,
-                    hint="every topic but /tf has exactly one publisher",
+                    hint="every topic but /tf and /tf_static has exactly one publisher",
                 )
             )
     for node in nodes:

@@ -60,6 +60,18 @@ class RejectedCamera(Artifact):
     detail: str
 
 
+QosProfile = Literal["reliable", "sensor_data", "transient_local"]
+
+
+class TopicDecl(Artifact):
+    """One topic of the graph: its ROS 2 message type and the QoS its publisher offers
+    (sensor streams best effort, /tf_static transient local depth 1, the rest reliable)."""
+
+    name: str
+    msg_type: str
+    qos: QosProfile
+
+
 class ComponentNode(Artifact):
     name: RosName
     kind: ComponentKind
@@ -93,11 +105,16 @@ class RuntimePlan(Artifact):
     components: tuple[ComponentNode, ...]
     # Topics published outside the plan (hardware drivers) for robots without a sim.
     external_topics: tuple[str, ...] = ()
+    # Every topic of the graph with its message type, sorted by name.
+    topics: tuple[TopicDecl, ...] = ()
     diagnostics: tuple[Diagnostic, ...] = ()
     plan_hash: str = ""
 
     def component(self, kind: str) -> ComponentNode | None:
         return next((c for c in self.components if c.kind == kind), None)
+
+    def topic(self, name: str) -> TopicDecl | None:
+        return next((t for t in self.topics if t.name == name), None)
 
 
 def canonical_json(data: Any) -> str:

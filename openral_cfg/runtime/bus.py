@@ -1,4 +1,11 @@
-"""In-process topics: publish/subscribe with per-subscriber queues and a latest value."""
+"""In-process topics: publish/subscribe with per-subscriber queues and a latest value.
+
+Components never call the bus directly: they reach it through the typed ports the plan
+gives them (``runtime/ports.py``). The bus itself only moves messages.
+
+``/tf_static`` is transient local, as in ROS 2: every message on it is kept and handed to
+a subscriber that joins later (a fixed transform is published once).
+"""
 
 from __future__ import annotations
 
@@ -7,16 +14,26 @@ from collections.abc import Callable
 from typing import Any
 
 QUEUE_DEPTH = 32  # bounded like a ROS QoS depth; oldest messages drop first
+TRANSIENT_LOCAL = frozenset({"/tf_static"})
+LATCH_DEPTH = 64  # /tf_static messages kept for late joiners (one per broadcaster in ROS)
 
 
 class Subscription:
-    def __init__(self, topic: str, owner: str) -> None:
+    """A queue of one subscriber, or (``callback``) a handler run at publish time, which
+    is how a TF listener keeps its buffer as current as a shared one would be."""
+
+    def __init__(self, topic: str, owner: str,
+                 callback: Callable[[Any], None] | None = None) -> None:
         self.topic = topic
         self.owner = owner
+        self._callback = callback
         self._queue: deque[Any] = deque(maxlen=QUEUE_DEPTH)
 
     def _push(self, msg: Any) -> None:
-        self._queue.append(msg)
+        if self._callback is not None:
+            self._callback(msg)
+        else:
+            self._queue.append(msg)
 
     def drain(self) -> list[Any]:
         """All messages received since the last drain, oldest first."""
@@ -31,15 +48,21 @@ class Bus:
         self._latest: dict[str, Any] = {}
         self._counts: dict[str, int] = {}
         self._taps: list[Callable[[str, Any], None]] = []
+        self._latched: dict[str, deque[Any]] = {}
 
-    def subscribe(self, topic: str, owner: str) -> Subscription:
-        sub = Subscription(topic, owner)
+    def subscribe(self, topic: str, owner: str,
+                  callback: Callable[[Any], None] | None = None) -> Subscription:
+        sub = Subscription(topic, owner, callback)
         self._subs.setdefault(topic, []).append(sub)
+        for msg in self._latched.get(topic, ()):
+            sub._push(msg)
         return sub
 
     def publish(self, topic: str, msg: Any) -> None:
         self._latest[topic] = msg
         self._counts[topic] = self._counts.get(topic, 0) + 1
+        if topic in TRANSIENT_LOCAL:
+            self._latched.setdefault(topic, deque(maxlen=LATCH_DEPTH)).append(msg)
         for sub in self._subs.get(topic, ()):
             sub._push(msg)
         for tap in self._taps:
@@ -55,5 +78,6 @@ class Bus:
         return bool(self._subs.get(topic))
 
     def add_tap(self, tap: Callable[[str, Any], None]) -> None:
-        """Observe every message (recording, determinism checks); taps must not publish."""
+        """Observe every message (recording, determinism checks); taps must not publish.
+        A tap is not a subscriber: it never makes a publisher render a topic."""
         self._taps.append(tap)

@@ -1,7 +1,12 @@
-"""The component contract: built from one plan node plus the shared runtime context.
+"""The component contract: built from one plan node plus the runtime context.
 
-A component reads only its own node (``self.node`` / ``self.params``) and the bus/TF;
-it never sees robot.yaml or the CLI flags.
+A component reads only its own node (``self.node`` / ``self.params``) and reaches the
+world only through ``self.ports``, built from that node: publishers and subscriptions
+on the node's declared topics, TF through its own listener on /tf and /tf_static. It
+never sees robot.yaml or the CLI flags, and there is no shared bag of objects: the one
+thing two components share is the MuJoCo world (``SimHost``), owned by mujoco_sim and
+rendered by sim_sensor_bridge, a typed pairing the plan makes (the bridge exists only
+when the simulator does).
 """
 
 from __future__ import annotations
@@ -15,30 +20,53 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 
+from openral_cfg.compiler.graph import typed_wiring
 from openral_cfg.compiler.params import Params
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.messages import TFMessage
+from openral_cfg.runtime.ports import Ports
+from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.verification import PlanVerification
 
 P = TypeVar("P", bound=Params)
 
 
 @dataclass
+class SimHost:
+    """The simulated world of a run: set by mujoco_sim when it is built (or beforehand by
+    a test or benchmark that composes the world itself), read by sim_sensor_bridge, which
+    renders the same MjData. ``world`` is a ``runtime.sim_world.SimWorld``."""
+
+    world: Any = None
+
+
+@dataclass
 class RuntimeContext:
     bus: Bus
-    tf: Any  # openral_cfg.runtime.tf.TfBuffer (typed loosely to avoid an import cycle)
     seed: int
     robots_dir: Path
     scenes_dir: Path
     plan_hash: str
-    # Shared in-process handles (e.g. "sim_world" set by mujoco_sim for the sensor bridge).
-    resources: dict[str, Any] = field(default_factory=dict)
+    # An observer's TF buffer (the run report, the overlay, tests), fed from /tf and
+    # /tf_static by a bus tap. No component reads it: each has its own listener.
+    tf: TfBuffer = field(default_factory=TfBuffer)
+    sim: SimHost = field(default_factory=SimHost)
+    verification: PlanVerification | None = None
 
-    def broadcast(self, msg: TFMessage) -> None:
-        """Put transforms into the TF buffer and on /tf (for observers and recordings)."""
-        for ts in msg.transforms:
-            self.tf.set_transform(ts)
-        self.bus.publish("/tf", msg)
+    def __post_init__(self) -> None:
+        buffer = self.tf
+
+        def observe(topic: str, msg: Any) -> None:
+            if topic in ("/tf", "/tf_static"):
+                for ts in msg.transforms:
+                    buffer.set_transform(ts, static=topic == "/tf_static")
+
+        self.bus.add_tap(observe)
+
+
+def port_types(params: Params) -> dict[str, str]:
+    pubs, subs = typed_wiring(params)
+    return dict((*subs, *pubs))
 
 
 class Component(ABC, Generic[P]):
@@ -50,6 +78,7 @@ class Component(ABC, Generic[P]):
         self.name = node.name
         self.ctx = ctx
         self.params: P = node.typed(self.params_model)  # type: ignore[assignment]
+        self.ports = Ports(ctx.bus, node, port_types(self.params))
         self.rng: np.random.Generator = component_rng(ctx.seed, node.name)
 
     @property

@@ -24,12 +24,18 @@ from typing import Any
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.runtime import components as _components
 from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext
+from openral_cfg.runtime.ports import PortError
 
 OnTick = Callable[[float], bool | None]  # return True to stop after this tick
 
 
 class BuildError(RuntimeError):
-    """A plan component could not be constructed; names the component and its kind."""
+    """A plan component could not be constructed; names the component and its kind.
+    ``code`` is the diagnostic code when the cause has its own (a port violation)."""
+
+    def __init__(self, message: str, code: str | None = None) -> None:
+        super().__init__(message)
+        self.code = code
 
 
 @dataclass(frozen=True)
@@ -196,6 +202,8 @@ def build(plan: RuntimePlan, ctx: RuntimeContext) -> Executor:
         except Exception as exc:
             _close_all(built)
             raise BuildError(f"cannot build component {node.name} ({node.kind}): "
-                             f"{type(exc).__name__}: {exc}") from exc
+                             f"{type(exc).__name__}: {exc}",
+                             code=getattr(exc, "code", None) if isinstance(exc, PortError)
+                             else None) from exc
         built.append(comp)
     return Executor(built)

@@ -85,15 +85,16 @@ class PointCloud:
 
 @dataclass(frozen=True)
 class OctreeHandle:
-    """The live pyoctomap OcTree, shared in-process (ROS would serialise it), with a
-    snapshot of its occupied leaves at ``stamp`` so consumers never walk the tree again
-    (pyoctomap has no bulk export: a walk is a per-leaf Python loop)."""
+    """A snapshot of the octree's occupied leaves at ``stamp`` (consumers never walk the
+    tree: pyoctomap has no bulk export, a walk is a per-leaf Python loop), and the tree
+    itself for the wire encoder only: ``runtime/wire.py`` serialises it (OctoMap binary,
+    ``octomap_msgs/Octomap``) synchronously at publish time, so what is recorded is the
+    tree as of this message. Consumers read the snapshot only."""
 
     stamp: float
     frame_id: str
     resolution: float
-    tree: object
-    n_updates: int
+    tree: object = field(compare=False, repr=False)
     occupied_centres: np.ndarray  # (k, 3) leaf centres in frame_id
     occupied_sizes: np.ndarray  # (k,) leaf edge lengths (> resolution for pruned leaves)
 

@@ -24,7 +24,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from openral_cfg.atomic import write_bytes_atomically
-from openral_cfg.compiler.graph import check_graph, node_topics
+from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
 from openral_cfg.compiler.params import (
     PARAMS_BY_KIND,
     MujocoSimParams,
@@ -46,6 +46,7 @@ from openral_cfg.runtime.components.safety_kernel import (
     posture_problems,
 )
 from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
+from openral_cfg.runtime.ports import PortError
 from openral_cfg.runtime.report import (
     ComponentTiming,
     DetectedObjectReport,
@@ -58,11 +59,9 @@ from openral_cfg.runtime.report import (
     RunReport,
     TimingReport,
 )
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.verification import PlanVerification, issue
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
-SIM_WORLD = "sim_world"  # the resource key mujoco_sim stores its world under
-PLAN_HASH_VERIFIED = "plan_hash_verified"  # read by safety_kernel.start()
 OnTick = Callable[[float], bool | None]
 
 
@@ -123,7 +122,19 @@ def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
     for problem in kernel_wiring_problems(plan):
         found.append(diag("OR502", problem, path=shown,
                           hint="the baseline is {envelope, self_collision}; recompile the plan"))
+    if not found:
+        derived, _ = topic_table(plan.components, shown)
+        if derived != plan.topics:
+            found.append(diag("OR508", "the plan's topic table differs from the one its "
+                              "components' params give", path=shown,
+                              hint="recompile the plan with `openral plan`"))
     return found
+
+
+def verify(plan: RuntimePlan, shown: str = "<plan>") -> PlanVerification | list[Diagnostic]:
+    """``verify_plan``, and on success the token the safety kernel needs to start."""
+    rejected = verify_plan(plan, shown)
+    return rejected if rejected else issue(plan.plan_hash)
 
 
 def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
@@ -180,22 +191,23 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
              shown: str = "<plan>") -> RunOutcome:
-    rejected = verify_plan(plan, shown)
-    if rejected:
-        return RunOutcome(exit_code=1, diagnostics=rejected)
+    token = verify(plan, shown)
+    if not isinstance(token, PlanVerification):
+        return RunOutcome(exit_code=1, diagnostics=token)
     bus = Bus()
-    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=settings.seed,
-                         robots_dir=settings.robots_dir, scenes_dir=settings.scenes_dir,
-                         plan_hash=plan.plan_hash)
-    ctx.resources[PLAN_HASH_VERIFIED] = plan.plan_hash
+    ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
+                         scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
+                         verification=token)
     taps = _TopicWatch(plan)
     bus.add_tap(taps)
     t_build = time.perf_counter()
     try:
         ex = executor_mod.build(plan, ctx)
     except executor_mod.BuildError as exc:
-        code = "OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504"
-        return RunOutcome(exit_code=3, diagnostics=[diag(code, str(exc), path=shown)])
+        code = exc.code or ("OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504")
+        # A port violation is the plan's wiring refused (1); anything else a fault (3).
+        return RunOutcome(exit_code=1 if exc.code else 3,
+                          diagnostics=[diag(code, str(exc), path=shown)])
     with ex:
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
@@ -209,6 +221,11 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1
         outcome.diagnostics.append(diag("OR502", str(fault.exception), path=shown))
+    elif fault is not None and isinstance(fault.exception, PortError):
+        outcome.exit_code = 1
+        outcome.diagnostics.append(diag(fault.exception.code, str(fault), path=shown,
+                                        hint="a component may use only the topics its plan "
+                                        "node declares"))
     elif fault is not None:
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
@@ -323,7 +340,7 @@ def _recall(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
 
 def _ground_truth(ctx: RuntimeContext,
                   objects: tuple[DetectedObject, ...]) -> tuple[GroundTruthObject, ...]:
-    world = ctx.resources.get(SIM_WORLD)
+    world = ctx.sim.world
     if world is None:
         return ()
     out = []

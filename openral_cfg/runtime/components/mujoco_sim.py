@@ -20,7 +20,6 @@ from openral_cfg.runtime.messages import JointCommand, JointState, TFMessage, Tr
 from openral_cfg.runtime.scene import scene_path
 from openral_cfg.runtime.sim_world import SimWorld, compose
 
-SIM_WORLD = "sim_world"  # ctx.resources key shared with the sensor bridge
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
@@ -73,20 +72,23 @@ class MujocoSim(Component[MujocoSimParams]):
         super().__init__(node, ctx)
         p = self.params
         # Composed here (not in start) so it exists before any component's start();
-        # a world placed in resources beforehand (tests, benchmarks) is reused as is.
-        world = ctx.resources.get(SIM_WORLD)
+        # a world put in the sim host beforehand (tests, benchmarks) is reused as is.
+        world = ctx.sim.world
         if world is None:
             scene = scene_path(ctx.scenes_dir, p.scene) if p.scene else None
             world = compose(scene, ctx.robots_dir / p.robot_mjcf, robot_name_of(p.robot_mjcf),
                             physics_dt=p.physics_dt)
-            ctx.resources[SIM_WORLD] = world
+            ctx.sim.world = world
         else:
             world.model.opt.timestep = p.physics_dt
         self.world: SimWorld = world
         self.joints = index_joints(world, p)
         self._slot = {name: i for i, name in enumerate(self.joints.names)}
         self._base_id = world.body_id(p.base_body)
-        self._commands = ctx.bus.subscribe(p.command_topic, self.name)
+        self._commands = self.ports.subscribe(p.command_topic)
+        self._joint_states = self.ports.publisher(p.joint_states_topic)
+        self._tf = self.ports.tf_broadcaster()
+        self._tf_static = self.ports.tf_broadcaster(static=True)
         self._steps = 0  # physics steps taken; time = steps * dt, free of float drift
         self.ignored_commands = 0  # targets for joints without a position actuator
 
@@ -101,6 +103,10 @@ class MujocoSim(Component[MujocoSimParams]):
         has = j.actuator >= 0
         d.ctrl[j.actuator[has]] = d.qpos[j.qpos_adr[has]]
         mujoco.mj_forward(m, d)
+        # In sim map, odom and the MuJoCo world coincide (REP-105 with perfect odometry):
+        # a fixed transform, published once on /tf_static.
+        self._tf_static.publish(TFMessage(stamp=0.0, transforms=(
+            TransformStamped(0.0, self.params.map_frame, self.params.odom_frame, np.eye(4)),)))
 
     def step(self, t: float) -> None:
         self._apply_commands()
@@ -127,12 +133,10 @@ class MujocoSim(Component[MujocoSimParams]):
 
     def _publish(self, t: float) -> None:
         p, d, j = self.params, self.world.data, self.joints
-        self.ctx.bus.publish(p.joint_states_topic, JointState(
+        self._joint_states.publish(JointState(
             stamp=t, names=j.names, positions=d.qpos[j.qpos_adr].copy(),
             velocities=d.qvel[j.dof_adr].copy(),
         ))
-        # In sim map, odom and the MuJoCo world coincide (REP-105 with perfect odometry).
-        self.ctx.broadcast(TFMessage(stamp=t, transforms=(
-            TransformStamped(t, p.map_frame, p.odom_frame, np.eye(4)),
+        self._tf.publish(TFMessage(stamp=t, transforms=(
             TransformStamped(t, p.odom_frame, p.base_frame, base_pose(self.world, self._base_id)),
         )))

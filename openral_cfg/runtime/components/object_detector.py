@@ -68,8 +68,9 @@ class ObjectDetector(Component[ObjectDetectorParams]):
 
     def start(self) -> None:
         p = self.params
-        self._images = self.ctx.bus.subscribe(p.image_topic, self.name)
-        self._segs = self.ctx.bus.subscribe(p.segmentation_topic, self.name)
+        self._images = self.ports.subscribe(p.image_topic)
+        self._segs = self.ports.subscribe(p.segmentation_topic)
+        self._out = self.ports.publisher(p.detections_topic)
         self._pending: dict[float, Image] = {}
         self.published = 0
 
@@ -81,7 +82,7 @@ class ObjectDetector(Component[ObjectDetectorParams]):
             img = self._pending.pop(float(seg.stamp), None)
             if img is None or seg.sensor != self.params.sensor_id:
                 continue  # only a segmentation paired with its own image is used
-            self.ctx.bus.publish(self.params.detections_topic, self.detect(img, seg))
+            self._out.publish(self.detect(img, seg))
             self.published += 1
         # Images whose segmentation never came: keep the last few only.
         for stamp in sorted(self._pending)[:-4]:

@@ -80,7 +80,9 @@ class OctomapServer(Component[OctomapServerParams]):
 
     def start(self) -> None:
         self.tree = make_tree(self.params)
-        self._clouds = self.ctx.bus.subscribe(self.params.cloud_topic, self.name)
+        self._clouds = self.ports.subscribe(self.params.cloud_topic)
+        self._tf = self.ports.tf_listener()
+        self._octree = self.ports.publisher(self.params.octree_topic)
         self.n_updates = 0
         self.dropped = 0
         self.speckles_removed = 0
@@ -90,7 +92,7 @@ class OctomapServer(Component[OctomapServerParams]):
         """Integrate one cloud; False (and counted) if TF has no pose at its stamp."""
         p = self.params
         try:
-            t_map_from_opt = self.ctx.tf.lookup(p.map_frame, cloud.frame_id, cloud.stamp)
+            t_map_from_opt = self._tf.lookup(p.map_frame, cloud.frame_id, cloud.stamp)
         except TfError:
             self.dropped += 1
             return False
@@ -129,7 +131,7 @@ class OctomapServer(Component[OctomapServerParams]):
         inserted = [c for c in self._clouds.drain() if self.insert(c)]
         if inserted and self.last_stamp is not None:
             centres, sizes = self._occupied
-            self.ctx.bus.publish(self.params.octree_topic, OctreeHandle(
+            self._octree.publish(OctreeHandle(
                 stamp=self.last_stamp, frame_id=self.params.map_frame,
-                resolution=self.params.resolution, tree=self.tree, n_updates=self.n_updates,
+                resolution=self.params.resolution, tree=self.tree,
                 occupied_centres=centres, occupied_sizes=sizes))

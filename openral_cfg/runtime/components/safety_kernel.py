@@ -45,6 +45,7 @@ from openral_cfg.runtime.collision import (
 )
 from openral_cfg.runtime.component import Component, register
 from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
+from openral_cfg.runtime.verification import PlanVerification
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
 # does not read robot.yaml, so it re-checks the baseline checks and posture consistency
@@ -101,11 +102,14 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self._checks = frozenset(p.posture.checks)
         self._world = p.posture.world_voxel_enabled and "world_voxel" in self._checks
         # Subscribe at construction so messages published before our first tick are kept.
-        bus = ctx.bus
-        self._state_sub = bus.subscribe(p.joint_states_topic, self.name)
-        self._cmd_sub = bus.subscribe(p.command_in_topic, self.name)
-        self._grid_sub = (bus.subscribe(p.voxels_topic, self.name)
+        ports = self.ports
+        self._state_sub = ports.subscribe(p.joint_states_topic)
+        self._cmd_sub = ports.subscribe(p.command_in_topic)
+        self._grid_sub = (ports.subscribe(p.voxels_topic)
                           if self._world and p.voxels_topic else None)
+        self._tf = ports.tf_listener()
+        self._out = ports.publisher(p.command_out_topic)
+        self._status = ports.publisher(p.status_topic)
         self._state: JointState | None = None
         self._grid: VoxelGrid | None = None
         self._q_now = np.zeros(n)
@@ -126,9 +130,10 @@ class SafetyKernel(Component[SafetyKernelParams]):
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> None:
         problems = posture_problems(self.params)
-        expected = self.ctx.resources.get("plan_hash_verified")
-        if not self.ctx.plan_hash or (expected is not None and expected != self.ctx.plan_hash):
-            problems.append("the runtime did not hand over a verified plan hash")
+        token = self.ctx.verification
+        if not isinstance(token, PlanVerification) or not token.covers(self.ctx.plan_hash):
+            problems.append("the runtime did not hand over a plan verification token for "
+                            "this plan")
         if problems:
             self._publish(KernelStatus(stamp=0.0, state="refused", kind="",
                                        detail="; ".join(problems)))
@@ -236,7 +241,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self.accepted += 1
         # Forward a copy the kernel owns: a publisher mutating its array after publishing
         # must not change what the simulator applies.
-        self.ctx.bus.publish(self.params.command_out_topic, JointCommand(
+        self._out.publish(JointCommand(
             stamp=cmd.stamp, names=names, positions=pos.copy(), source=self.name))
 
     # -- checks ------------------------------------------------------------------------
@@ -327,10 +332,10 @@ class SafetyKernel(Component[SafetyKernelParams]):
         p = self.params
         try:
             if grid.frame_id == p.base_frame:
-                then_from_map = self.ctx.tf.lookup(p.base_frame, p.map_frame, grid.stamp)
-                map_from_now = self.ctx.tf.lookup(p.map_frame, p.base_frame, t)
+                then_from_map = self._tf.lookup(p.base_frame, p.map_frame, grid.stamp)
+                map_from_now = self._tf.lookup(p.map_frame, p.base_frame, t)
                 return then_from_map @ map_from_now
-            return self.ctx.tf.lookup(grid.frame_id, p.base_frame, t)
+            return self._tf.lookup(grid.frame_id, p.base_frame, t)
         except LookupError:
             return None
 
@@ -395,4 +400,4 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self._publish(self.estop)
 
     def _publish(self, status: KernelStatus) -> None:
-        self.ctx.bus.publish(self.params.status_topic, status)
+        self._status.publish(status)

@@ -26,7 +26,7 @@ from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.description.models import Intrinsics
 from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.components.mujoco_sim import SIM_WORLD, base_pose
+from openral_cfg.runtime.components.mujoco_sim import base_pose
 from openral_cfg.runtime.messages import (
     DepthImage,
     Image,
@@ -140,7 +140,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
     params_model = SimSensorBridgeParams
 
     def start(self) -> None:
-        world = self.ctx.resources.get(SIM_WORLD)
+        world = self.ctx.sim.world
         if world is None:
             raise RuntimeError("sim_sensor_bridge needs a mujoco_sim earlier in the plan")
         self.world: SimWorld = world
@@ -158,6 +158,10 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self._robot_geom[world.robot_geom_ids] = True
         self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
         self._renderers = self._make_renderers()
+        self._tf = self.ports.tf_broadcaster() if self._tf_children else None
+        self._out = {t: self.ports.publisher(t) for c in p.cameras
+                     for t in (c.image_topic, c.segmentation_topic, c.depth_topic,
+                               c.points_topic) if t is not None}
 
     def _make_renderers(self) -> dict[tuple[int, int], OffscreenRenderer]:
         vis = self.world.model.vis
@@ -174,11 +178,11 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
     # -- stepping ------------------------------------------------------------------
     def step(self, t: float) -> None:
         self._broadcast(t)
-        bus = self.ctx.bus
+        ports = self.ports
         for cam in self.cameras:
             s = cam.spec
             wanted = [topic for topic in (s.image_topic, s.segmentation_topic, s.depth_topic,
-                                          s.points_topic) if topic and bus.has_subscribers(topic)]
+                                          s.points_topic) if topic and ports.has_subscribers(topic)]
             if not wanted or not cam.due(t):
                 continue
             t0 = time.perf_counter()
@@ -191,11 +195,11 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             cam.render_ms += (time.perf_counter() - t0) * 1e3
 
     def _broadcast(self, t: float) -> None:
-        if not self._tf_children:
+        if self._tf is None:
             return
         poses = optical_poses(self.world, self._base_id, self._tf_cams)
         base = self.params.base_frame
-        self.ctx.broadcast(TFMessage(stamp=t, transforms=tuple(
+        self._tf.publish(TFMessage(stamp=t, transforms=tuple(
             TransformStamped(t, base, child, pose)
             for child, pose in zip(self._tf_children, poses, strict=True)
         )))
@@ -204,14 +208,14 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
              wanted: list[str]) -> None:
         s, k, data = cam.spec, cam.k, self.world.data
         if s.image_topic in wanted:
-            self.ctx.bus.publish(s.image_topic, Image(
+            self._out[s.image_topic].publish(Image(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id,
                 data=renderer.rgb(data, cam.cam_id), fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
         if s.segmentation_topic in wanted and cam.segmentation_due(t):
             # A second pass: shaded colour and id colour cannot share one render.
             geom = renderer.geom_ids(data, cam.cam_id)
-            self.ctx.bus.publish(s.segmentation_topic, Segmentation(
+            self._out[s.segmentation_topic].publish(Segmentation(
                 stamp=t, sensor=s.sensor, ids=self._label_of_geom[geom],
                 labels=dict(self.world.labels),
             ))
@@ -226,7 +230,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         valid = (geom >= 0) & (z >= lo) & (z <= hi) & np.isfinite(z)
         depth = np.where(valid, z, 0.0).astype(np.float32)
         if s.depth_topic:
-            self.ctx.bus.publish(s.depth_topic, DepthImage(
+            self._out[s.depth_topic].publish(DepthImage(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=depth,
                 fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
@@ -237,7 +241,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             assert cam.rays is not None
             zk = depth[keep]
             pts = np.stack([cam.rays[0][keep] * zk, cam.rays[1][keep] * zk, zk], axis=1)
-            self.ctx.bus.publish(s.points_topic, PointCloud(
+            self._out[s.points_topic].publish(PointCloud(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
             ))
 

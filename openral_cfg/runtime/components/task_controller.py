@@ -19,7 +19,7 @@ import numpy as np
 
 from openral_cfg.compiler.params import TaskControllerParams
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.messages import JointCommand
+from openral_cfg.runtime.messages import JointCommand, JointState
 
 
 def waypoint_table(params: TaskControllerParams) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
@@ -57,12 +57,18 @@ class TaskController(Component[TaskControllerParams]):
         super().__init__(node, ctx)
         self.names, self._times, self._rows = waypoint_table(self.params)
         self.published = 0
+        self._out = self.ports.publisher(self.params.command_topic)
+        # The measured state, for tasks that close the loop on it (the scripted
+        # controller only keeps the newest; it plays its script open loop).
+        self._states = self.ports.subscribe(self.params.joint_states_topic)
+        self.joint_state: JointState | None = None
 
     def step(self, t: float) -> None:
+        for msg in self._states.drain():
+            self.joint_state = msg
         if not self.names:
             return
         positions = np.array(sample(self._times, self._rows, t))  # copy: messages are kept
-        self.ctx.bus.publish(self.params.command_topic,
-                             JointCommand(stamp=t, names=self.names, positions=positions,
+        self._out.publish(JointCommand(stamp=t, names=self.names, positions=positions,
                                           source=self.name))
         self.published += 1

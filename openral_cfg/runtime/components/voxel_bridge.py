@@ -68,24 +68,25 @@ class VoxelBridge(Component[VoxelBridgeParams]):
     params_model = VoxelBridgeParams
 
     def start(self) -> None:
-        self._octrees = self.ctx.bus.subscribe(self.params.octree_topic, self.name)
-        self._last_key: tuple[float, int] | None = None
+        self._octrees = self.ports.subscribe(self.params.octree_topic)
+        self._tf = self.ports.tf_listener()
+        self._voxels = self.ports.publisher(self.params.voxels_topic)
+        self._handle: OctreeHandle | None = None
+        self._last: OctreeHandle | None = None
         self.published = 0
         self.tf_missing = 0
 
     def step(self, t: float) -> None:
-        self._octrees.drain()  # the handle is live; only the newest state matters
-        handle: OctreeHandle | None = self.ctx.bus.latest(self.params.octree_topic)
-        if handle is None:
-            return
-        key = (handle.stamp, handle.n_updates)
-        if key == self._last_key:
+        for handle in self._octrees.drain():  # only the newest snapshot matters
+            self._handle = handle
+        handle = self._handle
+        if handle is None or handle is self._last:
             return  # nothing new since the last grid: republishing would fake freshness
         grid = self.make_grid(handle)
         if grid is not None:
-            self._last_key = key
+            self._last = handle
             self.published += 1
-            self.ctx.bus.publish(self.params.voxels_topic, grid)
+            self._voxels.publish(grid)
 
     def make_grid(self, handle: OctreeHandle) -> VoxelGrid | None:
         p = self.params
@@ -103,7 +104,7 @@ class VoxelBridge(Component[VoxelBridgeParams]):
                 f"{p.max_cells}; shrink the box or coarsen the octree",
             )
         try:
-            t_base_from_map = self.ctx.tf.lookup(p.base_frame, handle.frame_id, handle.stamp)
+            t_base_from_map = self._tf.lookup(p.base_frame, handle.frame_id, handle.stamp)
         except TfError:
             self.tf_missing += 1
             return None

@@ -121,8 +121,10 @@ class WorldState(Component[WorldStateParams]):
 
     def start(self) -> None:
         p = self.params
-        self._dets = self.ctx.bus.subscribe(p.detections_topic, self.name)
-        self._voxels = self.ctx.bus.subscribe(p.voxels_topic, self.name)
+        self._dets = self.ports.subscribe(p.detections_topic)
+        self._voxels = self.ports.subscribe(p.voxels_topic)
+        self._tf = self.ports.tf_listener()
+        self._out = self.ports.publisher(p.objects_topic)
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
         self.cache = _GridCache()
@@ -142,7 +144,7 @@ class WorldState(Component[WorldStateParams]):
         for msg in self._dets.drain():
             tick_skips.extend(self.process(msg))
         self.skipped.extend(tick_skips)
-        self.ctx.bus.publish(self.params.objects_topic, WorldObjects(
+        self._out.publish(WorldObjects(
             stamp=t, objects=self.detected_objects, skipped=tuple(tick_skips)))
 
     # -- one message -------------------------------------------------------------
@@ -175,9 +177,9 @@ class WorldState(Component[WorldStateParams]):
                             f"(limit {self.params.voxel_staleness_s:g} s)")
         p = self.params
         try:
-            t_cam_from_base = self.ctx.tf.lookup(cam.frame_id, p.base_frame, stamp)
-            t_map_from_base = self.ctx.tf.lookup(p.map_frame, p.base_frame, stamp)
-            t_map_from_grid = self.ctx.tf.lookup(p.map_frame, grid.frame_id, grid.stamp)
+            t_cam_from_base = self._tf.lookup(cam.frame_id, p.base_frame, stamp)
+            t_map_from_base = self._tf.lookup(p.map_frame, p.base_frame, stamp)
+            t_map_from_grid = self._tf.lookup(p.map_frame, grid.frame_id, grid.stamp)
         except TfError as exc:
             return skip_all("tf_missing", str(exc))
         # Grid cells -> base at the detection stamp (the base may have moved since).

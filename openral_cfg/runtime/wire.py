@@ -1,0 +1,429 @@
+"""The wire form of every in-process message: the ROS 2 message its topic declares.
+
+In-process the bus passes the decoded dataclasses of ``runtime/messages.py`` (no
+serialisation cost); this module is the exact mapping to and from the plan's declared
+ROS 2 type (``RuntimePlan.topics``), used by the recorder, the round-trip tests and any
+transport that crosses a process boundary.
+
+``encode(msg)`` needs only the message. ``decode(ros, ctx)`` may need what the ROS type
+does not carry but the plan does, exactly as a ROS consumer pairs an image with its
+CameraInfo: ``TopicContext`` gives, per topic, the camera (sensor name and the intrinsics
+the bridge renders with) and the publishing component. Decoding what ``encode`` produced
+gives back an equal message (``tests/unit/test_wire.py`` and ``tests/sim/test_record.py``
+check every message of real runs); the only inexact fields are a transform's rotation
+(matrix -> quaternion -> matrix, ~1e-16) and a 2-D box's corners (centre/size, ~1e-13 px).
+
+Mapping notes (what is not one-to-one and why):
+- depth: 32FC1 metres with NaN for "no return" (REP 118); in-process 0 means no return.
+- joint commands: JointTrajectory with one point and ``time_from_start`` 0; the sender
+  (``source``) is the topic's one publisher, as in ROS.
+- kernel status: one DiagnosticStatus (level OK/WARN/ERROR for ok/rejected/estop|refused,
+  ``name`` the kernel, ``message`` the detail) whose KeyValues hold state, kind, step and
+  the E-stop's links, cell, min distance and extra figures (floats as ``repr``, exact).
+- octree: octomap_msgs/Octomap with OctoMap's own binary serialisation (binary = true,
+  id "OcTree"), as octomap_server publishes ``octomap_binary``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from openral_cfg import msgs
+from openral_cfg.compiler.params import (
+    BridgeCamera,
+    ObjectDetectorParams,
+    SimSensorBridgeParams,
+    WorldStateParams,
+)
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.msgs import convert as cv
+from openral_cfg.runtime import messages as m
+
+OCTOMAP_HEADER = ("# Octomap OcTree binary file\n"
+                  "# (feel free to add / change comments, but leave the first line as it is!)\n"
+                  "#\nid {id}\nsize {size}\nres {res}\ndata\n")
+
+
+@dataclass(frozen=True)
+class CameraWire:
+    """What a camera topic's consumer knows from the camera's CameraInfo."""
+
+    sensor: str
+    frame_id: str
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class TopicContext:
+    topic: str
+    publisher: str = ""
+    camera: CameraWire | None = None
+
+
+@dataclass(frozen=True)
+class WireContext:
+    """Per topic of a plan: its publisher and, for camera streams and detections, the
+    camera. Built from the plan alone."""
+
+    topics: dict[str, TopicContext] = field(default_factory=dict)
+
+    def of(self, topic: str) -> TopicContext:
+        return self.topics.get(topic, TopicContext(topic))
+
+
+def _scaled(cam: BridgeCamera, scale: float) -> CameraWire:
+    # Same rounding as the bridge's scale_intrinsics: the rounded size rules.
+    k = cam.intrinsics
+    w, h = max(1, round(k.width * scale)), max(1, round(k.height * scale))
+    sx, sy = w / k.width, h / k.height
+    return CameraWire(cam.sensor, cam.frame_id, w, h, k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy)
+
+
+def wire_context(plan: RuntimePlan) -> WireContext:
+    topics: dict[str, TopicContext] = {}
+    cams: dict[str, CameraWire] = {}
+    for node in plan.components:
+        for topic in node.publishes:
+            topics.setdefault(topic, TopicContext(topic, publisher=node.name))
+        if node.kind == "sim_sensor_bridge":
+            bridge = node.typed(SimSensorBridgeParams)
+            for c in bridge.cameras:
+                wire = _scaled(c, bridge.render_scale)
+                cams[c.sensor] = wire
+                for t in (c.image_topic, c.depth_topic, c.points_topic, c.segmentation_topic):
+                    if t is not None:
+                        topics[t] = TopicContext(t, node.name, wire)
+    for node in plan.components:
+        if node.kind == "world_state":  # hardware robots: the plan's unscaled intrinsics
+            for lc in node.typed(WorldStateParams).cameras:
+                k = lc.intrinsics
+                cams.setdefault(lc.sensor_id, CameraWire(lc.sensor_id, lc.frame_id, k.width,
+                                                         k.height, k.fx, k.fy, k.cx, k.cy))
+    for node in plan.components:
+        if node.kind == "object_detector":
+            det = node.typed(ObjectDetectorParams)
+            topics[det.detections_topic] = TopicContext(det.detections_topic, node.name,
+                                                        cams.get(det.sensor_id))
+    return WireContext(topics)
+
+
+# -- encode -------------------------------------------------------------------------------
+
+def _ros(name: str) -> Any:
+    return msgs.message_class(name)
+
+
+def _joint_state(msg: m.JointState) -> Any:
+    return _ros(msgs.JOINT_STATE)(
+        header=cv.header(msg.stamp, ""), name=list(msg.names),
+        position=np.asarray(msg.positions, dtype=np.float64).copy(),
+        velocity=np.asarray(msg.velocities, dtype=np.float64).copy(),
+        effort=np.zeros(0, dtype=np.float64))
+
+
+def _joint_command(msg: m.JointCommand) -> Any:
+    point = _ros("trajectory_msgs/msg/JointTrajectoryPoint")(
+        positions=np.asarray(msg.positions, dtype=np.float64).copy(),
+        velocities=np.zeros(0), accelerations=np.zeros(0), effort=np.zeros(0),
+        time_from_start=_ros("builtin_interfaces/msg/Duration")(sec=0, nanosec=0))
+    return _ros(msgs.JOINT_TRAJECTORY)(header=cv.header(msg.stamp, ""),
+                                       joint_names=list(msg.names), points=[point])
+
+
+def _tf(msg: m.TFMessage) -> Any:
+    ts = _ros("geometry_msgs/msg/TransformStamped")
+    return _ros(msgs.TF_MESSAGE)(transforms=[
+        ts(header=cv.header(t.stamp, t.parent), child_frame_id=t.child,
+           transform=cv.transform_msg(t.matrix)) for t in msg.transforms])
+
+
+def _image(msg: m.Image) -> Any:
+    return cv.image_msg(msg.stamp, msg.frame_id, msg.data, "rgb8")
+
+
+def _depth(msg: m.DepthImage) -> Any:
+    data = np.asarray(msg.data, dtype=np.float32)
+    return cv.image_msg(msg.stamp, msg.frame_id, np.where(data > 0, data, np.nan), "32FC1")
+
+
+def _points(msg: m.PointCloud) -> Any:
+    return cv.point_cloud2_msg(msg.stamp, msg.frame_id, msg.points)
+
+
+def _segmentation(msg: m.Segmentation) -> Any:
+    vc = _ros("vision_msgs/msg/VisionClass")
+    labels = _ros("vision_msgs/msg/LabelInfo")(
+        header=cv.header(msg.stamp, ""), threshold=0.0,
+        class_map=[vc(class_id=int(k), class_name=v) for k, v in sorted(msg.labels.items())])
+    return _ros(msgs.LABELLED_SEGMENTATION)(
+        header=cv.header(msg.stamp, ""), ids=cv.image_msg(msg.stamp, "", msg.ids, "32SC1"),
+        labels=labels)
+
+
+def _octree(msg: m.OctreeHandle) -> Any:
+    data = octree_binary(msg.tree)
+    return _ros(msgs.OCTOMAP)(header=cv.header(msg.stamp, msg.frame_id), binary=True,
+                              id="OcTree", resolution=float(msg.resolution),
+                              data=np.frombuffer(data, dtype=np.int8).copy())
+
+
+def _voxels(msg: m.VoxelGrid) -> Any:
+    point = _ros("geometry_msgs/msg/Point")
+    o = np.asarray(msg.origin, dtype=float)
+    return _ros(msgs.VOXEL_GRID)(
+        header=cv.header(msg.stamp, msg.frame_id), origin=point(x=o[0], y=o[1], z=o[2]),
+        resolution=float(msg.resolution), size=np.asarray(msg.size, dtype=np.uint32),
+        occupancy=np.ascontiguousarray(msg.occupancy, dtype=np.uint8).ravel().copy(),
+        status=msg.status, detail=msg.detail)
+
+
+def _hypothesis(label: str, score: float) -> Any:
+    pose = _ros("geometry_msgs/msg/PoseWithCovariance")(pose=cv.pose_msg((0.0, 0.0, 0.0)),
+                                                        covariance=np.zeros(36))
+    return _ros("vision_msgs/msg/ObjectHypothesisWithPose")(
+        hypothesis=_ros("vision_msgs/msg/ObjectHypothesis")(class_id=label, score=float(score)),
+        pose=pose)
+
+
+def _detections(msg: m.Detections) -> Any:
+    d2 = _ros("vision_msgs/msg/Detection2D")
+    box = _ros("vision_msgs/msg/BoundingBox2D")
+    pose2 = _ros("vision_msgs/msg/Pose2D")
+    pt2 = _ros("vision_msgs/msg/Point2D")
+    frame = ""
+    out = []
+    for i, d in enumerate(msg.detections):
+        x0, y0, x1, y1 = d.bbox_xyxy
+        out.append(d2(header=cv.header(d.stamp, frame), id=str(i),
+                      results=[_hypothesis(d.label, d.confidence)],
+                      bbox=box(center=pose2(position=pt2(x=(x0 + x1) / 2, y=(y0 + y1) / 2),
+                                            theta=0.0),
+                               size_x=x1 - x0, size_y=y1 - y0)))
+    return _ros(msgs.DETECTION2D_ARRAY)(header=cv.header(msg.stamp, frame), detections=out)
+
+
+def _world_objects(msg: m.WorldObjects) -> Any:
+    d3 = _ros("vision_msgs/msg/Detection3D")
+    box = _ros("vision_msgs/msg/BoundingBox3D")
+    vec = _ros("geometry_msgs/msg/Vector3")
+    frame = msg.objects[0].frame_id if msg.objects else ""
+    objects = _ros(msgs.DETECTION3D_ARRAY)(header=cv.header(msg.stamp, frame), detections=[
+        d3(header=cv.header(o.last_seen, o.frame_id), id=str(o.track_id),
+           results=[_hypothesis(o.label, o.confidence)],
+           bbox=box(center=cv.pose_msg(o.xyz), size=vec(x=o.extent[0], y=o.extent[1],
+                                                        z=o.extent[2])))
+        for o in msg.objects])
+    skip = _ros("openral_msgs/msg/SkippedDetection")
+    return _ros(msgs.WORLD_OBJECTS)(
+        header=cv.header(msg.stamp, frame), objects=objects,
+        observations=np.array([o.observations for o in msg.objects], dtype=np.uint32),
+        skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
+                      reason=s.reason, detail=s.detail) for s in msg.skipped])
+
+
+_LEVEL = {"ok": 0, "rejected": 1, "estop": 2, "refused": 2}
+
+
+def _kernel_status(msg: m.KernelStatus, publisher: str = "safety_kernel") -> Any:
+    kv = _ros("diagnostic_msgs/msg/KeyValue")
+    values = [kv(key="state", value=msg.state), kv(key="kind", value=msg.kind),
+              kv(key="step", value=str(msg.step)),
+              kv(key="links", value=json.dumps(list(msg.links)))]
+    if msg.cell is not None:
+        values.append(kv(key="cell", value=json.dumps(list(msg.cell))))
+    if msg.min_distance_m is not None:
+        values.append(kv(key="min_distance_m", value=repr(float(msg.min_distance_m))))
+    values += [kv(key=f"extra.{k}", value=repr(float(v))) for k, v in sorted(msg.extra.items())]
+    status = _ros("diagnostic_msgs/msg/DiagnosticStatus")(
+        level=bytes([_LEVEL[msg.state]]), name=publisher, message=msg.detail,
+        hardware_id="", values=values)
+    return _ros(msgs.DIAGNOSTIC_ARRAY)(header=cv.header(msg.stamp, ""), status=[status])
+
+
+ENCODERS: dict[type, tuple[str, Callable[[Any], Any]]] = {
+    m.JointState: (msgs.JOINT_STATE, _joint_state),
+    m.JointCommand: (msgs.JOINT_TRAJECTORY, _joint_command),
+    m.TFMessage: (msgs.TF_MESSAGE, _tf),
+    m.Image: (msgs.IMAGE, _image),
+    m.DepthImage: (msgs.IMAGE, _depth),
+    m.PointCloud: (msgs.POINT_CLOUD2, _points),
+    m.Segmentation: (msgs.LABELLED_SEGMENTATION, _segmentation),
+    m.OctreeHandle: (msgs.OCTOMAP, _octree),
+    m.VoxelGrid: (msgs.VOXEL_GRID, _voxels),
+    m.Detections: (msgs.DETECTION2D_ARRAY, _detections),
+    m.WorldObjects: (msgs.WORLD_OBJECTS, _world_objects),
+    m.KernelStatus: (msgs.DIAGNOSTIC_ARRAY, _kernel_status),
+}
+
+
+def wire_type(msg: Any) -> str:
+    """The ROS 2 type an in-process message travels as."""
+    return ENCODERS[type(msg)][0]
+
+
+def encode(msg: Any, ctx: TopicContext | None = None) -> tuple[str, Any]:
+    """(ROS 2 type name, rosbags message) for an in-process message."""
+    msg_type, fn = ENCODERS[type(msg)]
+    if isinstance(msg, m.KernelStatus) and ctx is not None and ctx.publisher:
+        return msg_type, _kernel_status(msg, ctx.publisher)
+    return msg_type, fn(msg)
+
+
+# -- decode -------------------------------------------------------------------------------
+
+def _need_camera(ctx: TopicContext) -> CameraWire:
+    if ctx.camera is None:
+        raise ValueError(f"{ctx.topic}: the plan names no camera for this topic")
+    return ctx.camera
+
+
+def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
+    """The in-process message for a ROS message received on ``ctx.topic``."""
+    if msg_type == msgs.JOINT_STATE:
+        return m.JointState(stamp=cv.from_time(ros.header.stamp), names=tuple(ros.name),
+                            positions=np.asarray(ros.position, dtype=float).copy(),
+                            velocities=np.asarray(ros.velocity, dtype=float).copy())
+    if msg_type == msgs.JOINT_TRAJECTORY:
+        if len(ros.points) != 1:
+            raise ValueError(f"{ctx.topic}: a joint command has exactly one point")
+        return m.JointCommand(stamp=cv.from_time(ros.header.stamp), names=tuple(ros.joint_names),
+                              positions=np.asarray(ros.points[0].positions, float).copy(),
+                              source=ctx.publisher)
+    if msg_type == msgs.TF_MESSAGE:
+        tfs = tuple(m.TransformStamped(cv.from_time(t.header.stamp), t.header.frame_id,
+                                       t.child_frame_id, cv.transform_matrix(t.transform))
+                    for t in ros.transforms)
+        return m.TFMessage(stamp=max((t.stamp for t in tfs), default=0.0), transforms=tfs)
+    if msg_type == msgs.IMAGE:
+        cam = _need_camera(ctx)
+        stamp, frame = cv.from_time(ros.header.stamp), ros.header.frame_id
+        data = cv.image_array(ros)
+        if ros.encoding == "rgb8":
+            return m.Image(stamp, cam.sensor, frame, data, cam.fx, cam.fy, cam.cx, cam.cy)
+        if ros.encoding == "32FC1":
+            depth = np.where(np.isfinite(data), data, 0.0).astype(np.float32)
+            return m.DepthImage(stamp, cam.sensor, frame, depth, cam.fx, cam.fy, cam.cx, cam.cy)
+        raise ValueError(f"{ctx.topic}: unsupported image encoding {ros.encoding!r}")
+    if msg_type == msgs.POINT_CLOUD2:
+        cam = _need_camera(ctx)
+        return m.PointCloud(cv.from_time(ros.header.stamp), cam.sensor, ros.header.frame_id,
+                            cv.point_cloud2_xyz(ros))
+    if msg_type == msgs.LABELLED_SEGMENTATION:
+        cam = _need_camera(ctx)
+        return m.Segmentation(cv.from_time(ros.header.stamp), cam.sensor,
+                              cv.image_array(ros.ids).astype(np.int32),
+                              {int(c.class_id): c.class_name for c in ros.labels.class_map})
+    if msg_type == msgs.OCTOMAP:
+        return octree_handle(ros)
+    if msg_type == msgs.VOXEL_GRID:
+        size = tuple(int(v) for v in ros.size)
+        occ = np.asarray(ros.occupancy, dtype=np.uint8)
+        occ = occ.reshape(size) if occ.size == size[0] * size[1] * size[2] and occ.size \
+            else np.zeros((0, 0, 0), dtype=np.uint8)
+        return m.VoxelGrid(stamp=cv.from_time(ros.header.stamp), frame_id=ros.header.frame_id,
+                           origin=np.array([ros.origin.x, ros.origin.y, ros.origin.z]),
+                           resolution=float(ros.resolution), size=size,  # type: ignore[arg-type]
+                           occupancy=occ.copy(), status=ros.status, detail=ros.detail)
+    if msg_type == msgs.DETECTION2D_ARRAY:
+        cam = _need_camera(ctx)
+        dets = []
+        for d in ros.detections:
+            c, hx, hy = d.bbox.center.position, d.bbox.size_x / 2, d.bbox.size_y / 2
+            hyp = d.results[0].hypothesis
+            dets.append(m.Detection2D(
+                label=hyp.class_id, confidence=float(hyp.score),
+                bbox_xyxy=(c.x - hx, c.y - hy, c.x + hx, c.y + hy), sensor_id=cam.sensor,
+                stamp=cv.from_time(d.header.stamp), image_width=cam.width,
+                image_height=cam.height))
+        return m.Detections(stamp=cv.from_time(ros.header.stamp), sensor_id=cam.sensor,
+                            detections=tuple(dets))
+    if msg_type == msgs.WORLD_OBJECTS:
+        objs = tuple(
+            m.DetectedObject(
+                track_id=int(d.id), label=d.results[0].hypothesis.class_id,
+                xyz=(d.bbox.center.position.x, d.bbox.center.position.y,
+                     d.bbox.center.position.z),
+                extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
+                confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
+                observations=int(n), last_seen=cv.from_time(d.header.stamp))
+            for d, n in zip(ros.objects.detections, ros.observations, strict=True))
+        skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
+                                           s.reason, s.detail) for s in ros.skipped)
+        return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,
+                              skipped=skipped)
+    if msg_type == msgs.DIAGNOSTIC_ARRAY:
+        st = ros.status[0]
+        v = {kv.key: kv.value for kv in st.values}
+        return m.KernelStatus(
+            stamp=cv.from_time(ros.header.stamp), state=v["state"],  # type: ignore[arg-type]
+            kind=v["kind"], detail=st.message, step=int(v["step"]),  # type: ignore[arg-type]
+            links=tuple(json.loads(v["links"])),
+            cell=tuple(json.loads(v["cell"])) if "cell" in v else None,  # type: ignore[arg-type]
+            min_distance_m=float(v["min_distance_m"]) if "min_distance_m" in v else None,
+            extra={k[6:]: float(x) for k, x in v.items() if k.startswith("extra.")})
+    raise ValueError(f"{ctx.topic}: no decoder for {msg_type}")
+
+
+# -- octree (OctoMap's own binary serialisation) ------------------------------------------
+
+def octree_binary(tree: Any) -> bytes:
+    """The tree's binary data as ``octomap_msgs::binaryMapToMsg`` puts it in ``data``: the
+    body of a ``.bt`` file after its header. pyoctomap writes only to files."""
+    fd, path = tempfile.mkstemp(suffix=".bt")
+    os.close(fd)
+    try:
+        if not tree.writeBinary(path):
+            raise RuntimeError("OctoMap could not serialise the tree")
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+    marker = raw.find(b"\ndata\n")
+    if marker < 0:
+        raise RuntimeError("unexpected OctoMap binary header")
+    return raw[marker + len(b"\ndata\n"):]
+
+
+def octree_from_binary(resolution: float, data: bytes, tree_id: str = "OcTree") -> Any:
+    import pyoctomap
+
+    tree = pyoctomap.OcTree(resolution)
+    fd, path = tempfile.mkstemp(suffix=".bt")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            # size is informational for readBinary (it reads the tree recursively).
+            fh.write(OCTOMAP_HEADER.format(id=tree_id, size=0, res=repr(resolution))
+                     .encode("ascii"))
+            fh.write(data)
+        if not tree.readBinary(path):
+            raise ValueError("OctoMap could not read the binary tree")
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+    return tree
+
+
+def octree_handle(ros: Any) -> m.OctreeHandle:
+    from openral_cfg.runtime.voxels import occupied_leaves
+
+    if not ros.binary or ros.id != "OcTree":
+        raise ValueError(f"unsupported octomap (binary={ros.binary}, id={ros.id!r})")
+    tree = octree_from_binary(float(ros.resolution), np.asarray(ros.data).tobytes(), ros.id)
+    centres, sizes = occupied_leaves(tree)
+    return m.OctreeHandle(stamp=cv.from_time(ros.header.stamp), frame_id=ros.header.frame_id,
+                          resolution=float(ros.resolution), tree=tree,
+                          occupied_centres=centres, occupied_sizes=sizes)
