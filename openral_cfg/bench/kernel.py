@@ -21,14 +21,22 @@ import typer
 
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compose import compile_robot
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsules_vs_grid
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.runtime.messages import JointCommand, JointState, TransformStamped, VoxelGrid
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.messages import (
+    JointCommand,
+    JointState,
+    TFMessage,
+    TransformStamped,
+    VoxelGrid,
+)
+from openral_cfg.runtime.run import verify
+from openral_cfg.runtime.verification import PlanVerification
 
 GRID_SHAPE = (64, 64, 64)
 RESOLUTION = 0.05
@@ -50,11 +58,15 @@ def kitchen_like_grid(seed: int = 0) -> np.ndarray:
     return occ
 
 
-def kernel_params(robots_dir: Path, robot: str) -> SafetyKernelParams:
+def kernel_plan(robots_dir: Path, robot: str) -> RuntimePlan:
     compiled = compile_robot(robot, robots_dir, LaunchOptions(enable_octomap=True))
     if compiled.plan is None:
         raise typer.BadParameter(f"{robot} does not compile", param_hint="--robot")
-    node = compiled.plan.component("safety_kernel")
+    return compiled.plan
+
+
+def kernel_params(robots_dir: Path, robot: str) -> SafetyKernelParams:
+    node = kernel_plan(robots_dir, robot).component("safety_kernel")
     assert node is not None
     return node.typed(SafetyKernelParams)
 
@@ -75,9 +87,11 @@ def _stats(samples_ms: list[float]) -> dict[str, float]:
 
 
 def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object]:
-    from openral_cfg.compiler.plan import ComponentNode
 
-    params = kernel_params(robots_dir, robot)
+    plan = kernel_plan(robots_dir, robot)
+    node = plan.component("safety_kernel")
+    assert node is not None
+    params = node.typed(SafetyKernelParams)
     tree = KinematicTree(params.joints, params.base_frame)
     caps = CapsuleSet(params.collision_geometry, tree)
     home = {j.name: 0.0 for j in params.joints if j.movable}
@@ -104,14 +118,13 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
         dense.append((time.perf_counter() - t0) * 1e3)
 
     bus = Bus()
-    tf = TfBuffer()
     # A base standing at the map origin: the kernel moves base_link grids through TF.
-    tf.set_transform(TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),
-                     static=True)
-    ctx = RuntimeContext(bus=bus, tf=tf, seed=0, robots_dir=robots_dir,
-                         scenes_dir=robots_dir, plan_hash="bench")
-    node = ComponentNode(name="safety_kernel", kind="safety_kernel",
-                         params=params.model_dump(mode="json"), publishes=(), subscribes=())
+    bus.publish("/tf_static", TFMessage(stamp=0.0, transforms=(
+        TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),)))
+    token = verify(plan)
+    assert isinstance(token, PlanVerification), token
+    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=robots_dir, scenes_dir=robots_dir,
+                         plan_hash=plan.plan_hash, verification=token)
     kernel = SafetyKernel(node, ctx)
     kernel.start()
     names = tree.movable_names

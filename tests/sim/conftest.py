@@ -29,7 +29,9 @@ from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.mujoco_sim import MujocoSim
 from openral_cfg.runtime.executor import Executor, build
 from openral_cfg.runtime.sim_world import SimWorld
+from openral_cfg.runtime.run import verify
 from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.verification import PlanVerification, issue
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
@@ -104,7 +106,7 @@ class Harness:
 
     @property
     def world(self) -> SimWorld:
-        return self.ctx.resources["sim_world"]
+        return self.ctx.sim.world
 
     @property
     def bridge(self) -> SimSensorBridgeParams:
@@ -144,8 +146,14 @@ def start_harness(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, seed: i
                   tf: TfBuffer | None = None,
                   before_run: Callable[[Harness], None] | None = None) -> Harness:
     bus = Bus()
+    # Harness plans may be partial or deliberately broken (the ADR-0052 causes put back
+    # by hand): such a plan fails verification, and the harness then issues the kernel's
+    # token itself, by name, as only a test may. Runs through run_plan never do.
+    token = verify(plan)
+    if not isinstance(token, PlanVerification):
+        token = issue(plan.plan_hash)
     ctx = RuntimeContext(bus=bus, tf=tf or TfBuffer(), seed=seed, robots_dir=robots_dir,
-                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
+                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash, verification=token)
     executor = build(plan, ctx)
     topics = sorted({t for n in plan.components for t in n.publishes})
     subs = {t: bus.subscribe(t, "test_probe") for t in topics}
@@ -154,7 +162,7 @@ def start_harness(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, seed: i
     def tap(topic: str, msg: Any) -> None:
         digest(topic, harness.hash)
         digest(msg, harness.hash)
-        if topic == "/tf":
+        if topic in ("/tf", "/tf_static"):
             harness.tf_log.append(msg)
 
     bus.add_tap(tap)

@@ -50,7 +50,8 @@ def test_baseline_plan_components_and_wiring() -> None:
     assert sim.subscribes == ("/openral/kernel/joint_command",)
     kernel = plan.component("safety_kernel")
     assert kernel is not None
-    assert kernel.subscribes == ("/openral/joint_states", "/openral/task/joint_command", "/tf")
+    assert kernel.subscribes == ("/openral/joint_states", "/openral/task/joint_command", "/tf",
+                                 "/tf_static")
     assert kernel.publishes == ("/openral/kernel/joint_command", "/openral/kernel/status")
     kp = kernel.typed(SafetyKernelParams)
     assert kp.voxels_topic is None
@@ -58,6 +59,16 @@ def test_baseline_plan_components_and_wiring() -> None:
     assert links == ["mast_link", "gripper_link", "mount_link"]
     assert kp.allowed_collision_pairs == (("mast_link", "gripper_link"),)
     assert plan.external_topics == ()
+    # Every topic names its ROS 2 message type; /tf_static is offered transient local.
+    types = {t.name: (t.msg_type, t.qos) for t in plan.topics}
+    assert types["/openral/joint_states"] == ("sensor_msgs/msg/JointState", "reliable")
+    assert types["/openral/kernel/joint_command"] == ("trajectory_msgs/msg/JointTrajectory",
+                                                      "reliable")
+    assert types["/openral/kernel/status"] == ("diagnostic_msgs/msg/DiagnosticArray", "reliable")
+    assert types["/tf"] == ("tf2_msgs/msg/TFMessage", "reliable")
+    assert types["/tf_static"] == ("tf2_msgs/msg/TFMessage", "transient_local")
+    assert sorted(types) == sorted({t for c in plan.components
+                                    for t in (*c.publishes, *c.subscribes)})
 
 
 def test_only_the_kernel_drives_the_actuators() -> None:
@@ -111,6 +122,7 @@ def test_hardware_robot_lists_what_the_drivers_must_publish() -> None:
         "/openral/cameras/pan_cam/image",
         "/openral/joint_states",
         "/tf",
+        "/tf_static",
     )
     assert plan.tf_broadcasts == ()
     assert plan.detection_camera is not None

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tf_script import BusTf
 
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
@@ -24,7 +26,8 @@ from openral_cfg.runtime.messages import (
     TransformStamped,
     VoxelGrid,
 )
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.run import verify
+from openral_cfg.runtime.verification import PlanVerification
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
@@ -34,6 +37,7 @@ ORIGIN = np.array([-0.4, -1.0, -0.1])
 SHAPE = (40, 40, 48)
 
 
+@functools.cache
 def _plan(enable_octomap: bool) -> RuntimePlan:
     compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(enable_octomap=enable_octomap))
     assert compiled.plan is not None, compiled.diagnostics
@@ -54,17 +58,25 @@ def baseline_node() -> ComponentNode:
     return node
 
 
+def _token(plan: RuntimePlan) -> PlanVerification:
+    token = verify(plan)
+    assert isinstance(token, PlanVerification), token
+    return token
+
+
 class Rig:
     """A kernel on its own bus, fed by hand."""
 
     def __init__(self, node: ComponentNode, base_tf: bool = True) -> None:
         self.bus = Bus()
-        self.tf = TfBuffer()
+        self.tf = BusTf(self.bus)  # the kernel reads TF from /tf and /tf_static only
         if base_tf:  # a base that stays at the map origin (grids in base_link need TF)
             self.tf.set_transform(TransformStamped(0.0, "map", "base_link", np.eye(4)),
                                   static=True)
-        ctx = RuntimeContext(bus=self.bus, tf=self.tf, seed=0, robots_dir=ROBOTS,
-                             scenes_dir=ROBOTS, plan_hash="0" * 64)
+        plan = next(p for p in (_plan(True), _plan(False))
+                    if p.component("safety_kernel") == node)
+        ctx = RuntimeContext(bus=self.bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                             plan_hash=plan.plan_hash, verification=_token(plan))
         self.kernel = SafetyKernel(node, ctx)
         self.p: SafetyKernelParams = self.kernel.params
         self.names = self.kernel.tree.movable_names
@@ -377,19 +389,27 @@ def test_posture_below_baseline_refuses_to_start(baseline_node: ComponentNode) -
     params["posture"] = {**params["posture"], "checks": ["envelope"]}
     weak = baseline_node.model_copy(update={"params": params})
     bus = Bus()
-    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
-                         scenes_dir=ROBOTS, plan_hash="0" * 64)
+    plan = _plan(False)
+    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                         plan_hash=plan.plan_hash, verification=_token(plan))
     kernel = SafetyKernel(weak, ctx)
     with pytest.raises(KernelRefused, match="self_collision"):
         kernel.start()
     assert bus.latest("/openral/kernel/status").state == "refused"
 
 
-def test_no_plan_hash_refuses_to_start(baseline_node: ComponentNode) -> None:
-    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
-                         scenes_dir=ROBOTS, plan_hash="")
-    with pytest.raises(KernelRefused, match="plan hash"):
-        SafetyKernel(baseline_node, ctx).start()
+def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) -> None:
+    """Any hash string used to be enough (the rig passed "0" * 64); now only the token
+    verification issues for this very plan starts the kernel."""
+    plan = _plan(False)
+    for token, plan_hash in ((None, plan.plan_hash), (None, "0" * 64),
+                             (_token(_plan(True)), plan.plan_hash)):  # another plan's token
+        ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                             plan_hash=plan_hash, verification=token)
+        with pytest.raises(KernelRefused, match="verification token"):
+            SafetyKernel(baseline_node, ctx).start()
+    with pytest.raises(TypeError, match="issued by plan verification"):
+        PlanVerification(plan.plan_hash)  # cannot be made by hand
 
 
 def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pyoctomap
+from tf_script import TfScript as TfBuffer
 
+from openral_cfg.compiler.graph import make_node
 from openral_cfg.compiler.params import OctomapServerParams, VoxelBridgeParams
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.geometry import make_transform, rot_z
@@ -17,7 +19,6 @@ from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.octomap_server import OctomapServer, speckles
 from openral_cfg.runtime.components.voxel_bridge import VoxelBridge
 from openral_cfg.runtime.messages import OctreeHandle, PointCloud, TransformStamped, VoxelGrid
-from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.runtime.voxels import expand_leaves, grid_centres, occupied_leaves
 
 RES = 0.05
@@ -26,14 +27,13 @@ CLOUD = "/openral/cameras/depth/points"
 R_MAP_FROM_OPT = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
-def ctx_with(tf: TfBuffer, bus: Bus | None = None) -> RuntimeContext:
-    return RuntimeContext(bus=bus or Bus(), tf=tf, seed=0, robots_dir=Path("."),
+def ctx_with(bus: Bus | None = None) -> RuntimeContext:
+    return RuntimeContext(bus=bus or Bus(), seed=0, robots_dir=Path("."),
                           scenes_dir=Path("."), plan_hash="")
 
 
 def node(kind: str, params) -> ComponentNode:
-    return ComponentNode(name=kind, kind=kind, params=params.model_dump(mode="json"),
-                         publishes=(), subscribes=())
+    return make_node(kind, params)  # type: ignore[arg-type]
 
 
 def tf_buffer(base_xyz=(0.3, 0.0, 0.0), yaw=0.0, stamps=(0.0, 1.0)) -> TfBuffer:
@@ -61,15 +61,17 @@ def wall_cloud(x: float = 1.0, stamp: float = 0.5, half: float = 0.5) -> PointCl
 def server(tf: TfBuffer, bus: Bus, **kw) -> OctomapServer:
     p = OctomapServerParams(map_frame="map", sensor_frame="depth_optical_frame",
                             cloud_topic=CLOUD, resolution=RES, **kw)
-    s = OctomapServer(node("octomap_server", p), ctx_with(tf, bus))
+    s = OctomapServer(node("octomap_server", p), ctx_with(bus))
     s.start()
+    tf.feed(bus)  # components know TF only from /tf and /tf_static
     return s
 
 
 def bridge(tf: TfBuffer, bus: Bus, **kw) -> VoxelBridge:
     p = VoxelBridgeParams(base_frame="base_link", map_frame="map", **kw)
-    b = VoxelBridge(node("voxel_bridge", p), ctx_with(tf, bus))
+    b = VoxelBridge(node("voxel_bridge", p), ctx_with(bus))
     b.start()
+    tf.feed(bus)
     return b
 
 
@@ -84,7 +86,7 @@ def test_server_inserts_with_tf_at_the_stamp_and_clears_free_space():
     bus.publish(CLOUD, wall_cloud(1.0))
     srv.step(0.5)
     handle = bus.latest(srv.params.octree_topic)
-    assert isinstance(handle, OctreeHandle) and handle.stamp == 0.5 and handle.n_updates == 1
+    assert isinstance(handle, OctreeHandle) and handle.stamp == 0.5 and srv.n_updates == 1
     xs = occupied_map_x(handle.tree)
     assert xs.size > 100 and np.all(np.abs(xs - 1.0) <= RES)
     # The wall moves back (and is seen wider): rays through the old wall clear it.

@@ -19,7 +19,9 @@ from test_lifter import (
     full_cylinder,
     surroundings,
 )
+from tf_script import TfScript
 
+from openral_cfg.compiler.graph import make_node
 from openral_cfg.compiler.params import LiftCamera, WorldStateParams
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.description.models import Intrinsics
@@ -36,7 +38,6 @@ from openral_cfg.runtime.messages import (
     WorldObjects,
 )
 from openral_cfg.runtime.recall import recall_object
-from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
 
 SPEED = 0.5  # m/s sideways (map y): motion across the view, where a stale pose shows
@@ -49,8 +50,8 @@ def base_xy(t: float) -> np.ndarray:
     return np.array([1.5, -0.5 + SPEED * t, 0.0])
 
 
-def make_tf(until: float = 3.0, with_camera: bool = True) -> TfBuffer:
-    tf = TfBuffer(history_s=10.0)
+def make_tf(until: float = 3.0, with_camera: bool = True) -> TfScript:
+    tf = TfScript()
     tf.set_transform(TransformStamped(0.0, "map", "odom", np.eye(4)), static=True)
     for t in np.arange(0.0, until + 1e-9, 0.02):
         tf.set_transform(TransformStamped(float(t), "odom", "base_link",
@@ -84,20 +85,18 @@ def detection(stamp: float, outline_map: np.ndarray, sensor: str = "cam",
     return Detection2D(label, 0.9, box, sensor, stamp, 320, 240)
 
 
-def world_state(tf: TfBuffer, bus: Bus | None = None, **overrides) -> WorldState:
+def world_state(tf: TfScript, bus: Bus | None = None, **overrides) -> WorldState:
     k = Intrinsics(width=CAM.width, height=CAM.height, fx=CAM.fx, fy=CAM.fy, cx=CAM.cx,
                    cy=CAM.cy)
     params = WorldStateParams(map_frame="map", base_frame="base_link",
                               cameras=(LiftCamera(sensor_id="cam", frame_id="cam_optical_frame",
                                                   intrinsics=k),), **overrides)
-    node = ComponentNode(name="world_state", kind="world_state",
-                         params=params.model_dump(mode="json"),
-                         publishes=(params.objects_topic,),
-                         subscribes=(params.detections_topic, params.voxels_topic))
-    ctx = RuntimeContext(bus=bus or Bus(), tf=tf, seed=0, robots_dir=Path("."),
+    node = make_node("world_state", params)
+    ctx = RuntimeContext(bus=bus or Bus(), seed=0, robots_dir=Path("."),
                          scenes_dir=Path("."), plan_hash="")
     ws = WorldState(node, ctx)
     ws.start()
+    tf.feed(ctx.bus)  # the world state knows TF only from /tf and /tf_static
     return ws
 
 
@@ -215,7 +214,7 @@ def detector(seed: int = 0, **overrides):
                       params=params.model_dump(mode="json"),
                       publishes=(params.detections_topic,),
                       subscribes=(params.image_topic, params.segmentation_topic))
-    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=seed, robots_dir=Path("."),
+    ctx = RuntimeContext(bus=Bus(), seed=seed, robots_dir=Path("."),
                          scenes_dir=Path("."), plan_hash="")
     d = ObjectDetector(n, ctx)
     d.start()
