@@ -248,7 +248,7 @@ def _kernel_status(msg: m.KernelStatus, publisher: str = "safety_kernel") -> Any
         values.append(kv(key="min_distance_m", value=repr(float(msg.min_distance_m))))
     values += [kv(key=f"extra.{k}", value=repr(float(v))) for k, v in sorted(msg.extra.items())]
     status = _ros("diagnostic_msgs/msg/DiagnosticStatus")(
-        level=bytes([_LEVEL[msg.state]]), name=publisher, message=msg.detail,
+        level=_LEVEL[msg.state], name=publisher, message=msg.detail,
         hardware_id="", values=values)
     return _ros(msgs.DIAGNOSTIC_ARRAY)(header=cv.header(msg.stamp, ""), status=[status])
 
@@ -398,6 +398,15 @@ def octree_binary(tree: Any) -> bytes:
     return raw[marker + len(b"\ndata\n"):]
 
 
+def binary_node_count(data: bytes) -> int:
+    """Nodes in an OctoMap binary body: every written node is 16 bits, two per child (00
+    unknown, 01 / 10 a leaf, 11 an inner node, written after it); leaves are not written
+    themselves, so the count is the written nodes plus the leaf codes."""
+    words = np.frombuffer(data[: len(data) // 2 * 2], dtype="<u2")
+    codes = (words[:, None] >> (2 * np.arange(8, dtype=np.uint16))) & 3
+    return int(words.size + np.count_nonzero((codes == 1) | (codes == 2)))
+
+
 def octree_from_binary(resolution: float, data: bytes, tree_id: str = "OcTree") -> Any:
     import pyoctomap
 
@@ -405,8 +414,10 @@ def octree_from_binary(resolution: float, data: bytes, tree_id: str = "OcTree") 
     fd, path = tempfile.mkstemp(suffix=".bt")
     try:
         with os.fdopen(fd, "wb") as fh:
-            # size is informational for readBinary (it reads the tree recursively).
-            fh.write(OCTOMAP_HEADER.format(id=tree_id, size=0, res=repr(resolution))
+            # readBinary checks the header's node count against what it read; the message
+            # carries none (binaryMsgToMap reads the body alone), so count it here.
+            fh.write(OCTOMAP_HEADER.format(id=tree_id, size=binary_node_count(data),
+                                           res=repr(resolution))
                      .encode("ascii"))
             fh.write(data)
         if not tree.readBinary(path):
@@ -427,3 +438,63 @@ def octree_handle(ros: Any) -> m.OctreeHandle:
     return m.OctreeHandle(stamp=cv.from_time(ros.header.stamp), frame_id=ros.header.frame_id,
                           resolution=float(ros.resolution), tree=tree,
                           occupied_centres=centres, occupied_sizes=sizes)
+
+
+# -- comparison ---------------------------------------------------------------------------
+
+# Fields whose wire form is a different parametrisation (see the module doc).
+_INEXACT = {"matrix": 1e-12, "bbox_xyxy": 1e-9}
+
+
+def same(a: Any, b: Any, where: str = "") -> list[str]:
+    """Where two in-process messages differ (empty iff equal). Arrays compare exactly
+    (NaN equal to NaN) except the re-parametrised fields in ``_INEXACT``; an octree
+    compares by its occupied leaves (the tree object is the encoder's, not data)."""
+    from dataclasses import fields, is_dataclass
+
+    if type(a) is not type(b):
+        return [f"{where}: {type(a).__name__} != {type(b).__name__}"]
+    if is_dataclass(a):
+        out: list[str] = []
+        for f in fields(a):
+            if not f.compare:
+                continue
+            va, vb = getattr(a, f.name), getattr(b, f.name)
+            tol = _INEXACT.get(f.name)
+            if f.name in ("occupied_centres", "occupied_sizes") and isinstance(a, m.OctreeHandle):
+                continue
+            if tol is not None:
+                if not np.allclose(np.asarray(va, float), np.asarray(vb, float), rtol=0,
+                                   atol=tol):
+                    out.append(f"{where}.{f.name}: beyond {tol}")
+                continue
+            out += same(va, vb, f"{where}.{f.name}")
+        if isinstance(a, m.OctreeHandle):
+            out += _same_leaves(a, b, where)
+        return out
+    if isinstance(a, np.ndarray):
+        ok = a.shape == b.shape and a.dtype == b.dtype and np.array_equal(
+            a, b, equal_nan=a.dtype.kind in "fc")
+        return [] if ok else [f"{where}: arrays differ ({a.dtype}{a.shape} vs {b.dtype}{b.shape})"]
+    if isinstance(a, tuple | list):
+        if len(a) != len(b):
+            return [f"{where}: length {len(a)} != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True))
+                for d in same(x, y, f"{where}[{i}]")]
+    if isinstance(a, dict):
+        if a.keys() != b.keys():
+            return [f"{where}: keys differ"]
+        return [d for k in a for d in same(a[k], b[k], f"{where}[{k!r}]")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def _same_leaves(a: m.OctreeHandle, b: m.OctreeHandle, where: str) -> list[str]:
+    def rows(h: m.OctreeHandle) -> np.ndarray:
+        r = np.column_stack([h.occupied_centres, h.occupied_sizes]) if h.occupied_sizes.size \
+            else np.zeros((0, 4))
+        return r[np.lexsort(r.T[::-1])] if r.shape[0] else r
+
+    ra, rb = rows(a), rows(b)
+    if ra.shape != rb.shape or not np.allclose(ra, rb, rtol=0, atol=1e-9):
+        return [f"{where}: occupied leaves differ ({ra.shape[0]} vs {rb.shape[0]})"]
+    return []

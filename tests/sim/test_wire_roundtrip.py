@@ -1,0 +1,65 @@
+"""Every message of a real run round-trips through its topic's ROS 2 type and CDR.
+
+The main run's configuration (octomap, detector, kernel check off) and the one with the
+world voxel check on, each for 1.2 s of sim time: a bus tap encodes every message to
+the plan's declared type, serialises it to CDR, deserialises it, checks the bytes
+re-serialise identically, decodes it and compares it with the original."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import pytest
+from conftest import ROBOTS, SCENES
+
+from openral_cfg import msgs
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compose import compile_robot
+from openral_cfg.runtime import wire
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.executor import build
+from openral_cfg.runtime.run import verify
+from openral_cfg.runtime.verification import PlanVerification
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.mark.parametrize("kernel_check", [False, True], ids=["check-off", "check-on"])
+def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> None:
+    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=kernel_check,
+                            enable_object_detector=True)
+    plan = compile_robot("panda_mobile", ROBOTS, options).plan
+    assert plan is not None
+    token = verify(plan)
+    assert isinstance(token, PlanVerification)
+    declared = {t.name: t.msg_type for t in plan.topics}
+    ctx_wire = wire.wire_context(plan)
+    problems: list[str] = []
+    counts: Counter[str] = Counter()
+
+    def tap(topic: str, msg: Any) -> None:
+        msg_type, ros = wire.encode(msg, ctx_wire.of(topic))
+        assert msg_type == declared[topic], (topic, msg_type)
+        data = msgs.serialize(ros, msg_type)
+        back = msgs.deserialize(data, msg_type)
+        assert msgs.serialize(back, msg_type) == data
+        problems.extend(wire.same(msg, wire.decode(msg_type, back, ctx_wire.of(topic)),
+                                  topic))
+        counts[topic] += 1
+
+    bus = Bus()
+    bus.add_tap(tap)
+    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=ROBOTS, scenes_dir=SCENES,
+                         plan_hash=plan.plan_hash, verification=token)
+    with build(plan, ctx) as ex:
+        result = ex.run(1.2)
+    assert result.ok, result.fault
+    assert problems == []
+    # Every topic of the plan that carried anything was checked, and every type is there
+    # (RGB cameras nobody reads are not rendered, so their topics stay silent).
+    assert set(counts) == {t.name for t in plan.topics if bus.count(t.name)}
+    assert {declared[t] for t in counts} == set(declared.values())
+    assert counts["/openral/octomap/octree"] >= 3 and counts["/tf_static"] == 1
+    assert counts["/openral/perception/objects"] >= 3
