@@ -92,6 +92,13 @@ def run_command(
         "--out", help="write plan.json, report.json and detection.png here",
         show_default=False)] = None,
     output_format: Annotated[RunFormat, typer.Option("--format")] = RunFormat.text,
+    # --- recording (issue 11): options only; the recorder is runtime/record.py -------
+    record: Annotated[Path | None, typer.Option(
+        "--record", help="write a rosbag2 bag (MCAP) of the run to this new folder",
+        show_default=False)] = None,
+    record_topics: Annotated[list[str] | None, typer.Option(
+        "--record-topics", help="record only plan topics matching GLOB (repeatable; "
+        "default: every topic)", show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
@@ -147,7 +154,8 @@ def run_command(
 
     settings = RunSettings(robots_dir=resolved_dir,
                            scenes_dir=scenes_dir or resolved_dir.parent / "scenes",
-                           duration_s=duration, seed=seed, recall=recall)
+                           duration_s=duration, seed=seed, recall=recall,
+                           record=record, record_topics=tuple(record_topics or ()))
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
     try:

@@ -105,6 +105,11 @@ class Executor:
         return tuple(self._components)
 
     @property
+    def now(self) -> float:
+        """Sim time of the tick being run (the one about to run between ticks)."""
+        return float(self._tick / self.base_hz)
+
+    @property
     def sim_time(self) -> float:
         """Time of the last tick run (0.0 before the first)."""
         return float(max(self._tick - 1, 0) / self.base_hz)

@@ -97,6 +97,17 @@ class FaultReport(ReportModel):
     message: str
 
 
+class RecordingReport(ReportModel):
+    """The rosbag2 bag `--record` wrote: where, how big, messages per topic (the plan's
+    selected topics, /clock and the derived camera_info / viz topics)."""
+
+    path: str
+    storage: Literal["mcap"] = "mcap"
+    size_bytes: int
+    messages: dict[str, int]
+    types: dict[str, str]
+
+
 class RunReport(ReportModel):
     report_version: Literal[1] = REPORT_VERSION
     plan_hash: str
@@ -113,6 +124,7 @@ class RunReport(ReportModel):
     timing: TimingReport
     topics: dict[str, int] = Field(default_factory=dict)  # messages published per topic
     fault: FaultReport | None = None
+    recording: RecordingReport | None = None
 
 
 def render_text(report: RunReport) -> str:
@@ -155,6 +167,11 @@ def render_text(report: RunReport) -> str:
     if report.fault is not None:
         f = report.fault
         lines.append(f"FAULT in {f.component} ({f.phase}, t={f.sim_time:.3f} s): {f.message}")
+    if report.recording is not None:
+        rec = report.recording
+        lines.append(f"recorded {sum(rec.messages.values())} messages on "
+                     f"{len(rec.messages)} topics to {rec.path} "
+                     f"({rec.size_bytes / 1e6:.1f} MB)")
     costly = sorted(report.timing.components.items(), key=lambda kv: -kv[1].total_ms)[:4]
     if costly:
         lines.append("cost: " + ", ".join(f"{n} {c.mean_ms:.2f} ms/step" for n, c in costly))

@@ -47,6 +47,7 @@ from openral_cfg.runtime.components.safety_kernel import (
 )
 from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.runtime.ports import PortError
+from openral_cfg.runtime.record import Recorder, RecordError, select_topics
 from openral_cfg.runtime.report import (
     ComponentTiming,
     DetectedObjectReport,
@@ -56,6 +57,7 @@ from openral_cfg.runtime.report import (
     KernelReport,
     RecallMatch,
     RecallReport,
+    RecordingReport,
     RunReport,
     TimingReport,
 )
@@ -72,6 +74,8 @@ class RunSettings:
     duration_s: float = 4.0
     seed: int = 0
     recall: str | None = None
+    record: Path | None = None  # write a rosbag2 bag (MCAP) here
+    record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
 
 
 @dataclass
@@ -195,6 +199,20 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     if not isinstance(token, PlanVerification):
         return RunOutcome(exit_code=1, diagnostics=token)
     bus = Bus()
+    recorder = None
+    clock: list[Any] = [lambda: 0.0]  # the executor's clock, once it exists
+    if settings.record is not None:
+
+        try:
+            recorder = Recorder(plan, settings.record,
+                                select_topics(plan, settings.record_topics),
+                                lambda: clock[0]())
+            recorder.wait_ready()
+        except (RecordError, OSError) as exc:
+            return RunOutcome(exit_code=1, diagnostics=[diag(
+                "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
+                hint="give --record a new folder (rosbag2 writes metadata.yaml and one .mcap)")])
+        bus.add_tap(recorder)
     ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
                          scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
                          verification=token)
@@ -204,6 +222,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     try:
         ex = executor_mod.build(plan, ctx)
     except executor_mod.BuildError as exc:
+        if recorder is not None:
+            recorder.abort()
         code = exc.code or ("OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504")
         # A port violation is the plan's wiring refused (1); anything else a fault (3).
         return RunOutcome(exit_code=1 if exc.code else 3,
@@ -211,12 +231,39 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     with ex:
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
+        clock[0] = lambda: ex.now
         ex.start()
         build_s = time.perf_counter() - t_build
+        ticked = on_tick
+        if recorder is not None:
+            rec = recorder
+
+            def ticked(t: float) -> bool | None:
+                rec.tick(t)
+                return on_tick(t) if on_tick is not None else None
+
         t0 = time.perf_counter()
-        result = ex.run(settings.duration_s, on_tick)
+        try:
+            result = ex.run(settings.duration_s, ticked)
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
         wall = time.perf_counter() - t0
         outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
+    if recorder is not None and outcome.report is not None:
+        # A bag of a run that faulted is kept (it is complete up to the fault).
+        try:
+            recording = recorder.close()
+        except (OSError, RecordError) as exc:
+            recorder.abort()
+            outcome.exit_code = outcome.exit_code or 1
+            outcome.diagnostics.append(diag("OR509", f"cannot finish the bag: {exc}",
+                                            path=shown))
+        else:
+            outcome.report = outcome.report.model_copy(update={"recording": RecordingReport(
+                path=str(recording.path), size_bytes=recording.size_bytes,
+                messages=recording.counts, types=recording.types)})
     fault = result.fault
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1

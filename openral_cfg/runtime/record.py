@@ -1,0 +1,380 @@
+"""``openral run ... --record PATH``: a rosbag2 bag (MCAP storage) of a run.
+
+The recorder is a bus tap: every message on a selected plan topic is encoded to the
+topic's declared ROS 2 type (``runtime/wire.py``), serialised to CDR and written with
+its log time = the sim time of the tick that published it. Alongside the plan's topics
+it writes what people look at (all derived from recorded messages, nothing the run
+does not publish):
+
+- ``/clock`` (rosgraph_msgs/Clock) once per base tick;
+- ``/openral/cameras/<sensor>/camera_info`` (sensor_msgs/CameraInfo) with each image or
+  depth frame, from the intrinsics the bridge rendered with;
+- ``/openral/viz/voxels`` (visualization_msgs/MarkerArray): the occupied cells of each
+  world voxel grid as one CUBE_LIST in ``map`` (moved with the TF at the grid's stamp);
+- ``/openral/viz/objects`` (MarkerArray): each tracked object as a CUBE of its extent
+  and a text label, in ``map``, whenever the world state publishes.
+
+The bag is written into a temporary folder beside PATH and renamed to PATH only when it
+is complete, so a failed run leaves nothing half-written. PATH must not exist yet (or be
+an empty folder); otherwise OR509 before the run starts.
+
+A tap is not a subscriber (``Bus.add_tap``): recording never makes the bridge render a
+camera nobody reads, so a recorded run steps exactly like an unrecorded one.
+
+Cost: the tap only pickles (topic, message, sim time) down a pipe; a recorder process
+(spawned, ``BagSink``) encodes, serialises and writes, so the run's thread is not held
+up by CDR, MCAP or rosbags' one-off code generation (and a thread would not help: that
+work is Python, under the same GIL). That is safe because bus messages are immutable
+once published (frozen dataclasses holding arrays their publishers never touch again);
+the one exception is the octree, whose ``tree`` is live, so an octree is encoded
+(OctoMap binary, CDR) in the tap itself.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import os
+import shutil
+import tempfile
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from openral_cfg import msgs
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.msgs import convert as cv
+from openral_cfg.runtime import messages as m
+from openral_cfg.runtime import wire
+from openral_cfg.runtime.tf import TfBuffer, TfError
+
+CLOCK = "/clock"
+VIZ_VOXELS = "/openral/viz/voxels"
+VIZ_OBJECTS = "/openral/viz/objects"
+BAG_VERSION = 9  # rosbag2 metadata version of Jazzy
+
+_ZERO = QosTime(0, 0)
+_INFINITE = QosTime(2147483647, 4294967295)  # rmw's "infinite" as rosbag2 writes it
+
+
+def qos(profile: str) -> Qos:
+    """The QoS a publisher of this plan offers, as rosbag2 stores it."""
+    best_effort = profile == "sensor_data"
+    latched = profile == "transient_local"
+    return Qos(
+        history=QosHistory.KEEP_LAST, depth=1 if latched else (5 if best_effort else 10),
+        reliability=QosReliability.BEST_EFFORT if best_effort else QosReliability.RELIABLE,
+        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        deadline=_INFINITE, lifespan=_INFINITE, liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_INFINITE, avoid_ros_namespace_conventions=False)
+
+
+class RecordError(RuntimeError):
+    """The bag cannot be written where asked (OR509)."""
+
+
+@dataclass
+class Recording:
+    """What was written: for the report."""
+
+    path: Path
+    counts: dict[str, int] = field(default_factory=dict)
+    types: dict[str, str] = field(default_factory=dict)
+    size_bytes: int = 0
+
+
+def check_target(path: Path) -> None:
+    """OR509 before anything runs: PATH must be new (or an empty folder) and its parent
+    a folder we can write."""
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise RecordError(f"{path} already exists and is not an empty folder")
+    parent = path.parent if str(path.parent) else Path(".")
+    if parent.exists() and not parent.is_dir():
+        raise RecordError(f"{parent} is not a folder")
+
+
+def select_topics(plan: RuntimePlan, patterns: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The plan's topics that match any glob (all of them without patterns)."""
+    names = [t.name for t in plan.topics]
+    if not patterns:
+        return tuple(names)
+    return tuple(n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns))
+
+
+class BagSink:
+    """Encodes, serialises and writes; runs in the recorder's own process."""
+
+    def __init__(self, plan: RuntimePlan, tmp: Path, path: Path,
+                 topics: tuple[str, ...]) -> None:
+        self.plan = plan
+        self.path = path
+        self._tmp = tmp
+        self._wire = wire.wire_context(plan)
+        self._types = {t.name: t.msg_type for t in plan.topics}
+        self._qos = {t.name: t.qos for t in plan.topics}
+        self._selected = frozenset(topics)
+        self._tf = TfBuffer(history_s=30.0)  # for the map-frame voxel markers
+        self.counts: Counter[str] = Counter()
+        self._bag_dir = tmp / path.name  # rosbag2 names the .mcap after its folder
+        self._writer = Writer(self._bag_dir, version=BAG_VERSION,
+                              storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._conns: dict[str, Any] = {}
+
+    def _conn(self, topic: str, msg_type: str, profile: str) -> Any:
+        conn = self._conns.get(topic)
+        if conn is None:
+            conn = self._writer.add_connection(
+                topic, msg_type, typestore=msgs.typestore(), serialization_format="cdr",
+                offered_qos_profiles=[qos(profile)])
+            self._conns[topic] = conn
+        return conn
+
+    def _write(self, topic: str, msg_type: str, ros: Any, t: float, profile: str) -> None:
+        data = msgs.serialize(ros, msg_type)
+        self._writer.write(self._conn(topic, msg_type, profile), cv.time_ns(t), data)
+        self.counts[topic] += 1
+
+    def declare_all(self) -> None:
+        """Every selected topic gets its channel, even one that stays silent (the report
+        and ``ros2 bag info`` then show it with 0 messages)."""
+        for topic in sorted(self._selected):
+            self._conn(topic, self._types[topic], self._qos[topic])
+
+    def process(self, topic: str, msg: Any, now: float) -> None:
+        if topic == CLOCK:
+            clock = msgs.message_class(msgs.CLOCK)(clock=cv.to_time(now))
+            self._write(CLOCK, msgs.CLOCK, clock, now, "reliable")
+            return
+        if topic in ("/tf", "/tf_static"):
+            for ts in msg.transforms:
+                self._tf.set_transform(ts, static=topic == "/tf_static")
+        if topic not in self._selected:
+            return
+        if isinstance(msg, tuple):  # encoded by the tap (an octree)
+            msg_type, ros = msg[0], msgs.deserialize(msg[1], msg[0])
+        else:
+            msg_type, ros = wire.encode(msg, self._wire.of(topic))
+        self._write(topic, msg_type, ros, now, self._qos[topic])
+        if isinstance(msg, m.Image | m.DepthImage):
+            base = topic.rsplit("/", 1)[0]
+            h, w = msg.data.shape[:2]
+            self._write(f"{base}/camera_info", msgs.CAMERA_INFO,
+                        cv.camera_info_msg(msg.stamp, msg.frame_id, w, h, msg.fx, msg.fy,
+                                           msg.cx, msg.cy), now, "sensor_data")
+        elif isinstance(msg, m.VoxelGrid):
+            markers = self._voxel_markers(msg)
+            if markers is not None:
+                self._write(VIZ_VOXELS, msgs.MARKER_ARRAY, markers, now, "reliable")
+        elif isinstance(msg, m.WorldObjects):
+            self._write(VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), now, "reliable")
+
+    def _voxel_markers(self, grid: m.VoxelGrid) -> Any | None:
+        map_frame = self.plan.robot.map_frame
+        try:
+            t_map = self._tf.lookup(map_frame, grid.frame_id, grid.stamp)
+        except TfError:
+            return None
+        cells = np.argwhere(grid.occupancy > 0) if grid.status == "ok" else np.zeros((0, 3))
+        centres = np.asarray(grid.origin) + (cells + 0.5) * grid.resolution
+        pts = centres @ t_map[:3, :3].T + t_map[:3, 3] if cells.size else np.zeros((0, 3))
+        return voxel_markers(pts, grid.resolution, grid.stamp, map_frame)
+
+    def finish(self) -> Recording:
+        """Close the bag and move it to PATH (a rename within PATH's parent)."""
+        self._writer.close()
+        if self.path.exists():  # an empty folder (checked at start)
+            self.path.rmdir()
+        os.replace(self._bag_dir, self.path)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        size = sum(f.stat().st_size for f in self.path.iterdir() if f.is_file())
+        counts = {t: self.counts.get(t, 0) for t in sorted(self._conns)}
+        types = {t: c.msgtype for t, c in sorted(self._conns.items())}
+        return Recording(path=self.path, counts=counts, types=types, size_bytes=size)
+
+
+def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str, ...]) -> None:
+    """The recorder process: messages in, a bag out. Replies ("ok", Recording) or
+    ("error", text) once the parent sends None (finish) or "abort"."""
+    import pickle
+
+    try:
+        sink = BagSink(RuntimePlan.model_validate_json(plan_json), Path(tmp), Path(path),
+                       topics)
+        sink.declare_all()
+        conn.send(("ready", None))
+    except BaseException as exc:
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    error: str | None = None
+    while True:
+        item = pickle.loads(conn.recv_bytes())
+        if item is None or item == "abort":
+            break
+        if error is None:
+            try:
+                sink.process(*item)
+            except BaseException as exc:  # reported at finish as OR509
+                error = f"{type(exc).__name__}: {exc}"
+    if item == "abort" or error is not None:
+        shutil.rmtree(tmp, ignore_errors=True)
+        conn.send(("error", error or "aborted"))
+        return
+    try:
+        conn.send(("ok", sink.finish()))
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+class Recorder:
+    """The bus tap of ``--record``: queues each message to the recorder process."""
+
+    def __init__(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...],
+                 clock: Any) -> None:
+        import multiprocessing as mp
+
+        check_target(path)
+        self.path = path
+        self._clock = clock  # () -> sim time of the tick being run
+        self._wire = wire.wire_context(plan)
+        self._wanted = frozenset(topics) | {"/tf", "/tf_static"}
+        parent = path.parent if str(path.parent) else Path(".")
+        parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
+        # spawn, not fork: the parent holds GL contexts and MuJoCo state.
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_sink_main, name="openral-recorder", daemon=True,
+                                 args=(child, plan.model_dump_json(), str(self._tmp),
+                                       str(path), tuple(topics)))
+        self._proc.start()
+        child.close()
+        self._closed = False
+        self._started = False
+
+    def wait_ready(self) -> None:
+        """Block until the recorder process has opened the bag (OR509 if it cannot)."""
+        if self._started:
+            return
+        status, detail = self._reply()
+        if status != "ready":
+            self._closed = True
+            raise RecordError(detail)
+        self._started = True
+
+    def _reply(self) -> tuple[str, Any]:
+        try:
+            return self._conn.recv()
+        except EOFError:
+            return "error", "the recorder process ended unexpectedly"
+
+    def _send(self, item: Any) -> None:
+        import pickle
+
+        self._conn.send_bytes(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def __call__(self, topic: str, msg: Any) -> None:
+        """Bus tap: runs synchronously inside ``publish``; only hands the message on."""
+        if topic not in self._wanted:
+            return
+        if isinstance(msg, m.OctreeHandle):  # the tree is live: serialise it now
+            msg_type, ros = wire.encode(msg, self._wire.of(topic))
+            msg = (msg_type, msgs.serialize(ros, msg_type))
+        self._send((topic, msg, float(self._clock())))
+
+    def tick(self, t: float) -> None:
+        """After each base tick: the sim clock."""
+        self._send((CLOCK, None, t))
+
+    def close(self) -> Recording:
+        if self._closed:
+            raise RuntimeError("recorder already closed")
+        self._closed = True
+        self._send(None)
+        status, detail = self._reply()
+        self._proc.join(timeout=60)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        if status != "ok":
+            raise RecordError(str(detail))
+        return detail
+
+    def abort(self) -> None:
+        """Drop everything written so far (a failed run leaves no bag)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._send("abort")
+            self._reply()
+        except OSError:
+            pass
+        self._proc.join(timeout=60)
+        if self._proc.is_alive():
+            self._proc.kill()
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+
+# -- markers --------------------------------------------------------------------------------
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> Any:
+    return msgs.message_class("std_msgs/msg/ColorRGBA")(r=r, g=g, b=b, a=a)
+
+
+def _marker(**kw: Any) -> Any:
+    vec = msgs.message_class("geometry_msgs/msg/Vector3")
+    defaults: dict[str, Any] = dict(
+        ns="", id=0, type=0, action=0, pose=cv.pose_msg((0.0, 0.0, 0.0)),
+        scale=vec(x=1.0, y=1.0, z=1.0), color=_color(1, 1, 1),
+        lifetime=msgs.message_class("builtin_interfaces/msg/Duration")(sec=0, nanosec=0),
+        frame_locked=False, points=[], colors=[], texture_resource="",
+        texture=msgs.message_class("sensor_msgs/msg/CompressedImage")(
+            header=cv.header(0.0, ""), format="", data=np.zeros(0, np.uint8)),
+        uv_coordinates=[], text="", mesh_resource="",
+        mesh_file=msgs.message_class("visualization_msgs/msg/MeshFile")(
+            filename="", data=np.zeros(0, np.uint8)),
+        mesh_use_embedded_materials=False)
+    defaults.update(kw)
+    return msgs.message_class("visualization_msgs/msg/Marker")(**defaults)
+
+
+CUBE, CUBE_LIST, TEXT_VIEW_FACING, DELETEALL = 1, 6, 9, 3
+
+
+def voxel_markers(centres_map: np.ndarray, resolution: float, stamp: float,
+                  frame: str) -> Any:
+    vec = msgs.message_class("geometry_msgs/msg/Vector3")
+    point = msgs.message_class("geometry_msgs/msg/Point")
+    pts = [point(x=float(x), y=float(y), z=float(z)) for x, y, z in centres_map]
+    cubes = _marker(header=cv.header(stamp, frame), ns="voxels", id=0, type=CUBE_LIST,
+                    scale=vec(x=resolution, y=resolution, z=resolution),
+                    color=_color(0.2, 0.6, 1.0, 0.6), points=pts)
+    return msgs.message_class(msgs.MARKER_ARRAY)(markers=[cubes])
+
+
+def object_markers(world: m.WorldObjects) -> Any:
+    vec = msgs.message_class("geometry_msgs/msg/Vector3")
+    out = [_marker(header=cv.header(world.stamp, ""), ns="objects", action=DELETEALL)]
+    for o in world.objects:
+        h = cv.header(world.stamp, o.frame_id)
+        out.append(_marker(header=h, ns="objects", id=o.track_id, type=CUBE,
+                           pose=cv.pose_msg(o.xyz),
+                           scale=vec(x=max(o.extent[0], 1e-3), y=max(o.extent[1], 1e-3),
+                                     z=max(o.extent[2], 1e-3)),
+                           color=_color(1.0, 0.2, 0.8, 0.5)))
+        above = (o.xyz[0], o.xyz[1], o.xyz[2] + o.extent[2] / 2 + 0.05)
+        out.append(_marker(header=h, ns="labels", id=o.track_id, type=TEXT_VIEW_FACING,
+                           pose=cv.pose_msg(above), scale=vec(x=0.0, y=0.0, z=0.05),
+                           color=_color(1, 1, 1), text=f"{o.label} ({o.confidence:.2f})"))
+    return msgs.message_class(msgs.MARKER_ARRAY)(markers=out)
