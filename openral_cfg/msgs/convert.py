@@ -27,12 +27,13 @@ _ENCODINGS: dict[str, tuple[np.dtype[Any], int]] = {
 
 # -- time and headers ---------------------------------------------------------------
 
+MAX_STAMP_S = 4.0e6  # below this, t * 1e9 in float is within 0.5 ns of the exact value
+
+
 def to_time(t: float) -> Any:
-    """Seconds -> builtin_interfaces/Time, exact to the nanosecond (no float rounding of
-    the fractional part: ``Fraction`` is the float's exact value)."""
-    if not np.isfinite(t) or t < 0:
-        raise ValueError(f"stamp {t!r} is not a finite, non-negative time")
-    ns = round(Fraction(float(t)) * 1_000_000_000)
+    """Seconds -> builtin_interfaces/Time, to the nearest nanosecond, so ``from_time``
+    gives back the same float for stamps on a nanosecond grid (k / rate)."""
+    ns = time_ns(t)
     return message_class("builtin_interfaces/msg/Time")(sec=ns // 1_000_000_000,
                                                         nanosec=ns % 1_000_000_000)
 
@@ -42,8 +43,15 @@ def from_time(stamp: Any) -> float:
 
 
 def time_ns(t: float) -> int:
-    """Seconds -> integer nanoseconds, as ``to_time`` rounds them (bag log times)."""
-    return round(Fraction(float(t)) * 1_000_000_000)
+    """Seconds -> integer nanoseconds (stamps and bag log times). Plain float arithmetic
+    is exact to the nanosecond below MAX_STAMP_S (46 days of sim time); past it, the
+    float's exact value (``Fraction``) is used."""
+    t = float(t)
+    if not 0.0 <= t < MAX_STAMP_S:
+        if not np.isfinite(t) or t < 0:
+            raise ValueError(f"stamp {t!r} is not a finite, non-negative time")
+        return round(Fraction(t) * 1_000_000_000)
+    return round(t * 1e9)
 
 
 def header(t: float, frame_id: str) -> Any:

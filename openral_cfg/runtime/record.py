@@ -9,8 +9,9 @@ does not publish):
 - ``/clock`` (rosgraph_msgs/Clock) once per base tick;
 - ``/openral/cameras/<sensor>/camera_info`` (sensor_msgs/CameraInfo) with each image or
   depth frame, from the intrinsics the bridge rendered with;
-- ``/openral/viz/voxels`` (visualization_msgs/MarkerArray): the occupied cells of each
-  world voxel grid as one CUBE_LIST in ``map`` (moved with the TF at the grid's stamp);
+- ``/openral/viz/voxels`` (visualization_msgs/MarkerArray): the occupied cells of the
+  world voxel grid as one CUBE_LIST in ``map`` (moved with the TF at the grid's stamp),
+  at most once per sim second (``VOXEL_MARKER_HZ``);
 - ``/openral/viz/objects`` (MarkerArray): each tracked object as a CUBE of its extent
   and a text label, in ``map``, whenever the world state publishes.
 
@@ -34,8 +35,11 @@ from __future__ import annotations
 
 import fnmatch
 import os
+import pickle
+import queue
 import shutil
 import tempfile
+import threading
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,6 +66,9 @@ from openral_cfg.runtime.tf import TfBuffer, TfError
 CLOCK = "/clock"
 VIZ_VOXELS = "/openral/viz/voxels"
 VIZ_OBJECTS = "/openral/viz/objects"
+# Voxel markers are thousands of points each (one Python object per cell, for rosbags):
+# drawn once per sim second, the grid itself is recorded at its full rate.
+VOXEL_MARKER_HZ = 1.0
 BAG_VERSION = 9  # rosbag2 metadata version of Jazzy
 
 _ZERO = QosTime(0, 0)
@@ -131,6 +138,7 @@ class BagSink:
                               storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._conns: dict[str, Any] = {}
+        self._next_voxel_markers = 0.0
 
     def _conn(self, topic: str, msg_type: str, profile: str) -> Any:
         conn = self._conns.get(topic)
@@ -173,9 +181,10 @@ class BagSink:
             self._write(f"{base}/camera_info", msgs.CAMERA_INFO,
                         cv.camera_info_msg(msg.stamp, msg.frame_id, w, h, msg.fx, msg.fy,
                                            msg.cx, msg.cy), now, "sensor_data")
-        elif isinstance(msg, m.VoxelGrid):
+        elif isinstance(msg, m.VoxelGrid) and now >= self._next_voxel_markers:
             markers = self._voxel_markers(msg)
             if markers is not None:
+                self._next_voxel_markers = now + 1.0 / VOXEL_MARKER_HZ
                 self._write(VIZ_VOXELS, msgs.MARKER_ARRAY, markers, now, "reliable")
         elif isinstance(msg, m.WorldObjects):
             self._write(VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), now, "reliable")
@@ -253,8 +262,10 @@ class Recorder:
         parent = path.parent if str(path.parent) else Path(".")
         parent.mkdir(parents=True, exist_ok=True)
         self._tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
-        # spawn, not fork: the parent holds GL contexts and MuJoCo state.
-        ctx = mp.get_context("spawn")
+        # fork where there is one: the recorder is made before any component (no GL
+        # context, no MuJoCo state yet), and a forked child needs no second import of
+        # numpy, pydantic and rosbags (a second of CPU on a loaded machine).
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_sink_main, name="openral-recorder", daemon=True,
                                  args=(child, plan.model_dump_json(), str(self._tmp),
@@ -262,17 +273,19 @@ class Recorder:
         self._proc.start()
         child.close()
         self._closed = False
-        self._started = False
+        # A pipe holds 64 KiB: sending from the run's thread would wait for the child on
+        # every image. A sender thread does the (GIL-free) pipe writes instead.
+        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._pump, name="openral-recorder-send",
+                                        daemon=True)
+        self._sender.start()
 
-    def wait_ready(self) -> None:
-        """Block until the recorder process has opened the bag (OR509 if it cannot)."""
-        if self._started:
-            return
-        status, detail = self._reply()
-        if status != "ready":
-            self._closed = True
-            raise RecordError(detail)
-        self._started = True
+    def _pump(self) -> None:
+        while (data := self._outbox.get()) is not None:
+            try:
+                self._conn.send_bytes(data)
+            except OSError:  # the child is gone; close() reports it
+                return
 
     def _reply(self) -> tuple[str, Any]:
         try:
@@ -281,9 +294,11 @@ class Recorder:
             return "error", "the recorder process ended unexpectedly"
 
     def _send(self, item: Any) -> None:
-        import pickle
+        self._outbox.put(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
 
-        self._conn.send_bytes(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
+    def _flush(self) -> None:
+        self._outbox.put(None)
+        self._sender.join()
 
     def __call__(self, topic: str, msg: Any) -> None:
         """Bus tap: runs synchronously inside ``publish``; only hands the message on."""
@@ -303,7 +318,12 @@ class Recorder:
             raise RuntimeError("recorder already closed")
         self._closed = True
         self._send(None)
+        self._flush()
+        # The child answers "ready" once it has opened the bag (not waited for at start:
+        # it opens while the run builds), then the outcome.
         status, detail = self._reply()
+        if status == "ready":
+            status, detail = self._reply()
         self._proc.join(timeout=60)
         shutil.rmtree(self._tmp, ignore_errors=True)
         if status != "ok":
@@ -317,7 +337,9 @@ class Recorder:
         self._closed = True
         try:
             self._send("abort")
-            self._reply()
+            self._flush()
+            if self._reply()[0] == "ready":
+                self._reply()
         except OSError:
             pass
         self._proc.join(timeout=60)

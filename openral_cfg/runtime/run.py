@@ -207,7 +207,6 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
             recorder = Recorder(plan, settings.record,
                                 select_topics(plan, settings.record_topics),
                                 lambda: clock[0]())
-            recorder.wait_ready()
         except (RecordError, OSError) as exc:
             return RunOutcome(exit_code=1, diagnostics=[diag(
                 "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
