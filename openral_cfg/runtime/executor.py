@@ -133,7 +133,7 @@ class Executor:
 
     def run(self, duration_s: float, on_tick: OnTick | None = None) -> RunResult:
         """Run ticks up to and including sim time (time so far + duration_s)."""
-        if self._closed and self.fault is None:  # a fault closes it too: report that
+        if self._closed:
             raise RuntimeError("executor is closed")
         first = self._tick
         if self.start() is None:

@@ -231,7 +231,7 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
         clock[0] = lambda: ex.now
-        ex.start()
+        started = ex.start()
         build_s = time.perf_counter() - t_build
         ticked = on_tick
         if recorder is not None:
@@ -243,7 +243,10 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
 
         t0 = time.perf_counter()
         try:
-            result = ex.run(settings.duration_s, ticked)
+            # A start fault has closed the executor already: report it, step nothing.
+            result = ex.run(settings.duration_s, ticked) if started is None else \
+                executor_mod.RunResult(ticks=0, sim_time=0.0, fault=started,
+                                       timings=dict(ex.timings))
         except BaseException:
             if recorder is not None:
                 recorder.abort()

@@ -28,8 +28,8 @@ from openral_cfg.runtime.bus import Bus, Subscription
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.mujoco_sim import MujocoSim
 from openral_cfg.runtime.executor import Executor, build
-from openral_cfg.runtime.sim_world import SimWorld
 from openral_cfg.runtime.run import verify
+from openral_cfg.runtime.sim_world import SimWorld
 from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.runtime.verification import PlanVerification, issue
 
