@@ -14,23 +14,12 @@ from openral_cfg.compiler.params import TfBroadcast
 from openral_cfg.compiler.plan import DetectionCamera, RejectedCamera
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
 
-CAMERA_TOPIC_PREFIX = "/openral/cameras"
-
-
-def image_topic(sensor: str) -> str:
-    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/image"
-
-
-def depth_topic(sensor: str) -> str:
-    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/depth"
-
-
-def points_topic(sensor: str) -> str:
-    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/points"
-
-
-def segmentation_topic(sensor: str) -> str:
-    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/segmentation"
+# Re-exported: the camera topics' one home is openral_cfg/topics.py.
+from openral_cfg.topics import CAMERA_TOPIC_PREFIX as CAMERA_TOPIC_PREFIX
+from openral_cfg.topics import depth_topic as depth_topic
+from openral_cfg.topics import image_topic as image_topic
+from openral_cfg.topics import points_topic as points_topic
+from openral_cfg.topics import segmentation_topic as segmentation_topic
 
 
 @dataclass(frozen=True)

@@ -11,34 +11,24 @@ a compile error: at run time it would be a silent stall or two writers racing.
 
 from __future__ import annotations
 
-import posixpath
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, get_args
+from typing import Any
 
 from pydantic import ValidationError
 
+from openral_cfg import kinds
+from openral_cfg import topics as T
 from openral_cfg.compiler import cameras as cam
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import apply_param_overrides
 from openral_cfg.compiler.params import (
-    PARAMS_BY_KIND,
-    BridgeCamera,
-    ComponentKind,
     KernelPosture,
-    LiftCamera,
-    MujocoSimParams,
     ObjectDetectorParams,
-    OctomapServerParams,
     Params,
-    SafetyKernelParams,
-    SimJoint,
     SimSensorBridgeParams,
-    TaskControllerParams,
     TfBroadcast,
-    VoxelBridgeParams,
-    WorldStateParams,
 )
 from openral_cfg.compiler.plan import ComponentNode, TopicDecl
 from openral_cfg.description.models import (
@@ -49,22 +39,20 @@ from openral_cfg.description.models import (
 )
 from openral_cfg.diagnostics import Diagnostic, diag
 
-TF = "/tf"
-TF_STATIC = "/tf_static"
-# /tf and /tf_static are the topics with several publishers (as in ROS): each broadcaster
-# owns its own frames. Every other topic has exactly one writer.
-MULTI_PUBLISHER_TOPICS = frozenset({TF, TF_STATIC})
+# Topic names and port types live in openral_cfg/topics.py; these names stay for callers.
+TF = T.TF
+TF_STATIC = T.TF_STATIC
+JOINT_STATES = T.JOINT_STATES
+MULTI_PUBLISHER_TOPICS = T.MULTI_PUBLISHER_TOPICS
+ComponentKind = kinds.ComponentKind
 
 _NAME = re.compile(ROS_NAME_PATTERN)
 _TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 
 Topics = tuple[tuple[str, ...], tuple[str, ...]]  # (publishes, subscribes)
 
-
-JOINT_STATES = "/openral/joint_states"
-
-# Plan order is start/step order at run time: ComponentKind lists the kinds in it.
-COMPONENT_ORDER: tuple[ComponentKind, ...] = get_args(ComponentKind)
+# Plan order is start/step order at run time: openral_cfg/kinds lists the kinds in it.
+COMPONENT_ORDER: tuple[str, ...] = kinds.KIND_NAMES
 
 
 @dataclass(frozen=True)
@@ -93,12 +81,12 @@ def external_topics(inputs: NodeInputs) -> tuple[str, ...]:
     topics = {JOINT_STATES, TF, TF_STATIC}
     for s in d.sensors:
         if s.modality == "rgb":
-            topics.add(cam.image_topic(s.name))
+            topics.add(T.image_topic(s.name))
         elif s.modality == "depth":
-            topics |= {cam.depth_topic(s.name), cam.points_topic(s.name)}
+            topics |= {T.depth_topic(s.name), T.points_topic(s.name)}
     detection = inputs.cameras.detection
     if inputs.options.enable_object_detector and detection is not None:
-        topics.add(cam.segmentation_topic(detection.sensor_id))
+        topics.add(T.segmentation_topic(detection.sensor_id))
     return tuple(sorted(topics))
 
 
@@ -120,7 +108,7 @@ def build_nodes(
                 hint="bring the value into the component's range",
             )
         ]
-    final: dict[ComponentKind, Params] = {}
+    final: dict[str, Params] = {}
     found: list[Diagnostic] = []
     for kind in COMPONENT_ORDER:
         params = built.get(kind)
@@ -136,7 +124,7 @@ def build_nodes(
     return [make_node(kind, params) for kind, params in final.items()], found
 
 
-def _link_segmentation_rate(final: dict[ComponentKind, Params]) -> None:
+def _link_segmentation_rate(final: dict[str, Params]) -> None:
     """The bridge renders the detector's segmentation at the detector's final rate (after
     --set), never faster than the camera: a frame the detector would skip is not drawn."""
     bridge, detector = final.get("sim_sensor_bridge"), final.get("object_detector")
@@ -153,184 +141,23 @@ def _link_segmentation_rate(final: dict[ComponentKind, Params]) -> None:
     final["sim_sensor_bridge"] = bridge.model_copy(update={"cameras": cameras})
 
 
-def _component_params(inputs: NodeInputs) -> dict[ComponentKind, Params]:
-    d, o = inputs.description, inputs.options
-    out: dict[ComponentKind, Params] = {
-        "task_controller": TaskControllerParams(
-            home_joint_positions=dict(d.sim.home_joint_positions) if d.sim else {},
-        ),
-        "safety_kernel": _kernel(inputs),
-    }
-    if d.sim is not None:
-        out["mujoco_sim"] = _mujoco_sim(inputs)
-        out["sim_sensor_bridge"] = _bridge(inputs)
-    if o.enable_octomap and inputs.cloud_source is not None:
-        out["octomap_server"] = OctomapServerParams(
-            map_frame=d.map_frame,
-            sensor_frame=inputs.cloud_source.frame_id,
-            cloud_topic=cam.points_topic(inputs.cloud_source.name),
-        )
-        out["voxel_bridge"] = VoxelBridgeParams(
-            base_frame=d.base_frame,
-            map_frame=d.map_frame,
-            # The bridge's budget is the kernel's: the kernel must never receive more
-            # cells than it promised to check within its deadline.
-            max_cells=inputs.posture.world_voxel_max_cells,
-        )
-    detection = inputs.cameras.detection
-    if o.enable_object_detector and detection is not None:
-        out["object_detector"] = ObjectDetectorParams(
-            sensor_id=detection.sensor_id,
-            image_topic=detection.image_topic,
-            segmentation_topic=cam.segmentation_topic(detection.sensor_id),
-        )
-        out["world_state"] = WorldStateParams(
-            map_frame=d.map_frame,
-            base_frame=d.base_frame,
-            cameras=tuple(
-                LiftCamera(sensor_id=s.name, frame_id=s.frame_id, intrinsics=s.intrinsics)
-                for s in inputs.cameras.liftable
-                if s.intrinsics is not None
-            ),
-        )
-    return out
-
-
-def _kernel(inputs: NodeInputs) -> SafetyKernelParams:
-    d = inputs.description
-    return SafetyKernelParams(
-        posture=inputs.posture,
-        base_frame=d.base_frame,
-        map_frame=d.map_frame,
-        joints=d.joints,
-        collision_geometry=d.collision_geometry,
-        allowed_collision_pairs=d.allowed_collision_pairs,
-        # Subscribed only when the check runs: with the check off the kernel is exactly the
-        # baseline and has no voxel input at all.
-        voxels_topic="/openral/world_voxels" if inputs.posture.world_voxel_enabled else None,
-    )
-
-
-def _mujoco_sim(inputs: NodeInputs) -> MujocoSimParams:
-    d = inputs.description
-    assert d.sim is not None
-    robot_dir = posixpath.dirname(inputs.path)
-    return MujocoSimParams(
-        robot_mjcf=posixpath.normpath(posixpath.join(robot_dir, d.sim.mjcf)),
-        scene=inputs.options.scene,
-        base_body=d.sim.base_body,
-        base_frame=d.base_frame,
-        odom_frame=d.odom_frame,
-        map_frame=d.map_frame,
-        joints=tuple(
-            SimJoint(name=j.name, sim_joint_name=j.sim_joint_name, role=j.role)
-            for j in d.joints
-            if j.movable and j.sim_joint_name is not None
-        ),
-        home_joint_positions=dict(d.sim.home_joint_positions),
-    )
-
-
-def _bridge(inputs: NodeInputs) -> SimSensorBridgeParams:
-    d = inputs.description
-    assert d.sim is not None
-    detection = inputs.cameras.detection
-    segmented = (
-        detection.sensor_id if (detection and inputs.options.enable_object_detector) else None
-    )
-    return SimSensorBridgeParams(
-        base_frame=d.base_frame,
-        base_body=d.sim.base_body,
-        cameras=tuple(_bridge_camera(s, segmented) for s in cam.bridged_cameras(d, inputs.mjcf)),
-        tf_broadcasts=inputs.tfs,
-    )
-
-
-def _bridge_camera(s: SensorSpec, segmented: str | None) -> BridgeCamera:
-    assert s.intrinsics is not None and s.metadata.mjcf_camera is not None
-    rgb = s.modality == "rgb"
-    seg = s.name == segmented
-    return BridgeCamera(
-        sensor=s.name,
-        modality="rgb" if rgb else "depth",
-        mjcf_camera=s.metadata.mjcf_camera,
-        frame_id=s.frame_id,
-        intrinsics=s.intrinsics,
-        rate_hz=s.rate_hz,
-        range_min_m=s.range_min_m,
-        range_max_m=s.range_max_m,
-        image_topic=cam.image_topic(s.name) if rgb else None,
-        depth_topic=None if rgb else cam.depth_topic(s.name),
-        points_topic=None if rgb else cam.points_topic(s.name),
-        # Ground-truth segmentation is rendered only for the camera the detector reads.
-        segmentation_topic=cam.segmentation_topic(s.name) if seg else None,
-    )
+def _component_params(inputs: NodeInputs) -> dict[str, Params]:
+    """Each present kind's params, from its own declaration (openral_cfg/kinds)."""
+    return {k.name: k.build(inputs) for k in kinds.KINDS if k.present(inputs)}
 
 
 # --- wiring and checks ------------------------------------------------------------
 
 
-# The ROS 2 message type of each port (openral_cfg/msgs names them; the compiler only
-# needs the strings). One table: a topic's type is decided by the role it plays here.
-JOINT_STATE = "sensor_msgs/msg/JointState"
-JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
-TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-IMAGE = "sensor_msgs/msg/Image"
-POINT_CLOUD2 = "sensor_msgs/msg/PointCloud2"
-SEGMENTATION = "openral_msgs/msg/LabelledSegmentation"
-OCTOMAP = "octomap_msgs/msg/Octomap"
-VOXEL_GRID = "openral_msgs/msg/VoxelGrid"
-DETECTION2D_ARRAY = "vision_msgs/msg/Detection2DArray"
-WORLD_OBJECTS = "openral_msgs/msg/WorldObjects"
-DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
-
-Port = tuple[str, str]  # (topic, ROS 2 message type)
+Port = T.Port
 TypedTopics = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
-_TF_IN: tuple[Port, ...] = ((TF, TF_MESSAGE), (TF_STATIC, TF_MESSAGE))
 
 
 def typed_wiring(params: Params) -> TypedTopics:
-    """(publishes, subscribes) of a component with each port's message type, read from
-    its own params. TF users subscribe to /tf and /tf_static (their own buffer)."""
-    match params:
-        case MujocoSimParams():
-            # map -> odom is fixed: /tf_static; odom -> base_link moves: /tf.
-            return ((params.joint_states_topic, JOINT_STATE), (TF, TF_MESSAGE),
-                    (TF_STATIC, TF_MESSAGE)), ((params.command_topic, JOINT_TRAJECTORY),)
-        case SimSensorBridgeParams():
-            streams: list[Port] = []
-            for c in params.cameras:
-                streams += [(t, kind) for t, kind in (
-                    (c.image_topic, IMAGE), (c.segmentation_topic, SEGMENTATION),
-                    (c.depth_topic, IMAGE), (c.points_topic, POINT_CLOUD2)) if t is not None]
-            tf: list[Port] = [(TF, TF_MESSAGE)] if params.tf_broadcasts else []
-            return (*tf, *streams), ()
-        case OctomapServerParams():
-            return ((params.octree_topic, OCTOMAP),), ((params.cloud_topic, POINT_CLOUD2),
-                                                       *_TF_IN)
-        case VoxelBridgeParams():
-            return ((params.voxels_topic, VOXEL_GRID),), ((params.octree_topic, OCTOMAP),
-                                                          *_TF_IN)
-        case ObjectDetectorParams():
-            return ((params.detections_topic, DETECTION2D_ARRAY),), (
-                (params.image_topic, IMAGE), (params.segmentation_topic, SEGMENTATION))
-        case WorldStateParams():
-            return ((params.objects_topic, WORLD_OBJECTS),), (
-                (params.detections_topic, DETECTION2D_ARRAY), (params.voxels_topic, VOXEL_GRID),
-                *_TF_IN)
-        case SafetyKernelParams():
-            # The voxel input exists only when the check runs: with it off, the kernel is
-            # exactly the baseline kernel, not one that reads voxels and ignores them.
-            voxels: tuple[Port, ...] = ((params.voxels_topic, VOXEL_GRID),) \
-                if params.voxels_topic is not None else ()
-            inputs = ((params.joint_states_topic, JOINT_STATE),
-                      (params.command_in_topic, JOINT_TRAJECTORY), *_TF_IN, *voxels)
-            return ((params.command_out_topic, JOINT_TRAJECTORY),
-                    (params.status_topic, DIAGNOSTIC_ARRAY)), inputs
-        case TaskControllerParams():
-            return ((params.command_topic, JOINT_TRAJECTORY),), (
-                (params.joint_states_topic, JOINT_STATE),)
-    raise TypeError(f"no wiring for {type(params).__name__}")
+    """(publishes, subscribes) of a component with each port's message type, as its
+    kind declares them (read from its own params). TF users subscribe to /tf and
+    /tf_static (each into its own buffer)."""
+    return kinds.spec_for(params).ports(params)
 
 
 def wiring(params: Params) -> Topics:
@@ -339,13 +166,7 @@ def wiring(params: Params) -> Topics:
     return tuple(t for t, _ in pubs), tuple(t for t, _ in subs)
 
 
-_SENSOR_TYPES = frozenset({IMAGE, POINT_CLOUD2, SEGMENTATION})
-
-
-def topic_qos(topic: str, msg_type: str) -> str:
-    if topic == TF_STATIC:
-        return "transient_local"
-    return "sensor_data" if msg_type in _SENSOR_TYPES else "reliable"
+topic_qos = T.topic_qos
 
 
 def topic_table(nodes: Sequence[ComponentNode], path: str
@@ -355,7 +176,7 @@ def topic_table(nodes: Sequence[ComponentNode], path: str
     seen: dict[str, tuple[str, str]] = {}  # topic -> (type, first node declaring it)
     found: list[Diagnostic] = []
     for node in nodes:
-        params = PARAMS_BY_KIND[node.kind].model_validate(node.params)
+        params = kinds.PARAMS_BY_KIND[node.kind].model_validate(node.params)
         pubs, subs = typed_wiring(params)
         for topic, msg_type in (*pubs, *subs):
             first = seen.setdefault(topic, (msg_type, node.name))
@@ -375,12 +196,12 @@ def node_topics(params: Params) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(sorted(set(pubs))), tuple(sorted(set(subs)))
 
 
-def make_node(kind: ComponentKind, params: Params, name: str | None = None) -> ComponentNode:
+def make_node(kind: str, params: Params, name: str | None = None) -> ComponentNode:
     """A plan node; its name is its kind unless told otherwise."""
     pubs, subs = node_topics(params)
     return ComponentNode(
         name=name or kind,
-        kind=kind,
+        kind=kind,  # type: ignore[arg-type]
         params=params.model_dump(mode="json"),
         publishes=pubs,
         subscribes=subs,

@@ -23,9 +23,10 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from openral_cfg.compiler.options import Override
-from openral_cfg.compiler.params import PARAMS_BY_KIND, KernelPosture, Params
+from openral_cfg.compiler.params import KernelPosture, Params
 from openral_cfg.compiler.posture import KNOB_DIRECTION
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import PARAMS_BY_KIND
 
 KERNEL = "safety_kernel"
 

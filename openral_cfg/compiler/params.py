@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from openral_cfg import topics as T
 from openral_cfg.description.models import (
     CollisionGeometry,
     Finite,
@@ -63,8 +64,8 @@ class MujocoSimParams(Params):
     joints: tuple[SimJoint, ...]
     home_joint_positions: dict[str, float] = Field(default_factory=dict)
     # The only topic whose commands reach the actuators; the plan shows it explicitly.
-    command_topic: Topic = "/openral/kernel/joint_command"
-    joint_states_topic: Topic = "/openral/joint_states"
+    command_topic: Topic = T.KERNEL_COMMAND
+    joint_states_topic: Topic = T.JOINT_STATES
 
 
 class BridgeCamera(Params):
@@ -121,7 +122,7 @@ class OctomapServerParams(Params):
     map_frame: RosName
     sensor_frame: RosName
     cloud_topic: Topic
-    octree_topic: Topic = "/openral/octomap/octree"
+    octree_topic: Topic = T.OCTREE
 
 
 class VoxelBridgeParams(Params):
@@ -132,8 +133,8 @@ class VoxelBridgeParams(Params):
     box_min_base: tuple[Finite, Finite, Finite] = (-0.4, -1.2, -0.1)
     box_max_base: tuple[Finite, Finite, Finite] = (1.6, 1.2, 2.0)
     max_cells: Annotated[int, Field(gt=0)] = 262_144
-    octree_topic: Topic = "/openral/octomap/octree"
-    voxels_topic: Topic = "/openral/world_voxels"
+    octree_topic: Topic = T.OCTREE
+    voxels_topic: Topic = T.WORLD_VOXELS
 
 
 class ObjectDetectorParams(Params):
@@ -141,7 +142,7 @@ class ObjectDetectorParams(Params):
     sensor_id: RosName
     image_topic: Topic
     segmentation_topic: Topic
-    detections_topic: Topic = "/openral/perception/objects"
+    detections_topic: Topic = T.DETECTIONS
     min_visible_pixels: Annotated[int, Field(ge=1)] = 150
     box_jitter_px: Annotated[float, Field(ge=0, le=50)] = 0.0
     drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
@@ -159,9 +160,9 @@ class WorldStateParams(Params):
     map_frame: RosName
     base_frame: RosName
     cameras: tuple[LiftCamera, ...]  # intrinsics resolved by sensor_id
-    detections_topic: Topic = "/openral/perception/objects"
-    voxels_topic: Topic = "/openral/world_voxels"
-    objects_topic: Topic = "/openral/world_state/detected_objects"
+    detections_topic: Topic = T.DETECTIONS
+    voxels_topic: Topic = T.WORLD_VOXELS
+    objects_topic: Topic = T.WORLD_OBJECTS
     min_voxels: Annotated[int, Field(ge=1)] = 2
     voxel_staleness_s: Annotated[float, Field(gt=0, le=10)] = 1.0
     merge_distance_m: Annotated[float, Field(gt=0, le=1)] = 0.08
@@ -189,10 +190,10 @@ class SafetyKernelParams(Params):
     joints: tuple[JointSpec, ...]
     collision_geometry: tuple[CollisionGeometry, ...]
     allowed_collision_pairs: tuple[tuple[RosName, RosName], ...]
-    joint_states_topic: Topic = "/openral/joint_states"
-    command_in_topic: Topic = "/openral/task/joint_command"
-    command_out_topic: Topic = "/openral/kernel/joint_command"
-    status_topic: Topic = "/openral/kernel/status"
+    joint_states_topic: Topic = T.JOINT_STATES
+    command_in_topic: Topic = T.TASK_COMMAND
+    command_out_topic: Topic = T.KERNEL_COMMAND
+    status_topic: Topic = T.KERNEL_STATUS
     voxels_topic: Topic | None = None  # set iff posture.world_voxel_enabled
 
 
@@ -205,31 +206,15 @@ class TaskControllerParams(Params):
     rate_hz: Rate = 50.0
     home_joint_positions: dict[str, float]
     script: tuple[ScriptedTarget, ...] = ()
-    joint_states_topic: Topic = "/openral/joint_states"
-    command_topic: Topic = "/openral/task/joint_command"
+    joint_states_topic: Topic = T.JOINT_STATES
+    command_topic: Topic = T.TASK_COMMAND
 
 
-# In run order (the plan's component order, compiler/graph.py): the simulator first (it
-# owns the world the bridge renders), perception in data-flow order, then the controller,
-# and the kernel last so it filters the command the controller produced in the same tick.
-ComponentKind = Literal[
-    "mujoco_sim",
-    "sim_sensor_bridge",
-    "octomap_server",
-    "voxel_bridge",
-    "object_detector",
-    "world_state",
-    "task_controller",
-    "safety_kernel",
-]
+# The kinds, their order and PARAMS_BY_KIND are declared by openral_cfg/kinds (one module
+# per kind); these names are re-exported for the code that imported them from here.
+def __getattr__(name: str) -> object:
+    if name in ("ComponentKind", "PARAMS_BY_KIND", "KIND_NAMES"):
+        from openral_cfg import kinds
 
-PARAMS_BY_KIND: dict[str, type[Params]] = {
-    "mujoco_sim": MujocoSimParams,
-    "sim_sensor_bridge": SimSensorBridgeParams,
-    "octomap_server": OctomapServerParams,
-    "voxel_bridge": VoxelBridgeParams,
-    "object_detector": ObjectDetectorParams,
-    "world_state": WorldStateParams,
-    "safety_kernel": SafetyKernelParams,
-    "task_controller": TaskControllerParams,
-}
+        return getattr(kinds, name)
+    raise AttributeError(name)

@@ -14,15 +14,10 @@ from typing import Any, Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, model_validator
 
 from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import (
-    PARAMS_BY_KIND,
-    ComponentKind,
-    KernelPosture,
-    Params,
-    TfBroadcast,
-)
+from openral_cfg.compiler.params import KernelPosture, Params, TfBroadcast
 from openral_cfg.description.models import Intrinsics, RosName
 from openral_cfg.diagnostics import Diagnostic
+from openral_cfg.kinds import PARAMS_BY_KIND, ComponentKind
 
 PLAN_VERSION = 1
 P = TypeVar("P", bound=Params)

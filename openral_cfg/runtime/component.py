@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import zlib
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Generic, TypeVar
@@ -102,15 +101,5 @@ def component_rng(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
 
 
+# kind -> runtime class, filled from the kind declarations by components.load_all().
 REGISTRY: dict[str, type[Component[Any]]] = {}
-
-
-def register(kind: str) -> Callable[[type[Component[Any]]], type[Component[Any]]]:
-    def deco(cls: type[Component[Any]]) -> type[Component[Any]]:
-        if kind in REGISTRY:
-            raise RuntimeError(f"component kind {kind!r} registered twice")
-        cls.kind = kind
-        REGISTRY[kind] = cls
-        return cls
-
-    return deco

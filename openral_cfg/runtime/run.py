@@ -26,7 +26,6 @@ from pydantic import ValidationError
 from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
 from openral_cfg.compiler.params import (
-    PARAMS_BY_KIND,
     MujocoSimParams,
     Params,
     SafetyKernelParams,
@@ -37,6 +36,7 @@ from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, 
 from openral_cfg.compiler.posture import decide_posture
 from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import PARAMS_BY_KIND
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext

@@ -130,7 +130,16 @@ def test_fault_in_start_is_reported_too() -> None:
 
 
 def test_unimplemented_kind_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The registry is derived from the kind declarations: a kind whose runtime class
+    # cannot be imported has no implementation.
+    from dataclasses import replace
+
+    from openral_cfg import kinds
+
     monkeypatch.delitem(REGISTRY, KIND)
+    monkeypatch.setattr(kinds, "KINDS", tuple(
+        replace(k, runtime="openral_cfg.runtime.components.nowhere:Nothing")
+        if k.name == KIND else k for k in kinds.KINDS))
     with pytest.raises(BuildError, match=r"task_controller.*component ctl"):
         build(_plan(_node("ctl", 10)), _ctx())
 

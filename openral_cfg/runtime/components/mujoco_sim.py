@@ -15,7 +15,7 @@ import numpy as np
 
 from openral_cfg.compiler.params import MujocoSimParams
 from openral_cfg.compiler.plan import ComponentNode
-from openral_cfg.runtime.component import Component, RuntimeContext, register
+from openral_cfg.runtime.component import Component, RuntimeContext
 from openral_cfg.runtime.messages import JointCommand, JointState, TFMessage, TransformStamped
 from openral_cfg.runtime.scene import scene_path
 from openral_cfg.runtime.sim_world import SimWorld, compose
@@ -64,7 +64,6 @@ def base_pose(world: SimWorld, body_id: int) -> np.ndarray:
     return t
 
 
-@register("mujoco_sim")
 class MujocoSim(Component[MujocoSimParams]):
     params_model = MujocoSimParams
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from openral_cfg.compiler.params import ObjectDetectorParams
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import Detection2D, Detections, Image, Segmentation
 
 
@@ -62,7 +62,6 @@ def _clip_box(box: np.ndarray, w: int, h: int) -> tuple[float, float, float, flo
     return float(x0), float(y0), float(x1), float(y1)
 
 
-@register("object_detector")
 class ObjectDetector(Component[ObjectDetectorParams]):
     params_model = ObjectDetectorParams
 

@@ -26,7 +26,7 @@ import pyoctomap
 
 from openral_cfg.compiler.params import OctomapServerParams
 from openral_cfg.geometry import transform_points
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import OctreeHandle, PointCloud
 from openral_cfg.runtime.tf import TfError
 from openral_cfg.runtime.voxels import expand_leaves, occupied_leaves
@@ -74,7 +74,6 @@ def speckles(centres: np.ndarray, sizes: np.ndarray, resolution: float) -> np.nd
     return cand[~has]
 
 
-@register("octomap_server")
 class OctomapServer(Component[OctomapServerParams]):
     params_model = OctomapServerParams
 

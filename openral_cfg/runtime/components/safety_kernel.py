@@ -43,7 +43,7 @@ from openral_cfg.runtime.collision import (
     capsules_vs_grid,
     self_collision_pairs,
 )
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
 from openral_cfg.runtime.verification import PlanVerification
 
@@ -77,7 +77,6 @@ def posture_problems(params: SafetyKernelParams) -> list[str]:
     return problems
 
 
-@register("safety_kernel")
 class SafetyKernel(Component[SafetyKernelParams]):
     params_model = SafetyKernelParams
 

@@ -25,7 +25,7 @@ import numpy as np
 from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.description.models import Intrinsics
 from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.components.mujoco_sim import base_pose
 from openral_cfg.runtime.messages import (
     DepthImage,
@@ -135,7 +135,6 @@ class _Camera:
         return True
 
 
-@register("sim_sensor_bridge")
 class SimSensorBridge(Component[SimSensorBridgeParams]):
     params_model = SimSensorBridgeParams
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from openral_cfg.compiler.params import TaskControllerParams
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import JointCommand, JointState
 
 
@@ -49,7 +49,6 @@ def sample(times: np.ndarray, rows: np.ndarray, t: float) -> np.ndarray:
     return rows[k - 1] + u * (rows[k] - rows[k - 1])
 
 
-@register("task_controller")
 class TaskController(Component[TaskControllerParams]):
     params_model = TaskControllerParams
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from openral_cfg.compiler.params import VoxelBridgeParams
 from openral_cfg.geometry import invert_transform, transform_points
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import OctreeHandle, VoxelGrid
 from openral_cfg.runtime.tf import TfError
 from openral_cfg.runtime.voxels import (
@@ -63,7 +63,6 @@ def lower(handle: OctreeHandle, t_base_from_map: np.ndarray,
     return bin_points(pts, np.asarray(box_min, float), resolution, size)
 
 
-@register("voxel_bridge")
 class VoxelBridge(Component[VoxelBridgeParams]):
     params_model = VoxelBridgeParams
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from openral_cfg.compiler.params import LiftCamera, WorldStateParams
 from openral_cfg.geometry import invert_transform
-from openral_cfg.runtime.component import Component, register
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.lifter import (
     BoxQuery,
     LiftConfig,
@@ -115,7 +115,6 @@ class _GridCache:
             self.voxels = voxel_set_from_points(np.zeros((0, 3)), grid.resolution)
 
 
-@register("world_state")
 class WorldState(Component[WorldStateParams]):
     params_model = WorldStateParams
 

@@ -1,0 +1,46 @@
+"""The component kinds: one declaration module each (``kinds/<kind>.py``, see
+``kinds/spec.py``), listed here once, in plan order. Plan order is start/step order at
+run time: the simulator first (it owns the world the bridge renders), perception in
+data-flow order, then the controller, and the kernel last so it filters the command the
+controller produced in the same tick.
+
+Adding a kind: write ``kinds/<kind>.py`` (params model, presence, builder, ports, runtime
+class path) and its runtime class, then add its name to ``_MODULES``. Nothing else
+names kinds: the plan's kind enum, the params table, the compiler's builder loop, the
+wiring and the runtime registry are all derived from this tuple.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Literal
+
+from openral_cfg.compiler.params import Params
+from openral_cfg.kinds.spec import KindSpec
+
+_MODULES = (
+    "mujoco_sim",
+    "sim_sensor_bridge",
+    "octomap_server",
+    "voxel_bridge",
+    "object_detector",
+    "world_state",
+    "task_controller",
+    "safety_kernel",
+)
+
+KINDS: tuple[KindSpec, ...] = tuple(
+    importlib.import_module(f"{__name__}.{m}").KIND for m in _MODULES
+)
+BY_NAME: dict[str, KindSpec] = {k.name: k for k in KINDS}
+KIND_NAMES: tuple[str, ...] = tuple(k.name for k in KINDS)
+PARAMS_BY_KIND: dict[str, type[Params]] = {k.name: k.params for k in KINDS}
+# The plan's kind field (an enum in plan.schema.json), in plan order.
+ComponentKind = Literal[KIND_NAMES]  # type: ignore[valid-type]
+
+
+def spec_for(params: Params) -> KindSpec:
+    for k in KINDS:
+        if type(params) is k.params:
+            return k
+    raise TypeError(f"no component kind has params {type(params).__name__}")

@@ -1,0 +1,68 @@
+"""Every topic name of the graph and every ROS 2 message type a port carries: one place.
+
+Params models take their default topics from here, the component kinds
+(``openral_cfg/kinds``) declare their ports with these names and types, and the plan
+records them (``RuntimePlan.topics``). No other module spells a topic.
+"""
+
+from __future__ import annotations
+
+# -- names ---------------------------------------------------------------------------------
+TF = "/tf"
+TF_STATIC = "/tf_static"
+JOINT_STATES = "/openral/joint_states"
+TASK_COMMAND = "/openral/task/joint_command"
+KERNEL_COMMAND = "/openral/kernel/joint_command"  # the only command the simulator reads
+KERNEL_STATUS = "/openral/kernel/status"
+OCTREE = "/openral/octomap/octree"
+WORLD_VOXELS = "/openral/world_voxels"
+DETECTIONS = "/openral/perception/objects"
+WORLD_OBJECTS = "/openral/world_state/detected_objects"
+CAMERA_TOPIC_PREFIX = "/openral/cameras"
+
+
+def image_topic(sensor: str) -> str:
+    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/image"
+
+
+def depth_topic(sensor: str) -> str:
+    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/depth"
+
+
+def points_topic(sensor: str) -> str:
+    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/points"
+
+
+def segmentation_topic(sensor: str) -> str:
+    return f"{CAMERA_TOPIC_PREFIX}/{sensor}/segmentation"
+
+
+# /tf and /tf_static are the topics with several publishers (as in ROS): each broadcaster
+# owns its own frames. Every other topic has exactly one writer.
+MULTI_PUBLISHER_TOPICS = frozenset({TF, TF_STATIC})
+
+# -- ROS 2 message types of the ports -------------------------------------------------------
+JOINT_STATE_MSG = "sensor_msgs/msg/JointState"
+JOINT_TRAJECTORY_MSG = "trajectory_msgs/msg/JointTrajectory"
+TF_MSG = "tf2_msgs/msg/TFMessage"
+IMAGE_MSG = "sensor_msgs/msg/Image"
+POINT_CLOUD2_MSG = "sensor_msgs/msg/PointCloud2"
+SEGMENTATION_MSG = "openral_msgs/msg/LabelledSegmentation"
+OCTOMAP_MSG = "octomap_msgs/msg/Octomap"
+VOXEL_GRID_MSG = "openral_msgs/msg/VoxelGrid"
+DETECTION2D_ARRAY_MSG = "vision_msgs/msg/Detection2DArray"
+WORLD_OBJECTS_MSG = "openral_msgs/msg/WorldObjects"
+DIAGNOSTIC_ARRAY_MSG = "diagnostic_msgs/msg/DiagnosticArray"
+
+SENSOR_STREAM_TYPES = frozenset({IMAGE_MSG, POINT_CLOUD2_MSG, SEGMENTATION_MSG})
+
+Port = tuple[str, str]  # (topic, ROS 2 message type)
+TF_IN: tuple[Port, ...] = ((TF, TF_MSG), (TF_STATIC, TF_MSG))  # what every TF user reads
+
+
+def topic_qos(topic: str, msg_type: str) -> str:
+    """The QoS a topic's publisher offers: sensor streams best effort, /tf_static transient
+    local (depth 1), everything else reliable."""
+    if topic == TF_STATIC:
+        return "transient_local"
+    return "sensor_data" if msg_type in SENSOR_STREAM_TYPES else "reliable"
