@@ -13,7 +13,10 @@ does not publish):
   world voxel grid as one CUBE_LIST in ``map`` (moved with the TF at the grid's stamp),
   at most once per sim second (``VOXEL_MARKER_HZ``);
 - ``/openral/viz/objects`` (MarkerArray): each tracked object as a CUBE of its extent
-  and a text label, in ``map``, whenever the world state publishes.
+  and a text label, in ``map``, whenever the world state publishes;
+- ``/openral/viz/detections`` (foxglove_msgs/ImageMarkerArray): each 2-D detection as a
+  box outline over the detection camera's image, stamped with the image's stamp
+  (Foxglove's Image panel draws ImageMarkerArrays, not vision_msgs).
 
 The bag is written into a temporary folder beside PATH and renamed to PATH only when it
 is complete, so a failed run leaves nothing half-written. PATH must not exist yet (or be
@@ -66,6 +69,8 @@ from openral_cfg.runtime.tf import TfBuffer, TfError
 CLOCK = "/clock"
 VIZ_VOXELS = "/openral/viz/voxels"
 VIZ_OBJECTS = "/openral/viz/objects"
+VIZ_DETECTIONS = "/openral/viz/detections"
+IMAGE_MARKER_ARRAY = "foxglove_msgs/msg/ImageMarkerArray"
 # Voxel markers are thousands of points each (one Python object per cell, for rosbags):
 # drawn once per sim second, the grid itself is recorded at its full rate.
 VOXEL_MARKER_HZ = 1.0
@@ -188,6 +193,11 @@ class BagSink:
                 self._write(VIZ_VOXELS, msgs.MARKER_ARRAY, markers, now, "reliable")
         elif isinstance(msg, m.WorldObjects):
             self._write(VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), now, "reliable")
+        elif isinstance(msg, m.Detections):
+            cam = self._wire.of(topic).camera
+            frame = cam.frame_id if cam is not None else ""
+            self._write(VIZ_DETECTIONS, IMAGE_MARKER_ARRAY, box_markers(msg, frame), now,
+                        "reliable")
 
     def _voxel_markers(self, grid: m.VoxelGrid) -> Any | None:
         map_frame = self.plan.robot.map_frame
@@ -372,6 +382,23 @@ def _marker(**kw: Any) -> Any:
 
 
 CUBE, CUBE_LIST, TEXT_VIEW_FACING, DELETEALL = 1, 6, 9, 3
+
+
+def box_markers(dets: m.Detections, frame: str) -> Any:
+    point = msgs.message_class("geometry_msgs/msg/Point")
+    image_marker = msgs.message_class("visualization_msgs/msg/ImageMarker")
+    duration = msgs.message_class("builtin_interfaces/msg/Duration")
+    out = []
+    for i, d in enumerate(dets.detections):
+        x0, y0, x1, y1 = d.bbox_xyxy
+        corners = [point(x=float(x), y=float(y), z=0.0)
+                   for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
+        out.append(image_marker(
+            header=cv.header(d.stamp, frame), ns=d.label, id=i, type=3, action=0,
+            position=point(x=0.0, y=0.0, z=0.0), scale=2.0,
+            outline_color=_color(0.1, 1.0, 0.2), filled=0, fill_color=_color(0, 0, 0, 0),
+            lifetime=duration(sec=0, nanosec=0), points=corners, outline_colors=[]))
+    return msgs.message_class(IMAGE_MARKER_ARRAY)(markers=out)
 
 
 def voxel_markers(centres_map: np.ndarray, resolution: float, stamp: float,

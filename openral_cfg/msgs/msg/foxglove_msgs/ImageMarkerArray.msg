@@ -1,0 +1,2 @@
+# Foxglove draws these over an image (its Image panel annotations).
+visualization_msgs/ImageMarker[] markers
