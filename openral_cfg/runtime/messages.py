@@ -174,3 +174,6 @@ class KernelStatus:
     min_distance_m: float | None = None
     step: int = 0
     extra: dict[str, float] = field(default_factory=dict)
+    # The typed reason (runtime.kernel_core.Reason value); ``kind`` is its coarser,
+    # report-facing class (nan / envelope / self / world / no_grid / stale / ...).
+    reason: str = ""

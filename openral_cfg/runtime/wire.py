@@ -240,6 +240,7 @@ _LEVEL = {"ok": 0, "rejected": 1, "estop": 2, "refused": 2}
 def _kernel_status(msg: m.KernelStatus, publisher: str = "safety_kernel") -> Any:
     kv = _ros("diagnostic_msgs/msg/KeyValue")
     values = [kv(key="state", value=msg.state), kv(key="kind", value=msg.kind),
+              kv(key="reason", value=msg.reason),
               kv(key="step", value=str(msg.step)),
               kv(key="links", value=json.dumps(list(msg.links)))]
     if msg.cell is not None:
@@ -373,7 +374,8 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
             links=tuple(json.loads(v["links"])),
             cell=tuple(json.loads(v["cell"])) if "cell" in v else None,  # type: ignore[arg-type]
             min_distance_m=float(v["min_distance_m"]) if "min_distance_m" in v else None,
-            extra={k[6:]: float(x) for k, x in v.items() if k.startswith("extra.")})
+            extra={k[6:]: float(x) for k, x in v.items() if k.startswith("extra.")},
+            reason=v.get("reason", ""))
     raise ValueError(f"{ctx.topic}: no decoder for {msg_type}")
 
 

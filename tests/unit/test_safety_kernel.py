@@ -19,6 +19,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsule_pair_clearance, self_collision_pairs
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import KernelRefused, SafetyKernel
+from openral_cfg.runtime.kernel_core import Inputs, KernelModel, Memory, Reason, decide
 from openral_cfg.runtime.messages import (
     JointCommand,
     JointState,
@@ -146,20 +147,26 @@ def test_left_out_joints_are_checked_at_their_held_targets(
         baseline_node: ComponentNode) -> None:
     """The arm was walked, one joint per command, towards a fold: joint4's held target is
     -3.0 while the measured arm still lags at home. A command naming only joint6 must be
-    checked with joint4 at -3.0 (where the servo is taking it), not at its measured value."""
-    rig = Rig(baseline_node)
-    home = rig.q()
-    rig.state(0.0, home)
-    k = rig.kernel
-    j4, j6 = k.tree.column("panda_joint4"), k.tree.column("panda_joint6")
-    k._ref[:] = home
-    k._ref[j4], k._ref[j6] = -3.0, 0.61
-    k._commanded[:] = True
+    checked with joint4 at -3.0 (where the servo is taking it), not at its measured value.
+    Driven through the kernel core's public API (the memory is an input there)."""
+    model = KernelModel.from_params(baseline_node.typed(SafetyKernelParams))
+    names = model.tree.movable_names
+    home = np.array([HOME.get(n, 0.0) for n in names])
+    j4, j6 = model.tree.column("panda_joint4"), model.tree.column("panda_joint6")
+    ref = home.copy()
+    ref[j4], ref[j6] = -3.0, 0.61
+    memory = Memory(ref=ref, commanded=np.ones(len(names), dtype=bool))
     only_j6 = JointCommand(stamp=0.0, names=("panda_joint6",), positions=np.array([0.6]),
                            source="t")
-    rig.bus.publish(rig.p.command_in_topic, only_j6)
-    out, _ = rig.tick(0.0)
-    assert out == [] and k.estop is not None and k.estop.kind == "self"
+    state = JointState(0.0, names, home, np.zeros_like(home))
+    verdict = decide(model, memory, Inputs(0.0, state, (only_j6,)))
+    assert verdict.forward is None and verdict.estop is not None
+    assert verdict.estop.reason is Reason.SELF_COLLISION and verdict.estop.kind == "self"
+    # The same command with joint4 held at home passes: the held target decided it.
+    calm_ref = home.copy()
+    calm_ref[j6] = 0.61
+    calm = Memory(ref=calm_ref, commanded=np.ones(len(names), dtype=bool))
+    assert decide(model, calm, Inputs(0.0, state, (only_j6,))).forward is not None
 
 
 def test_empty_or_future_inputs_are_rejected(world_node: ComponentNode) -> None:

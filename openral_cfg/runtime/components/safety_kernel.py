@@ -28,7 +28,6 @@ comparing against a fixed dt means a pause in the command stream cannot license 
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -38,13 +37,10 @@ from openral_cfg.compiler.params import BASELINE_CHECKS, SafetyKernelParams
 from openral_cfg.compiler.posture import baseline_violations
 from openral_cfg.description.models import SafetySpec
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runtime.collision import (
-    capsule_pair_clearance,
-    capsules_vs_grid,
-    self_collision_pairs,
-)
+from openral_cfg.runtime import kernel_core as core
 from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
+from openral_cfg.runtime.kernel_core import Inputs, KernelModel, Memory, decide, with_source
+from openral_cfg.runtime.messages import JointState, KernelStatus, VoxelGrid
 from openral_cfg.runtime.verification import PlanVerification
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
@@ -55,9 +51,8 @@ RUNTIME_FLOOR = SafetySpec(
 )
 
 
-MEASURED_SLACK_RAD = 0.01
-MEASURED_SLACK_M = 0.002
-STATE_MAX_AGE_S = 0.1  # a joint state older than this (5 periods at 50 Hz) is unknown
+MEASURED_SLACK_RAD, MEASURED_SLACK_M, STATE_MAX_AGE_S = (
+    core.MEASURED_SLACK_RAD, core.MEASURED_SLACK_M, core.STATE_MAX_AGE_S)
 
 
 class KernelRefused(RuntimeError):
@@ -78,46 +73,28 @@ def posture_problems(params: SafetyKernelParams) -> list[str]:
 
 
 class SafetyKernel(Component[SafetyKernelParams]):
+    """The shell around ``kernel_core.decide``: gathers one tick's inputs from its ports
+    (latest joint state and grid, this tick's commands, the grid's transform from its TF
+    listener), calls the pure core, publishes the verdict and keeps the counters."""
+
     params_model = SafetyKernelParams
 
     def __init__(self, node: Any, ctx: Any) -> None:
         super().__init__(node, ctx)
         p = self.params
-        self.tree = KinematicTree(p.joints, p.base_frame)
-        self.capsules = CapsuleSet(p.collision_geometry, self.tree)
-        self._edges = self.tree.edges_to(self.capsules.links)
-        self._pi, self._pj = self_collision_pairs(self.capsules.links, p.allowed_collision_pairs)
-        n = len(self.tree.movable_names)
-        movable = [j for j in p.joints if j.movable]
-        self._lo = np.array([j.position_limits[0] if j.position_limits else -np.inf
-                             for j in movable])
-        self._hi = np.array([j.position_limits[1] if j.position_limits else np.inf
-                             for j in movable])
-        # Servo overshoot a measured position may show past a limit before it is a breach.
-        self._slack = np.array([MEASURED_SLACK_M if j.joint_type == "prismatic"
-                                else MEASURED_SLACK_RAD for j in movable])
-        vmax = np.array([j.velocity_limit or 0.0 for j in movable])
-        self._max_step = vmax * p.posture.max_joint_speed_factor / p.rate_hz
-        self._checks = frozenset(p.posture.checks)
-        self._world = p.posture.world_voxel_enabled and "world_voxel" in self._checks
+        self.model = KernelModel.from_params(p)
+        self.memory = Memory.initial(self.model)
         # Subscribe at construction so messages published before our first tick are kept.
         ports = self.ports
         self._state_sub = ports.subscribe(p.joint_states_topic)
         self._cmd_sub = ports.subscribe(p.command_in_topic)
         self._grid_sub = (ports.subscribe(p.voxels_topic)
-                          if self._world and p.voxels_topic else None)
+                          if self.model.world and p.voxels_topic else None)
         self._tf = ports.tf_listener()
         self._out = ports.publisher(p.command_out_topic)
         self._status = ports.publisher(p.status_topic)
         self._state: JointState | None = None
         self._grid: VoxelGrid | None = None
-        self._q_now = np.zeros(n)
-        self._ref = np.zeros(n)
-        self._commanded = np.zeros(n, dtype=bool)
-        self._cols: dict[tuple[str, ...], np.ndarray | None] = {}
-        self._batch = np.zeros((2, n))  # row 0 measured, row 1 commanded
-        self._geometry_on = "self_collision" in self._checks or self._world
-        self._measured_pending = False
         self.tick = 0
         self.estop: KernelStatus | None = None
         self.accepted = 0
@@ -125,6 +102,19 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self.check_ms_total = 0.0
         self.check_ms_max = 0.0
         self.checks_run = 0
+
+    # The model's parts, for callers that inspect the kernel (tests, benchmarks).
+    @property
+    def tree(self) -> KinematicTree:
+        return self.model.tree
+
+    @property
+    def capsules(self) -> CapsuleSet:
+        return self.model.capsules
+
+    @property
+    def _max_step(self) -> np.ndarray:
+        return self.model.max_step
 
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> None:
@@ -142,9 +132,10 @@ class SafetyKernel(Component[SafetyKernelParams]):
     def reset(self) -> None:
         """Clear the E-stop latch (an explicit operator action); targets restart from the
         measured state."""
+        self.memory = self.memory.reset()
         self.estop = None
-        self._commanded[:] = False
-        self._publish(KernelStatus(stamp=self._stamp(), state="ok", kind="", detail="reset"))
+        stamp = float(self._state.stamp) if self._state is not None else 0.0
+        self._publish(KernelStatus(stamp=stamp, state="ok", kind="", detail="reset"))
 
     # -- the tick --------------------------------------------------------------------
     def step(self, t: float) -> None:
@@ -154,175 +145,30 @@ class SafetyKernel(Component[SafetyKernelParams]):
         if self._grid_sub is not None:
             for grid in self._grid_sub.drain():
                 self._grid = grid
-        commands: list[JointCommand] = self._cmd_sub.drain()
+        commands = tuple(self._cmd_sub.drain())
         started = time.perf_counter()
-        state_ok = self._update_state(t)
-        if state_ok and self.estop is None and "envelope" in self._checks:
-            self._measured_within_limits(t)
-        # The measured configuration is checked once per tick: batched with the first
-        # command's target when one reaches the geometry checks, alone otherwise.
-        self._measured_pending = self.estop is None and state_ok and self._geometry_on
-        # Only the newest command of a tick is a candidate: the simulator applies the newest
-        # target anyway, and forwarding at most one per period is what makes the per-period
-        # step bound a speed bound (a controller running faster than the kernel must not
-        # stack several full steps into one period).
-        if len(commands) > 1:
-            self.rejected["superseded"] = self.rejected.get("superseded", 0) + len(commands) - 1
-        for cmd in commands[-1:]:
-            self._handle(cmd, t, state_ok)
-        if self._measured_pending and self.estop is None:
-            self._batch[0] = self._q_now
-            self._check_geometry(self._batch[:1], t, ("measured",))
-        self._measured_pending = False
+        grid_from_base = (self._grid_from_base(self._grid, t)
+                          if self.model.world and self._grid is not None else None)
+        verdict = decide(self.model, self.memory,
+                         Inputs(t, self._state, commands, self._grid, grid_from_base))
+        self.memory = verdict.memory
+        for name in verdict.counts:
+            self.rejected[name] = self.rejected.get(name, 0) + 1
+        for f in verdict.findings:
+            status = KernelStatus(stamp=t, state=f.outcome, kind=f.kind,  # type: ignore[arg-type]
+                                  detail=f.detail, links=f.links, cell=f.cell,
+                                  min_distance_m=f.min_distance_m, step=self.tick,
+                                  reason=f.reason.value)
+            if f.outcome == "estop":
+                self.estop = status
+            self._publish(status)
+        if verdict.forward is not None:
+            self.accepted += 1
+            self._out.publish(with_source(verdict.forward, self.name))
         elapsed = (time.perf_counter() - started) * 1e3
         self.check_ms_total += elapsed
         self.check_ms_max = max(self.check_ms_max, elapsed)
         self.checks_run += 1
-
-    def _update_state(self, t: float) -> bool:
-        """Load the latest joint state into ``_q_now``; False if it is missing, names a
-        joint the kernel does not know, holds a NaN, or is older than STATE_MAX_AGE_S (a
-        simulator or driver that stopped publishing must not freeze the kernel's view)."""
-        s = self._state
-        if s is None or not 0.0 <= t - s.stamp <= STATE_MAX_AGE_S:  # future stamps too
-            return False
-        cols = self._columns(s.names)
-        if cols is None or s.positions.shape != (len(s.names),):
-            return False
-        if not np.all(np.isfinite(s.positions)):
-            return False
-        self._q_now[:] = 0.0
-        self._q_now[cols] = s.positions
-        return True
-
-    def _handle(self, cmd: JointCommand, t: float, state_ok: bool) -> None:
-        if self.estop is not None:
-            self._count("estopped")  # latched: nothing passes until reset()
-            return
-        if not state_ok:
-            self._reject(t, "nan", "no usable joint state (none yet, older than "
-                         f"{STATE_MAX_AGE_S} s, NaN, or unknown joints): the configuration "
-                         "is unknown")
-            return
-        names = tuple(cmd.names)
-        cols = self._columns(names) if names else None
-        if cols is None:
-            unknown = sorted(set(names) - set(self.tree.movable_names))
-            self._reject(t, "envelope", f"command names no joint, or one the kernel does not "
-                                        f"know: {unknown}")
-            return
-        pos = np.asarray(cmd.positions, dtype=float)
-        if pos.shape != (len(names),) or not np.all(np.isfinite(pos)):
-            self._reject(t, "nan", "command has a NaN/inf or a length that mismatches its names")
-            return
-        if self._world and not self._grid_usable(t):
-            return
-        if "envelope" in self._checks and not self._envelope_ok(cols, pos, names, t):
-            self._count("envelope")
-            return
-        # One period's motion is bounded by the envelope, so the target is tested as a
-        # configuration, not as a swept volume.
-        if self._measured_pending:
-            q, which = self._batch, ("measured", "commanded")
-            q[0] = self._q_now
-            self._measured_pending = False
-        else:
-            q, which = self._batch[1:], ("commanded",)
-        # Joints this command leaves out keep chasing their last accepted targets, so that
-        # is where they are checked, not where they happen to be measured now.
-        q[-1] = np.where(self._commanded, self._ref, self._q_now)
-        q[-1, cols] = pos
-        if not self._check_geometry(q, t, which):
-            self._count(self.estop.kind if self.estop is not None else "self")
-            return
-        self._ref[cols] = pos
-        self._commanded[cols] = True
-        self.accepted += 1
-        # Forward a copy the kernel owns: a publisher mutating its array after publishing
-        # must not change what the simulator applies.
-        self._out.publish(JointCommand(
-            stamp=cmd.stamp, names=names, positions=pos.copy(), source=self.name))
-
-    # -- checks ------------------------------------------------------------------------
-    def _envelope_ok(self, cols: np.ndarray, pos: np.ndarray, names: tuple[str, ...],
-                     t: float) -> bool:
-        lo, hi = self._lo[cols], self._hi[cols]
-        bad = (pos < lo) | (pos > hi)
-        if bad.any():
-            i = int(np.argmax(bad))
-            self._trip(t, "envelope", (names[i],),
-                       f"{names[i]}={pos[i]:.4f} outside [{lo[i]:.4f}, {hi[i]:.4f}]",
-                       min_distance=None)
-            return False
-        ref = np.where(self._commanded[cols], self._ref[cols], self._q_now[cols])
-        excess = np.abs(pos - ref) - self._max_step[cols]
-        i = int(np.argmax(excess))
-        if excess[i] > 1e-9:
-            speed = abs(pos[i] - ref[i]) * self.params.rate_hz
-            limit = self._max_step[cols][i] * self.params.rate_hz
-            self._trip(t, "envelope", (names[i],),
-                       f"{names[i]} would move at {speed:.3f}/s > {limit:.3f}/s", None)
-            return False
-        return True
-
-    def _measured_within_limits(self, t: float) -> None:
-        """A measured joint beyond its limit (by more than servo overshoot) means the robot
-        already left its envelope, whatever was commanded: E-stop."""
-        over = (self._q_now < self._lo - self._slack) | (self._q_now > self._hi + self._slack)
-        if over.any():
-            i = int(np.argmax(over))
-            name = self.tree.movable_names[i]
-            self._trip(t, "envelope", (name,), f"measured {name}={self._q_now[i]:.4f} outside "
-                       f"[{self._lo[i]:.4f}, {self._hi[i]:.4f}]", None)
-
-    def _check_geometry(self, q: np.ndarray, t: float, which: tuple[str, ...]) -> bool:
-        """Self and world checks at each row of ``q`` (labelled by ``which``), in row
-        order; trips on the first hit."""
-        if not self._geometry_on or len(self.capsules) == 0:
-            return True
-        poses = self.tree.link_poses(q, self._edges)
-        start, end = self.capsules.segments(poses)
-        clearance = None
-        if "self_collision" in self._checks and self._pi.size:
-            clearance = capsule_pair_clearance(start, end, self.capsules.radius,
-                                               self._pi, self._pj)
-        for row, label in enumerate(which):
-            if clearance is not None:
-                p = int(np.argmin(clearance[row]))
-                if clearance[row, p] < 0.0:
-                    links = (self.capsules.links[self._pi[p]],
-                             self.capsules.links[self._pj[p]])
-                    self._trip(t, "self", links, f"{links[0]} and {links[1]} overlap at the "
-                               f"{label} configuration", float(clearance[row, p]))
-                    return False
-            if (self._world and self._grid is not None
-                    and not self._world_ok(start[row], end[row], t, label)):
-                return False
-        return True
-
-    def _world_ok(self, start: np.ndarray, end: np.ndarray, t: float, which: str) -> bool:
-        """Capsules (G, 3 endpoints in base_frame) against the latest grid. A grid that is
-        unusable is never trusted as "clear": commands are rejected by _grid_usable, and
-        the measured-state monitor simply has nothing to test against (a stale grid is
-        still used, since stopping on old evidence errs on the safe side)."""
-        grid = self._grid
-        assert grid is not None
-        if not self._grid_sound(grid):
-            return True
-        t_grid = self._grid_from_base(grid, t)
-        if t_grid is None:
-            return True
-        start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
-        end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
-        margin = self.params.posture.world_voxel_margin_m
-        hit = capsules_vs_grid(start, end, self.capsules.radius, grid.occupancy,
-                               grid.origin, grid.resolution, margin)
-        if hit is None:
-            return True
-        link = self.capsules.links[hit.capsule]
-        self._trip(t, "world", (link,), f"{link} within {margin} m of occupied cell "
-                   f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
-        return False
 
     def _grid_from_base(self, grid: VoxelGrid, t: float) -> np.ndarray | None:
         """T_grid_from_base(now), or None when TF cannot answer. A grid in base_frame is
@@ -337,66 +183,6 @@ class SafetyKernel(Component[SafetyKernelParams]):
             return self._tf.lookup(grid.frame_id, p.base_frame, t)
         except LookupError:
             return None
-
-    def _grid_usable(self, t: float) -> bool:
-        grid = self._grid
-        posture = self.params.posture
-        if grid is None or grid.status == "empty":
-            self._reject(t, "no_grid", "no voxel grid received yet" if grid is None
-                         else f"voxel grid is empty: {grid.detail}")
-            return False
-        if grid.status != "ok" or grid.occupancy.size > posture.world_voxel_max_cells:
-            self._reject(t, "over_capacity", f"voxel grid unusable ({grid.status}, "
-                         f"{grid.occupancy.size} cells): {grid.detail}")
-            return False
-        age = t - grid.stamp
-        if not age <= posture.world_voxel_deadline_s:  # NaN stamps fail too
-            self._reject(t, "stale", f"voxel grid is {age:.3f} s old "
-                         f"(deadline {posture.world_voxel_deadline_s} s)")
-            return False
-        if not self._grid_sound(grid):
-            self._reject(t, "nan", "voxel grid geometry is not finite or inconsistent")
-            return False
-        if self._grid_from_base(grid, t) is None:
-            self._reject(t, "tf", f"no transform {self.params.base_frame} -> {grid.frame_id}")
-            return False
-        return True
-
-    def _grid_sound(self, grid: VoxelGrid) -> bool:
-        """Status ok, within the cell budget, finite and self-consistent geometry."""
-        return (grid.status == "ok"
-                and grid.occupancy.size <= self.params.posture.world_voxel_max_cells
-                and grid.occupancy.ndim == 3 and grid.occupancy.shape == tuple(grid.size)
-                and np.asarray(grid.origin).shape == (3,)
-                and bool(np.all(np.isfinite(grid.origin)))
-                and math.isfinite(grid.resolution) and grid.resolution > 0)
-
-    # -- bookkeeping -------------------------------------------------------------------
-    def _columns(self, names: tuple[str, ...]) -> np.ndarray | None:
-        cols = self._cols.get(names, False)
-        if cols is False:
-            idx = [self.tree.column(n) for n in names]
-            cols = None if any(i is None for i in idx) else np.array(idx, dtype=np.intp)
-            self._cols[names] = cols
-        return cols  # type: ignore[return-value]
-
-    def _stamp(self) -> float:
-        return float(self._state.stamp) if self._state is not None else 0.0
-
-    def _count(self, kind: str) -> None:
-        self.rejected[kind] = self.rejected.get(kind, 0) + 1
-
-    def _reject(self, t: float, kind: Any, detail: str) -> None:
-        self._count(kind)
-        self._publish(KernelStatus(stamp=t, state="rejected", kind=kind, detail=detail,
-                                   step=self.tick))
-
-    def _trip(self, t: float, kind: Any, links: tuple[str, ...], detail: str,
-              min_distance: float | None, cell: tuple[int, int, int] | None = None) -> None:
-        self.estop = KernelStatus(stamp=t, state="estop", kind=kind, detail=detail,
-                                  links=links, cell=cell, min_distance_m=min_distance,
-                                  step=self.tick)
-        self._publish(self.estop)
 
     def _publish(self, status: KernelStatus) -> None:
         self._status.publish(status)

@@ -1,0 +1,435 @@
+"""The safety kernel's decision as a pure function.
+
+``decide(model, memory, inputs) -> Verdict``: from the robot model and posture
+(``KernelModel``, built once from the kernel's params), what the kernel remembers between
+ticks (``Memory``: last accepted targets, the E-stop latch) and one tick's inputs
+(``Inputs``: now, the latest joint state, this tick's commands, the latest voxel grid and
+the grid's transform from TF) to the verdict: the command to forward (or none), the
+findings with their typed ``Reason``, the counters to bump and the next ``Memory``.
+Nothing is mutated, nothing is published, no clock or TF is read: the component
+(``runtime/components/safety_kernel.py``) is a thin shell that gathers inputs from its
+ports, calls ``decide`` and publishes the result. Tests drive ``decide`` directly.
+
+The rules (unchanged from the shell-era kernel; see the component's module doc and
+HZ-002): fail-closed rejections (no latch) for missing, stale, non-finite or unknown
+inputs and, with world_voxel on, a missing, empty, stale, over-capacity or unplaceable
+grid; latched E-stops for envelope (position or speed), self-collision and world voxel
+hits, at the commanded and at the measured configuration (the latter every tick).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from typing import Literal
+
+import numpy as np
+
+from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.runtime.collision import (
+    capsule_pair_clearance,
+    capsules_vs_grid,
+    self_collision_pairs,
+)
+from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
+
+MEASURED_SLACK_RAD = 0.01
+MEASURED_SLACK_M = 0.002
+STATE_MAX_AGE_S = 0.1  # a joint state older than this (5 periods at 50 Hz) is unknown
+
+
+class Reason(StrEnum):
+    """Why a command was not forwarded, or why the kernel stopped."""
+
+    MISSING = "missing"  # no joint state received yet
+    STALE = "stale"  # joint state too old (or from the future), or the grid past deadline
+    NON_FINITE = "non_finite"  # NaN/inf (or a length mismatch) in a state, command or grid
+    UNKNOWN_JOINT = "unknown_joint"  # a state or command names a joint the kernel lacks
+    NO_GRID = "no_grid"  # world_voxel on and no grid yet, or an empty one
+    OVER_CAPACITY = "over_capacity"  # grid status not ok or over the cell budget
+    TF_MISSING = "tf_missing"  # no transform between the grid and the base
+    ENVELOPE = "envelope"  # a position limit, commanded or measured
+    SPEED = "speed"  # one period's step over the velocity limit
+    SELF_COLLISION = "self_collision"
+    WORLD_VOXEL = "world_voxel"
+    ESTOPPED = "estopped"  # latched: nothing passes until reset
+    SUPERSEDED = "superseded"  # a newer command came in the same period
+
+
+# The status `kind` and counter names the report and the earlier kernel used.
+LEGACY_KIND: dict[Reason, str] = {
+    Reason.MISSING: "nan", Reason.STALE: "nan", Reason.NON_FINITE: "nan",
+    Reason.UNKNOWN_JOINT: "envelope", Reason.NO_GRID: "no_grid",
+    Reason.OVER_CAPACITY: "over_capacity", Reason.TF_MISSING: "tf",
+    Reason.ENVELOPE: "envelope", Reason.SPEED: "envelope", Reason.SELF_COLLISION: "self",
+    Reason.WORLD_VOXEL: "world", Reason.ESTOPPED: "estopped",
+    Reason.SUPERSEDED: "superseded",
+}
+
+
+@dataclass(frozen=True)
+class Finding:
+    outcome: Literal["rejected", "estop"]
+    reason: Reason
+    detail: str
+    links: tuple[str, ...] = ()
+    cell: tuple[int, int, int] | None = None
+    min_distance_m: float | None = None
+
+    @property
+    def kind(self) -> str:
+        """The stale-era status kind (nan/envelope/self/world/no_grid/...)."""
+        grid_stale = self.reason is Reason.STALE and self.detail.startswith("voxel grid")
+        return "stale" if grid_stale else LEGACY_KIND[self.reason]
+
+
+@dataclass(frozen=True, eq=False)
+class KernelModel:
+    """Robot model and posture, precomputed once from the kernel's params."""
+
+    params: SafetyKernelParams
+    tree: KinematicTree
+    capsules: CapsuleSet
+    edges: object
+    pair_i: np.ndarray
+    pair_j: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    slack: np.ndarray
+    max_step: np.ndarray
+    checks: frozenset[str]
+    world: bool
+    _cols: dict[tuple[str, ...], np.ndarray | None] = field(default_factory=dict)
+
+    @classmethod
+    def from_params(cls, p: SafetyKernelParams) -> KernelModel:
+        tree = KinematicTree(p.joints, p.base_frame)
+        capsules = CapsuleSet(p.collision_geometry, tree)
+        pi, pj = self_collision_pairs(capsules.links, p.allowed_collision_pairs)
+        movable = [j for j in p.joints if j.movable]
+        vmax = np.array([j.velocity_limit or 0.0 for j in movable])
+        checks = frozenset(p.posture.checks)
+        return cls(
+            params=p, tree=tree, capsules=capsules, edges=tree.edges_to(capsules.links),
+            pair_i=pi, pair_j=pj,
+            lo=np.array([j.position_limits[0] if j.position_limits else -np.inf
+                         for j in movable]),
+            hi=np.array([j.position_limits[1] if j.position_limits else np.inf
+                         for j in movable]),
+            # Servo overshoot a measured position may show past a limit before a breach.
+            slack=np.array([MEASURED_SLACK_M if j.joint_type == "prismatic"
+                            else MEASURED_SLACK_RAD for j in movable]),
+            max_step=vmax * p.posture.max_joint_speed_factor / p.rate_hz,
+            checks=checks, world=p.posture.world_voxel_enabled and "world_voxel" in checks,
+        )
+
+    @property
+    def n(self) -> int:
+        return len(self.tree.movable_names)
+
+    @property
+    def geometry_on(self) -> bool:
+        return "self_collision" in self.checks or self.world
+
+    def columns(self, names: tuple[str, ...]) -> np.ndarray | None:
+        """Kernel columns of ``names`` (None if any is unknown); memoised per name tuple
+        (a cache, not state: the answer depends on the model only)."""
+        cols = self._cols.get(names, False)
+        if cols is False:
+            idx = [self.tree.column(n) for n in names]
+            cols = None if any(i is None for i in idx) else np.array(idx, dtype=np.intp)
+            self._cols[names] = cols
+        return cols  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class Memory:
+    """What the kernel carries from one tick to the next."""
+
+    ref: np.ndarray  # last accepted target per joint
+    commanded: np.ndarray  # whether ref holds a target (else the measured position counts)
+    estop: Finding | None = None  # the latch
+
+    @classmethod
+    def initial(cls, model: KernelModel) -> Memory:
+        return cls(np.zeros(model.n), np.zeros(model.n, dtype=bool))
+
+    def reset(self) -> Memory:
+        """Clear the latch; targets restart from the measured state."""
+        return Memory(self.ref.copy(), np.zeros_like(self.commanded), None)
+
+
+@dataclass(frozen=True, eq=False)
+class Inputs:
+    now: float
+    state: JointState | None  # the latest received, whatever its age
+    commands: tuple[JointCommand, ...] = ()  # received since the last tick, oldest first
+    grid: VoxelGrid | None = None  # the latest received (world_voxel only)
+    # T_grid_from_base at ``now`` from TF, or None when TF cannot give it.
+    grid_from_base: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    forward: JointCommand | None  # positions are the kernel's own copy
+    findings: tuple[Finding, ...]  # each is published as a status, in order
+    counts: tuple[str, ...]  # counter names to bump (legacy kinds, "superseded")
+    memory: Memory
+
+    @property
+    def estop(self) -> Finding | None:
+        return self.memory.estop
+
+
+def decide(model: KernelModel, memory: Memory, inputs: Inputs) -> Verdict:
+    """The kernel's decision for one tick (pure: neither argument is modified)."""
+    return _Decision(model, memory, inputs).run()
+
+
+class _Decision:
+    """One call of ``decide``: works on copies and collects the verdict."""
+
+    def __init__(self, model: KernelModel, memory: Memory, inputs: Inputs) -> None:
+        self.m = model
+        self.x = inputs
+        self.t = float(inputs.now)
+        self.ref = memory.ref.copy()
+        self.commanded = memory.commanded.copy()
+        self.estop = memory.estop
+        self.q_now = np.zeros(model.n)
+        self.batch = np.zeros((2, model.n))  # row 0 measured, row 1 commanded
+        self.findings: list[Finding] = []
+        self.counts: list[str] = []
+        self.forward: JointCommand | None = None
+        self.measured_pending = False
+
+    def run(self) -> Verdict:
+        m = self.m
+        state_problem = self._load_state()
+        state_ok = state_problem is None
+        if state_ok and self.estop is None and "envelope" in m.checks:
+            self._measured_within_limits()
+        # The measured configuration is checked once per tick: batched with the command's
+        # target when one reaches the geometry checks, alone otherwise.
+        self.measured_pending = self.estop is None and state_ok and m.geometry_on
+        # Only the newest command of a tick is a candidate: the simulator applies the
+        # newest target anyway, and forwarding at most one per period is what makes the
+        # per-period step bound a speed bound.
+        commands = self.x.commands
+        self.counts += ["superseded"] * max(len(commands) - 1, 0)
+        for cmd in commands[-1:]:
+            self._handle(cmd, state_problem)
+        if self.measured_pending and self.estop is None:
+            self.batch[0] = self.q_now
+            self._check_geometry(self.batch[:1], ("measured",))
+        return Verdict(forward=self.forward, findings=tuple(self.findings),
+                       counts=tuple(self.counts),
+                       memory=Memory(self.ref, self.commanded, self.estop))
+
+    # -- inputs ------------------------------------------------------------------------
+    def _load_state(self) -> tuple[Reason, str] | None:
+        """Load the latest joint state into ``q_now``; the reason it is unusable (none
+        yet, older than STATE_MAX_AGE_S or from the future, unknown joints, NaN) or None.
+        A simulator or driver that stopped publishing must not freeze the kernel's view."""
+        s = self.x.state
+        if s is None:
+            return Reason.MISSING, "no joint state received yet"
+        if not 0.0 <= self.t - s.stamp <= STATE_MAX_AGE_S:
+            return Reason.STALE, f"joint state stamp {s.stamp:.3f} is not within " \
+                f"{STATE_MAX_AGE_S} s before now ({self.t:.3f})"
+        cols = self.m.columns(tuple(s.names))
+        if cols is None:
+            return Reason.UNKNOWN_JOINT, "joint state names a joint the kernel does not know"
+        if s.positions.shape != (len(s.names),) or not np.all(np.isfinite(s.positions)):
+            return Reason.NON_FINITE, "joint state has a NaN/inf or a length mismatch"
+        self.q_now[:] = 0.0
+        self.q_now[cols] = s.positions
+        return None
+
+    def _handle(self, cmd: JointCommand, state_problem: tuple[Reason, str] | None) -> None:
+        m = self.m
+        if self.estop is not None:
+            self.counts.append("estopped")  # latched: nothing passes until reset
+            return
+        if state_problem is not None:
+            reason, why = state_problem
+            self._reject(reason, f"no usable joint state (none yet, older than "
+                         f"{STATE_MAX_AGE_S} s, NaN, or unknown joints): the configuration "
+                         f"is unknown ({why})")
+            return
+        names = tuple(cmd.names)
+        cols = m.columns(names) if names else None
+        if cols is None:
+            unknown = sorted(set(names) - set(m.tree.movable_names))
+            self._reject(Reason.UNKNOWN_JOINT, f"command names no joint, or one the kernel "
+                         f"does not know: {unknown}")
+            return
+        pos = np.asarray(cmd.positions, dtype=float)
+        if pos.shape != (len(names),) or not np.all(np.isfinite(pos)):
+            self._reject(Reason.NON_FINITE,
+                         "command has a NaN/inf or a length that mismatches its names")
+            return
+        if m.world and not self._grid_usable():
+            return
+        if "envelope" in m.checks and not self._envelope_ok(cols, pos, names):
+            self.counts.append("envelope")
+            return
+        # One period's motion is bounded by the envelope, so the target is tested as a
+        # configuration, not as a swept volume.
+        if self.measured_pending:
+            q, which = self.batch, ("measured", "commanded")
+            q[0] = self.q_now
+            self.measured_pending = False
+        else:
+            q, which = self.batch[1:], ("commanded",)
+        # Joints this command leaves out keep chasing their last accepted targets, so that
+        # is where they are checked, not where they happen to be measured now.
+        q[-1] = np.where(self.commanded, self.ref, self.q_now)
+        q[-1, cols] = pos
+        if not self._check_geometry(q, which):
+            assert self.estop is not None
+            self.counts.append(self.estop.kind)
+            return
+        self.ref[cols] = pos
+        self.commanded[cols] = True
+        # The kernel's own copy: a publisher mutating its array after publishing must not
+        # change what the simulator applies.
+        self.forward = JointCommand(stamp=cmd.stamp, names=names, positions=pos.copy(),
+                                    source="")  # the shell names itself
+
+    # -- checks ------------------------------------------------------------------------
+    def _envelope_ok(self, cols: np.ndarray, pos: np.ndarray, names: tuple[str, ...]) -> bool:
+        m = self.m
+        lo, hi = m.lo[cols], m.hi[cols]
+        bad = (pos < lo) | (pos > hi)
+        if bad.any():
+            i = int(np.argmax(bad))
+            self._trip(Reason.ENVELOPE, (names[i],),
+                       f"{names[i]}={pos[i]:.4f} outside [{lo[i]:.4f}, {hi[i]:.4f}]")
+            return False
+        ref = np.where(self.commanded[cols], self.ref[cols], self.q_now[cols])
+        excess = np.abs(pos - ref) - m.max_step[cols]
+        i = int(np.argmax(excess))
+        if excess[i] > 1e-9:
+            rate = m.params.rate_hz
+            speed = abs(pos[i] - ref[i]) * rate
+            limit = m.max_step[cols][i] * rate
+            self._trip(Reason.SPEED, (names[i],),
+                       f"{names[i]} would move at {speed:.3f}/s > {limit:.3f}/s")
+            return False
+        return True
+
+    def _measured_within_limits(self) -> None:
+        """A measured joint beyond its limit (by more than servo overshoot) means the robot
+        already left its envelope, whatever was commanded: E-stop."""
+        m, q = self.m, self.q_now
+        over = (q < m.lo - m.slack) | (q > m.hi + m.slack)
+        if over.any():
+            i = int(np.argmax(over))
+            name = m.tree.movable_names[i]
+            self._trip(Reason.ENVELOPE, (name,), f"measured {name}={q[i]:.4f} outside "
+                       f"[{m.lo[i]:.4f}, {m.hi[i]:.4f}]")
+
+    def _check_geometry(self, q: np.ndarray, which: tuple[str, ...]) -> bool:
+        """Self and world checks at each row of ``q`` (labelled by ``which``), in row
+        order; trips on the first hit."""
+        m = self.m
+        if not m.geometry_on or len(m.capsules) == 0:
+            return True
+        poses = m.tree.link_poses(q, m.edges)
+        start, end = m.capsules.segments(poses)
+        clearance = None
+        if "self_collision" in m.checks and m.pair_i.size:
+            clearance = capsule_pair_clearance(start, end, m.capsules.radius,
+                                               m.pair_i, m.pair_j)
+        for row, label in enumerate(which):
+            if clearance is not None:
+                p = int(np.argmin(clearance[row]))
+                if clearance[row, p] < 0.0:
+                    links = (m.capsules.links[m.pair_i[p]], m.capsules.links[m.pair_j[p]])
+                    self._trip(Reason.SELF_COLLISION, links, f"{links[0]} and {links[1]} "
+                               f"overlap at the {label} configuration",
+                               float(clearance[row, p]))
+                    return False
+            if (m.world and self.x.grid is not None
+                    and not self._world_ok(start[row], end[row], label)):
+                return False
+        return True
+
+    def _world_ok(self, start: np.ndarray, end: np.ndarray, which: str) -> bool:
+        """Capsules (G, 3 endpoints in base_frame) against the latest grid. A grid that is
+        unusable is never trusted as "clear": commands are rejected by _grid_usable, and
+        the measured-state monitor simply has nothing to test against (a stale grid is
+        still used, since stopping on old evidence errs on the safe side)."""
+        grid = self.x.grid
+        assert grid is not None
+        if not self._grid_sound(grid):
+            return True
+        t_grid = self.x.grid_from_base
+        if t_grid is None:
+            return True
+        start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
+        end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
+        margin = self.m.params.posture.world_voxel_margin_m
+        hit = capsules_vs_grid(start, end, self.m.capsules.radius, grid.occupancy,
+                               grid.origin, grid.resolution, margin)
+        if hit is None:
+            return True
+        link = self.m.capsules.links[hit.capsule]
+        self._trip(Reason.WORLD_VOXEL, (link,), f"{link} within {margin} m of occupied cell "
+                   f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
+        return False
+
+    def _grid_usable(self) -> bool:
+        grid = self.x.grid
+        posture = self.m.params.posture
+        if grid is None or grid.status == "empty":
+            self._reject(Reason.NO_GRID, "no voxel grid received yet" if grid is None
+                         else f"voxel grid is empty: {grid.detail}")
+            return False
+        if grid.status != "ok" or grid.occupancy.size > posture.world_voxel_max_cells:
+            self._reject(Reason.OVER_CAPACITY, f"voxel grid unusable ({grid.status}, "
+                         f"{grid.occupancy.size} cells): {grid.detail}")
+            return False
+        age = self.t - grid.stamp
+        if not age <= posture.world_voxel_deadline_s:  # NaN stamps fail too
+            self._reject(Reason.STALE, f"voxel grid is {age:.3f} s old "
+                         f"(deadline {posture.world_voxel_deadline_s} s)")
+            return False
+        if not self._grid_sound(grid):
+            self._reject(Reason.NON_FINITE,
+                         "voxel grid geometry is not finite or inconsistent")
+            return False
+        if self.x.grid_from_base is None:
+            self._reject(Reason.TF_MISSING,
+                         f"no transform {self.m.params.base_frame} -> {grid.frame_id}")
+            return False
+        return True
+
+    def _grid_sound(self, grid: VoxelGrid) -> bool:
+        """Status ok, within the cell budget, finite and self-consistent geometry."""
+        return (grid.status == "ok"
+                and grid.occupancy.size <= self.m.params.posture.world_voxel_max_cells
+                and grid.occupancy.ndim == 3 and grid.occupancy.shape == tuple(grid.size)
+                and np.asarray(grid.origin).shape == (3,)
+                and bool(np.all(np.isfinite(grid.origin)))
+                and math.isfinite(grid.resolution) and grid.resolution > 0)
+
+    # -- outcomes ----------------------------------------------------------------------
+    def _reject(self, reason: Reason, detail: str) -> None:
+        finding = Finding("rejected", reason, detail)
+        self.counts.append(finding.kind)
+        self.findings.append(finding)
+
+    def _trip(self, reason: Reason, links: tuple[str, ...], detail: str,
+              min_distance: float | None = None,
+              cell: tuple[int, int, int] | None = None) -> None:
+        self.estop = Finding("estop", reason, detail, links=links, cell=cell,
+                             min_distance_m=min_distance)
+        self.findings.append(self.estop)
+
+
+def with_source(cmd: JointCommand, source: str) -> JointCommand:
+    return replace(cmd, source=source)
