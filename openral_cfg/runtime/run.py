@@ -269,7 +269,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     fault = result.fault
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1
-        outcome.diagnostics.append(diag("OR502", str(fault.exception), path=shown))
+        outcome.diagnostics.append(diag(fault.exception.code, str(fault.exception),
+                                        path=shown))
     elif fault is not None and isinstance(fault.exception, PortError):
         outcome.exit_code = 1
         outcome.diagnostics.append(diag(fault.exception.code, str(fault), path=shown,

@@ -413,8 +413,9 @@ def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) ->
                              (_token(_plan(True)), plan.plan_hash)):  # another plan's token
         ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
                              plan_hash=plan_hash, verification=token)
-        with pytest.raises(KernelRefused, match="verification token"):
+        with pytest.raises(KernelRefused, match="verification token") as refused:
             SafetyKernel(baseline_node, ctx).start()
+        assert refused.value.code == "OR510"
     with pytest.raises(TypeError, match="issued by plan verification"):
         PlanVerification(plan.plan_hash)  # cannot be made by hand
 

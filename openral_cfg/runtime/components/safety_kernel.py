@@ -56,7 +56,12 @@ MEASURED_SLACK_RAD, MEASURED_SLACK_M, STATE_MAX_AGE_S = (
 
 
 class KernelRefused(RuntimeError):
-    """The plan's posture or hash fails the runtime re-check; the kernel will not start."""
+    """The plan's posture fails the runtime re-check (OR502) or the kernel has no
+    verification token for its plan (OR510); the kernel will not start."""
+
+    def __init__(self, message: str, code: str = "OR502") -> None:
+        super().__init__(message)
+        self.code = code
 
 
 def posture_problems(params: SafetyKernelParams) -> list[str]:
@@ -119,6 +124,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> None:
         problems = posture_problems(self.params)
+        code = "OR502" if problems else "OR510"
         token = self.ctx.verification
         if not isinstance(token, PlanVerification) or not token.covers(self.ctx.plan_hash):
             problems.append("the runtime did not hand over a plan verification token for "
@@ -126,7 +132,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
         if problems:
             self._publish(KernelStatus(stamp=0.0, state="refused", kind="",
                                        detail="; ".join(problems)))
-            raise KernelRefused("; ".join(problems))
+            raise KernelRefused("; ".join(problems), code)
         self._publish(KernelStatus(stamp=0.0, state="ok", kind="", detail="started"))
 
     def reset(self) -> None:
