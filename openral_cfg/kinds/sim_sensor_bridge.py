@@ -58,7 +58,9 @@ def ports(p: SimSensorBridgeParams) -> Ports:
         streams += [(t, kind) for t, kind in (
             (c.image_topic, T.IMAGE_MSG), (c.segmentation_topic, T.SEGMENTATION_MSG),
             (c.depth_topic, T.IMAGE_MSG), (c.points_topic, T.POINT_CLOUD2_MSG)) if t is not None]
-    tf: list[T.Port] = [(T.TF, T.TF_MSG)] if p.tf_broadcasts else []
+    # Live mounts on /tf, mounts welded to the base on /tf_static: which is which is a
+    # fact of the MJCF the bridge reads at start, so it holds both ports.
+    tf: list[T.Port] = [(T.TF, T.TF_MSG), (T.TF_STATIC, T.TF_MSG)] if p.tf_broadcasts else []
     return (*tf, *streams), ()
 
 

@@ -383,17 +383,36 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
 
 def octree_binary(tree: Any) -> bytes:
     """The tree's binary data as ``octomap_msgs::binaryMapToMsg`` puts it in ``data``: the
-    body of a ``.bt`` file after its header. pyoctomap writes only to files."""
-    fd, path = tempfile.mkstemp(suffix=".bt")
-    os.close(fd)
+    body of a ``.bt`` file after its header. pyoctomap writes only to files.
+
+    OctoMap's (non-const) ``writeBinary`` first turns the tree into its maximum-likelihood
+    form in place (every log-odds to a clamping bound), which would change the live map
+    the octomap server keeps integrating into. So the tree is copied first, through its
+    full, const serialisation (``write``, a ``.ot`` file), and the copy is written."""
+    import pyoctomap
+
+    tmp = tempfile.mkdtemp(prefix="openral-octree-")
+    full, binary = os.path.join(tmp, "tree.ot"), os.path.join(tmp, "tree.bt")
     try:
-        if not tree.writeBinary(path):
+        if not tree.write(full):
             raise RuntimeError("OctoMap could not serialise the tree")
-        with open(path, "rb") as fh:
+        copy = pyoctomap.OcTree(tree.getResolution()).read(full)
+        if copy is None:
+            raise RuntimeError("OctoMap could not copy the tree")
+        # A .ot file holds no thresholds: the copy must judge occupancy as the tree does.
+        copy.setOccupancyThres(tree.getOccupancyThres())
+        copy.setClampingThresMin(tree.getClampingThresMin())
+        copy.setClampingThresMax(tree.getClampingThresMax())
+        if not copy.writeBinary(binary):
+            raise RuntimeError("OctoMap could not serialise the tree")
+        with open(binary, "rb") as fh:
             raw = fh.read()
     finally:
+        for path in (full, binary):
+            with contextlib.suppress(OSError):
+                os.unlink(path)
         with contextlib.suppress(OSError):
-            os.unlink(path)
+            os.rmdir(tmp)
     marker = raw.find(b"\ndata\n")
     if marker < 0:
         raise RuntimeError("unexpected OctoMap binary header")

@@ -62,6 +62,21 @@ def _decoded(bag: Path, topics: list[str] | None = None) -> list[tuple[str, int,
                                                                    log_time_order=False)]
 
 
+def test_recording_does_not_change_the_run(recorded) -> None:
+    """The recorder only observes: a run without --record gives the same objects, kernel
+    decisions and topic counts (OctoMap's writeBinary once turned the live tree into its
+    maximum-likelihood form, moving a lifted bowl by 9 mm)."""
+    plan, out, _ = recorded
+    plain = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
+                                       duration_s=DURATION, recall="mug"))
+    assert plain.report is not None and out.report is not None
+    assert plain.report.detected_objects == out.report.detected_objects
+    assert plain.report.topics == out.report.topics
+    a, b = plain.report.kernel, out.report.kernel
+    assert (a.accepted_commands, a.rejected_commands, a.estop) == (
+        b.accepted_commands, b.rejected_commands, b.estop)
+
+
 def test_bag_layout_counts_and_schemas(recorded) -> None:
     plan, out, bag = recorded
     assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "run.mcap"]

@@ -61,5 +61,6 @@ def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> N
     # (RGB cameras nobody reads are not rendered, so their topics stay silent).
     assert set(counts) == {t.name for t in plan.topics if bus.count(t.name)}
     assert {declared[t] for t in counts} == set(declared.values())
-    assert counts["/openral/octomap/octree"] >= 3 and counts["/tf_static"] == 1
+    # /tf_static: map -> odom (mujoco_sim) and the mounts welded to the base (bridge).
+    assert counts["/openral/octomap/octree"] >= 3 and counts["/tf_static"] == 2
     assert counts["/openral/perception/objects"] >= 3

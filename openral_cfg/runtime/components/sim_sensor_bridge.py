@@ -94,6 +94,17 @@ def optical_poses(world: SimWorld, base_id: int, cam_ids: np.ndarray) -> np.ndar
     return invert_transform(base_pose(world, base_id)) @ t_world_cam @ _OPTICAL
 
 
+def rigidly_on(world: SimWorld, body: int, base: int) -> bool:
+    """Whether ``body`` is ``base`` or welded to it: every body from it up to ``base`` has
+    no joint and is not a mocap body (a mocap body moves however its parent does)."""
+    m = world.model
+    while body != base:
+        if body == 0 or int(m.body_jntnum[body]) > 0 or int(m.body_mocapid[body]) >= 0:
+            return False
+        body = int(m.body_parentid[body])
+    return True
+
+
 def ray_grid(k: Scaled) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel (x/z, y/z) in the optical frame, at pixel centres."""
     u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
@@ -157,7 +168,23 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self._robot_geom[world.robot_geom_ids] = True
         self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
         self._renderers = self._make_renderers()
+        # A camera rigidly mounted on the base (no joint, no mocap body between them) has a
+        # fixed base -> optical transform: published once on /tf_static (as ROS publishes
+        # fixed mounts); the others, live, on /tf every step.
+        fixed = np.array([rigidly_on(world, int(world.model.cam_bodyid[c]), self._base_id)
+                          for c in self._tf_cams], dtype=bool)
         self._tf = self.ports.tf_broadcaster() if self._tf_children else None
+        self._tf_static = self.ports.tf_broadcaster(static=True) if self._tf_children else None
+        if fixed.any():
+            assert self._tf_static is not None
+            poses = optical_poses(world, self._base_id, self._tf_cams[fixed])
+            children = [c for c, f in zip(self._tf_children, fixed, strict=True) if f]
+            self._tf_static.publish(TFMessage(stamp=0.0, transforms=tuple(
+                TransformStamped(0.0, p.base_frame, child, pose)
+                for child, pose in zip(children, poses, strict=True))))
+        self._tf_children = tuple(c for c, f in zip(self._tf_children, fixed, strict=True)
+                                  if not f)
+        self._tf_cams = self._tf_cams[~fixed]
         self._out = {t: self.ports.publisher(t) for c in p.cameras
                      for t in (c.image_topic, c.segmentation_topic, c.depth_topic,
                                c.points_topic) if t is not None}
@@ -194,7 +221,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             cam.render_ms += (time.perf_counter() - t0) * 1e3
 
     def _broadcast(self, t: float) -> None:
-        if self._tf is None:
+        if self._tf is None or not self._tf_children:
             return
         poses = optical_poses(self.world, self._base_id, self._tf_cams)
         base = self.params.base_frame
