@@ -177,3 +177,22 @@ class KernelStatus:
     # The typed reason (runtime.kernel_core.Reason value); ``kind`` is its coarser,
     # report-facing class (nan / envelope / self / world / no_grid / stale / ...).
     reason: str = ""
+
+
+# The ROS 2 type each class travels as (runtime/wire.py converts; a typed port checks a
+# published message against its topic's declared type with this table, without loading
+# the message library).
+WIRE_TYPE: dict[type, str] = {
+    JointState: "sensor_msgs/msg/JointState",
+    JointCommand: "trajectory_msgs/msg/JointTrajectory",
+    TFMessage: "tf2_msgs/msg/TFMessage",
+    Image: "sensor_msgs/msg/Image",
+    DepthImage: "sensor_msgs/msg/Image",
+    PointCloud: "sensor_msgs/msg/PointCloud2",
+    Segmentation: "openral_msgs/msg/LabelledSegmentation",
+    OctreeHandle: "octomap_msgs/msg/Octomap",
+    VoxelGrid: "openral_msgs/msg/VoxelGrid",
+    Detections: "vision_msgs/msg/Detection2DArray",
+    WorldObjects: "openral_msgs/msg/WorldObjects",
+    KernelStatus: "diagnostic_msgs/msg/DiagnosticArray",
+}

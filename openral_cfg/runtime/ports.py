@@ -21,7 +21,7 @@ from typing import Any
 from openral_cfg.compiler.graph import TF, TF_STATIC
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.runtime.bus import Bus, Subscription
-from openral_cfg.runtime.messages import TFMessage
+from openral_cfg.runtime.messages import WIRE_TYPE, TFMessage
 from openral_cfg.runtime.tf import TfBuffer
 
 
@@ -47,13 +47,9 @@ class Publisher:
         self.owner = owner
 
     def publish(self, msg: Any) -> None:
-        if self.msg_type is not None:
-            from openral_cfg.runtime.wire import ENCODERS
-
-            declared = ENCODERS.get(type(msg))
-            if declared is None or declared[0] != self.msg_type:
-                raise PortError("OR506", f"{self.owner} published a {type(msg).__name__} on "
-                                f"{self.topic}, which carries {self.msg_type}")
+        if self.msg_type is not None and WIRE_TYPE.get(type(msg)) != self.msg_type:
+            raise PortError("OR506", f"{self.owner} published a {type(msg).__name__} on "
+                            f"{self.topic}, which carries {self.msg_type}")
         self._bus.publish(self.topic, msg)
 
 

@@ -47,7 +47,6 @@ from openral_cfg.runtime.components.safety_kernel import (
 )
 from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.runtime.ports import PortError
-from openral_cfg.runtime.record import Recorder, RecordError, select_topics
 from openral_cfg.runtime.report import (
     ComponentTiming,
     DetectedObjectReport,
@@ -202,6 +201,9 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     recorder = None
     clock: list[Any] = [lambda: 0.0]  # the executor's clock, once it exists
     if settings.record is not None:
+        # Imported only to record: rosbags and the message definitions load here.
+        from openral_cfg.runtime.record import Recorder, RecordError, select_topics
+
 
         try:
             recorder = Recorder(plan, settings.record,
@@ -257,7 +259,7 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         # A bag of a run that faulted is kept (it is complete up to the fault).
         try:
             recording = recorder.close()
-        except (OSError, RecordError) as exc:
+        except (OSError, RuntimeError) as exc:  # RecordError is a RuntimeError
             recorder.abort()
             outcome.exit_code = outcome.exit_code or 1
             outcome.diagnostics.append(diag("OR509", f"cannot finish the bag: {exc}",

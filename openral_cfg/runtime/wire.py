@@ -270,6 +270,10 @@ ENCODERS: dict[type, tuple[str, Callable[[Any], Any]]] = {
 }
 
 
+# The classes' wire types are declared once, in messages.WIRE_TYPE.
+assert {c: t for c, (t, _) in ENCODERS.items()} == m.WIRE_TYPE
+
+
 def wire_type(msg: Any) -> str:
     """The ROS 2 type an in-process message travels as."""
     return ENCODERS[type(msg)][0]
