@@ -30,8 +30,8 @@ Cost: the tap only pickles (topic, message, sim time) down a pipe; a recorder pr
 up by CDR, MCAP or rosbags' one-off code generation (and a thread would not help: that
 work is Python, under the same GIL). That is safe because bus messages are immutable
 once published (frozen dataclasses holding arrays their publishers never touch again);
-the one exception is the octree, whose ``tree`` is live, so an octree is encoded
-(OctoMap binary, CDR) in the tap itself.
+the one exception is the octree, whose ``tree`` is live, so the tap swaps it for a
+snapshot (OctoMap's const full serialisation, ``wire.octree_snapshot``) first.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ import shutil
 import tempfile
 import threading
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -165,6 +165,9 @@ class BagSink:
         for topic in sorted(self._selected):
             self._conn(topic, self._types[topic], self._qos[topic])
 
+    def declared_types(self) -> set[str]:
+        return {self._types[t] for t in self._selected}
+
     def process(self, topic: str, msg: Any, now: float) -> None:
         if topic == CLOCK:
             clock = msgs.message_class(msgs.CLOCK)(clock=cv.to_time(now))
@@ -175,10 +178,7 @@ class BagSink:
                 self._tf.set_transform(ts, static=topic == "/tf_static")
         if topic not in self._selected:
             return
-        if isinstance(msg, tuple):  # encoded by the tap (an octree)
-            msg_type, ros = msg[0], msgs.deserialize(msg[1], msg[0])
-        else:
-            msg_type, ros = wire.encode(msg, self._wire.of(topic))
+        msg_type, ros = wire.encode(msg, self._wire.of(topic))
         self._write(topic, msg_type, ros, now, self._qos[topic])
         if isinstance(msg, m.Image | m.DepthImage):
             base = topic.rsplit("/", 1)[0]
@@ -232,6 +232,12 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         sink = BagSink(RuntimePlan.model_validate_json(plan_json), Path(tmp), Path(path),
                        topics)
         sink.declare_all()
+        # rosbags generates each type's (de)serialiser on first use; do it now, while the
+        # run is still being built, not in the middle of stepping.
+        store = msgs.typestore()
+        for msg_type in {*sink.declared_types(), msgs.CLOCK, msgs.CAMERA_INFO,
+                         msgs.MARKER_ARRAY, IMAGE_MARKER_ARRAY}:
+            store.get_msgdef(msg_type)
         conn.send(("ready", None))
     except BaseException as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -314,9 +320,8 @@ class Recorder:
         """Bus tap: runs synchronously inside ``publish``; only hands the message on."""
         if topic not in self._wanted:
             return
-        if isinstance(msg, m.OctreeHandle):  # the tree is live: serialise it now
-            msg_type, ros = wire.encode(msg, self._wire.of(topic))
-            msg = (msg_type, msgs.serialize(ros, msg_type))
+        if isinstance(msg, m.OctreeHandle):  # the tree is live: snapshot it now
+            msg = replace(msg, tree=wire.octree_snapshot(msg.tree))
         self._send((topic, msg, float(self._clock())))
 
     def tick(self, t: float) -> None:

@@ -174,7 +174,8 @@ def _segmentation(msg: m.Segmentation) -> Any:
 
 
 def _octree(msg: m.OctreeHandle) -> Any:
-    data = octree_binary(msg.tree)
+    tree = msg.tree
+    data = binary_from_snapshot(tree) if isinstance(tree, OctreeSnapshot) else octree_binary(tree)
     return _ros(msgs.OCTOMAP)(header=cv.header(msg.stamp, msg.frame_id), binary=True,
                               id="OcTree", resolution=float(msg.resolution),
                               data=np.frombuffer(data, dtype=np.int8).copy())
@@ -385,6 +386,36 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
 
 # -- octree (OctoMap's own binary serialisation) ------------------------------------------
 
+@dataclass(frozen=True)
+class OctreeSnapshot:
+    """A live tree's full OctoMap serialisation (``.ot`` file bytes) and the thresholds a
+    ``.ot`` does not hold: what a recorder hands to another process (picklable)."""
+
+    full: bytes
+    resolution: float
+    occupancy_thres: float
+    clamping_min: float
+    clamping_max: float
+
+
+def octree_snapshot(tree: Any) -> OctreeSnapshot:
+    """The tree as it is now, through OctoMap's const ``write`` (~0.4 ms for 5k nodes)."""
+    tmp = tempfile.mkdtemp(prefix="openral-octree-")
+    path = os.path.join(tmp, "tree.ot")
+    try:
+        if not tree.write(path):
+            raise RuntimeError("OctoMap could not serialise the tree")
+        with open(path, "rb") as fh:
+            full = fh.read()
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        with contextlib.suppress(OSError):
+            os.rmdir(tmp)
+    return OctreeSnapshot(full, float(tree.getResolution()), float(tree.getOccupancyThres()),
+                          float(tree.getClampingThresMin()), float(tree.getClampingThresMax()))
+
+
 def octree_binary(tree: Any) -> bytes:
     """The tree's binary data as ``octomap_msgs::binaryMapToMsg`` puts it in ``data``: the
     body of a ``.bt`` file after its header. pyoctomap writes only to files.
@@ -392,21 +423,25 @@ def octree_binary(tree: Any) -> bytes:
     OctoMap's (non-const) ``writeBinary`` first turns the tree into its maximum-likelihood
     form in place (every log-odds to a clamping bound), which would change the live map
     the octomap server keeps integrating into. So the tree is copied first, through its
-    full, const serialisation (``write``, a ``.ot`` file), and the copy is written."""
+    full, const serialisation (``octree_snapshot``), and the copy is written."""
+    return binary_from_snapshot(octree_snapshot(tree))
+
+
+def binary_from_snapshot(snap: OctreeSnapshot) -> bytes:
     import pyoctomap
 
     tmp = tempfile.mkdtemp(prefix="openral-octree-")
     full, binary = os.path.join(tmp, "tree.ot"), os.path.join(tmp, "tree.bt")
     try:
-        if not tree.write(full):
-            raise RuntimeError("OctoMap could not serialise the tree")
-        copy = pyoctomap.OcTree(tree.getResolution()).read(full)
+        with open(full, "wb") as fh:
+            fh.write(snap.full)
+        copy = pyoctomap.OcTree(snap.resolution).read(full)
         if copy is None:
             raise RuntimeError("OctoMap could not copy the tree")
         # A .ot file holds no thresholds: the copy must judge occupancy as the tree does.
-        copy.setOccupancyThres(tree.getOccupancyThres())
-        copy.setClampingThresMin(tree.getClampingThresMin())
-        copy.setClampingThresMax(tree.getClampingThresMax())
+        copy.setOccupancyThres(snap.occupancy_thres)
+        copy.setClampingThresMin(snap.clamping_min)
+        copy.setClampingThresMax(snap.clamping_max)
         if not copy.writeBinary(binary):
             raise RuntimeError("OctoMap could not serialise the tree")
         with open(binary, "rb") as fh:
