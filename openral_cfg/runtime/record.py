@@ -244,7 +244,11 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         return
     error: str | None = None
     while True:
-        item = pickle.loads(conn.recv_bytes())
+        try:
+            item = pickle.loads(conn.recv_bytes())
+        except EOFError:  # the run's process is gone: leave no half-written bag
+            shutil.rmtree(tmp, ignore_errors=True)
+            return
         if item is None or item == "abort":
             break
         if error is None:
