@@ -58,6 +58,18 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo("OR206", "invalid-choice", "error", "value is not one of the allowed choices"),
     CodeInfo("OR207", "invalid-value", "error", "value fails a model constraint"),
     CodeInfo("OR208", "unsupported-schema-version", "error", "schema_version not supported"),
+    CodeInfo(
+        "OR209", "upstream-version-assumed", "info",
+        "no schema_version: read as the upstream OpenRAL format \"0.2\"",
+    ),
+    CodeInfo(
+        "OR210", "upstream-key-dropped", "warning",
+        "a key upstream's models lack and silently drop (the default applies there)",
+    ),
+    CodeInfo(
+        "OR211", "upstream-not-convertible", "error",
+        "an upstream field with no counterpart the kernel can check (floating/planar joint)",
+    ),
     # --- lint: semantics over a valid description and its MJCF ------------------------
     CodeInfo("OR301", "duplicate-sensor", "error", "two sensors share a name"),
     CodeInfo("OR302", "duplicate-joint", "error", "two joints share a name"),
@@ -112,6 +124,60 @@ _TABLE: tuple[CodeInfo, ...] = (
         "link-unreachable",
         "error",
         "a joint's parent link is not reachable from base_frame (typo or loop)",
+    ),
+    CodeInfo(
+        "OR330", "camera-pose-aliased", "warning",
+        "two sensors render from one MJCF camera under different frame ids",
+    ),
+    CodeInfo(
+        "OR331", "intrinsics-fov-mismatch", "error",
+        "intrinsics contradict a field of view declared in the same file by more than 1 %",
+    ),
+    CodeInfo(
+        "OR332", "capability-contradiction", "warning",
+        "capabilities contradict the sensors or arms the description declares",
+    ),
+    CodeInfo(
+        "OR333", "base-axis-vertical", "error",
+        "a planar base's forward/side joint is left on the default z axis",
+    ),
+    CodeInfo(
+        "OR334", "base-yaw-limited", "warning",
+        "a base yaw joint has finite limits though the base rotates freely",
+    ),
+    CodeInfo(
+        "OR335", "gripper-limits-contradict", "error",
+        "gripper position_limits contradict the file's own sim.grippers ctrl_range",
+    ),
+    CodeInfo(
+        "OR336", "footprint-radius-too-small", "error",
+        "footprint_radius is smaller than the circumscribed radius of footprint_polygon",
+    ),
+    CodeInfo("OR337", "name-folder-mismatch", "warning", "name differs from the robot's folder"),
+    CodeInfo(
+        "OR338", "asset-ref-offline", "info",
+        "an rd:/menagerie:/gym_aloha:/openarm: reference cannot be resolved offline",
+    ),
+    CodeInfo(
+        "OR339", "asset-file-missing", "error",
+        "a file: reference does not name a readable file inside the robot's folder",
+    ),
+    CodeInfo(
+        "OR340", "urdf-mismatch", "error",
+        "joints[] disagree with the URDF (names, links, origins, axes, limits or FK)",
+    ),
+    CodeInfo(
+        "OR341", "srdf-mismatch", "warning",
+        "allowed_collision_pairs disagree with the SRDF's disable_collisions, or the SRDF "
+        "names links the URDF lacks",
+    ),
+    CodeInfo(
+        "OR342", "root-frame-unused", "warning",
+        "assets.urdf.root_frame roots no joint: joints[] and the URDF describe two trees",
+    ),
+    CodeInfo(
+        "OR343", "frame-only-in-urdf", "warning",
+        "a sensor frame is not in joints[] and the URDF that may hold it cannot be read",
     ),
     # --- compile: flags + description -> plan ----------------------------------------
     CodeInfo(

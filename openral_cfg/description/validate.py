@@ -21,13 +21,29 @@ from pydantic import BaseModel, ValidationError
 
 from openral_cfg.description.loader import PathKey, SourceDoc
 from openral_cfg.description.models import ROS_NAME_PATTERN, RobotDescription
+from openral_cfg.description.upstream import (
+    DROPPED_KEYS,
+    UPSTREAM_SCHEMA_VERSION,
+    UpstreamRobot,
+)
+from openral_cfg.description.upstream_convert import convert
 from openral_cfg.diagnostics import Diagnostic, diag
+
+FORMAT_1 = "openral-cfg/1"
+FORMAT_UPSTREAM = "openral/0.2"
 
 
 @dataclass(frozen=True)
 class ValidateResult:
+    """``view`` is the description's data as a SourceDoc (for an upstream file: the
+    converted data with the upstream file's positions), what lint reports against;
+    ``upstream`` the typed upstream model, for the rules only that format has."""
+
     description: RobotDescription | None
     diagnostics: tuple[Diagnostic, ...] = ()
+    source_format: str = FORMAT_1
+    view: SourceDoc | None = None
+    upstream: UpstreamRobot | None = None
 
 
 _TYPE_ERRORS = frozenset(
@@ -77,19 +93,82 @@ def validate(doc: SourceDoc) -> ValidateResult:
         if doc.sha256 and len(_RESULTS) < _RESULTS_MAX:
             _RESULTS[doc.sha256] = cached
     found = tuple(d.model_copy(update={"path": doc.display}) for d in cached.diagnostics)
-    return ValidateResult(cached.description, found)
+    view = cached.view
+    if view is not None:
+        view = dataclasses.replace(view, path=doc.path, display=doc.display)
+    return ValidateResult(cached.description, found, cached.source_format, view, cached.upstream)
+
+
+_ABSENT = object()
 
 
 def _validate(doc: SourceDoc) -> ValidateResult:
-    found: list[Diagnostic] = []
+    """``schema_version`` picks the reader: 1 is format 1, "0.2" (or no key, as upstream
+    defaults it) the upstream format; anything else is format 1's OR208."""
+    version = doc.data.get("schema_version", _ABSENT)
+    if version is _ABSENT or version == UPSTREAM_SCHEMA_VERSION:
+        return _validate_upstream(doc, assumed=version is _ABSENT)
+    description, found = _validate_model(doc, RobotDescription)
+    ordered = tuple(sorted(found, key=Diagnostic.sort_key))
+    return ValidateResult(None if ordered else description, ordered, FORMAT_1, doc)
+
+
+def _validate_model(doc: SourceDoc, model: type[Any]) -> tuple[Any, list[Diagnostic]]:
     try:
         text = json.dumps(doc.data, allow_nan=True)
-        description = RobotDescription.model_validate_json(text, strict=True)
+        return model.model_validate_json(text, strict=True), []
     except ValidationError as err:
-        found.extend(_to_diagnostic(doc, e) for e in err.errors(include_url=False))
+        return None, [_to_diagnostic(doc, e, model) for e in err.errors(include_url=False)]
+
+
+def _validate_upstream(doc: SourceDoc, assumed: bool) -> ValidateResult:
+    found: list[Diagnostic] = []
+    if assumed:
+        found.append(
+            diag(
+                "OR209",
+                "no schema_version: read as the upstream OpenRAL format \"0.2\" (upstream's "
+                "default)",
+                hint="write schema_version: '0.2' (upstream) or schema_version: 1 (openral-cfg)",
+                **doc.at(()),
+            )
+        )
+    robot, errors = _validate_model(doc, UpstreamRobot)
+    found.extend(errors)
+    if robot is None:
+        return ValidateResult(None, _ordered(found), FORMAT_UPSTREAM)
+    found.extend(_dropped_keys(doc))
+    converted = convert(robot, doc)
+    found.extend(converted.diagnostics)
+    view = converted.view(doc)
+    description, errors = _validate_model(view, RobotDescription)
+    found.extend(errors)
+    ordered = _ordered(found)
+    if any(d.is_error for d in ordered):
         description = None
-    ordered = tuple(sorted(found, key=Diagnostic.sort_key))
-    return ValidateResult(None if ordered else description, ordered)
+    return ValidateResult(description, ordered, FORMAT_UPSTREAM, view, robot)
+
+
+def _ordered(found: list[Diagnostic]) -> tuple[Diagnostic, ...]:
+    return tuple(sorted(found, key=Diagnostic.sort_key))
+
+
+def _dropped_keys(doc: SourceDoc) -> list[Diagnostic]:
+    """OR210 for each key upstream's models lack and silently drop (DROPPED_KEYS)."""
+    out = []
+    for key in doc.positions:
+        pattern = tuple("*" if isinstance(p, int) else p for p in key)
+        what = DROPPED_KEYS.get(pattern)
+        if what is not None:
+            out.append(
+                diag(
+                    "OR210",
+                    f"{dotted(key)} is not an upstream field: {what}",
+                    hint="remove it, or move the value to the field upstream reads",
+                    **doc.at(key),
+                )
+            )
+    return out
 
 
 def _data_path(data: Any, loc: Iterable[str | int]) -> PathKey:
@@ -114,24 +193,24 @@ def dotted(path: PathKey) -> str:
     return out or "top level"
 
 
-def _to_diagnostic(doc: SourceDoc, error: Any) -> Diagnostic:
+def _to_diagnostic(doc: SourceDoc, error: Any, root: type[Any] = RobotDescription) -> Diagnostic:
     loc: tuple[str | int, ...] = tuple(error["loc"])
     kind: str = error["type"]
     path = _data_path(doc.data, loc)
     where = doc.at(path)
-    code, message, hint = _classify(kind, loc, path, error)
+    code, message, hint = _classify(kind, loc, path, error, root)
     return diag(code, message, hint=hint, **where)
 
 
 def _classify(
-    kind: str, loc: tuple[str | int, ...], path: PathKey, error: Any
+    kind: str, loc: tuple[str | int, ...], path: PathKey, error: Any, root: type[Any]
 ) -> tuple[str, str, str | None]:
     ctx = error.get("ctx") or {}
     name = dotted(path)
     if kind == "extra_forbidden":
         key = str(loc[-1])
         parent = dotted(path[:-1])
-        return "OR201", f"unknown key '{key}' in {parent}", _did_you_mean(key, loc[:-1])
+        return "OR201", f"unknown key '{key}' in {parent}", _did_you_mean(key, loc[:-1], root)
     if kind == "missing":
         field = loc[-1]
         if isinstance(field, int):  # a tuple with too few items reports its index as missing
@@ -141,7 +220,7 @@ def _classify(
         return (
             "OR208",
             f"schema_version {_short(error.get('input'))} is not supported",
-            "this openral reads schema_version: 1",
+            "this openral reads schema_version: 1 (openral-cfg) or '0.2' (upstream OpenRAL)",
         )
     if kind == "string_pattern_mismatch":
         return (
@@ -170,8 +249,8 @@ def _short(value: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _did_you_mean(key: str, parent_loc: tuple[str | int, ...]) -> str | None:
-    fields = sorted(_fields_at(parent_loc))
+def _did_you_mean(key: str, parent_loc: tuple[str | int, ...], root: type[Any]) -> str | None:
+    fields = sorted(_fields_at(parent_loc, root))
     if not fields:
         return None
     close = difflib.get_close_matches(key, fields, n=1, cutoff=0.6)
@@ -180,9 +259,9 @@ def _did_you_mean(key: str, parent_loc: tuple[str | int, ...]) -> str | None:
     return "allowed keys: " + ", ".join(fields)
 
 
-def _fields_at(loc: tuple[str | int, ...]) -> set[str]:
+def _fields_at(loc: tuple[str | int, ...], root: type[Any]) -> set[str]:
     """Field names of the model(s) found by following ``loc`` through the annotations."""
-    current: list[Any] = [RobotDescription]
+    current: list[Any] = [root]
     for part in loc:
         nxt: list[Any] = []
         for tp in _flatten(current):
