@@ -51,7 +51,13 @@ def unknown_frame(ctx: LintInput) -> list[Diagnostic]:
     robot_state_publisher) or a ``*_optical_frame`` (published by the bridge or driver);
     its parent_frame must be a link. Global frames are OR304's, not repeated here."""
     desc = ctx.description
-    links = desc.links
+    links = set(desc.links)
+    assets = ctx.assets
+    if assets is not None and assets.urdf is not None:
+        links |= assets.urdf.links  # the URDF's links are published too (upstream)
+    # An upstream URDF that cannot be read offline may hold the frame: say so as a
+    # warning (OR343) rather than call a frame missing that may well exist.
+    urdf_unread = assets is not None and any(kind == "urdf" for kind, _ in assets.offline)
     out = []
     for i, s in enumerate(desc.sensors):
         if (
@@ -59,8 +65,17 @@ def unknown_frame(ctx: LintInput) -> list[Diagnostic]:
             and not s.has_optical_frame
             and s.frame_id not in global_frames(desc)
         ):
+            ref = next((r for k, r in assets.offline if k == "urdf"), "") if assets else ""
             out.append(
                 ctx.report(
+                    "OR343",
+                    f"sensor '{s.name}' frame_id '{s.frame_id}' is not a link of joints[]; "
+                    f"the URDF ({ref}) may have it but cannot be read offline",
+                    ("sensors", i, "frame_id"),
+                    "add the link's joint to joints[], or vendor the URDF as file:",
+                )
+                if urdf_unread
+                else ctx.report(
                     "OR317",
                     f"sensor '{s.name}' frame_id '{s.frame_id}' is neither a link nor an "
                     f"*{OPTICAL_SUFFIX}",

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 
+from openral_cfg.description.models import JointSpec
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.lint.context import LintInput
 from openral_cfg.lint.kinematics import tree_order
@@ -68,17 +69,31 @@ def link_unreachable(ctx: LintInput) -> list[Diagnostic]:
     (a typo, or a loop back into the arm) leaves its links without a pose: the kernel
     could not place their capsules."""
     joints = ctx.description.joints
-    reached = set(tree_order(joints, ctx.description.base_frame))
+    base = ctx.description.base_frame
+    reached = set(tree_order(joints, base))
     # A link with two parents is OR303's finding; the second parent is not a new one.
     parents = Counter(j.child_link for j in joints)
     return [
         ctx.report(
             "OR320",
             f"joint '{j.name}' ({j.parent_link} -> {j.child_link}) is not reachable from "
-            f"base_frame '{ctx.description.base_frame}'",
+            f"base_frame '{base}'{_missing_link(joints, j.parent_link, base)}",
             ("joints", i, "parent_link"),
             "every non-base joint's parent must be base_frame or a link below it, with no loop",
         )
         for i, j in enumerate(joints)
         if j.role != "base" and i not in reached and parents[j.child_link] == 1
     ]
+
+
+def _missing_link(joints: Sequence[JointSpec], link: str, base: str) -> str:
+    """Where the chain breaks: climb parent links from ``link`` to the first one no
+    (non-base) joint produces; that link is the one missing between it and base_frame."""
+    parent_of = {j.child_link: j.parent_link for j in joints if j.role != "base"}
+    seen = {link}
+    while link in parent_of and link != base:
+        link = parent_of[link]
+        if link in seen:
+            return f": the chain through '{link}' is a loop"
+        seen.add(link)
+    return f": no joint has child_link '{link}'" if link != base else ""

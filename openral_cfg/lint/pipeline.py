@@ -8,10 +8,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from openral_cfg.description.assets import asset_facts
 from openral_cfg.description.loader import load
 from openral_cfg.description.mjcf import mjcf_facts
 from openral_cfg.description.models import MjcfFacts, RobotDescription
-from openral_cfg.description.validate import validate
+from openral_cfg.description.validate import FORMAT_1, validate
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.lint.context import LintInput
 from openral_cfg.lint.rules import lint
@@ -28,6 +29,7 @@ class LintResult:
     description: RobotDescription | None
     mjcf: MjcfFacts | None
     diagnostics: tuple[Diagnostic, ...]
+    source_format: str = FORMAT_1
 
 
 def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
@@ -41,16 +43,26 @@ def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
     checked = validate(loaded.doc)
     found.extend(checked.diagnostics)
     if checked.description is None:
-        return LintResult(shown, None, None, tuple(found))
+        return LintResult(shown, None, None, tuple(found), checked.source_format)
     facts = mjcf_facts(loaded.doc, robots_dir) if checked.description.sim else None
     if facts is not None:
         found.extend(facts.diagnostics)
+    assets = None
+    if checked.upstream is not None:
+        assets = asset_facts(checked.upstream, loaded.doc)
+        found.extend(assets.diagnostics)
     ctx = LintInput(
-        loaded.doc, checked.description, facts and facts.facts, facts and facts.compiled
+        checked.view or loaded.doc,
+        checked.description,
+        facts and facts.facts,
+        facts and facts.compiled,
+        upstream=checked.upstream,
+        source=loaded.doc if checked.upstream is not None else None,
+        assets=assets,
     )
     found.extend(lint(ctx))
     ordered = tuple(sorted(found, key=Diagnostic.sort_key))
-    return LintResult(shown, checked.description, ctx.mjcf, ordered)
+    return LintResult(shown, checked.description, ctx.mjcf, ordered, checked.source_format)
 
 
 # Below this many files a worker pool costs more to start than it saves.

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from openral_cfg.diagnostics import Diagnostic
-from openral_cfg.lint import cameras, collision, frames, kinematics, names, sim
+from openral_cfg.lint import cameras, collision, frames, kinematics, names, sim, upstream
 from openral_cfg.lint.context import LintInput
 
 Rule = Callable[[LintInput], list[Diagnostic]]
@@ -30,6 +30,18 @@ RULES: dict[str, Rule] = {
     "OR317": frames.unknown_frame,
     "OR319": sim.home_position_invalid,
     "OR320": names.link_unreachable,
+    "OR330": upstream.camera_pose_aliased,
+    "OR331": upstream.intrinsics_fov_mismatch,
+    "OR332": upstream.capability_contradiction,
+    "OR333": upstream.base_axis_vertical,
+    "OR334": upstream.base_yaw_limited,
+    "OR335": upstream.gripper_limits_contradict,
+    "OR336": upstream.footprint_radius_too_small,
+    "OR337": upstream.name_folder_mismatch,
+    "OR338": upstream.asset_ref_offline,
+    "OR340": upstream.urdf_mismatch,
+    "OR341": upstream.srdf_mismatch,
+    "OR342": upstream.root_frame_unused,
 }
 
 

@@ -1,0 +1,185 @@
+"""Facts from an upstream robot's ``file:`` asset references (URDF, SRDF), read once.
+
+The pipeline calls ``asset_facts`` after validation, like ``mjcf_facts``, so lint rules
+stay pure. Only ``file:`` references are read, and only inside the robot's folder;
+``rd:``, ``menagerie:``, ``gym_aloha:``, ``openarm:`` and ``ros2://`` need a package or
+a running system and are recorded as unresolved (OR338 names the checks that could not
+run). Nothing here touches the network.
+
+The URDF is parsed by yourdfpy with meshes, scene graph and collision meshes all off:
+it is a maintained URDF parser (joint origins, axes, limits, mimic) that, unlike MuJoCo's
+URDF compiler, does not need the mesh files a URDF names (``package://...`` meshes are
+never next to a robot.yaml). The XML is first refused if it declares a DOCTYPE or an
+entity, so parsing cannot read another file or expand a bomb.
+"""
+
+from __future__ import annotations
+
+import io
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from openral_cfg.description.loader import SourceDoc
+from openral_cfg.description.upstream import UpstreamRobot
+from openral_cfg.diagnostics import Diagnostic, diag
+
+MAX_ASSET_BYTES = 4 * 1024 * 1024
+OFFLINE_SCHEMES = ("rd:", "menagerie:", "gym_aloha:", "openarm:", "ros2://")
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    name: str
+    joint_type: str
+    parent: str
+    child: str
+    origin: np.ndarray  # 4x4 parent -> joint frame
+    axis: tuple[float, float, float]
+    lower: float | None
+    upper: float | None
+    velocity: float | None
+
+
+@dataclass(frozen=True)
+class UrdfFacts:
+    links: frozenset[str]
+    joints: tuple[UrdfJoint, ...]
+    root: str | None
+
+    def joint(self, name: str) -> UrdfJoint | None:
+        return next((j for j in self.joints if j.name == name), None)
+
+
+@dataclass(frozen=True)
+class SrdfFacts:
+    disabled: tuple[tuple[str, str], ...]  # disable_collisions pairs, in file order
+    links: frozenset[str]  # every link an SRDF element names
+
+
+@dataclass(frozen=True)
+class AssetFacts:
+    urdf: UrdfFacts | None = None
+    srdf: SrdfFacts | None = None
+    # (asset key, reference) of references that cannot be read offline.
+    offline: tuple[tuple[str, str], ...] = ()
+    diagnostics: tuple[Diagnostic, ...] = field(default_factory=tuple)
+
+
+def asset_facts(robot: UpstreamRobot, doc: SourceDoc) -> AssetFacts:
+    """Read every ``file:`` asset of the robot; never raises on bad input."""
+    refs: list[tuple[tuple[str, ...], str]] = []
+    if robot.assets.urdf is not None:
+        refs.append((("assets", "urdf", "ref"), robot.assets.urdf.ref))
+    if robot.assets.mjcf is not None:
+        refs.append((("assets", "mjcf"), robot.assets.mjcf))
+    if robot.assets.srdf is not None:
+        refs.append((("assets", "srdf"), robot.assets.srdf))
+    urdf: UrdfFacts | None = None
+    srdf: SrdfFacts | None = None
+    offline: list[tuple[str, str]] = []
+    found: list[Diagnostic] = []
+    for key, ref in refs:
+        kind = key[1]
+        if not ref.startswith("file:"):
+            offline.append((kind, ref))
+            continue
+        text, problem = _read(doc.path.parent, ref[len("file:") :])
+        if text is None:
+            found.append(
+                diag("OR339", f"assets.{kind} '{ref}': {problem}", **doc.at(key),
+                     hint="file: references are relative to the robot.yaml's folder")
+            )
+            continue
+        try:
+            if kind == "urdf":
+                urdf = parse_urdf(text)
+            elif kind == "srdf":
+                srdf = parse_srdf(text)
+            else:
+                offline.append((kind, ref))  # a vendored MJCF is not compiled for upstream
+        except ValueError as exc:
+            found.append(diag("OR339", f"assets.{kind} '{ref}': {exc}", **doc.at(key)))
+    return AssetFacts(urdf, srdf, tuple(offline), tuple(found))
+
+
+def _read(folder: Path, rel: str) -> tuple[str | None, str]:
+    if not rel or rel.startswith(("/", "\\")) or ".." in rel.replace("\\", "/").split("/"):
+        return None, "must be a relative path inside the robot's folder"
+    base = folder.resolve()
+    target = (folder / rel).resolve()
+    if not target.is_relative_to(base):
+        return None, "leaves the robot's folder through a link"
+    try:
+        if not target.is_file():
+            return None, "does not exist next to the robot.yaml"
+        if target.stat().st_size > MAX_ASSET_BYTES:
+            return None, f"is larger than {MAX_ASSET_BYTES // 1024 // 1024} MiB"
+        return target.read_text(encoding="utf-8"), ""
+    except (OSError, UnicodeDecodeError) as exc:
+        return None, f"cannot be read ({exc})"
+
+
+def _refuse_doctype(text: str) -> None:
+    if "<!DOCTYPE" in text or "<!ENTITY" in text:
+        raise ValueError("a DOCTYPE or entity declaration is not allowed")
+
+
+def parse_srdf(text: str) -> SrdfFacts:
+    _refuse_doctype(text)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ValueError(f"not well-formed XML: {exc}") from exc
+    disabled: list[tuple[str, str]] = []
+    links: set[str] = set()
+    for el in root.iter():
+        if el.tag == "disable_collisions":
+            a, b = el.get("link1"), el.get("link2")
+            if a and b:
+                disabled.append((a, b))
+                links.update((a, b))
+        for attr in ("link", "base_link", "tip_link", "parent_link"):
+            if el.tag in ("link", "chain", "end_effector", "virtual_joint") and el.get(attr):
+                links.add(str(el.get(attr)))
+    return SrdfFacts(tuple(disabled), frozenset(links))
+
+
+def parse_urdf(text: str) -> UrdfFacts:
+    _refuse_doctype(text)
+    import yourdfpy  # lazy: only robots with a file: URDF pay for the import
+
+    try:
+        model = yourdfpy.URDF.load(
+            io.StringIO(text),
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy raises many kinds on bad XML; all mean "unreadable"
+        raise ValueError(f"not a readable URDF: {exc}") from exc
+    joints = []
+    for j in model.robot.joints:
+        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        axis = (1.0, 0.0, 0.0) if j.axis is None else tuple(float(v) for v in j.axis)
+        lim = j.limit
+        joints.append(
+            UrdfJoint(
+                name=j.name,
+                joint_type=j.type,
+                parent=j.parent,
+                child=j.child,
+                origin=origin,
+                axis=axis,  # type: ignore[arg-type]
+                lower=None if lim is None or lim.lower is None else float(lim.lower),
+                upper=None if lim is None or lim.upper is None else float(lim.upper),
+                velocity=None if lim is None or lim.velocity is None else float(lim.velocity),
+            )
+        )
+    links = frozenset(link.name for link in model.robot.links)
+    children = {j.child for j in joints}
+    roots = sorted(links - children)
+    return UrdfFacts(links, tuple(joints), roots[0] if len(roots) == 1 else None)
