@@ -16,7 +16,9 @@ from openral_cfg.diagnostics import CODES
 from openral_cfg.lint.pipeline import lint_file
 
 CASES = Path(__file__).parent / "cases"
-SCHEMA = Path(__file__).parent.parent / "schemas" / "robot.schema.json"
+SCHEMAS = Path(__file__).parent.parent / "schemas"
+SCHEMA = SCHEMAS / "robot.schema.json"
+UPSTREAM_SCHEMA = SCHEMAS / "robot-0.2.schema.json"
 INVALID = sorted(p for p in (CASES / "invalid").iterdir() if p.is_dir())
 VALID = sorted(p for p in (CASES / "valid").iterdir() if p.is_dir())
 # Schema-level codes the JSON Schema can express too. OR207 (model validators) cannot be
@@ -38,9 +40,23 @@ def found(case: Path) -> Counter[tuple[str, int]]:
     return Counter((d.code, d.line) for d in lint_file(case / "robot.yaml").diagnostics)
 
 
+class _BySchemaVersion:
+    """Editors pick the schema by schema_version: 1 is format 1's, anything else (the
+    string "0.2", or no key) the upstream format's."""
+
+    def __init__(self) -> None:
+        self.format1 = jsonschema.Draft202012Validator(json.loads(SCHEMA.read_text()))
+        self.upstream = jsonschema.Draft202012Validator(json.loads(UPSTREAM_SCHEMA.read_text()))
+
+    def iter_errors(self, data: object) -> list[jsonschema.ValidationError]:
+        version = data.get("schema_version") if isinstance(data, dict) else None
+        upstream = version == "0.2" or (isinstance(data, dict) and "schema_version" not in data)
+        return list((self.upstream if upstream else self.format1).iter_errors(data))
+
+
 @pytest.fixture(scope="module")
-def validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(json.loads(SCHEMA.read_text()))
+def validator() -> _BySchemaVersion:
+    return _BySchemaVersion()
 
 
 def test_there_are_enough_cases() -> None:
@@ -49,7 +65,9 @@ def test_there_are_enough_cases() -> None:
 
 
 def test_cases_cover_every_lint_and_load_code() -> None:
-    covered = {code for case in INVALID for code, _ in expected(case)}
+    # Valid cases count too: OR209 (no schema_version) and OR210 (a key upstream drops)
+    # are an info and a warning on files that load.
+    covered = {code for case in INVALID + VALID for code, _ in expected(case)}
     wanted = {c for c in CODES if c[:3] in ("OR1", "OR2", "OR3")}
     # OR110 (missing path) and OR318 (--strict) are CLI-level: see test_cli_lint.py;
     # OR101 (> 1 MiB) is generated in test_loader.py rather than committed.
@@ -75,7 +93,7 @@ def test_valid_case(case: Path) -> None:
 
 @pytest.mark.parametrize("case", VALID, ids=lambda p: p.name)
 def test_valid_case_passes_json_schema(
-    case: Path, validator: jsonschema.Draft202012Validator
+    case: Path, validator: _BySchemaVersion
 ) -> None:
     doc = load(case / "robot.yaml").doc
     assert doc is not None
@@ -88,7 +106,7 @@ def test_valid_case_passes_json_schema(
     ids=lambda p: p.name,
 )
 def test_schema_invalid_case_fails_json_schema(
-    case: Path, validator: jsonschema.Draft202012Validator
+    case: Path, validator: _BySchemaVersion
 ) -> None:
     doc = load(case / "robot.yaml").doc
     assert doc is not None
@@ -101,7 +119,7 @@ def test_schema_invalid_case_fails_json_schema(
     ids=lambda p: p.name,
 )
 def test_lint_only_case_passes_json_schema(
-    case: Path, validator: jsonschema.Draft202012Validator
+    case: Path, validator: _BySchemaVersion
 ) -> None:
     """Semantic findings are not schema findings: the schema accepts these files."""
     doc = load(case / "robot.yaml").doc

@@ -17,6 +17,7 @@ from pydantic import BaseModel
 
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.description.models import RobotDescription
+from openral_cfg.description.upstream import UpstreamRobot
 from openral_cfg.runtime.report import RunReport
 from openral_cfg.runtime.scene import scene_json_schema
 
@@ -37,6 +38,14 @@ def robot_schema() -> dict[str, Any]:
     return model_schema(RobotDescription, "robot.schema.json", "openral robot.yaml")
 
 
+def upstream_robot_schema() -> dict[str, Any]:
+    """The upstream OpenRAL format ("0.2"), as this openral reads it (unknown keys are
+    errors everywhere, unlike upstream's own models)."""
+    return model_schema(
+        UpstreamRobot, "robot-0.2.schema.json", "OpenRAL robot.yaml (schema_version \"0.2\")"
+    )
+
+
 def plan_schema() -> dict[str, Any]:
     return model_schema(RuntimePlan, "plan.schema.json", "openral RuntimePlan")
 
@@ -44,6 +53,7 @@ def plan_schema() -> dict[str, Any]:
 # file name -> builder. Add a schema by adding one line here.
 SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
     "robot.schema.json": robot_schema,
+    "robot-0.2.schema.json": upstream_robot_schema,
     "plan.schema.json": plan_schema,
     "scene.schema.json": scene_json_schema,
     "report.schema.json": lambda: model_schema(RunReport, "report.schema.json", "RunReport"),

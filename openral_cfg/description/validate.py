@@ -108,6 +108,15 @@ def _validate(doc: SourceDoc) -> ValidateResult:
     version = doc.data.get("schema_version", _ABSENT)
     if version is _ABSENT or version == UPSTREAM_SCHEMA_VERSION:
         return _validate_upstream(doc, assumed=version is _ABSENT)
+    if version != 1 or isinstance(version, bool):
+        # An unknown version says nothing about which fields to expect: checking the
+        # rest against either model would only bury the one finding that matters.
+        hint = ("quote it: schema_version: '0.2' (upstream OpenRAL)" if version == 0.2
+                else "this openral reads schema_version: 1 (openral-cfg) or '0.2' (upstream "
+                "OpenRAL)")
+        found = diag("OR208", f"schema_version {_short(version)} is not supported", hint=hint,
+                     **doc.at(("schema_version",)))
+        return ValidateResult(None, (found,), FORMAT_1)
     description, found = _validate_model(doc, RobotDescription)
     ordered = tuple(sorted(found, key=Diagnostic.sort_key))
     return ValidateResult(None if ordered else description, ordered, FORMAT_1, doc)

@@ -19,6 +19,7 @@ from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
 from openral_cfg.kinematics import KinematicTree
 from openral_cfg.lint.context import LintInput
+from openral_cfg.lint.kinematics import tree_order
 
 FOV_TOLERANCE = 0.01  # 1 %, as for the MJCF fovy (OR307)
 CAMERA_MODALITIES = frozenset({"rgb", "depth", "stereo", "ir"})
@@ -143,7 +144,7 @@ def capability_contradiction(ctx: LintInput) -> list[Diagnostic]:
         out.append(ctx.report_source(
             "OR332", f"capabilities.has_lidar is false, but the robot declares {lidars}",
             (*key, "has_lidar"), "set has_lidar: true"))
-    arms = _arm_chains(robot.joints)
+    arms = _arm_chains(ctx)
     if caps.bimanual and arms < 2:
         out.append(ctx.report_source(
             "OR332", f"capabilities.bimanual is true, but joints[] hold {arms} arm chain(s) "
@@ -157,9 +158,12 @@ def capability_contradiction(ctx: LintInput) -> list[Diagnostic]:
     return out
 
 
-def _arm_chains(joints: tuple[UJoint, ...]) -> int:
-    """Arm chains = role-arm joints whose parent is not the child of another arm joint."""
-    arm = [j for j in joints if j.role == "arm"]
+def _arm_chains(ctx: LintInput) -> int:
+    """Arm chains = role-arm joints reachable from base_frame whose parent is not the
+    child of another arm joint (an unreachable joint is OR320's, not a second arm)."""
+    joints = ctx.description.joints
+    reached = set(tree_order(joints, ctx.description.base_frame))
+    arm = [j for i, j in enumerate(joints) if j.role == "arm" and i in reached]
     children = {j.child_link for j in arm}
     return sum(1 for j in arm if j.parent_link not in children)
 
