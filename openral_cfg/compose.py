@@ -115,7 +115,8 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
     description = linted.description
     if not scene_given and description.sim is None:
         options = options.model_copy(update={"scene": None})
-    result = compile_plan(description, linted.mjcf, options, resolved.description_path)
+    result = compile_plan(description, linted.mjcf, options, resolved.description_path,
+                          source_format=linted.source_format)
     # Lint warnings travel with the plan; info findings are for `openral lint` to show.
     found = [d for d in linted.diagnostics if d.severity == "warning"]
     found.extend(result.diagnostics)

@@ -253,6 +253,10 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo(
         "OR505", "model-compile-error", "error", "MuJoCo could not compile the composed model"
     ),
+    CodeInfo(
+        "OR520", "plan-without-simulator", "error",
+        "`openral run` of a plan that has no simulator (a hardware plan)",
+    ),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(
         "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"

@@ -18,7 +18,7 @@ from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
 from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
 from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
-from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
 
@@ -37,6 +37,7 @@ def compile_plan(
     mjcf: MjcfFacts | None,
     options: LaunchOptions,
     description_path: str,
+    source_format: SourceFormat = "openral-cfg/1",
 ) -> CompileResult:
     """The sealed plan, or None with every error found. ``description_path`` is relative
     to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic."""
@@ -78,6 +79,7 @@ def compile_plan(
             base_frame=description.base_frame,
             odom_frame=description.odom_frame,
             map_frame=description.map_frame,
+            source_format=source_format,
         ),
         options=options,
         scene=options.scene,

@@ -21,7 +21,7 @@ from openral_cfg.compiler.params import (
     Params,
     TfBroadcast,
 )
-from openral_cfg.description.models import Intrinsics, RosName
+from openral_cfg.description.models import Intrinsics, RosName, SourceFormat
 from openral_cfg.diagnostics import Diagnostic
 
 PLAN_VERSION = 1
@@ -39,6 +39,8 @@ class RobotRef(Artifact):
     base_frame: RosName
     odom_frame: RosName
     map_frame: RosName
+    # Which reader the description came through; recorded, never branched on.
+    source_format: SourceFormat = "openral-cfg/1"
 
 
 class DetectionCamera(Artifact):

@@ -28,6 +28,9 @@ ROS_NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_]*$"
 SUPPORTED_SCHEMA_VERSIONS = (1,)
 GLOBAL_FRAMES = frozenset({"world", "map", "odom"})
 OPTICAL_SUFFIX = "_optical_frame"
+# The reader a description came through (format 1, or upstream OpenRAL "0.2"). Plans
+# record it; no stage after validation branches on it.
+SourceFormat = Literal["openral-cfg/1", "openral/0.2"]
 
 RosName = Annotated[str, StringConstraints(pattern=ROS_NAME_PATTERN, max_length=128)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]

@@ -20,7 +20,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from openral_cfg.description.loader import PathKey, SourceDoc
-from openral_cfg.description.models import ROS_NAME_PATTERN, RobotDescription
+from openral_cfg.description.models import ROS_NAME_PATTERN, RobotDescription, SourceFormat
 from openral_cfg.description.upstream import (
     DROPPED_KEYS,
     UPSTREAM_SCHEMA_VERSION,
@@ -29,8 +29,8 @@ from openral_cfg.description.upstream import (
 from openral_cfg.description.upstream_convert import convert
 from openral_cfg.diagnostics import Diagnostic, diag
 
-FORMAT_1 = "openral-cfg/1"
-FORMAT_UPSTREAM = "openral/0.2"
+FORMAT_1: SourceFormat = "openral-cfg/1"
+FORMAT_UPSTREAM: SourceFormat = "openral/0.2"
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class ValidateResult:
 
     description: RobotDescription | None
     diagnostics: tuple[Diagnostic, ...] = ()
-    source_format: str = FORMAT_1
+    source_format: SourceFormat = FORMAT_1
     view: SourceDoc | None = None
     upstream: UpstreamRobot | None = None
 

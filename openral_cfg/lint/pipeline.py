@@ -11,7 +11,7 @@ from pathlib import Path
 from openral_cfg.description.assets import asset_facts
 from openral_cfg.description.loader import load
 from openral_cfg.description.mjcf import mjcf_facts
-from openral_cfg.description.models import MjcfFacts, RobotDescription
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SourceFormat
 from openral_cfg.description.validate import FORMAT_1, validate
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.lint.context import LintInput
@@ -29,7 +29,7 @@ class LintResult:
     description: RobotDescription | None
     mjcf: MjcfFacts | None
     diagnostics: tuple[Diagnostic, ...]
-    source_format: str = FORMAT_1
+    source_format: SourceFormat = FORMAT_1
 
 
 def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:

@@ -176,6 +176,22 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
     return problems
 
 
+def simulator_missing(plan: RuntimePlan, shown: str = "<plan>") -> Diagnostic | None:
+    """OR520: `openral run` runs plans on MuJoCo. A hardware plan (no mujoco_sim; every
+    upstream-format robot, whose MJCF is a package reference) would start its kernel and
+    perception against an empty world and report nothing true: refuse it instead."""
+    if plan.component("mujoco_sim") is not None:
+        return None
+    return diag(
+        "OR520",
+        f"plan for robot '{plan.robot.name}' ({plan.robot.source_format}) has no simulator: "
+        "`openral run` runs plans on MuJoCo, and this one targets hardware",
+        path=shown,
+        hint="render it for the robot instead (`openral plan --format launch`), or give the "
+        "robot a format-1 sim: block with its MJCF",
+    )
+
+
 # -- running ----------------------------------------------------------------------------
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
@@ -183,6 +199,9 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     rejected = verify_plan(plan, shown)
     if rejected:
         return RunOutcome(exit_code=1, diagnostics=rejected)
+    no_sim = simulator_missing(plan, shown)
+    if no_sim is not None:
+        return RunOutcome(exit_code=1, diagnostics=[no_sim])
     bus = Bus()
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=settings.seed,
                          robots_dir=settings.robots_dir, scenes_dir=settings.scenes_dir,
