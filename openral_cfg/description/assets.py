@@ -6,16 +6,17 @@ stay pure. Only ``file:`` references are read, and only inside the robot's folde
 a running system and are recorded as unresolved (OR338 names the checks that could not
 run). Nothing here touches the network.
 
-The URDF is parsed by yourdfpy with meshes, scene graph and collision meshes all off:
-it is a maintained URDF parser (joint origins, axes, limits, mimic) that, unlike MuJoCo's
-URDF compiler, does not need the mesh files a URDF names (``package://...`` meshes are
-never next to a robot.yaml). The XML is first refused if it declares a DOCTYPE or an
-entity, so parsing cannot read another file or expand a bomb.
+The URDF is parsed by MuJoCo's own URDF reader (``mujoco.MjSpec.from_string``), which
+is maintained with MuJoCo, already a dependency, and reads the kinematic tree without
+compiling the model: the mesh files a URDF names (``package://...``, never next to a
+robot.yaml) are not opened. yourdfpy (meshes off) was tried first: its import pulls in
+trimesh and scipy, 1.1 s on this machine, which alone breaks the 200-files-in-2-s lint
+budget. The XML is refused first if it declares a DOCTYPE or an entity, so parsing
+cannot read another file or expand a bomb.
 """
 
 from __future__ import annotations
 
-import io
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -148,38 +149,68 @@ def parse_srdf(text: str) -> SrdfFacts:
 
 
 def parse_urdf(text: str) -> UrdfFacts:
+    """Kinematics by MuJoCo's URDF parser (``MjSpec.from_string``; parsing only, so no
+    mesh file is ever opened and no inertia is required), joint names, types and
+    velocity limits from the same text's ``<joint>`` elements (MuJoCo keeps no velocity
+    limit and gives fixed joints no name)."""
     _refuse_doctype(text)
-    import yourdfpy  # lazy: only robots with a file: URDF pay for the import
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ValueError(f"not well-formed XML: {exc}") from exc
+    if root.tag != "robot":
+        raise ValueError(f"the root element is <{root.tag}>, not <robot>")
+    by_child: dict[str, tuple[str, str, float | None]] = {}
+    for el in root.findall("joint"):
+        child = el.find("child")
+        limit = el.find("limit")
+        velocity = limit.get("velocity") if limit is not None else None
+        if child is not None and child.get("link"):
+            by_child[str(child.get("link"))] = (
+                str(el.get("name", "")), str(el.get("type", "")),
+                _number(velocity) if velocity is not None else None,
+            )
+    import mujoco  # already a dependency; imported here so lint imports it only when needed
 
     try:
-        model = yourdfpy.URDF.load(
-            io.StringIO(text),
-            build_scene_graph=False,
-            build_collision_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy raises many kinds on bad XML; all mean "unreadable"
+        spec = mujoco.MjSpec.from_string(text)
+    except Exception as exc:  # MuJoCo raises ValueError and others on a bad URDF
         raise ValueError(f"not a readable URDF: {exc}") from exc
     joints = []
-    for j in model.robot.joints:
-        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
-        axis = (1.0, 0.0, 0.0) if j.axis is None else tuple(float(v) for v in j.axis)
-        lim = j.limit
-        joints.append(
-            UrdfJoint(
-                name=j.name,
-                joint_type=j.type,
-                parent=j.parent,
-                child=j.child,
-                origin=origin,
-                axis=axis,  # type: ignore[arg-type]
-                lower=None if lim is None or lim.lower is None else float(lim.lower),
-                upper=None if lim is None or lim.upper is None else float(lim.upper),
-                velocity=None if lim is None or lim.velocity is None else float(lim.velocity),
-            )
-        )
-    links = frozenset(link.name for link in model.robot.links)
+    links = set()
+    for body in spec.bodies:
+        if body.name == "world":
+            continue
+        links.add(body.name)
+        parent = body.parent.name if body.parent is not None else ""
+        if parent == "world" or body.name not in by_child:
+            continue  # the root link
+        name, jtype, velocity = by_child[body.name]
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, np.asarray(body.quat, dtype=float))
+        origin = np.eye(4)
+        origin[:3, :3] = rot.reshape(3, 3)
+        origin[:3, 3] = np.asarray(body.pos, dtype=float)
+        mj_joints = list(body.joints)
+        axis = (tuple(float(v) for v in mj_joints[0].axis) if mj_joints else (1.0, 0.0, 0.0))
+        lower = upper = None
+        if mj_joints and jtype in ("revolute", "prismatic") and _has_limit(root, name):
+            lower, upper = (float(v) for v in mj_joints[0].range)
+        joints.append(UrdfJoint(name, jtype, parent, body.name, origin, axis,  # type: ignore[arg-type]
+                                lower, upper, velocity))
     children = {j.child for j in joints}
     roots = sorted(links - children)
-    return UrdfFacts(links, tuple(joints), roots[0] if len(roots) == 1 else None)
+    return UrdfFacts(frozenset(links), tuple(joints), roots[0] if len(roots) == 1 else None)
+
+
+def _has_limit(root: ET.Element, joint: str) -> bool:
+    el = next((j for j in root.findall("joint") if j.get("name") == joint), None)
+    limit = el.find("limit") if el is not None else None
+    return limit is not None and limit.get("lower") is not None and limit.get("upper") is not None
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
