@@ -319,7 +319,9 @@ class UTopCamera(Strict):
 
 class USceneComposition(Strict):
     composer: Tag
-    params: dict[str, Any] = Field(default_factory=dict)
+    # A composer's keyword arguments; no file uses them and only the two bags in the
+    # module docstring stay open, so only an empty mapping is accepted.
+    params: Annotated[dict[str, Any], Field(max_length=0)] = Field(default_factory=dict)
 
 
 class USceneDefaults(Strict):

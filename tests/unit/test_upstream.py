@@ -264,3 +264,17 @@ def test_run_refuses_a_plan_without_a_simulator(tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(plan_file), "--robots-dir", str(VALID)])
     assert result.exit_code == 1
     assert "OR520" in result.output and "Traceback" not in result.output
+
+
+@needs_reference
+@pytest.mark.parametrize("name", sorted(REFERENCE_FINDINGS))
+def test_reference_file_passes_the_upstream_json_schema(name: str) -> None:
+    import jsonschema
+
+    from openral_cfg.commands.schema import upstream_robot_schema
+    from openral_cfg.description.loader import load
+
+    doc = load(REFERENCE / name / "robot.yaml").doc
+    assert doc is not None
+    validator = jsonschema.Draft202012Validator(upstream_robot_schema())
+    assert [e.message for e in validator.iter_errors(doc.data)] == []
