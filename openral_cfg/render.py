@@ -192,7 +192,10 @@ def summary_context(plan: RuntimePlan) -> dict[str, Any]:
     others = [c for c in plan.liftable_cameras if det is None or c != det.sensor_id]
     return {
         "robot": plan.robot.name,
-        "source": plan.robot.description_path,
+        # Format 1 is the default and stays unsaid; another reader is worth a word.
+        "source": plan.robot.description_path
+        if plan.robot.source_format == "openral-cfg/1"
+        else f"{plan.robot.description_path}, read as {plan.robot.source_format}",
         "plan_hash": plan.plan_hash,
         "flags": _flags(plan),
         "scene": plan.scene or "none",
