@@ -39,3 +39,8 @@ class LintInput:
         not carry, such as ``capabilities``)."""
         src = self.source if self.source is not None else self.doc
         return diag(code, message, hint=hint, **src.at(key))
+
+    def source_line(self, key: PathKey) -> int:
+        """The line of ``key`` in the file as written (for "see line N" in messages)."""
+        src = self.source if self.source is not None else self.doc
+        return src.pos(key)[0]

@@ -42,10 +42,14 @@ def camera_pose_aliased(ctx: LintInput) -> list[Diagnostic]:
     publish one pose under two names; a detection stamped with one frame is then lifted
     with the other's intrinsics (the seed's mis-stamped detections)."""
     if ctx.upstream is not None:
+        # Upstream: depth sensors name their camera in metadata.mjcf_camera, RGB cameras
+        # by sim_camera_name, and an RGB camera naming neither renders from the MJCF
+        # camera of its own name.
         named = [
-            (i, s.name, s.frame_id, s.mjcf_camera,
+            (i, s.name, s.frame_id, s.mjcf_camera or (s.name if s.modality == "rgb" else None),
              ("sensors", i, "metadata", "mjcf_camera") if s.metadata.mjcf_camera
-             else ("sensors", i, "sim_camera_name"))
+             else ("sensors", i, "sim_camera_name") if s.sim_camera_name
+             else ("sensors", i, "name"))
             for i, s in enumerate(ctx.upstream.sensors)
         ]
         report = ctx.report_source
@@ -104,7 +108,7 @@ def intrinsics_fov_mismatch(ctx: LintInput) -> list[Diagnostic]:
             expected = (size / 2.0) / math.tan(math.radians(fov) / 2.0)
             off = abs(value - expected) / expected
             if off > FOV_TOLERANCE:
-                line = ctx.report_source("OR331", "", where).line
+                line = ctx.source_line(where)
                 out.append(
                     ctx.report_source(
                         "OR331",
@@ -269,7 +273,7 @@ def gripper_limits_contradict(ctx: LintInput) -> list[Diagnostic]:
         if limits[0] < lo - 1e-9 or limits[1] > hi + 1e-9 or not limits[0] < limits[1]:
             what = ("a normalised command in [0, 1] (0 = closed)" if g.write_mode == "normalised"
                     else f"the raw ctrl_range [{lo_c:g}, {hi_c:g}]")
-            line = ctx.report_source("OR335", "", ("sim", "grippers", g_i)).line
+            line = ctx.source_line(("sim", "grippers", g_i))
             out.append(ctx.report_source(
                 "OR335",
                 f"gripper joint '{g.joint}' position_limits [{limits[0]:g}, {limits[1]:g}] "

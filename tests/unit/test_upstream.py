@@ -278,3 +278,23 @@ def test_reference_file_passes_the_upstream_json_schema(name: str) -> None:
     assert doc is not None
     validator = jsonschema.Draft202012Validator(upstream_robot_schema())
     assert [e.message for e in validator.iter_errors(doc.data)] == []
+
+
+def test_rgb_camera_without_a_camera_name_renders_from_its_own_name(tmp_path: Path) -> None:
+    """Upstream: an RGB camera naming no MJCF camera renders from the one of its name,
+    so an RGB sensor called 'depth_cam' shares scene_depth's camera (OR330)."""
+    robot = tmp_path / "up_arm"
+    shutil.copytree(VALID / "up_arm", robot)
+    text = (robot / "robot.yaml").read_text()
+    extra = (
+        '  - name: "depth_cam"\n    modality: "rgb"\n'
+        '    frame_id: "depth_cam_optical_frame"\n    rate_hz: 10.0\n'
+        "    intrinsics: {width: 320, height: 240, fx: 207.846, fy: 207.846, cx: 160.0, "
+        "cy: 120.0}\n"
+    )
+    text = text.replace('  - name: "hand_imu"\n', extra + '  - name: "hand_imu"\n')
+    (robot / "robot.yaml").write_text(text)
+    found = [d for d in lint_file(robot / "robot.yaml").diagnostics if d.code == "OR330"]
+    line = text.splitlines().index('  - name: "depth_cam"') + 1
+    assert [(d.line, d.severity) for d in found] == [(line, "warning")]
+    assert "'depth_cam'" in found[0].message and "scene_depth" in found[0].message
