@@ -18,7 +18,15 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    StringConstraints,
+    Tag,
+    model_validator,
+)
 
 from openral_cfg.description.models import Finite
 
@@ -39,14 +47,12 @@ AssetRef = Annotated[
         max_length=512,
     ),
 ]
-# "module:Attr" entry points. Never imported by openral-cfg: recorded, not executed.
-EntryPoint = Annotated[
-    str,
-    StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_.]*:[A-Za-z_][A-Za-z0-9_]*$", max_length=256),
-]
+# "module:Attr" entry points, unchecked upstream (so only bounded here). Never imported
+# by openral-cfg: recorded, not executed.
+EntryPoint = Annotated[str, StringConstraints(min_length=1, max_length=256)]
 # Upstream's ControlMode has 13 members; the spelling rule is what is checked here.
 ControlMode = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$", max_length=64)]
-Tag = Annotated[str, StringConstraints(min_length=1, max_length=128)]
+Text = Annotated[str, StringConstraints(min_length=1, max_length=128)]
 
 
 class Strict(BaseModel):
@@ -132,9 +138,9 @@ class USensor(Strict):
     gyro_noise_density: Finite | None = None
     n_axes: int | None = None
     tactile_grid: tuple[int, int] | None = None
-    vla_feature_key: Tag | None = None
-    ros2_topic: Tag | None = None
-    ros2_msg_type: Tag | None = None
+    vla_feature_key: Text | None = None
+    ros2_topic: Text | None = None
+    ros2_msg_type: Text | None = None
     qos_profile: Literal["sensor_data", "reliable", "transient_local", "parameters"] = (
         "sensor_data"
     )
@@ -142,9 +148,9 @@ class USensor(Strict):
         Annotated[str, StringConstraints(pattern=r"^[a-z0-9][a-z0-9_-]*/[a-z0-9][a-z0-9_.-]*$")]
         | None
     ) = None
-    vendor: Tag | None = None
-    model: Tag | None = None
-    driver_pkg: Tag | None = None
+    vendor: Text | None = None
+    model: Text | None = None
+    driver_pkg: Text | None = None
     metadata: USensorMetadata = USensorMetadata()
 
     @property
@@ -191,8 +197,8 @@ class UCapabilities(Strict):
     has_audio: bool = False
     bimanual: bool = False
     supported_control_modes: tuple[ControlMode, ...] = ()
-    supported_vla_embodiments: tuple[Tag, ...] = ()
-    embodiment_tags: tuple[Tag, ...] = ()
+    supported_vla_embodiments: tuple[Text, ...] = ()
+    embodiment_tags: tuple[Text, ...] = ()
     has_humanoid_balance: bool | None = None  # not upstream: dropped there (OR330)
 
 
@@ -208,11 +214,11 @@ class USafety(Strict):
     max_force_n: Finite = 50.0
     max_torque_nm: Finite = 10.0
     deadman_required: bool = True
-    e_stop_topic: Tag = "/safety/e_stop"
+    e_stop_topic: Text = "/safety/e_stop"
     e_stop_qos: Literal["reliable"] = "reliable"
     contact_force_threshold_n: Finite = 30.0
     cycle_time_violation_threshold_ms: Finite = 5.0
-    human_in_loop_required: tuple[Tag, ...] = ()
+    human_in_loop_required: tuple[Text, ...] = ()
     max_cartesian_step_m: Finite | None = None
     max_cartesian_step_rad: Finite | None = None
     max_ee_angular_speed_rad_s: Finite | None = None
@@ -221,7 +227,7 @@ class USafety(Strict):
 
 
 class UObservationSpec(Strict):
-    state_key: Tag = "observation.state"
+    state_key: Text = "observation.state"
     state_shape: tuple[int, ...] = ()
     state_representation: (
         Literal[
@@ -305,9 +311,24 @@ class USphere(Strict):
     radius_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
 
+def _shape_kind(value: Any) -> str | None:
+    """Upstream's shape union is a smart (undiscriminated) union and ``shape`` has a
+    default, so ``{radius_m, length_m}`` is a capsule and ``{radius_m}`` a sphere. Picking
+    the branch the same way keeps that, with one model's errors instead of both."""
+    if isinstance(value, dict):
+        tag = value.get("shape")
+        if tag is not None:
+            return tag if isinstance(tag, str) else None
+        return "capsule" if "length_m" in value else "sphere"
+    return getattr(value, "shape", None)
+
+
 class UCollisionGeometry(Strict):
     link_name: Name
-    shape: Annotated[UCapsule | USphere, Field(discriminator="shape")]
+    shape: Annotated[
+        Annotated[UCapsule, Tag("capsule")] | Annotated[USphere, Tag("sphere")],
+        Discriminator(_shape_kind),
+    ]
     origin_xyz_rpy: Vec6 = (0.0,) * 6
 
 
@@ -318,7 +339,7 @@ class UTopCamera(Strict):
 
 
 class USceneComposition(Strict):
-    composer: Tag
+    composer: Text
     # A composer's keyword arguments; no file uses them and only the two bags in the
     # module docstring stay open, so only an empty mapping is accepted.
     params: Annotated[dict[str, Any], Field(max_length=0)] = Field(default_factory=dict)
@@ -334,13 +355,13 @@ class UCompute(Strict):
     system_memory_gb: Finite | None = None
     num_gpus: int = 1
     gpu_vram_gb: Finite | None = None
-    cuda_compute_capability: Tag | None = None
-    cuda_toolkit_version: Tag | None = None
-    tensorrt_version: Tag | None = None
-    gpu_supported_runtimes: tuple[Tag, ...] = ()
-    gpu_supported_dtypes: tuple[Tag, ...] = ()
+    cuda_compute_capability: Text | None = None
+    cuda_toolkit_version: Text | None = None
+    tensorrt_version: Text | None = None
+    gpu_supported_runtimes: tuple[Text, ...] = ()
+    gpu_supported_dtypes: tuple[Text, ...] = ()
     nvmm_available: bool | None = None
-    endpoint: Tag | None = None
+    endpoint: Text | None = None
     network_latency_ms: Finite | None = None
 
 

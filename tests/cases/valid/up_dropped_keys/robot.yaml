@@ -101,7 +101,7 @@ collision_geometry:
     shape: {shape: "capsule", radius_m: 0.035, length_m: 0.25}
     origin_xyz_rpy: [0.0, 0.125, 0.0, -1.5707963268, 0.0, 0.0]
   - link_name: "hand"
-    shape: {shape: "sphere", radius_m: 0.05}
+    shape: {radius_m: 0.05}  # upstream: no "shape" key and no length_m is a sphere
 allowed_collision_pairs:
   - [link1, link2]
   - [link2, hand]
