@@ -19,6 +19,7 @@ CASES = Path(__file__).parent / "cases"
 SCHEMAS = Path(__file__).parent.parent / "schemas"
 SCHEMA = SCHEMAS / "robot.schema.json"
 UPSTREAM_SCHEMA = SCHEMAS / "robot-0.2.schema.json"
+ANY_SCHEMA = SCHEMAS / "robot-any.schema.json"
 INVALID = sorted(p for p in (CASES / "invalid").iterdir() if p.is_dir())
 VALID = sorted(p for p in (CASES / "valid").iterdir() if p.is_dir())
 # Schema-level codes the JSON Schema can express too. OR207 (model validators) cannot be
@@ -42,16 +43,20 @@ def found(case: Path) -> Counter[tuple[str, int]]:
 
 class _BySchemaVersion:
     """Editors pick the schema by schema_version: 1 is format 1's, anything else (the
-    string "0.2", or no key) the upstream format's."""
+    string "0.2", or no key) the upstream format's. The picking is done by
+    robot-any.schema.json itself; the two direct schemas must agree with it."""
 
     def __init__(self) -> None:
         self.format1 = jsonschema.Draft202012Validator(json.loads(SCHEMA.read_text()))
         self.upstream = jsonschema.Draft202012Validator(json.loads(UPSTREAM_SCHEMA.read_text()))
+        self.any = jsonschema.Draft202012Validator(json.loads(ANY_SCHEMA.read_text()))
 
     def iter_errors(self, data: object) -> list[jsonschema.ValidationError]:
         version = data.get("schema_version") if isinstance(data, dict) else None
         upstream = version == "0.2" or (isinstance(data, dict) and "schema_version" not in data)
-        return list((self.upstream if upstream else self.format1).iter_errors(data))
+        direct = list((self.upstream if upstream else self.format1).iter_errors(data))
+        assert bool(direct) == bool(list(self.any.iter_errors(data))), "robot-any disagrees"
+        return direct
 
 
 @pytest.fixture(scope="module")

@@ -46,6 +46,26 @@ def upstream_robot_schema() -> dict[str, Any]:
     )
 
 
+def robot_any_schema() -> dict[str, Any]:
+    """One schema for any robot.yaml, for editors that bind one schema to a file name:
+    ``schema_version: 1`` validates against format 1's, anything else (``"0.2"``, or no
+    key, as upstream defaults it) against the upstream format's. Both are embedded as
+    their own resources (their ``$id``), so their internal ``#/$defs`` refs resolve."""
+    format1, upstream = robot_schema(), upstream_robot_schema()
+    for embedded in (format1, upstream):
+        del embedded["$schema"]
+    return {
+        "$schema": JSON_SCHEMA_DIALECT,
+        "$id": "urn:openral-cfg:schema:robot-any.schema.json",
+        "title": "robot.yaml (openral-cfg format 1, or OpenRAL \"0.2\"), by schema_version",
+        "$defs": {"format1": format1, "upstream": upstream},
+        "if": {"type": "object", "required": ["schema_version"],
+               "properties": {"schema_version": {"const": 1}}},
+        "then": {"$ref": format1["$id"]},
+        "else": {"$ref": upstream["$id"]},
+    }
+
+
 def plan_schema() -> dict[str, Any]:
     return model_schema(RuntimePlan, "plan.schema.json", "openral RuntimePlan")
 
@@ -54,6 +74,7 @@ def plan_schema() -> dict[str, Any]:
 SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
     "robot.schema.json": robot_schema,
     "robot-0.2.schema.json": upstream_robot_schema,
+    "robot-any.schema.json": robot_any_schema,
     "plan.schema.json": plan_schema,
     "scene.schema.json": scene_json_schema,
     "report.schema.json": lambda: model_schema(RunReport, "report.schema.json", "RunReport"),
