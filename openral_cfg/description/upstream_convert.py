@@ -65,6 +65,8 @@ class Converted:
     data: dict[str, Any]
     positions: dict[PathKey, Position]
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    # section -> {upstream list index: internal list index}, for the items carried
+    index: dict[str, dict[int, int]] = field(default_factory=dict)
 
     def view(self, doc: SourceDoc) -> SourceDoc:
         """A SourceDoc of the internal data whose positions are the upstream file's."""
@@ -86,8 +88,7 @@ def centred_capsule_origin(xyz_rpy: tuple[float, ...], length: float) -> tuple[f
 
 
 def convert(robot: UpstreamRobot, doc: SourceDoc) -> Converted:
-    out = Converted(data={}, positions={(): doc.pos(())})
-    _prefix(out, doc, (), ())
+    out = Converted(data={}, positions={})
     data = out.data
     data["schema_version"] = 1
     data["name"] = robot.name
@@ -96,20 +97,33 @@ def convert(robot: UpstreamRobot, doc: SourceDoc) -> Converted:
         data[key] = getattr(robot, key)
     data["joints"] = _joints(robot, doc, out)
     data["sensors"] = _sensors(robot, doc, out)
-    data["collision_geometry"] = _collision(robot, doc, out)
+    data["collision_geometry"] = _collision(robot)
     data["allowed_collision_pairs"] = [list(p) for p in robot.allowed_collision_pairs]
-    _prefix(out, doc, ("allowed_collision_pairs",), ("allowed_collision_pairs",))
     data["safety"] = {"max_joint_speed_factor": robot.safety.max_joint_speed_factor}
-    _prefix(out, doc, ("safety",), ("safety",))
+    out.positions = {**_positions(doc, out.index), **out.positions}
     return out
 
 
-def _prefix(out: Converted, doc: SourceDoc, internal: PathKey, upstream: PathKey) -> None:
-    """Give ``internal`` (and every key below it) the positions of ``upstream``'s keys."""
-    n = len(upstream)
+_SAME_PLACE = frozenset({"collision_geometry", "allowed_collision_pairs", "safety"})
+
+
+def _positions(
+    doc: SourceDoc, index: dict[str, dict[int, int]]
+) -> dict[PathKey, Position]:
+    """Every upstream position under the internal key it now belongs to, in one pass:
+    top-level keys and the sections kept in place map to themselves, joints and sensors
+    through ``index`` (upstream list index -> internal one; dropped items map nowhere).
+    Positions set by the conversion itself (the mount joint, a camera name's new key)
+    are already in ``out.positions`` and win."""
+    found: dict[PathKey, Position] = {}
     for key, pos in doc.positions.items():
-        if key[:n] == upstream and (n or len(key) <= 1):
-            out.positions.setdefault((*internal, *key[n:]), pos)
+        if len(key) <= 1 or key[0] in _SAME_PLACE:
+            found[key] = pos
+            continue
+        moved = index.get(str(key[0]))
+        if moved is not None and isinstance(key[1], int) and key[1] in moved:
+            found[(key[0], moved[key[1]], *key[2:])] = pos
+    return found
 
 
 def _joints(robot: UpstreamRobot, doc: SourceDoc, out: Converted) -> list[dict[str, Any]]:
@@ -142,7 +156,7 @@ def _joints(robot: UpstreamRobot, doc: SourceDoc, out: Converted) -> list[dict[s
             if value is not None:
                 item[key] = list(value) if isinstance(value, tuple) else value
         joints.append(item)
-        _prefix(out, doc, ("joints", k), ("joints", i))
+        out.index.setdefault("joints", {})[i] = k
     urdf = robot.assets.urdf
     if urdf is not None and urdf.root_frame is not None and urdf.root_frame != robot.base_frame:
         xyz_rpy = urdf.base_to_root_xyz_rpy or (0.0,) * 6
@@ -199,7 +213,7 @@ def _sensors(robot: UpstreamRobot, doc: SourceDoc, out: Converted) -> list[dict[
         if camera is not None:
             item["metadata"] = {"mjcf_camera": camera}
         sensors.append(item)
-        _prefix(out, doc, ("sensors", k), ("sensors", i))
+        out.index.setdefault("sensors", {})[i] = k
         if s.metadata.mjcf_camera is None and s.sim_camera_name is not None:
             out.positions[("sensors", k, "metadata", "mjcf_camera")] = doc.pos(
                 ("sensors", i, "sim_camera_name")
@@ -214,9 +228,9 @@ def _carried_camera(s: USensor) -> str | None:
     return name if name is not None and _ROS_NAME.fullmatch(name) else None
 
 
-def _collision(robot: UpstreamRobot, doc: SourceDoc, out: Converted) -> list[dict[str, Any]]:
+def _collision(robot: UpstreamRobot) -> list[dict[str, Any]]:
     geometry: list[dict[str, Any]] = []
-    for i, g in enumerate(robot.collision_geometry):
+    for g in robot.collision_geometry:
         origin = tuple(g.origin_xyz_rpy)
         shape: dict[str, Any] = {"shape": g.shape.shape, "radius_m": g.shape.radius_m}
         if g.shape.shape == "capsule":
@@ -225,6 +239,5 @@ def _collision(robot: UpstreamRobot, doc: SourceDoc, out: Converted) -> list[dic
         geometry.append(
             {"link_name": g.link_name, "shape": shape, "origin_xyz_rpy": list(origin)}
         )
-        _prefix(out, doc, ("collision_geometry", i), ("collision_geometry", i))
     return geometry
 

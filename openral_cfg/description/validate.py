@@ -165,7 +165,10 @@ def _ordered(found: list[Diagnostic]) -> tuple[Diagnostic, ...]:
 def _dropped_keys(doc: SourceDoc) -> list[Diagnostic]:
     """OR210 for each key upstream's models lack and silently drop (DROPPED_KEYS)."""
     out = []
+    heads = {k[0] for k in DROPPED_KEYS}
     for key in doc.positions:
+        if not key or key[0] not in heads or len(key) > 3:
+            continue
         pattern = tuple("*" if isinstance(p, int) else p for p in key)
         what = DROPPED_KEYS.get(pattern)
         if what is not None:
