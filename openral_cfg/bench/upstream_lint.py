@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -55,9 +56,10 @@ def bench(cases: Path, count: int, repeats: int) -> dict[str, object]:
     with tempfile.TemporaryDirectory(prefix="openral-bench-upstream-") as tmp:
         root = Path(tmp)
         make_files(cases, root, count)
-        times = []
+        times, cpu = [], []
         exit_codes = set()
         for _ in range(repeats):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             proc = subprocess.run(
                 [_openral(), "lint", str(root), "--format", "json"],
@@ -65,11 +67,15 @@ def bench(cases: Path, count: int, repeats: int) -> dict[str, object]:
                 env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
             )
             times.append(time.perf_counter() - t0)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            # CPU seconds (user + sys, workers included): steadier than wall on a busy box.
+            cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
             exit_codes.add(proc.returncode)
             summary = json.loads(proc.stdout)
     return {
         "files": count, "wall_s_median": round(statistics.median(times), 3),
         "wall_s_all": [round(t, 3) for t in times], "goal_s": GOAL_S,
+        "cpu_s_median": round(statistics.median(cpu), 3),
         "exit_codes": sorted(exit_codes), "cpus": os.cpu_count(),
         "load_avg_1m": round(os.getloadavg()[0], 2),
         "findings": len(summary.get("diagnostics", [])) if isinstance(summary, dict) else None,
@@ -92,4 +98,5 @@ def register(bench_app: typer.Typer) -> None:
             return
         typer.echo(f"openral lint over {out['files']} upstream-format files: "
                    f"{out['wall_s_median']:.2f} s median of {out['wall_s_all']} "
-                   f"(goal <= {GOAL_S} s; {out['cpus']} cpus, load {out['load_avg_1m']})")
+                   f"(goal <= {GOAL_S} s; cpu {out['cpu_s_median']:.2f} s; {out['cpus']} cpus, "
+                   f"load {out['load_avg_1m']})")
