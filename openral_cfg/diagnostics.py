@@ -175,6 +175,20 @@ _TABLE: tuple[CodeInfo, ...] = (
         "warning",
         "collision geometry on fewer than two links: the self-collision check tests no pair",
     ),
+    # --- render to ROS 2 formats (issue 13) ---------------------------------------------
+    CodeInfo(
+        "OR460", "ros2-render-refused", "error",
+        "the plan has no faithful ROS 2 rendering (a value launch_ros would reject)",
+    ),
+    CodeInfo(
+        "OR461", "urdf-joint-without-effort", "error",
+        "a moving joint has no effort_limit, which a URDF joint limit requires",
+    ),
+    CodeInfo(
+        "OR462", "ros2-octomap-threshold-differs", "warning",
+        "octomap_server.implementation=ros2, whose fixed occupancy threshold 0.5 differs "
+        "from the plan's",
+    ),
     # --- run ---------------------------------------------------------------------------
     CodeInfo(
         "OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"

@@ -19,11 +19,12 @@ import yaml
 
 from openral_cfg.compiler.params import BASELINE_CHECKS
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.ros2 import launch as ros2_launch
+from openral_cfg.ros2.urdf import render_urdf
 
-Format = Literal["summary", "yaml", "json", "launch", "dot", "mermaid"]
+Format = Literal["summary", "yaml", "json", "launch", "dot", "mermaid", "urdf", "ros2-params"]
 FORMATS: tuple[str, ...] = get_args(Format)
 TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
-LAUNCH_PACKAGE = "openral_cfg"
 
 # --- quoting filters ----------------------------------------------------------------------
 
@@ -95,28 +96,14 @@ ENV = _environment()
 # --- view models (what the templates loop over) ----------------------------------------------
 
 
-def _remappings(params: Mapping[str, Any]) -> list[tuple[str, str]]:
-    # A node's own topic parameters, as ROS remappings from its relative name.
-    return [
-        (key.removesuffix("_topic"), value)
-        for key, value in sorted(params.items())
-        if key.endswith("_topic") and isinstance(value, str)
-    ]
-
-
 def launch_context(plan: RuntimePlan) -> dict[str, Any]:
+    # What runs and with which parameters is decided in ros2.launch; the template loops.
     return {
         "source": f"robots/{plan.robot.description_path}",
         "plan_hash": plan.plan_hash,
+        "processes": ros2_launch.openral_processes(plan),
         "nodes": [
-            {
-                "package": LAUNCH_PACKAGE,
-                "executable": str(c.kind),
-                "name": c.name,
-                "parameters": dict(c.params),
-                "remappings": _remappings(c.params),
-            }
-            for c in plan.components
+            {**vars(n), "remappings": list(n.remappings)} for n in ros2_launch.ros_nodes(plan)
         ],
     }
 
@@ -240,6 +227,9 @@ RENDERERS: Mapping[str, Callable[[RuntimePlan], str]] = {
     "launch": _template("launch.py.j2", launch_context),
     "dot": _template("plan.dot.j2", graph_context),
     "mermaid": _template("plan.mmd.j2", graph_context),
+    # ROS 2 formats (issue 13): a failure is a ros2.urdf.Ros2RenderError with a code.
+    "urdf": render_urdf,
+    "ros2-params": ros2_launch.render_params_file,
 }
 
 

@@ -18,8 +18,9 @@ from openral_cfg.atomic import write_atomically
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import parse_set_flag
 from openral_cfg.compose import DEFAULT_SCENE, compile_robot
-from openral_cfg.diagnostics import Diagnostic, render_text
+from openral_cfg.diagnostics import Diagnostic, diag, render_text
 from openral_cfg.render import FORMATS, render
+from openral_cfg.ros2.urdf import Ros2RenderError
 
 
 class PlanFormat(StrEnum):
@@ -29,6 +30,9 @@ class PlanFormat(StrEnum):
     launch = "launch"
     dot = "dot"
     mermaid = "mermaid"
+    # ROS 2 formats (issue 13)
+    urdf = "urdf"
+    ros2_params = "ros2-params"
 
 
 # The CLI's choices and the renderer's formats must be the same set.
@@ -86,7 +90,9 @@ def plan_command(
     output_format: Annotated[
         PlanFormat,
         typer.Option(
-            "--format", help="summary for people; yaml/json the plan; launch, dot, mermaid"
+            "--format",
+            help="summary for people; yaml/json the plan; launch, dot, mermaid; "
+            "urdf, ros2-params",
         ),
     ] = PlanFormat.summary,
     output: Annotated[
@@ -121,7 +127,11 @@ def plan_command(
     compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None)
     if compiled.plan is None:
         raise _fail(compiled.diagnostics)
-    text = render(compiled.plan, output_format.value)
+    try:
+        text = render(compiled.plan, output_format.value)
+    except Ros2RenderError as exc:  # a ROS 2 format this plan has no faithful form in
+        path = compiled.plan.robot.description_path
+        raise _fail([diag(exc.code, exc.message, path=path, hint=exc.hint)]) from exc
     if compiled.diagnostics:
         typer.echo(render_text(list(compiled.diagnostics)), err=True)
     if output is None:

@@ -106,6 +106,10 @@ class SimSensorBridgeParams(Params):
 
 
 class OctomapServerParams(Params):
+    # Which program builds the map in a ROS 2 launch: the project's own node, or the real
+    # octomap_server package's octomap_server_node (docs/ros2.md). The in-process run
+    # always uses the project's own (the same OctoMap library underneath).
+    implementation: Literal["openral", "ros2"] = "openral"
     rate_hz: Rate = 5.0
     resolution: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05
     max_range_m: Annotated[float, Field(gt=0, le=20)] = 4.0
