@@ -181,10 +181,6 @@ _TABLE: tuple[CodeInfo, ...] = (
         "the plan has no faithful ROS 2 rendering (a value launch_ros would reject)",
     ),
     CodeInfo(
-        "OR461", "urdf-joint-without-effort", "error",
-        "a moving joint has no effort_limit, which a URDF joint limit requires",
-    ),
-    CodeInfo(
         "OR462", "ros2-octomap-threshold-differs", "warning",
         "octomap_server.implementation=ros2, whose fixed occupancy threshold 0.5 differs "
         "from the plan's",

@@ -16,7 +16,7 @@ from openral_cfg.compiler.graph import NodeInputs, build_nodes, check_graph, ext
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
-from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
+from openral_cfg.compiler.plan import ComponentNode, RobotRef, RuntimePlan, seal
 from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
@@ -64,6 +64,7 @@ def compile_plan(
     )
     nodes, node_found = build_nodes(inputs, overrides.params)
     found += node_found
+    found += ros2_octomap_differences(nodes, path)
     external = external_topics(inputs)
     found += check_graph(nodes, external, path)
     if has_errors(found):
@@ -91,6 +92,34 @@ def compile_plan(
         diagnostics=warnings,
     )
     return CompileResult(plan=seal(plan), diagnostics=warnings)
+
+
+# octomap_server's OcTree keeps OctoMap's default occupancy threshold; it has no parameter.
+ROS2_OCTOMAP_THRESHOLD = 0.5
+
+
+def ros2_octomap_differences(nodes: list[ComponentNode], path: str) -> list[Diagnostic]:
+    """OR462: the real octomap_server cannot honour the plan's occupancy threshold."""
+    found: list[Diagnostic] = []
+    for node in nodes:
+        p = node.params
+        if (
+            node.kind == "octomap_server"
+            and p.get("implementation") == "ros2"
+            and p.get("occupancy_threshold") != ROS2_OCTOMAP_THRESHOLD
+        ):
+            found.append(
+                diag(
+                    "OR462",
+                    f"the real octomap_server has no occupancy_threshold parameter and uses "
+                    f"{ROS2_OCTOMAP_THRESHOLD}, not {p.get('occupancy_threshold')}; a ROS 2 "
+                    "launch of this plan builds a map with that threshold",
+                    path=path,
+                    hint=f"--set octomap_server.occupancy_threshold={ROS2_OCTOMAP_THRESHOLD} "
+                    "to make the in-process run agree with it",
+                )
+            )
+    return found
 
 
 def _rejected(found: list[Diagnostic]) -> CompileResult:

@@ -103,15 +103,12 @@ def _joint(robot: ET.Element, j: Mapping[str, Any]) -> None:
     if kind == "fixed":
         return
     ET.SubElement(element, "axis", xyz=_vec(j["axis_xyz"]))
-    if j.get("effort_limit") is None:
-        # urdfdom (robot_state_publisher's parser) refuses a <limit> without effort, and
-        # inventing one would put a number on the robot nobody chose.
-        raise Ros2RenderError(
-            "OR461",
-            f"joint {name} has no effort_limit; a URDF joint limit needs one",
-            f"add effort_limit to joint {name} in robot.yaml",
-        )
-    limit = {"effort": _num(j["effort_limit"]), "velocity": _num(j["velocity_limit"])}
+    # urdfdom (robot_state_publisher's parser) refuses a <limit> without effort. robot.yaml
+    # may leave it out; 0 then stands for "unknown": robot_state_publisher ignores effort,
+    # and a consumer that enforces it (ros2_control's limits) would command no effort at
+    # all, the conservative reading, rather than one nobody chose.
+    effort = j.get("effort_limit")
+    limit = {"effort": _num(effort or 0.0), "velocity": _num(j["velocity_limit"])}
     if kind in ("revolute", "prismatic"):
         lower, upper = j["position_limits"]
         limit = {"lower": _num(lower), "upper": _num(upper), **limit}

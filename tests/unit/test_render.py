@@ -42,7 +42,9 @@ def test_json_and_yaml_are_the_plan() -> None:
     assert RuntimePlan.model_validate_json(render(plan, "json")) == plan
 
 
-def test_launch_file_has_one_node_per_component() -> None:
+def test_launch_file_starts_every_component() -> None:
+    # Issue 13 changed this: each component is an `openral node KIND` process
+    # (ExecuteProcess), and robot_state_publisher is the one launch_ros Node.
     plan = _plan(**FULL)
     text = render(plan, "launch")
     first = text.splitlines()[0]
@@ -50,18 +52,26 @@ def test_launch_file_has_one_node_per_component() -> None:
         f"# generated from robots/twocam/robot.yaml, plan {plan.plan_hash}; do not edit"
     )
     tree = ast.parse(text)
-    nodes = [
-        n
-        for n in ast.walk(tree)
-        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "Node"
-    ]
-    assert len(nodes) == len(plan.components)
-    names = [next(k.value.value for k in n.keywords if k.arg == "name") for n in nodes]
+
+    def calls(name: str) -> list[ast.Call]:
+        return [
+            n
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == name
+        ]
+
+    processes = calls("ExecuteProcess")
+    names = [next(k.value.value for k in n.keywords if k.arg == "name") for n in processes]
     assert names == [c.name for c in plan.components]
-    params = [
-        ast.literal_eval(next(k.value for k in n.keywords if k.arg == "parameters")) for n in nodes
+    cmds = [ast.unparse(next(k.value for k in n.keywords if k.arg == "cmd")) for n in processes]
+    assert cmds == [
+        f"['openral', 'node', {c.kind!r}, '--plan', plan, '--plan-hash', PLAN_HASH]"
+        for c in plan.components
     ]
-    assert params == [[c.params] for c in plan.components]
+    nodes = calls("Node")
+    assert [ast.literal_eval(next(k.value for k in n.keywords if k.arg == "package"))
+            for n in nodes] == ["robot_state_publisher"]
+    assert f"PLAN_HASH = {plan.plan_hash!r}" in text
     assert "from launch import LaunchDescription" in text
     assert "from launch_ros.actions import Node" in text
 

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import ast
 import re
+import xml.etree.ElementTree as ET
 from typing import Any
 
 import pytest
+import yaml
 from pydantic import ValidationError
 from robot_fixtures import fixture_robot
 
@@ -28,6 +30,7 @@ from openral_cfg.compiler.plan import (
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.render import render
+from openral_cfg.ros2.urdf import Ros2RenderError
 
 HOSTILE = (
     "evil'\"\n\"\"\"\n{{ 7*7 }}{% if 1 %}x{% endif %}__import__('os').system('id')"
@@ -87,16 +90,33 @@ def _hostile_params() -> dict[str, Any]:
     return {HOSTILE: HOSTILE, "nested": {HOSTILE: [HOSTILE, 1.5, None, True]}, "t_topic": HOSTILE}
 
 
-def hostile_plan() -> RuntimePlan:
+def _values_only(params: dict[str, Any]) -> dict[str, Any]:
+    # Hostile text where a ROS 2 format has a place for it (string values); keys and
+    # types stay ones a ROS 2 rendering accepts, so the renderers must quote, not refuse.
+    return {**params, "t_topic": HOSTILE, "nested": {"label": HOSTILE, "xs": [HOSTILE, "b"]}}
+
+
+def hostile_plan(*, ros2_renderable: bool = False) -> RuntimePlan:
+    """Hostile text everywhere; with ``ros2_renderable`` only where a ROS 2 rendering can
+    hold text at all (the robot name and the joint tree stay ROS names: a URDF refuses)."""
     description, mjcf = fixture_robot("twocam")
-    options = LaunchOptions(enable_octomap=True, enable_object_detector=True)
+    options = LaunchOptions(
+        enable_octomap=True,
+        enable_object_detector=True,
+        overrides=(Override(component="octomap_server", param="implementation", value="ros2"),)
+        if ros2_renderable
+        else (),
+    )
     plan = compile_plan(description, mjcf, options, "twocam/robot.yaml").plan
     assert plan is not None
     components = tuple(
         ComponentNode.model_construct(
             name=f"{c.name}{HOSTILE}",
             kind=c.kind,
-            params={**c.params, **_hostile_params()},
+            params=_values_only({**c.params, "cloud_topic": HOSTILE} if c.kind == "octomap_server"
+                                else c.params)
+            if ros2_renderable
+            else {**c.params, **_hostile_params()},
             publishes=(*c.publishes, HOSTILE),
             subscribes=(*c.subscribes, f"/{HOSTILE}"),
         )
@@ -108,7 +128,11 @@ def hostile_plan() -> RuntimePlan:
         **{
             **dict(plan),
             "robot": RobotRef.model_construct(
-                **{**dict(plan.robot), "name": HOSTILE, "description_path": HOSTILE}
+                **{
+                    **dict(plan.robot),
+                    "name": plan.robot.name if ros2_renderable else HOSTILE,
+                    "description_path": HOSTILE,
+                }
             ),
             "options": LaunchOptions.model_construct(
                 **{
@@ -143,8 +167,18 @@ def hostile_plan() -> RuntimePlan:
     )
 
 
-def test_launch_file_parses_and_calls_only_the_template_calls() -> None:
+def test_ros2_formats_refuse_what_they_cannot_hold() -> None:
+    # A hostile robot name, hostile parameter names and mixed lists have no ROS 2 form:
+    # refused with a code (the CLI prints it, writes nothing), never stringified.
     plan = hostile_plan()
+    for fmt in ("launch", "urdf", "ros2-params"):
+        with pytest.raises(Ros2RenderError) as caught:
+            render(plan, fmt)
+        assert caught.value.code == "OR460"
+
+
+def test_launch_file_parses_and_calls_only_the_template_calls() -> None:
+    plan = hostile_plan(ros2_renderable=True)
     text = render(plan, "launch")
     tree = ast.parse(text)
     calls = {
@@ -152,14 +186,19 @@ def test_launch_file_parses_and_calls_only_the_template_calls() -> None:
         for n in ast.walk(tree)
         if isinstance(n, ast.Call)
     }
-    assert calls == {"LaunchDescription", "Node"}
+    assert calls == {
+        "LaunchDescription", "DeclareLaunchArgument", "LaunchConfiguration", "ExecuteProcess",
+        "Node",
+    }
     imports = [ast.unparse(n) for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
     assert imports == [
         "from launch import LaunchDescription",
+        "from launch.actions import DeclareLaunchArgument, ExecuteProcess",
+        "from launch.substitutions import LaunchConfiguration",
         "from launch_ros.actions import Node",
     ]
     functions = [n for n in tree.body if isinstance(n, ast.FunctionDef)]
-    assert len(tree.body) == 3 and [f.name for f in functions] == ["generate_launch_description"]
+    assert len(tree.body) == 6 and [f.name for f in functions] == ["generate_launch_description"]
     # the header comment stays one line: line 2 is the template's own second comment
     assert text.splitlines()[1].startswith("# Regenerate with")
     # every hostile value survives as data, exactly
@@ -168,9 +207,51 @@ def test_launch_file_parses_and_calls_only_the_template_calls() -> None:
         for n in ast.walk(tree)
         if isinstance(n, ast.Call)
         for k in n.keywords
-        if k.arg == "name"
+        if k.arg == "name" and not isinstance(k.value, ast.Name)
     ]
-    assert names == [c.name for c in plan.components]
+    ros2_octomap = [c.name for c in plan.components if c.kind == "octomap_server"]
+    assert names == [
+        *(c.name for c in plan.components if c.kind != "octomap_server"),
+        *ros2_octomap,
+        "robot_state_publisher",
+    ]
+    remaps = [
+        ast.literal_eval(k.value)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        for k in n.keywords
+        if k.arg == "remappings"
+    ]
+    assert ("cloud_in", HOSTILE) in remaps[0]
+
+
+def test_params_file_keeps_hostile_text_as_yaml_data() -> None:
+    plan = hostile_plan(ros2_renderable=True)
+    text = render(plan, "ros2-params")
+    lines = text.splitlines()
+    assert lines[0].startswith("# generated from") and not lines[1].startswith("#")
+    data = yaml.safe_load(text)
+    expected = {c.name for c in plan.components} | {"robot_state_publisher"}
+    assert set(data) == expected
+    detector = next(c.name for c in plan.components if c.kind == "object_detector")
+    params = data[detector]["ros__parameters"]
+    assert params["t_topic"] == HOSTILE and params["nested.xs"] == [HOSTILE, "b"]
+
+
+URDF_TAGS = {
+    "robot", "link", "joint", "collision", "origin", "geometry", "cylinder", "sphere",
+    "parent", "child", "axis", "limit",
+}
+
+
+def test_urdf_holds_no_hostile_text() -> None:
+    plan = hostile_plan(ros2_renderable=True)
+    text = render(plan, "urdf")
+    root = ET.fromstring(text)
+    assert {e.tag for e in root.iter()} <= URDF_TAGS
+    comment = text.splitlines()[1]
+    assert comment.startswith("<!-- generated from") and comment.endswith(" -->")
+    assert comment.count("--") == 2
 
 
 _Q = r'"(?:[^"\\\n]|\\.)*"'
