@@ -1,0 +1,388 @@
+"""A Cyclone DDS transport that ROS 2 peers (rmw_cyclonedds) can talk to.
+
+What makes it ROS 2 on the wire (docs/ros2.md, "DDS transport"):
+
+- names: ROS topic ``/a/b`` is DDS topic ``rt/a/b``; type ``pkg/msg/T`` is DDS type
+  ``pkg::msg::dds_::T_`` (nested types likewise). Peers match by these names only.
+- types: one IdlStruct per message type, generated from the rosbags typestore's field
+  definitions (the standard ROS 2 Jazzy messages), so the project never hand-writes a
+  second copy of a message layout that could drift from the standard one;
+- encoding: XCDR1 pinned on every reader and writer (rmw_cyclonedds speaks only XCDR1);
+- QoS per topic as ROS 2 peers offer and request it (``qos_for``).
+
+Messages in and out are rosbags message objects, so the bytes a subscriber gets are
+decoded by the one CDR implementation the project uses elsewhere (rosbags').
+
+Loopback by default: unless ``CYCLONEDDS_URI`` is set, the domain is created with a
+generated configuration bound to ``lo``, multicast off, 127.0.0.1 as the only peer. A
+user joins a real network by setting ``CYCLONEDDS_URI`` to their own configuration.
+
+No ``from __future__ import annotations`` here: cyclonedds resolves IdlStruct field types
+from real annotation objects, and stringified annotations break that.
+"""
+
+import fcntl
+import os
+import re
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.idl import IdlStruct, make_idl_struct
+from cyclonedds.idl import types as t
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
+
+TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
+MSGTYPE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/msg/[A-Za-z][A-Za-z0-9_]*$")
+# ROS 2 on Linux keeps domain ids within 0..101 (ports below the ephemeral range); 0 is
+# every ROS user's default, so automatic choice starts well above it.
+AUTO_DOMAIN_IDS = range(40, 102)
+
+# --- names --------------------------------------------------------------------------------
+
+
+def dds_topic_name(topic: str) -> str:
+    """``/openral/joint_states`` -> ``rt/openral/joint_states`` (rmw's topic prefix)."""
+    if not TOPIC.match(topic):
+        raise ValueError(f"{topic!r} is not an absolute ROS topic name")
+    return "rt" + topic
+
+
+def dds_type_name(msgtype: str) -> str:
+    """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_``."""
+    if not MSGTYPE.match(msgtype):
+        raise ValueError(f"{msgtype!r} is not a ROS message type name pkg/msg/Type")
+    pkg, _, name = msgtype.split("/")
+    return f"{pkg}::msg::dds_::{name}_"
+
+
+# --- types --------------------------------------------------------------------------------
+
+_BASE: dict[str, Any] = {
+    "bool": bool,
+    "byte": t.uint8,
+    "char": t.uint8,
+    "int8": t.int8,
+    "uint8": t.uint8,
+    "int16": t.int16,
+    "uint16": t.uint16,
+    "int32": t.int32,
+    "uint32": t.uint32,
+    "int64": t.int64,
+    "uint64": t.uint64,
+    "float32": t.float32,
+    "float64": t.float64,
+    "string": str,
+}
+_BYTES = frozenset({"uint8", "byte", "char"})
+# rmw gives a ROS message with no fields one placeholder member (rosidl does the same).
+_EMPTY_MEMBER = "structure_needs_at_least_one_member"
+
+
+@cache
+def default_typestore() -> Typestore:
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+class IdlTypes:
+    """IdlStruct classes for a typestore's messages, built on first use and cached."""
+
+    def __init__(self, store: Typestore | None = None) -> None:
+        self.store = store or default_typestore()
+        self._classes: dict[str, type[IdlStruct]] = {}
+
+    def _field_type(self, desc: tuple[Any, Any]) -> Any:
+        kind, spec = desc
+        kind = int(kind)
+        if kind == 1:  # BASE
+            name, bound = spec
+            if name == "string":
+                return t.bounded_str[bound] if bound else str
+            return _BASE[name]
+        if kind == 2:  # NAME
+            return self.idl_type(spec)
+        (sub_kind, sub_spec), length = spec
+        is_bytes = int(sub_kind) == 1 and sub_spec[0] in _BYTES
+        if kind == 3:  # ARRAY
+            return t.array[self._field_type((sub_kind, sub_spec)), length]
+        if kind == 4:  # SEQUENCE
+            # bytes for uint8[]: the same wire form as sequence<octet>, ~15x faster.
+            if is_bytes and not length:
+                return bytes
+            inner = self._field_type((sub_kind, sub_spec))
+            return t.sequence[inner, length] if length else t.sequence[inner]
+        raise ValueError(f"unknown rosbags node type {kind}")
+
+    def idl_type(self, msgtype: str) -> type[IdlStruct]:
+        cls = self._classes.get(msgtype)
+        if cls is None:
+            _, fields = self.store.fielddefs[msgtype]
+            members = {name: self._field_type(desc) for name, desc in fields}
+            if not members:
+                members = {_EMPTY_MEMBER: t.uint8}
+            cls = make_idl_struct(
+                msgtype.replace("/", "_"), dds_type_name(msgtype), members
+            )
+            self._classes[msgtype] = cls
+        return cls
+
+    def to_idl(self, msg: Any, msgtype: str) -> IdlStruct:
+        """A rosbags message as a sample of ``idl_type(msgtype)``."""
+        _, fields = self.store.fielddefs[msgtype]
+        if not fields:
+            return self.idl_type(msgtype)(**{_EMPTY_MEMBER: 0})
+        values = {name: self._value(getattr(msg, name), desc) for name, desc in fields}
+        return self.idl_type(msgtype)(**values)
+
+    def _value(self, value: Any, desc: tuple[Any, Any]) -> Any:
+        kind, spec = desc
+        kind = int(kind)
+        if kind == 1:
+            name = spec[0]
+            if name == "bool":
+                return bool(value)
+            if name == "string":
+                return str(value)
+            return float(value) if name.startswith("float") else int(value)
+        if kind == 2:
+            return self.to_idl(value, spec)
+        (sub_kind, sub_spec), _ = spec
+        if int(sub_kind) == 2:
+            return [self.to_idl(v, sub_spec) for v in value]
+        if int(sub_kind) == 1 and sub_spec[0] in _BYTES and kind == 4:
+            return bytes(memoryview(value).cast("B")) if not isinstance(value, bytes) else value
+        if hasattr(value, "tolist"):
+            return value.tolist()
+        return [self._value(v, (sub_kind, sub_spec)) for v in value]
+
+    def cdr(self, msg: Any, msgtype: str) -> bytes:
+        """The XCDR1 bytes a ROS 2 peer puts on the wire for ``msg``."""
+        return self.to_idl(msg, msgtype).serialize(use_version_2=False)
+
+    def from_idl(self, sample: IdlStruct, msgtype: str) -> Any:
+        # One decoder for every message: rosbags' (the bytes are the wire form).
+        return self.store.deserialize_cdr(sample.serialize(use_version_2=False), msgtype)
+
+
+# --- QoS ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TopicQos:
+    """What this transport offers as a writer and requests as a reader on one topic."""
+
+    name: str
+    writer: Qos
+    reader: Qos
+
+
+_XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
+
+
+def _qos(*policies: Any) -> Qos:
+    return Qos(_XCDR1, *policies)
+
+
+SENSOR_DATA = TopicQos(  # rclcpp SensorDataQoS: best effort, volatile, keep last 5
+    "sensor_data",
+    writer=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
+    reader=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
+)
+TF_STATIC = TopicQos(  # tf2_ros StaticBroadcasterQoS / StaticListenerQoS
+    "tf_static",
+    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
+                Policy.History.KeepLast(1)),
+    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
+                Policy.History.KeepLast(1)),
+)
+# A reliable writer matches both reliable readers (tf2 listeners on /tf, ros2 topic echo)
+# and best-effort ones (robot_state_publisher on joint_states, rclcpp's /clock reader);
+# our own readers of state take the latest and judge staleness, so best effort suffices.
+STATE = TopicQos(
+    "state",
+    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
+    reader=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(10)),
+)
+# Commands and the kernel's status are never dropped silently: reliable on both sides.
+RELIABLE = TopicQos(
+    "reliable",
+    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
+    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
+)
+# A map is latched, as octomap_server's `latch` publishes it: a late reader gets the last.
+MAP = TopicQos(
+    "map",
+    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
+                Policy.History.KeepLast(1)),
+    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1)),
+)
+
+
+def qos_for(topic: str) -> TopicQos:
+    """The QoS of one ROS topic of the plan (names: DESIGN.md §4)."""
+    if topic == "/tf_static":
+        return TF_STATIC
+    if topic.startswith("/openral/cameras/"):
+        return SENSOR_DATA
+    if topic in ("/tf", "/clock") or topic.endswith("/joint_states"):
+        return STATE
+    if topic in ("/openral/world_voxels", "/openral/octomap/octree"):
+        return MAP
+    return RELIABLE  # commands, kernel status, detections, world state
+
+
+# --- configuration and domain ids --------------------------------------------------------------
+
+
+def loopback_config(max_participants: int = 32) -> str:
+    """A Cyclone configuration that never leaves this machine: ``lo`` only, no multicast,
+    discovery by unicast to 127.0.0.1 over ``max_participants`` participant ports."""
+    return (
+        '<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">'
+        "<General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
+        "<AllowMulticast>false</AllowMulticast></General>"
+        "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
+        f"<MaxAutoParticipantIndex>{int(max_participants)}</MaxAutoParticipantIndex>"
+        '<Peers><Peer address="127.0.0.1"/></Peers></Discovery>'
+        "</Domain></CycloneDDS>"
+    )
+
+
+def effective_config(environ: dict[str, str] | None = None) -> str | None:
+    """None when the user's CYCLONEDDS_URI applies (Cyclone reads it itself), else ours."""
+    env = os.environ if environ is None else environ
+    return None if env.get("CYCLONEDDS_URI") else loopback_config()
+
+
+@dataclass
+class DomainLease:
+    """A domain id held for as long as this object's lock file stays locked."""
+
+    domain_id: int
+    _fd: int
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)  # closing drops the flock
+            self._fd = -1
+
+
+def _lock_dir() -> Path:
+    base = os.environ.get("XDG_RUNTIME_DIR") or tempfile.gettempdir()
+    path = Path(base) / f"openral-dds-{os.getuid()}"
+    path.mkdir(mode=0o700, exist_ok=True)
+    return path
+
+
+def lease_domain_id(candidates: range = AUTO_DOMAIN_IDS) -> DomainLease:
+    """The first domain id in ``candidates`` that no other openral run on this machine
+    holds. The hold is an flock on a per-id file, so it ends with the process however
+    the process ends (no stale claim after a crash)."""
+    folder = _lock_dir()
+    for domain_id in candidates:
+        fd = os.open(folder / f"domain-{domain_id}.lock", os.O_CREAT | os.O_RDWR | os.O_CLOEXEC,
+                     0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        return DomainLease(domain_id, fd)
+    raise RuntimeError(f"every DDS domain id in {candidates} is in use on this machine")
+
+
+# --- the transport --------------------------------------------------------------------------
+
+
+class DdsPublisher:
+    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str) -> None:
+        self.topic, self.msgtype = topic, msgtype
+        self._types = transport.types
+        dds_topic = transport.topic(topic, msgtype)
+        self.writer = DataWriter(transport.participant, dds_topic, qos=qos_for(topic).writer)
+
+    def publish(self, msg: Any) -> None:
+        self.writer.write(self._types.to_idl(msg, self.msgtype))
+
+    def matched(self) -> int:
+        return len(self.writer.get_matched_subscriptions())
+
+
+class DdsSubscriber:
+    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str) -> None:
+        self.topic, self.msgtype = topic, msgtype
+        self._types = transport.types
+        dds_topic = transport.topic(topic, msgtype)
+        self.reader = DataReader(transport.participant, dds_topic, qos=qos_for(topic).reader)
+
+    def take(self, n: int = 64) -> list[Any]:
+        """Every sample waiting (up to ``n``), oldest first, as rosbags messages."""
+        return [self._types.from_idl(s, self.msgtype) for s in self.reader.take(N=n)]
+
+    def matched(self) -> int:
+        return len(self.reader.get_matched_publications())
+
+
+class DdsTransport:
+    """One participant on one domain; publishers and subscribers by ROS topic and type."""
+
+    def __init__(self, domain_id: int, *, config: str | None = None,
+                 types: IdlTypes | None = None) -> None:
+        if not 0 <= domain_id <= 232:
+            raise ValueError(f"DDS domain id {domain_id} outside 0..232")
+        self.domain_id = domain_id
+        # Creating the Domain with a config string applies it to this process's domain;
+        # without one, Cyclone reads CYCLONEDDS_URI (the user's network) itself.
+        self._domain = Domain(domain_id, config) if config is not None else None
+        self.participant = DomainParticipant(domain_id)
+        self.types = types or IdlTypes()
+        self._topics: dict[str, Topic] = {}
+
+    @classmethod
+    def on_loopback_unless_configured(cls, domain_id: int) -> "DdsTransport":
+        return cls(domain_id, config=effective_config())
+
+    def topic(self, topic: str, msgtype: str) -> Topic:
+        existing = self._topics.get(topic)
+        if existing is None:
+            existing = Topic(self.participant, dds_topic_name(topic), self.types.idl_type(msgtype))
+            self._topics[topic] = existing
+        return existing
+
+    def publisher(self, topic: str, msgtype: str) -> DdsPublisher:
+        return DdsPublisher(self, topic, msgtype)
+
+    def subscriber(self, topic: str, msgtype: str) -> DdsSubscriber:
+        return DdsSubscriber(self, topic, msgtype)
+
+
+def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 0.005) -> bool:
+    """Poll ``condition`` until it holds or ``timeout_s`` passes; every wait is bounded."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if condition():
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(poll_s)
+
+
+@contextmanager
+def leased_transport(candidates: range = AUTO_DOMAIN_IDS) -> Iterator[DdsTransport]:
+    lease = lease_domain_id(candidates)
+    try:
+        yield DdsTransport.on_loopback_unless_configured(lease.domain_id)
+    finally:
+        lease.release()

@@ -1,0 +1,279 @@
+"""The DDS transport: ROS 2 names, wire bytes equal rosbags' CDR, QoS, loopback config,
+domain ids, and samples crossing to a second process (loopback only, bounded waits).
+
+No ``from __future__ import annotations``: the outside subscriber below defines its own
+IdlStruct, and cyclonedds needs real annotation objects.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cyclonedds.core import Policy
+from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl import types as t
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+from openral_cfg.transport.dds import (
+    MAP,
+    RELIABLE,
+    SENSOR_DATA,
+    STATE,
+    TF_STATIC,
+    IdlTypes,
+    dds_topic_name,
+    dds_type_name,
+    effective_config,
+    lease_domain_id,
+    loopback_config,
+    qos_for,
+    wait_until,
+)
+
+PEER = Path(__file__).resolve().parents[1] / "fixtures" / "dds" / "peer.py"
+TYPES = IdlTypes()
+STORE = TYPES.store
+
+
+def _stamp(sec: int, frame: str):
+    T = STORE.types["builtin_interfaces/msg/Time"]
+    return STORE.types["std_msgs/msg/Header"](stamp=T(sec=sec, nanosec=123), frame_id=frame)
+
+
+def joint_state():
+    return STORE.types["sensor_msgs/msg/JointState"](
+        header=_stamp(7, "base_link"),
+        name=["panda_joint1", "panda_joint2", "panda_finger_joint1"],
+        position=np.array([0.1, -0.785, 0.04]),
+        velocity=np.array([0.0, 0.5, -0.25]),
+        effort=np.array([], dtype=np.float64),
+    )
+
+
+def image():
+    rng = np.random.default_rng(13)
+    return STORE.types["sensor_msgs/msg/Image"](
+        header=_stamp(2, "agentview_left_optical_frame"), height=48, width=64, encoding="rgb8",
+        is_bigendian=0, step=64 * 3, data=rng.integers(0, 256, 48 * 64 * 3, dtype=np.uint8),
+    )
+
+
+def tf_message():
+    g = STORE.types
+    transforms = [
+        g["geometry_msgs/msg/TransformStamped"](
+            header=_stamp(3, "base_link"), child_frame_id=child,
+            transform=g["geometry_msgs/msg/Transform"](
+                translation=g["geometry_msgs/msg/Vector3"](x=0.1 * i, y=-0.2, z=1.5),
+                rotation=g["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.38268343,
+                                                           w=0.92387953),
+            ),
+        )
+        for i, child in enumerate(("agentview_left_optical_frame", "front_depth_optical_frame"))
+    ]
+    return g["tf2_msgs/msg/TFMessage"](transforms=transforms)
+
+
+# --- names and bytes --------------------------------------------------------------------------
+
+
+def test_ros2_names() -> None:
+    assert dds_topic_name("/openral/joint_states") == "rt/openral/joint_states"
+    assert dds_type_name("sensor_msgs/msg/JointState") == "sensor_msgs::msg::dds_::JointState_"
+    header = TYPES.idl_type("std_msgs/msg/Header")
+    assert header.__idl_typename__ == "std_msgs::msg::dds_::Header_"
+    for bad in ("openral/x", "/a b", "/"):
+        with pytest.raises(ValueError):
+            dds_topic_name(bad)
+    with pytest.raises(ValueError):
+        dds_type_name("sensor_msgs::JointState")
+
+
+@pytest.mark.parametrize(
+    ("msgtype", "make"),
+    [
+        ("sensor_msgs/msg/JointState", joint_state),
+        ("sensor_msgs/msg/Image", image),
+        ("tf2_msgs/msg/TFMessage", tf_message),
+    ],
+)
+def test_wire_bytes_equal_rosbags_cdr(msgtype: str, make) -> None:
+    msg = make()
+    wire = TYPES.cdr(msg, msgtype)
+    assert wire[:4] == b"\x00\x01\x00\x00"  # XCDR1, little endian
+    assert wire == bytes(STORE.serialize_cdr(msg, msgtype))
+    # and back: what a reader gets decodes to the same message
+    back = TYPES.from_idl(TYPES.idl_type(msgtype).deserialize(wire), msgtype)
+    assert bytes(STORE.serialize_cdr(back, msgtype)) == wire
+
+
+# --- QoS and configuration ------------------------------------------------------------------
+
+
+def test_qos_per_topic() -> None:
+    assert qos_for("/tf_static") is TF_STATIC
+    assert qos_for("/openral/cameras/front_depth/points") is SENSOR_DATA
+    assert qos_for("/openral/joint_states") is STATE and qos_for("/tf") is STATE
+    assert qos_for("/openral/kernel/joint_command") is RELIABLE
+    assert qos_for("/openral/kernel/status") is RELIABLE
+    assert qos_for("/openral/world_voxels") is MAP
+    static = TF_STATIC.writer
+    assert static[Policy.Durability] == Policy.Durability.TransientLocal
+    assert static[Policy.History] == Policy.History.KeepLast(1)
+    assert SENSOR_DATA.reader[Policy.Reliability] == Policy.Reliability.BestEffort
+    assert STATE.reader[Policy.Reliability] == Policy.Reliability.BestEffort
+    assert isinstance(STATE.writer[Policy.Reliability], Policy.Reliability.Reliable)
+    for profile in (TF_STATIC, SENSOR_DATA, STATE, RELIABLE, MAP):
+        for q in (profile.writer, profile.reader):
+            assert q[Policy.DataRepresentation] == Policy.DataRepresentation(
+                use_cdrv0_representation=True
+            )
+
+
+def test_loopback_config_and_user_override() -> None:
+    root = ET.fromstring(loopback_config())
+    ns = {"c": "https://cdds.io/config"}
+    assert [e.get("name") for e in root.iterfind(".//c:NetworkInterface", ns)] == ["lo"]
+    assert root.find(".//c:AllowMulticast", ns).text == "false"
+    assert [e.get("address") for e in root.iterfind(".//c:Peer", ns)] == ["127.0.0.1"]
+    assert effective_config({}) == loopback_config()
+    assert effective_config({"CYCLONEDDS_URI": "file:///etc/mine.xml"}) is None
+
+
+def test_domain_ids_are_not_shared() -> None:
+    a = lease_domain_id()
+    b = lease_domain_id()
+    try:
+        assert a.domain_id != b.domain_id
+        # a second process sees both taken and gets a third
+        code = (
+            "from openral_cfg.transport.dds import lease_domain_id;"
+            "print(lease_domain_id().domain_id)"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=60, check=True).stdout
+        assert int(out) not in {a.domain_id, b.domain_id}
+    finally:
+        b.release()
+        held = a.domain_id
+        a.release()
+    again = lease_domain_id(range(held, held + 1))
+    assert again.domain_id == held
+    again.release()
+
+
+# --- across processes --------------------------------------------------------------------------
+
+
+def _start(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def _end(proc: subprocess.Popen[str]) -> None:
+    if proc.poll() is None:
+        proc.kill()  # by its pid
+    proc.wait(timeout=10)
+
+
+def test_second_process_receives_joint_states() -> None:
+    from openral_cfg.transport.dds import DdsTransport
+
+    lease = lease_domain_id()
+    proc = None
+    try:
+        proc = _start("listen", str(lease.domain_id), "5", "30")
+        dds = DdsTransport(lease.domain_id, config=loopback_config())
+        pub = dds.publisher("/openral/joint_states", "sensor_msgs/msg/JointState")
+        assert wait_until(lambda: pub.matched() > 0, 20), "no subscriber matched in 20 s"
+        deadline = time.monotonic() + 20
+        while proc.poll() is None and time.monotonic() < deadline:
+            pub.publish(joint_state())
+            time.sleep(0.02)
+        out, err = proc.communicate(timeout=10)
+        assert proc.returncode == 0, err
+        received = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+        assert len(received) >= 5
+        assert received[0] == {
+            "sec": 7, "name": ["panda_joint1", "panda_joint2", "panda_finger_joint1"],
+            "position": [0.1, -0.785, 0.04],
+        }
+    finally:
+        if proc is not None:
+            _end(proc)
+        lease.release()
+
+
+RAW: list[bytes] = []
+
+
+@dataclass
+class OutsideHeaderTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: t.int32
+    nanosec: t.uint32
+
+
+@dataclass
+class OutsideHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: OutsideHeaderTime
+    frame_id: str
+
+
+@dataclass
+class OutsideJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    """sensor_msgs/msg/JointState as any ROS 2 peer declares it, written here by hand."""
+
+    header: OutsideHeader
+    name: t.sequence[str]
+    position: t.sequence[t.float64]
+    velocity: t.sequence[t.float64]
+    effort: t.sequence[t.float64]
+
+    @classmethod
+    def deserialize(cls, data, has_header=True, use_version_2=None):
+        RAW.append(bytes(data))  # the bytes exactly as they came off the wire
+        return super().deserialize(data, has_header=has_header, use_version_2=use_version_2)
+
+
+def test_outside_subscriber_with_its_own_type_receives_and_rosbags_decodes() -> None:
+    lease = lease_domain_id()
+    config = loopback_config()
+    proc = None
+    RAW.clear()
+    try:
+        # The outside peer joins through CYCLONEDDS_URI, as a user would.
+        proc = _start("talk", str(lease.domain_id), "30",
+                      env={**os.environ, "CYCLONEDDS_URI": config})
+        domain = Domain(lease.domain_id, config)
+        participant = DomainParticipant(lease.domain_id)
+        topic = Topic(participant, "rt/openral/joint_states", OutsideJointState)
+        reader = DataReader(participant, topic, qos=STATE.reader)
+        got: list[OutsideJointState] = []
+
+        def received() -> bool:
+            got.extend(reader.take(N=16))
+            return len(got) >= 3
+
+        assert wait_until(received, 20), "no JointState from the project's publisher in 20 s"
+        assert got[0].name == ["panda_joint1", "panda_joint2"]
+        decoded = STORE.deserialize_cdr(RAW[0], "sensor_msgs/msg/JointState")
+        assert decoded.header.frame_id == "base_link"
+        assert decoded.position[1] == -0.785 and list(decoded.name) == got[0].name
+        assert decoded.header.stamp.sec == got[0].header.stamp.sec
+        del domain
+    finally:
+        if proc is not None:
+            _end(proc)
+        lease.release()
