@@ -33,10 +33,19 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from cyclonedds.core import Policy, Qos
+from cyclonedds.core import (
+    InstanceState,
+    Policy,
+    Qos,
+    ReadCondition,
+    SampleState,
+    ViewState,
+    WaitSet,
+)
 from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.idl import IdlStruct, make_idl_struct
 from cyclonedds.idl import types as t
+from cyclonedds.idl._machinery import BytesMachine
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -91,6 +100,45 @@ _BYTES = frozenset({"uint8", "byte", "char"})
 _EMPTY_MEMBER = "structure_needs_at_least_one_member"
 
 
+def _fast_byte_fields(cls: type[IdlStruct], names: list[str]) -> None:
+    """Serialise the uint8[] members of ``cls`` as one block of bytes.
+
+    Declared as sequence<uint8> (so the type information a peer sees is the standard
+    one), cyclonedds would pack such a member element by element: ~30 ms for one 640x480
+    rgb8 image. Its BytesMachine writes the identical wire form (uint32 length, then the
+    bytes) in one copy. The swap reaches into cyclonedds' built machines; if a release
+    lays them out differently, the slow, equally correct path stays.
+    """
+    if not names:
+        return
+    idl = cls.__idl__
+    idl.populate()
+    for machine in (getattr(idl, "v1_machine", None), getattr(idl, "v2_machine", None)):
+        members = getattr(machine, "members_machines", None)
+        if isinstance(members, dict):
+            for name in names:
+                if name in members:
+                    members[name] = BytesMachine()
+
+
+@dataclass
+class WireSample:
+    """What a reader of our types gets: the sample's bytes exactly as they came off the
+    wire (XCDR1, with the encapsulation header). Decoding is rosbags' job (``from_idl``),
+    which avoids building an IdlStruct only to serialise it again."""
+
+    data: bytes
+
+
+def _wire_deserialize(cls: type, data: bytes, has_header: bool = True,
+                      use_version_2: bool | None = None) -> WireSample:
+    # cyclonedds' DataReader hands each received buffer to the topic type's deserialize;
+    # set on each generated class (not a base class: XTypes would see the base).
+    if not has_header or use_version_2:
+        raise ValueError("openral DDS types carry XCDR1 with its header only")
+    return WireSample(bytes(data))
+
+
 @cache
 def default_typestore() -> Typestore:
     return get_typestore(Stores.ROS2_JAZZY)
@@ -118,9 +166,7 @@ class IdlTypes:
         if kind == 3:  # ARRAY
             return t.array[self._field_type((sub_kind, sub_spec)), length]
         if kind == 4:  # SEQUENCE
-            # bytes for uint8[]: the same wire form as sequence<octet>, ~15x faster.
-            if is_bytes and not length:
-                return bytes
+            del is_bytes  # uint8[] is declared as sequence<uint8>; see _fast_byte_fields
             inner = self._field_type((sub_kind, sub_spec))
             return t.sequence[inner, length] if length else t.sequence[inner]
         raise ValueError(f"unknown rosbags node type {kind}")
@@ -135,6 +181,12 @@ class IdlTypes:
             cls = make_idl_struct(
                 msgtype.replace("/", "_"), dds_type_name(msgtype), members
             )
+            cls.deserialize = classmethod(_wire_deserialize)  # type: ignore[method-assign]
+            _fast_byte_fields(cls, [
+                name for name, (kind, spec) in fields
+                if int(kind) == 4 and not spec[1] and int(spec[0][0]) == 1
+                and spec[0][1][0] in _BYTES
+            ])
             self._classes[msgtype] = cls
         return cls
 
@@ -171,9 +223,10 @@ class IdlTypes:
         """The XCDR1 bytes a ROS 2 peer puts on the wire for ``msg``."""
         return self.to_idl(msg, msgtype).serialize(use_version_2=False)
 
-    def from_idl(self, sample: IdlStruct, msgtype: str) -> Any:
-        # One decoder for every message: rosbags' (the bytes are the wire form).
-        return self.store.deserialize_cdr(sample.serialize(use_version_2=False), msgtype)
+    def from_wire(self, sample: WireSample | bytes, msgtype: str) -> Any:
+        """A received sample as a rosbags message: one decoder for every message."""
+        data = sample.data if isinstance(sample, WireSample) else sample
+        return self.store.deserialize_cdr(data, msgtype)
 
 
 # --- QoS ------------------------------------------------------------------------------------
@@ -252,7 +305,11 @@ def loopback_config(max_participants: int = 32) -> str:
     return (
         '<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">'
         "<General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
-        "<AllowMulticast>false</AllowMulticast></General>"
+        "<AllowMulticast>false</AllowMulticast>"
+        # lo's MTU is 64 KiB: big datagrams cut a 640x480 image into ~15 pieces, not ~700.
+        "<MaxMessageSize>65000B</MaxMessageSize><FragmentSize>62000B</FragmentSize>"
+        "</General>"
+        '<Internal><SocketReceiveBufferSize min="default" max="8MB"/></Internal>'
         "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
         f"<MaxAutoParticipantIndex>{int(max_participants)}</MaxAutoParticipantIndex>"
         '<Peers><Peer address="127.0.0.1"/></Peers></Discovery>'
@@ -326,10 +383,19 @@ class DdsSubscriber:
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
         self.reader = DataReader(transport.participant, dds_topic, qos=qos_for(topic).reader)
+        # A wait set wakes the caller when data arrives, instead of a polling sleep that
+        # would add its period to every latency.
+        self._waitset = WaitSet(transport.participant)
+        self._waitset.attach(ReadCondition(self.reader, SampleState.Any | ViewState.Any
+                                           | InstanceState.Any))
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block until a sample is waiting or ``timeout_s`` passes; True if one is."""
+        return self._waitset.wait(duration(seconds=max(0.0, timeout_s))) > 0
 
     def take(self, n: int = 64) -> list[Any]:
         """Every sample waiting (up to ``n``), oldest first, as rosbags messages."""
-        return [self._types.from_idl(s, self.msgtype) for s in self.reader.take(N=n)]
+        return [self._types.from_wire(s, self.msgtype) for s in self.reader.take(N=n)]
 
     def matched(self) -> int:
         return len(self.reader.get_matched_publications())

@@ -112,7 +112,9 @@ def test_wire_bytes_equal_rosbags_cdr(msgtype: str, make) -> None:
     assert wire[:4] == b"\x00\x01\x00\x00"  # XCDR1, little endian
     assert wire == bytes(STORE.serialize_cdr(msg, msgtype))
     # and back: what a reader gets decodes to the same message
-    back = TYPES.from_idl(TYPES.idl_type(msgtype).deserialize(wire), msgtype)
+    received = TYPES.idl_type(msgtype).deserialize(wire)  # what a DataReader hands over
+    assert received.data == wire
+    back = TYPES.from_wire(received, msgtype)
     assert bytes(STORE.serialize_cdr(back, msgtype)) == wire
 
 
