@@ -279,3 +279,77 @@ def test_outside_subscriber_with_its_own_type_receives_and_rosbags_decodes() -> 
         if proc is not None:
             _end(proc)
         lease.release()
+
+
+# --- QoS behaviour and other typestores ---------------------------------------------------------
+
+
+def test_tf_static_reaches_a_late_subscriber() -> None:
+    """/tf_static is transient local depth 1: a reader that joins after the only write
+    still gets the last sample (what tf2's static listener relies on)."""
+    from openral_cfg.transport.dds import DdsTransport
+
+    lease = lease_domain_id()
+    try:
+        dds = DdsTransport(lease.domain_id, config=loopback_config())
+        pub = dds.publisher("/tf_static", "tf2_msgs/msg/TFMessage")
+        first, last = tf_message(), tf_message()
+        last.transforms[0].child_frame_id = "last_frame"
+        pub.publish(first)
+        pub.publish(last)
+        late = dds.subscriber("/tf_static", "tf2_msgs/msg/TFMessage")
+        got: list = []
+        assert wait_until(lambda: bool(got.extend(late.take()) or got), 10)
+        assert [m.transforms[0].child_frame_id for m in got] == ["last_frame"]
+        # a volatile topic gives a late reader nothing
+        cmd = dds.publisher("/openral/kernel/status", "diagnostic_msgs/msg/DiagnosticArray")
+        cmd.publish(STORE.types["diagnostic_msgs/msg/DiagnosticArray"](
+            header=_stamp(1, "base_link"), status=[]))
+        late_status = dds.subscriber("/openral/kernel/status",
+                                     "diagnostic_msgs/msg/DiagnosticArray")
+        assert not late_status.wait(0.5)
+    finally:
+        lease.release()
+
+
+OCTOMAP_MSG = """\
+std_msgs/Header header
+bool binary
+string id
+float64 resolution
+int8[] data
+"""
+
+
+def test_a_registered_message_type_travels_too() -> None:
+    """Types outside the standard store (octomap_msgs, vision_msgs) are registered into a
+    typestore from their .msg text; the transport takes any such store."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from openral_cfg.transport.dds import DdsTransport
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(OCTOMAP_MSG, "octomap_msgs/msg/Octomap"))
+    types = IdlTypes(store)
+    assert types.idl_type("octomap_msgs/msg/Octomap").__idl_typename__ == (
+        "octomap_msgs::msg::dds_::Octomap_"
+    )
+    msg = store.types["octomap_msgs/msg/Octomap"](
+        header=store.types["std_msgs/msg/Header"](
+            stamp=store.types["builtin_interfaces/msg/Time"](sec=4, nanosec=0), frame_id="map"),
+        binary=True, id="OcTree", resolution=0.05, data=np.array([1, -2, 3, -128], np.int8),
+    )
+    assert types.cdr(msg, "octomap_msgs/msg/Octomap") == bytes(
+        store.serialize_cdr(msg, "octomap_msgs/msg/Octomap"))
+    lease = lease_domain_id()
+    try:
+        dds = DdsTransport(lease.domain_id, config=loopback_config(), types=types)
+        sub = dds.subscriber("/openral/octomap/octree", "octomap_msgs/msg/Octomap")
+        pub = dds.publisher("/openral/octomap/octree", "octomap_msgs/msg/Octomap")
+        assert wait_until(lambda: pub.matched() > 0 and sub.matched() > 0, 10)
+        pub.publish(msg)
+        assert sub.wait(5)
+        (back,) = sub.take()
+        assert back.data.tolist() == [1, -2, 3, -128] and back.resolution == 0.05
+    finally:
+        lease.release()
