@@ -213,8 +213,8 @@ class IdlTypes:
         (sub_kind, sub_spec), _ = spec
         if int(sub_kind) == 2:
             return [self.to_idl(v, sub_spec) for v in value]
-        if int(sub_kind) == 1 and sub_spec[0] in _BYTES and kind == 4:
-            return bytes(memoryview(value).cast("B")) if not isinstance(value, bytes) else value
+        if int(sub_kind) == 1 and sub_spec[0] in _BYTES:  # uint8[] and uint8[N]: bytes
+            return value if isinstance(value, bytes) else bytes(memoryview(value).cast("B"))
         if hasattr(value, "tolist"):
             return value.tolist()
         return [self._value(v, (sub_kind, sub_spec)) for v in value]
@@ -369,6 +369,7 @@ class DdsPublisher:
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
         self.writer = DataWriter(transport.participant, dds_topic, qos=qos_for(topic).writer)
+        transport.writer_gids.append(self.writer.guid.bytes)
 
     def publish(self, msg: Any) -> None:
         self.writer.write(self._types.to_idl(msg, self.msgtype))
@@ -383,6 +384,7 @@ class DdsSubscriber:
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
         self.reader = DataReader(transport.participant, dds_topic, qos=qos_for(topic).reader)
+        transport.reader_gids.append(self.reader.guid.bytes)
         # A wait set wakes the caller when data arrives, instead of a polling sleep that
         # would add its period to every latency.
         self._waitset = WaitSet(transport.participant)
@@ -415,6 +417,9 @@ class DdsTransport:
         self.participant = DomainParticipant(domain_id)
         self.types = types or IdlTypes()
         self._topics: dict[str, Topic] = {}
+        self.reader_gids: list[bytes] = []
+        self.writer_gids: list[bytes] = []
+        self._discovery: DataWriter | None = None
 
     @classmethod
     def on_loopback_unless_configured(cls, domain_id: int) -> "DdsTransport":
@@ -426,6 +431,30 @@ class DdsTransport:
             existing = Topic(self.participant, dds_topic_name(topic), self.types.idl_type(msgtype))
             self._topics[topic] = existing
         return existing
+
+    def announce(self, node_name: str, namespace: str = "/") -> None:
+        """Tell ROS 2 tools that this participant is node ``namespace/node_name`` with the
+        readers and writers made so far, as rmw_cyclonedds does: a ParticipantEntitiesInfo
+        on the DDS topic ``ros_discovery_info`` (no ``rt/`` prefix), reliable, transient
+        local, depth 1; gids are the 16-byte DDS GUIDs. Call again after adding endpoints
+        (the latest announcement replaces the previous one)."""
+        msgtype = "rmw_dds_common/msg/ParticipantEntitiesInfo"
+        if self._discovery is None:
+            topic = Topic(self.participant, "ros_discovery_info", self.types.idl_type(msgtype))
+            self._discovery = DataWriter(self.participant, topic, qos=_qos(
+                Policy.Reliability.Reliable(duration(seconds=1)),
+                Policy.Durability.TransientLocal, Policy.History.KeepLast(1)))
+        g = self.types.store.types
+        gid = g["rmw_dds_common/msg/Gid"]
+        info = g[msgtype](
+            gid=gid(data=self.participant.guid.bytes),
+            node_entities_info_seq=[g["rmw_dds_common/msg/NodeEntitiesInfo"](
+                node_namespace=namespace, node_name=node_name,
+                reader_gid_seq=[gid(data=b) for b in self.reader_gids],
+                writer_gid_seq=[gid(data=b) for b in self.writer_gids],
+            )],
+        )
+        self._discovery.write(self.types.to_idl(info, msgtype))
 
     def publisher(self, topic: str, msgtype: str) -> DdsPublisher:
         return DdsPublisher(self, topic, msgtype)
@@ -443,6 +472,14 @@ def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 
         if time.monotonic() >= deadline:
             return False
         time.sleep(poll_s)
+
+
+def wait_matched(endpoints: "list[DdsPublisher | DdsSubscriber]", timeout_s: float) -> list[str]:
+    """Wait, bounded, until every endpoint has matched at least one peer. Returns the
+    topics still unmatched when the time is up (empty: all matched), so a run can say
+    which connection never came up instead of hanging."""
+    wait_until(lambda: all(e.matched() > 0 for e in endpoints), timeout_s)
+    return [e.topic for e in endpoints if e.matched() == 0]
 
 
 @contextmanager

@@ -353,3 +353,47 @@ def test_a_registered_message_type_travels_too() -> None:
         assert back.data.tolist() == [1, -2, 3, -128] and back.resolution == 0.05
     finally:
         lease.release()
+
+
+def test_a_participant_announces_itself_as_a_ros2_node() -> None:
+    """`ros2 node list` reads ParticipantEntitiesInfo from ros_discovery_info (no rt/
+    prefix); a late reader gets the latest one (transient local) with our GUIDs."""
+    from openral_cfg.transport.dds import DdsTransport
+
+    lease = lease_domain_id()
+    try:
+        dds = DdsTransport(lease.domain_id, config=loopback_config())
+        pub = dds.publisher("/openral/joint_states", "sensor_msgs/msg/JointState")
+        sub = dds.subscriber("/openral/kernel/joint_command", "sensor_msgs/msg/JointState")
+        dds.announce("safety_kernel")
+        msgtype = "rmw_dds_common/msg/ParticipantEntitiesInfo"
+        topic = Topic(dds.participant, "ros_discovery_info", TYPES.idl_type(msgtype))
+        reader = DataReader(dds.participant, topic, qos=TF_STATIC.reader)
+        got: list = []
+        assert wait_until(lambda: bool(got.extend(reader.take()) or got), 10)
+        info = TYPES.from_wire(got[-1], msgtype)
+        assert bytes(info.gid.data) == dds.participant.guid.bytes
+        (node,) = info.node_entities_info_seq
+        assert (node.node_namespace, node.node_name) == ("/", "safety_kernel")
+        assert [bytes(g.data) for g in node.writer_gid_seq] == [pub.writer.guid.bytes]
+        assert [bytes(g.data) for g in node.reader_gid_seq] == [sub.reader.guid.bytes]
+    finally:
+        lease.release()
+
+
+def test_wait_matched_names_what_never_connected() -> None:
+    from openral_cfg.transport.dds import DdsTransport, wait_matched
+
+    lease = lease_domain_id()
+    try:
+        dds = DdsTransport(lease.domain_id, config=loopback_config())
+        states = dds.subscriber("/openral/joint_states", "sensor_msgs/msg/JointState")
+        voxels = dds.subscriber("/openral/world_voxels", "sensor_msgs/msg/JointState")
+        start = time.monotonic()
+        assert wait_matched([states, voxels], 0.3) == ["/openral/joint_states",
+                                                        "/openral/world_voxels"]
+        assert time.monotonic() - start < 5
+        pub = dds.publisher("/openral/joint_states", "sensor_msgs/msg/JointState")
+        assert wait_matched([states, voxels, pub], 0.5) == ["/openral/world_voxels"]
+    finally:
+        lease.release()
