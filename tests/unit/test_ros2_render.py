@@ -56,8 +56,9 @@ def all_plans() -> list[tuple[str, RuntimePlan]]:
         for name, plan in plans
         if plan.component("octomap_server") is not None
     ]
-    # 8 of the 16 snapshot combinations compile (the rest are rejections); 4 have OctoMap.
-    assert len(plans) == 8 and len(extra) == 4
+    # Today 8 of the 16 snapshot combinations compile (the rest are rejections) and 4 of
+    # those have OctoMap; more robots only add to both.
+    assert len(plans) >= 8 and len(extra) >= 4
     return plans + extra
 
 
