@@ -1,6 +1,9 @@
 """The `openral` CLI: composes stages and picks a reporter; no logic of its own.
 
 Each command lives in `openral_cfg/commands/<name>.py` and registers itself on `app`.
+Building the CLI imports only typer and those thin modules: a command imports the stages
+it composes when it runs, so `--help` and `lint` never load MuJoCo or the runtime (a
+test checks sys.modules in a subprocess).
 Exit codes: 0 ok, 1 findings or rejection, 2 usage, 3 runtime fault (run only).
 """
 
@@ -14,7 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import typer
 
-from openral_cfg.commands import bench, lint, plan, run, schema
+from openral_cfg.commands import bench, examples, lint, plan, run, schema
 
 app = typer.Typer(
     name="openral",
@@ -24,7 +27,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-for _module in (lint, schema, plan, run, bench):
+for _module in (lint, schema, plan, run, bench, examples):
     _module.register(app)
 
 

@@ -13,13 +13,16 @@ from pathlib import Path
 
 from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.compiler.plan import RobotsDirOrigin, RuntimePlan
 from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 from openral_cfg.lint.pipeline import ROBOT_FILE, lint_file
+from openral_cfg.resources import DEFAULT_SCENE, RobotsDir
+from openral_cfg.resources import robots_dir as default_robots_dir
+from openral_cfg.resources import scenes_dir as default_scenes_dir
 
-DEFAULT_ROBOTS_DIR = Path("robots")
-DEFAULT_SCENE = "kitchen"
+__all__ = ["DEFAULT_SCENE", "Compiled", "compile_robot", "resolve_robot", "scene_problem"]
+
 SCENE_SUFFIXES = (".xml", ".yaml")
 _NAME = re.compile(ROS_NAME_PATTERN)
 
@@ -29,6 +32,7 @@ class ResolvedRobot:
     file: Path
     robots_dir: Path
     description_path: str  # relative to robots_dir, "/"-separated: goes into the plan
+    origin: RobotsDirOrigin = "given"
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,8 @@ class Compiled:
     plan: RuntimePlan | None
     diagnostics: tuple[Diagnostic, ...]
     robots_dir: Path
+    scenes_dir: Path | None = None
+    origin: RobotsDirOrigin = "given"
 
 
 def is_path_argument(robot: str) -> bool:
@@ -49,13 +55,15 @@ def resolve_robot(robot: str, robots_dir: Path | None) -> ResolvedRobot | Diagno
     """A NAME is <robots-dir>/<NAME>/robot.yaml and must resolve inside robots-dir
     (after symlinks); a PATH names a robot.yaml, anchored at --robots-dir if given, else
     at the robot folder's parent, and must resolve inside that anchor too."""
+    origin: RobotsDirOrigin = "given"
     if is_path_argument(robot):
         file = Path(robot)
         if file.is_dir():  # a robot folder stands for its robot.yaml
             file = file / ROBOT_FILE
         root = robots_dir if robots_dir is not None else file.parent.parent
     else:
-        root = robots_dir if robots_dir is not None else DEFAULT_ROBOTS_DIR
+        chosen: RobotsDir = default_robots_dir(robots_dir)
+        root, origin = chosen.path, chosen.origin
         if not _NAME.match(robot):
             return _not_found(robot, f"--robot {robot!r} is not a ROS name", root)
         file = root / robot / ROBOT_FILE
@@ -65,7 +73,8 @@ def resolve_robot(robot: str, robots_dir: Path | None) -> ResolvedRobot | Diagno
     if not resolved.is_file():
         return _not_found(robot, f"no {ROBOT_FILE} for --robot {robot!r} in {root}", root)
     return ResolvedRobot(
-        file=file, robots_dir=root, description_path=resolved.relative_to(anchor).as_posix()
+        file=file, robots_dir=root, description_path=resolved.relative_to(anchor).as_posix(),
+        origin=origin,
     )
 
 
@@ -102,7 +111,8 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
     looked up in ``scenes_dir`` (default: scenes/ beside the robots dir)."""
     resolved = resolve_robot(robot, robots_dir)
     if isinstance(resolved, Diagnostic):
-        return Compiled(None, (resolved,), robots_dir or DEFAULT_ROBOTS_DIR)
+        fallback = default_robots_dir(robots_dir)
+        return Compiled(None, (resolved,), fallback.path, origin=fallback.origin)
     linted = lint_file(resolved.file, resolved.robots_dir)
     if has_errors(linted.diagnostics) or linted.description is None:
         refusal = diag(
@@ -111,17 +121,19 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
             path=resolved.description_path,
             hint=f"run `openral lint {resolved.file}`",
         )
-        return Compiled(None, (*linted.diagnostics, refusal), resolved.robots_dir)
+        return Compiled(None, (*linted.diagnostics, refusal), resolved.robots_dir,
+                        origin=resolved.origin)
     description = linted.description
     if not scene_given and description.sim is None:
         options = options.model_copy(update={"scene": None})
-    result = compile_plan(description, linted.mjcf, options, resolved.description_path)
+    result = compile_plan(description, linted.mjcf, options, resolved.description_path,
+                          resolved.origin)
     # Lint warnings travel with the plan; info findings are for `openral lint` to show.
     found = [d for d in linted.diagnostics if d.severity == "warning"]
     found.extend(result.diagnostics)
-    scenes = scenes_dir if scenes_dir is not None else resolved.robots_dir.parent / "scenes"
+    scenes = default_scenes_dir(scenes_dir, resolved.robots_dir)
     unknown = scene_problem(options.scene, scenes, resolved.description_path, require_scene)
     if unknown is not None and description.sim is not None:
         found.append(unknown)
     plan = None if result.plan is None or has_errors(found) else result.plan
-    return Compiled(plan, tuple(found), resolved.robots_dir)
+    return Compiled(plan, tuple(found), resolved.robots_dir, scenes, resolved.origin)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from pathlib import Path
 from typing import Any, Literal, get_args
 
 import jinja2
@@ -22,7 +21,8 @@ from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
 
 Format = Literal["summary", "yaml", "json", "launch", "dot", "mermaid"]
 FORMATS: tuple[str, ...] = get_args(Format)
-TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
+# templates/ ships as the package openral_cfg.bundled.templates (see resources.py).
+TEMPLATES_PACKAGE = "openral_cfg.bundled.templates"
 LAUNCH_PACKAGE = "openral_cfg"
 
 # --- quoting filters ----------------------------------------------------------------------
@@ -79,7 +79,7 @@ def mermaid_label(value: Any) -> str:
 
 def _environment() -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATES_DIR),
+        loader=jinja2.PackageLoader(TEMPLATES_PACKAGE, ""),
         undefined=jinja2.StrictUndefined,
         autoescape=False,
         trim_blocks=True,

@@ -19,6 +19,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from openral_cfg.commands.flags import RobotsDirOpt
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compose import compile_robot
@@ -50,7 +51,7 @@ def kitchen_like_grid(seed: int = 0) -> np.ndarray:
     return occ
 
 
-def kernel_params(robots_dir: Path, robot: str) -> SafetyKernelParams:
+def kernel_params(robots_dir: Path | None, robot: str) -> SafetyKernelParams:
     compiled = compile_robot(robot, robots_dir, LaunchOptions(enable_octomap=True))
     if compiled.plan is None:
         raise typer.BadParameter(f"{robot} does not compile", param_hint="--robot")
@@ -74,7 +75,7 @@ def _stats(samples_ms: list[float]) -> dict[str, float]:
             "max_ms": float(a.max()), "mean_ms": float(a.mean())}
 
 
-def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object]:
+def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str, object]:
     from openral_cfg.compiler.plan import ComponentNode
 
     params = kernel_params(robots_dir, robot)
@@ -148,7 +149,7 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
 def register(bench_app: typer.Typer) -> None:
     @bench_app.command("kernel")
     def bench_kernel(
-        robots_dir: Annotated[Path, typer.Option("--robots-dir")] = Path("robots"),
+        robots_dir: RobotsDirOpt = None,
         robot: Annotated[str, typer.Option("--robot")] = "panda_mobile",
         iterations: Annotated[int, typer.Option("--iterations", min=10)] = 2000,
         as_json: Annotated[bool, typer.Option("--json")] = False,

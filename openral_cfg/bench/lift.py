@@ -44,9 +44,6 @@ if TYPE_CHECKING:  # MuJoCo-side types only; the module imports them late (MUJOC
     from openral_cfg.runtime.messages import Detections, Segmentation, VoxelGrid
     from openral_cfg.runtime.sim_world import SimWorld
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_ROBOTS = ROOT / "robots"
-DEFAULT_SCENES = ROOT / "scenes"
 
 
 @dataclass(frozen=True)
@@ -80,9 +77,11 @@ class LiftDataset:
                  image_size=np.array(self.image_size), visible_fraction=self.visible_fraction)
 
 
-def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = DEFAULT_ROBOTS,
-                    scenes_dir: Path = DEFAULT_SCENES) -> list[LiftDataset]:
-    """Run the default kitchen plan; one dataset per detection frame that had a grid."""
+def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | None = None,
+                    scenes_dir: Path | None = None) -> list[LiftDataset]:
+    """Run the default kitchen plan; one dataset per detection frame that had a grid.
+    Robots and scenes default as for every command (resources.py): ./robots, else the
+    bundled examples."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
     from openral_cfg.compiler.options import LaunchOptions
     from openral_cfg.compiler.params import (
@@ -101,8 +100,9 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = 
     compiled = compile_robot("panda_mobile", robots_dir, options, scene_given=True,
                              scenes_dir=scenes_dir)
     plan = compiled.plan
-    if plan is None:
+    if plan is None or compiled.scenes_dir is None:
         raise RuntimeError(f"kitchen plan rejected: {compiled.diagnostics}")
+    robots_dir, scenes_dir = compiled.robots_dir, compiled.scenes_dir
     det_node, ws_node = plan.component("object_detector"), plan.component("world_state")
     assert det_node is not None and ws_node is not None
     det_p, ws_p = det_node.typed(ObjectDetectorParams), ws_node.typed(WorldStateParams)

@@ -16,25 +16,27 @@ from typing import Annotated
 
 import typer
 
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.commands.flags import RobotsDirOpt, ScenesDirOpt, SetOpt
 
 GOAL_RTF = 3.0
 
 
-def run_bench(robots_dir: Path, scenes_dir: Path, robot: str, duration: float,
-              repeats: int) -> dict[str, object]:
+def run_bench(robots_dir: Path | None, scenes_dir: Path | None, robot: str, duration: float,
+              repeats: int, sets: tuple[str, ...] = ()) -> dict[str, object]:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from openral_cfg.commands.flags import LaunchFlags
     from openral_cfg.compose import compile_robot
     from openral_cfg.runtime.run import RunSettings, run_plan
 
-    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
-                            enable_object_detector=True)
-    compiled = compile_robot(robot, robots_dir, options)
+    # The README main run: these three flags are what is measured, so they are fixed.
+    options = LaunchFlags.of(enable_octomap=True, enable_octomap_kernel_check=False,
+                             enable_object_detector=True, sets=list(sets)).options()
+    compiled = compile_robot(robot, robots_dir, options, scenes_dir=scenes_dir)
     plan = compiled.plan
-    if plan is None:
+    if plan is None or compiled.scenes_dir is None:
         raise typer.BadParameter("; ".join(d.message for d in compiled.diagnostics),
                                  param_hint="--robot")
-    settings = RunSettings(robots_dir=compiled.robots_dir, scenes_dir=scenes_dir,
+    settings = RunSettings(robots_dir=compiled.robots_dir, scenes_dir=compiled.scenes_dir,
                            duration_s=duration, recall="mug")
     runs = []
     for _ in range(repeats):
@@ -63,16 +65,16 @@ def run_bench(robots_dir: Path, scenes_dir: Path, robot: str, duration: float,
 def register(bench_app: typer.Typer) -> None:
     @bench_app.command("run")
     def bench_run(
-        robots_dir: Annotated[Path, typer.Option("--robots-dir")] = Path("robots"),
-        scenes_dir: Annotated[Path | None, typer.Option("--scenes-dir")] = None,
+        robots_dir: RobotsDirOpt = None,
+        scenes_dir: ScenesDirOpt = None,
+        sets: SetOpt = None,
         robot: Annotated[str, typer.Option("--robot")] = "panda_mobile",
         duration: Annotated[float, typer.Option("--duration", min=0.1)] = 4.0,
         repeats: Annotated[int, typer.Option("--repeats", min=1)] = 2,
         as_json: Annotated[bool, typer.Option("--json")] = False,
     ) -> None:
         """Real-time factor of the README main run, plus per-component cost."""
-        out = run_bench(robots_dir, scenes_dir or robots_dir.parent / "scenes", robot,
-                        duration, repeats)
+        out = run_bench(robots_dir, scenes_dir, robot, duration, repeats, tuple(sets or ()))
         if as_json:
             typer.echo(json.dumps(out, indent=2, sort_keys=True))
             return

@@ -21,10 +21,14 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from openral_cfg.commands.flags import RobotsDirOpt, SceneOpt, ScenesDirOpt
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compose import compile_robot
+from openral_cfg.resources import DEFAULT_SCENE
+from openral_cfg.resources import robots_dir as robots_dir_default
+from openral_cfg.resources import scenes_dir as scenes_dir_default
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.sim_sensor_bridge import SimSensorBridge
@@ -142,15 +146,18 @@ def sensors_command(
     shadows: Annotated[bool | None, typer.Option(
         "--shadows/--no-shadows", help="one setting only (default: both)")] = None,
     fmt: Annotated[str, typer.Option("--format", help="text or json")] = "text",
-    scene: Annotated[str, typer.Option(help="scene name under --scenes-dir")] = "kitchen",
-    robots_dir: Annotated[Path, typer.Option(help="robots directory")] = Path("robots"),
-    scenes_dir: Annotated[Path, typer.Option(help="scenes directory")] = Path("scenes"),
+    scene: SceneOpt = None,
+    robots_dir: RobotsDirOpt = None,
+    scenes_dir: ScenesDirOpt = None,
 ) -> None:
     """Per-tick sensor-bridge cost and per-camera frame rates, with and without shadows."""
     if fmt not in ("text", "json"):
         raise typer.BadParameter("must be text or json", param_hint="--format")
     settings = [False, True] if shadows is None else [shadows]
-    runs = [measure(sensor_plan(robots_dir, robot, s, scene), robots_dir, scenes_dir, duration)
+    scene = scene or DEFAULT_SCENE
+    chosen = robots_dir_default(robots_dir).path
+    scenes = scenes_dir_default(scenes_dir, chosen)
+    runs = [measure(sensor_plan(chosen, robot, s, scene), chosen, scenes, duration)
             for s in settings]
     if fmt == "json":
         typer.echo(json.dumps({"robot": robot, "scene": scene, "duration_s": duration,

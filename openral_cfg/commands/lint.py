@@ -7,25 +7,23 @@ warning, so warnings fail CI without changing what the warning itself says.
 
 from __future__ import annotations
 
-from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from openral_cfg.diagnostics import Diagnostic, diag, has_errors, render_json, render_text
-from openral_cfg.lint.pipeline import ROBOT_FILE, find_robot_files, lint_files
+from openral_cfg.commands.reporting import REPORTERS, ReportFormat
 
-DEFAULT_PATH = Path("robots")
+if TYPE_CHECKING:
+    from openral_cfg.diagnostics import Diagnostic
 
-
-class OutputFormat(StrEnum):
-    text = "text"
-    json = "json"
+OutputFormat = ReportFormat
 
 
 def promote_warnings(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
     """One OR318 error beside each warning (--strict)."""
+    from openral_cfg.diagnostics import diag
+
     return [
         diag(
             "OR318",
@@ -52,7 +50,8 @@ def lint_command(
     paths: Annotated[
         list[Path] | None,
         typer.Argument(
-            help="robot.yaml files or directories searched for robot.yaml (default: robots/)",
+            help="robot.yaml files or directories searched for robot.yaml (default: ./robots "
+            "if it exists, else the bundled examples)",
             show_default=False,
         ),
     ] = None,
@@ -62,7 +61,12 @@ def lint_command(
     strict: Annotated[bool, typer.Option("--strict", help="warnings fail too")] = False,
 ) -> None:
     """Check robot descriptions: YAML safety, schema, and semantics against the MJCF."""
-    roots = paths or [DEFAULT_PATH]
+    # Imported here, not at module level: `openral --help` should not pay for them.
+    from openral_cfg.diagnostics import diag, has_errors
+    from openral_cfg.lint.pipeline import ROBOT_FILE, find_robot_files, lint_files
+    from openral_cfg.resources import robots_dir
+
+    roots = paths or [robots_dir(None).path]
     files = find_robot_files(roots)
     found = [d for per_file in lint_files(files) for d in per_file]
     # A folder with nothing to lint is a mistake (a typo, the wrong checkout), not a pass.
@@ -74,11 +78,13 @@ def lint_command(
     ]
     if strict:
         found.extend(promote_warnings(found))
+    # lint's findings are its output: both formats print them on stdout.
+    report = REPORTERS[output_format].render(found, len(files))
     if output_format is OutputFormat.json:
-        typer.echo(render_json(found, files=len(files)))
+        typer.echo(report)
     else:
         if found:
-            typer.echo(render_text(found))
+            typer.echo(report)
         typer.echo(summary(len(files), found))
     raise typer.Exit(1 if has_errors(found) else 0)
 

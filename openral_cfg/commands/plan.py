@@ -12,14 +12,19 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from pydantic import ValidationError
 
-from openral_cfg.atomic import write_atomically
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.overrides import parse_set_flag
-from openral_cfg.compose import DEFAULT_SCENE, compile_robot
-from openral_cfg.diagnostics import Diagnostic, render_text
-from openral_cfg.render import FORMATS, render
+from openral_cfg.commands.flags import (
+    DetectorOpt,
+    KernelCheckOpt,
+    LaunchFlags,
+    OctomapOpt,
+    RobotOpt,
+    RobotsDirOpt,
+    SceneOpt,
+    ScenesDirOpt,
+    SetOpt,
+)
+from openral_cfg.commands.reporting import fail, note
 
 
 class PlanFormat(StrEnum):
@@ -31,58 +36,15 @@ class PlanFormat(StrEnum):
     mermaid = "mermaid"
 
 
-# The CLI's choices and the renderer's formats must be the same set.
-assert {f.value for f in PlanFormat} == set(FORMATS)
-
-
-def _fail(diagnostics: list[Diagnostic] | tuple[Diagnostic, ...]) -> typer.Exit:
-    typer.echo(render_text(list(diagnostics)), err=True)
-    return typer.Exit(1)
-
-
 def plan_command(
-    robot: Annotated[
-        str,
-        typer.Option(
-            "--robot", help="robot NAME in --robots-dir, or a robot.yaml PATH", show_default=False
-        ),
-    ],
-    robots_dir: Annotated[
-        Path | None,
-        typer.Option(
-            "--robots-dir", help="folder of robot folders (default: robots/)", show_default=False
-        ),
-    ] = None,
-    scene: Annotated[
-        str | None,
-        typer.Option(
-            "--scene",
-            help="scene to place a simulated robot into (default: kitchen)",
-            show_default=False,
-        ),
-    ] = None,
-    enable_octomap: Annotated[
-        bool, typer.Option("--enable-octomap/--no-enable-octomap", help="build a world voxel map")
-    ] = False,
-    enable_octomap_kernel_check: Annotated[
-        bool | None,
-        typer.Option(
-            "--enable-octomap-kernel-check/--no-enable-octomap-kernel-check",
-            help="let the kernel check capsules against the voxel map [default: on]",
-            show_default=False,
-        ),
-    ] = None,
-    enable_object_detector: Annotated[
-        bool,
-        typer.Option(
-            "--enable-object-detector/--no-enable-object-detector",
-            help="run the detector and world state (needs --enable-octomap)",
-        ),
-    ] = False,
-    sets: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="component.param=value, repeatable", show_default=False),
-    ] = None,
+    robot: RobotOpt,
+    robots_dir: RobotsDirOpt = None,
+    scenes_dir: ScenesDirOpt = None,
+    scene: SceneOpt = None,
+    enable_octomap: OctomapOpt = None,
+    enable_octomap_kernel_check: KernelCheckOpt = None,
+    enable_object_detector: DetectorOpt = None,
+    sets: SetOpt = None,
     output_format: Annotated[
         PlanFormat,
         typer.Option(
@@ -97,33 +59,26 @@ def plan_command(
     ] = None,
 ) -> None:
     """Compile a robot and launch flags into a safety-checked RuntimePlan and render it."""
-    try:
-        overrides: tuple[Override, ...] = tuple(parse_set_flag(s) for s in sets or ())
-    except ValueError as exc:
-        raise typer.BadParameter(str(exc), param_hint="--set") from exc
+    flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
+                           enable_object_detector, sets, scene)
+    options = flags.options()
     if output is not None and not output.parent.is_dir():
         raise typer.BadParameter(f"folder {output.parent} does not exist", param_hint="-o")
 
-    try:
-        options = LaunchOptions(
-            enable_octomap=enable_octomap,
-            # None = not typed: the default (on), and a robot without capsules is then
-            # warned about instead of rejected.
-            enable_octomap_kernel_check=enable_octomap_kernel_check is not False,
-            octomap_kernel_check_explicit=enable_octomap_kernel_check is not None,
-            enable_object_detector=enable_object_detector,
-            scene=scene if scene is not None else DEFAULT_SCENE,
-            overrides=overrides,
-        )
-    except ValidationError as exc:
-        raise typer.BadParameter(exc.errors()[0]["msg"], param_hint="--scene") from exc
+    # Imported here, not at module level: `openral --help` should not pay for them.
+    from openral_cfg.atomic import write_atomically
+    from openral_cfg.compose import compile_robot
+    from openral_cfg.render import render
 
-    compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None)
+    compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
+                             scenes_dir=scenes_dir)
     if compiled.plan is None:
-        raise _fail(compiled.diagnostics)
+        raise fail(compiled.diagnostics)
     text = render(compiled.plan, output_format.value)
-    if compiled.diagnostics:
-        typer.echo(render_text(list(compiled.diagnostics)), err=True)
+    note(compiled.diagnostics)
+    if compiled.origin == "bundled":
+        typer.echo("openral plan: no ./robots here; compiled the bundled example "
+                   "(`openral examples copy DIR` to edit it)", err=True)
     if output is None:
         typer.echo(text, nl=False)
     else:

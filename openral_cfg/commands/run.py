@@ -9,22 +9,25 @@ compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 re
 from __future__ import annotations
 
 import sys
-from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from pydantic import ValidationError
 
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.overrides import parse_set_flag
-from openral_cfg.compose import DEFAULT_SCENE, compile_robot, scene_problem
-from openral_cfg.diagnostics import Diagnostic, render_json, render_text
+from openral_cfg.commands.flags import (
+    DetectorOpt,
+    KernelCheckOpt,
+    LaunchFlags,
+    OctomapOpt,
+    RobotsDirOpt,
+    SceneOpt,
+    ScenesDirOpt,
+    SetOpt,
+)
+from openral_cfg.commands.reporting import ReportFormat, fail, note
 
-
-class RunFormat(StrEnum):
-    text = "text"
-    json = "json"
+# The run's own output formats are the reporter table's.
+RunFormat = ReportFormat
 
 
 class _Progress:
@@ -47,41 +50,20 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _reject(found: list[Diagnostic], fmt: RunFormat, code: int = 1) -> typer.Exit:
-    if fmt is RunFormat.json:
-        typer.echo(render_json(found, files=1))
-    else:
-        typer.echo(render_text(found), err=True)
-    return typer.Exit(code)
-
-
 def run_command(
     plan_file: Annotated[Path | None, typer.Argument(
         help="a plan written by `openral plan --format json`", show_default=False)] = None,
     robot: Annotated[str | None, typer.Option(
         "--robot", help="compile this robot (NAME in --robots-dir) and run it",
         show_default=False)] = None,
-    robots_dir: Annotated[Path | None, typer.Option(
-        "--robots-dir", help="folder of robot folders (default: robots/)",
-        show_default=False)] = None,
-    scenes_dir: Annotated[Path | None, typer.Option(
-        "--scenes-dir", help="folder of scenes (default: scenes/ beside the robots dir)",
-        show_default=False)] = None,
-    enable_octomap: Annotated[bool | None, typer.Option(
-        "--enable-octomap/--no-enable-octomap", help="build a world voxel map [default: off]",
-        show_default=False)] = None,
-    enable_octomap_kernel_check: Annotated[bool | None, typer.Option(
-        "--enable-octomap-kernel-check/--no-enable-octomap-kernel-check",
-        help="let the kernel check capsules against the voxel map [default: on]",
-        show_default=False)] = None,
-    enable_object_detector: Annotated[bool | None, typer.Option(
-        "--enable-object-detector/--no-enable-object-detector",
-        help="run the detector and world state [default: off]", show_default=False)] = None,
-    sets: Annotated[list[str] | None, typer.Option(
-        "--set", help="component.param=value, repeatable", show_default=False)] = None,
-    scene: Annotated[str | None, typer.Option(
-        "--scene", help="scene for a simulated robot (default: kitchen)",
-        show_default=False)] = None,
+    robots_dir: RobotsDirOpt = None,
+    scenes_dir: ScenesDirOpt = None,
+    enable_octomap: OctomapOpt = None,
+    enable_octomap_kernel_check: KernelCheckOpt = None,
+    enable_object_detector: DetectorOpt = None,
+    sets: SetOpt = None,
+    scene: SceneOpt = None,
+    # Run-only options below (declared here, beside the shared launch flags).
     duration: Annotated[float, typer.Option(
         "--duration", min=0.0, max=3600.0, help="sim seconds to run")] = 4.0,
     recall: Annotated[str | None, typer.Option(
@@ -95,6 +77,10 @@ def run_command(
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
+    from openral_cfg.compose import compile_robot, scene_problem
+    from openral_cfg.diagnostics import Diagnostic, render_text
+    from openral_cfg.resources import robots_dir_for_plan
+    from openral_cfg.resources import scenes_dir as default_scenes_dir
     from openral_cfg.runtime.report import render_text as report_text
     from openral_cfg.runtime.run import (
         RunSettings,
@@ -104,49 +90,38 @@ def run_command(
         write_outputs,
     )
 
-    flags = (enable_octomap, enable_octomap_kernel_check, enable_object_detector, scene)
+    flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
+                           enable_object_detector, sets, scene)
     if (plan_file is None) == (robot is None):
         raise typer.BadParameter("give either PLAN_FILE or --robot NAME (exactly one)")
-    if plan_file is not None and (any(f is not None for f in flags) or sets):
+    if plan_file is not None and flags.any_typed:
         raise typer.BadParameter("plan flags (--enable-*, --set, --scene) only apply with "
                                  "--robot; a plan file is run as compiled")
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
 
     if robot is not None:
-        try:
-            overrides: tuple[Override, ...] = tuple(parse_set_flag(s) for s in sets or ())
-            options = LaunchOptions(
-                enable_octomap=bool(enable_octomap),
-                enable_octomap_kernel_check=enable_octomap_kernel_check is not False,
-                octomap_kernel_check_explicit=enable_octomap_kernel_check is not None,
-                enable_object_detector=bool(enable_object_detector),
-                scene=scene if scene is not None else DEFAULT_SCENE,
-                overrides=overrides,
-            )
-        except (ValueError, ValidationError) as exc:
-            raise typer.BadParameter(str(exc).splitlines()[0]) from exc
-        compiled = compile_robot(robot, robots_dir, options, scene_given=scene is not None,
+        options = flags.options()
+        compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
                                  scenes_dir=scenes_dir, require_scene=True)
         plan, shown, resolved_dir = compiled.plan, robot, compiled.robots_dir
         if plan is None:
-            raise _reject(list(compiled.diagnostics), output_format)
-        if compiled.diagnostics and output_format is RunFormat.text:
-            typer.echo(render_text(list(compiled.diagnostics)), err=True)
+            raise fail(compiled.diagnostics, output_format)
+        note(compiled.diagnostics, output_format)
+        resolved_scenes = compiled.scenes_dir or default_scenes_dir(scenes_dir, resolved_dir)
     else:
         assert plan_file is not None
         loaded = load_plan_file(plan_file)
         if isinstance(loaded, Diagnostic):
-            raise _reject([loaded], output_format)
+            raise fail([loaded], output_format)
         plan, shown = loaded, str(plan_file)
-        resolved_dir = robots_dir or Path("robots")
-        missing = scene_problem(plan.scene, scenes_dir or resolved_dir.parent / "scenes",
-                                shown, required=True)
+        resolved_dir = robots_dir_for_plan(robots_dir, plan.robot.robots_dir_origin).path
+        resolved_scenes = default_scenes_dir(scenes_dir, resolved_dir)
+        missing = scene_problem(plan.scene, resolved_scenes, shown, required=True)
         if missing is not None:
-            raise _reject([missing], output_format)
+            raise fail([missing], output_format)
 
-    settings = RunSettings(robots_dir=resolved_dir,
-                           scenes_dir=scenes_dir or resolved_dir.parent / "scenes",
+    settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall)
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
@@ -156,7 +131,7 @@ def run_command(
         if progress is not None:
             progress.done()
     if outcome.report is None:
-        raise _reject(outcome.diagnostics, output_format, outcome.exit_code)
+        raise fail(outcome.diagnostics, output_format, outcome.exit_code)
     if output_format is RunFormat.json:
         typer.echo(report_to_json(outcome.report), nl=False)
     else:

@@ -10,15 +10,12 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from pydantic import BaseModel
 
-from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.description.models import RobotDescription
-from openral_cfg.runtime.report import RunReport
-from openral_cfg.runtime.scene import scene_json_schema
+if TYPE_CHECKING:  # the models load when a schema is built, not to build the CLI
+    from pydantic import BaseModel
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 DEFAULT_DIR = Path("schemas")
@@ -34,19 +31,35 @@ def model_schema(model: type[BaseModel], file_name: str, title: str) -> dict[str
 
 
 def robot_schema() -> dict[str, Any]:
+    from openral_cfg.description.models import RobotDescription
+
     return model_schema(RobotDescription, "robot.schema.json", "openral robot.yaml")
 
 
 def plan_schema() -> dict[str, Any]:
+    from openral_cfg.compiler.plan import RuntimePlan
+
     return model_schema(RuntimePlan, "plan.schema.json", "openral RuntimePlan")
+
+
+def scene_schema() -> dict[str, Any]:
+    from openral_cfg.runtime.scene import scene_json_schema
+
+    return scene_json_schema()
+
+
+def report_schema() -> dict[str, Any]:
+    from openral_cfg.runtime.report import RunReport
+
+    return model_schema(RunReport, "report.schema.json", "RunReport")
 
 
 # file name -> builder. Add a schema by adding one line here.
 SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
     "robot.schema.json": robot_schema,
     "plan.schema.json": plan_schema,
-    "scene.schema.json": scene_json_schema,
-    "report.schema.json": lambda: model_schema(RunReport, "report.schema.json", "RunReport"),
+    "scene.schema.json": scene_schema,
+    "report.schema.json": report_schema,
 }
 
 

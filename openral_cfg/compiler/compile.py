@@ -16,7 +16,7 @@ from openral_cfg.compiler.graph import NodeInputs, build_nodes, check_graph, ext
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
-from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
+from openral_cfg.compiler.plan import RobotRef, RobotsDirOrigin, RuntimePlan, seal
 from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
@@ -37,6 +37,7 @@ def compile_plan(
     mjcf: MjcfFacts | None,
     options: LaunchOptions,
     description_path: str,
+    robots_dir_origin: RobotsDirOrigin = "working_dir",
 ) -> CompileResult:
     """The sealed plan, or None with every error found. ``description_path`` is relative
     to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic."""
@@ -74,6 +75,7 @@ def compile_plan(
         robot=RobotRef(
             name=description.name,
             description_path=path,
+            robots_dir_origin=robots_dir_origin,
             embodiment_kind=description.embodiment_kind,
             base_frame=description.base_frame,
             odom_frame=description.odom_frame,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from openral_cfg.description.models import RosName
+from openral_cfg.resources import DEFAULT_SCENE
 
 
 class Override(BaseModel):
@@ -27,5 +28,5 @@ class LaunchOptions(BaseModel):
     # then rejected instead of warned about (the check was asked for and cannot run).
     octomap_kernel_check_explicit: bool = False
     enable_object_detector: bool = False
-    scene: RosName | None = Field(default="kitchen")
+    scene: RosName | None = Field(default=DEFAULT_SCENE)
     overrides: tuple[Override, ...] = ()

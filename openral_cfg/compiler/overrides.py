@@ -25,6 +25,7 @@ from pydantic import BaseModel, TypeAdapter, ValidationError
 from openral_cfg.compiler.options import Override
 from openral_cfg.compiler.params import PARAMS_BY_KIND, KernelPosture, Params
 from openral_cfg.compiler.posture import KNOB_DIRECTION
+from openral_cfg.description.loader import resolve_plain
 from openral_cfg.diagnostics import Diagnostic, diag
 
 KERNEL = "safety_kernel"
@@ -49,8 +50,6 @@ ADDED_BY: Mapping[str, str] = {
 }
 
 _SET_FLAG = re.compile(r"^(?P<component>[^.=\s]+)\.(?P<param>[^.=\s]+)=(?P<value>.*)$", re.S)
-_INT = re.compile(r"^[-+]?[0-9]+$")
-_FLOAT = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
 
 
 def parse_set_flag(text: str) -> Override:
@@ -71,30 +70,25 @@ def _shown(value: str) -> str:
 
 
 def parse_scalar(text: str) -> Any:
-    """YAML-1.2 core-schema scalars, lists as JSON, anything else as a plain string.
+    """A `--set` value: read exactly as robot.yaml reads a plain scalar (the loader's
+    ``resolve_plain``, YAML 1.2's core schema: `on`/`yes` stay strings, `0x10` is 16),
+    a JSON list, or else a plain string.
 
-    1.2, not 1.1: `on`/`yes` stay strings (YAML 1.1 turning them into booleans is a
-    known trap). Non-finite numbers are not accepted as numbers.
+    Non-finite numbers (`.inf`, `.nan`, or a number too long to read) stay strings here,
+    so the field's type refuses them: a flag has no business setting an infinite rate.
     """
     stripped = text.strip()
     if len(stripped) > MAX_VALUE_CHARS:
         return text  # no parameter takes a value this long; the field's type refuses it
-    if stripped in ("true", "True", "TRUE"):
-        return True
-    if stripped in ("false", "False", "FALSE"):
-        return False
-    if stripped in ("null", "Null", "NULL", "~"):
-        return None
-    if _INT.match(stripped):
-        return int(stripped)
-    if _FLOAT.match(stripped):
-        return float(stripped)
     if stripped.startswith(("[", '"')):
         try:
             return json.loads(stripped, parse_constant=_reject_constant)
         except (ValueError, RecursionError):
             return text  # not JSON after all; let the field's type decide
-    return text
+    value = resolve_plain(stripped)
+    if isinstance(value, float) and not math.isfinite(value):
+        return text
+    return value
 
 
 def _reject_constant(name: str) -> Any:

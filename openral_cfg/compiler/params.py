@@ -20,6 +20,7 @@ from openral_cfg.description.models import (
     PositiveFinite,
     RosName,
 )
+from openral_cfg.resources import DEFAULT_SCENE
 
 Topic = Annotated[str, Field(pattern=r"^(/[A-Za-z][A-Za-z0-9_]*)+$", max_length=256)]
 Rate = Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
@@ -55,7 +56,7 @@ class MujocoSimParams(Params):
         str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)*\.xml$",
                    max_length=256)
     ]
-    scene: RosName | None = "kitchen"
+    scene: RosName | None = DEFAULT_SCENE
     base_body: RosName
     base_frame: RosName
     odom_frame: RosName

@@ -25,6 +25,7 @@ from openral_cfg.description.models import Intrinsics, RosName
 from openral_cfg.diagnostics import Diagnostic
 
 PLAN_VERSION = 1
+RobotsDirOrigin = Literal["given", "working_dir", "bundled"]
 P = TypeVar("P", bound=Params)
 
 
@@ -35,6 +36,9 @@ class Artifact(BaseModel):
 class RobotRef(Artifact):
     name: RosName
     description_path: str  # relative to the robots dir, e.g. "panda_mobile/robot.yaml"
+    # Which robots dir that was, as a word (a plan holds no absolute path): --robots-dir
+    # or a PATH argument ("given"), ./robots ("working_dir"), the package's examples.
+    robots_dir_origin: RobotsDirOrigin = "working_dir"
     embodiment_kind: str
     base_frame: RosName
     odom_frame: RosName

@@ -96,12 +96,14 @@ def test_info_never_fails_even_strict(app: typer.Typer) -> None:
     assert run(app, "--strict", str(CASES / "invalid" / "no_depth_sensor"))[0] == 0
 
 
-def test_default_path_is_robots(
+def test_default_path_is_robots_else_the_bundled_examples(
     app: typer.Typer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    # Issue 9 changed this: without ./robots, lint checks the bundled examples (it used
+    # to be OR110), so an installed package works from any folder.
     monkeypatch.chdir(tmp_path)
     code, out = run(app)
-    assert code == 1 and "OR110" in out  # no robots/ here
+    assert code == 0 and "2 files, 0 errors" in out, out
     shutil.copytree(CASES / "valid" / "tiny_arm", tmp_path / "robots" / "tiny_arm")
     code, out = run(app)
     assert code == 0 and "1 file," in out

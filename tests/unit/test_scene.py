@@ -30,7 +30,7 @@ def test_kitchen_yaml_validates() -> None:
 
 
 def test_committed_schema_matches_the_model() -> None:
-    assert SCHEMAS["scene.schema.json"] is scene_json_schema
+    assert SCHEMAS["scene.schema.json"]() == scene_json_schema()
     committed = (ROOT / "schemas" / "scene.schema.json").read_text(encoding="utf-8")
     assert committed == render(scene_json_schema())
     assert json.loads(committed)["additionalProperties"] is False

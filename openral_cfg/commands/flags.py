@@ -1,0 +1,104 @@
+"""The launch flags, declared once for every command that compiles a robot.
+
+`plan`, `run` and the benchmarks take a parameter typed with one of these aliases, so a
+flag has one spelling, one help text and one default everywhere. A command's own
+options (``run --duration``) are declared in that command, next to these. To add a
+shared flag: one alias here, one field in ``LaunchFlags``, and the commands that take it.
+
+Tri-state booleans: ``None`` means "not typed", so ``run PLAN_FILE`` can refuse a
+launch flag (the plan is run as compiled) and the kernel check can tell an explicit
+``--enable-octomap-kernel-check`` from its default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from openral_cfg.resources import DEFAULT_SCENE
+
+if TYPE_CHECKING:  # pydantic models: imported when options are built, not for --help
+    from openral_cfg.compiler.options import LaunchOptions
+
+RobotOpt = Annotated[str, typer.Option(
+    "--robot", help="robot NAME in --robots-dir, or a robot.yaml PATH", show_default=False)]
+RobotsDirOpt = Annotated[Path | None, typer.Option(
+    "--robots-dir", help="folder of robot folders (default: ./robots if it exists, else the "
+    "bundled examples)", show_default=False)]
+ScenesDirOpt = Annotated[Path | None, typer.Option(
+    "--scenes-dir", help="folder of scenes (default: scenes/ beside the robots dir if it "
+    "exists, else the bundled scenes)", show_default=False)]
+SceneOpt = Annotated[str | None, typer.Option(
+    "--scene", help=f"scene to place a simulated robot into (default: {DEFAULT_SCENE})",
+    show_default=False)]
+OctomapOpt = Annotated[bool | None, typer.Option(
+    "--enable-octomap/--no-enable-octomap", help="build a world voxel map [default: off]",
+    show_default=False)]
+KernelCheckOpt = Annotated[bool | None, typer.Option(
+    "--enable-octomap-kernel-check/--no-enable-octomap-kernel-check",
+    help="let the kernel check capsules against the voxel map [default: on]",
+    show_default=False)]
+DetectorOpt = Annotated[bool | None, typer.Option(
+    "--enable-object-detector/--no-enable-object-detector",
+    help="run the detector and world state (needs --enable-octomap) [default: off]",
+    show_default=False)]
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", help="component.param=value, repeatable", show_default=False)]
+
+
+@dataclass(frozen=True)
+class LaunchFlags:
+    """What the user typed of the launch flags (None / empty = not typed)."""
+
+    enable_octomap: bool | None = None
+    enable_octomap_kernel_check: bool | None = None
+    enable_object_detector: bool | None = None
+    sets: tuple[str, ...] = ()
+    scene: str | None = None
+
+    @classmethod
+    def of(cls, enable_octomap: bool | None = None,
+           enable_octomap_kernel_check: bool | None = None,
+           enable_object_detector: bool | None = None, sets: list[str] | None = None,
+           scene: str | None = None) -> LaunchFlags:
+        return cls(enable_octomap, enable_octomap_kernel_check, enable_object_detector,
+                   tuple(sets or ()), scene)
+
+    @property
+    def any_typed(self) -> bool:
+        return bool(self.sets) or any(
+            v is not None for v in (self.enable_octomap, self.enable_octomap_kernel_check,
+                                    self.enable_object_detector, self.scene))
+
+    @property
+    def scene_given(self) -> bool:
+        return self.scene is not None
+
+    def options(self) -> LaunchOptions:
+        """The LaunchOptions these flags mean; a malformed --set or --scene is a usage
+        error (typer.BadParameter, exit 2)."""
+        from pydantic import ValidationError
+
+        from openral_cfg.compiler.options import LaunchOptions
+        from openral_cfg.compiler.overrides import parse_set_flag
+
+        try:
+            overrides = tuple(parse_set_flag(s) for s in self.sets)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint="--set") from exc
+        try:
+            return LaunchOptions(
+                enable_octomap=bool(self.enable_octomap),
+                # None = not typed: the default (on), and a robot without capsules is
+                # then warned about instead of rejected.
+                enable_octomap_kernel_check=self.enable_octomap_kernel_check is not False,
+                octomap_kernel_check_explicit=self.enable_octomap_kernel_check is not None,
+                enable_object_detector=bool(self.enable_object_detector),
+                scene=self.scene if self.scene is not None else DEFAULT_SCENE,
+                overrides=overrides,
+            )
+        except ValidationError as exc:
+            raise typer.BadParameter(exc.errors()[0]["msg"], param_hint="--scene") from exc

@@ -1,0 +1,19 @@
+"""Package layout only (metadata lives in pyproject.toml).
+
+The top-level folders ``templates/``, ``schemas/``, ``robots/`` and ``scenes/`` stay where
+the product defines them and ship as package data: each is mapped onto a package name
+under ``openral_cfg.bundled`` (pyproject's static tables cannot add mapped packages to
+the ones ``find_packages`` discovers, hence this file).
+"""
+
+from setuptools import find_packages, setup
+
+BUNDLED = {f"openral_cfg.bundled.{name}": name
+           for name in ("templates", "schemas", "robots", "scenes")}
+
+setup(
+    packages=[*find_packages(include=["openral_cfg", "openral_cfg.*"]), *BUNDLED],
+    package_dir=BUNDLED,
+    package_data={name: ["*", "**/*"] for name in BUNDLED},
+    include_package_data=False,
+)
