@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Any, Literal, get_args
+from functools import cache
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
-import jinja2
-import yaml
+if TYPE_CHECKING:
+    import jinja2
 
 from openral_cfg.compiler.params import BASELINE_CHECKS
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
@@ -77,7 +78,12 @@ def mermaid_label(value: Any) -> str:
     return '"' + "".join(c if c in _MERMAID_SAFE else f"#{ord(c)};" for c in str(value)) + '"'
 
 
-def _environment() -> jinja2.Environment:
+@cache
+def environment() -> jinja2.Environment:
+    """The one Environment, built on first use: `plan --format json` (the format tools
+    and the warm-cache fast path use) never imports jinja2."""
+    import jinja2
+
     env = jinja2.Environment(
         loader=jinja2.PackageLoader(TEMPLATES_PACKAGE, ""),
         undefined=jinja2.StrictUndefined,
@@ -90,7 +96,6 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-ENV = _environment()
 
 # --- view models (what the templates loop over) ----------------------------------------------
 
@@ -226,10 +231,12 @@ def summary_context(plan: RuntimePlan) -> dict[str, Any]:
 def _template(
     name: str, context: Callable[[RuntimePlan], dict[str, Any]]
 ) -> Callable[[RuntimePlan], str]:
-    return lambda plan: ENV.get_template(name).render(**context(plan))
+    return lambda plan: environment().get_template(name).render(**context(plan))
 
 
 def _yaml(plan: RuntimePlan) -> str:
+    import yaml
+
     return yaml.safe_dump(plan.model_dump(mode="json"), sort_keys=True, allow_unicode=False)
 
 

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The MJCF facts cache (openral_cfg/facts_cache.py) never touches the user's own cache
+# from a test: one fresh folder per test session, inherited by CLI subprocesses too.
+os.environ["OPENRAL_CACHE_DIR"] = tempfile.mkdtemp(prefix="openral-test-cache-")
+atexit.register(shutil.rmtree, os.environ["OPENRAL_CACHE_DIR"], ignore_errors=True)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ROBOTS_DIR = REPO_ROOT / "robots"

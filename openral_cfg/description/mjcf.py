@@ -2,19 +2,25 @@
 
 MuJoCo is imported lazily (only a robot with an MJCF pays its ~0.15 s import), and
 compiled models are cached by the sha256 of the MJCF text: 200 copies of a robot share
-one MJCF and compile it once. MJCF files must be self-contained: ``<include>`` and
-``file=`` assets would make MuJoCo read files outside the load stage (and relative to
-the working directory, not the robot's folder), so they are refused with OR316.
+one MJCF and compile it once. The facts (or MuJoCo's reason it does not compile) are
+also kept on disk by that hash (facts_cache.py), so an unchanged robot lints and
+compiles without importing MuJoCo at all; the model itself is compiled only if a rule
+needs it (``CompiledMjcf.model``) and its own answer is not cached either.
+
+MJCF files must be self-contained: ``<include>`` and ``file=`` assets would make MuJoCo
+read files outside the load stage (and relative to the working directory, not the
+robot's folder), so they are refused with OR316.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from openral_cfg import facts_cache
 from openral_cfg.description.loader import SourceDoc
 from openral_cfg.description.mjcf_guard import mjcf_problems
 from openral_cfg.description.models import MjcfCamera, MjcfFacts
@@ -23,15 +29,32 @@ from openral_cfg.diagnostics import Diagnostic, diag
 
 @dataclass(frozen=True)
 class CompiledMjcf:
-    """A compiled model and what was read from it. ``model``/``data`` are MuJoCo
-    objects (typed Any so this module's importers need not import MuJoCo)."""
+    """What was read from a model that compiles; ``model``/``data`` are the MuJoCo
+    objects (typed Any so this module's importers need not import MuJoCo), compiled on
+    first use when the facts came from the disk cache."""
 
     sha256: str
-    model: Any
-    data: Any
     cameras: tuple[MjcfCamera, ...]
     joints: tuple[str, ...]
     bodies: tuple[str, ...]
+    text: str = field(repr=False, compare=False, default="")
+    _live: list[Any] = field(default_factory=list, repr=False, compare=False)
+
+    def _model_and_data(self) -> tuple[Any, Any]:
+        if not self._live:
+            import mujoco
+
+            model = mujoco.MjModel.from_xml_string(self.text)
+            self._live.extend((model, mujoco.MjData(model)))
+        return self._live[0], self._live[1]
+
+    @property
+    def model(self) -> Any:
+        return self._model_and_data()[0]
+
+    @property
+    def data(self) -> Any:
+        return self._model_and_data()[1]
 
 
 @dataclass(frozen=True)
@@ -55,10 +78,46 @@ def compile_mjcf(text: str) -> CompiledMjcf | str:
 
 
 def _compile_uncached(key: str, text: str) -> CompiledMjcf | str:
+    # The guard runs on every call, cached or not: it is cheap, and it is what keeps
+    # MuJoCo from ever seeing a file reference.
     problems = mjcf_problems(text)
     if problems:
         return "; ".join(dict.fromkeys(problems))
-    import mujoco  # lazy: robots without an MJCF never import it
+    disk_key = facts_cache.key_of("mjcf", text)
+    stored = _from_disk(facts_cache.get("mjcf", disk_key), key, text)
+    if stored is not None:
+        return stored
+    found = _compile_with_mujoco(key, text)
+    facts_cache.put("mjcf", disk_key, _to_disk(found))
+    return found
+
+
+def _to_disk(found: CompiledMjcf | str) -> dict[str, Any]:
+    if isinstance(found, str):
+        return {"error": found}
+    return {"cameras": [c.model_dump() for c in found.cameras], "joints": list(found.joints),
+            "bodies": list(found.bodies)}
+
+
+def _from_disk(payload: dict[str, Any] | None, key: str, text: str) -> CompiledMjcf | str | None:
+    """A cached entry back as facts; None (rebuild) for anything not of that shape."""
+    if payload is None:
+        return None
+    try:
+        if isinstance(payload.get("error"), str):
+            return str(payload["error"])
+        cameras = tuple(MjcfCamera.model_validate(c) for c in payload["cameras"])
+        joints, bodies = payload["joints"], payload["bodies"]
+        if not all(isinstance(n, str) for n in (*joints, *bodies)):
+            return None
+        return CompiledMjcf(sha256=key, cameras=cameras, joints=tuple(joints),
+                            bodies=tuple(bodies), text=text)
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _compile_with_mujoco(key: str, text: str) -> CompiledMjcf | str:
+    import mujoco  # lazy: robots without an MJCF (or with cached facts) never import it
 
     try:
         model = mujoco.MjModel.from_xml_string(text)
@@ -78,11 +137,11 @@ def _compile_uncached(key: str, text: str) -> CompiledMjcf | str:
             cameras.append(MjcfCamera(name=name, fovy_deg=float(model.cam_fovy[i]), body=body))
     return CompiledMjcf(
         sha256=key,
-        model=model,
-        data=mujoco.MjData(model),
         cameras=tuple(cameras),
         joints=names(obj.mjOBJ_JOINT, model.njnt),
         bodies=names(obj.mjOBJ_BODY, model.nbody),
+        text=text,
+        _live=[model, mujoco.MjData(model)],
     )
 
 

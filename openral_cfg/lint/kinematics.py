@@ -14,18 +14,19 @@ descendants are still compared through the FK chain.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from openral_cfg import facts_cache
 from openral_cfg.description.mjcf import CompiledMjcf
 from openral_cfg.description.models import JointSpec
 from openral_cfg.diagnostics import Diagnostic
-from openral_cfg.geometry import rotation_angle_deg
-from openral_cfg.kinematics import KinematicTree
 from openral_cfg.lint.context import LintInput
+
+if TYPE_CHECKING:  # numpy and the FK load only when the comparison runs (a cache miss)
+    import numpy as np
 
 POSITION_TOLERANCE_M = 1e-3
 ANGLE_TOLERANCE_DEG = 0.1
@@ -68,20 +69,47 @@ def kinematics_mismatch(ctx: LintInput) -> list[Diagnostic]:
     desc, compiled = ctx.description, ctx.compiled
     if compiled is None or desc.sim is None or desc.sim.base_body not in compiled.bodies:
         return []
-    # Cached: 200 copies of a robot have equal joints and MJCF, so FK runs once.
+    # Cached: 200 copies of a robot have equal joints and MJCF, so FK runs once; and on
+    # disk (facts_cache), so an unchanged robot is checked without importing MuJoCo.
     key = (compiled.sha256, desc.joints, desc.base_frame, desc.sim.base_body)
     if key not in _RESULTS:
-        _RESULTS[key] = _compare(compiled, *key[1:])
+        _RESULTS[key] = _compare_cached(compiled, *key[1:])
     found = _RESULTS[key]
     if found is None:
         return []
     return [ctx.report("OR313", found.message, ("joints", found.joint_index), found.hint)]
 
 
+def _compare_cached(
+    compiled: CompiledMjcf, joints: tuple[JointSpec, ...], base_frame: str, base_body: str
+) -> Divergence | None:
+    inputs = json.dumps([[j.model_dump(mode="json") for j in joints], base_frame, base_body,
+                         POSITION_TOLERANCE_M, ANGLE_TOLERANCE_DEG, RANDOM_CONFIGURATIONS,
+                         SEED], sort_keys=True)
+    disk_key = facts_cache.key_of("fk", compiled.sha256, inputs)
+    stored = facts_cache.get("fk", disk_key)
+    if stored is not None and "divergence" in stored:
+        d = stored["divergence"]
+        if d is None:
+            return None
+        if isinstance(d, dict) and isinstance(d.get("joint_index"), int) \
+                and 0 <= d["joint_index"] < len(joints) \
+                and isinstance(d.get("message"), str) and isinstance(d.get("hint"), str):
+            return Divergence(d["joint_index"], d["message"], d["hint"])
+    found = _compare(compiled, joints, base_frame, base_body)
+    facts_cache.put("fk", disk_key, {"divergence": None if found is None else {
+        "joint_index": found.joint_index, "message": found.message, "hint": found.hint}})
+    return found
+
+
 def _compare(
     compiled: CompiledMjcf, joints: tuple[JointSpec, ...], base_frame: str, base_body: str
 ) -> Divergence | None:
-    import mujoco  # already imported: a compiled model exists
+    import mujoco
+    import numpy as np
+
+    from openral_cfg.geometry import rotation_angle_deg
+    from openral_cfg.kinematics import KinematicTree
 
     model, data = compiled.model, compiled.data
     order = tree_order(joints, base_frame)
