@@ -61,6 +61,10 @@ def robots_dir(given: Path | None) -> RobotsDir:
     return RobotsDir(bundled_dir("robots"), "bundled")
 
 
+BUNDLED_NOTE = ("no ./robots here; using the bundled example robots "
+                "(`openral examples copy DIR` writes them out to edit)")
+
+
 def robots_dir_for_plan(given: Path | None, origin: Origin) -> RobotsDir:
     """Where to find a plan file's robot: --robots-dir, or the kind of folder the plan
     was compiled from (a plan compiled from the bundled examples runs from them)."""

@@ -64,9 +64,15 @@ def lint_command(
     # Imported here, not at module level: `openral --help` should not pay for them.
     from openral_cfg.diagnostics import diag, has_errors
     from openral_cfg.lint.pipeline import ROBOT_FILE, find_robot_files, lint_files
-    from openral_cfg.resources import robots_dir
+    from openral_cfg.resources import BUNDLED_NOTE, robots_dir
 
-    roots = paths or [robots_dir(None).path]
+    if paths:
+        roots = paths
+    else:
+        default = robots_dir(None)
+        roots = [default.path]
+        if default.origin == "bundled" and output_format is OutputFormat.text:
+            typer.echo(f"openral lint: {BUNDLED_NOTE}", err=True)
     files = find_robot_files(roots)
     found = [d for per_file in lint_files(files) for d in per_file]
     # A folder with nothing to lint is a mistake (a typo, the wrong checkout), not a pass.

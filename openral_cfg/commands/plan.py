@@ -77,8 +77,9 @@ def plan_command(
     text = render(compiled.plan, output_format.value)
     note(compiled.diagnostics)
     if compiled.origin == "bundled":
-        typer.echo("openral plan: no ./robots here; compiled the bundled example "
-                   "(`openral examples copy DIR` to edit it)", err=True)
+        from openral_cfg.resources import BUNDLED_NOTE
+
+        typer.echo(f"openral plan: {BUNDLED_NOTE}", err=True)
     if output is None:
         typer.echo(text, nl=False)
     else:

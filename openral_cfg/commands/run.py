@@ -79,7 +79,7 @@ def run_command(
     # Imported here: MuJoCo and the components load only when something runs.
     from openral_cfg.compose import compile_robot, scene_problem
     from openral_cfg.diagnostics import Diagnostic, render_text
-    from openral_cfg.resources import robots_dir_for_plan
+    from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
     from openral_cfg.runtime.report import render_text as report_text
     from openral_cfg.runtime.run import (
@@ -108,6 +108,8 @@ def run_command(
         if plan is None:
             raise fail(compiled.diagnostics, output_format)
         note(compiled.diagnostics, output_format)
+        if compiled.origin == "bundled" and output_format is RunFormat.text:
+            typer.echo(f"openral run: {BUNDLED_NOTE}", err=True)
         resolved_scenes = compiled.scenes_dir or default_scenes_dir(scenes_dir, resolved_dir)
     else:
         assert plan_file is not None
