@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -88,6 +86,9 @@ def copy_examples(dest: Path) -> list[Path]:
     Refuses (FileExistsError) if either exists: a user's edited robots are never written
     over. Copies into a temporary folder inside ``dest`` first and renames, so a failed
     copy leaves nothing half-written. Returns the folders written."""
+    import shutil  # here: shutil and tempfile cost every command ~10 ms to import
+    import tempfile
+
     targets = [dest / kind for kind in EXAMPLE_KINDS]
     existing = [t for t in targets if t.exists()]
     if existing:
