@@ -38,8 +38,12 @@ def cache_dir() -> Path | None:
         return None if explicit.strip().lower() in _OFF or not explicit.strip() \
             else Path(explicit)
     xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base / "openral"
+    if xdg and Path(xdg).is_absolute():
+        return Path(xdg) / "openral"
+    try:
+        return Path.home() / ".cache" / "openral"
+    except RuntimeError:  # no home directory to be found: run uncached
+        return None
 
 
 @cache
