@@ -7,7 +7,7 @@ the same and nothing depends on where the source tree is.
 
 Folder defaults, used by every command: ``--robots-dir`` is ``./robots`` when that
 exists, otherwise the bundled examples; ``--scenes-dir`` is ``scenes/`` beside the
-robots dir when that exists, otherwise the bundled scenes. Which one was used is
+robots dir, or ``./scenes``, when one exists, otherwise the bundled scenes. Which one was used is
 recorded (``RobotsDir.origin``) and goes into the plan as a word, never as a path.
 """
 
@@ -74,10 +74,14 @@ def robots_dir_for_plan(given: Path | None, origin: Origin) -> RobotsDir:
 
 
 def scenes_dir(given: Path | None, robots: Path) -> Path:
+    """--scenes-dir, else scenes/ beside the robots dir, else ./scenes, else the bundled
+    scenes (the first that exists)."""
     if given is not None:
         return given
-    beside = robots.parent / SCENES_DIR_NAME
-    return beside if beside.is_dir() else bundled_dir("scenes")
+    for candidate in (robots.parent / SCENES_DIR_NAME, Path(SCENES_DIR_NAME)):
+        if candidate.is_dir():
+            return candidate
+    return bundled_dir("scenes")
 
 
 def copy_examples(dest: Path) -> list[Path]:

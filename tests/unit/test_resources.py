@@ -126,3 +126,16 @@ def test_set_hex_is_sixteen_and_non_finite_stays_text() -> None:
     assert parse_scalar("0x10") == 16
     assert parse_scalar(".inf") == ".inf" and parse_scalar(".nan") == ".nan"
     assert parse_scalar("[1, 2]") == [1, 2]
+
+
+def test_scenes_default_beside_the_robots_then_cwd_then_bundled(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    robots = tmp_path / "elsewhere" / "robots"
+    robots.mkdir(parents=True)
+    assert resources.scenes_dir(None, robots) == resources.bundled_dir("scenes")
+    (tmp_path / "scenes").mkdir()
+    assert resources.scenes_dir(None, robots) == Path("scenes")
+    (tmp_path / "elsewhere" / "scenes").mkdir()
+    assert resources.scenes_dir(None, robots) == tmp_path / "elsewhere" / "scenes"
+    assert resources.scenes_dir(tmp_path / "x", robots) == tmp_path / "x"
