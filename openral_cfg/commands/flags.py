@@ -77,9 +77,10 @@ class LaunchFlags:
     def scene_given(self) -> bool:
         return self.scene is not None
 
-    def options(self) -> LaunchOptions:
-        """The LaunchOptions these flags mean; a malformed --set or --scene is a usage
-        error (typer.BadParameter, exit 2)."""
+    def options(self, **extra: object) -> LaunchOptions:
+        """The LaunchOptions these flags mean, plus ``extra`` LaunchOptions fields that
+        one command adds (a run-only plan option); a malformed value is a usage error
+        (typer.BadParameter naming the flag of the field, exit 2)."""
         from pydantic import ValidationError
 
         from openral_cfg.compiler.options import LaunchOptions
@@ -99,6 +100,10 @@ class LaunchFlags:
                 enable_object_detector=bool(self.enable_object_detector),
                 scene=self.scene if self.scene is not None else DEFAULT_SCENE,
                 overrides=overrides,
+                **extra,
             )
         except ValidationError as exc:
-            raise typer.BadParameter(exc.errors()[0]["msg"], param_hint="--scene") from exc
+            first = exc.errors()[0]
+            field = str(first["loc"][0]) if first["loc"] else "scene"
+            raise typer.BadParameter(first["msg"], param_hint="--" + field.replace("_", "-")
+                                     ) from exc

@@ -139,3 +139,20 @@ def test_scenes_default_beside_the_robots_then_cwd_then_bundled(
     (tmp_path / "elsewhere" / "scenes").mkdir()
     assert resources.scenes_dir(None, robots) == tmp_path / "elsewhere" / "scenes"
     assert resources.scenes_dir(tmp_path / "x", robots) == tmp_path / "x"
+
+
+def test_launch_flags_name_the_flag_of_a_bad_value() -> None:
+    from openral_cfg.commands.flags import LaunchFlags
+
+    with pytest.raises(typer.BadParameter) as bad:
+        LaunchFlags.of(scene="not a name").options()
+    assert bad.value.param_hint == "--scene"
+    with pytest.raises(typer.BadParameter) as bad:
+        LaunchFlags.of(sets=["nodot=1"]).options()
+    assert bad.value.param_hint == "--set"
+    with pytest.raises(typer.BadParameter) as bad:  # a field a command adds (extra=forbid)
+        LaunchFlags.of().options(no_such_option=True)
+    assert bad.value.param_hint == "--no-such-option"
+    options = LaunchFlags.of(enable_octomap=True, enable_octomap_kernel_check=False).options()
+    assert options.enable_octomap and not options.enable_octomap_kernel_check
+    assert options.octomap_kernel_check_explicit and options.scene == resources.DEFAULT_SCENE
