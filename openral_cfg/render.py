@@ -11,20 +11,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from pathlib import Path
-from typing import Any, Literal, get_args
+from functools import cache
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
-import jinja2
-import yaml
+if TYPE_CHECKING:
+    import jinja2
 
 from openral_cfg.compiler.params import BASELINE_CHECKS
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
-from openral_cfg.ros2 import launch as ros2_launch
-from openral_cfg.ros2.urdf import render_urdf
 
 Format = Literal["summary", "yaml", "json", "launch", "dot", "mermaid", "urdf", "ros2-params"]
 FORMATS: tuple[str, ...] = get_args(Format)
-TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
+# templates/ ships as the package openral_cfg.bundled.templates (see resources.py).
+TEMPLATES_PACKAGE = "openral_cfg.bundled.templates"
 
 # --- quoting filters ----------------------------------------------------------------------
 
@@ -78,9 +77,14 @@ def mermaid_label(value: Any) -> str:
     return '"' + "".join(c if c in _MERMAID_SAFE else f"#{ord(c)};" for c in str(value)) + '"'
 
 
-def _environment() -> jinja2.Environment:
+@cache
+def environment() -> jinja2.Environment:
+    """The one Environment, built on first use: `plan --format json` (the format tools
+    and the warm-cache fast path use) never imports jinja2."""
+    import jinja2
+
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATES_DIR),
+        loader=jinja2.PackageLoader(TEMPLATES_PACKAGE, ""),
         undefined=jinja2.StrictUndefined,
         autoescape=False,
         trim_blocks=True,
@@ -91,13 +95,14 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-ENV = _environment()
 
 # --- view models (what the templates loop over) ----------------------------------------------
 
 
 def launch_context(plan: RuntimePlan) -> dict[str, Any]:
     # What runs and with which parameters is decided in ros2.launch; the template loops.
+    from openral_cfg.ros2 import launch as ros2_launch
+
     return {
         "source": f"robots/{plan.robot.description_path}",
         "plan_hash": plan.plan_hash,
@@ -216,10 +221,19 @@ def summary_context(plan: RuntimePlan) -> dict[str, Any]:
 def _template(
     name: str, context: Callable[[RuntimePlan], dict[str, Any]]
 ) -> Callable[[RuntimePlan], str]:
-    return lambda plan: ENV.get_template(name).render(**context(plan))
+    return lambda plan: environment().get_template(name).render(**context(plan))
+
+
+def _ros2() -> Any:
+    # numpy and yaml load with a ROS 2 format, not with every `openral plan`.
+    from openral_cfg.ros2 import launch
+
+    return launch
 
 
 def _yaml(plan: RuntimePlan) -> str:
+    import yaml
+
     return yaml.safe_dump(plan.model_dump(mode="json"), sort_keys=True, allow_unicode=False)
 
 
@@ -231,8 +245,8 @@ RENDERERS: Mapping[str, Callable[[RuntimePlan], str]] = {
     "dot": _template("plan.dot.j2", graph_context),
     "mermaid": _template("plan.mmd.j2", graph_context),
     # ROS 2 formats (issue 13): a failure is a ros2.urdf.Ros2RenderError with a code.
-    "urdf": render_urdf,
-    "ros2-params": ros2_launch.render_params_file,
+    "urdf": lambda plan: _ros2().render_urdf(plan),
+    "ros2-params": lambda plan: _ros2().render_params_file(plan),
 }
 
 

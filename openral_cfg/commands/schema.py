@@ -10,16 +10,12 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from pydantic import BaseModel
 
-from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.description.models import RobotDescription
-from openral_cfg.description.upstream import UpstreamRobot
-from openral_cfg.runtime.report import RunReport
-from openral_cfg.runtime.scene import scene_json_schema
+if TYPE_CHECKING:  # the models load when a schema is built, not to build the CLI
+    from pydantic import BaseModel
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 DEFAULT_DIR = Path("schemas")
@@ -35,12 +31,16 @@ def model_schema(model: type[BaseModel], file_name: str, title: str) -> dict[str
 
 
 def robot_schema() -> dict[str, Any]:
+    from openral_cfg.description.models import RobotDescription
+
     return model_schema(RobotDescription, "robot.schema.json", "openral robot.yaml")
 
 
 def upstream_robot_schema() -> dict[str, Any]:
     """The upstream OpenRAL format ("0.2"), as this openral reads it (unknown keys are
     errors everywhere, unlike upstream's own models)."""
+    from openral_cfg.description.upstream import UpstreamRobot
+
     return model_schema(
         UpstreamRobot, "robot-0.2.schema.json", "OpenRAL robot.yaml (schema_version \"0.2\")"
     )
@@ -67,7 +67,21 @@ def robot_any_schema() -> dict[str, Any]:
 
 
 def plan_schema() -> dict[str, Any]:
+    from openral_cfg.compiler.plan import RuntimePlan
+
     return model_schema(RuntimePlan, "plan.schema.json", "openral RuntimePlan")
+
+
+def scene_schema() -> dict[str, Any]:
+    from openral_cfg.runtime.scene import scene_json_schema
+
+    return scene_json_schema()
+
+
+def report_schema() -> dict[str, Any]:
+    from openral_cfg.runtime.report import RunReport
+
+    return model_schema(RunReport, "report.schema.json", "RunReport")
 
 
 # file name -> builder. Add a schema by adding one line here.
@@ -76,8 +90,8 @@ SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
     "robot-0.2.schema.json": upstream_robot_schema,
     "robot-any.schema.json": robot_any_schema,
     "plan.schema.json": plan_schema,
-    "scene.schema.json": scene_json_schema,
-    "report.schema.json": lambda: model_schema(RunReport, "report.schema.json", "RunReport"),
+    "scene.schema.json": scene_schema,
+    "report.schema.json": report_schema,
 }
 
 

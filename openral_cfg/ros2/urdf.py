@@ -24,19 +24,10 @@ import numpy as np
 
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.geometry import rpy_to_matrix
+from openral_cfg.ros2 import Ros2RenderError
 
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _COMMENT_SAFE = re.compile(r"[^A-Za-z0-9_./,;: ]")
-
-
-class Ros2RenderError(ValueError):
-    """The plan has no faithful rendering in a ROS 2 format; ``code`` is a diagnostic code."""
-
-    def __init__(self, code: str, message: str, hint: str) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
-        self.hint = hint
 
 
 def _name(value: Any, what: str) -> str:
