@@ -29,9 +29,9 @@ from openral_cfg.runtime.run import RunSettings, run_plan
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 VALID = CASES / "valid"
-REFERENCE = Path(
-    os.environ.get("OPENRAL_UPSTREAM_ROBOTS", "/work/shared/reference/upstream-robots")
-)
+# CI clones the project with shared/ beside it; a developer checkout has it at ../shared.
+_BESIDE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "upstream-robots"
+REFERENCE = Path(os.environ.get("OPENRAL_UPSTREAM_ROBOTS", str(_BESIDE)))
 needs_reference = pytest.mark.skipif(
     not REFERENCE.is_dir(), reason="upstream reference robots not available"
 )
