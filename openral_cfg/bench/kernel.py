@@ -19,6 +19,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from openral_cfg.commands.flags import RobotsDirOpt
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compiler.plan import RuntimePlan
@@ -58,14 +59,14 @@ def kitchen_like_grid(seed: int = 0) -> np.ndarray:
     return occ
 
 
-def kernel_plan(robots_dir: Path, robot: str) -> RuntimePlan:
+def kernel_plan(robots_dir: Path | None, robot: str) -> RuntimePlan:
     compiled = compile_robot(robot, robots_dir, LaunchOptions(enable_octomap=True))
     if compiled.plan is None:
         raise typer.BadParameter(f"{robot} does not compile", param_hint="--robot")
     return compiled.plan
 
 
-def kernel_params(robots_dir: Path, robot: str) -> SafetyKernelParams:
+def kernel_params(robots_dir: Path | None, robot: str) -> SafetyKernelParams:
     node = kernel_plan(robots_dir, robot).component("safety_kernel")
     assert node is not None
     return node.typed(SafetyKernelParams)
@@ -86,7 +87,7 @@ def _stats(samples_ms: list[float]) -> dict[str, float]:
             "max_ms": float(a.max()), "mean_ms": float(a.mean())}
 
 
-def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object]:
+def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str, object]:
 
     plan = kernel_plan(robots_dir, robot)
     node = plan.component("safety_kernel")
@@ -123,7 +124,7 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
         TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),)))
     token = verify(plan)
     assert isinstance(token, PlanVerification), token
-    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=robots_dir, scenes_dir=robots_dir,
+    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=Path("."), scenes_dir=Path("."),
                          plan_hash=plan.plan_hash, verification=token)
     kernel = SafetyKernel(node, ctx)
     kernel.start()
@@ -161,7 +162,7 @@ def run_bench(robots_dir: Path, robot: str, iterations: int) -> dict[str, object
 def register(bench_app: typer.Typer) -> None:
     @bench_app.command("kernel")
     def bench_kernel(
-        robots_dir: Annotated[Path, typer.Option("--robots-dir")] = Path("robots"),
+        robots_dir: RobotsDirOpt = None,
         robot: Annotated[str, typer.Option("--robot")] = "panda_mobile",
         iterations: Annotated[int, typer.Option("--iterations", min=10)] = 2000,
         as_json: Annotated[bool, typer.Option("--json")] = False,

@@ -44,9 +44,6 @@ if TYPE_CHECKING:  # MuJoCo-side types only; the module imports them late (MUJOC
     from openral_cfg.runtime.messages import Detections, Segmentation, VoxelGrid
     from openral_cfg.runtime.sim_world import SimWorld
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_ROBOTS = ROOT / "robots"
-DEFAULT_SCENES = ROOT / "scenes"
 
 
 @dataclass(frozen=True)
@@ -80,9 +77,11 @@ class LiftDataset:
                  image_size=np.array(self.image_size), visible_fraction=self.visible_fraction)
 
 
-def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = DEFAULT_ROBOTS,
-                    scenes_dir: Path = DEFAULT_SCENES) -> list[LiftDataset]:
-    """Run the default kitchen plan; one dataset per detection frame that had a grid."""
+def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | None = None,
+                    scenes_dir: Path | None = None) -> list[LiftDataset]:
+    """Run the default kitchen plan; one dataset per detection frame that had a grid.
+    Robots and scenes default as for every command (resources.py): ./robots, else the
+    bundled examples."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
     from openral_cfg.compiler.options import LaunchOptions
     from openral_cfg.compiler.params import (
@@ -94,15 +93,18 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = 
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.runtime.executor import build
+    from openral_cfg.runtime.run import verify
     from openral_cfg.runtime.tf import TfBuffer
+    from openral_cfg.runtime.verification import PlanVerification
 
     options = LaunchOptions(scene="kitchen", enable_octomap=True,
                             enable_octomap_kernel_check=False, enable_object_detector=True)
     compiled = compile_robot("panda_mobile", robots_dir, options, scene_given=True,
                              scenes_dir=scenes_dir)
     plan = compiled.plan
-    if plan is None:
+    if plan is None or compiled.scenes_dir is None:
         raise RuntimeError(f"kitchen plan rejected: {compiled.diagnostics}")
+    robots_dir, scenes_dir = compiled.robots_dir, compiled.scenes_dir
     det_node, ws_node = plan.component("object_detector"), plan.component("world_state")
     assert det_node is not None and ws_node is not None
     det_p, ws_p = det_node.typed(ObjectDetectorParams), ws_node.typed(WorldStateParams)
@@ -112,8 +114,11 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path = 
     mjcf_cam = next(c.mjcf_camera for c in bridge_node.typed(SimSensorBridgeParams).cameras
                     if c.sensor == det_p.sensor_id)
     bus = Bus()
+    token = verify(plan)
+    if not isinstance(token, PlanVerification):
+        raise typer.BadParameter("; ".join(d.message for d in token))
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=seed, robots_dir=robots_dir,
-                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
+                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash, verification=token)
     executor = build(plan, ctx)
     dets = bus.subscribe(det_p.detections_topic, "bench_lift")
     frames: list[LiftDataset] = []
@@ -148,7 +153,7 @@ def _frame(ctx: RuntimeContext, ws_p: WorldStateParams, lift_cam: LiftCamera, gr
     t_map_from_grid = tf.lookup(ws_p.map_frame, grid.frame_id, grid.stamp)
     centres = transform_points(invert_transform(t_map_from_base) @ t_map_from_grid,
                                grid_centres(grid.occupancy, grid.origin, grid.resolution))
-    world = ctx.resources["sim_world"]
+    world = ctx.sim.world
     truth = world.ground_truth()
     dets = msg.detections
     k = lift_cam.intrinsics

@@ -22,9 +22,9 @@ from openral_cfg.compiler.graph import (
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
-from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
+from openral_cfg.compiler.plan import ComponentNode, RobotRef, RobotsDirOrigin, RuntimePlan, seal
 from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
-from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
 
@@ -43,6 +43,8 @@ def compile_plan(
     mjcf: MjcfFacts | None,
     options: LaunchOptions,
     description_path: str,
+    source_format: SourceFormat = "openral-cfg/1",
+    robots_dir_origin: RobotsDirOrigin = "working_dir",
 ) -> CompileResult:
     """The sealed plan, or None with every error found. ``description_path`` is relative
     to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic."""
@@ -70,6 +72,7 @@ def compile_plan(
     )
     nodes, node_found = build_nodes(inputs, overrides.params)
     found += node_found
+    found += ros2_octomap_differences(nodes, path)
     external = external_topics(inputs)
     found += check_graph(nodes, external, path)
     topics, type_found = topic_table(nodes, path) if not has_errors(found) else ((), [])
@@ -82,10 +85,12 @@ def compile_plan(
         robot=RobotRef(
             name=description.name,
             description_path=path,
+            robots_dir_origin=robots_dir_origin,
             embodiment_kind=description.embodiment_kind,
             base_frame=description.base_frame,
             odom_frame=description.odom_frame,
             map_frame=description.map_frame,
+            source_format=source_format,
         ),
         options=options,
         scene=options.scene,
@@ -100,6 +105,34 @@ def compile_plan(
         diagnostics=warnings,
     )
     return CompileResult(plan=seal(plan), diagnostics=warnings)
+
+
+# octomap_server's OcTree keeps OctoMap's default occupancy threshold; it has no parameter.
+ROS2_OCTOMAP_THRESHOLD = 0.5
+
+
+def ros2_octomap_differences(nodes: list[ComponentNode], path: str) -> list[Diagnostic]:
+    """OR462: the real octomap_server cannot honour the plan's occupancy threshold."""
+    found: list[Diagnostic] = []
+    for node in nodes:
+        p = node.params
+        if (
+            node.kind == "octomap_server"
+            and p.get("implementation") == "ros2"
+            and p.get("occupancy_threshold") != ROS2_OCTOMAP_THRESHOLD
+        ):
+            found.append(
+                diag(
+                    "OR462",
+                    f"the real octomap_server has no occupancy_threshold parameter and uses "
+                    f"{ROS2_OCTOMAP_THRESHOLD}, not {p.get('occupancy_threshold')}; a ROS 2 "
+                    "launch of this plan builds a map with that threshold",
+                    path=path,
+                    hint=f"--set octomap_server.occupancy_threshold={ROS2_OCTOMAP_THRESHOLD} "
+                    "to make the in-process run agree with it",
+                )
+            )
+    return found
 
 
 def _rejected(found: list[Diagnostic]) -> CompileResult:

@@ -21,6 +21,7 @@ from openral_cfg.description.models import (
     PositiveFinite,
     RosName,
 )
+from openral_cfg.resources import DEFAULT_SCENE
 
 Topic = Annotated[str, Field(pattern=r"^(/[A-Za-z][A-Za-z0-9_]*)+$", max_length=256)]
 Rate = Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
@@ -56,7 +57,7 @@ class MujocoSimParams(Params):
         str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)*\.xml$",
                    max_length=256)
     ]
-    scene: RosName | None = "kitchen"
+    scene: RosName | None = DEFAULT_SCENE
     base_body: RosName
     base_frame: RosName
     odom_frame: RosName
@@ -107,6 +108,10 @@ class SimSensorBridgeParams(Params):
 
 
 class OctomapServerParams(Params):
+    # Which program builds the map in a ROS 2 launch: the project's own node, or the real
+    # octomap_server package's octomap_server_node (docs/ros2.md). The in-process run
+    # always uses the project's own (the same OctoMap library underneath).
+    implementation: Literal["openral", "ros2"] = "openral"
     rate_hz: Rate = 5.0
     resolution: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05
     max_range_m: Annotated[float, Field(gt=0, le=20)] = 4.0

@@ -15,11 +15,12 @@ from pydantic import BaseModel, ConfigDict, model_validator
 
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import KernelPosture, Params, TfBroadcast
-from openral_cfg.description.models import Intrinsics, RosName
+from openral_cfg.description.models import Intrinsics, RosName, SourceFormat
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.kinds import PARAMS_BY_KIND, ComponentKind
 
 PLAN_VERSION = 1
+RobotsDirOrigin = Literal["given", "working_dir", "bundled"]
 P = TypeVar("P", bound=Params)
 
 
@@ -30,10 +31,15 @@ class Artifact(BaseModel):
 class RobotRef(Artifact):
     name: RosName
     description_path: str  # relative to the robots dir, e.g. "panda_mobile/robot.yaml"
+    # Which robots dir that was, as a word (a plan holds no absolute path): --robots-dir
+    # or a PATH argument ("given"), ./robots ("working_dir"), the package's examples.
+    robots_dir_origin: RobotsDirOrigin = "working_dir"
     embodiment_kind: str
     base_frame: RosName
     odom_frame: RosName
     map_frame: RosName
+    # Which reader the description came through; recorded, never branched on.
+    source_format: SourceFormat = "openral-cfg/1"
 
 
 class DetectionCamera(Artifact):

@@ -190,6 +190,22 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
     return problems
 
 
+def simulator_missing(plan: RuntimePlan, shown: str = "<plan>") -> Diagnostic | None:
+    """OR520: `openral run` runs plans on MuJoCo. A hardware plan (no mujoco_sim; every
+    upstream-format robot, whose MJCF is a package reference) would start its kernel and
+    perception against an empty world and report nothing true: refuse it instead."""
+    if plan.component("mujoco_sim") is not None:
+        return None
+    return diag(
+        "OR520",
+        f"plan for robot '{plan.robot.name}' ({plan.robot.source_format}) has no simulator: "
+        "`openral run` runs plans on MuJoCo, and this one targets hardware",
+        path=shown,
+        hint="render it for the robot instead (`openral plan --format launch`), or give the "
+        "robot a format-1 sim: block with its MJCF",
+    )
+
+
 # -- running ----------------------------------------------------------------------------
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
@@ -197,13 +213,15 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     token = verify(plan, shown)
     if not isinstance(token, PlanVerification):
         return RunOutcome(exit_code=1, diagnostics=token)
+    no_sim = simulator_missing(plan, shown)
+    if no_sim is not None:
+        return RunOutcome(exit_code=1, diagnostics=[no_sim])
     bus = Bus()
     recorder = None
     clock: list[Any] = [lambda: 0.0]  # the executor's clock, once it exists
     if settings.record is not None:
         # Imported only to record: rosbags and the message definitions load here.
         from openral_cfg.runtime.record import Recorder, RecordError, select_topics
-
 
         try:
             recorder = Recorder(plan, settings.record,
