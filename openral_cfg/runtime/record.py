@@ -36,6 +36,7 @@ snapshot (OctoMap's const full serialisation, ``wire.octree_snapshot``) first.
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import os
 import pickle
@@ -228,6 +229,10 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
     ("error", text) once the parent sends None (finish) or "abort"."""
     import pickle
 
+    # Lower priority than the run: on a busy machine the bag waits, not the simulation
+    # (the queue absorbs the backlog; close() waits for it).
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(5)
     try:
         sink = BagSink(RuntimePlan.model_validate_json(plan_json), Path(tmp), Path(path),
                        topics)
@@ -249,7 +254,7 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         except EOFError:  # the run's process is gone: leave no half-written bag
             shutil.rmtree(tmp, ignore_errors=True)
             return
-        if item is None or item == "abort":
+        if item == _END or item == "abort":
             break
         if error is None:
             try:
@@ -265,6 +270,9 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+_END = ("__end__", None, 0.0)  # tells the recorder process the run is over
 
 
 class Recorder:
@@ -295,15 +303,18 @@ class Recorder:
         self._closed = False
         # A pipe holds 64 KiB: sending from the run's thread would wait for the child on
         # every image. A sender thread does the (GIL-free) pipe writes instead.
-        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._outbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._sender = threading.Thread(target=self._pump, name="openral-recorder-send",
                                         daemon=True)
         self._sender.start()
 
     def _pump(self) -> None:
-        while (data := self._outbox.get()) is not None:
+        # Pickling here, not in the tap: the run's thread only queues a reference (bus
+        # messages are immutable), and this thread works while the run is in MuJoCo or
+        # numpy with the GIL released.
+        while (item := self._outbox.get()) is not None:
             try:
-                self._conn.send_bytes(data)
+                self._conn.send_bytes(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
             except OSError:  # the child is gone; close() reports it
                 return
 
@@ -314,9 +325,10 @@ class Recorder:
             return "error", "the recorder process ended unexpectedly"
 
     def _send(self, item: Any) -> None:
-        self._outbox.put(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
+        self._outbox.put(item)
 
     def _flush(self) -> None:
+        self._outbox.put(_END)
         self._outbox.put(None)
         self._sender.join()
 
@@ -336,7 +348,6 @@ class Recorder:
         if self._closed:
             raise RuntimeError("recorder already closed")
         self._closed = True
-        self._send(None)
         self._flush()
         # The child answers "ready" once it has opened the bag (not waited for at start:
         # it opens while the run builds), then the outcome.
