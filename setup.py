@@ -14,6 +14,8 @@ BUNDLED = {f"openral_cfg.bundled.{name}": name
 setup(
     packages=[*find_packages(include=["openral_cfg", "openral_cfg.*"]), *BUNDLED],
     package_dir=BUNDLED,
-    package_data={name: ["*", "**/*"] for name in BUNDLED},
+    # The .msg definitions openral_cfg.msgs registers (issue 11).
+    package_data={**{name: ["*", "**/*"] for name in BUNDLED},
+                  "openral_cfg.msgs": ["msg/*/*.msg"]},
     include_package_data=False,
 )

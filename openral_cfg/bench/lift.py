@@ -93,7 +93,9 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.runtime.executor import build
+    from openral_cfg.runtime.run import verify
     from openral_cfg.runtime.tf import TfBuffer
+    from openral_cfg.runtime.verification import PlanVerification
 
     options = LaunchOptions(scene="kitchen", enable_octomap=True,
                             enable_octomap_kernel_check=False, enable_object_detector=True)
@@ -112,8 +114,11 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     mjcf_cam = next(c.mjcf_camera for c in bridge_node.typed(SimSensorBridgeParams).cameras
                     if c.sensor == det_p.sensor_id)
     bus = Bus()
+    token = verify(plan)
+    if not isinstance(token, PlanVerification):
+        raise typer.BadParameter("; ".join(d.message for d in token))
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=seed, robots_dir=robots_dir,
-                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
+                         scenes_dir=scenes_dir, plan_hash=plan.plan_hash, verification=token)
     executor = build(plan, ctx)
     dets = bus.subscribe(det_p.detections_topic, "bench_lift")
     frames: list[LiftDataset] = []
@@ -148,7 +153,7 @@ def _frame(ctx: RuntimeContext, ws_p: WorldStateParams, lift_cam: LiftCamera, gr
     t_map_from_grid = tf.lookup(ws_p.map_frame, grid.frame_id, grid.stamp)
     centres = transform_points(invert_transform(t_map_from_base) @ t_map_from_grid,
                                grid_centres(grid.occupancy, grid.origin, grid.resolution))
-    world = ctx.resources["sim_world"]
+    world = ctx.sim.world
     truth = world.ground_truth()
     dets = msg.detections
     k = lift_cam.intrinsics

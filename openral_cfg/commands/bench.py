@@ -14,7 +14,8 @@ from typer.core import TyperGroup
 
 # command name -> module under openral_cfg.bench (one `register(bench_app)` each)
 BENCHES: dict[str, str] = {"sensors": "sensors", "lift": "lift", "kernel": "kernel",
-                           "run": "run", "upstream-lint": "upstream_lint", "dds": "dds"}
+                           "run": "run", "upstream-lint": "upstream_lint", "dds": "dds",
+                           "record": "record"}
 
 
 class _LazyBenches(TyperGroup):

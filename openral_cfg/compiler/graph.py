@@ -11,35 +11,26 @@ a compile error: at run time it would be a silent stall or two writers racing.
 
 from __future__ import annotations
 
-import posixpath
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, get_args
+from typing import Any
 
 from pydantic import ValidationError
 
+from openral_cfg import kinds
+from openral_cfg import topics as T
 from openral_cfg.compiler import cameras as cam
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import apply_param_overrides
 from openral_cfg.compiler.params import (
-    BridgeCamera,
-    ComponentKind,
     KernelPosture,
-    LiftCamera,
-    MujocoSimParams,
     ObjectDetectorParams,
-    OctomapServerParams,
     Params,
-    SafetyKernelParams,
-    SimJoint,
     SimSensorBridgeParams,
-    TaskControllerParams,
     TfBroadcast,
-    VoxelBridgeParams,
-    WorldStateParams,
 )
-from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.compiler.plan import ComponentNode, TopicDecl
 from openral_cfg.description.models import (
     ROS_NAME_PATTERN,
     MjcfFacts,
@@ -48,21 +39,20 @@ from openral_cfg.description.models import (
 )
 from openral_cfg.diagnostics import Diagnostic, diag
 
-TF = "/tf"
-# /tf is the one topic with several publishers (as in ROS): each broadcaster owns its own
-# frames. Every other topic has exactly one writer.
-MULTI_PUBLISHER_TOPICS = frozenset({TF})
+# Topic names and port types live in openral_cfg/topics.py; these names stay for callers.
+TF = T.TF
+TF_STATIC = T.TF_STATIC
+JOINT_STATES = T.JOINT_STATES
+MULTI_PUBLISHER_TOPICS = T.MULTI_PUBLISHER_TOPICS
+ComponentKind = kinds.ComponentKind
 
 _NAME = re.compile(ROS_NAME_PATTERN)
 _TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 
 Topics = tuple[tuple[str, ...], tuple[str, ...]]  # (publishes, subscribes)
 
-
-JOINT_STATES = "/openral/joint_states"
-
-# Plan order is start/step order at run time: ComponentKind lists the kinds in it.
-COMPONENT_ORDER: tuple[ComponentKind, ...] = get_args(ComponentKind)
+# Plan order is start/step order at run time: openral_cfg/kinds lists the kinds in it.
+COMPONENT_ORDER: tuple[str, ...] = kinds.KIND_NAMES
 
 
 @dataclass(frozen=True)
@@ -88,15 +78,15 @@ def external_topics(inputs: NodeInputs) -> tuple[str, ...]:
     d = inputs.description
     if d.sim is not None:
         return ()
-    topics = {JOINT_STATES, TF}
+    topics = {JOINT_STATES, TF, TF_STATIC}
     for s in d.sensors:
         if s.modality == "rgb":
-            topics.add(cam.image_topic(s.name))
+            topics.add(T.image_topic(s.name))
         elif s.modality == "depth":
-            topics |= {cam.depth_topic(s.name), cam.points_topic(s.name)}
+            topics |= {T.depth_topic(s.name), T.points_topic(s.name)}
     detection = inputs.cameras.detection
     if inputs.options.enable_object_detector and detection is not None:
-        topics.add(cam.segmentation_topic(detection.sensor_id))
+        topics.add(T.segmentation_topic(detection.sensor_id))
     return tuple(sorted(topics))
 
 
@@ -118,7 +108,7 @@ def build_nodes(
                 hint="bring the value into the component's range",
             )
         ]
-    final: dict[ComponentKind, Params] = {}
+    final: dict[str, Params] = {}
     found: list[Diagnostic] = []
     for kind in COMPONENT_ORDER:
         params = built.get(kind)
@@ -134,7 +124,7 @@ def build_nodes(
     return [make_node(kind, params) for kind, params in final.items()], found
 
 
-def _link_segmentation_rate(final: dict[ComponentKind, Params]) -> None:
+def _link_segmentation_rate(final: dict[str, Params]) -> None:
     """The bridge renders the detector's segmentation at the detector's final rate (after
     --set), never faster than the camera: a frame the detector would skip is not drawn."""
     bridge, detector = final.get("sim_sensor_bridge"), final.get("object_detector")
@@ -151,153 +141,52 @@ def _link_segmentation_rate(final: dict[ComponentKind, Params]) -> None:
     final["sim_sensor_bridge"] = bridge.model_copy(update={"cameras": cameras})
 
 
-def _component_params(inputs: NodeInputs) -> dict[ComponentKind, Params]:
-    d, o = inputs.description, inputs.options
-    out: dict[ComponentKind, Params] = {
-        "task_controller": TaskControllerParams(
-            home_joint_positions=dict(d.sim.home_joint_positions) if d.sim else {},
-        ),
-        "safety_kernel": _kernel(inputs),
-    }
-    if d.sim is not None:
-        out["mujoco_sim"] = _mujoco_sim(inputs)
-        out["sim_sensor_bridge"] = _bridge(inputs)
-    if o.enable_octomap and inputs.cloud_source is not None:
-        out["octomap_server"] = OctomapServerParams(
-            map_frame=d.map_frame,
-            sensor_frame=inputs.cloud_source.frame_id,
-            cloud_topic=cam.points_topic(inputs.cloud_source.name),
-        )
-        out["voxel_bridge"] = VoxelBridgeParams(
-            base_frame=d.base_frame,
-            map_frame=d.map_frame,
-            # The bridge's budget is the kernel's: the kernel must never receive more
-            # cells than it promised to check within its deadline.
-            max_cells=inputs.posture.world_voxel_max_cells,
-        )
-    detection = inputs.cameras.detection
-    if o.enable_object_detector and detection is not None:
-        out["object_detector"] = ObjectDetectorParams(
-            sensor_id=detection.sensor_id,
-            image_topic=detection.image_topic,
-            segmentation_topic=cam.segmentation_topic(detection.sensor_id),
-        )
-        out["world_state"] = WorldStateParams(
-            map_frame=d.map_frame,
-            base_frame=d.base_frame,
-            cameras=tuple(
-                LiftCamera(sensor_id=s.name, frame_id=s.frame_id, intrinsics=s.intrinsics)
-                for s in inputs.cameras.liftable
-                if s.intrinsics is not None
-            ),
-        )
-    return out
-
-
-def _kernel(inputs: NodeInputs) -> SafetyKernelParams:
-    d = inputs.description
-    return SafetyKernelParams(
-        posture=inputs.posture,
-        base_frame=d.base_frame,
-        map_frame=d.map_frame,
-        joints=d.joints,
-        collision_geometry=d.collision_geometry,
-        allowed_collision_pairs=d.allowed_collision_pairs,
-        # Subscribed only when the check runs: with the check off the kernel is exactly the
-        # baseline and has no voxel input at all.
-        voxels_topic="/openral/world_voxels" if inputs.posture.world_voxel_enabled else None,
-    )
-
-
-def _mujoco_sim(inputs: NodeInputs) -> MujocoSimParams:
-    d = inputs.description
-    assert d.sim is not None
-    robot_dir = posixpath.dirname(inputs.path)
-    return MujocoSimParams(
-        robot_mjcf=posixpath.normpath(posixpath.join(robot_dir, d.sim.mjcf)),
-        scene=inputs.options.scene,
-        base_body=d.sim.base_body,
-        base_frame=d.base_frame,
-        odom_frame=d.odom_frame,
-        map_frame=d.map_frame,
-        joints=tuple(
-            SimJoint(name=j.name, sim_joint_name=j.sim_joint_name, role=j.role)
-            for j in d.joints
-            if j.movable and j.sim_joint_name is not None
-        ),
-        home_joint_positions=dict(d.sim.home_joint_positions),
-    )
-
-
-def _bridge(inputs: NodeInputs) -> SimSensorBridgeParams:
-    d = inputs.description
-    assert d.sim is not None
-    detection = inputs.cameras.detection
-    segmented = (
-        detection.sensor_id if (detection and inputs.options.enable_object_detector) else None
-    )
-    return SimSensorBridgeParams(
-        base_frame=d.base_frame,
-        base_body=d.sim.base_body,
-        cameras=tuple(_bridge_camera(s, segmented) for s in cam.bridged_cameras(d, inputs.mjcf)),
-        tf_broadcasts=inputs.tfs,
-    )
-
-
-def _bridge_camera(s: SensorSpec, segmented: str | None) -> BridgeCamera:
-    assert s.intrinsics is not None and s.metadata.mjcf_camera is not None
-    rgb = s.modality == "rgb"
-    seg = s.name == segmented
-    return BridgeCamera(
-        sensor=s.name,
-        modality="rgb" if rgb else "depth",
-        mjcf_camera=s.metadata.mjcf_camera,
-        frame_id=s.frame_id,
-        intrinsics=s.intrinsics,
-        rate_hz=s.rate_hz,
-        range_min_m=s.range_min_m,
-        range_max_m=s.range_max_m,
-        image_topic=cam.image_topic(s.name) if rgb else None,
-        depth_topic=None if rgb else cam.depth_topic(s.name),
-        points_topic=None if rgb else cam.points_topic(s.name),
-        # Ground-truth segmentation is rendered only for the camera the detector reads.
-        segmentation_topic=cam.segmentation_topic(s.name) if seg else None,
-    )
+def _component_params(inputs: NodeInputs) -> dict[str, Params]:
+    """Each present kind's params, from its own declaration (openral_cfg/kinds)."""
+    return {k.name: k.build(inputs) for k in kinds.KINDS if k.present(inputs)}
 
 
 # --- wiring and checks ------------------------------------------------------------
 
 
+Port = T.Port
+TypedTopics = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
+
+
+def typed_wiring(params: Params) -> TypedTopics:
+    """(publishes, subscribes) of a component with each port's message type, as its
+    kind declares them (read from its own params). TF users subscribe to /tf and
+    /tf_static (each into its own buffer)."""
+    return kinds.spec_for(params).ports(params)
+
+
 def wiring(params: Params) -> Topics:
-    """(publishes, subscribes) of a component, read from its own params."""
-    match params:
-        case MujocoSimParams():
-            return (params.joint_states_topic, TF), (params.command_topic,)
-        case SimSensorBridgeParams():
-            streams = [
-                t
-                for c in params.cameras
-                for t in (c.image_topic, c.segmentation_topic, c.depth_topic, c.points_topic)
-                if t is not None
-            ]
-            return (*([TF] if params.tf_broadcasts else []), *streams), ()
-        case OctomapServerParams():
-            return (params.octree_topic,), (params.cloud_topic, TF)
-        case VoxelBridgeParams():
-            return (params.voxels_topic,), (params.octree_topic, TF)
-        case ObjectDetectorParams():
-            return (params.detections_topic,), (params.image_topic, params.segmentation_topic)
-        case WorldStateParams():
-            return (params.objects_topic,), (params.detections_topic, params.voxels_topic, TF)
-        case SafetyKernelParams():
-            # The voxel input exists only when the check runs: with it off, the kernel is
-            # exactly the baseline kernel, not one that reads voxels and ignores them.
-            voxels = (params.voxels_topic,) if params.voxels_topic is not None else ()
-            inputs = (params.joint_states_topic, params.command_in_topic, TF, *voxels)
-            return (params.command_out_topic, params.status_topic), inputs
-        case TaskControllerParams():
-            return (params.command_topic,), (params.joint_states_topic,)
-    raise TypeError(f"no wiring for {type(params).__name__}")
+    """(publishes, subscribes) topic names of a component, read from its own params."""
+    pubs, subs = typed_wiring(params)
+    return tuple(t for t, _ in pubs), tuple(t for t, _ in subs)
+
+
+topic_qos = T.topic_qos
+
+
+def topic_table(nodes: Sequence[ComponentNode], path: str
+                ) -> tuple[tuple[TopicDecl, ...], list[Diagnostic]]:
+    """Every topic a node publishes or subscribes, with its one message type (OR440 when
+    two ports disagree on a topic's type: one side could not decode the other)."""
+    seen: dict[str, tuple[str, str]] = {}  # topic -> (type, first node declaring it)
+    found: list[Diagnostic] = []
+    for node in nodes:
+        params = kinds.PARAMS_BY_KIND[node.kind].model_validate(node.params)
+        pubs, subs = typed_wiring(params)
+        for topic, msg_type in (*pubs, *subs):
+            first = seen.setdefault(topic, (msg_type, node.name))
+            if first[0] != msg_type:
+                found.append(diag(
+                    "OR440", f"{node.name} declares {topic} as {msg_type} but {first[1]} "
+                    f"declares it as {first[0]}", path=path,
+                    hint="every port of a topic carries the same ROS 2 message type"))
+    return tuple(TopicDecl(name=t, msg_type=ty, qos=topic_qos(t, ty))  # type: ignore[arg-type]
+                 for t, (ty, _) in sorted(seen.items())), found
 
 
 def node_topics(params: Params) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -307,12 +196,12 @@ def node_topics(params: Params) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(sorted(set(pubs))), tuple(sorted(set(subs)))
 
 
-def make_node(kind: ComponentKind, params: Params, name: str | None = None) -> ComponentNode:
+def make_node(kind: str, params: Params, name: str | None = None) -> ComponentNode:
     """A plan node; its name is its kind unless told otherwise."""
     pubs, subs = node_topics(params)
     return ComponentNode(
         name=name or kind,
-        kind=kind,
+        kind=kind,  # type: ignore[arg-type]
         params=params.model_dump(mode="json"),
         publishes=pubs,
         subscribes=subs,
@@ -352,7 +241,7 @@ def check_graph(
                     "OR410",
                     f"topic {topic} has {len(names)} publishers: {', '.join(names)}",
                     path=path,
-                    hint="every topic but /tf has exactly one publisher",
+                    hint="every topic but /tf and /tf_static has exactly one publisher",
                 )
             )
     for node in nodes:

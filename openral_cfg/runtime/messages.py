@@ -85,15 +85,16 @@ class PointCloud:
 
 @dataclass(frozen=True)
 class OctreeHandle:
-    """The live pyoctomap OcTree, shared in-process (ROS would serialise it), with a
-    snapshot of its occupied leaves at ``stamp`` so consumers never walk the tree again
-    (pyoctomap has no bulk export: a walk is a per-leaf Python loop)."""
+    """A snapshot of the octree's occupied leaves at ``stamp`` (consumers never walk the
+    tree: pyoctomap has no bulk export, a walk is a per-leaf Python loop), and the tree
+    itself for the wire encoder only: ``runtime/wire.py`` serialises it (OctoMap binary,
+    ``octomap_msgs/Octomap``) synchronously at publish time, so what is recorded is the
+    tree as of this message. Consumers read the snapshot only."""
 
     stamp: float
     frame_id: str
     resolution: float
-    tree: object
-    n_updates: int
+    tree: object = field(compare=False, repr=False)
     occupied_centres: np.ndarray  # (k, 3) leaf centres in frame_id
     occupied_sizes: np.ndarray  # (k,) leaf edge lengths (> resolution for pruned leaves)
 
@@ -173,3 +174,25 @@ class KernelStatus:
     min_distance_m: float | None = None
     step: int = 0
     extra: dict[str, float] = field(default_factory=dict)
+    # The typed reason (runtime.kernel_core.Reason value); ``kind`` is its coarser,
+    # report-facing class (nan / envelope / self / world / no_grid / stale / ...).
+    reason: str = ""
+
+
+# The ROS 2 type each class travels as (runtime/wire.py converts; a typed port checks a
+# published message against its topic's declared type with this table, without loading
+# the message library).
+WIRE_TYPE: dict[type, str] = {
+    JointState: "sensor_msgs/msg/JointState",
+    JointCommand: "trajectory_msgs/msg/JointTrajectory",
+    TFMessage: "tf2_msgs/msg/TFMessage",
+    Image: "sensor_msgs/msg/Image",
+    DepthImage: "sensor_msgs/msg/Image",
+    PointCloud: "sensor_msgs/msg/PointCloud2",
+    Segmentation: "openral_msgs/msg/LabelledSegmentation",
+    OctreeHandle: "octomap_msgs/msg/Octomap",
+    VoxelGrid: "openral_msgs/msg/VoxelGrid",
+    Detections: "vision_msgs/msg/Detection2DArray",
+    WorldObjects: "openral_msgs/msg/WorldObjects",
+    KernelStatus: "diagnostic_msgs/msg/DiagnosticArray",
+}

@@ -24,9 +24,8 @@ import numpy as np
 from pydantic import ValidationError
 
 from openral_cfg.atomic import write_bytes_atomically
-from openral_cfg.compiler.graph import check_graph, node_topics
+from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
 from openral_cfg.compiler.params import (
-    PARAMS_BY_KIND,
     MujocoSimParams,
     Params,
     SafetyKernelParams,
@@ -37,6 +36,7 @@ from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, 
 from openral_cfg.compiler.posture import decide_posture
 from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import PARAMS_BY_KIND
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
@@ -46,6 +46,7 @@ from openral_cfg.runtime.components.safety_kernel import (
     posture_problems,
 )
 from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
+from openral_cfg.runtime.ports import PortError
 from openral_cfg.runtime.report import (
     ComponentTiming,
     DetectedObjectReport,
@@ -55,14 +56,13 @@ from openral_cfg.runtime.report import (
     KernelReport,
     RecallMatch,
     RecallReport,
+    RecordingReport,
     RunReport,
     TimingReport,
 )
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.verification import PlanVerification, issue
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
-SIM_WORLD = "sim_world"  # the resource key mujoco_sim stores its world under
-PLAN_HASH_VERIFIED = "plan_hash_verified"  # read by safety_kernel.start()
 OnTick = Callable[[float], bool | None]
 
 
@@ -73,6 +73,8 @@ class RunSettings:
     duration_s: float = 4.0
     seed: int = 0
     recall: str | None = None
+    record: Path | None = None  # write a rosbag2 bag (MCAP) here
+    record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
 
 
 @dataclass
@@ -123,7 +125,19 @@ def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
     for problem in kernel_wiring_problems(plan):
         found.append(diag("OR502", problem, path=shown,
                           hint="the baseline is {envelope, self_collision}; recompile the plan"))
+    if not found:
+        derived, _ = topic_table(plan.components, shown)
+        if derived != plan.topics:
+            found.append(diag("OR508", "the plan's topic table differs from the one its "
+                              "components' params give", path=shown,
+                              hint="recompile the plan with `openral plan`"))
     return found
+
+
+def verify(plan: RuntimePlan, shown: str = "<plan>") -> PlanVerification | list[Diagnostic]:
+    """``verify_plan``, and on success the token the safety kernel needs to start."""
+    rejected = verify_plan(plan, shown)
+    return rejected if rejected else issue(plan.plan_hash)
 
 
 def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
@@ -196,38 +210,92 @@ def simulator_missing(plan: RuntimePlan, shown: str = "<plan>") -> Diagnostic | 
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
              shown: str = "<plan>") -> RunOutcome:
-    rejected = verify_plan(plan, shown)
-    if rejected:
-        return RunOutcome(exit_code=1, diagnostics=rejected)
+    token = verify(plan, shown)
+    if not isinstance(token, PlanVerification):
+        return RunOutcome(exit_code=1, diagnostics=token)
     no_sim = simulator_missing(plan, shown)
     if no_sim is not None:
         return RunOutcome(exit_code=1, diagnostics=[no_sim])
     bus = Bus()
-    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=settings.seed,
-                         robots_dir=settings.robots_dir, scenes_dir=settings.scenes_dir,
-                         plan_hash=plan.plan_hash)
-    ctx.resources[PLAN_HASH_VERIFIED] = plan.plan_hash
+    recorder = None
+    clock: list[Any] = [lambda: 0.0]  # the executor's clock, once it exists
+    if settings.record is not None:
+        # Imported only to record: rosbags and the message definitions load here.
+        from openral_cfg.runtime.record import Recorder, RecordError, select_topics
+
+        try:
+            recorder = Recorder(plan, settings.record,
+                                select_topics(plan, settings.record_topics),
+                                lambda: clock[0]())
+        except (RecordError, OSError) as exc:
+            return RunOutcome(exit_code=1, diagnostics=[diag(
+                "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
+                hint="give --record a new folder (rosbag2 writes metadata.yaml and one .mcap)")])
+        bus.add_tap(recorder)
+    ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
+                         scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
+                         verification=token)
     taps = _TopicWatch(plan)
     bus.add_tap(taps)
     t_build = time.perf_counter()
     try:
         ex = executor_mod.build(plan, ctx)
     except executor_mod.BuildError as exc:
-        code = "OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504"
-        return RunOutcome(exit_code=3, diagnostics=[diag(code, str(exc), path=shown)])
+        if recorder is not None:
+            recorder.abort()
+        code = exc.code or ("OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504")
+        # A port violation is the plan's wiring refused (1); anything else a fault (3).
+        return RunOutcome(exit_code=1 if exc.code else 3,
+                          diagnostics=[diag(code, str(exc), path=shown)])
     with ex:
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
-        ex.start()
+        clock[0] = lambda: ex.now
+        started = ex.start()
         build_s = time.perf_counter() - t_build
+        ticked = on_tick
+        if recorder is not None:
+            rec = recorder
+
+            def ticked(t: float) -> bool | None:
+                rec.tick(t)
+                return on_tick(t) if on_tick is not None else None
+
         t0 = time.perf_counter()
-        result = ex.run(settings.duration_s, on_tick)
+        try:
+            # A start fault has closed the executor already: report it, step nothing.
+            result = ex.run(settings.duration_s, ticked) if started is None else \
+                executor_mod.RunResult(ticks=0, sim_time=0.0, fault=started,
+                                       timings=dict(ex.timings))
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
         wall = time.perf_counter() - t0
         outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
+    if recorder is not None and outcome.report is not None:
+        # A bag of a run that faulted is kept (it is complete up to the fault).
+        try:
+            recording = recorder.close()
+        except (OSError, RuntimeError) as exc:  # RecordError is a RuntimeError
+            recorder.abort()
+            outcome.exit_code = outcome.exit_code or 1
+            outcome.diagnostics.append(diag("OR509", f"cannot finish the bag: {exc}",
+                                            path=shown))
+        else:
+            outcome.report = outcome.report.model_copy(update={"recording": RecordingReport(
+                path=str(recording.path), size_bytes=recording.size_bytes,
+                messages=recording.counts, types=recording.types)})
     fault = result.fault
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1
-        outcome.diagnostics.append(diag("OR502", str(fault.exception), path=shown))
+        outcome.diagnostics.append(diag(fault.exception.code, str(fault.exception),
+                                        path=shown))
+    elif fault is not None and isinstance(fault.exception, PortError):
+        outcome.exit_code = 1
+        outcome.diagnostics.append(diag(fault.exception.code, str(fault), path=shown,
+                                        hint="a component may use only the topics its plan "
+                                        "node declares"))
     elif fault is not None:
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
@@ -342,7 +410,7 @@ def _recall(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
 
 def _ground_truth(ctx: RuntimeContext,
                   objects: tuple[DetectedObject, ...]) -> tuple[GroundTruthObject, ...]:
-    world = ctx.resources.get(SIM_WORLD)
+    world = ctx.sim.world
     if world is None:
         return ()
     out = []

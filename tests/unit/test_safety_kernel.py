@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tf_script import BusTf
 
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams
@@ -17,6 +19,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import capsule_pair_clearance, self_collision_pairs
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import KernelRefused, SafetyKernel
+from openral_cfg.runtime.kernel_core import Inputs, KernelModel, Memory, Reason, decide
 from openral_cfg.runtime.messages import (
     JointCommand,
     JointState,
@@ -24,7 +27,8 @@ from openral_cfg.runtime.messages import (
     TransformStamped,
     VoxelGrid,
 )
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.run import verify
+from openral_cfg.runtime.verification import PlanVerification
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
@@ -34,6 +38,7 @@ ORIGIN = np.array([-0.4, -1.0, -0.1])
 SHAPE = (40, 40, 48)
 
 
+@functools.cache
 def _plan(enable_octomap: bool) -> RuntimePlan:
     compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(enable_octomap=enable_octomap))
     assert compiled.plan is not None, compiled.diagnostics
@@ -54,17 +59,25 @@ def baseline_node() -> ComponentNode:
     return node
 
 
+def _token(plan: RuntimePlan) -> PlanVerification:
+    token = verify(plan)
+    assert isinstance(token, PlanVerification), token
+    return token
+
+
 class Rig:
     """A kernel on its own bus, fed by hand."""
 
     def __init__(self, node: ComponentNode, base_tf: bool = True) -> None:
         self.bus = Bus()
-        self.tf = TfBuffer()
+        self.tf = BusTf(self.bus)  # the kernel reads TF from /tf and /tf_static only
         if base_tf:  # a base that stays at the map origin (grids in base_link need TF)
             self.tf.set_transform(TransformStamped(0.0, "map", "base_link", np.eye(4)),
                                   static=True)
-        ctx = RuntimeContext(bus=self.bus, tf=self.tf, seed=0, robots_dir=ROBOTS,
-                             scenes_dir=ROBOTS, plan_hash="0" * 64)
+        plan = next(p for p in (_plan(True), _plan(False))
+                    if p.component("safety_kernel") == node)
+        ctx = RuntimeContext(bus=self.bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                             plan_hash=plan.plan_hash, verification=_token(plan))
         self.kernel = SafetyKernel(node, ctx)
         self.p: SafetyKernelParams = self.kernel.params
         self.names = self.kernel.tree.movable_names
@@ -134,20 +147,26 @@ def test_left_out_joints_are_checked_at_their_held_targets(
         baseline_node: ComponentNode) -> None:
     """The arm was walked, one joint per command, towards a fold: joint4's held target is
     -3.0 while the measured arm still lags at home. A command naming only joint6 must be
-    checked with joint4 at -3.0 (where the servo is taking it), not at its measured value."""
-    rig = Rig(baseline_node)
-    home = rig.q()
-    rig.state(0.0, home)
-    k = rig.kernel
-    j4, j6 = k.tree.column("panda_joint4"), k.tree.column("panda_joint6")
-    k._ref[:] = home
-    k._ref[j4], k._ref[j6] = -3.0, 0.61
-    k._commanded[:] = True
+    checked with joint4 at -3.0 (where the servo is taking it), not at its measured value.
+    Driven through the kernel core's public API (the memory is an input there)."""
+    model = KernelModel.from_params(baseline_node.typed(SafetyKernelParams))
+    names = model.tree.movable_names
+    home = np.array([HOME.get(n, 0.0) for n in names])
+    j4, j6 = model.tree.column("panda_joint4"), model.tree.column("panda_joint6")
+    ref = home.copy()
+    ref[j4], ref[j6] = -3.0, 0.61
+    memory = Memory(ref=ref, commanded=np.ones(len(names), dtype=bool))
     only_j6 = JointCommand(stamp=0.0, names=("panda_joint6",), positions=np.array([0.6]),
                            source="t")
-    rig.bus.publish(rig.p.command_in_topic, only_j6)
-    out, _ = rig.tick(0.0)
-    assert out == [] and k.estop is not None and k.estop.kind == "self"
+    state = JointState(0.0, names, home, np.zeros_like(home))
+    verdict = decide(model, memory, Inputs(0.0, state, (only_j6,)))
+    assert verdict.forward is None and verdict.estop is not None
+    assert verdict.estop.reason is Reason.SELF_COLLISION and verdict.estop.kind == "self"
+    # The same command with joint4 held at home passes: the held target decided it.
+    calm_ref = home.copy()
+    calm_ref[j6] = 0.61
+    calm = Memory(ref=calm_ref, commanded=np.ones(len(names), dtype=bool))
+    assert decide(model, calm, Inputs(0.0, state, (only_j6,))).forward is not None
 
 
 def test_empty_or_future_inputs_are_rejected(world_node: ComponentNode) -> None:
@@ -377,19 +396,28 @@ def test_posture_below_baseline_refuses_to_start(baseline_node: ComponentNode) -
     params["posture"] = {**params["posture"], "checks": ["envelope"]}
     weak = baseline_node.model_copy(update={"params": params})
     bus = Bus()
-    ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
-                         scenes_dir=ROBOTS, plan_hash="0" * 64)
+    plan = _plan(False)
+    ctx = RuntimeContext(bus=bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                         plan_hash=plan.plan_hash, verification=_token(plan))
     kernel = SafetyKernel(weak, ctx)
     with pytest.raises(KernelRefused, match="self_collision"):
         kernel.start()
     assert bus.latest("/openral/kernel/status").state == "refused"
 
 
-def test_no_plan_hash_refuses_to_start(baseline_node: ComponentNode) -> None:
-    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
-                         scenes_dir=ROBOTS, plan_hash="")
-    with pytest.raises(KernelRefused, match="plan hash"):
-        SafetyKernel(baseline_node, ctx).start()
+def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) -> None:
+    """Any hash string used to be enough (the rig passed "0" * 64); now only the token
+    verification issues for this very plan starts the kernel."""
+    plan = _plan(False)
+    for token, plan_hash in ((None, plan.plan_hash), (None, "0" * 64),
+                             (_token(_plan(True)), plan.plan_hash)):  # another plan's token
+        ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                             plan_hash=plan_hash, verification=token)
+        with pytest.raises(KernelRefused, match="verification token") as refused:
+            SafetyKernel(baseline_node, ctx).start()
+        assert refused.value.code == "OR510"
+    with pytest.raises(TypeError, match="issued by plan verification"):
+        PlanVerification(plan.plan_hash)  # cannot be made by hand
 
 
 def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:

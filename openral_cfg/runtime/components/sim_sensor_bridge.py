@@ -25,8 +25,8 @@ import numpy as np
 from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.description.models import Intrinsics
 from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
-from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.components.mujoco_sim import SIM_WORLD, base_pose
+from openral_cfg.runtime.component import Component
+from openral_cfg.runtime.components.mujoco_sim import base_pose
 from openral_cfg.runtime.messages import (
     DepthImage,
     Image,
@@ -94,6 +94,17 @@ def optical_poses(world: SimWorld, base_id: int, cam_ids: np.ndarray) -> np.ndar
     return invert_transform(base_pose(world, base_id)) @ t_world_cam @ _OPTICAL
 
 
+def rigidly_on(world: SimWorld, body: int, base: int) -> bool:
+    """Whether ``body`` is ``base`` or welded to it: every body from it up to ``base`` has
+    no joint and is not a mocap body (a mocap body moves however its parent does)."""
+    m = world.model
+    while body != base:
+        if body == 0 or int(m.body_jntnum[body]) > 0 or int(m.body_mocapid[body]) >= 0:
+            return False
+        body = int(m.body_parentid[body])
+    return True
+
+
 def ray_grid(k: Scaled) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel (x/z, y/z) in the optical frame, at pixel centres."""
     u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
@@ -135,12 +146,11 @@ class _Camera:
         return True
 
 
-@register("sim_sensor_bridge")
 class SimSensorBridge(Component[SimSensorBridgeParams]):
     params_model = SimSensorBridgeParams
 
     def start(self) -> None:
-        world = self.ctx.resources.get(SIM_WORLD)
+        world = self.ctx.sim.world
         if world is None:
             raise RuntimeError("sim_sensor_bridge needs a mujoco_sim earlier in the plan")
         self.world: SimWorld = world
@@ -158,6 +168,26 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self._robot_geom[world.robot_geom_ids] = True
         self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
         self._renderers = self._make_renderers()
+        # A camera rigidly mounted on the base (no joint, no mocap body between them) has a
+        # fixed base -> optical transform: published once on /tf_static (as ROS publishes
+        # fixed mounts); the others, live, on /tf every step.
+        fixed = np.array([rigidly_on(world, int(world.model.cam_bodyid[c]), self._base_id)
+                          for c in self._tf_cams], dtype=bool)
+        self._tf = self.ports.tf_broadcaster() if self._tf_children else None
+        self._tf_static = self.ports.tf_broadcaster(static=True) if self._tf_children else None
+        if fixed.any():
+            assert self._tf_static is not None
+            poses = optical_poses(world, self._base_id, self._tf_cams[fixed])
+            children = [c for c, f in zip(self._tf_children, fixed, strict=True) if f]
+            self._tf_static.publish(TFMessage(stamp=0.0, transforms=tuple(
+                TransformStamped(0.0, p.base_frame, child, pose)
+                for child, pose in zip(children, poses, strict=True))))
+        self._tf_children = tuple(c for c, f in zip(self._tf_children, fixed, strict=True)
+                                  if not f)
+        self._tf_cams = self._tf_cams[~fixed]
+        self._out = {t: self.ports.publisher(t) for c in p.cameras
+                     for t in (c.image_topic, c.segmentation_topic, c.depth_topic,
+                               c.points_topic) if t is not None}
 
     def _make_renderers(self) -> dict[tuple[int, int], OffscreenRenderer]:
         vis = self.world.model.vis
@@ -174,11 +204,11 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
     # -- stepping ------------------------------------------------------------------
     def step(self, t: float) -> None:
         self._broadcast(t)
-        bus = self.ctx.bus
+        ports = self.ports
         for cam in self.cameras:
             s = cam.spec
             wanted = [topic for topic in (s.image_topic, s.segmentation_topic, s.depth_topic,
-                                          s.points_topic) if topic and bus.has_subscribers(topic)]
+                                          s.points_topic) if topic and ports.has_subscribers(topic)]
             if not wanted or not cam.due(t):
                 continue
             t0 = time.perf_counter()
@@ -191,11 +221,11 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             cam.render_ms += (time.perf_counter() - t0) * 1e3
 
     def _broadcast(self, t: float) -> None:
-        if not self._tf_children:
+        if self._tf is None or not self._tf_children:
             return
         poses = optical_poses(self.world, self._base_id, self._tf_cams)
         base = self.params.base_frame
-        self.ctx.broadcast(TFMessage(stamp=t, transforms=tuple(
+        self._tf.publish(TFMessage(stamp=t, transforms=tuple(
             TransformStamped(t, base, child, pose)
             for child, pose in zip(self._tf_children, poses, strict=True)
         )))
@@ -204,14 +234,14 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
              wanted: list[str]) -> None:
         s, k, data = cam.spec, cam.k, self.world.data
         if s.image_topic in wanted:
-            self.ctx.bus.publish(s.image_topic, Image(
+            self._out[s.image_topic].publish(Image(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id,
                 data=renderer.rgb(data, cam.cam_id), fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
         if s.segmentation_topic in wanted and cam.segmentation_due(t):
             # A second pass: shaded colour and id colour cannot share one render.
             geom = renderer.geom_ids(data, cam.cam_id)
-            self.ctx.bus.publish(s.segmentation_topic, Segmentation(
+            self._out[s.segmentation_topic].publish(Segmentation(
                 stamp=t, sensor=s.sensor, ids=self._label_of_geom[geom],
                 labels=dict(self.world.labels),
             ))
@@ -226,7 +256,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         valid = (geom >= 0) & (z >= lo) & (z <= hi) & np.isfinite(z)
         depth = np.where(valid, z, 0.0).astype(np.float32)
         if s.depth_topic:
-            self.ctx.bus.publish(s.depth_topic, DepthImage(
+            self._out[s.depth_topic].publish(DepthImage(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=depth,
                 fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
             ))
@@ -237,7 +267,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             assert cam.rays is not None
             zk = depth[keep]
             pts = np.stack([cam.rays[0][keep] * zk, cam.rays[1][keep] * zk, zk], axis=1)
-            self.ctx.bus.publish(s.points_topic, PointCloud(
+            self._out[s.points_topic].publish(PointCloud(
                 stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
             ))
 
