@@ -17,7 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import typer
 
-from openral_cfg.commands import bench, examples, lint, plan, run, schema
+from openral_cfg.commands import bench, examples, lint, node, plan, run, schema
 
 app = typer.Typer(
     name="openral",
@@ -27,7 +27,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-for _module in (lint, schema, plan, run, bench, examples):
+for _module in (lint, schema, plan, run, node, bench, examples):
     _module.register(app)
 
 

@@ -287,6 +287,19 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR520", "plan-without-simulator", "error",
         "`openral run` of a plan that has no simulator (a hardware plan)",
     ),
+    # --- DDS runs (openral node, openral run --transport dds) -------------------------
+    CodeInfo("OR540", "node-kind-absent", "error",
+             "`openral node KIND` names a kind the plan has no component of"),
+    CodeInfo("OR541", "node-kind-hosted", "error",
+             "`openral node KIND` for a kind that runs inside another kind's process"),
+    CodeInfo("OR542", "dds-not-matched", "error",
+             "a subscription of a DDS run never matched its publisher within the timeout"),
+    CodeInfo("OR543", "node-plan-hash", "error",
+             "`openral node --plan-hash` differs from the plan file's hash"),
+    CodeInfo("OR544", "dds-process-died", "error",
+             "a process of a DDS run ended before the run did"),
+    CodeInfo("OR545", "dds-run-timeout", "error",
+             "a DDS run did not finish within its wall-clock budget"),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(
         "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"

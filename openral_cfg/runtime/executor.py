@@ -150,6 +150,16 @@ class Executor:
         return RunResult(ticks=self._tick - first, sim_time=self.sim_time, fault=self.fault,
                          timings=dict(self.timings))
 
+    def step_at(self, tick: int, base_hz: Fraction) -> None:
+        """Step the components due at ``tick`` of a schedule whose base rate is
+        ``base_hz`` (one process of a DDS run: the plan's base rate, not this executor's
+        own, so every process steps each component on the same ticks as in-process).
+        A fault is left in ``self.fault``, as in ``run``."""
+        self.base_hz = base_hz
+        self._tick = tick
+        self._step_tick(float(tick / base_hz))
+        self._tick = tick + 1
+
     def _step_tick(self, t: float) -> None:
         for i, c in enumerate(self._components):
             if not self.due(i, self._tick):

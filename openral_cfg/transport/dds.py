@@ -50,7 +50,6 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
@@ -141,7 +140,11 @@ def _wire_deserialize(cls: type, data: bytes, has_header: bool = True,
 
 @cache
 def default_typestore() -> Typestore:
-    return get_typestore(Stores.ROS2_JAZZY)
+    # Jazzy's standard messages plus the ones a plan's topics also use (vision_msgs,
+    # octomap_msgs, openral_msgs): every topic of every plan can travel.
+    from openral_cfg.msgs import typestore
+
+    return typestore()
 
 
 class IdlTypes:
@@ -364,11 +367,13 @@ def lease_domain_id(candidates: range = AUTO_DOMAIN_IDS) -> DomainLease:
 
 
 class DdsPublisher:
-    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str) -> None:
+    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str,
+                 qos: Qos | None = None) -> None:
         self.topic, self.msgtype = topic, msgtype
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
-        self.writer = DataWriter(transport.participant, dds_topic, qos=qos_for(topic).writer)
+        self.writer = DataWriter(transport.participant, dds_topic,
+                                 qos=qos if qos is not None else qos_for(topic).writer)
         transport.writer_gids.append(self.writer.guid.bytes)
 
     def publish(self, msg: Any) -> None:
@@ -379,11 +384,13 @@ class DdsPublisher:
 
 
 class DdsSubscriber:
-    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str) -> None:
+    def __init__(self, transport: "DdsTransport", topic: str, msgtype: str,
+                 qos: Qos | None = None) -> None:
         self.topic, self.msgtype = topic, msgtype
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
-        self.reader = DataReader(transport.participant, dds_topic, qos=qos_for(topic).reader)
+        self.reader = DataReader(transport.participant, dds_topic,
+                                 qos=qos if qos is not None else qos_for(topic).reader)
         transport.reader_gids.append(self.reader.guid.bytes)
         # A wait set wakes the caller when data arrives, instead of a polling sleep that
         # would add its period to every latency.
@@ -456,11 +463,11 @@ class DdsTransport:
         )
         self._discovery.write(self.types.to_idl(info, msgtype))
 
-    def publisher(self, topic: str, msgtype: str) -> DdsPublisher:
-        return DdsPublisher(self, topic, msgtype)
+    def publisher(self, topic: str, msgtype: str, qos: Qos | None = None) -> DdsPublisher:
+        return DdsPublisher(self, topic, msgtype, qos)
 
-    def subscriber(self, topic: str, msgtype: str) -> DdsSubscriber:
-        return DdsSubscriber(self, topic, msgtype)
+    def subscriber(self, topic: str, msgtype: str, qos: Qos | None = None) -> DdsSubscriber:
+        return DdsSubscriber(self, topic, msgtype, qos)
 
 
 def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 0.005) -> bool:

@@ -1,0 +1,92 @@
+"""`openral node KIND --plan PLAN.json [--plan-hash HASH] [--domain-id N] [--duration S]`:
+one component of a sealed plan as a process on Cyclone DDS (runtime/node.py).
+
+The plan is verified exactly as `openral run` verifies it; with ``--plan-hash`` a plan
+whose hash is another is refused (OR543) before anything starts. This is the command the
+rendered launch file runs for each of the project's components, and what
+`openral run --transport dds` starts. Exit 0 the run's duration completed, 1 rejected,
+3 a fault, 4 the clock stopped (the simulator is gone).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from openral_cfg.commands.flags import RobotsDirOpt, ScenesDirOpt
+from openral_cfg.commands.reporting import ReportFormat, fail
+
+
+def _default_domain() -> int:
+    # ROS 2's convention, so a node started by `ros2 launch` joins the user's domain.
+    raw = os.environ.get("ROS_DOMAIN_ID", "0")
+    return int(raw) if raw.isdigit() and int(raw) <= 232 else 0
+
+
+def node_command(
+    kind: Annotated[str, typer.Argument(help="the component kind to run (e.g. safety_kernel)")],
+    plan_file: Annotated[Path, typer.Option("--plan", help="a plan written by "
+                                            "`openral plan --format json`")],
+    plan_hash: Annotated[str | None, typer.Option(
+        "--plan-hash", help="refuse a plan whose hash is not this one",
+        show_default=False)] = None,
+    domain_id: Annotated[int | None, typer.Option(
+        "--domain-id", min=0, max=232, help="DDS domain (default: $ROS_DOMAIN_ID or 0)",
+        show_default=False)] = None,
+    duration: Annotated[float, typer.Option(
+        "--duration", min=0.0, max=3600.0, help="sim seconds to run")] = 4.0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
+    robots_dir: RobotsDirOpt = None,
+    scenes_dir: ScenesDirOpt = None,
+    result_file: Annotated[Path | None, typer.Option(
+        "--result-file", help="write this process's result (JSON) here at exit",
+        show_default=False)] = None,
+    ack_timeout: Annotated[float, typer.Option(
+        "--ack-timeout", min=0.1, max=600.0,
+        help="wall seconds a silent peer is waited for before it is taken for dead")] = 3.0,
+    clock_timeout: Annotated[float, typer.Option(
+        "--clock-timeout", min=0.1, max=600.0,
+        help="wall seconds without /clock before this process ends")] = 6.0,
+    match_timeout: Annotated[float, typer.Option(
+        "--match-timeout", min=0.1, max=600.0,
+        help="wall seconds to wait for every subscription to match")] = 60.0,
+) -> None:
+    """Run one component of a plan as its own process over Cyclone DDS."""
+    from openral_cfg.compose import scene_problem
+    from openral_cfg.diagnostics import Diagnostic, diag, render_text
+    from openral_cfg.resources import robots_dir_for_plan
+    from openral_cfg.resources import scenes_dir as default_scenes_dir
+    from openral_cfg.runtime.node import NodeSettings, run_node
+    from openral_cfg.runtime.run import load_plan_file
+
+    shown = str(plan_file)
+    loaded = load_plan_file(plan_file)
+    if isinstance(loaded, Diagnostic):
+        raise fail([loaded], ReportFormat.text)
+    if plan_hash is not None and plan_hash != loaded.plan_hash:
+        raise fail([diag("OR543", f"the plan's hash {loaded.plan_hash[:16]}... is not the "
+                         f"expected {plan_hash[:16]}...", path=shown,
+                         hint="start every node of a run with the same plan file")],
+                   ReportFormat.text)
+    resolved = robots_dir_for_plan(robots_dir, loaded.robot.robots_dir_origin).path
+    scenes = default_scenes_dir(scenes_dir, resolved)
+    missing = scene_problem(loaded.scene, scenes, shown, required=True)
+    if missing is not None:
+        raise fail([missing], ReportFormat.text)
+    settings = NodeSettings(robots_dir=resolved, scenes_dir=scenes,
+                            domain_id=_default_domain() if domain_id is None else domain_id,
+                            duration_s=duration, seed=seed, result_file=result_file,
+                            match_timeout_s=match_timeout, ack_timeout_s=ack_timeout,
+                            clock_timeout_s=clock_timeout)
+    code, found = run_node(loaded, kind, settings, shown)
+    if found:
+        typer.echo(render_text(found), err=True)
+    if code:
+        raise typer.Exit(code)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("node")(node_command)

@@ -1,0 +1,174 @@
+"""Pacing of a DDS run: lockstep on simulation time, with acknowledgements.
+
+Why lockstep and not a real-time pace: on a loaded 2-core machine the perception
+processes can be several times slower than real time for a while (an OctoMap insert, a
+render); a simulator paced by the wall clock would then run ahead of them and every
+consumer would see fewer, older messages than in-process, so what a run finds would
+depend on the machine's load. Lockstep makes a DDS run see the same message order as the
+in-process schedule (which stays the bit-deterministic reference) at the price of
+speed: no process ever runs more than one tick ahead of another.
+
+The protocol (all topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 2 has it):
+
+- Processes are ordered as their first component is in the plan (the simulator first).
+  Tick k is sim time k / base_hz, base_hz the plan's highest component rate.
+- The simulator steps tick k, then publishes ``/clock`` = t_k.
+- Every other process p steps tick k when it has seen ``/clock`` >= t_k and the
+  acknowledgement of tick k from every live process before it; it then publishes its
+  own acknowledgement on ``/openral/lockstep/<p>`` (a Clock, t_k). So, within a tick,
+  components step in plan order across processes, as they do in one process.
+- The simulator steps tick k+1 once every live process acknowledged tick k.
+- Before tick 0 each process acknowledges "ready" (sec = -1) once its subscriptions
+  matched, and the simulator starts only when every process is ready (bounded).
+
+Fail closed: a process whose acknowledgement has not advanced for ``ack_timeout_s``
+(wall) is declared dead by whoever waits for it and no longer waited for; the run goes
+on without it (the kernel then judges its inputs stale by sim time). A process that sees
+no new ``/clock`` for ``clock_timeout_s`` ends: the simulator is gone, nothing steps, the
+kernel forwards nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from cyclonedds.core import InstanceState, Policy, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.util import duration
+
+from openral_cfg.transport.dds import DdsTransport, _qos
+
+CLOCK = "/clock"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+READY = -1  # the acknowledgement a process sends once it is ready for tick 0
+# Reliable and latched: a late reader gets the latest acknowledgement on match.
+_ACK_QOS = _qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
+_CLOCK_READER_QOS = _qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                         Policy.History.KeepLast(10))
+
+
+def ack_topic(process: str) -> str:
+    return f"/openral/lockstep/{process}"
+
+
+def tick_time(tick: int, base_hz: Fraction) -> tuple[int, int]:
+    """(sec, nanosec) of tick ``tick``, exact: the ns are rounded once from a fraction."""
+    if tick < 0:
+        return (READY, 0)
+    ns = round(Fraction(tick) / base_hz * 1_000_000_000)
+    return (ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def tick_of(sec: int, nanosec: int, base_hz: Fraction) -> int:
+    if sec < 0:
+        return READY
+    return round(Fraction(sec * 1_000_000_000 + nanosec, 1_000_000_000) * base_hz)
+
+
+@dataclass
+class Peer:
+    name: str
+    reader: Any  # DdsSubscriber
+    tick: int | None = None  # last acknowledged tick (None: nothing yet)
+    changed: float = field(default_factory=time.monotonic)
+    dead_at_tick: int | None = None
+
+    @property
+    def alive(self) -> bool:
+        return self.dead_at_tick is None
+
+
+class Lockstep:
+    """One process's side of the protocol (``waits_for``: the processes whose
+    acknowledgements this one needs before it steps)."""
+
+    def __init__(self, transport: DdsTransport, me: str, base_hz: Fraction,
+                 waits_for: list[str], is_clock: bool, ack_timeout_s: float,
+                 clock_timeout_s: float) -> None:
+        self.me, self.base_hz, self.is_clock = me, base_hz, is_clock
+        self.ack_timeout_s, self.clock_timeout_s = ack_timeout_s, clock_timeout_s
+        store = transport.types.store.types
+        self._clock_cls = store[CLOCK_TYPE]
+        self._time_cls = store["builtin_interfaces/msg/Time"]
+        self._waitset = WaitSet(transport.participant)
+        cond = SampleState.Any | ViewState.Any | InstanceState.Any
+        self.peers = [Peer(n, transport.subscriber(ack_topic(n), CLOCK_TYPE, _ACK_QOS))
+                      for n in waits_for]
+        for p in self.peers:
+            self._waitset.attach(ReadCondition(p.reader.reader, cond))
+        if is_clock:
+            self._out = transport.publisher(CLOCK, CLOCK_TYPE)
+            self._clock_reader = None
+        else:
+            self._out = transport.publisher(ack_topic(me), CLOCK_TYPE, _ACK_QOS)
+            self._clock_reader = transport.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+            self._waitset.attach(ReadCondition(self._clock_reader.reader, cond))
+        self.clock_tick: int | None = None
+        self._clock_changed = time.monotonic()
+
+    def endpoints(self) -> list[Any]:
+        readers = [p.reader for p in self.peers]
+        return readers + ([self._clock_reader] if self._clock_reader is not None else [])
+
+    def publish(self, tick: int) -> None:
+        sec, ns = tick_time(tick, self.base_hz)
+        self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)))
+
+    def _take(self) -> None:
+        now = time.monotonic()
+        for p in self.peers:
+            for msg in p.reader.take():
+                tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
+                if p.tick is None or tick > p.tick:
+                    p.tick, p.changed = tick, now
+        if self._clock_reader is not None:
+            for msg in self._clock_reader.take():
+                tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
+                if self.clock_tick is None or tick > self.clock_tick:
+                    self.clock_tick, self._clock_changed = tick, now
+
+    def _peers_at(self, tick: int, timeout_s: float, since: float) -> bool:
+        """Whether every live peer acknowledged ``tick``; a peer silent for longer than
+        ``timeout_s`` (counted from its last acknowledgement, or from ``since``, the
+        start of this wait, if later) is declared dead here."""
+        now = time.monotonic()
+        done = True
+        for p in self.peers:
+            if not p.alive or (p.tick is not None and p.tick >= tick):
+                continue
+            if now - max(p.changed, since) > timeout_s:
+                p.dead_at_tick = tick
+                continue
+            done = False
+        return done
+
+    def wait_peers(self, tick: int, timeout_s: float | None = None) -> None:
+        """Block until every live peer acknowledged ``tick`` (dead ones are dropped)."""
+        limit = self.ack_timeout_s if timeout_s is None else timeout_s
+        since = time.monotonic()
+        while True:
+            self._take()
+            if self._peers_at(tick, limit, since):
+                return
+            self._waitset.wait(duration(milliseconds=50))
+
+    def wait_clock(self, after: int, timeout_s: float | None = None) -> int | None:
+        """The newest clock tick > ``after`` (blocking, bounded), with every live peer's
+        acknowledgement of it; None when the clock stopped for ``clock_timeout_s``."""
+        limit = self.clock_timeout_s if timeout_s is None else timeout_s
+        self._clock_changed = time.monotonic()
+        while True:
+            self._take()
+            if self.clock_tick is not None and self.clock_tick > after:
+                target = self.clock_tick
+                self.wait_peers(target)
+                return target
+            if time.monotonic() - self._clock_changed > limit:
+                return None
+            self._waitset.wait(duration(milliseconds=50))
+
+    def dead_peers(self) -> dict[str, int]:
+        return {p.name: p.dead_at_tick for p in self.peers if p.dead_at_tick is not None}

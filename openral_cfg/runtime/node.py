@@ -1,0 +1,319 @@
+"""`openral node KIND`: one process of a DDS run (one component, or the simulator with its
+sensor bridge, which renders the simulator's MjData and so lives in its process).
+
+Order, as in-process and for the same reason: the plan is verified by the very function
+`openral run` uses (``runtime.run.verify``: hash, posture, wiring, topic table) before
+anything is built; the kernel starts only with the token that verification issued.
+The components are built by the same registry with the same ports; only the bus under
+the ports is DDS (``transport/dds_bus.py``). Pacing is ``runtime/lockstep.py``.
+
+The process ends by itself: after the last tick (0), when its clock stops (4), when a
+component faults (3), or on SIGTERM (the run stopping it; 143). In every case it writes
+its result file (what the run's report is assembled from) before it exits.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import signal
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from openral_cfg.atomic import write_bytes_atomically
+from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
+from openral_cfg.diagnostics import Diagnostic, diag
+
+SIM_KIND = "mujoco_sim"
+PAIRED = {"sim_sensor_bridge": SIM_KIND}  # kind -> the process that hosts it
+EXIT_OK, EXIT_REJECTED, EXIT_FAULT, EXIT_CLOCK_LOST, EXIT_TERMINATED = 0, 1, 3, 4, 143
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    robots_dir: Path
+    scenes_dir: Path
+    domain_id: int
+    duration_s: float = 4.0
+    seed: int = 0
+    result_file: Path | None = None
+    match_timeout_s: float = 60.0
+    ack_timeout_s: float = 3.0
+    clock_timeout_s: float = 6.0
+
+
+def processes(plan: RuntimePlan) -> list[tuple[str, tuple[ComponentNode, ...]]]:
+    """The processes of a DDS run in plan order: (name = the host kind, its components)."""
+    out: dict[str, list[ComponentNode]] = {}
+    for node in plan.components:
+        out.setdefault(PAIRED.get(node.kind, node.kind), []).append(node)
+    return [(name, tuple(nodes)) for name, nodes in out.items()]
+
+
+def base_rate(plan: RuntimePlan) -> Fraction:
+    from openral_cfg.runtime.executor import _fraction
+
+    return max(_fraction(float(n.params["rate_hz"])) for n in plan.components)
+
+
+def last_tick(duration_s: float, base_hz: Fraction) -> int:
+    return round(Fraction(duration_s) * base_hz)
+
+
+class _Terminated(Exception):
+    pass
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise _Terminated()
+
+
+def node_problem(plan: RuntimePlan, kind: str, shown: str) -> Diagnostic | None:
+    names = [name for name, _ in processes(plan)]
+    if kind in PAIRED and PAIRED[kind] in names:
+        return diag("OR541", f"{kind} runs inside the {PAIRED[kind]} process (it renders "
+                    "that process's MuJoCo world); it is not a process of its own",
+                    path=shown, hint=f"start `openral node {PAIRED[kind]}`")
+    if kind not in names:
+        return diag("OR540", f"the plan has no component of kind {kind} (its processes: "
+                    f"{', '.join(names)})", path=shown,
+                    hint="pick a kind from the plan (`openral plan --format summary`)")
+    return None
+
+
+def run_node(plan: RuntimePlan, kind: str, settings: NodeSettings,
+             shown: str = "<plan>") -> tuple[int, list[Diagnostic]]:
+    from openral_cfg.runtime.run import simulator_missing, verify
+    from openral_cfg.runtime.verification import PlanVerification
+
+    token = verify(plan, shown)
+    if not isinstance(token, PlanVerification):
+        return EXIT_REJECTED, token
+    problem = node_problem(plan, kind, shown) or simulator_missing(plan, shown)
+    if problem is not None:
+        return EXIT_REJECTED, [problem]
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _Node(plan, kind, settings, token, shown).run()
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class _Node:
+    def __init__(self, plan: RuntimePlan, kind: str, settings: NodeSettings, token: Any,
+                 shown: str) -> None:
+        self.plan, self.kind, self.settings, self.token, self.shown = (
+            plan, kind, settings, token, shown)
+        procs = processes(plan)
+        names = [n for n, _ in procs]
+        self.nodes = dict(procs)[kind]
+        self.index = names.index(kind)
+        self.others = [n for n in names if n != kind]
+        self.before = names[1:self.index]  # processes this one waits for within a tick
+        self.base_hz = base_rate(plan)
+        self.last = last_tick(settings.duration_s, self.base_hz)
+        self.is_clock = kind == SIM_KIND
+        self.result: dict[str, Any] = {
+            "process": kind, "pid": os.getpid(), "components": [n.name for n in self.nodes],
+            "end": "starting", "ticks": 0, "last_tick": None, "sim_time": 0.0,
+            "dead_peers": {}, "unmatched": [], "fault": None,
+        }
+        self._t = 0.0
+        self._last_pub: dict[str, float] = {}
+        self._last_recv: dict[str, float] = {}
+
+    def run(self) -> tuple[int, list[Diagnostic]]:
+        code, found = EXIT_FAULT, []
+        ex = bus = None
+        try:
+            code, found, ex, bus = self._run()
+        except _Terminated:
+            self.result["end"] = "terminated"
+            code = EXIT_TERMINATED
+        except KeyboardInterrupt:
+            self.result["end"] = "interrupted"
+            code = EXIT_TERMINATED
+        finally:
+            # Report first (the world's ground truth is read from it), then close;
+            # neither may raise here.
+            self._write_result(ex, bus)
+            with _suppress():
+                if ex is not None:
+                    ex.close()
+        return code, found
+
+    def _run(self) -> tuple[int, list[Diagnostic], Any, Any]:
+        from openral_cfg.runtime import executor as executor_mod
+        from openral_cfg.runtime.component import RuntimeContext
+        from openral_cfg.runtime.lockstep import Lockstep
+        from openral_cfg.transport.dds import DdsTransport, wait_matched
+        from openral_cfg.transport.dds_bus import DdsBus
+
+        s = self.settings
+        transport = DdsTransport.on_loopback_unless_configured(s.domain_id)
+        bus = DdsBus(transport, self.plan)
+        bus.add_tap(self._published)
+        ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,  # type: ignore[arg-type]
+                             scenes_dir=s.scenes_dir, plan_hash=self.plan.plan_hash,
+                             verification=self.token)
+        self.ctx = ctx
+        sub_plan = self.plan.model_copy(update={"components": self.nodes})
+        try:
+            ex = executor_mod.build(sub_plan, ctx)
+        except executor_mod.BuildError as exc:
+            self.result["end"] = "fault"
+            self.result["fault"] = str(exc)
+            code = exc.code or "OR504"
+            return (EXIT_REJECTED if exc.code else EXIT_FAULT), [diag(code, str(exc),
+                                                                     path=self.shown)], None, bus
+        for node in self.nodes:  # writers exist before the run, so readers can match them
+            for topic in node.publishes:
+                bus.open_writer(topic)
+        lock = Lockstep(transport, self.kind, self.base_hz,
+                        self.others if self.is_clock else self.before, self.is_clock,
+                        s.ack_timeout_s, s.clock_timeout_s)
+        unmatched = wait_matched([*bus.readers(), *lock.endpoints()], s.match_timeout_s)
+        transport.announce(self.kind)
+        if unmatched:
+            self.result["end"] = "not_matched"
+            self.result["unmatched"] = sorted(set(unmatched))
+            return EXIT_FAULT, [diag("OR542", f"{self.kind}: no publisher matched "
+                                     f"{', '.join(sorted(set(unmatched)))} within "
+                                     f"{s.match_timeout_s:g} s", path=self.shown,
+                                     hint="is every process of the plan running on this "
+                                     "domain?")], ex, bus
+        if self.is_clock:
+            lock.wait_peers(-1, s.match_timeout_s)  # everyone ready before tick 0
+            missing = sorted(lock.dead_peers())
+            if missing:
+                self.result["end"] = "not_matched"
+                self.result["unmatched"] = missing
+                return EXIT_FAULT, [diag("OR542", f"processes never ready: "
+                                         f"{', '.join(missing)}", path=self.shown)], ex, bus
+        fault = ex.start()
+        if fault is None and not self.is_clock:
+            lock.publish(-1)
+        self.result["end"] = "running"
+        self.result["started_wall"] = time.time()
+        if fault is None:
+            fault = self._loop(ex, bus, lock)
+        self.result["dead_peers"] = lock.dead_peers()
+        if fault is not None:
+            self.result["end"] = "fault"
+            self.result["fault"] = str(fault)
+            return EXIT_FAULT, [diag("OR504", str(fault), path=self.shown)], ex, bus
+        if self.result["end"] == "clock_lost":
+            return EXIT_CLOCK_LOST, [], ex, bus
+        self.result["end"] = "completed"
+        return EXIT_OK, [], ex, bus
+
+    def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
+        tick = -1
+        while tick < self.last:
+            if self.is_clock:
+                tick += 1
+                if tick > 0:
+                    lock.wait_peers(tick - 1)
+            else:
+                # The first tick waits as long as start-up may take (the simulator starts
+                # only when every process is ready); later ones the clock timeout.
+                got = lock.wait_clock(tick, self.settings.match_timeout_s if tick < 0
+                                      else None)
+                if got is None:
+                    self.result["end"] = "clock_lost"
+                    return None
+                tick = min(got, self.last)
+            self._t = float(tick / self.base_hz)
+            self._pump(bus)
+            ex.step_at(tick, self.base_hz)
+            if ex.fault is not None:
+                return ex.fault
+            lock.publish(tick)
+            self.result["ticks"] += 1
+            self.result["last_tick"] = tick
+            self.result["sim_time"] = self._t
+        if self.is_clock:
+            lock.wait_peers(self.last)  # everyone finished the last tick (bounded)
+        return None
+
+    def _pump(self, bus: Any) -> None:
+        before = bus.received
+        bus.pump()
+        for topic, n in bus.received.items():
+            if n != before.get(topic, 0):
+                self._last_recv[topic] = self._t
+
+    def _published(self, topic: str, msg: Any) -> None:
+        self._last_pub[topic] = self._t
+
+    def _write_result(self, ex: Any, bus: Any) -> None:
+        from openral_cfg.runtime import wire
+
+        r = self.result
+        r["last_published_t"] = dict(sorted(self._last_pub.items()))
+        r["last_received_t"] = dict(sorted(self._last_recv.items()))
+        if bus is not None:
+            r["published"] = dict(sorted(bus.published.items()))
+            r["received"] = dict(sorted(bus.received.items()))
+            r["foreign_writers"] = sorted(bus.foreign_writers)
+            latest: dict[str, Any] = {}
+            keep = _report_topics(self.plan)
+            for node in self.nodes:
+                for topic in node.publishes:
+                    msg = bus.latest(topic)
+                    if topic in keep and msg is not None:
+                        with _suppress():
+                            msg_type, ros = wire.encode(msg, bus._wire.of(topic))
+                            latest[topic] = {"type": msg_type, "cdr": base64.b64encode(
+                                bus.transport.types.store.serialize_cdr(ros, msg_type)
+                            ).decode("ascii")}
+            r["latest"] = latest
+        if ex is not None:
+            r["timings"] = {name: {"calls": t.calls, "total_ms": t.total_ms}
+                            for name, t in ex.timings.items()}
+            for c in ex.components:
+                if c.node.kind == "safety_kernel":
+                    r["kernel"] = _kernel_state(c)
+            world = getattr(getattr(self, "ctx", None), "sim", None)
+            if world is not None and world.world is not None:
+                with _suppress():
+                    r["ground_truth"] = {k: [float(x) for x in v]
+                                         for k, v in world.world.ground_truth().items()}
+        if self.settings.result_file is not None:
+            with _suppress():
+                write_bytes_atomically(self.settings.result_file,
+                                       (json.dumps(r, indent=1, sort_keys=True) + "\n")
+                                       .encode("utf-8"))
+
+
+def _report_topics(plan: RuntimePlan) -> set[str]:
+    """The topics whose last message the run's report needs (what in-process reads off
+    the bus at the end): world state's objects."""
+    node = plan.component("world_state")
+    return {node.params["objects_topic"]} if node is not None else set()
+
+
+def _kernel_state(k: Any) -> dict[str, Any]:
+    estop = k.estop
+    return {
+        "estop": None if estop is None else {
+            "step": estop.step, "sim_time": estop.stamp, "kind": estop.kind,
+            "links": list(estop.links), "min_distance_m": estop.min_distance_m,
+            "cell": list(estop.cell) if estop.cell is not None else None,
+            "detail": estop.detail, "reason": getattr(estop, "reason", "")},
+        "accepted": k.accepted, "rejected": dict(k.rejected),
+        "check_ms_total": k.check_ms_total, "check_ms_max": k.check_ms_max,
+        "checks_run": k.checks_run,
+    }
+
+
+class _suppress:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> bool:
+        return exc[0] is not None and issubclass(exc[0], Exception)  # type: ignore[arg-type]

@@ -1,0 +1,132 @@
+"""The bus of one `openral node` process, over Cyclone DDS: the same interface as the
+in-process ``runtime.bus.Bus``, so ``runtime.ports.Ports`` (and every component) runs on
+it unchanged.
+
+- ``publish``: the in-process message is converted to its ROS 2 type by ``runtime.wire``
+  (the exact mapping the in-process run is tested against) and written on ``rt/<topic>``.
+- ``subscribe``: a local queue (or callback), fed by ``pump()`` from one DDS reader per
+  topic; ``pump`` decodes each sample with rosbags and ``wire.decode``. Components see
+  only what ``pump`` delivered, so a process decides when input arrives (the lockstep
+  loop pumps once before each tick). Delivery is through DDS even between two components
+  of one process (Cyclone hands a participant's own samples to its readers), so there is
+  no second, in-process path to keep consistent.
+- ``has_subscribers``: a DDS writer with a matched reader (the sensor bridge renders only
+  what someone reads, as in-process).
+
+Single writer: every plan topic except /tf and /tf_static has exactly one publisher
+(the compiler's OR409/OR410). When a reader sees more than one matched writer on such a
+topic, something outside the plan is writing on it (another process on the domain): the
+bus drops every sample of that topic from then on and records it in ``foreign_writers``.
+For the simulator's command topic that means it accepts commands from the kernel only,
+and holds position otherwise (HZ-013).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.runtime import wire
+from openral_cfg.runtime.bus import Subscription
+from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
+
+MULTI_WRITER = frozenset({"/tf", "/tf_static"})
+
+
+class DdsBus:
+    def __init__(self, transport: DdsTransport, plan: RuntimePlan) -> None:
+        self.transport = transport
+        self._types = {t.name: t.msg_type for t in plan.topics}
+        self._wire = wire.wire_context(plan)
+        self._writers: dict[str, DdsPublisher] = {}
+        self._readers: dict[str, DdsSubscriber] = {}
+        self._subs: dict[str, list[Subscription]] = {}
+        self._latest: dict[str, Any] = {}
+        self._counts: dict[str, int] = {}
+        self._received: dict[str, int] = {}
+        self._taps: list[Callable[[str, Any], None]] = []
+        self.foreign_writers: set[str] = set()
+
+    def _type(self, topic: str) -> str:
+        try:
+            return self._types[topic]
+        except KeyError:
+            raise KeyError(f"{topic} is not a topic of this plan") from None
+
+    # -- the Bus interface ----------------------------------------------------------------
+    def subscribe(self, topic: str, owner: str,
+                  callback: Callable[[Any], None] | None = None) -> Subscription:
+        sub = Subscription(topic, owner, callback)
+        if topic not in self._readers:
+            self._readers[topic] = self.transport.subscriber(topic, self._type(topic))
+        self._subs.setdefault(topic, []).append(sub)
+        return sub
+
+    def publish(self, topic: str, msg: Any) -> None:
+        writer = self._writers.get(topic)
+        if writer is None:
+            writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
+        msg_type, ros = wire.encode(msg, self._wire.of(topic))
+        if msg_type != writer.msgtype:
+            raise TypeError(f"{topic} carries {writer.msgtype}, not {msg_type}")
+        writer.publish(ros)
+        self._latest[topic] = msg
+        self._counts[topic] = self._counts.get(topic, 0) + 1
+        for tap in self._taps:
+            tap(topic, msg)
+
+    def latest(self, topic: str) -> Any | None:
+        return self._latest.get(topic)
+
+    def count(self, topic: str) -> int:
+        return self._counts.get(topic, 0)
+
+    def has_subscribers(self, topic: str) -> bool:
+        writer = self._writers.get(topic)
+        if writer is None:  # opened lazily: make it now so it can match readers
+            writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
+        return writer.matched() > 0
+
+    def add_tap(self, tap: Callable[[str, Any], None]) -> None:
+        self._taps.append(tap)
+
+    # -- DDS side ---------------------------------------------------------------------
+    def open_writer(self, topic: str) -> None:
+        """Create the writer of ``topic`` now (ports open publishers lazily on publish;
+        a writer must exist before the run starts so readers can match it)."""
+        if topic not in self._writers:
+            self._writers[topic] = self.transport.publisher(topic, self._type(topic))
+
+    def readers(self) -> list[DdsSubscriber]:
+        return list(self._readers.values())
+
+    def pump(self) -> int:
+        """Deliver every sample waiting on every reader to the local subscriptions, oldest
+        first per topic; returns how many were delivered."""
+        delivered = 0
+        for topic, reader in self._readers.items():
+            samples = reader.take(256)
+            if not samples:
+                continue
+            if topic not in MULTI_WRITER and reader.matched() > 1:
+                self.foreign_writers.add(topic)
+            if topic in self.foreign_writers:
+                continue  # never trust a topic that has had a second writer
+            ctx = self._wire.of(topic)
+            for ros in samples:
+                msg = wire.decode(reader.msgtype, ros, ctx)
+                self._latest[topic] = msg
+                self._received[topic] = self._received.get(topic, 0) + 1
+                for sub in self._subs.get(topic, ()):
+                    sub._push(msg)
+                delivered += 1
+        return delivered
+
+    @property
+    def published(self) -> dict[str, int]:
+        return dict(self._counts)
+
+    @property
+    def received(self) -> dict[str, int]:
+        return dict(self._received)
