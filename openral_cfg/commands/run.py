@@ -9,8 +9,9 @@ compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 re
 from __future__ import annotations
 
 import sys
+from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -28,6 +29,11 @@ from openral_cfg.commands.reporting import ReportFormat, fail, note
 
 # The run's own output formats are the reporter table's.
 RunFormat = ReportFormat
+
+
+class Transport(StrEnum):
+    inprocess = "inprocess"  # one process, the in-process bus (deterministic; default)
+    dds = "dds"  # one process per component over Cyclone DDS (runtime/dds_run.py)
 
 
 class _Progress:
@@ -81,21 +87,21 @@ def run_command(
     record_topics: Annotated[list[str] | None, typer.Option(
         "--record-topics", help="record only plan topics matching GLOB (repeatable; "
         "default: every topic)", show_default=False)] = None,
+    # --- transport (issue 13): the runtime is runtime/dds_run.py ----------------------
+    transport: Annotated[Transport, typer.Option(
+        "--transport", help="inprocess: one process; dds: one process per component over "
+        "Cyclone DDS (loopback unless CYCLONEDDS_URI is set)")] = Transport.inprocess,
+    domain_id: Annotated[int | None, typer.Option(
+        "--domain-id", min=0, max=232, help="DDS domain of a --transport dds run "
+        "(default: a free one)", show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
     from openral_cfg.compose import compile_robot, scene_problem
-    from openral_cfg.diagnostics import Diagnostic, render_text
+    from openral_cfg.diagnostics import Diagnostic
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
-    from openral_cfg.runtime.report import render_text as report_text
-    from openral_cfg.runtime.run import (
-        RunSettings,
-        load_plan_file,
-        report_to_json,
-        run_plan,
-        write_outputs,
-    )
+    from openral_cfg.runtime.run import load_plan_file
 
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
                            enable_object_detector, sets, scene)
@@ -130,6 +136,33 @@ def run_command(
         if missing is not None:
             raise fail([missing], output_format)
 
+    if transport is Transport.dds:
+        if record is not None:
+            raise typer.BadParameter("--record records in-process runs; with --transport "
+                                     "dds use `ros2 bag record` on the run's domain",
+                                     param_hint="--record")
+        from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
+        from openral_cfg.runtime.run import RunOutcome
+
+        dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
+                                           duration_s=duration, seed=seed, recall=recall,
+                                           domain_id=domain_id), shown=shown)
+        outcome = RunOutcome(exit_code=dds.exit_code, report=dds.report,
+                             diagnostics=list(dds.diagnostics or []))
+    else:
+        if domain_id is not None:
+            raise typer.BadParameter("--domain-id applies to --transport dds only",
+                                     param_hint="--domain-id")
+        outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration, seed,
+                                 recall, record, record_topics, output_format)
+    _finish(outcome, plan, out, output_format)
+
+
+def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
+                   duration: float, seed: int, recall: str | None, record: Path | None,
+                   record_topics: list[str] | None, output_format: RunFormat) -> Any:
+    from openral_cfg.runtime.run import RunSettings, run_plan
+
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
                            record=record, record_topics=tuple(record_topics or ()))
@@ -140,6 +173,14 @@ def run_command(
     finally:
         if progress is not None:
             progress.done()
+    return outcome
+
+
+def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat) -> None:
+    from openral_cfg.diagnostics import render_text
+    from openral_cfg.runtime.report import render_text as report_text
+    from openral_cfg.runtime.run import report_to_json, write_outputs
+
     if outcome.report is None:
         raise fail(outcome.diagnostics, output_format, outcome.exit_code)
     if output_format is RunFormat.json:

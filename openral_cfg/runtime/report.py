@@ -108,6 +108,26 @@ class RecordingReport(ReportModel):
     types: dict[str, str]
 
 
+class DdsProcessReport(ReportModel):
+    name: str  # the process (its host kind)
+    components: tuple[str, ...]
+    pid: int
+    end: str  # completed | fault | clock_lost | terminated | not_matched | no result
+    ticks: int  # ticks it stepped
+    sim_time: float  # the sim time of its last tick
+    dead_peers: tuple[str, ...] = ()  # processes it stopped waiting for
+
+
+class DdsReport(ReportModel):
+    """How a `--transport dds` run went: one process per component (docs/runtime.md)."""
+
+    domain_id: int
+    startup_s: float | None  # first process started -> first /clock tick (wall)
+    died: str | None = None  # the first process to end before the run did
+    kernel_reaction: str = ""  # what the kernel and the simulator did (words)
+    processes: tuple[DdsProcessReport, ...] = ()
+
+
 class RunReport(ReportModel):
     report_version: Literal[1] = REPORT_VERSION
     plan_hash: str
@@ -125,6 +145,7 @@ class RunReport(ReportModel):
     topics: dict[str, int] = Field(default_factory=dict)  # messages published per topic
     fault: FaultReport | None = None
     recording: RecordingReport | None = None
+    dds: DdsReport | None = None  # set by `--transport dds` runs only
 
 
 def render_text(report: RunReport) -> str:
@@ -167,6 +188,13 @@ def render_text(report: RunReport) -> str:
     if report.fault is not None:
         f = report.fault
         lines.append(f"FAULT in {f.component} ({f.phase}, t={f.sim_time:.3f} s): {f.message}")
+    if report.dds is not None:
+        d = report.dds
+        start = f", start-up {d.startup_s:.2f} s" if d.startup_s is not None else ""
+        lines.append(f"dds: domain {d.domain_id}, {len(d.processes)} processes{start}; "
+                     + ", ".join(f"{p.name} {p.end}" for p in d.processes))
+        if d.died is not None:
+            lines.append(f"process died: {d.died}; {d.kernel_reaction}")
     if report.recording is not None:
         rec = report.recording
         lines.append(f"recorded {sum(rec.messages.values())} messages on "

@@ -83,6 +83,12 @@ class ProcessGroup:
                 return None
             time.sleep(poll_s)
 
+    def kill(self, name: str, sig: signal.Signals = signal.SIGKILL) -> None:
+        """Signal one process this group started, by its pid (fault injection)."""
+        proc = self._procs[name]
+        if proc.poll() is None:
+            _signal(proc, sig)
+
     def stop_all(self) -> None:
         """SIGTERM every running process, wait at most ``grace_s`` in all, SIGKILL the
         rest, and reap them all. Only pids this group started are ever signalled."""

@@ -1,0 +1,328 @@
+"""`openral run --transport dds`: every process of the plan (runtime/node.py) started on
+one DDS domain, watched, stopped, and one RunReport assembled from what they wrote.
+
+- The plan is verified first (the same ``verify``); nothing starts on a rejection.
+- Domain: ``--domain-id`` or the first free lease (transport/dds.py); configuration:
+  the generated loopback one unless CYCLONEDDS_URI is set (each node applies the rule).
+- Every process is started by ``ProcessGroup``, which stops each by its pid when the run
+  ends, however it ends (success, a fault, Ctrl-C, the wall budget).
+- This process joins the domain too, with one reader on ``/clock``, to time start-up
+  (start -> first tick) and stepping, and (for tests) to inject a fault at a sim time.
+- When a process ends before its run did (killed, crashed), the others go on without it
+  (lockstep drops it), the kernel reacts to its stale inputs by sim time, and the run
+  ends with exit 3, the report naming the process and what the kernel did.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import signal
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.runtime.node import EXIT_OK, processes
+from openral_cfg.runtime.report import (
+    ComponentTiming,
+    DdsProcessReport,
+    DdsReport,
+    DetectedObjectReport,
+    EStop,
+    FaultReport,
+    GroundTruthObject,
+    KernelReport,
+    RunReport,
+    TimingReport,
+)
+
+
+@dataclass(frozen=True)
+class DdsRunSettings:
+    robots_dir: Path
+    scenes_dir: Path
+    duration_s: float = 4.0
+    seed: int = 0
+    recall: str | None = None
+    domain_id: int | None = None  # None: lease a free one
+    ack_timeout_s: float = 3.0
+    clock_timeout_s: float = 6.0
+    match_timeout_s: float = 90.0
+    wall_budget_s: float | None = None  # None: start-up + 60 s + 30 x duration
+    kill_at: tuple[str, float] | None = None  # (process, sim time): fault injection
+    log_dir: Path | None = None  # keep each process's log and result file here
+
+
+@dataclass
+class DdsRunOutcome:
+    exit_code: int
+    report: RunReport | None = None
+    diagnostics: list[Diagnostic] | None = None
+
+
+def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
+              settings: DdsRunSettings, result: Path) -> list[str]:
+    return [sys.executable, "-m", "openral_cfg.cli", "node", kind, "--plan", str(plan_path),
+            "--plan-hash", plan.plan_hash, "--domain-id", str(domain_id),
+            "--duration", repr(settings.duration_s), "--seed", str(settings.seed),
+            "--robots-dir", str(settings.robots_dir), "--scenes-dir", str(settings.scenes_dir),
+            "--result-file", str(result), "--ack-timeout", repr(settings.ack_timeout_s),
+            "--clock-timeout", repr(settings.clock_timeout_s),
+            "--match-timeout", repr(settings.match_timeout_s)]
+
+
+def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
+            on_started: Any = None) -> DdsRunOutcome:
+    from openral_cfg.runtime.run import simulator_missing, verify
+    from openral_cfg.runtime.verification import PlanVerification
+    from openral_cfg.transport.dds import DdsTransport, lease_domain_id
+    from openral_cfg.transport.processes import ProcessGroup
+
+    token = verify(plan, shown)
+    if not isinstance(token, PlanVerification):
+        return DdsRunOutcome(1, diagnostics=token)
+    no_sim = simulator_missing(plan, shown)
+    if no_sim is not None:
+        return DdsRunOutcome(1, diagnostics=[no_sim])
+    lease = lease_domain_id() if settings.domain_id is None else None
+    domain_id = lease.domain_id if lease is not None else int(settings.domain_id or 0)
+    tmp = tempfile.TemporaryDirectory(prefix="openral-dds-")
+    work = settings.log_dir or Path(tmp.name)
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        plan_path = work / "plan.json"
+        plan_path.write_text(plan_to_json(plan), encoding="utf-8")
+        procs = processes(plan)
+        from openral_cfg.runtime.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE, tick_of
+        from openral_cfg.runtime.node import base_rate
+
+        base_hz = base_rate(plan)
+        transport = DdsTransport.on_loopback_unless_configured(domain_id)
+        clock = transport.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+        env = dict(os.environ)
+        env.setdefault("MUJOCO_GL", "egl")
+        t_start = time.monotonic()
+        first_clock = last_clock = None
+        sim_tick = -1
+        dead: tuple[str, int, float] | None = None  # (process, returncode, sim time)
+        timed_out = False
+        with ProcessGroup(grace_s=5.0, log_dir=work) as group:
+            for name, _ in procs:
+                group.start(name, node_argv(name, plan_path, plan, domain_id, settings,
+                                            work / f"{name}.result.json"), env=env)
+            if on_started is not None:
+                on_started(group)
+            budget = settings.wall_budget_s or (settings.match_timeout_s + 60.0
+                                                + 30.0 * settings.duration_s)
+            deadline = t_start + budget
+            killed = False
+            finished: set[str] = set()
+            while len(finished) < len(procs):
+                for msg in clock.take():
+                    tick = tick_of(msg.clock.sec, msg.clock.nanosec, base_hz)
+                    now = time.monotonic()
+                    if first_clock is None and tick >= 0:
+                        first_clock = now
+                    last_clock, sim_tick = now, max(sim_tick, tick)
+                t_sim = max(sim_tick, 0) / float(base_hz)
+                if (settings.kill_at is not None and not killed
+                        and t_sim >= settings.kill_at[1] and sim_tick >= 0):
+                    group.kill(settings.kill_at[0], signal.SIGKILL)
+                    killed = True
+                for ex in group.exited():
+                    if ex.name in finished:
+                        continue
+                    finished.add(ex.name)
+                    if ex.returncode != EXIT_OK and dead is None:
+                        dead = (ex.name, ex.returncode, t_sim)
+                if time.monotonic() > deadline:
+                    timed_out = True
+                    break
+                clock.wait(0.05)
+            # the block's end stops whatever still runs (SIGTERM, then SIGKILL), by pid
+        stepping = (last_clock - first_clock) if first_clock and last_clock else 0.0
+        startup = (first_clock - t_start) if first_clock else None
+        results = {name: _read_json(work / f"{name}.result.json") for name, _ in procs}
+        return _assemble(plan, settings, domain_id, procs, results, dead, timed_out,
+                         stepping, startup, shown, group_pids=group.pids)
+    finally:
+        if lease is not None:
+            lease.release()
+        tmp.cleanup()
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _signal_name(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with {code}"
+
+
+def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
+              procs: list[tuple[str, Any]], results: dict[str, dict[str, Any]],
+              dead: tuple[str, int, float] | None, timed_out: bool, stepping: float,
+              startup: float | None, shown: str, group_pids: dict[str, int]
+              ) -> DdsRunOutcome:
+    from openral_cfg.runtime import wire
+    from openral_cfg.runtime.messages import WorldObjects
+    from openral_cfg.runtime.run import _recall, _vec
+    from openral_cfg.transport.dds import default_typestore
+
+    kernel_name = next(n for n, nodes in procs if any(c.kind == "safety_kernel" for c in nodes))
+    k = results.get(kernel_name, {}).get("kernel") or {}
+    e = k.get("estop")
+    estop = EStop(triggered=False) if not e else EStop(
+        triggered=True, step=e.get("step"), sim_time=e.get("sim_time"),
+        kind=e["kind"] if e.get("kind") in ("envelope", "self", "world") else None,
+        links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
+        cell=tuple(e["cell"]) if e.get("cell") else None, detail=e.get("detail", ""))
+    runs = max(int(k.get("checks_run", 0)), 1)
+    kernel_report = KernelReport(
+        checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
+        estop=estop, accepted_commands=int(k.get("accepted", 0)),
+        rejected_commands=dict(k.get("rejected", {})),
+        check_ms_mean=float(k.get("check_ms_total", 0.0)) / runs,
+        check_ms_max=float(k.get("check_ms_max", 0.0)))
+    objects: tuple[Any, ...] = ()
+    ws = plan.component("world_state")
+    if ws is not None:
+        topic = ws.params["objects_topic"]
+        for r in results.values():
+            item = r.get("latest", {}).get(topic)
+            if item:
+                ros = default_typestore().deserialize_cdr(base64.b64decode(item["cdr"]),
+                                                          item["type"])
+                msg = wire.decode(item["type"], ros, wire.wire_context(plan).of(topic))
+                if isinstance(msg, WorldObjects):
+                    objects = msg.objects
+    detected = tuple(
+        DetectedObjectReport(label=o.label, xyz=_vec(o.xyz), extent=_vec(o.extent),
+                             confidence=float(o.confidence), frame_id=o.frame_id,
+                             track_id=o.track_id, observations=o.observations)
+        for o in objects)
+    recall = _recall(objects, settings.recall) if settings.recall is not None else None
+    truth = _truth(results, objects)
+    timings: dict[str, ComponentTiming] = {}
+    counts: dict[str, int] = {}
+    sim_time = 0.0
+    for name, _ in procs:
+        r = results.get(name, {})
+        for cname, t in (r.get("timings") or {}).items():
+            calls, total = int(t["calls"]), float(t["total_ms"])
+            timings[cname] = ComponentTiming(calls=calls, total_ms=round(total, 3),
+                                             mean_ms=round(total / calls, 4) if calls else 0.0)
+        for topic, n in (r.get("published") or {}).items():
+            counts[topic] = counts.get(topic, 0) + int(n)
+        if name == procs[0][0]:
+            sim_time = float(r.get("sim_time", 0.0))
+    all_topics = sorted({t for c in plan.components for t in (*c.publishes, *c.subscribes)})
+    topics = {t: counts.get(t, 0) for t in all_topics}
+    reaction = kernel_reaction(plan, results, kernel_name, dead)
+    fault = None
+    found: list[Diagnostic] = []
+    if dead is not None:
+        name, code, t_dead = dead
+        message = f"process {name} {_signal_name(code)} at t~{t_dead:.2f} s; {reaction}"
+        fault = FaultReport(component=name, phase="process", sim_time=round(t_dead, 3),
+                            message=message)
+        found.append(diag("OR544", message, path=shown))
+    elif timed_out:
+        fault = FaultReport(component="(run)", phase="timeout", sim_time=sim_time,
+                            message="the DDS run exceeded its wall-clock budget")
+        found.append(diag("OR545", fault.message, path=shown))
+    unmatched = sorted({t for r in results.values() for t in r.get("unmatched", [])})
+    if unmatched and not found:
+        found.append(diag("OR542", f"never matched: {', '.join(unmatched)}", path=shown))
+    dds = DdsReport(
+        domain_id=domain_id, startup_s=None if startup is None else round(startup, 3),
+        died=dead[0] if dead else None, kernel_reaction=reaction,
+        processes=tuple(DdsProcessReport(
+            name=name, components=tuple(c.name for c in nodes), pid=group_pids.get(name, 0),
+            end=str(results.get(name, {}).get("end", "no result")),
+            ticks=int(results.get(name, {}).get("ticks", 0)),
+            sim_time=float(results.get(name, {}).get("sim_time", 0.0)),
+            dead_peers=tuple(sorted(results.get(name, {}).get("dead_peers", {}))))
+            for name, nodes in procs))
+    report = RunReport(
+        plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
+        options=plan.options, seed=settings.seed, duration_s=settings.duration_s,
+        completed=fault is None and not found, kernel=kernel_report, detected_objects=detected,
+        recall=recall, ground_truth=truth,
+        timing=TimingReport(sim_s=sim_time, wall_s=round(stepping, 4),
+                            build_s=round(startup or 0.0, 4),
+                            rtf=round(sim_time / stepping, 3) if stepping > 0 else 0.0,
+                            components=timings),
+        topics=topics, fault=fault, dds=dds)
+    return DdsRunOutcome(3 if found else 0, report, found)
+
+
+def _truth(results: dict[str, dict[str, Any]], objects: tuple[Any, ...]
+           ) -> tuple[GroundTruthObject, ...]:
+    import numpy as np
+
+    truth: dict[str, list[float]] = {}
+    for r in results.values():
+        truth.update(r.get("ground_truth") or {})
+    out = []
+    for label, xyz in sorted(truth.items()):
+        same = [np.asarray(o.xyz) for o in objects if o.label == label]
+        err = min(float(np.linalg.norm(p - np.asarray(xyz))) for p in same) if same else None
+        out.append(GroundTruthObject(label=label, xyz=(float(xyz[0]), float(xyz[1]),
+                                                       float(xyz[2])),
+                                     lift_error_m=None if err is None else round(err, 5)))
+    return tuple(out)
+
+
+def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kernel: str,
+                    dead: tuple[str, int, float] | None) -> str:
+    """What the kernel (and the simulator it feeds) did, in words, from their results."""
+    kp = plan.component("safety_kernel")
+    sim = plan.component("mujoco_sim")
+    out_topic = kp.params["command_out_topic"] if kp else ""
+    k = results.get(kernel, {})
+    sim_r = results.get("mujoco_sim", {})
+    last_fwd = (k.get("last_published_t") or {}).get(out_topic)
+    last_cmd = (sim_r.get("last_received_t") or {}).get(out_topic) if sim else None
+    parts = []
+    if dead is not None and dead[0] == kernel:
+        parts.append("the kernel is gone: nothing forwards commands")
+    kstate = k.get("kernel") or {}
+    if kstate.get("estop"):
+        es = kstate["estop"]
+        parts.append(f"kernel E-stopped at t={es.get('sim_time', 0):.2f} s "
+                     f"({es.get('reason') or es.get('kind')}: {es.get('detail', '')})")
+    rejected = kstate.get("rejected") or {}
+    if rejected:
+        parts.append("kernel rejected " + ", ".join(f"{n} x{c}" for c, n in
+                                                    sorted((v, r) for r, v in rejected.items())))
+    if last_fwd is not None:
+        parts.append(f"kernel forwarded {kstate.get('accepted', 0)} commands, the last at "
+                     f"t={last_fwd:.2f} s")
+    elif k:
+        parts.append("kernel forwarded no command")
+    if sim is not None:
+        if sim_r.get("end") in (None, "no result") or (dead is not None
+                                                       and dead[0] == "mujoco_sim"):
+            parts.append("the simulator is gone: nothing moves")
+        else:
+            held = "never received a command" if last_cmd is None else \
+                f"last command at t={last_cmd:.2f} s"
+            parts.append(f"simulator ran to t={float(sim_r.get('sim_time', 0)):.2f} s, {held}, "
+                         "holding its last target after it")
+    return "; ".join(parts)
