@@ -404,7 +404,9 @@ class DdsSubscriber:
 
     def take(self, n: int = 64) -> list[Any]:
         """Every sample waiting (up to ``n``), oldest first, as rosbags messages."""
-        return [self._types.from_wire(s, self.msgtype) for s in self.reader.take(N=n)]
+        # A writer that goes away (its process ended) leaves an invalid sample: no data.
+        return [self._types.from_wire(s, self.msgtype) for s in self.reader.take(N=n)
+                if isinstance(s, WireSample)]
 
     def matched(self) -> int:
         return len(self.reader.get_matched_publications())

@@ -24,6 +24,7 @@ and holds position otherwise (HZ-013).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from openral_cfg.compiler.plan import RuntimePlan
@@ -47,6 +48,7 @@ class DdsBus:
         self._received: dict[str, int] = {}
         self._taps: list[Callable[[str, Any], None]] = []
         self.foreign_writers: set[str] = set()
+        self._static: dict[str, Any] = {}  # child frame -> its /tf_static transform
 
     def _type(self, topic: str) -> str:
         try:
@@ -67,7 +69,15 @@ class DdsBus:
         writer = self._writers.get(topic)
         if writer is None:
             writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
-        msg_type, ros = wire.encode(msg, self._wire.of(topic))
+        sent = msg
+        if topic == "/tf_static":
+            # /tf_static keeps one sample per writer (transient local, depth 1), and one
+            # process has one writer: like tf2's static broadcaster, send every static
+            # transform this process has broadcast so far, not just the newest ones.
+            for ts in msg.transforms:
+                self._static[ts.child] = ts
+            sent = replace(msg, transforms=tuple(self._static[c] for c in sorted(self._static)))
+        msg_type, ros = wire.encode(sent, self._wire.of(topic))
         if msg_type != writer.msgtype:
             raise TypeError(f"{topic} carries {writer.msgtype}, not {msg_type}")
         writer.publish(ros)
