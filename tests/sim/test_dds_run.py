@@ -1,0 +1,156 @@
+"""`openral run --transport dds` and `openral node`: the README's main scenario over DDS
+(one process per component, loopback, own domain), an outside subscriber with its own
+types, and every kind of process killed mid-run (fail closed, exit 3, nothing left).
+
+Every wait is bounded (run_dds's wall budget, the listener's timeout); every process is
+started by a ProcessGroup or here, and ended by its pid. Kill tests run 2 s of sim time.
+The kills of mujoco_sim, safety_kernel and task_controller (the clock, the kernel, the
+command source) run always; the other four kinds run with OPENRAL_SLOW_TESTS=1.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compose import compile_robot
+from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
+from openral_cfg.runtime.node import processes
+from openral_cfg.runtime.run import RunSettings, run_plan
+from openral_cfg.transport.dds import lease_domain_id, loopback_config
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
+LISTENER = ROOT / "tests" / "fixtures" / "dds" / "outside_listener.py"
+SLOW = os.environ.get("OPENRAL_SLOW_TESTS") == "1"
+MAIN = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
+                     enable_object_detector=True)
+
+
+def _plan(options: LaunchOptions = MAIN):
+    compiled = compile_robot("panda_mobile", ROBOTS, options, scene_given=False,
+                             scenes_dir=SCENES, require_scene=True)
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    # A zombie is gone for our purpose only once reaped; ProcessGroup reaps every child.
+    return False
+
+
+def test_main_scenario_over_dds_matches_in_process_and_an_outside_subscriber_listens(
+        tmp_path: Path) -> None:
+    plan = _plan()
+    inproc = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=4.0,
+                                        recall="mug"))
+    assert inproc.exit_code == 0 and inproc.report is not None
+    lease = lease_domain_id()
+    config = loopback_config()
+    out = tmp_path / "listener.json"
+    env = {**os.environ, "CYCLONEDDS_URI": config}
+    listener = subprocess.Popen([sys.executable, str(LISTENER), str(lease.domain_id), "90",
+                                 str(out)], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        assert listener.stdout is not None
+        assert listener.stdout.readline().strip() == b"ready"
+        # The CLI, as a user runs it; the user's CYCLONEDDS_URI is what every node uses.
+        cli = subprocess.run(
+            [sys.executable, "-m", "openral_cfg.cli", "run", "--robot", "panda_mobile",
+             "--robots-dir", str(ROBOTS), "--scenes-dir", str(SCENES), "--enable-octomap",
+             "--no-enable-octomap-kernel-check", "--enable-object-detector", "--recall", "mug",
+             "--transport", "dds", "--domain-id", str(lease.domain_id), "--format", "json"],
+            env=env, capture_output=True, timeout=400, check=False)
+        assert cli.returncode == 0, cli.stderr.decode()[-3000:]
+        listener.wait(timeout=100)
+    finally:
+        if listener.poll() is None:
+            listener.kill()
+            listener.wait(timeout=10)
+        lease.release()
+    report = json.loads(cli.stdout)
+    # The mug is found within 3 cm, and both runs found the same objects at (nearly) the
+    # same places: the DDS run is the same schedule, lockstep, across processes.
+    truth = {g["label"]: g for g in report["ground_truth"]}
+    assert report["recall"]["found"] is True
+    assert truth["mug"]["lift_error_m"] < 0.03
+    dds_objects = {o["label"]: o["xyz"] for o in report["detected_objects"]}
+    in_objects = {o.label: o.xyz for o in inproc.report.detected_objects}
+    assert set(dds_objects) == set(in_objects)
+    for label, xyz in in_objects.items():
+        assert max(abs(a - b) for a, b in zip(xyz, dds_objects[label], strict=True)) < 0.02
+    assert report["kernel"]["accepted_commands"] == inproc.report.kernel.accepted_commands
+    assert report["completed"] is True and report["fault"] is None
+    dds = report["dds"]
+    assert [p["name"] for p in dds["processes"]] == [n for n, _ in processes(plan)]
+    assert all(p["end"] == "completed" for p in dds["processes"])
+    assert all(_gone(p["pid"]) for p in dds["processes"]), "a process outlived the run"
+    # The outside subscriber, with its own types, got the joint states; rosbags decodes
+    # the bytes it received to the same values.
+    got = json.loads(out.read_text())
+    assert got["count"] >= 10
+    assert "panda_joint1" in got["names"] and got["rosbags_names"] == got["names"]
+    assert got["rosbags_positions"] == got["idl_positions"]
+    assert got["rosbags_stamps"] == got["idl_stamps"]
+    stamps = [sec + ns * 1e-9 for sec, ns in got["idl_stamps"]]
+    assert stamps == sorted(stamps) and stamps[-1] > stamps[0]  # sim time, advancing
+
+
+KILLS = [
+    ("mujoco_sim", True), ("safety_kernel", True), ("task_controller", True),
+    ("octomap_server", False), ("voxel_bridge", False), ("object_detector", False),
+    ("world_state", False),
+]
+
+
+@pytest.mark.parametrize(("victim", "always"), KILLS, ids=[k for k, _ in KILLS])
+def test_killing_a_process_fails_closed(victim: str, always: bool) -> None:
+    if not (always or SLOW):
+        pytest.skip("set OPENRAL_SLOW_TESTS=1 for the kills of every process kind")
+    plan = _plan()
+    kill_t = 0.5
+    settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
+                              recall="mug", kill_at=(victim, kill_t), wall_budget_s=300)
+    outcome = run_dds(plan, settings)
+    assert outcome.exit_code == 3
+    report = outcome.report
+    assert report is not None and report.dds is not None
+    assert report.dds.died == victim
+    assert report.fault is not None and report.fault.component == victim
+    assert [d.code for d in outcome.diagnostics or []] == ["OR544"]
+    assert "killed by SIGKILL" in report.fault.message
+    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    ends = {p.name: p.end for p in report.dds.processes}
+    assert ends[victim] == "no result"
+    reaction = report.dds.kernel_reaction
+    period = 1 / 50
+    if victim == "mujoco_sim":
+        # No clock: nothing steps, every other process ends by itself (clock lost).
+        assert "the simulator is gone" in reaction
+        assert all(e == "clock_lost" for n, e in ends.items() if n != victim)
+    else:
+        sim = next(p for p in report.dds.processes if p.name == "mujoco_sim")
+        assert sim.end == "completed" and victim in sim.dead_peers
+        assert abs(sim.sim_time - 2.0) < 1e-9
+    if victim == "safety_kernel":
+        assert "the kernel is gone" in reaction
+        # The simulator's last command came from the kernel before it died.
+        assert "holding its last target" in reaction
+        last = float(reaction.split("last command at t=")[1].split(" s")[0])
+        assert last <= kill_t + 2 * period
+    if victim == "task_controller":
+        # The kernel forwards nothing new once commands stop: it holds.
+        last = float(reaction.split("the last at t=")[1].split(" s")[0])
+        assert last <= kill_t + 2 * period
+        assert report.kernel.accepted_commands <= round((kill_t + 2 * period) * 50) + 1
