@@ -62,11 +62,14 @@ def test_launch_file_starts_every_component() -> None:
 
     processes = calls("ExecuteProcess")
     names = [next(k.value.value for k in n.keywords if k.arg == "name") for n in processes]
-    assert names == [c.name for c in plan.components]
+    # The sensor bridge runs inside the simulator's `openral node mujoco_sim` process
+    # (issue 13, part 2: it renders that process's MuJoCo world), so it has no process.
+    own = [c for c in plan.components if c.kind != "sim_sensor_bridge"]
+    assert names == [c.name for c in own]
     cmds = [ast.unparse(next(k.value for k in n.keywords if k.arg == "cmd")) for n in processes]
     assert cmds == [
         f"['openral', 'node', {c.kind!r}, '--plan', plan, '--plan-hash', PLAN_HASH]"
-        for c in plan.components
+        for c in own
     ]
     nodes = calls("Node")
     assert [ast.literal_eval(next(k.value for k in n.keywords if k.arg == "package"))
