@@ -1,0 +1,96 @@
+"""`openral node`: refusals before anything is built or any DDS participant exists
+(exact codes, path, exit 1), and the process layout a DDS run uses."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from openral_cfg.cli import app
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.compose import compile_robot
+from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.runtime.lockstep import tick_of, tick_time
+from openral_cfg.runtime.node import base_rate, last_tick, processes
+
+ROOT = Path(__file__).resolve().parents[2]
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def plan() -> RuntimePlan:
+    compiled = compile_robot("panda_mobile", ROOT / "robots", LaunchOptions(
+        enable_octomap=True, enable_octomap_kernel_check=False, enable_object_detector=True),
+        scene_given=False, scenes_dir=ROOT / "scenes", require_scene=True)
+    assert compiled.plan is not None
+    return compiled.plan
+
+
+@pytest.fixture
+def nothing_built(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    built: list[str] = []
+
+    def no_build(*args: Any, **kwargs: Any) -> Any:
+        built.append("build")
+        raise AssertionError("a refused node must build nothing")
+
+    monkeypatch.setattr(executor_mod, "build", no_build)
+    return built
+
+
+def _node(tmp_path: Path, plan_text: str, *args: str) -> Any:
+    path = tmp_path / "plan.json"
+    path.write_text(plan_text, encoding="utf-8")
+    return runner.invoke(app, ["node", *args, "--plan", str(path), "--robots-dir",
+                               str(ROOT / "robots"), "--scenes-dir", str(ROOT / "scenes")])
+
+
+def test_wrong_plan_hash_is_refused(tmp_path: Path, plan: RuntimePlan,
+                                    nothing_built: list[str]) -> None:
+    res = _node(tmp_path, plan_to_json(plan), "safety_kernel", "--plan-hash", "0" * 64)
+    assert res.exit_code == 1
+    assert f"{tmp_path / 'plan.json'}:0:0: OR543" in res.output
+    assert nothing_built == []
+
+
+def test_edited_plan_is_refused_like_openral_run(tmp_path: Path, plan: RuntimePlan,
+                                                 nothing_built: list[str]) -> None:
+    data = json.loads(plan_to_json(plan))
+    data["kernel"]["checks"] = ["envelope"]
+    res = _node(tmp_path, json.dumps(data), "safety_kernel")
+    assert res.exit_code == 1
+    assert "OR501" in res.output
+    assert nothing_built == []
+
+
+def test_unknown_and_hosted_kinds_are_refused(tmp_path: Path, plan: RuntimePlan,
+                                              nothing_built: list[str]) -> None:
+    text = plan_to_json(plan)
+    res = _node(tmp_path, text, "sim_sensor_bridge", "--plan-hash", plan.plan_hash)
+    assert res.exit_code == 1 and "OR541" in res.output and "openral node mujoco_sim" in res.output
+    res = _node(tmp_path, text, "no_such_kind")
+    assert res.exit_code == 1 and "OR540" in res.output
+    assert nothing_built == []
+
+
+def test_processes_pair_the_bridge_with_the_simulator(plan: RuntimePlan) -> None:
+    layout = [(name, [c.name for c in nodes]) for name, nodes in processes(plan)]
+    assert layout[0] == ("mujoco_sim", ["mujoco_sim", "sim_sensor_bridge"])
+    assert [n for n, _ in layout[1:]] == [c.kind for c in plan.components[2:]]
+    assert base_rate(plan) == 50 and last_tick(4.0, base_rate(plan)) == 200
+
+
+def test_clock_ticks_round_trip_exactly() -> None:
+    from fractions import Fraction
+
+    for base in (Fraction(50), Fraction(30), Fraction(1000, 3)):
+        for k in (0, 1, 7, 199, 200, 12345):
+            sec, ns = tick_time(k, base)
+            assert 0 <= ns < 1_000_000_000
+            assert tick_of(sec, ns, base) == k
+    assert tick_time(-1, Fraction(50)) == (-1, 0) and tick_of(-1, 0, Fraction(50)) == -1
