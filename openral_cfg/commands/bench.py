@@ -15,6 +15,7 @@ from typer.core import TyperGroup
 # command name -> module under openral_cfg.bench (one `register(bench_app)` each)
 BENCHES: dict[str, str] = {"sensors": "sensors", "lift": "lift", "kernel": "kernel",
                            "run": "run", "upstream-lint": "upstream_lint", "dds": "dds",
+                           "dds-run": "dds_run",
                            "record": "record"}
 
 
