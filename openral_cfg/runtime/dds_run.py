@@ -193,6 +193,10 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
         links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
         cell=tuple(e["cell"]) if e.get("cell") else None, detail=e.get("detail", ""))
     runs = max(int(k.get("checks_run", 0)), 1)
+    if not k:  # the kernel left no result (killed): count what the simulator got from it
+        out_topic = plan.component("safety_kernel").params["command_out_topic"]  # type: ignore[union-attr]
+        k = {"accepted": int((results.get("mujoco_sim", {}).get("received") or {})
+                             .get(out_topic, 0))}
     kernel_report = KernelReport(
         checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
         estop=estop, accepted_commands=int(k.get("accepted", 0)),

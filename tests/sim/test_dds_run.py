@@ -154,3 +154,18 @@ def test_killing_a_process_fails_closed(victim: str, always: bool) -> None:
         last = float(reaction.split("the last at t=")[1].split(" s")[0])
         assert last <= kill_t + 2 * period
         assert report.kernel.accepted_commands <= round((kill_t + 2 * period) * 50) + 1
+
+
+def test_a_run_over_its_wall_budget_is_stopped_and_reported() -> None:
+    """The wall budget ends a run that takes too long: every process stopped by pid,
+    exit 3, OR545 (here the budget is shorter than start-up itself)."""
+    plan = _plan()
+    settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
+                              wall_budget_s=1.0)
+    outcome = run_dds(plan, settings)
+    assert outcome.exit_code == 3
+    assert [d.code for d in outcome.diagnostics or []] == ["OR545"]
+    report = outcome.report
+    assert report is not None and report.dds is not None
+    assert report.fault is not None and report.fault.phase == "timeout"
+    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
