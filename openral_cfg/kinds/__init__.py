@@ -29,6 +29,10 @@ _MODULES = (
     "safety_kernel",
 )
 
+# Kinds that run inside another kind's process when components are processes (`openral
+# node`, the launch file): the sensor bridge renders the simulator's MjData (SimHost).
+HOSTED_BY: dict[str, str] = {"sim_sensor_bridge": "mujoco_sim"}
+
 KINDS: tuple[KindSpec, ...] = tuple(
     importlib.import_module(f"{__name__}.{m}").KIND for m in _MODULES
 )

@@ -112,13 +112,13 @@ def ros_nodes(plan: RuntimePlan) -> list[RosNode]:
 def openral_processes(plan: RuntimePlan) -> list[OpenralProcess]:
     """One `openral node KIND` per process: the sensor bridge runs inside the
     simulator's process (it renders that process's MuJoCo world), so it has none."""
-    from openral_cfg.runtime.node import PAIRED
+    from openral_cfg.kinds import HOSTED_BY
 
     kinds = {c.kind for c in plan.components}
     return [
         OpenralProcess(name=c.name, kind=str(c.kind))
         for c in plan.components
-        if not uses_ros2_octomap(c) and PAIRED.get(c.kind) not in kinds
+        if not uses_ros2_octomap(c) and HOSTED_BY.get(c.kind) not in kinds
     ]
 
 

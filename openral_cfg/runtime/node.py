@@ -27,9 +27,10 @@ from typing import Any
 from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import HOSTED_BY
 
 SIM_KIND = "mujoco_sim"
-PAIRED = {"sim_sensor_bridge": SIM_KIND}  # kind -> the process that hosts it
+PAIRED = HOSTED_BY  # kind -> the kind whose process hosts it
 EXIT_OK, EXIT_REJECTED, EXIT_FAULT, EXIT_CLOCK_LOST, EXIT_TERMINATED = 0, 1, 3, 4, 143
 
 

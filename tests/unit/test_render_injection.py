@@ -211,7 +211,9 @@ def test_launch_file_parses_and_calls_only_the_template_calls() -> None:
     ]
     ros2_octomap = [c.name for c in plan.components if c.kind == "octomap_server"]
     assert names == [
-        *(c.name for c in plan.components if c.kind != "octomap_server"),
+        # (the sensor bridge runs in the simulator's process: no launch action of its own)
+        *(c.name for c in plan.components
+          if c.kind not in ("octomap_server", "sim_sensor_bridge")),
         *ros2_octomap,
         "robot_state_publisher",
     ]
