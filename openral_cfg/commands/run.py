@@ -144,9 +144,16 @@ def run_command(
         from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
         from openral_cfg.runtime.run import RunOutcome
 
-        dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
-                                           duration_s=duration, seed=seed, recall=recall,
-                                           domain_id=domain_id), shown=shown)
+        try:
+            dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
+                                               scenes_dir=resolved_scenes, duration_s=duration,
+                                               seed=seed, recall=recall, domain_id=domain_id),
+                          shown=shown)
+        except KeyboardInterrupt:
+            # run_dds has stopped every process it started (by pid) before this point.
+            typer.echo("openral run: interrupted; every process of the run was stopped",
+                       err=True)
+            raise typer.Exit(130) from None
         outcome = RunOutcome(exit_code=dds.exit_code, report=dds.report,
                              diagnostics=list(dds.diagnostics or []))
     else:

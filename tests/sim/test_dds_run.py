@@ -169,3 +169,50 @@ def test_a_run_over_its_wall_budget_is_stopped_and_reported() -> None:
     assert report is not None and report.dds is not None
     assert report.fault is not None and report.fault.phase == "timeout"
     assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+
+
+def _node_pids(domain_id: int) -> list[int]:
+    """Pids of `openral node` processes on this test's domain (read from /proc, only to
+    check that none is left; nothing here signals them)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"node" in argv and b"--domain-id" in argv and \
+                argv[argv.index(b"--domain-id") + 1] == str(domain_id).encode():
+            found.append(int(entry.name))
+    return found
+
+
+def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    lease = lease_domain_id()
+    cli = None
+    try:
+        cli = subprocess.Popen(
+            [sys.executable, "-m", "openral_cfg.cli", "run", "--robot", "panda_mobile",
+             "--robots-dir", str(ROBOTS), "--scenes-dir", str(SCENES), "--duration", "30",
+             "--enable-octomap", "--no-enable-octomap-kernel-check", "--enable-object-detector",
+             "--transport", "dds", "--domain-id", str(lease.domain_id)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+        deadline = time.monotonic() + 60
+        while len(_node_pids(lease.domain_id)) < 7 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(_node_pids(lease.domain_id)) == 7, "the run's processes never started"
+        time.sleep(1.0)
+        os.kill(cli.pid, signal.SIGINT)  # what a terminal's Ctrl-C sends the run
+        _, err = cli.communicate(timeout=60)
+        assert cli.returncode == 130, err.decode()[-2000:]
+        assert b"every process of the run was stopped" in err
+        assert _node_pids(lease.domain_id) == []
+    finally:
+        if cli is not None and cli.poll() is None:
+            cli.kill()
+            cli.wait(timeout=10)
+        lease.release()
