@@ -50,6 +50,11 @@ def node_command(
     clock_timeout: Annotated[float, typer.Option(
         "--clock-timeout", min=0.1, max=600.0,
         help="wall seconds without /clock before this process ends")] = 6.0,
+    project_implementations: Annotated[bool, typer.Option(
+        "--project-implementations",
+        help="run every component with the project's own code, as `openral run` does "
+        "(default: components the launch file starts as real ROS 2 packages, e.g. "
+        "octomap_server.implementation=ros2, are left to them)")] = False,
     match_timeout: Annotated[float, typer.Option(
         "--match-timeout", min=0.1, max=600.0,
         help="wall seconds to wait for every subscription to match")] = 60.0,
@@ -79,6 +84,7 @@ def node_command(
     settings = NodeSettings(robots_dir=resolved, scenes_dir=scenes,
                             domain_id=_default_domain() if domain_id is None else domain_id,
                             duration_s=duration, seed=seed, result_file=result_file,
+                            project_implementations=project_implementations,
                             match_timeout_s=match_timeout, ack_timeout_s=ack_timeout,
                             clock_timeout_s=clock_timeout)
     code, found = run_node(loaded, kind, settings, shown)

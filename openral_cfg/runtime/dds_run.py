@@ -74,7 +74,10 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
             "--robots-dir", str(settings.robots_dir), "--scenes-dir", str(settings.scenes_dir),
             "--result-file", str(result), "--ack-timeout", repr(settings.ack_timeout_s),
             "--clock-timeout", repr(settings.clock_timeout_s),
-            "--match-timeout", repr(settings.match_timeout_s)]
+            "--match-timeout", repr(settings.match_timeout_s),
+            # as in-process: every component is the project's own, whatever the plan's
+            # `implementation` says for a launch file
+            "--project-implementations"]
 
 
 def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",

@@ -42,15 +42,30 @@ class NodeSettings:
     duration_s: float = 4.0
     seed: int = 0
     result_file: Path | None = None
+    # Run every component with the project's code (what `openral run` does), or leave
+    # those the launch file starts as real ROS 2 packages to them (the default).
+    project_implementations: bool = False
     match_timeout_s: float = 60.0
     ack_timeout_s: float = 3.0
     clock_timeout_s: float = 6.0
 
 
-def processes(plan: RuntimePlan) -> list[tuple[str, tuple[ComponentNode, ...]]]:
-    """The processes of a DDS run in plan order: (name = the host kind, its components)."""
+def external_components(plan: RuntimePlan) -> frozenset[str]:
+    """Components the launch file starts as a real ROS 2 package (octomap_server with
+    ``implementation: ros2``): not an `openral node`, so not part of the lockstep."""
+    from openral_cfg.ros2.launch import uses_ros2_octomap
+
+    return frozenset(c.name for c in plan.components if uses_ros2_octomap(c))
+
+
+def processes(plan: RuntimePlan, external: frozenset[str] = frozenset()
+              ) -> list[tuple[str, tuple[ComponentNode, ...]]]:
+    """The processes of a DDS run in plan order: (name = the host kind, its components),
+    leaving out ``external`` components (run by someone else)."""
     out: dict[str, list[ComponentNode]] = {}
     for node in plan.components:
+        if node.name in external:
+            continue
         out.setdefault(PAIRED.get(node.kind, node.kind), []).append(node)
     return [(name, tuple(nodes)) for name, nodes in out.items()]
 
@@ -73,8 +88,13 @@ def _on_sigterm(signum: int, frame: Any) -> None:
     raise _Terminated()
 
 
-def node_problem(plan: RuntimePlan, kind: str, shown: str) -> Diagnostic | None:
-    names = [name for name, _ in processes(plan)]
+def _external(plan: RuntimePlan, settings: NodeSettings) -> frozenset[str]:
+    return frozenset() if settings.project_implementations else external_components(plan)
+
+
+def node_problem(plan: RuntimePlan, kind: str, shown: str,
+                 external: frozenset[str] = frozenset()) -> Diagnostic | None:
+    names = [name for name, _ in processes(plan, external)]
     if kind in PAIRED and PAIRED[kind] in names:
         return diag("OR541", f"{kind} runs inside the {PAIRED[kind]} process (it renders "
                     "that process's MuJoCo world); it is not a process of its own",
@@ -94,7 +114,8 @@ def run_node(plan: RuntimePlan, kind: str, settings: NodeSettings,
     token = verify(plan, shown)
     if not isinstance(token, PlanVerification):
         return EXIT_REJECTED, token
-    problem = node_problem(plan, kind, shown) or simulator_missing(plan, shown)
+    problem = (node_problem(plan, kind, shown, _external(plan, settings))
+               or simulator_missing(plan, shown))
     if problem is not None:
         return EXIT_REJECTED, [problem]
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -109,7 +130,7 @@ class _Node:
                  shown: str) -> None:
         self.plan, self.kind, self.settings, self.token, self.shown = (
             plan, kind, settings, token, shown)
-        procs = processes(plan)
+        procs = processes(plan, _external(plan, settings))
         names = [n for n, _ in procs]
         self.nodes = dict(procs)[kind]
         self.index = names.index(kind)

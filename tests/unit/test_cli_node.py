@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
 from openral_cfg.compose import compile_robot
 from openral_cfg.runtime import executor as executor_mod
@@ -94,3 +94,19 @@ def test_clock_ticks_round_trip_exactly() -> None:
             assert 0 <= ns < 1_000_000_000
             assert tick_of(sec, ns, base) == k
     assert tick_time(-1, Fraction(50)) == (-1, 0) and tick_of(-1, 0, Fraction(50)) == -1
+
+
+def test_a_real_ros2_octomap_server_is_not_a_lockstep_process() -> None:
+    from openral_cfg.runtime.node import external_components
+
+    compiled = compile_robot("panda_mobile", ROOT / "robots", LaunchOptions(
+        enable_octomap=True, enable_octomap_kernel_check=False, enable_object_detector=True,
+        overrides=(Override(component="octomap_server", param="implementation",
+                            value="ros2"),)),
+        scene_given=False, scenes_dir=ROOT / "scenes", require_scene=True)
+    assert compiled.plan is not None
+    external = external_components(compiled.plan)
+    assert external == {"octomap_server"}
+    launched = [n for n, _ in processes(compiled.plan, external)]
+    assert "octomap_server" not in launched and "voxel_bridge" in launched
+    assert "octomap_server" in [n for n, _ in processes(compiled.plan)]  # openral run's
