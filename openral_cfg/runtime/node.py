@@ -230,12 +230,20 @@ class _Node:
             return EXIT_FAULT, [diag("OR504", str(fault), path=self.shown)], ex, bus
         if self.result["end"] == "clock_lost":
             return EXIT_CLOCK_LOST, [], ex, bus
+        if self.result["end"] == "orphaned":
+            return EXIT_TERMINATED, [], ex, bus
         self.result["end"] = "completed"
         return EXIT_OK, [], ex, bus
 
     def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
         tick = -1
+        parent = os.getppid()
         while tick < self.last:
+            # Whoever started this process (openral run, ros2 launch) is gone: it can no
+            # longer stop us by pid, so end here rather than run on unobserved.
+            if os.getppid() != parent:
+                self.result["end"] = "orphaned"
+                return None
             if self.is_clock:
                 tick += 1
                 if tick > 0:

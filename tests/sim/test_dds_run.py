@@ -216,3 +216,38 @@ def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
             cli.kill()
             cli.wait(timeout=10)
         lease.release()
+
+
+def test_processes_end_by_themselves_when_the_run_itself_is_killed() -> None:
+    """The run's own process dies (SIGKILL: no cleanup at all). Its children are in their
+    own sessions, so nothing signals them: each notices it was orphaned and ends."""
+    import signal
+    import time
+
+    lease = lease_domain_id()
+    cli = None
+    try:
+        cli = subprocess.Popen(
+            [sys.executable, "-m", "openral_cfg.cli", "run", "--robot", "panda_mobile",
+             "--robots-dir", str(ROBOTS), "--scenes-dir", str(SCENES), "--duration", "600",
+             "--transport", "dds", "--domain-id", str(lease.domain_id)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        plan_processes = len(processes(_plan(LaunchOptions())))
+        deadline = time.monotonic() + 60
+        while len(_node_pids(lease.domain_id)) < plan_processes and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(_node_pids(lease.domain_id)) == plan_processes
+        time.sleep(8.0)  # well into the run (start-up is a few seconds)
+        os.kill(cli.pid, signal.SIGKILL)
+        cli.wait(timeout=10)
+        deadline = time.monotonic() + 30
+        while _node_pids(lease.domain_id) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert _node_pids(lease.domain_id) == [], "orphaned processes kept running"
+    finally:
+        if cli is not None and cli.poll() is None:
+            cli.kill()
+            cli.wait(timeout=10)
+        for pid in _node_pids(lease.domain_id):  # only if the assertion failed: by pid
+            os.kill(pid, signal.SIGKILL)
+        lease.release()
