@@ -300,6 +300,8 @@ _TABLE: tuple[CodeInfo, ...] = (
              "a process of a DDS run ended before the run did"),
     CodeInfo("OR545", "dds-run-timeout", "error",
              "a DDS run did not finish within its wall-clock budget"),
+    CodeInfo("OR546", "dds-no-domain", "error",
+             "no free DDS domain id for a run (every automatic one is leased)"),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(
         "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"

@@ -36,8 +36,10 @@ def node_command(
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, help="DDS domain (default: $ROS_DOMAIN_ID or 0)",
         show_default=False)] = None,
-    duration: Annotated[float, typer.Option(
-        "--duration", min=0.0, max=3600.0, help="sim seconds to run")] = 4.0,
+    duration: Annotated[float | None, typer.Option(
+        "--duration", min=0.0, max=3600.0,
+        help="sim seconds to run (default: until stopped, as under ros2 launch)",
+        show_default=False)] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
     robots_dir: RobotsDirOpt = None,
     scenes_dir: ScenesDirOpt = None,

@@ -93,7 +93,11 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
     no_sim = simulator_missing(plan, shown)
     if no_sim is not None:
         return DdsRunOutcome(1, diagnostics=[no_sim])
-    lease = lease_domain_id() if settings.domain_id is None else None
+    try:
+        lease = lease_domain_id() if settings.domain_id is None else None
+    except RuntimeError as exc:  # every automatic id is held by another run
+        return DdsRunOutcome(1, diagnostics=[diag("OR546", str(exc), path=shown,
+                                                  hint="pass --domain-id N")])
     domain_id = lease.domain_id if lease is not None else int(settings.domain_id or 0)
     tmp = tempfile.TemporaryDirectory(prefix="openral-dds-")
     work = settings.log_dir or Path(tmp.name)

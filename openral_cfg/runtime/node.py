@@ -15,6 +15,7 @@ its result file (what the run's report is assembled from) before it exits.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import signal
@@ -39,7 +40,7 @@ class NodeSettings:
     robots_dir: Path
     scenes_dir: Path
     domain_id: int
-    duration_s: float = 4.0
+    duration_s: float | None = 4.0  # None: until stopped (a launched robot stack)
     seed: int = 0
     result_file: Path | None = None
     # Run every component with the project's code (what `openral run` does), or leave
@@ -137,7 +138,8 @@ class _Node:
         self.others = [n for n in names if n != kind]
         self.before = names[1:self.index]  # processes this one waits for within a tick
         self.base_hz = base_rate(plan)
-        self.last = last_tick(settings.duration_s, self.base_hz)
+        self.last = (None if settings.duration_s is None
+                     else last_tick(settings.duration_s, self.base_hz))
         self.is_clock = kind == SIM_KIND
         self.result: dict[str, Any] = {
             "process": kind, "pid": os.getpid(), "components": [n.name for n in self.nodes],
@@ -238,7 +240,7 @@ class _Node:
     def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
         tick = -1
         parent = os.getppid()
-        while tick < self.last:
+        while self.last is None or tick < self.last:
             # Whoever started this process (openral run, ros2 launch) is gone: it can no
             # longer stop us by pid, so end here rather than run on unobserved.
             if os.getppid() != parent:
@@ -256,7 +258,7 @@ class _Node:
                 if got is None:
                     self.result["end"] = "clock_lost"
                     return None
-                tick = min(got, self.last)
+                tick = got if self.last is None else min(got, self.last)
             self._t = float(tick / self.base_hz)
             self._pump(bus)
             ex.step_at(tick, self.base_hz)
@@ -266,7 +268,7 @@ class _Node:
             self.result["ticks"] += 1
             self.result["last_tick"] = tick
             self.result["sim_time"] = self._t
-        if self.is_clock:
+        if self.is_clock and self.last is not None:
             lock.wait_peers(self.last)  # everyone finished the last tick (bounded)
         return None
 
@@ -341,9 +343,6 @@ def _kernel_state(k: Any) -> dict[str, Any]:
     }
 
 
-class _suppress:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> bool:
-        return exc[0] is not None and issubclass(exc[0], Exception)  # type: ignore[arg-type]
+def _suppress() -> contextlib.suppress:
+    # The result file and close run on every way out: nothing there may raise.
+    return contextlib.suppress(Exception)
