@@ -251,3 +251,49 @@ def test_processes_end_by_themselves_when_the_run_itself_is_killed() -> None:
         for pid in _node_pids(lease.domain_id):  # only if the assertion failed: by pid
             os.kill(pid, signal.SIGKILL)
         lease.release()
+
+
+def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path) -> None:
+    """What `ros2 launch` would execute: every ExecuteProcess command of the rendered
+    launch file (openral node KIND --plan PLAN --plan-hash HASH, no duration, the domain
+    from ROS_DOMAIN_ID) starts, the nodes pace each other on /clock, and all stop by pid."""
+    import ast
+
+    from openral_cfg.compiler.plan import plan_to_json
+    from openral_cfg.render import render
+    from openral_cfg.runtime.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE
+    from openral_cfg.transport.dds import DdsTransport, wait_until
+    from openral_cfg.transport.processes import ProcessGroup
+
+    plan = _plan()
+    plan_path = tmp_path / "plan.json"
+    plan_path.write_text(plan_to_json(plan), encoding="utf-8")
+    tree = ast.parse(render(plan, "launch"))
+    values = {"plan": str(plan_path), "PLAN_HASH": plan.plan_hash}
+    commands = []
+    for call in ast.walk(tree):
+        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "ExecuteProcess":
+            cmd = next(k.value for k in call.keywords if k.arg == "cmd")
+            argv = [e.value if isinstance(e, ast.Constant) else values[e.id]  # type: ignore[attr-defined]
+                    for e in cmd.elts]  # type: ignore[attr-defined]
+            assert argv[0] == "openral"
+            commands.append([sys.executable, "-m", "openral_cfg.cli", *argv[1:]])
+    assert len(commands) == len(processes(plan))
+    lease = lease_domain_id()
+    try:
+        env = {**os.environ, "ROS_DOMAIN_ID": str(lease.domain_id)}
+        env.pop("CYCLONEDDS_URI", None)
+        observer = DdsTransport(lease.domain_id, config=loopback_config())  # kept alive
+        clock = observer.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+        seen: list[float] = []
+        with ProcessGroup(grace_s=10.0, log_dir=tmp_path) as group:
+            for argv in commands:
+                group.start(argv[4], argv, env=env)
+            assert wait_until(lambda: bool(seen.extend(
+                m.clock.sec + m.clock.nanosec * 1e-9 for m in clock.take()) or
+                (seen and max(seen) >= 1.0)), 120), "the launched nodes never reached 1 s"
+            assert group.exited() == [], "a launched node ended on its own"
+            pids = list(group.pids.values())
+        assert all(_gone(p) for p in pids)
+    finally:
+        lease.release()
