@@ -18,6 +18,10 @@ The protocol (all topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 
   own acknowledgement on ``/openral/lockstep/<p>`` (a Clock, t_k). So, within a tick,
   components step in plan order across processes, as they do in one process.
 - The simulator steps tick k+1 once every live process acknowledged tick k.
+- A process acknowledges only the ticks it steps on (the executor's schedule, which every
+  process computes from the plan), and "acknowledged tick k" means acknowledged the last
+  tick <= k it steps on: a 5 Hz process under a 50 Hz simulator holds nobody up on the
+  nine ticks in ten it has nothing to do (it still takes its input every tick).
 - Before tick 0 each process acknowledges "ready" (sec = -1) once its subscriptions
   matched, and the simulator starts only when every process is ready (bounded).
 
@@ -68,10 +72,24 @@ def tick_of(sec: int, nanosec: int, base_hz: Fraction) -> int:
     return round(Fraction(sec * 1_000_000_000 + nanosec, 1_000_000_000) * base_hz)
 
 
+def due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> bool:
+    """Whether a process with components at ``rates`` steps at ``tick`` (the executor's
+    rule: a component steps when its period counter advances, and always at tick 0)."""
+    return tick == 0 or any(tick * r // base_hz != (tick - 1) * r // base_hz for r in rates)
+
+
+def last_due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> int:
+    """The latest tick <= ``tick`` at which such a process steps (READY before tick 0)."""
+    while tick > 0 and not due(rates, base_hz, tick):
+        tick -= 1
+    return tick
+
+
 @dataclass
 class Peer:
     name: str
     reader: Any  # DdsSubscriber
+    rates: tuple[Fraction, ...] = ()
     tick: int | None = None  # last acknowledged tick (None: nothing yet)
     changed: float = field(default_factory=time.monotonic)
     dead_at_tick: int | None = None
@@ -80,13 +98,19 @@ class Peer:
     def alive(self) -> bool:
         return self.dead_at_tick is None
 
+    def needed(self, tick: int, base_hz: Fraction) -> int:
+        """The acknowledgement that covers ``tick``: a process acknowledges only the
+        ticks it steps on, so nobody waits for it on the others."""
+        return tick if tick < 0 or not self.rates else last_due(self.rates, base_hz, tick)
+
 
 class Lockstep:
     """One process's side of the protocol (``waits_for``: the processes whose
     acknowledgements this one needs before it steps)."""
 
     def __init__(self, transport: DdsTransport, me: str, base_hz: Fraction,
-                 waits_for: list[str], is_clock: bool, ack_timeout_s: float,
+                 waits_for: list[tuple[str, tuple[Fraction, ...]]], is_clock: bool,
+                 ack_timeout_s: float,
                  clock_timeout_s: float) -> None:
         self.me, self.base_hz, self.is_clock = me, base_hz, is_clock
         self.ack_timeout_s, self.clock_timeout_s = ack_timeout_s, clock_timeout_s
@@ -95,8 +119,8 @@ class Lockstep:
         self._time_cls = store["builtin_interfaces/msg/Time"]
         self._waitset = WaitSet(transport.participant)
         cond = SampleState.Any | ViewState.Any | InstanceState.Any
-        self.peers = [Peer(n, transport.subscriber(ack_topic(n), CLOCK_TYPE, _ACK_QOS))
-                      for n in waits_for]
+        self.peers = [Peer(n, transport.subscriber(ack_topic(n), CLOCK_TYPE, _ACK_QOS), rates)
+                      for n, rates in waits_for]
         for p in self.peers:
             self._waitset.attach(ReadCondition(p.reader.reader, cond))
         if is_clock:
@@ -137,7 +161,7 @@ class Lockstep:
         now = time.monotonic()
         done = True
         for p in self.peers:
-            if not p.alive or (p.tick is not None and p.tick >= tick):
+            if not p.alive or (p.tick is not None and p.tick >= p.needed(tick, self.base_hz)):
                 continue
             if now - max(p.changed, since) > timeout_s:
                 p.dead_at_tick = tick
@@ -156,16 +180,15 @@ class Lockstep:
             self._waitset.wait(duration(milliseconds=50))
 
     def wait_clock(self, after: int, timeout_s: float | None = None) -> int | None:
-        """The newest clock tick > ``after`` (blocking, bounded), with every live peer's
-        acknowledgement of it; None when the clock stopped for ``clock_timeout_s``."""
+        """The newest clock tick > ``after`` (blocking, bounded); None when the clock
+        stopped for ``clock_timeout_s``. The caller waits for its peers (``wait_peers``)
+        on the ticks it steps on."""
         limit = self.clock_timeout_s if timeout_s is None else timeout_s
         self._clock_changed = time.monotonic()
         while True:
             self._take()
             if self.clock_tick is not None and self.clock_tick > after:
-                target = self.clock_tick
-                self.wait_peers(target)
-                return target
+                return self.clock_tick
             if time.monotonic() - self._clock_changed > limit:
                 return None
             self._waitset.wait(duration(milliseconds=50))

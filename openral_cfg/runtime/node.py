@@ -135,9 +135,15 @@ class _Node:
         names = [n for n, _ in procs]
         self.nodes = dict(procs)[kind]
         self.index = names.index(kind)
-        self.others = [n for n in names if n != kind]
-        self.before = names[1:self.index]  # processes this one waits for within a tick
         self.base_hz = base_rate(plan)
+        from openral_cfg.runtime.executor import _fraction
+
+        rates = {n: tuple(_fraction(float(c.params["rate_hz"])) for c in nodes)
+                 for n, nodes in procs}
+        self.rates = rates[kind]
+        self.others = [(n, rates[n]) for n in names if n != kind]
+        # the processes this one waits for within a tick
+        self.before = [(n, rates[n]) for n in names[1:self.index]]
         self.last = (None if settings.duration_s is None
                      else last_tick(settings.duration_s, self.base_hz))
         self.is_clock = kind == SIM_KIND
@@ -238,6 +244,8 @@ class _Node:
         return EXIT_OK, [], ex, bus
 
     def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
+        from openral_cfg.runtime.lockstep import due
+
         tick = -1
         parent = os.getppid()
         while self.last is None or tick < self.last:
@@ -259,6 +267,11 @@ class _Node:
                     self.result["end"] = "clock_lost"
                     return None
                 tick = got if self.last is None else min(got, self.last)
+                self._t = float(tick / self.base_hz)
+                if not due(self.rates, self.base_hz, tick):
+                    self._pump(bus)  # keep input queues short; nothing steps now
+                    continue
+                lock.wait_peers(tick)  # the processes before this one, this tick
             self._t = float(tick / self.base_hz)
             self._pump(bus)
             ex.step_at(tick, self.base_hz)
