@@ -148,6 +148,8 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
                     finished.add(ex.name)
                     if ex.returncode != EXIT_OK and dead is None:
                         dead = (ex.name, ex.returncode, t_sim)
+                if dead is not None and first_clock is None:
+                    break  # a process died before tick 0: nothing ran, stop the rest now
                 if time.monotonic() > deadline:
                     timed_out = True
                     break

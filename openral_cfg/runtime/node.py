@@ -233,8 +233,13 @@ class _Node:
             fault = self._loop(ex, bus, lock)
         self.result["dead_peers"] = lock.dead_peers()
         if fault is not None:
+            from openral_cfg.runtime.components.safety_kernel import KernelRefused
+
             self.result["end"] = "fault"
             self.result["fault"] = str(fault)
+            if isinstance(fault.exception, KernelRefused):  # as `openral run`: rejected
+                return EXIT_REJECTED, [diag(fault.exception.code, str(fault.exception),
+                                            path=self.shown)], ex, bus
             return EXIT_FAULT, [diag("OR504", str(fault), path=self.shown)], ex, bus
         if self.result["end"] == "clock_lost":
             return EXIT_CLOCK_LOST, [], ex, bus

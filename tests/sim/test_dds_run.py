@@ -297,3 +297,21 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
         assert all(_gone(p) for p in pids)
     finally:
         lease.release()
+
+
+def test_a_process_that_fails_at_start_ends_the_run_at_once(tmp_path: Path) -> None:
+    """Every node refuses (no scene in the scenes folder it is given): the run does not
+    wait for timeouts, reports the first one, stops the rest by pid."""
+    import time
+
+    plan = _plan()
+    t0 = time.monotonic()
+    outcome = run_dds(plan, DdsRunSettings(robots_dir=ROBOTS, scenes_dir=tmp_path,
+                                           duration_s=2.0, wall_budget_s=120))
+    assert time.monotonic() - t0 < 60
+    assert outcome.exit_code == 3
+    assert [d.code for d in outcome.diagnostics or []] == ["OR544"]
+    report = outcome.report
+    assert report is not None and report.dds is not None and report.dds.died is not None
+    assert "exited with 1" in report.fault.message  # type: ignore[union-attr]
+    assert all(_gone(p.pid) for p in report.dds.processes)
