@@ -263,12 +263,14 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
     buf = np.empty((3, width), dtype=np.float32)
     depth = np.empty(width, dtype=np.float32)
     tmp = np.empty(width, dtype=np.float32)
+    ahead_mask = np.empty(width, dtype=bool)
+    near32 = np.float32(near)
     found: list[np.ndarray] = []
     rows: list[np.ndarray] = []
     for start in range(0, n, _CHUNK):  # n / 32768 chunks, not voxels
         stop = min(start + _CHUNK, n)
         m = stop - start
-        chunk, z, scratch = buf[:, :m], depth[:m], tmp[:m]
+        chunk, z, scratch, mask = buf[:, :m], depth[:m], tmp[:m], ahead_mask[:m]
         chunk[...] = centers_base[start:stop].T  # cast and transpose in one copy
         np.multiply(chunk[0], r[2, 0], out=z)  # _optical_row's order of operations
         np.multiply(chunk[1], r[2, 1], out=scratch)
@@ -276,7 +278,8 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
         np.multiply(chunk[2], r[2, 2], out=scratch)
         z += scratch
         z += t[2]
-        ahead = np.flatnonzero(z > np.float32(near))
+        np.greater(z, near32, out=mask)
+        ahead = np.nonzero(mask)[0]  # np.flatnonzero adds a ravel and a call per chunk
         rows.append(np.take(chunk, ahead, axis=1))
         ahead += start
         found.append(ahead)
@@ -332,18 +335,21 @@ def _project(
     cfg: LiftConfig,
 ) -> _Projected:
     near = max(cfg.near_m, 0.5 * resolution)
+    r = t_cam_from_base[:3, :3].astype(np.float32)
+    t = t_cam_from_base[:3, 3].astype(np.float32)
     if isinstance(centers_base, VoxelSet):
         idx = centers_base.candidates(t_cam_from_base, camera, boxes_px, near)
         rows = np.take(centers_base.rows, idx, axis=1)  # ~5x faster than rows[:, idx]
     else:
         idx, rows = _plain_rows(centers_base, t_cam_from_base, near)
-    r = t_cam_from_base[:3, :3].astype(np.float32)
-    t = t_cam_from_base[:3, 3].astype(np.float32)
     tmp = np.empty(idx.size, dtype=np.float32)
     cam = [_optical_row(rows, r, t, i, tmp) for i in range(3)]
+    # The plain input's depth pass kept only z > near, with the very same float32
+    # operations (so the same z): only a VoxelSet's candidates need the near test.
+    ahead = cam[2] > np.float32(near) if isinstance(centers_base, VoxelSet) else None
     # Depth and frustum in one mask, then ONE gather of what survives both.
-    sel = np.flatnonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
-                                       boxes_px, cam[2] > np.float32(near)))
+    sel = np.nonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
+                                   boxes_px, ahead))[0]
     idx = idx[sel]
     x, y, z = (np.take(row, sel) for row in cam)
     inv_z = np.float32(1.0) / z
@@ -360,28 +366,30 @@ def _project(
                                                      np.float32(cfg.near_m))
     hu = half * np.float32(camera.fx)
     hv = half * np.float32(camera.fy)
-    b = np.float32(cfg.block_px)
     ncx = -(-camera.width // cfg.block_px)
     ncy = -(-camera.height // cfg.block_px)
-    cx0, cx1 = _cells(u, hu, b), _cells(u, -hu, b)
-    cy0, cy1 = _cells(v, hv, b), _cells(v, -hv, b)
-    in_image = (cx1 >= 0) & (cx0 < ncx) & (cy1 >= 0) & (cy0 < ncy)
-    np.clip(cx0, 0, ncx - 1, out=cx0)
-    np.clip(cx1, 0, ncx - 1, out=cx1)
-    np.clip(cy0, 0, ncy - 1, out=cy0)
-    np.clip(cy1, 0, ncy - 1, out=cy1)
-    in_image &= _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, cfg.block_px, ncx, ncy)
-    k = np.flatnonzero(in_image)
-    return _Projected(idx[k], z[k], cx0[k], cx1[k], cy0[k], cy1[k])
-
-
-def _cells(centre: np.ndarray, minus_half: np.ndarray, block: np.float32) -> np.ndarray:
-    """floor((centre - minus_half) / block) as intp: one footprint edge in cells (intp,
-    because every later use is an index, and np.take casts other index types first)."""
-    edge = centre - minus_half
-    edge /= block
-    np.floor(edge, out=edge)
-    return edge.astype(np.intp)
+    # Footprint edges in cells, [x0, x1, y0, y1] = floor((u -+ hu) / b), floor((v -+ hv)
+    # / b), kept as whole float32 numbers until the final gather (a floored float is an
+    # exact integer, so the image test and the clip give what they give on the ints):
+    # one divide and one floor over all four rows, and an integer cast only for the
+    # summed-area table's indices and for the voxels that survive.
+    cells = np.empty((4, z.size), dtype=np.float32)
+    np.subtract(u, hu, out=cells[0])
+    np.add(u, hu, out=cells[1])  # u - (-hu): negation is exact, so the same rounding
+    np.subtract(v, hv, out=cells[2])
+    np.add(v, hv, out=cells[3])
+    cells /= np.float32(cfg.block_px)
+    np.floor(cells, out=cells)
+    in_image = cells[1] >= 0
+    in_image &= cells[0] < ncx
+    in_image &= cells[3] >= 0
+    in_image &= cells[2] < ncy
+    np.clip(cells[:2], 0, ncx - 1, out=cells[:2])
+    np.clip(cells[2:], 0, ncy - 1, out=cells[2:])
+    in_image &= _touches_boxes(cells, boxes_px, cfg.block_px, ncx, ncy)
+    k = np.nonzero(in_image)[0]
+    kept = np.take(cells, k, axis=1).astype(np.intp)  # intp: every later use is an index
+    return _Projected(idx[k], z[k], kept[0], kept[1], kept[2], kept[3])
 
 
 def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
@@ -395,23 +403,33 @@ def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndar
     return np.concatenate([lo, hi], axis=1)
 
 
-def _touches_boxes(cx0: np.ndarray, cx1: np.ndarray, cy0: np.ndarray, cy1: np.ndarray,
-                   boxes_px: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
-    """Does each footprint rectangle overlap the union of boxes? Summed-area table."""
+def _touches_boxes(cells: np.ndarray, boxes_px: np.ndarray, block: int, ncx: int,
+                   ncy: int) -> np.ndarray:
+    """Does each footprint rectangle (rows of ``cells``: clipped float32 [x0, x1, y0, y1]
+    in cells, inclusive) overlap the union of boxes? Summed-area table, its four
+    corners' flat indices built in floats (exact integers below 2^24 in float32, else
+    float64) and cast once, then one gather."""
     mask = np.zeros((ncy, ncx), dtype=np.int32)
     for x0, y0, x1, y1 in _box_cells_all(boxes_px, block, ncx, ncy).tolist():
         mask[y0 : y1 + 1, x0 : x1 + 1] = 1  # one slice per box (M boxes), not per voxel
     sat = np.zeros((ncy + 1, ncx + 1), dtype=np.int32)
     sat[1:, 1:] = mask.cumsum(0).cumsum(1)
+    exact = np.float32 if (ncx + 1) * (ncy + 1) < 1 << 24 else np.float64
+    stride = exact(ncx + 1)
+    top = np.multiply(cells[2], stride, dtype=exact)
+    bottom = np.multiply(cells[3], stride, dtype=exact)
+    bottom += stride
+    right = np.add(cells[1], exact(1), dtype=exact)
+    corners = np.empty((4, cells.shape[1]), dtype=exact)
+    np.add(bottom, right, out=corners[0])
+    np.add(top, right, out=corners[1])
+    np.add(bottom, cells[0], out=corners[2], dtype=exact)
+    np.add(top, cells[0], out=corners[3], dtype=exact)
     # Flat indices and np.take: 1-D gathers are several times faster than sat[i, j].
-    flat = sat.ravel()
-    top = cy0 * (ncx + 1)
-    bottom = (cy1 + 1) * (ncx + 1)
-    right = cx1 + 1
-    total = np.take(flat, bottom + right)
-    total -= np.take(flat, top + right)
-    total -= np.take(flat, bottom + cx0)
-    total += np.take(flat, top + cx0)
+    v = np.take(sat.ravel(), corners.astype(np.intp))
+    total = v[0] - v[1]
+    total -= v[2]
+    total += v[3]
     return total > 0
 
 
