@@ -241,7 +241,8 @@ def _scale_boxes(boxes: Sequence[BoxQuery], camera: PinholeCamera) -> np.ndarray
     xyxy = np.array([b.bbox_xyxy for b in boxes], dtype=np.float64)
     size = np.array([b.image_size for b in boxes], dtype=np.float64)
     scale = np.array([camera.width, camera.height], dtype=np.float64) / size
-    return xyxy * np.tile(scale, 2)
+    # (m, 2, 2) corners times (m, 1, 2) scales: the same products as np.tile, one call.
+    return (xyxy.reshape(-1, 2, 2) * scale[:, None, :]).reshape(-1, 4)
 
 
 def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: float
@@ -306,11 +307,13 @@ def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
     ops each with reused buffers, and-ed into ``keep`` when given."""
     x, y, z = cam[0], cam[1], cam[2]
     rad = np.float32(radius)
-    keep = np.ones(z.shape, dtype=bool) if keep is None else keep
+    first = keep is None  # then the first plane's test is written into keep itself
+    keep = np.empty(z.shape, dtype=bool) if keep is None else keep
     dist = np.empty_like(z)
     inside = np.empty(z.shape, dtype=bool)
-    limits = ((x, boxes_px[:, 0].min(), boxes_px[:, 2].max(), camera.cx, camera.fx),
-              (y, boxes_px[:, 1].min(), boxes_px[:, 3].max(), camera.cy, camera.fy))
+    lo_x, lo_y = boxes_px[:, :2].min(axis=0).tolist()
+    hi_x, hi_y = boxes_px[:, 2:].max(axis=0).tolist()
+    limits = ((x, lo_x, hi_x, camera.cx, camera.fx), (y, lo_y, hi_y, camera.cy, camera.fy))
     for row, lo, hi, c, f in limits:
         # Plane row = a·z; signed distance (row - a·z)/hypot(1, a), inward positive:
         # on the low side row - a·z >= -r·hypot, on the high side <= +r·hypot.
@@ -318,11 +321,14 @@ def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
             np.multiply(z, np.float32(a), out=dist)
             np.subtract(row, dist, out=dist)
             bound = rad * np.float32(math.hypot(1.0, a))
+            target = keep if first else inside
             if low:
-                np.greater_equal(dist, -bound, out=inside)
+                np.greater_equal(dist, -bound, out=target)
             else:
-                np.less_equal(dist, bound, out=inside)
-            keep &= inside
+                np.less_equal(dist, bound, out=target)
+            if not first:
+                keep &= inside
+            first = False
     return keep
 
 
@@ -450,9 +456,8 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
     so this is the per-cell test exactly). The max over the footprint is the max of a
     2-D sparse table of the buffer at the same four anchors."""
     k = p.depth.size
-    zbuf = np.full((ncy, ncx), np.inf, dtype=np.float32)
     if k == 0:
-        return zbuf, np.zeros(0, dtype=bool)
+        return np.full((ncy, ncx), np.inf, dtype=np.float32), np.zeros(0, dtype=bool)
     cap = cfg.max_footprint_cells
     w = np.minimum(p.cell_x1 - p.cell_x0 + 1, cap)
     h = np.minimum(p.cell_y1 - p.cell_y0 + 1, cap)
@@ -466,7 +471,15 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
     dy = (h - np.left_shift(1, ky)) * ncx
     anchors = np.concatenate([corner, corner + dx, corner + dy, corner + dx + dy])
     levels = np.full((nkx, nky, ncy, ncx), np.inf, dtype=np.float32)
-    np.minimum.at(levels.reshape(-1), anchors, np.tile(p.depth, 4))
+    # Splat each distinct anchor once: a power-of-two side (most footprints: 1 or 2
+    # cells) puts the far anchor on the near one, and min is idempotent, so dropping
+    # the repeats changes nothing but the number of scattered writes.
+    far_x, far_y = dx > 0, dy > 0
+    both = far_x & far_y
+    np.minimum.at(levels.reshape(-1),
+                  np.concatenate([corner, anchors[k : 2 * k][far_x],
+                                  anchors[2 * k : 3 * k][far_y], anchors[3 * k :][both]]),
+                  np.concatenate([p.depth, p.depth[far_x], p.depth[far_y], p.depth[both]]))
     for lx in range(nkx - 1, 0, -1):  # log2(footprint) levels, not voxels
         s = 1 << (lx - 1)
         np.minimum(levels[lx - 1], levels[lx], out=levels[lx - 1])
@@ -477,7 +490,7 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
         s = 1 << (ly - 1)
         np.minimum(column[ly - 1], column[ly], out=column[ly - 1])
         np.minimum(column[ly - 1, s:], column[ly, :-s], out=column[ly - 1, s:])
-    zbuf[:] = column[0]
+    zbuf = column[0].copy()
     # Sparse table of maxima, same layout: M[kx, ky][y, x] = max over the rectangle.
     # Entries whose rectangle leaves the buffer are never read (anchors stay inside).
     table = np.full((nkx, nky, ncy, ncx), -np.inf, dtype=np.float32)
@@ -539,7 +552,7 @@ def _front_depths(boxes_px: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np
     part is empty falls back to its whole box, one at a time."""
     ncy, ncx = zbuf.shape
     centre = (boxes_px[:, :2] + boxes_px[:, 2:]) / 2.0
-    size = np.stack([boxes_px[:, 2] - boxes_px[:, 0], boxes_px[:, 3] - boxes_px[:, 1]], 1)
+    size = boxes_px[:, 2:] - boxes_px[:, :2]  # (m, 2) [x1 - x0, y1 - y0]
     half = np.maximum(size * cfg.inner_fraction / 2.0, cfg.block_px / 2.0)
     inner = np.concatenate([centre - half, centre + half], axis=1)
     fronts = _low_quantiles(_box_cells_all(inner, cfg.block_px, ncx, ncy), zbuf, cfg)
@@ -565,7 +578,7 @@ def _low_quantiles(cells: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np.n
     vals = np.sort(vals.reshape(cells.shape[0], -1), axis=1)
     count = np.isfinite(vals).sum(axis=1)
     q = (cfg.front_quantile * (count - 1)).astype(np.int64)  # int(): truncation, as before
-    pick = np.take_along_axis(vals, np.maximum(q, 0)[:, None], axis=1)[:, 0]
+    pick = vals[np.arange(vals.shape[0]), np.maximum(q, 0)]
     return np.where(count > 0, pick.astype(np.float64), np.nan)
 
 
@@ -613,16 +626,17 @@ def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarra
     centre_map = centre_cam @ rot.T + trans
     extent = _extents(boxes_px, depth_c, size, camera, rot)
     out: list[LiftResult | LiftSkip] = []
-    for i, box in enumerate(boxes):
-        if not ok_front[i]:
+    # Python scalars once (tolist), not a numpy scalar per box and field.
+    for i, (box, seen, count, front_i) in enumerate(
+            zip(boxes, ok_front.tolist(), counts.tolist(), fronts.tolist(), strict=True)):
+        if not seen:
             out.append(LiftSkip(box.label, "too_few_voxels", "no voxel is visible in the box"))
             continue
-        if counts[i] < cfg.min_voxels:
+        if count < cfg.min_voxels:
             out.append(LiftSkip(box.label, "too_few_voxels",
-                                f"{counts[i]} visible voxel(s) in the box, need {cfg.min_voxels}"))
+                                f"{count} visible voxel(s) in the box, need {cfg.min_voxels}"))
             continue
-        out.append(LiftResult(box.label, centre_map[i], extent[i], int(counts[i]),
-                              float(fronts[i])))
+        out.append(LiftResult(box.label, centre_map[i], extent[i], count, front_i))
     return out
 
 
