@@ -265,7 +265,9 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
     depth = np.empty(width, dtype=np.float32)
     tmp = np.empty(width, dtype=np.float32)
     ahead_mask = np.empty(width, dtype=bool)
-    near32 = np.float32(near)
+    # fl(s + t_z) > near exactly when s > s_star (rounding is monotone), so the last
+    # add of _optical_row's depth is folded into the threshold: one pass fewer.
+    s_star = _sum_threshold(t[2], np.float32(near))
     found: list[np.ndarray] = []
     rows: list[np.ndarray] = []
     for start in range(0, n, _CHUNK):  # n / 32768 chunks, not voxels
@@ -277,14 +279,25 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
         np.multiply(chunk[1], r[2, 1], out=scratch)
         z += scratch
         np.multiply(chunk[2], r[2, 2], out=scratch)
-        z += scratch
-        z += t[2]
-        np.greater(z, near32, out=mask)
+        z += scratch  # z + t[2] is the optical depth
+        np.greater(z, s_star, out=mask)
         ahead = np.nonzero(mask)[0]  # np.flatnonzero adds a ravel and a call per chunk
         rows.append(np.take(chunk, ahead, axis=1))
         ahead += start
         found.append(ahead)
     return np.concatenate(found), np.concatenate(rows, axis=1)
+
+
+def _sum_threshold(t: np.float32, near: np.float32) -> np.float32:
+    """The largest float32 s with fl32(s + t) <= near: for every float32 s (inf and NaN
+    included), s > result exactly when fl32(s + t) > near."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = near - t
+        while s + t > near:
+            s = np.nextafter(s, -np.inf, dtype=np.float32)
+        while np.nextafter(s, np.inf, dtype=np.float32) + t <= near:
+            s = np.nextafter(s, np.inf, dtype=np.float32)
+    return np.float32(s)
 
 
 def _optical_row(rows: np.ndarray, r: np.ndarray, t: np.ndarray, i: int,
@@ -471,15 +484,7 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
     dy = (h - np.left_shift(1, ky)) * ncx
     anchors = np.concatenate([corner, corner + dx, corner + dy, corner + dx + dy])
     levels = np.full((nkx, nky, ncy, ncx), np.inf, dtype=np.float32)
-    # Splat each distinct anchor once: a power-of-two side (most footprints: 1 or 2
-    # cells) puts the far anchor on the near one, and min is idempotent, so dropping
-    # the repeats changes nothing but the number of scattered writes.
-    far_x, far_y = dx > 0, dy > 0
-    both = far_x & far_y
-    np.minimum.at(levels.reshape(-1),
-                  np.concatenate([corner, anchors[k : 2 * k][far_x],
-                                  anchors[2 * k : 3 * k][far_y], anchors[3 * k :][both]]),
-                  np.concatenate([p.depth, p.depth[far_x], p.depth[far_y], p.depth[both]]))
+    np.minimum.at(levels.reshape(-1), anchors, np.tile(p.depth, 4))
     for lx in range(nkx - 1, 0, -1):  # log2(footprint) levels, not voxels
         s = 1 << (lx - 1)
         np.minimum(levels[lx - 1], levels[lx], out=levels[lx - 1])

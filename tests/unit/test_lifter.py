@@ -286,3 +286,46 @@ def test_voxel_set_from_points_or_grid_lifts_like_the_plain_array():
             np.testing.assert_allclose(a.center_map, b.center_map, atol=1e-6)
     empty = voxel_set_from_points(np.zeros((0, 3)), RES)
     assert lift(empty, boxes)[0].reason == "too_few_voxels"
+
+
+@pytest.mark.parametrize("near", [0.05, 0.025, 1e-8])
+def test_depth_threshold_folds_the_translation_exactly(near):
+    """The plain input's depth pass tests s > s_star instead of fl32(s + t_z) > near;
+    both must agree on every float32 s, in particular the ones next to the threshold."""
+    from openral_cfg.runtime.lifter import _sum_threshold
+
+    rng = np.random.default_rng(3)
+    near32 = np.float32(near)
+    for t in [*rng.uniform(-5.0, 5.0, 40), *rng.uniform(-1e-3, 1e-3, 10), 0.0, np.inf]:
+        t32 = np.float32(t)
+        s_star = _sum_threshold(t32, near32)
+        with np.errstate(invalid="ignore", over="ignore"):
+            base = near32 - t32
+            ulp = np.spacing(base) if np.isfinite(base) else np.float32(1.0)
+            probes = np.concatenate([
+                base + np.arange(-2000, 2000, dtype=np.float32) * ulp,
+                rng.uniform(-10.0, 10.0, 5000), [np.inf, -np.inf, np.nan]]).astype(np.float32)
+            np.testing.assert_array_equal(probes > s_star, probes + t32 > near32)
+
+
+def test_footprint_box_test_equals_the_brute_force_overlap():
+    """_touches_boxes (summed-area table over float cell edges) against the overlap of
+    each footprint rectangle with each box's cells, one rectangle at a time."""
+    from openral_cfg.runtime.lifter import _box_cells_all, _touches_boxes
+
+    rng = np.random.default_rng(4)
+    ncx, ncy, block = 80, 60, 4
+    boxes = np.array([[10.0, 20.0, 60.5, 41.0], [200.0, 150.0, 233.0, 239.9],
+                      [0.0, 0.0, 3.0, 3.0]])
+    x0 = rng.integers(0, ncx, 3000)
+    y0 = rng.integers(0, ncy, 3000)
+    x1 = np.minimum(x0 + rng.integers(0, 6, 3000), ncx - 1)
+    y1 = np.minimum(y0 + rng.integers(0, 6, 3000), ncy - 1)
+    cells = np.stack([x0, x1, y0, y1]).astype(np.float32)
+    got = _touches_boxes(cells, boxes, block, ncx, ncy)
+    bc = _box_cells_all(boxes, block, ncx, ncy)
+    want = np.zeros(3000, dtype=bool)
+    for bx0, by0, bx1, by1 in bc:
+        want |= (x1 >= bx0) & (x0 <= bx1) & (y1 >= by0) & (y0 <= by1)
+    np.testing.assert_array_equal(got, want)
+    assert want.any() and not want.all()
