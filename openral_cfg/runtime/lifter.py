@@ -165,8 +165,7 @@ class VoxelSet:
         t = t_cam_from_base[:3, 3].astype(np.float32)
         # Row-wise, not r @ centres: a big map's block count would reach OpenBLAS's
         # threading threshold (see _plain_rows for why that hurts here).
-        tmp = np.empty(self.block_centres.shape[1], dtype=np.float32)
-        cam = np.stack([_optical_row(self.block_centres, r, t, i, tmp) for i in range(3)])
+        cam = _optical(self.block_centres, r, t)
         ahead = cam[2] > np.float32(near - self.block_radius)
         keep = np.flatnonzero(ahead & _frustum_mask(cam, self.block_radius, camera, boxes_px))
         lo, hi = self.starts[keep], self.starts[keep + 1]
@@ -266,7 +265,7 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
     tmp = np.empty(width, dtype=np.float32)
     ahead_mask = np.empty(width, dtype=bool)
     # fl(s + t_z) > near exactly when s > s_star (rounding is monotone), so the last
-    # add of _optical_row's depth is folded into the threshold: one pass fewer.
+    # add of _optical's depth row is folded into the threshold: one pass fewer.
     s_star = _sum_threshold(t[2], np.float32(near))
     found: list[np.ndarray] = []
     rows: list[np.ndarray] = []
@@ -275,7 +274,9 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
         m = stop - start
         chunk, z, scratch, mask = buf[:, :m], depth[:m], tmp[:m], ahead_mask[:m]
         chunk[...] = centers_base[start:stop].T  # cast and transpose in one copy
-        np.multiply(chunk[0], r[2, 0], out=z)  # _optical_row's order of operations
+        # _optical's order of operations, row by row: a (3, chunk) product would be one
+        # more L2-sized buffer and measured no faster.
+        np.multiply(chunk[0], r[2, 0], out=z)
         np.multiply(chunk[1], r[2, 1], out=scratch)
         z += scratch
         np.multiply(chunk[2], r[2, 2], out=scratch)
@@ -300,16 +301,16 @@ def _sum_threshold(t: np.float32, near: np.float32) -> np.float32:
     return np.float32(s)
 
 
-def _optical_row(rows: np.ndarray, r: np.ndarray, t: np.ndarray, i: int,
-                 tmp: np.ndarray) -> np.ndarray:
-    """Row i of R @ rows + t in float32, in one fixed order of operations (so a voxel
-    gets the same coordinates whichever input layout and subset it came in)."""
-    out = rows[0] * r[i, 0]
-    np.multiply(rows[1], r[i, 1], out=tmp)
+def _optical(rows: np.ndarray, r: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(3, k) R @ rows + t in float32, in one fixed order of operations, row i =
+    ((r[i,0]·x + r[i,1]·y) + r[i,2]·z) + t[i], so a voxel gets the same coordinates
+    whichever input layout and subset it came in; (3, k) operations, not 18 row ones."""
+    out = rows[0] * r[:, 0, None]
+    tmp = rows[1] * r[:, 1, None]
     out += tmp
-    np.multiply(rows[2], r[i, 2], out=tmp)
+    np.multiply(rows[2], r[:, 2, None], out=tmp)
     out += tmp
-    out += t[i]
+    out += t[:, None]
     return out
 
 
@@ -361,15 +362,14 @@ def _project(
         rows = np.take(centers_base.rows, idx, axis=1)  # ~5x faster than rows[:, idx]
     else:
         idx, rows = _plain_rows(centers_base, t_cam_from_base, near)
-    tmp = np.empty(idx.size, dtype=np.float32)
-    cam = [_optical_row(rows, r, t, i, tmp) for i in range(3)]
+    cam = _optical(rows, r, t)
     # The plain input's depth pass kept only z > near, with the very same float32
     # operations (so the same z): only a VoxelSet's candidates need the near test.
     ahead = cam[2] > np.float32(near) if isinstance(centers_base, VoxelSet) else None
     # Depth and frustum in one mask, then ONE gather of what survives both.
     sel = np.nonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
                                    boxes_px, ahead))[0]
-    idx = idx[sel]
+    idx = np.take(idx, sel)
     x, y, z = (np.take(row, sel) for row in cam)
     inv_z = np.float32(1.0) / z
     # u = fx·x/z + cx and v likewise, in place on the fresh gathers (same rounding as
@@ -408,7 +408,7 @@ def _project(
     in_image &= _touches_boxes(cells, boxes_px, cfg.block_px, ncx, ncy)
     k = np.nonzero(in_image)[0]
     kept = np.take(cells, k, axis=1).astype(np.intp)  # intp: every later use is an index
-    return _Projected(idx[k], z[k], kept[0], kept[1], kept[2], kept[3])
+    return _Projected(np.take(idx, k), np.take(z, k), kept[0], kept[1], kept[2], kept[3])
 
 
 def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
