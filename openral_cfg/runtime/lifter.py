@@ -317,32 +317,30 @@ def _optical(rows: np.ndarray, r: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
                   boxes_px: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """Which spheres of ``radius`` (voxels, or blocks of them) reach the frustum of the
-    rectangle around all boxes: four planes through the optical centre, a few row-wise
-    ops each with reused buffers, and-ed into ``keep`` when given."""
-    x, y, z = cam[0], cam[1], cam[2]
+    rectangle around all boxes: four planes through the optical centre, evaluated as a
+    few (2, 2, k) operations (same float32 operations per plane as one at a time), and-ed
+    into ``keep`` when given."""
+    z = cam[2]
     rad = np.float32(radius)
-    first = keep is None  # then the first plane's test is written into keep itself
-    keep = np.empty(z.shape, dtype=bool) if keep is None else keep
-    dist = np.empty_like(z)
-    inside = np.empty(z.shape, dtype=bool)
     lo_x, lo_y = boxes_px[:, :2].min(axis=0).tolist()
     hi_x, hi_y = boxes_px[:, 2:].max(axis=0).tolist()
-    limits = ((x, lo_x, hi_x, camera.cx, camera.fx), (y, lo_y, hi_y, camera.cy, camera.fy))
-    for row, lo, hi, c, f in limits:
-        # Plane row = a·z; signed distance (row - a·z)/hypot(1, a), inward positive:
-        # on the low side row - a·z >= -r·hypot, on the high side <= +r·hypot.
-        for a, low in (((lo - c) / f, True), ((hi - c) / f, False)):
-            np.multiply(z, np.float32(a), out=dist)
-            np.subtract(row, dist, out=dist)
-            bound = rad * np.float32(math.hypot(1.0, a))
-            target = keep if first else inside
-            if low:
-                np.greater_equal(dist, -bound, out=target)
-            else:
-                np.less_equal(dist, bound, out=target)
-            if not first:
-                keep &= inside
-            first = False
+    # Plane row = a·z, for [[x low, x high], [y low, y high]]; signed distance
+    # (row - a·z)/hypot(1, a), inward positive: on the low side row - a·z >= -r·hypot,
+    # on the high side <= +r·hypot.
+    slopes = [[(lo_x - camera.cx) / camera.fx, (hi_x - camera.cx) / camera.fx],
+              [(lo_y - camera.cy) / camera.fy, (hi_y - camera.cy) / camera.fy]]
+    a = np.array(slopes, dtype=np.float32)
+    bound = np.array([[rad * np.float32(math.hypot(1.0, s)) for s in row] for row in slopes],
+                     dtype=np.float32)
+    dist = np.multiply(z, a[:, :, None])  # (2, 2, k) fl(a·z)
+    np.subtract(cam[:2, None, :], dist, out=dist)
+    inside = np.empty(dist.shape, dtype=bool)
+    np.greater_equal(dist[:, 0], -bound[:, 0, None], out=inside[:, 0])
+    np.less_equal(dist[:, 1], bound[:, 1, None], out=inside[:, 1])
+    planes = np.logical_and.reduce(inside.reshape(4, -1), axis=0)
+    if keep is None:
+        return planes
+    keep &= planes
     return keep
 
 
