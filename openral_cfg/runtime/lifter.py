@@ -163,7 +163,7 @@ class VoxelSet:
             return np.zeros(0, dtype=np.int64)
         r = t_cam_from_base[:3, :3].astype(np.float32)
         t = t_cam_from_base[:3, 3].astype(np.float32)
-        # Row-wise, not r @ centres: a big map's block count would reach OpenBLAS's
+        # Elementwise, not r @ centres: a big map's block count would reach OpenBLAS's
         # threading threshold (see _plain_rows for why that hurts here).
         cam = _optical(self.block_centres, r, t)
         ahead = cam[2] > np.float32(near - self.block_radius)
