@@ -69,6 +69,11 @@ from openral_cfg.geometry import invert_transform
 # Rows per chunk of the plain-input depth pass: the float64 chunk (768 kB) and its
 # float32 copy stay in a core's 2 MB L2 cache while they are read several times.
 _CHUNK = 32768
+# Up to this many voxels the optical rows and frustum planes are computed as whole
+# (3, k) / (2, 2, k) arrays (fewer numpy calls); beyond it row by row into reused
+# buffers, whose smaller working set measured faster than the saved calls (a plain
+# input's ~53,000 survivors: (3, k) temporaries of 1.9 MB against a 1 MB L2 per core).
+_WIDE = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -305,11 +310,22 @@ def _optical(rows: np.ndarray, r: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(3, k) R @ rows + t in float32, in one fixed order of operations, row i =
     ((r[i,0]·x + r[i,1]·y) + r[i,2]·z) + t[i], so a voxel gets the same coordinates
     whichever input layout and subset it came in; (3, k) operations, not 18 row ones."""
+    if rows.shape[1] > _WIDE:
+        out = np.empty(rows.shape, dtype=np.float32)
+        tmp = np.empty(rows.shape[1], dtype=np.float32)
+        for i in range(3):
+            np.multiply(rows[0], r[i, 0], out=out[i])
+            np.multiply(rows[1], r[i, 1], out=tmp)
+            out[i] += tmp
+            np.multiply(rows[2], r[i, 2], out=tmp)
+            out[i] += tmp
+            out[i] += t[i]
+        return out
     out = rows[0] * r[:, 0, None]
-    tmp = rows[1] * r[:, 1, None]
-    out += tmp
-    np.multiply(rows[2], r[:, 2, None], out=tmp)
-    out += tmp
+    wide_tmp = rows[1] * r[:, 1, None]
+    out += wide_tmp
+    np.multiply(rows[2], r[:, 2, None], out=wide_tmp)
+    out += wide_tmp
     out += t[:, None]
     return out
 
@@ -332,6 +348,24 @@ def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
     a = np.array(slopes, dtype=np.float32)
     bound = np.array([[rad * np.float32(math.hypot(1.0, s)) for s in row] for row in slopes],
                      dtype=np.float32)
+    if z.size > _WIDE:  # plane by plane, reused (k,) buffers
+        first = keep is None  # then the first plane's test is written into keep itself
+        keep = np.empty(z.shape, dtype=bool) if keep is None else keep
+        dist1 = np.empty_like(z)
+        inside1 = np.empty(z.shape, dtype=bool)
+        for i in range(2):
+            for j in range(2):
+                np.multiply(z, a[i, j], out=dist1)
+                np.subtract(cam[i], dist1, out=dist1)
+                target = keep if first else inside1
+                if j == 0:
+                    np.greater_equal(dist1, -bound[i, j], out=target)
+                else:
+                    np.less_equal(dist1, bound[i, j], out=target)
+                if not first:
+                    keep &= inside1
+                first = False
+        return keep
     dist = np.multiply(z, a[:, :, None])  # (2, 2, k) fl(a·z)
     np.subtract(cam[:2, None, :], dist, out=dist)
     inside = np.empty(dist.shape, dtype=bool)
