@@ -329,3 +329,26 @@ def test_footprint_box_test_equals_the_brute_force_overlap():
         want |= (x1 >= bx0) & (x0 <= bx1) & (y1 >= by0) & (y0 <= by1)
     np.testing.assert_array_equal(got, want)
     assert want.any() and not want.all()
+
+
+def test_row_by_row_and_whole_array_paths_lift_identically(monkeypatch):
+    """Above _WIDE voxels the optical rows and frustum planes are computed row by row;
+    both ways must give the same bits (and the plain input the VoxelSet's)."""
+    import openral_cfg.runtime.lifter as lifter
+
+    xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
+    pts = np.concatenate([*(cylinder(xy, seed=i) for i, xy in enumerate(xys)), surroundings()])
+    centres = np.unique(np.floor(pts / RES), axis=0) * RES + RES / 2
+    boxes = [box_of(full_cylinder(xy), camera_pose()) for xy in xys]
+    voxel_set = lifter.voxel_set_from_points(centres, RES)
+    runs = []
+    for wide in (1 << 30, 0):
+        monkeypatch.setattr(lifter, "_WIDE", wide)
+        runs.append([lift(centres, boxes), lift(voxel_set, boxes)])
+    results = [r for run in runs for r in run]
+    for lifted in results[1:]:
+        for a, b in zip(results[0], lifted, strict=True):
+            assert isinstance(a, LiftResult) and isinstance(b, LiftResult)
+            np.testing.assert_array_equal(a.center_map, b.center_map)
+            np.testing.assert_array_equal(a.extent, b.extent)
+            assert (a.n_voxels, a.front_depth_m) == (b.n_voxels, b.front_depth_m)
