@@ -69,6 +69,11 @@ from openral_cfg.geometry import invert_transform
 # Rows per chunk of the plain-input depth pass: the float64 chunk (768 kB) and its
 # float32 copy stay in a core's 2 MB L2 cache while they are read several times.
 _CHUNK = 32768
+# Up to this many voxels the optical rows and frustum planes are computed as whole
+# (3, k) / (2, 2, k) arrays (fewer numpy calls); beyond it row by row into reused
+# buffers, whose smaller working set measured faster than the saved calls (a plain
+# input's ~53,000 survivors: (3, k) temporaries of 1.9 MB against a 1 MB L2 per core).
+_WIDE = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -163,10 +168,9 @@ class VoxelSet:
             return np.zeros(0, dtype=np.int64)
         r = t_cam_from_base[:3, :3].astype(np.float32)
         t = t_cam_from_base[:3, 3].astype(np.float32)
-        # Row-wise, not r @ centres: a big map's block count would reach OpenBLAS's
+        # Elementwise, not r @ centres: a big map's block count would reach OpenBLAS's
         # threading threshold (see _plain_rows for why that hurts here).
-        tmp = np.empty(self.block_centres.shape[1], dtype=np.float32)
-        cam = np.stack([_optical_row(self.block_centres, r, t, i, tmp) for i in range(3)])
+        cam = _optical(self.block_centres, r, t)
         ahead = cam[2] > np.float32(near - self.block_radius)
         keep = np.flatnonzero(ahead & _frustum_mask(cam, self.block_radius, camera, boxes_px))
         lo, hi = self.starts[keep], self.starts[keep + 1]
@@ -241,7 +245,8 @@ def _scale_boxes(boxes: Sequence[BoxQuery], camera: PinholeCamera) -> np.ndarray
     xyxy = np.array([b.bbox_xyxy for b in boxes], dtype=np.float64)
     size = np.array([b.image_size for b in boxes], dtype=np.float64)
     scale = np.array([camera.width, camera.height], dtype=np.float64) / size
-    return xyxy * np.tile(scale, 2)
+    # (m, 2, 2) corners times (m, 1, 2) scales: the same products as np.tile, one call.
+    return (xyxy.reshape(-1, 2, 2) * scale[:, None, :]).reshape(-1, 4)
 
 
 def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: float
@@ -263,63 +268,113 @@ def _plain_rows(centers_base: np.ndarray, t_cam_from_base: np.ndarray, near: flo
     buf = np.empty((3, width), dtype=np.float32)
     depth = np.empty(width, dtype=np.float32)
     tmp = np.empty(width, dtype=np.float32)
+    ahead_mask = np.empty(width, dtype=bool)
+    # fl(s + t_z) > near exactly when s > s_star (rounding is monotone), so the last
+    # add of _optical's depth row is folded into the threshold: one pass fewer.
+    s_star = _sum_threshold(t[2], np.float32(near))
     found: list[np.ndarray] = []
     rows: list[np.ndarray] = []
     for start in range(0, n, _CHUNK):  # n / 32768 chunks, not voxels
         stop = min(start + _CHUNK, n)
         m = stop - start
-        chunk, z, scratch = buf[:, :m], depth[:m], tmp[:m]
+        chunk, z, scratch, mask = buf[:, :m], depth[:m], tmp[:m], ahead_mask[:m]
         chunk[...] = centers_base[start:stop].T  # cast and transpose in one copy
-        np.multiply(chunk[0], r[2, 0], out=z)  # _optical_row's order of operations
+        # _optical's order of operations, row by row: a (3, chunk) product would be one
+        # more L2-sized buffer and measured no faster.
+        np.multiply(chunk[0], r[2, 0], out=z)
         np.multiply(chunk[1], r[2, 1], out=scratch)
         z += scratch
         np.multiply(chunk[2], r[2, 2], out=scratch)
-        z += scratch
-        z += t[2]
-        ahead = np.flatnonzero(z > np.float32(near))
+        z += scratch  # z + t[2] is the optical depth
+        np.greater(z, s_star, out=mask)
+        ahead = np.nonzero(mask)[0]  # np.flatnonzero adds a ravel and a call per chunk
         rows.append(np.take(chunk, ahead, axis=1))
         ahead += start
         found.append(ahead)
     return np.concatenate(found), np.concatenate(rows, axis=1)
 
 
-def _optical_row(rows: np.ndarray, r: np.ndarray, t: np.ndarray, i: int,
-                 tmp: np.ndarray) -> np.ndarray:
-    """Row i of R @ rows + t in float32, in one fixed order of operations (so a voxel
-    gets the same coordinates whichever input layout and subset it came in)."""
-    out = rows[0] * r[i, 0]
-    np.multiply(rows[1], r[i, 1], out=tmp)
-    out += tmp
-    np.multiply(rows[2], r[i, 2], out=tmp)
-    out += tmp
-    out += t[i]
+def _sum_threshold(t: np.float32, near: np.float32) -> np.float32:
+    """The largest float32 s with fl32(s + t) <= near: for every float32 s (inf and NaN
+    included), s > result exactly when fl32(s + t) > near."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = near - t
+        while s + t > near:
+            s = np.nextafter(s, -np.inf, dtype=np.float32)
+        while np.nextafter(s, np.inf, dtype=np.float32) + t <= near:
+            s = np.nextafter(s, np.inf, dtype=np.float32)
+    return np.float32(s)
+
+
+def _optical(rows: np.ndarray, r: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(3, k) R @ rows + t in float32, in one fixed order of operations, row i =
+    ((r[i,0]·x + r[i,1]·y) + r[i,2]·z) + t[i], so a voxel gets the same coordinates
+    whichever input layout and subset it came in; (3, k) operations, not 18 row ones."""
+    if rows.shape[1] > _WIDE:
+        out = np.empty(rows.shape, dtype=np.float32)
+        tmp = np.empty(rows.shape[1], dtype=np.float32)
+        for i in range(3):
+            np.multiply(rows[0], r[i, 0], out=out[i])
+            np.multiply(rows[1], r[i, 1], out=tmp)
+            out[i] += tmp
+            np.multiply(rows[2], r[i, 2], out=tmp)
+            out[i] += tmp
+            out[i] += t[i]
+        return out
+    out = rows[0] * r[:, 0, None]
+    wide_tmp = rows[1] * r[:, 1, None]
+    out += wide_tmp
+    np.multiply(rows[2], r[:, 2, None], out=wide_tmp)
+    out += wide_tmp
+    out += t[:, None]
     return out
 
 
 def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
                   boxes_px: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """Which spheres of ``radius`` (voxels, or blocks of them) reach the frustum of the
-    rectangle around all boxes: four planes through the optical centre, a few row-wise
-    ops each with reused buffers, and-ed into ``keep`` when given."""
-    x, y, z = cam[0], cam[1], cam[2]
+    rectangle around all boxes: four planes through the optical centre, evaluated as a
+    few (2, 2, k) operations (same float32 operations per plane as one at a time), and-ed
+    into ``keep`` when given."""
+    z = cam[2]
     rad = np.float32(radius)
-    keep = np.ones(z.shape, dtype=bool) if keep is None else keep
-    dist = np.empty_like(z)
-    inside = np.empty(z.shape, dtype=bool)
-    limits = ((x, boxes_px[:, 0].min(), boxes_px[:, 2].max(), camera.cx, camera.fx),
-              (y, boxes_px[:, 1].min(), boxes_px[:, 3].max(), camera.cy, camera.fy))
-    for row, lo, hi, c, f in limits:
-        # Plane row = a·z; signed distance (row - a·z)/hypot(1, a), inward positive:
-        # on the low side row - a·z >= -r·hypot, on the high side <= +r·hypot.
-        for a, low in (((lo - c) / f, True), ((hi - c) / f, False)):
-            np.multiply(z, np.float32(a), out=dist)
-            np.subtract(row, dist, out=dist)
-            bound = rad * np.float32(math.hypot(1.0, a))
-            if low:
-                np.greater_equal(dist, -bound, out=inside)
-            else:
-                np.less_equal(dist, bound, out=inside)
-            keep &= inside
+    lo_x, lo_y = boxes_px[:, :2].min(axis=0).tolist()
+    hi_x, hi_y = boxes_px[:, 2:].max(axis=0).tolist()
+    # Plane row = a·z, for [[x low, x high], [y low, y high]]; signed distance
+    # (row - a·z)/hypot(1, a), inward positive: on the low side row - a·z >= -r·hypot,
+    # on the high side <= +r·hypot.
+    slopes = [[(lo_x - camera.cx) / camera.fx, (hi_x - camera.cx) / camera.fx],
+              [(lo_y - camera.cy) / camera.fy, (hi_y - camera.cy) / camera.fy]]
+    a = np.array(slopes, dtype=np.float32)
+    bound = np.array([[rad * np.float32(math.hypot(1.0, s)) for s in row] for row in slopes],
+                     dtype=np.float32)
+    if z.size > _WIDE:  # plane by plane, reused (k,) buffers
+        first = keep is None  # then the first plane's test is written into keep itself
+        keep = np.empty(z.shape, dtype=bool) if keep is None else keep
+        dist1 = np.empty_like(z)
+        inside1 = np.empty(z.shape, dtype=bool)
+        for i in range(2):
+            for j in range(2):
+                np.multiply(z, a[i, j], out=dist1)
+                np.subtract(cam[i], dist1, out=dist1)
+                target = keep if first else inside1
+                if j == 0:
+                    np.greater_equal(dist1, -bound[i, j], out=target)
+                else:
+                    np.less_equal(dist1, bound[i, j], out=target)
+                if not first:
+                    keep &= inside1
+                first = False
+        return keep
+    dist = np.multiply(z, a[:, :, None])  # (2, 2, k) fl(a·z)
+    np.subtract(cam[:2, None, :], dist, out=dist)
+    inside = np.empty(dist.shape, dtype=bool)
+    np.greater_equal(dist[:, 0], -bound[:, 0, None], out=inside[:, 0])
+    np.less_equal(dist[:, 1], bound[:, 1, None], out=inside[:, 1])
+    planes = np.logical_and.reduce(inside.reshape(4, -1), axis=0)
+    if keep is None:
+        return planes
+    keep &= planes
     return keep
 
 
@@ -332,19 +387,21 @@ def _project(
     cfg: LiftConfig,
 ) -> _Projected:
     near = max(cfg.near_m, 0.5 * resolution)
+    r = t_cam_from_base[:3, :3].astype(np.float32)
+    t = t_cam_from_base[:3, 3].astype(np.float32)
     if isinstance(centers_base, VoxelSet):
         idx = centers_base.candidates(t_cam_from_base, camera, boxes_px, near)
         rows = np.take(centers_base.rows, idx, axis=1)  # ~5x faster than rows[:, idx]
     else:
         idx, rows = _plain_rows(centers_base, t_cam_from_base, near)
-    r = t_cam_from_base[:3, :3].astype(np.float32)
-    t = t_cam_from_base[:3, 3].astype(np.float32)
-    tmp = np.empty(idx.size, dtype=np.float32)
-    cam = [_optical_row(rows, r, t, i, tmp) for i in range(3)]
+    cam = _optical(rows, r, t)
+    # The plain input's depth pass kept only z > near, with the very same float32
+    # operations (so the same z): only a VoxelSet's candidates need the near test.
+    ahead = cam[2] > np.float32(near) if isinstance(centers_base, VoxelSet) else None
     # Depth and frustum in one mask, then ONE gather of what survives both.
-    sel = np.flatnonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
-                                       boxes_px, cam[2] > np.float32(near)))
-    idx = idx[sel]
+    sel = np.nonzero(_frustum_mask(cam, 0.5 * math.sqrt(3.0) * resolution, camera,
+                                   boxes_px, ahead))[0]
+    idx = np.take(idx, sel)
     x, y, z = (np.take(row, sel) for row in cam)
     inv_z = np.float32(1.0) / z
     # u = fx·x/z + cx and v likewise, in place on the fresh gathers (same rounding as
@@ -360,28 +417,30 @@ def _project(
                                                      np.float32(cfg.near_m))
     hu = half * np.float32(camera.fx)
     hv = half * np.float32(camera.fy)
-    b = np.float32(cfg.block_px)
     ncx = -(-camera.width // cfg.block_px)
     ncy = -(-camera.height // cfg.block_px)
-    cx0, cx1 = _cells(u, hu, b), _cells(u, -hu, b)
-    cy0, cy1 = _cells(v, hv, b), _cells(v, -hv, b)
-    in_image = (cx1 >= 0) & (cx0 < ncx) & (cy1 >= 0) & (cy0 < ncy)
-    np.clip(cx0, 0, ncx - 1, out=cx0)
-    np.clip(cx1, 0, ncx - 1, out=cx1)
-    np.clip(cy0, 0, ncy - 1, out=cy0)
-    np.clip(cy1, 0, ncy - 1, out=cy1)
-    in_image &= _touches_boxes(cx0, cx1, cy0, cy1, boxes_px, cfg.block_px, ncx, ncy)
-    k = np.flatnonzero(in_image)
-    return _Projected(idx[k], z[k], cx0[k], cx1[k], cy0[k], cy1[k])
-
-
-def _cells(centre: np.ndarray, minus_half: np.ndarray, block: np.float32) -> np.ndarray:
-    """floor((centre - minus_half) / block) as intp: one footprint edge in cells (intp,
-    because every later use is an index, and np.take casts other index types first)."""
-    edge = centre - minus_half
-    edge /= block
-    np.floor(edge, out=edge)
-    return edge.astype(np.intp)
+    # Footprint edges in cells, [x0, x1, y0, y1] = floor((u -+ hu) / b), floor((v -+ hv)
+    # / b), kept as whole float32 numbers until the final gather (a floored float is an
+    # exact integer, so the image test and the clip give what they give on the ints):
+    # one divide and one floor over all four rows, and an integer cast only for the
+    # summed-area table's indices and for the voxels that survive.
+    cells = np.empty((4, z.size), dtype=np.float32)
+    np.subtract(u, hu, out=cells[0])
+    np.add(u, hu, out=cells[1])  # u - (-hu): negation is exact, so the same rounding
+    np.subtract(v, hv, out=cells[2])
+    np.add(v, hv, out=cells[3])
+    cells /= np.float32(cfg.block_px)
+    np.floor(cells, out=cells)
+    in_image = cells[1] >= 0
+    in_image &= cells[0] < ncx
+    in_image &= cells[3] >= 0
+    in_image &= cells[2] < ncy
+    np.clip(cells[:2], 0, ncx - 1, out=cells[:2])
+    np.clip(cells[2:], 0, ncy - 1, out=cells[2:])
+    in_image &= _touches_boxes(cells, boxes_px, cfg.block_px, ncx, ncy)
+    k = np.nonzero(in_image)[0]
+    kept = np.take(cells, k, axis=1).astype(np.intp)  # intp: every later use is an index
+    return _Projected(np.take(idx, k), np.take(z, k), kept[0], kept[1], kept[2], kept[3])
 
 
 def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
@@ -395,23 +454,33 @@ def _box_cells_all(rects: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndar
     return np.concatenate([lo, hi], axis=1)
 
 
-def _touches_boxes(cx0: np.ndarray, cx1: np.ndarray, cy0: np.ndarray, cy1: np.ndarray,
-                   boxes_px: np.ndarray, block: int, ncx: int, ncy: int) -> np.ndarray:
-    """Does each footprint rectangle overlap the union of boxes? Summed-area table."""
+def _touches_boxes(cells: np.ndarray, boxes_px: np.ndarray, block: int, ncx: int,
+                   ncy: int) -> np.ndarray:
+    """Does each footprint rectangle (rows of ``cells``: clipped float32 [x0, x1, y0, y1]
+    in cells, inclusive) overlap the union of boxes? Summed-area table, its four
+    corners' flat indices built in floats (exact integers below 2^24 in float32, else
+    float64) and cast once, then one gather."""
     mask = np.zeros((ncy, ncx), dtype=np.int32)
     for x0, y0, x1, y1 in _box_cells_all(boxes_px, block, ncx, ncy).tolist():
         mask[y0 : y1 + 1, x0 : x1 + 1] = 1  # one slice per box (M boxes), not per voxel
     sat = np.zeros((ncy + 1, ncx + 1), dtype=np.int32)
     sat[1:, 1:] = mask.cumsum(0).cumsum(1)
+    exact = np.float32 if (ncx + 1) * (ncy + 1) < 1 << 24 else np.float64
+    stride = exact(ncx + 1)
+    top = np.multiply(cells[2], stride, dtype=exact)
+    bottom = np.multiply(cells[3], stride, dtype=exact)
+    bottom += stride
+    right = np.add(cells[1], exact(1), dtype=exact)
+    corners = np.empty((4, cells.shape[1]), dtype=exact)
+    np.add(bottom, right, out=corners[0])
+    np.add(top, right, out=corners[1])
+    np.add(bottom, cells[0], out=corners[2], dtype=exact)
+    np.add(top, cells[0], out=corners[3], dtype=exact)
     # Flat indices and np.take: 1-D gathers are several times faster than sat[i, j].
-    flat = sat.ravel()
-    top = cy0 * (ncx + 1)
-    bottom = (cy1 + 1) * (ncx + 1)
-    right = cx1 + 1
-    total = np.take(flat, bottom + right)
-    total -= np.take(flat, top + right)
-    total -= np.take(flat, bottom + cx0)
-    total += np.take(flat, top + cx0)
+    v = np.take(sat.ravel(), corners.astype(np.intp))
+    total = v[0] - v[1]
+    total -= v[2]
+    total += v[3]
     return total > 0
 
 
@@ -432,9 +501,8 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
     so this is the per-cell test exactly). The max over the footprint is the max of a
     2-D sparse table of the buffer at the same four anchors."""
     k = p.depth.size
-    zbuf = np.full((ncy, ncx), np.inf, dtype=np.float32)
     if k == 0:
-        return zbuf, np.zeros(0, dtype=bool)
+        return np.full((ncy, ncx), np.inf, dtype=np.float32), np.zeros(0, dtype=bool)
     cap = cfg.max_footprint_cells
     w = np.minimum(p.cell_x1 - p.cell_x0 + 1, cap)
     h = np.minimum(p.cell_y1 - p.cell_y0 + 1, cap)
@@ -459,7 +527,7 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
         s = 1 << (ly - 1)
         np.minimum(column[ly - 1], column[ly], out=column[ly - 1])
         np.minimum(column[ly - 1, s:], column[ly, :-s], out=column[ly - 1, s:])
-    zbuf[:] = column[0]
+    zbuf = column[0].copy()
     # Sparse table of maxima, same layout: M[kx, ky][y, x] = max over the rectangle.
     # Entries whose rectangle leaves the buffer are never read (anchors stay inside).
     table = np.full((nkx, nky, ncy, ncx), -np.inf, dtype=np.float32)
@@ -521,7 +589,7 @@ def _front_depths(boxes_px: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np
     part is empty falls back to its whole box, one at a time."""
     ncy, ncx = zbuf.shape
     centre = (boxes_px[:, :2] + boxes_px[:, 2:]) / 2.0
-    size = np.stack([boxes_px[:, 2] - boxes_px[:, 0], boxes_px[:, 3] - boxes_px[:, 1]], 1)
+    size = boxes_px[:, 2:] - boxes_px[:, :2]  # (m, 2) [x1 - x0, y1 - y0]
     half = np.maximum(size * cfg.inner_fraction / 2.0, cfg.block_px / 2.0)
     inner = np.concatenate([centre - half, centre + half], axis=1)
     fronts = _low_quantiles(_box_cells_all(inner, cfg.block_px, ncx, ncy), zbuf, cfg)
@@ -547,7 +615,7 @@ def _low_quantiles(cells: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np.n
     vals = np.sort(vals.reshape(cells.shape[0], -1), axis=1)
     count = np.isfinite(vals).sum(axis=1)
     q = (cfg.front_quantile * (count - 1)).astype(np.int64)  # int(): truncation, as before
-    pick = np.take_along_axis(vals, np.maximum(q, 0)[:, None], axis=1)[:, 0]
+    pick = vals[np.arange(vals.shape[0]), np.maximum(q, 0)]
     return np.where(count > 0, pick.astype(np.float64), np.nan)
 
 
@@ -595,16 +663,17 @@ def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarra
     centre_map = centre_cam @ rot.T + trans
     extent = _extents(boxes_px, depth_c, size, camera, rot)
     out: list[LiftResult | LiftSkip] = []
-    for i, box in enumerate(boxes):
-        if not ok_front[i]:
+    # Python scalars once (tolist), not a numpy scalar per box and field.
+    for i, (box, seen, count, front_i) in enumerate(
+            zip(boxes, ok_front.tolist(), counts.tolist(), fronts.tolist(), strict=True)):
+        if not seen:
             out.append(LiftSkip(box.label, "too_few_voxels", "no voxel is visible in the box"))
             continue
-        if counts[i] < cfg.min_voxels:
+        if count < cfg.min_voxels:
             out.append(LiftSkip(box.label, "too_few_voxels",
-                                f"{counts[i]} visible voxel(s) in the box, need {cfg.min_voxels}"))
+                                f"{count} visible voxel(s) in the box, need {cfg.min_voxels}"))
             continue
-        out.append(LiftResult(box.label, centre_map[i], extent[i], int(counts[i]),
-                              float(fronts[i])))
+        out.append(LiftResult(box.label, centre_map[i], extent[i], count, front_i))
     return out
 
 
