@@ -20,12 +20,14 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from openral_cfg.description.loader import SourceDoc
 from openral_cfg.description.upstream import UpstreamRobot
 from openral_cfg.diagnostics import Diagnostic, diag
+
+if TYPE_CHECKING:  # numpy loads with a URDF to read, not with every lint and plan
+    import numpy as np
 
 MAX_ASSET_BYTES = 4 * 1024 * 1024
 OFFLINE_SCHEMES = ("rd:", "menagerie:", "gym_aloha:", "openarm:", "ros2://")
@@ -171,6 +173,7 @@ def parse_urdf(text: str) -> UrdfFacts:
                 _number(velocity) if velocity is not None else None,
             )
     import mujoco  # already a dependency; imported here so lint imports it only when needed
+    import numpy as np
 
     try:
         spec = mujoco.MjSpec.from_string(text)

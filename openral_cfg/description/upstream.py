@@ -56,7 +56,8 @@ Text = Annotated[str, StringConstraints(min_length=1, max_length=128)]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # defer_build: a format-1 lint or plan never pays for building these validators.
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 UpstreamEmbodiment = Literal[

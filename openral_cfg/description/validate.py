@@ -26,7 +26,6 @@ from openral_cfg.description.upstream import (
     UPSTREAM_SCHEMA_VERSION,
     UpstreamRobot,
 )
-from openral_cfg.description.upstream_convert import convert
 from openral_cfg.diagnostics import Diagnostic, diag
 
 FORMAT_1: SourceFormat = "openral-cfg/1"
@@ -147,6 +146,9 @@ def _validate_upstream(doc: SourceDoc, assumed: bool) -> ValidateResult:
     if robot is None:
         return ValidateResult(None, _ordered(found), FORMAT_UPSTREAM)
     found.extend(_dropped_keys(doc))
+    # numpy (for the capsule and root_frame geometry) loads only for an upstream file.
+    from openral_cfg.description.upstream_convert import convert
+
     converted = convert(robot, doc)
     found.extend(converted.diagnostics)
     view = converted.view(doc)

@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import math
 import re
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from openral_cfg.description.assets import UrdfFacts, UrdfJoint
 from openral_cfg.description.models import JointSpec
 from openral_cfg.description.upstream import UJoint, UpstreamRobot
 from openral_cfg.diagnostics import Diagnostic
-from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
-from openral_cfg.kinematics import KinematicTree
 from openral_cfg.lint.context import LintInput
 from openral_cfg.lint.kinematics import tree_order
+
+if TYPE_CHECKING:
+    import numpy as np
 
 FOV_TOLERANCE = 0.01  # 1 %, as for the MJCF fovy (OR307)
 CAMERA_MODALITIES = frozenset({"rgb", "depth", "stereo", "ir"})
@@ -429,6 +429,11 @@ def _closest_hint(name: str, urdf: UrdfFacts) -> str:
 
 
 def _joint_against_urdf(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint) -> list[Diagnostic]:
+    # numpy and the FK load only when a file: URDF is there to compare against.
+    import numpy as np
+
+    from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
+
     out = []
     for field, mine, theirs in (("parent_link", j.parent_link, u.parent),
                                 ("child_link", j.child_link, u.child),
@@ -488,6 +493,12 @@ def _as_spec(name: str, jtype: str, parent: str, child: str, origin: np.ndarray,
 def _fk_against_urdf(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnostic]:
     """Every link both trees know, posed from base_frame: URDF links through
     base_frame -> root_frame (base_to_root_xyz_rpy)."""
+    # numpy and the FK load only when a file: URDF is there to compare against.
+    import numpy as np
+
+    from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
+    from openral_cfg.kinematics import KinematicTree
+
     mount = robot.assets.urdf
     root = (mount.root_frame if mount is not None and mount.root_frame else robot.base_frame)
     offset = (mount.base_to_root_xyz_rpy if mount is not None and mount.base_to_root_xyz_rpy
