@@ -21,7 +21,8 @@ from openral_cfg.lint.pipeline import lint_file
 REPO = Path(__file__).resolve().parents[2]
 ROBOTS = REPO / "robots"
 CASES = REPO / "tests" / "cases" / "invalid"
-HEAVY = ("mujoco", "pyoctomap", "openral_cfg.runtime")
+# numpy too: a warm lint or JSON plan of a format-1 robot computes nothing numeric.
+HEAVY = ("mujoco", "pyoctomap", "openral_cfg.runtime", "rosbags", "cyclonedds", "numpy")
 
 
 @pytest.fixture
@@ -147,7 +148,8 @@ def test_help_lint_and_warm_plan_import_no_heavy_module(tmp_path: Path) -> None:
     assert _modules_after(["lint", "robots"], tmp_path, env) == set()
     plan = ["plan", "--robot", "panda_mobile", "--enable-octomap", "--format", "json"]
     assert _modules_after(plan, tmp_path, env) == set()
-    assert _modules_after([*plan[:-1], "launch"], tmp_path, env) == set()
+    # The launch file embeds the generated URDF (capsule end points: numpy), nothing more.
+    assert _modules_after([*plan[:-1], "launch"], tmp_path, env) == {"numpy"}
     # An edited MJCF is a new hash: MuJoCo runs again.
     xml = tmp_path / "robots" / "panda_mobile" / "panda_mobile.xml"
     xml.write_text(xml.read_text() + "\n<!-- edited -->\n")
