@@ -3,9 +3,8 @@
 types, and every kind of process killed mid-run (fail closed, exit 3, nothing left).
 
 Every wait is bounded (run_dds's wall budget, the listener's timeout); every process is
-started by a ProcessGroup or here, and ended by its pid. Kill tests run 2 s of sim time.
-The kills of mujoco_sim, safety_kernel and task_controller (the clock, the kernel, the
-command source) run always; the other four kinds run with OPENRAL_SLOW_TESTS=1.
+started by a ProcessGroup or here, and ended by its pid. Kill tests run 2 s of sim time,
+one per process kind.
 """
 
 from __future__ import annotations
@@ -28,7 +27,6 @@ from openral_cfg.transport.dds import lease_domain_id, loopback_config
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
 LISTENER = ROOT / "tests" / "fixtures" / "dds" / "outside_listener.py"
-SLOW = os.environ.get("OPENRAL_SLOW_TESTS") == "1"
 MAIN = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                      enable_object_detector=True)
 
@@ -107,17 +105,13 @@ def test_main_scenario_over_dds_matches_in_process_and_an_outside_subscriber_lis
     assert stamps == sorted(stamps) and stamps[-1] > stamps[0]  # sim time, advancing
 
 
-KILLS = [
-    ("mujoco_sim", True), ("safety_kernel", True), ("task_controller", True),
-    ("octomap_server", False), ("voxel_bridge", False), ("object_detector", False),
-    ("world_state", False),
-]
+# Every process kind of the README plan, each killed in turn (about 15 s each).
+KILLS = ["mujoco_sim", "safety_kernel", "task_controller", "octomap_server", "voxel_bridge",
+         "object_detector", "world_state"]
 
 
-@pytest.mark.parametrize(("victim", "always"), KILLS, ids=[k for k, _ in KILLS])
-def test_killing_a_process_fails_closed(victim: str, always: bool) -> None:
-    if not (always or SLOW):
-        pytest.skip("set OPENRAL_SLOW_TESTS=1 for the kills of every process kind")
+@pytest.mark.parametrize("victim", KILLS)
+def test_killing_a_process_fails_closed(victim: str) -> None:
     plan = _plan()
     kill_t = 0.5
     settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
