@@ -94,6 +94,23 @@ def scene_problem(scene: str | None, scenes: Path, path: str,
     )
 
 
+def start_problem(scene: str | None, start: str, scenes: Path, path: str) -> list[Diagnostic]:
+    """OR452 unless ``start`` is one of the scene's named start poses."""
+    from openral_cfg.runtime.scene import SceneError, load_scene, scene_path
+
+    if scene is None:
+        return [diag("OR452", f"--start {start} needs a scene", path=path,
+                     hint="drop --start, or give the robot a sim block and a scene")]
+    try:
+        names = sorted(load_scene(scene_path(scenes, scene)).start_poses)
+    except SceneError as exc:
+        return [diag("OR602", str(exc), path=path)]
+    if start in names:
+        return []
+    return [diag("OR452", f"scene {scene} has no start pose {start!r}", path=path,
+                 hint=f"start poses in {scene}: {', '.join(names) or 'none'}")]
+
+
 def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
                   scene_given: bool = False, scenes_dir: Path | None = None,
                   require_scene: bool = False) -> Compiled:
@@ -123,5 +140,7 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
     unknown = scene_problem(options.scene, scenes, resolved.description_path, require_scene)
     if unknown is not None and description.sim is not None:
         found.append(unknown)
+    elif options.start is not None:
+        found += start_problem(options.scene, options.start, scenes, resolved.description_path)
     plan = None if result.plan is None or has_errors(found) else result.plan
     return Compiled(plan, tuple(found), resolved.robots_dir)

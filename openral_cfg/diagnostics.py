@@ -175,6 +175,17 @@ _TABLE: tuple[CodeInfo, ...] = (
         "warning",
         "collision geometry on fewer than two links: the self-collision check tests no pair",
     ),
+    CodeInfo(
+        "OR450", "grab-needs-perception", "error",
+        "--grab without the object detector and the voxel map to recall from",
+    ),
+    CodeInfo(
+        "OR451", "grab-needs-arm-and-gripper", "error",
+        "--grab on a robot without arm and gripper joints",
+    ),
+    CodeInfo(
+        "OR452", "unknown-start-pose", "error", "--start names a pose the scene does not declare"
+    ),
     # --- run ---------------------------------------------------------------------------
     CodeInfo(
         "OR501", "plan-hash-mismatch", "error", "plan file content does not match its plan_hash"

@@ -12,6 +12,11 @@ robot_start:
   yaw_deg: 0.0
 robot_start_overrides:
   franka_panda: {xyz: [1.15, 0.0, 0.0], yaw_deg: 0.0}
+# Named starts (`openral run --start NAME`). clear: 28 cm further back than robot_start,
+# so at home every arm capsule is outside the voxel check's margin of the counter (the
+# default start stays the seed's repro: E-stop at step 1 with the check on).
+start_poses:
+  clear: {xyz: [0.80, 0.0, 0.0], yaw_deg: 0.0}
 objects:
   - {label: mug, body: obj_mug}
   - {label: bowl, body: obj_bowl}

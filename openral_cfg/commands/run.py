@@ -21,6 +21,8 @@ from openral_cfg.compiler.overrides import parse_set_flag
 from openral_cfg.compose import DEFAULT_SCENE, compile_robot, scene_problem
 from openral_cfg.diagnostics import Diagnostic, render_json, render_text
 
+GRAB_MAX_DURATION_S = 60.0  # --grab stops when the task ends; this bounds a stuck task
+
 
 class RunFormat(StrEnum):
     text = "text"
@@ -82,12 +84,21 @@ def run_command(
     scene: Annotated[str | None, typer.Option(
         "--scene", help="scene for a simulated robot (default: kitchen)",
         show_default=False)] = None,
-    duration: Annotated[float, typer.Option(
-        "--duration", min=0.0, max=3600.0, help="sim seconds to run")] = 4.0,
+    duration: Annotated[float | None, typer.Option(
+        "--duration", min=0.0, max=3600.0,
+        help="sim seconds to run [default: 4, or up to 60 with --grab]",
+        show_default=False)] = None,
     recall: Annotated[str | None, typer.Option(
         "--recall", help="recall_object(LABEL) at the end of the run",
         show_default=False)] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
+    # -- the grab (issue 12): compiled into the plan like the other plan flags ----------
+    grab: Annotated[str | None, typer.Option(
+        "--grab", help="grab the object recalled by LABEL (implies --recall LABEL)",
+        show_default=False)] = None,
+    start: Annotated[str | None, typer.Option(
+        "--start", help="start at one of the scene's named start poses",
+        show_default=False)] = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="write plan.json, report.json and detection.png here",
         show_default=False)] = None,
@@ -104,11 +115,17 @@ def run_command(
         write_outputs,
     )
 
-    flags = (enable_octomap, enable_octomap_kernel_check, enable_object_detector, scene)
+    flags = (enable_octomap, enable_octomap_kernel_check, enable_object_detector, scene, grab,
+             start)
+    if grab is not None and recall is None:
+        recall = grab  # --grab LABEL implies --recall LABEL
+    if duration is None:
+        duration = GRAB_MAX_DURATION_S if grab is not None else 4.0
     if (plan_file is None) == (robot is None):
         raise typer.BadParameter("give either PLAN_FILE or --robot NAME (exactly one)")
     if plan_file is not None and (any(f is not None for f in flags) or sets):
-        raise typer.BadParameter("plan flags (--enable-*, --set, --scene) only apply with "
+        raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start) only "
+                                 "apply with "
                                  "--robot; a plan file is run as compiled")
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
@@ -123,6 +140,8 @@ def run_command(
                 enable_object_detector=bool(enable_object_detector),
                 scene=scene if scene is not None else DEFAULT_SCENE,
                 overrides=overrides,
+                grab=grab,
+                start=start,
             )
         except (ValueError, ValidationError) as exc:
             raise typer.BadParameter(str(exc).splitlines()[0]) from exc

@@ -17,7 +17,12 @@ from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.params import KernelPosture
 from openral_cfg.compiler.plan import RobotRef, RuntimePlan, seal
-from openral_cfg.compiler.posture import baseline_violations, decide_posture, testable_link_pairs
+from openral_cfg.compiler.posture import (
+    baseline_violations,
+    decide_posture,
+    hand_links,
+    testable_link_pairs,
+)
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
@@ -182,6 +187,7 @@ def flag_rejections(
                     hint="add capsule collision_geometry to robot.yaml to enable the voxel check",
                 )
             )
+    found += grab_rejections(description, options, path)
     if options.scene is not None and description.sim is None:
         found.append(
             diag(
@@ -192,6 +198,25 @@ def flag_rejections(
                 hint="drop --scene, or add a sim: block with the robot's MJCF",
             )
         )
+    return found
+
+
+def grab_rejections(description: RobotDescription, options: LaunchOptions,
+                    path: str) -> list[Diagnostic]:
+    """OR450/OR451: `--grab` needs perception to recall from and a robot that can grab."""
+    if options.grab is None:
+        return []
+    found = []
+    if not (options.enable_object_detector and options.enable_octomap):
+        found.append(diag("OR450", f"--grab {options.grab} needs the object detector and the "
+                          "voxel map (the task recalls the object from the world state)",
+                          path=path, hint="pass --enable-octomap --enable-object-detector"))
+    roles = {j.role for j in description.joints if j.movable}
+    missing = [r for r in ("arm", "gripper") if r not in roles]
+    if missing:
+        found.append(diag("OR451", f"--grab needs joints with role {' and '.join(missing)}; "
+                          f"robot {description.name} has none", path=path,
+                          hint="give the arm's and the gripper's joints their role in robot.yaml"))
     return found
 
 
@@ -239,6 +264,8 @@ def kernel_posture(
         options.enable_octomap_kernel_check,
         description.has_capsules,
         description.safety,
+        grasp_requested=options.grab is not None,
+        grasp_links=hand_links(description.joints),
     )
     if overrides.kernel_knobs:
         try:

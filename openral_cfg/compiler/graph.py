@@ -25,6 +25,7 @@ from openral_cfg.compiler.overrides import apply_param_overrides
 from openral_cfg.compiler.params import (
     BridgeCamera,
     ComponentKind,
+    GrabSpec,
     KernelPosture,
     LiftCamera,
     MujocoSimParams,
@@ -40,6 +41,7 @@ from openral_cfg.compiler.params import (
     WorldStateParams,
 )
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.compiler.posture import hand_links
 from openral_cfg.description.models import (
     ROS_NAME_PATTERN,
     MjcfFacts,
@@ -156,6 +158,7 @@ def _component_params(inputs: NodeInputs) -> dict[ComponentKind, Params]:
     out: dict[ComponentKind, Params] = {
         "task_controller": TaskControllerParams(
             home_joint_positions=dict(d.sim.home_joint_positions) if d.sim else {},
+            grab=_grab_spec(inputs),
         ),
         "safety_kernel": _kernel(inputs),
     }
@@ -194,9 +197,46 @@ def _component_params(inputs: NodeInputs) -> dict[ComponentKind, Params]:
     return out
 
 
+GRASP_TOPIC = "/openral/task/grasp"
+OBJECTS_TOPIC = "/openral/world_state/detected_objects"
+VOXELS_TOPIC = "/openral/world_voxels"
+
+
+def _grab_spec(inputs: NodeInputs) -> GrabSpec | None:
+    """The grab task's inputs, iff --grab was given (compile.py has rejected a robot or a
+    flag set the task cannot run with)."""
+    d, o, posture = inputs.description, inputs.options, inputs.posture
+    if o.grab is None:
+        return None
+    grip = [j for j in d.joints if j.role == "gripper"]
+    tcp_link = grip[0].parent_link
+    depth = max(j.origin_xyz[2] for j in grip)
+    return GrabSpec(
+        label=o.grab,
+        base_frame=d.base_frame,
+        map_frame=d.map_frame,
+        joints=d.joints,
+        collision_geometry=d.collision_geometry,
+        hand_links=hand_links(d.joints),
+        tcp_link=tcp_link,
+        # The pads' centre: past the finger joints' origin by the finger half length
+        # (TaskControllerParams.finger_half_length_m's default).
+        tcp_offset_xyz=(0.0, 0.0, round(depth + 0.027, 6)),
+        gripper_max_opening_m=sum((j.position_limits or (0.0, 0.0))[1] for j in grip),
+        speed_fraction=round(0.8 * posture.max_joint_speed_factor, 6),
+        voxel_clearance_m=round(posture.world_voxel_margin_m + 0.02, 6),
+        objects_topic=OBJECTS_TOPIC,
+        voxels_topic=VOXELS_TOPIC,
+        grasp_topic=GRASP_TOPIC if posture.grasp_exclusion else None,
+    )
+
+
 def _kernel(inputs: NodeInputs) -> SafetyKernelParams:
     d = inputs.description
+    grasp = inputs.posture.grasp_exclusion
     return SafetyKernelParams(
+        grasp_topic=GRASP_TOPIC if grasp else None,
+        objects_topic=OBJECTS_TOPIC if grasp else None,
         posture=inputs.posture,
         base_frame=d.base_frame,
         map_frame=d.map_frame,
@@ -226,6 +266,7 @@ def _mujoco_sim(inputs: NodeInputs) -> MujocoSimParams:
             if j.movable and j.sim_joint_name is not None
         ),
         home_joint_positions=dict(d.sim.home_joint_positions),
+        start=inputs.options.start,
     )
 
 
@@ -293,10 +334,15 @@ def wiring(params: Params) -> Topics:
             # The voxel input exists only when the check runs: with it off, the kernel is
             # exactly the baseline kernel, not one that reads voxels and ignores them.
             voxels = (params.voxels_topic,) if params.voxels_topic is not None else ()
-            inputs = (params.joint_states_topic, params.command_in_topic, TF, *voxels)
+            grasp = tuple(t for t in (params.grasp_topic, params.objects_topic) if t)
+            inputs = (params.joint_states_topic, params.command_in_topic, TF, *voxels, *grasp)
             return (params.command_out_topic, params.status_topic), inputs
         case TaskControllerParams():
-            return (params.command_topic,), (params.joint_states_topic,)
+            g = params.grab
+            if g is None:
+                return (params.command_topic,), (params.joint_states_topic,)
+            pubs = (params.command_topic, *((g.grasp_topic,) if g.grasp_topic else ()))
+            return pubs, (params.joint_states_topic, g.objects_topic, g.voxels_topic, TF)
     raise TypeError(f"no wiring for {type(params).__name__}")
 
 

@@ -29,3 +29,7 @@ class LaunchOptions(BaseModel):
     enable_object_detector: bool = False
     scene: RosName | None = Field(default="kitchen")
     overrides: tuple[Override, ...] = ()
+    # `run --grab LABEL`: the task controller grabs the object recalled by this label.
+    grab: RosName | None = None
+    # `run --start NAME`: one of the scene's named start poses (None: the scene default).
+    start: RosName | None = None

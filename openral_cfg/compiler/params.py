@@ -62,6 +62,7 @@ class MujocoSimParams(Params):
     map_frame: RosName
     joints: tuple[SimJoint, ...]
     home_joint_positions: dict[str, float] = Field(default_factory=dict)
+    start: RosName | None = None  # a named start pose of the scene (None: its default)
     # The only topic whose commands reach the actuators; the plan shows it explicitly.
     command_topic: Topic = "/openral/kernel/joint_command"
     joint_states_topic: Topic = "/openral/joint_states"
@@ -177,6 +178,11 @@ class KernelPosture(Params):
     world_voxel_margin_m: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)]
     world_voxel_max_cells: Annotated[int, Field(gt=0)]
     world_voxel_deadline_s: Annotated[float, Field(gt=0, le=5.0, allow_inf_nan=False)]
+    # Grasp exclusion (HZ-003): while the controller declares a grasp of one world_state
+    # track, that track's box (+1 voxel) is left out of the world-voxel check for
+    # ``grasp_links`` only. Decided by decide_posture alone; never without world_voxel.
+    grasp_exclusion: bool = False
+    grasp_links: tuple[RosName, ...] = ()
 
 
 class SafetyKernelParams(Params):
@@ -194,11 +200,37 @@ class SafetyKernelParams(Params):
     command_out_topic: Topic = "/openral/kernel/joint_command"
     status_topic: Topic = "/openral/kernel/status"
     voxels_topic: Topic | None = None  # set iff posture.world_voxel_enabled
+    # Set iff posture.grasp_exclusion: the controller's declaration and the world state's
+    # tracks it is verified against.
+    grasp_topic: Topic | None = None
+    objects_topic: Topic | None = None
+    grasp_track_max_age_s: Annotated[float, Field(gt=0, le=5.0)] = 2.0
 
 
 class ScriptedTarget(Params):
     t: Annotated[float, Field(ge=0)]
     positions: dict[RosName, Finite]
+
+
+class GrabSpec(Params):
+    """What the grab task needs, derived at compile time (``--grab LABEL``)."""
+
+    label: RosName
+    base_frame: RosName
+    map_frame: RosName
+    joints: tuple[JointSpec, ...]
+    collision_geometry: tuple[CollisionGeometry, ...]
+    hand_links: tuple[RosName, ...]
+    tcp_link: RosName
+    tcp_offset_xyz: tuple[Finite, Finite, Finite]
+    gripper_max_opening_m: PositiveFinite
+    # The kernel's speed factor times a safety fraction: the task is slower by construction.
+    speed_fraction: Annotated[float, Field(gt=0, le=1)]
+    # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
+    voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
+    objects_topic: Topic
+    voxels_topic: Topic
+    grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
 
 
 class TaskControllerParams(Params):
@@ -207,6 +239,18 @@ class TaskControllerParams(Params):
     script: tuple[ScriptedTarget, ...] = ()
     joint_states_topic: Topic = "/openral/joint_states"
     command_topic: Topic = "/openral/task/joint_command"
+    grab: GrabSpec | None = None
+    # Grab tuning (overridable with --set task_controller.<name>=...).
+    finger_half_length_m: Annotated[float, Field(gt=0, le=0.2)] = 0.027
+    footprint_front_m: Annotated[float, Field(gt=0, le=3)] = 0.30
+    footprint_back_m: Annotated[float, Field(gt=0, le=3)] = 0.31
+    footprint_half_width_m: Annotated[float, Field(gt=0, le=3)] = 0.46
+    # At least half a 5 cm cell's diagonal: a cell whose centre is outside the grown
+    # rectangle cannot touch the footprint itself.
+    footprint_margin_m: Annotated[float, Field(ge=0.0354, le=0.5)] = 0.0354
+    recall_timeout_s: Annotated[float, Field(gt=0, le=120)] = 12.0
+    hold_s: Annotated[float, Field(gt=0, le=60)] = 1.5
+    lift_m: Annotated[float, Field(gt=0, le=0.3)] = 0.10
 
 
 # In run order (the plan's component order, compiler/graph.py): the simulator first (it

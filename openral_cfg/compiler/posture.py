@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 from openral_cfg.compiler.params import BASELINE_CHECKS, KernelCheck, KernelPosture
-from openral_cfg.description.models import CollisionGeometry, SafetySpec
+from openral_cfg.description.models import CollisionGeometry, JointSpec, SafetySpec
 
 # The knobs an override may change, and the direction that makes the kernel stricter.
 # "min" = the value may only go down (slower joints, less time before a stale voxel map
@@ -40,11 +40,34 @@ def testable_link_pairs(
     return len(links), pairs
 
 
+def hand_links(joints: Iterable[JointSpec]) -> tuple[str, ...]:
+    """The links of the hand: the rigid body the gripper joints hang from (their parent
+    link and every link joined to it by fixed joints) and the gripper joints' children.
+    On panda_mobile: panda_link7, panda_link8, panda_hand and the two fingers (link7 is
+    bolted to the hand through fixed joints; its capsule is the hand's)."""
+    joints = tuple(joints)
+    grip = [j for j in joints if j.role == "gripper"]
+    if not grip:
+        return ()
+    body = {j.parent_link for j in grip}
+    fixed = [j for j in joints if j.joint_type == "fixed"]
+    grown = True
+    while grown:
+        grown = False
+        for j in fixed:
+            if (j.parent_link in body) != (j.child_link in body):
+                body |= {j.parent_link, j.child_link}
+                grown = True
+    return tuple(sorted(body | {j.child_link for j in grip}))
+
+
 def decide_posture(
     enable_octomap: bool,
     enable_octomap_kernel_check: bool,
     has_capsules: bool,
     safety: SafetySpec,
+    grasp_requested: bool = False,
+    grasp_links: tuple[str, ...] = (),
 ) -> KernelPosture:
     """The only function that decides which checks the kernel runs.
 
@@ -52,10 +75,17 @@ def decide_posture(
     is added iff there is a voxel map, the user kept the check, and the robot has capsules
     to test against the voxels. With the check off the result is exactly the
     ``--no-enable-octomap`` posture (ADR-0052, decision 4).
+
+    The grasp exclusion (HZ-003) exists only on top of ``world_voxel``: a grab was asked
+    for and the robot has hand links. It narrows the voxel check, so without the voxel
+    check there is nothing to narrow, and the baseline never carries it.
     """
     world_voxel = enable_octomap and enable_octomap_kernel_check and has_capsules
     checks: tuple[KernelCheck, ...] = BASELINE_CHECKS + (("world_voxel",) if world_voxel else ())
+    grasp = world_voxel and grasp_requested and bool(grasp_links)
     return KernelPosture(
+        grasp_exclusion=grasp,
+        grasp_links=tuple(grasp_links) if grasp else (),
         checks=checks,
         world_voxel_enabled=world_voxel,
         max_joint_speed_factor=safety.max_joint_speed_factor,
@@ -80,6 +110,11 @@ def baseline_violations(posture: KernelPosture, safety_floor: SafetySpec) -> lis
         # A kernel that believes it checks voxels but does not (or the reverse) is a
         # posture nobody decided; refuse it rather than guess which half is meant.
         problems.append("world_voxel_enabled disagrees with the world_voxel check")
+    if (posture.grasp_exclusion or posture.grasp_links) and not posture.world_voxel_enabled:
+        problems.append("a grasp exclusion without the world_voxel check (it may only narrow "
+                        "a voxel check that runs)")
+    if posture.grasp_exclusion != bool(posture.grasp_links):
+        problems.append("grasp_exclusion disagrees with grasp_links")
     for knob, direction in KNOB_DIRECTION.items():
         value, floor = getattr(posture, knob), getattr(safety_floor, knob)
         # Comparisons are written as "not (allowed)" so a NaN, which compares False with
@@ -95,4 +130,5 @@ def baseline_violations(posture: KernelPosture, safety_floor: SafetySpec) -> lis
 
 def is_baseline(posture: KernelPosture) -> bool:
     """True iff the posture runs exactly the baseline checks (no world voxel check)."""
-    return tuple(posture.checks) == BASELINE_CHECKS and not posture.world_voxel_enabled
+    return (tuple(posture.checks) == BASELINE_CHECKS and not posture.world_voxel_enabled
+            and not posture.grasp_exclusion and not posture.grasp_links)

@@ -149,3 +149,48 @@ def capsules_vs_grid(
             cell = (int(ii[m] + i0), int(jj[m] + j0), int(kk[m] + k0))
             best = VoxelHit(g, cell, clearance)
     return best
+
+
+def exclude_object_cells(
+    occupancy: np.ndarray,
+    origin: np.ndarray,
+    resolution: float,
+    map_from_grid: np.ndarray,
+    centre_map: np.ndarray,
+    extent_map: np.ndarray,
+    pad_cells: int = 1,
+) -> np.ndarray:
+    """A copy of ``occupancy`` with the cells of one object cleared: those whose centre,
+    in the map frame, lies inside the object's axis-aligned box (``centre_map`` ±
+    ``extent_map``/2) grown by ``pad_cells`` voxels on every side. Every other cell is
+    kept exactly; the input is never modified.
+
+    The grasp exclusion (HZ-003) is this function and nothing else: the kernel calls it
+    with the box of the world_state track the controller declared, and tests only the
+    hand's capsules against the result."""
+    out = occupancy.copy()
+    half = np.asarray(extent_map, dtype=float) / 2 + pad_cells * resolution
+    lo_m = np.asarray(centre_map, dtype=float) - half
+    hi_m = np.asarray(centre_map, dtype=float) + half
+    if not (np.all(np.isfinite(lo_m)) and np.all(np.isfinite(hi_m))):
+        return out  # a box that is not finite excludes nothing
+    # The box's corners in the grid frame bound the cells to visit.
+    grid_from_map = np.linalg.inv(map_from_grid)
+    corners = np.array([[x, y, z] for x in (lo_m[0], hi_m[0]) for y in (lo_m[1], hi_m[1])
+                        for z in (lo_m[2], hi_m[2])])
+    cg = corners @ grid_from_map[:3, :3].T + grid_from_map[:3, 3]
+    shape = np.asarray(occupancy.shape)
+    i0 = np.clip(np.floor((cg.min(axis=0) - origin) / resolution - 0.5).astype(int), 0, shape)
+    i1 = np.clip(np.ceil((cg.max(axis=0) - origin) / resolution + 0.5).astype(int) + 1, 0, shape)
+    if np.any(i1 <= i0):
+        return out
+    sub = occupancy[i0[0]:i1[0], i0[1]:i1[1], i0[2]:i1[2]]
+    ii = np.argwhere(sub > 0)
+    if ii.size == 0:
+        return out
+    centres = origin + (ii + i0 + 0.5) * resolution
+    cm = centres @ map_from_grid[:3, :3].T + map_from_grid[:3, 3]
+    inside = np.all((cm >= lo_m) & (cm <= hi_m), axis=1)
+    hit = ii[inside] + i0
+    out[hit[:, 0], hit[:, 1], hit[:, 2]] = 0
+    return out

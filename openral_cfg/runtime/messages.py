@@ -173,3 +173,16 @@ class KernelStatus:
     min_distance_m: float | None = None
     step: int = 0
     extra: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class GraspDeclaration:
+    """The task controller says it is grasping world_state track ``track_id`` (labelled
+    ``label``); ``active=False`` withdraws it. The kernel takes the object's box from its
+    own copy of world_state's tracks, never from this message."""
+
+    stamp: float
+    track_id: int
+    label: str
+    active: bool
+    source: str

@@ -28,6 +28,7 @@ class RecallMatch:
     match: MatchKind
     track_id: int = 0
     frame_id: str = "map"
+    observations: int = 0
 
 
 @dataclass(frozen=True)
@@ -65,7 +66,7 @@ def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
         if kind is None:
             continue
         m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,
-                        obj.track_id, obj.frame_id)
+                        obj.track_id, obj.frame_id, obj.observations)
         ranked.append((0 if kind == "exact" else 1, -obj.confidence, -obj.last_seen,
                        obj.track_id, m))
     if not ranked:

@@ -97,6 +97,41 @@ class FaultReport(ReportModel):
     message: str
 
 
+class GrabPhase(ReportModel):
+    phase: str
+    start_s: float
+    end_s: float | None
+    planning_ms: float
+    detail: str = ""
+
+
+class GrabContact(ReportModel):
+    robot_geom: str  # "body/geom" of the robot side
+    other_geom: str
+    first_s: float
+    allowed: bool  # fingers with the object, or base with the floor
+
+
+class GrabReport(ReportModel):
+    """`--grab`: what the task did (its own phases) and what MuJoCo says happened. The task
+    never reads these; they are measured by the runner from the simulator."""
+
+    label: str
+    success: bool
+    outcome: str  # "done", or why the task aborted / what failed
+    failures: tuple[str, ...] = ()
+    phases: tuple[GrabPhase, ...] = ()
+    time_to_grasp_s: float | None = None  # sim time at which the lift phase began
+    rest_height_m: float | None = None  # object's z at start (MuJoCo body position)
+    final_height_m: float | None = None
+    min_height_last_1s_m: float | None = None
+    contacts: tuple[GrabContact, ...] = ()
+    kernel_estop: bool = False
+    kernel_accepted: int = 0
+    kernel_rejected: dict[str, int] = Field(default_factory=dict)
+    grasp_exclusion_ticks: int = 0  # kernel ticks that ran the split (hand) check
+
+
 class RunReport(ReportModel):
     report_version: Literal[1] = REPORT_VERSION
     plan_hash: str
@@ -113,6 +148,7 @@ class RunReport(ReportModel):
     timing: TimingReport
     topics: dict[str, int] = Field(default_factory=dict)  # messages published per topic
     fault: FaultReport | None = None
+    grab: GrabReport | None = None
 
 
 def render_text(report: RunReport) -> str:
@@ -152,6 +188,18 @@ def render_text(report: RunReport) -> str:
                           for m in r.matches)
         lines.append(f"recall {r.label!r}: "
                      + (f"found {where}" if r.found else f"not found ({r.reason})"))
+    if report.grab is not None:
+        g = report.grab
+        lines.append(f"grab {g.label!r}: {'SUCCESS' if g.success else 'FAILED'} ({g.outcome})"
+                     + (f"; {'; '.join(g.failures)}" if g.failures else ""))
+        lines.append("  phases: " + ", ".join(f"{p.phase}@{p.start_s:.2f}s" for p in g.phases))
+        if g.rest_height_m is not None and g.final_height_m is not None:
+            lines.append(f"  object height: rest {g.rest_height_m:.3f} m, final "
+                         f"{g.final_height_m:.3f} m ({(g.final_height_m - g.rest_height_m) * 100:+.1f} cm)")
+        bad = [c for c in g.contacts if not c.allowed]
+        lines.append(f"  robot contacts: {len(g.contacts)} pairs, forbidden {len(bad)}"
+                     + (f": {bad[0].robot_geom} with {bad[0].other_geom} at {bad[0].first_s:.2f}s"
+                        if bad else ""))
     if report.fault is not None:
         f = report.fault
         lines.append(f"FAULT in {f.component} ({f.phase}, t={f.sim_time:.3f} s): {f.message}")

@@ -34,7 +34,7 @@ from openral_cfg.compiler.params import (
     WorldStateParams,
 )
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, plan_to_json
-from openral_cfg.compiler.posture import decide_posture
+from openral_cfg.compiler.posture import decide_posture, hand_links
 from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.runtime import executor as executor_mod
@@ -156,11 +156,17 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
     if kernel.posture != plan.kernel:
         problems.append("the safety_kernel's posture differs from the plan's kernel posture")
     decided = decide_posture(plan.options.enable_octomap, plan.options.enable_octomap_kernel_check,
-                             has_capsules(kernel.collision_geometry), RUNTIME_FLOOR)
+                             has_capsules(kernel.collision_geometry), RUNTIME_FLOOR,
+                             grasp_requested=plan.options.grab is not None,
+                             grasp_links=hand_links(kernel.joints))
     if (decided.checks, decided.world_voxel_enabled) != (kernel.posture.checks,
                                                          kernel.posture.world_voxel_enabled):
         problems.append(f"the kernel runs {list(kernel.posture.checks)} but the plan's options "
                         f"decide {list(decided.checks)}")
+    if (decided.grasp_exclusion, decided.grasp_links) != (kernel.posture.grasp_exclusion,
+                                                          kernel.posture.grasp_links):
+        problems.append("the kernel's grasp exclusion differs from the one the plan's options "
+                        f"decide ({list(decided.grasp_links)} excluded links)")
     for node, params in typed:
         if isinstance(params, MujocoSimParams):
             if params.command_topic != kernel.command_out_topic:
@@ -201,10 +207,14 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         # the RTF is about the steady state. A start fault is returned by run() below.
         ex.start()
         build_s = time.perf_counter() - t_build
+        monitor, tick = _grab_watch(plan, ctx, ex, on_tick)
         t0 = time.perf_counter()
-        result = ex.run(settings.duration_s, on_tick)
+        result = ex.run(settings.duration_s, tick)
         wall = time.perf_counter() - t0
         outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
+        if monitor is not None and outcome.report is not None:
+            outcome.report = outcome.report.model_copy(
+                update={"grab": _grab_report(plan, ex, monitor)})
     fault = result.fault
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1
@@ -213,6 +223,56 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
     return outcome
+
+
+ABORT_LINGER_S = 1.0  # after an abort, keep running this long (the robot is seen to stay)
+
+
+def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
+                on_tick: OnTick | None) -> tuple[Any, OnTick | None]:
+    """With --grab: a MuJoCo referee ticking after every step, and a stop once the task
+    has finished (done, or aborted and lingered). Without: on_tick unchanged."""
+    world = ctx.resources.get(SIM_WORLD)
+    sim = plan.component("mujoco_sim")
+    ctl_node = plan.component("task_controller")
+    if plan.options.grab is None or world is None or sim is None or ctl_node is None:
+        return None, on_tick
+    from openral_cfg.runtime.grab_monitor import GrabMonitor
+
+    monitor = GrabMonitor(world, sim.typed(MujocoSimParams), plan.options.grab)
+    controller = _component(ex, ctl_node.name)
+    aborted_at: list[float] = []
+
+    def tick(t: float) -> bool | None:
+        monitor.tick(t)
+        stop = bool(on_tick(t)) if on_tick is not None else False
+        task = getattr(controller, "task", None)
+        if task is not None and task.phase == "done":
+            return True
+        if task is not None and task.phase == "aborted":
+            aborted_at.append(t)
+            return stop or t - aborted_at[0] >= ABORT_LINGER_S
+        return stop
+
+    return monitor, tick
+
+
+def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
+    from openral_cfg.runtime.report import GrabPhase
+
+    ctl_node, kernel_node = plan.component("task_controller"), plan.component("safety_kernel")
+    assert ctl_node is not None and kernel_node is not None
+    task = getattr(_component(ex, ctl_node.name), "task", None)
+    kernel = _component(ex, kernel_node.name)
+    phases = tuple(GrabPhase(phase=r.phase, start_s=round(r.start, 4),
+                             end_s=None if r.end is None else round(r.end, 4),
+                             planning_ms=round(r.planning_ms, 2), detail=r.detail)
+                   for r in (task.records if task is not None else ()))
+    outcome = (task.outcome if task is not None and task.phase in ("done", "aborted")
+               else f"still in phase {task.phase if task is not None else '?'}")
+    return monitor.report(outcome, phases, getattr(kernel, "estop", None) is not None,
+                          getattr(kernel, "accepted", 0), dict(getattr(kernel, "rejected", {})),
+                          getattr(kernel, "grasp_verified_ticks", 0))
 
 
 class _TopicWatch:

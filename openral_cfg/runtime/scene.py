@@ -50,6 +50,8 @@ class SceneDescription(BaseModel):
     # Per-robot start poses (keyed by robot.yaml name) for robots that need another spot.
     robot_start_overrides: dict[RosName, Pose2D] = Field(default_factory=dict)
     objects: tuple[SceneObject, ...] = ()
+    # Named alternatives to robot_start (`openral run --start NAME`), any robot.
+    start_poses: dict[RosName, Pose2D] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _unique_objects(self) -> SceneDescription:
@@ -61,7 +63,12 @@ class SceneDescription(BaseModel):
                 raise ValueError(f"duplicate object {attr}s: {', '.join(dupes)}")
         return self
 
-    def start_for(self, robot: str) -> Pose2D:
+    def start_for(self, robot: str, start: str | None = None) -> Pose2D:
+        if start is not None:
+            if start not in self.start_poses:
+                raise SceneError(f"scene {self.name} has no start pose {start!r} (known: "
+                                 f"{', '.join(sorted(self.start_poses)) or 'none'})")
+            return self.start_poses[start]
         return self.robot_start_overrides.get(robot, self.robot_start)
 
 

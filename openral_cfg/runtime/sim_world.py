@@ -25,7 +25,7 @@ import numpy as np
 
 from openral_cfg.compiler.params import Pose2D
 from openral_cfg.description.mjcf_guard import mjcf_problems
-from openral_cfg.runtime.scene import SceneDescription, load_scene
+from openral_cfg.runtime.scene import SceneDescription, SceneError, load_scene
 
 # Spec element lists whose names share one namespace per type in a compiled model.
 _NAMED_LISTS = (
@@ -183,6 +183,7 @@ def compose(
     robot_name: str,
     physics_dt: float | None = None,
     start: Pose2D | None = None,
+    start_name: str | None = None,
 ) -> SimWorld:
     """Build the world for one run. ``start`` overrides the scene's start pose."""
     scene = load_scene(scene_yaml) if scene_yaml is not None else None
@@ -200,7 +201,12 @@ def compose(
     roots = [prefix + b.name for b in robot_spec.worldbody.bodies]
     own = {kind: frozenset(robot_names[lst]) for kind, (_, lst) in _LOOKUP_TYPES.items()}
 
-    pose = start or (scene.start_for(robot_name) if scene else Pose2D())
+    if start_name is not None and scene is None:
+        raise SimCompositionError(f"start pose {start_name!r} needs a scene")
+    try:
+        pose = start or (scene.start_for(robot_name, start_name) if scene else Pose2D())
+    except SceneError as exc:
+        raise SimCompositionError(str(exc)) from exc
     frame = scene_spec.worldbody.add_frame(pos=list(pose.xyz), quat=_yaw_quat(pose.yaw_deg))
     try:
         with _quiet_unprefixed_attach():

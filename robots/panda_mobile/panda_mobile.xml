@@ -79,12 +79,12 @@
                                 <camera name="robot0_eye_in_hand" pos="0.05 0 0.0" xyaxes="0 1 0 1 0 0" fovy="75"/>
                                 <body name="gripper0_leftfinger" pos="0 0 0.0584" gravcomp="1">
                                   <inertial pos="0 0.01 0.027" mass="0.015" diaginertia="4e-06 4e-06 1.5e-06"/>
-                                  <joint name="gripper0_right_finger_joint1" type="slide" axis="0 1.0 0" range="0 0.04" armature="0.01" damping="2.0"/>
+                                  <joint name="gripper0_right_finger_joint1" type="slide" axis="0 1.0 0" range="0 0.05" armature="0.01" damping="2.0"/>
                                   <geom type="box" pos="0 0.01 0.027" size="0.011 0.01 0.027" rgba="0.18 0.18 0.2 1" friction="1.5 0.02 0.001" condim="4" contype="2" conaffinity="1"/>
                                 </body>
                                 <body name="gripper0_rightfinger" pos="0 0 0.0584" gravcomp="1">
                                   <inertial pos="0 -0.01 0.027" mass="0.015" diaginertia="4e-06 4e-06 1.5e-06"/>
-                                  <joint name="gripper0_right_finger_joint2" type="slide" axis="0 -1.0 0" range="0 0.04" armature="0.01" damping="2.0"/>
+                                  <joint name="gripper0_right_finger_joint2" type="slide" axis="0 -1.0 0" range="0 0.05" armature="0.01" damping="2.0"/>
                                   <geom type="box" pos="0 -0.01 0.027" size="0.011 0.01 0.027" rgba="0.18 0.18 0.2 1" friction="1.5 0.02 0.001" condim="4" contype="2" conaffinity="1"/>
                                 </body>
                               </body>
@@ -113,7 +113,7 @@
     <position name="robot0_act_joint5" joint="robot0_joint5" kp="600" dampratio="1.0" ctrlrange="-2.8973 2.8973" forcerange="-12.0 12.0"/>
     <position name="robot0_act_joint6" joint="robot0_joint6" kp="600" dampratio="1.0" ctrlrange="-0.0175 3.7525" forcerange="-12.0 12.0"/>
     <position name="robot0_act_joint7" joint="robot0_joint7" kp="400" dampratio="1.0" ctrlrange="-2.8973 2.8973" forcerange="-12.0 12.0"/>
-    <position name="gripper0_act_finger_joint1" joint="gripper0_right_finger_joint1" kp="300" dampratio="1.0" ctrlrange="0 0.04" forcerange="-70 70"/>
-    <position name="gripper0_act_finger_joint2" joint="gripper0_right_finger_joint2" kp="300" dampratio="1.0" ctrlrange="0 0.04" forcerange="-70 70"/>
+    <position name="gripper0_act_finger_joint1" joint="gripper0_right_finger_joint1" kp="300" dampratio="1.0" ctrlrange="0 0.05" forcerange="-70 70"/>
+    <position name="gripper0_act_finger_joint2" joint="gripper0_right_finger_joint2" kp="300" dampratio="1.0" ctrlrange="0 0.05" forcerange="-70 70"/>
   </actuator>
 </mujoco>

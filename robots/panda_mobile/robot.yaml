@@ -7,6 +7,8 @@
 # root that the scene places at its start pose; odom is the MuJoCo world (DESIGN §4), so
 # odom -> base_link is the start pose composed with these joints. They are not part of
 # the base_link-rooted tree.
+# The gripper strokes 50 mm per finger (10 cm between the pads; the Franka hand opens
+# 8 cm, which no 8 cm mug or apple fits between): a wider-stroke two-finger gripper.
 schema_version: 1
 name: panda_mobile
 embodiment_kind: mobile_manipulator
@@ -155,7 +157,7 @@ joints:
     child_link: panda_leftfinger
     origin_xyz: [0.0, 0.0, 0.0584]
     axis_xyz: [0.0, 1.0, 0.0]
-    position_limits: [0.0, 0.04]
+    position_limits: [0.0, 0.05]
     velocity_limit: 0.2
     effort_limit: 70.0
     role: gripper
@@ -166,7 +168,7 @@ joints:
     child_link: panda_rightfinger
     origin_xyz: [0.0, 0.0, 0.0584]
     axis_xyz: [0.0, -1.0, 0.0]
-    position_limits: [0.0, 0.04]
+    position_limits: [0.0, 0.05]
     velocity_limit: 0.2
     effort_limit: 70.0
     role: gripper

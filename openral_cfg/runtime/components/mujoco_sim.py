@@ -78,7 +78,7 @@ class MujocoSim(Component[MujocoSimParams]):
         if world is None:
             scene = scene_path(ctx.scenes_dir, p.scene) if p.scene else None
             world = compose(scene, ctx.robots_dir / p.robot_mjcf, robot_name_of(p.robot_mjcf),
-                            physics_dt=p.physics_dt)
+                            physics_dt=p.physics_dt, start_name=p.start)
             ctx.resources[SIM_WORLD] = world
         else:
             world.model.opt.timestep = p.physics_dt

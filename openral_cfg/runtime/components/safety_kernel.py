@@ -41,10 +41,19 @@ from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.collision import (
     capsule_pair_clearance,
     capsules_vs_grid,
+    exclude_object_cells,
     self_collision_pairs,
 )
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.messages import JointCommand, JointState, KernelStatus, VoxelGrid
+from openral_cfg.runtime.messages import (
+    DetectedObject,
+    GraspDeclaration,
+    JointCommand,
+    JointState,
+    KernelStatus,
+    VoxelGrid,
+    WorldObjects,
+)
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
 # does not read robot.yaml, so it re-checks the baseline checks and posture consistency
@@ -71,6 +80,9 @@ def posture_problems(params: SafetyKernelParams) -> list[str]:
                  if c not in params.posture.checks and not any(c in p for p in problems)]
     if params.posture.world_voxel_enabled and params.voxels_topic is None:
         problems.append("world_voxel is enabled but the kernel has no voxels_topic")
+    if params.posture.grasp_exclusion and (params.grasp_topic is None
+                                           or params.objects_topic is None):
+        problems.append("the grasp exclusion is on but the kernel has no grasp or objects topic")
     if params.command_in_topic == params.command_out_topic:
         problems.append("command_in_topic equals command_out_topic: the kernel is bypassed")
     return problems
@@ -106,6 +118,17 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self._cmd_sub = bus.subscribe(p.command_in_topic, self.name)
         self._grid_sub = (bus.subscribe(p.voxels_topic, self.name)
                           if self._world and p.voxels_topic else None)
+        # Grasp exclusion (HZ-003): a declaration plus world_state's tracks to verify it.
+        self._grasp_on = self._world and p.posture.grasp_exclusion
+        self._grasp_sub = (bus.subscribe(p.grasp_topic, self.name)
+                           if self._grasp_on and p.grasp_topic else None)
+        self._objects_sub = (bus.subscribe(p.objects_topic, self.name)
+                             if self._grasp_on and p.objects_topic else None)
+        hand = set(p.posture.grasp_links) if self._grasp_on else set()
+        self._hand = np.array([link in hand for link in self.capsules.links], dtype=bool)
+        self._declared: GraspDeclaration | None = None
+        self._tracks: dict[int, DetectedObject] = {}
+        self.grasp_verified_ticks = 0
         self._state: JointState | None = None
         self._grid: VoxelGrid | None = None
         self._q_now = np.zeros(n)
@@ -150,6 +173,12 @@ class SafetyKernel(Component[SafetyKernelParams]):
         if self._grid_sub is not None:
             for grid in self._grid_sub.drain():
                 self._grid = grid
+        if self._grasp_sub is not None and self._objects_sub is not None:
+            for decl in self._grasp_sub.drain():
+                self._declared = decl if decl.active else None
+            for objs in self._objects_sub.drain():
+                if isinstance(objs, WorldObjects):
+                    self._tracks = {o.track_id: o for o in objs.objects}
         commands: list[JointCommand] = self._cmd_sub.drain()
         started = time.perf_counter()
         state_ok = self._update_state(t)
@@ -311,14 +340,67 @@ class SafetyKernel(Component[SafetyKernelParams]):
         start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
         end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
         margin = self.params.posture.world_voxel_margin_m
-        hit = capsules_vs_grid(start, end, self.capsules.radius, grid.occupancy,
-                               grid.origin, grid.resolution, margin)
+        box = self._verified_grasp_box(t)
+        if box is None:
+            hit = capsules_vs_grid(start, end, self.capsules.radius, grid.occupancy,
+                                   grid.origin, grid.resolution, margin)
+        else:
+            hit = self._grasp_split_check(start, end, grid, margin, box, t)
         if hit is None:
             return True
         link = self.capsules.links[hit.capsule]
         self._trip(t, "world", (link,), f"{link} within {margin} m of occupied cell "
                    f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
         return False
+
+    def _verified_grasp_box(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(centre, extent) in map of the declared grasp, iff world_state holds that track
+        with the declared label, seen within grasp_track_max_age_s. Anything else: None,
+        and the full check runs for every link."""
+        decl = self._declared
+        if not self._grasp_on or decl is None:
+            return None
+        obj = self._tracks.get(decl.track_id)
+        if obj is None or obj.label != decl.label:
+            return None
+        if not 0.0 <= t - obj.last_seen <= self.params.grasp_track_max_age_s:
+            return None
+        c, e = np.asarray(obj.xyz, dtype=float), np.asarray(obj.extent, dtype=float)
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(e)) and np.all(e >= 0)):
+            return None
+        return c, e
+
+    def _grasp_split_check(self, start: np.ndarray, end: np.ndarray, grid: VoxelGrid,
+                           margin: float, box: tuple[np.ndarray, np.ndarray],
+                           t: float) -> Any:
+        """Every non-hand capsule against the full grid; the hand's capsules against the
+        grid without the declared object's cells (+1 voxel). The worse hit is returned,
+        with capsule indices of the full set."""
+        try:
+            map_from_grid = (self.ctx.tf.lookup(self.params.map_frame, grid.frame_id,
+                                                grid.stamp))
+        except LookupError:
+            map_from_grid = None
+        if map_from_grid is None:  # cannot place the box: exclude nothing
+            return capsules_vs_grid(start, end, self.capsules.radius, grid.occupancy,
+                                    grid.origin, grid.resolution, margin)
+        self.grasp_verified_ticks += 1
+        hits = []
+        body = np.flatnonzero(~self._hand)
+        hand = np.flatnonzero(self._hand)
+        if body.size:
+            h = capsules_vs_grid(start[body], end[body], self.capsules.radius[body],
+                                 grid.occupancy, grid.origin, grid.resolution, margin)
+            if h is not None:
+                hits.append(type(h)(int(body[h.capsule]), h.cell, h.clearance_m))
+        if hand.size:
+            masked = exclude_object_cells(grid.occupancy, grid.origin, grid.resolution,
+                                          map_from_grid, box[0], box[1])
+            h = capsules_vs_grid(start[hand], end[hand], self.capsules.radius[hand], masked,
+                                 grid.origin, grid.resolution, margin)
+            if h is not None:
+                hits.append(type(h)(int(hand[h.capsule]), h.cell, h.clearance_m))
+        return min(hits, key=lambda h: h.clearance_m) if hits else None
 
     def _grid_from_base(self, grid: VoxelGrid, t: float) -> np.ndarray | None:
         """T_grid_from_base(now), or None when TF cannot answer. A grid in base_frame is

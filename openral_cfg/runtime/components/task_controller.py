@@ -1,4 +1,4 @@
-"""task_controller: holds the home configuration, optionally plays a timed script.
+"""task_controller: holds home, plays a timed script, or runs the grab task (``--grab``).
 
 It publishes a JointCommand on ``command_topic`` every tick; the safety kernel is its only
 reader, so nothing it sends reaches the robot unchecked.
@@ -9,6 +9,11 @@ in time; two targets with the same ``t`` make a step (the later one wins from th
 on). A joint a target does not name keeps its previous waypoint value. After the last
 target the controller holds it. The published names are home's joints plus every joint a
 target names, sorted, so the command layout never changes during a run.
+
+Grab: a thin shell around ``openral_cfg.task.grab.GrabTask``. Each tick it hands the task
+what arrived on its own topics (joint states, world_state's objects, the voxel grid, TF)
+and publishes what the task returns: a full joint target and, when the kernel has the
+grasp exclusion, the grasp declaration. It never reads the simulator.
 """
 
 from __future__ import annotations
@@ -17,9 +22,22 @@ from typing import Any
 
 import numpy as np
 
-from openral_cfg.compiler.params import TaskControllerParams
+from openral_cfg.compiler.params import GrabSpec, TaskControllerParams
+from openral_cfg.kinematics import CapsuleSet
 from openral_cfg.runtime.component import Component, register
-from openral_cfg.runtime.messages import JointCommand
+from openral_cfg.runtime.messages import (
+    GraspDeclaration,
+    JointCommand,
+    JointState,
+    VoxelGrid,
+    WorldObjects,
+)
+from openral_cfg.runtime.recall import recall_object
+from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, VoxelView
+from openral_cfg.task.grasp import GripperModel
+from openral_cfg.task.ik import ArmModel
+from openral_cfg.task.navigation import Footprint
+from openral_cfg.task.trajectory import Limits
 
 
 def waypoint_table(params: TaskControllerParams) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
@@ -49,20 +67,126 @@ def sample(times: np.ndarray, rows: np.ndarray, t: float) -> np.ndarray:
     return rows[k - 1] + u * (rows[k] - rows[k - 1])
 
 
+GRIPPER_OPEN_INSET_M = 0.002  # open just short of the limit, where the kernel trips
+
+
+def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
+    """Everything the task needs, from the plan node alone."""
+    arm = ArmModel(spec.joints, spec.base_frame, spec.tcp_link, spec.tcp_offset_xyz)
+    tree = arm.tree
+    by_name = {j.name: j for j in spec.joints}
+    movable = [by_name[n] for n in tree.movable_names]
+    lo = np.array([j.position_limits[0] if j.position_limits else -np.inf for j in movable])
+    hi = np.array([j.position_limits[1] if j.position_limits else np.inf for j in movable])
+    vmax = np.array([max(j.velocity_limit or 0.0, 1e-6) for j in movable])
+    base = [tree.column(j.name) for j in movable if j.role == "base"]
+    if len(base) != 3:
+        raise ValueError(f"the grab task drives a planar base of 3 joints (x, y, yaw); "
+                         f"this robot has {len(base)} base joints")
+    grip = np.array([tree.column(j.name) for j in movable if j.role == "gripper"], dtype=np.intp)
+    capsules = CapsuleSet(spec.collision_geometry, tree)
+    hand = np.array([link in set(spec.hand_links) for link in capsules.links], dtype=bool)
+    return GrabConfig(
+        label=spec.label, arm=arm, capsules=capsules, hand_capsules=hand,
+        limits=Limits(lo=lo, hi=hi, vmax=vmax), speed_fraction=spec.speed_fraction,
+        base_cols=(int(base[0]), int(base[1]), int(base[2])),  # type: ignore[arg-type]
+        gripper_cols=grip, gripper_open=hi[grip] - GRIPPER_OPEN_INSET_M,
+        gripper_closed=lo[grip],
+        gripper=GripperModel(max_opening_m=spec.gripper_max_opening_m,
+                             finger_half_length_m=params.finger_half_length_m,
+                             hand_depth_m=params.finger_half_length_m),
+        footprint=Footprint(min_xy=(-params.footprint_back_m, -params.footprint_half_width_m),
+                            max_xy=(params.footprint_front_m, params.footprint_half_width_m),
+                            margin=params.footprint_margin_m),
+        obstacle_band=(0.06, 1.55),
+        standoff_distances=(0.52, 0.56, 0.6, 0.62, 0.64, 0.67, 0.7),
+        voxel_clearance_m=spec.voxel_clearance_m,
+        recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
+    )
+
+
 @register("task_controller")
 class TaskController(Component[TaskControllerParams]):
     params_model = TaskControllerParams
 
     def __init__(self, node: Any, ctx: Any) -> None:
         super().__init__(node, ctx)
-        self.names, self._times, self._rows = waypoint_table(self.params)
         self.published = 0
+        spec = self.params.grab
+        self.task: GrabTask | None = None
+        if spec is None:
+            self.names, self._times, self._rows = waypoint_table(self.params)
+            return
+        self.spec = spec
+        self.task = GrabTask(grab_config(spec, self.params))
+        self.names = self.task.cfg.arm.tree.movable_names
+        bus = ctx.bus
+        self._state_sub = bus.subscribe(self.params.joint_states_topic, self.name)
+        self._objects_sub = bus.subscribe(spec.objects_topic, self.name)
+        self._voxels_sub = bus.subscribe(spec.voxels_topic, self.name)
+        self._state: JointState | None = None
+        self._objects: WorldObjects | None = None
+        self._grid: VoxelGrid | None = None
+        self._declared: int | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.task is not None and self.task.phase in ("done", "aborted")
 
     def step(self, t: float) -> None:
-        if not self.names:
+        if self.task is None:
+            if not self.names:
+                return
+            positions = np.array(sample(self._times, self._rows, t))  # copy: messages are kept
+            self._publish(t, positions)
             return
-        positions = np.array(sample(self._times, self._rows, t))  # copy: messages are kept
+        for s in self._state_sub.drain():
+            self._state = s
+        for o in self._objects_sub.drain():
+            self._objects = o
+        for g in self._voxels_sub.drain():
+            self._grid = g
+        cmd = self.task.update(self._observe(t))
+        if cmd.grasp_track != self._declared and self.spec.grasp_topic is not None:
+            track = cmd.grasp_track if cmd.grasp_track is not None else self._declared
+            assert track is not None
+            self.ctx.bus.publish(self.spec.grasp_topic, GraspDeclaration(
+                stamp=t, track_id=track, label=self.spec.label,
+                active=cmd.grasp_track is not None, source=self.name))
+        self._declared = cmd.grasp_track
+        if cmd.positions is not None:
+            self._publish(t, cmd.positions)
+
+    def _publish(self, t: float, positions: np.ndarray) -> None:
         self.ctx.bus.publish(self.params.command_topic,
                              JointCommand(stamp=t, names=self.names, positions=positions,
                                           source=self.name))
         self.published += 1
+
+    def _observe(self, t: float) -> Observation:
+        spec, s = self.spec, self._state
+        q = map_from_base = None
+        if s is not None and t - s.stamp <= 0.1:
+            col = {n: i for i, n in enumerate(s.names)}
+            if all(n in col for n in self.names):
+                q = np.array([s.positions[col[n]] for n in self.names], dtype=float)
+            try:
+                map_from_base = self.ctx.tf.lookup(spec.map_frame, spec.base_frame, s.stamp)
+            except LookupError:
+                map_from_base = None
+        result = recall_object(self._objects, spec.label)
+        target = result.best
+        want = self.task.tracked_id if self.task is not None else None
+        if want is not None:
+            target = next((m for m in result.matches if m.track_id == want), target)
+        voxels = None
+        g = self._grid
+        if g is not None and g.status == "ok":
+            try:
+                voxels = VoxelView(g.occupancy, np.asarray(g.origin, dtype=float),
+                                   float(g.resolution),
+                                   self.ctx.tf.lookup(spec.map_frame, g.frame_id, g.stamp))
+            except LookupError:
+                voxels = None
+        return Observation(t=t, q=q, map_from_base=map_from_base, target=target,
+                           target_reason=result.reason, voxels=voxels)

@@ -1,0 +1,105 @@
+"""The grab's referee: MuJoCo ground truth, read by the runner only (never by the task).
+
+Every tick it records the target object's height and every contact the robot takes part
+in. A contact is allowed iff it is a finger (the body of a gripper joint) with the target
+object, or the base body with a plane of the world (the floor); anything else fails the
+grab. Success: the task ended ``done``, the object ends at least ``min_lift_m`` above its
+rest height and stayed so over the last ``hold_s``, no forbidden contact, no E-stop.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import mujoco
+import numpy as np
+
+from openral_cfg.compiler.params import MujocoSimParams
+from openral_cfg.runtime.report import GrabContact, GrabPhase, GrabReport
+from openral_cfg.runtime.sim_world import SimWorld
+
+MIN_LIFT_M = 0.05
+HOLD_S = 1.0
+
+
+class GrabMonitor:
+    def __init__(self, world: SimWorld, sim: MujocoSimParams, label: str) -> None:
+        self.world, self.label = world, label
+        m = world.model
+        self.object_body = world.objects.get(label)
+        k = next((k for k, lab in world.labels.items() if lab == label), None)
+        self.object_geoms = (set(np.flatnonzero(world.geom_label_ids == k).tolist())
+                             if k is not None else set())
+        self.robot_geoms = set(int(g) for g in world.robot_geom_ids)
+        fingers = {int(m.jnt_bodyid[world.joint_id(j.sim_joint_name)])
+                   for j in sim.joints if j.role == "gripper"}
+        self.finger_geoms = {g for g in self.robot_geoms if int(m.geom_bodyid[g]) in fingers}
+        base = world.body_id(sim.base_body)
+        self.base_geoms = {g for g in self.robot_geoms if int(m.geom_bodyid[g]) == base}
+        self.floor_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) == 0
+                            and int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)}
+        self.rest = self.height()
+        self.contacts: dict[tuple[int, int], GrabContact] = {}
+        self.recent: deque[tuple[float, float]] = deque()
+
+    def height(self) -> float | None:
+        if self.object_body is None:
+            return None
+        return float(self.world.data.xpos[self.object_body][2])
+
+    def tick(self, t: float) -> None:
+        d = self.world.data
+        z = self.height()
+        if z is not None:
+            self.recent.append((t, z))
+            while self.recent and self.recent[0][0] < t - HOLD_S:
+                self.recent.popleft()
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            r1, r2 = g1 in self.robot_geoms, g2 in self.robot_geoms
+            if not (r1 or r2):
+                continue
+            robot, other = (g1, g2) if r1 else (g2, g1)
+            if (robot, other) in self.contacts:
+                continue
+            allowed = ((robot in self.finger_geoms and other in self.object_geoms)
+                       or (robot in self.base_geoms and other in self.floor_geoms))
+            self.contacts[(robot, other)] = GrabContact(
+                robot_geom=self._name(robot), other_geom=self._name(other), first_s=round(t, 4),
+                allowed=allowed)
+
+    def _name(self, g: int) -> str:
+        m = self.world.model
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or "world"
+        geom = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        return f"{body}/{geom}"
+
+    def report(self, outcome: str, phases: tuple[GrabPhase, ...], estop: bool,
+               accepted: int, rejected: dict[str, int], exclusion_ticks: int) -> GrabReport:
+        final = self.height()
+        low = min((z for _, z in self.recent), default=None)
+        failures = []
+        if outcome != "done":
+            failures.append(f"the task did not finish: {outcome or 'still running'}")
+        if self.rest is None or final is None or low is None:
+            failures.append(f"no scene object labelled {self.label!r} to measure")
+        elif low < self.rest + MIN_LIFT_M:
+            failures.append(f"the object was not held {MIN_LIFT_M * 100:.0f} cm above rest for "
+                            f"the last {HOLD_S:.0f} s (lowest {(low - self.rest) * 100:+.1f} cm)")
+        bad = [c for c in self.contacts.values() if not c.allowed]
+        if bad:
+            failures.append(f"{len(bad)} forbidden contact(s), first {bad[0].robot_geom} with "
+                            f"{bad[0].other_geom} at {bad[0].first_s:.2f} s")
+        if estop:
+            failures.append("the kernel E-stopped")
+        lift = next((p.start_s for p in phases if p.phase == "lift"), None)
+        return GrabReport(
+            label=self.label, success=not failures, outcome=outcome or "still running",
+            failures=tuple(failures), phases=phases, time_to_grasp_s=lift,
+            rest_height_m=None if self.rest is None else round(self.rest, 5),
+            final_height_m=None if final is None else round(final, 5),
+            min_height_last_1s_m=None if low is None else round(low, 5),
+            contacts=tuple(sorted(self.contacts.values(), key=lambda c: c.first_s)),
+            kernel_estop=estop, kernel_accepted=accepted, kernel_rejected=dict(rejected),
+            grasp_exclusion_ticks=exclusion_ticks)

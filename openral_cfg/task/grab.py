@@ -1,0 +1,508 @@
+"""The grab task: recall -> pre-grasp posture -> navigate -> approach -> close -> lift -> hold.
+
+``GrabTask.update(obs)`` is the whole task: one Observation in (sim time, measured joints,
+the base pose from TF, the best recall match, the latest voxel map), one TaskCommand out
+(a full joint target, and the track the controller declares it is grasping). It never
+sees the simulator; the component shell only feeds it what arrives on its topics.
+
+Phases and what ends them:
+
+- ``recall``: wait for world_state to hold the label (at least ``min_observations``);
+  none within ``recall_timeout_s`` -> ``aborted`` (nothing moved).
+- ``plan`` (one tick): grasp choice, standoff candidates nearest first; the first whose
+  footprint is free, whose base path exists, whose pre-grasp/grasp/lift configurations
+  solve, and whose every planned configuration clears the voxels -> the trajectories.
+- ``pregrasp``: the arm goes to its pre-grasp posture at the current base pose (the hand
+  high, so nothing sweeps low over a counter while the base drives).
+- ``navigate``: the base follows the planned path with that posture.
+- Before ``approach`` the object is recalled again: moved more than ``moved_tol_m`` ->
+  back to ``plan`` (re-recall, at most ``max_replans`` times, then ``aborted``); not in
+  the world state for ``lost_timeout_s`` -> ``aborted``.
+- ``approach``: straight line down the approach axis (IK at every waypoint), the grasp
+  declared to the kernel from here on.
+- ``close``: the fingers to closed; ``lift``: straight up ``lift_m``; ``hold``:
+  ``hold_s`` -> ``done``.
+``aborted`` holds the last target: the robot stops where it is (no motion is invented).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from openral_cfg.kinematics import CapsuleSet
+from openral_cfg.runtime.collision import capsules_vs_grid, exclude_object_cells
+from openral_cfg.runtime.recall import RecallMatch
+from openral_cfg.task.grasp import (
+    GraspChoice,
+    GraspRefusal,
+    GripperModel,
+    choose_grasp,
+    overhead_is_free,
+    standoff_candidates,
+)
+from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
+from openral_cfg.task.navigation import Footprint, ObstacleMap, obstacle_map, plan_base_path
+from openral_cfg.task.trajectory import Limits, Trajectory, timed
+
+PHASES = ("recall", "plan", "carry", "navigate", "pregrasp", "approach", "close", "lift", "hold",
+          "done", "aborted")
+
+
+@dataclass(frozen=True)
+class VoxelView:
+    """The latest grid and where it sits: T_map_from_grid at the grid's stamp."""
+
+    occupancy: np.ndarray
+    origin: np.ndarray
+    resolution: float
+    map_from_grid: np.ndarray
+
+
+@dataclass(frozen=True)
+class Observation:
+    t: float
+    q: np.ndarray | None  # measured, tree.movable_names order
+    map_from_base: np.ndarray | None
+    target: RecallMatch | None
+    target_reason: str
+    voxels: VoxelView | None
+
+
+@dataclass(frozen=True)
+class TaskCommand:
+    positions: np.ndarray | None  # full target (tree.movable_names), None = send nothing
+    grasp_track: int | None  # the track declared as being grasped
+
+
+@dataclass(frozen=True)
+class GrabConfig:
+    label: str
+    arm: ArmModel
+    capsules: CapsuleSet
+    hand_capsules: np.ndarray  # (G,) bool: capsules on the hand links
+    limits: Limits
+    speed_fraction: float
+    base_cols: tuple[int, int, int]  # forward, side, yaw columns
+    gripper_cols: np.ndarray
+    gripper_open: np.ndarray
+    gripper_closed: np.ndarray
+    gripper: GripperModel
+    footprint: Footprint
+    obstacle_band: tuple[float, float]
+    standoff_distances: tuple[float, ...]
+    voxel_clearance_m: float
+    min_observations: int = 3
+    recall_timeout_s: float = 12.0
+    moved_tol_m: float = 0.05
+    lost_timeout_s: float = 2.0
+    max_replans: int = 2
+    lift_m: float = 0.10
+    pregrasp_m: float = 0.10
+    tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5)
+    carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
+    hold_s: float = 1.5
+    close_s: float = 1.0
+    overhead_clearance_m: float = 0.35
+    settle_tol: float = 0.03
+    settle_timeout_s: float = 3.0
+
+
+@dataclass
+class PhaseRecord:
+    phase: str
+    start: float
+    end: float | None = None
+    planning_ms: float = 0.0
+    detail: str = ""
+
+
+@dataclass
+class _Plan:
+    target: RecallMatch
+    grasp: GraspChoice
+    standoff: tuple[float, float, float]
+    q_carry: np.ndarray  # arm high and close to the base, for the drive
+    q_pregrasp: np.ndarray  # at the standoff
+    base_path: list[tuple[float, float, float]]
+    approach: list[np.ndarray]
+    lift: list[np.ndarray]
+
+
+@dataclass
+class GrabTask:
+    cfg: GrabConfig
+    phase: str = "recall"
+    records: list[PhaseRecord] = field(default_factory=list)
+    outcome: str = ""
+    replans: int = 0
+    _plan: _Plan | None = None
+    _traj: Trajectory | None = None
+    _hold: np.ndarray | None = None
+    _map_from_origin: np.ndarray | None = None
+    _lost_since: float | None = None
+    _declared: int | None = None
+    _phase_t0: float = 0.0
+
+    @property
+    def tracked_id(self) -> int | None:
+        """The world_state track the current plan is about (the shell prefers it)."""
+        return self._plan.target.track_id if self._plan is not None else None
+
+    # -- the tick ------------------------------------------------------------------------
+    def update(self, obs: Observation) -> TaskCommand:
+        if obs.q is None or obs.map_from_base is None:
+            return TaskCommand(self._hold, self._declared)  # blind: hold, never guess
+        if self._hold is None:
+            self._hold = obs.q.copy()  # start from where the robot is: no jump
+            self._enter("recall", obs.t)
+        if self._map_from_origin is None:
+            self._map_from_origin = obs.map_from_base @ self._base_from_origin(obs.q)
+        self._dispatch()[self.phase](obs)
+        return TaskCommand(self._hold.copy(), self._declared)
+
+    # -- phases --------------------------------------------------------------------------
+    def _dispatch(self) -> dict[str, Callable[[Observation], None]]:
+        return {"recall": self._recall, "plan": self._plan_phase, "carry": self._carry,
+                "pregrasp": self._pregrasp,
+                "navigate": self._navigate, "approach": self._approach, "close": self._close,
+                "lift": self._lift, "hold": self._hold_phase, "done": self._idle,
+                "aborted": self._idle}
+
+    def _recall(self, obs: Observation) -> None:
+        m = obs.target
+        if m is not None and self._observations_ok(m):
+            self._enter("plan", obs.t, f"track {m.track_id} at "
+                        f"({m.xyz[0]:.3f}, {m.xyz[1]:.3f}, {m.xyz[2]:.3f})")
+        elif obs.t - self._phase_t0 > self.cfg.recall_timeout_s:
+            self._abort(obs.t, f"recall_object({self.cfg.label!r}) found nothing within "
+                        f"{self.cfg.recall_timeout_s} s: {obs.target_reason}")
+
+    def _plan_phase(self, obs: Observation) -> None:
+        started = time.perf_counter()
+        result = self._make_plan(obs)
+        self.records[-1].planning_ms += (time.perf_counter() - started) * 1e3
+        if isinstance(result, str):
+            self._abort(obs.t, f"no grasp plan: {result}")
+            return
+        self._plan = result
+        self._enter("carry", obs.t, f"{result.grasp.kind} grasp ({result.grasp.reason}) "
+                    f"from base pose ({result.standoff[0]:.2f}, {result.standoff[1]:.2f}, "
+                    f"{math.degrees(result.standoff[2]):.0f} deg)")
+        self._traj = self._timed(obs.t, [self._hold, result.q_carry])
+
+    def _carry(self, obs: Observation) -> None:
+        if self._follow(obs):
+            p = self._plan
+            assert p is not None
+            rows = [self._hold]
+            for pose in p.base_path[1:]:
+                row = self._hold.copy()
+                row[list(self.cfg.base_cols)] = self._base_joints(pose)
+                rows.append(row)
+            self._enter("navigate", obs.t, f"{len(p.base_path)} waypoints")
+            self._traj = self._timed(obs.t, rows)
+
+    def _navigate(self, obs: Observation) -> None:
+        if self._follow(obs):
+            p = self._plan
+            assert p is not None
+            self._enter("pregrasp", obs.t)
+            self._traj = self._timed(obs.t, [self._hold, p.q_pregrasp])
+
+    def _pregrasp(self, obs: Observation) -> None:
+        if not self._follow(obs):
+            return
+        p = self._plan
+        assert p is not None
+        m = obs.target
+        if m is None:
+            if self._lost_since is None:
+                self._lost_since = obs.t
+            if obs.t - self._lost_since > self.cfg.lost_timeout_s:
+                self._abort(obs.t, f"the {self.cfg.label} disappeared from the world state "
+                            f"before the approach ({obs.target_reason}); holding")
+            return
+        self._lost_since = None
+        moved = float(np.linalg.norm(np.subtract(m.xyz, p.target.xyz)))
+        if moved > self.cfg.moved_tol_m:
+            if self.replans >= self.cfg.max_replans:
+                self._abort(obs.t, f"the {self.cfg.label} moved {moved:.3f} m again after "
+                            f"{self.replans} re-plans; holding")
+                return
+            self.replans += 1
+            self._enter("plan", obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall "
+                        f"and re-plan ({self.replans})")
+            return
+        self._declared = p.target.track_id
+        self._enter("approach", obs.t)
+        self._traj = self._timed(obs.t, [self._hold, *p.approach])
+
+    def _approach(self, obs: Observation) -> None:
+        if self._follow(obs):
+            closed = self._hold.copy()
+            closed[self.cfg.gripper_cols] = self.cfg.gripper_closed
+            self._enter("close", obs.t)
+            self._traj = self._timed(obs.t, [self._hold, closed])
+
+    def _close(self, obs: Observation) -> None:
+        if self._traj is not None and obs.t >= self._traj.end:
+            self._hold = self._traj.rows[-1].copy()
+            if obs.t >= self._traj.end + self.cfg.close_s:  # squeeze before lifting
+                p = self._plan
+                assert p is not None
+                rows = [self._hold]
+                for r in p.lift:
+                    row = r.copy()
+                    row[self.cfg.gripper_cols] = self.cfg.gripper_closed
+                    rows.append(row)
+                self._enter("lift", obs.t)
+                self._traj = self._timed(obs.t, rows)
+        elif self._traj is not None:
+            self._hold = self._traj.sample(obs.t)
+
+    def _lift(self, obs: Observation) -> None:
+        if self._follow(obs):
+            self._enter("hold", obs.t)
+
+    def _hold_phase(self, obs: Observation) -> None:
+        if obs.t - self._phase_t0 >= self.cfg.hold_s:
+            self._enter("done", obs.t)
+            self.outcome = "done"
+
+    def _idle(self, obs: Observation) -> None:
+        pass  # done or aborted: hold the last target
+
+    # -- planning ------------------------------------------------------------------------
+    def _make_plan(self, obs: Observation) -> _Plan | str:
+        cfg, m = self.cfg, obs.target
+        if m is None:
+            return f"the {cfg.label} is no longer in the world state ({obs.target_reason})"
+        if obs.voxels is None:
+            return "no voxel map to plan the base path on"
+        vox = obs.voxels
+        base_now = _pose_of(obs.map_from_base)
+        omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
+                            *cfg.obstacle_band)
+        pts_map = _occupied_points_map(vox)
+        centre, extent = np.array(m.xyz), np.array(m.extent)
+        overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
+                                    vox.resolution)
+        reasons: list[str] = []
+        for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
+                                        cfg.standoff_distances, base_yaw=base_now[2]):
+            if not cfg.footprint.free(omap, *cand):
+                continue
+            for tilt in cfg.tilts_rad:
+                grasp = choose_grasp(centre, extent, vox.resolution, np.array(cand[:2]),
+                                     cfg.gripper, overhead_free=overhead,
+                                     pregrasp_m=cfg.pregrasp_m, lift_m=cfg.lift_m,
+                                     tilt_rad=tilt)
+                if isinstance(grasp, GraspRefusal):
+                    return grasp.reason
+                plan = self._arm_plan(obs, cand, grasp, vox, omap, m, reasons)
+                if plan is not None:
+                    return plan
+        detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
+        return ("no standoff pose with a free footprint, a base path and a reachable, "
+                f"collision-free arm ({detail or 'every footprint collides'})")
+
+    def _arm_plan(self, obs: Observation, cand: tuple[float, float, float],
+                  grasp: GraspChoice, vox: VoxelView, omap: ObstacleMap, m: RecallMatch,
+                  reasons: list[str]) -> _Plan | None:
+        cfg = self.cfg
+        assert self._hold is not None
+        map_from_cand = _pose_matrix(cand)
+        base_from_map = np.linalg.inv(map_from_cand)
+        hand_y_now = (obs.map_from_base[:3, :3] @ cfg.arm.tcp_poses(self._hold)[0][:3, 1])
+        closing = grasp.closing if float(grasp.closing @ hand_y_now) >= 0 else -grasp.closing
+        rot = base_from_map[:3, :3] @ look_rotation(grasp.approach, closing)
+
+        def target(p_map: np.ndarray) -> np.ndarray:
+            t = np.eye(4)
+            t[:3, :3] = rot
+            t[:3, 3] = base_from_map[:3, :3] @ p_map + base_from_map[:3, 3]
+            return t
+
+        seed = self._hold.copy()
+        pre = solve_ik(cfg.arm, target(grasp.pregrasp), seed)
+        if not pre.ok:
+            reasons.append("pre-grasp out of reach")
+            return None
+        pre_q = pre.q.copy()
+        pre_q[cfg.gripper_cols] = cfg.gripper_open
+        carry = self._carry_posture()
+        if carry is None:
+            reasons.append("no carry posture")
+            return None
+        approach, lift = [], []
+        q = pre.q
+        for u in np.linspace(0.0, 1.0, 6)[1:]:
+            r = solve_ik(cfg.arm, target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp)), q,
+                         extra_seeds=0)
+            if not r.ok:
+                reasons.append("approach line out of reach")
+                return None
+            q = r.q
+            approach.append(q.copy())
+        for u in np.linspace(0.0, 1.0, 5)[1:]:
+            r = solve_ik(cfg.arm, target(grasp.tcp + u * (grasp.lift - grasp.tcp)), q,
+                         extra_seeds=0)
+            if not r.ok:
+                reasons.append("lift line out of reach")
+                return None
+            q = r.q
+            lift.append(q.copy())
+        base_now = _pose_of(obs.map_from_base)
+        path = plan_base_path(omap, cfg.footprint, base_now, cand)
+        if path is None:
+            reasons.append("no free base path")
+            return None
+        base_vals = self._base_joints(cand)
+        pre_q[list(cfg.base_cols)] = base_vals
+        for row in (*approach, *lift):
+            row[list(cfg.base_cols)] = base_vals
+            row[cfg.gripper_cols] = cfg.gripper_open
+        # Every planned configuration must clear the voxels by voxel_clearance_m: the drive,
+        # and (outside the object's own cells, for the hand) approach and lift. The
+        # posture change at the start may not come closer than the start itself is (a
+        # robot parked within the clearance may leave it, never go deeper).
+        need = cfg.voxel_clearance_m
+        here = min(need, self._clearance(self._hold, base_now, vox, None))
+        for u in np.linspace(0, 1, 8):
+            if self._clearance(self._hold + u * (carry - self._hold), base_now, vox,
+                               None) < here - 1e-6:
+                reasons.append("the arm would come within the voxel clearance (carry)")
+                return None
+        stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
+        stage += [(carry + u * (pre_q - carry), cand, None, "pre-grasp")
+                  for u in np.linspace(0, 1, 8)]
+        stage += [(row, cand, m, "approach/lift") for row in (*approach, *lift)]
+        for qc, pose, grasped, what in stage:
+            if self._clearance(qc, pose, vox, grasped) < need:
+                reasons.append(f"the arm would come within the voxel clearance ({what})")
+                return None
+        return _Plan(m, grasp, cand, carry, pre_q, path, approach, lift)
+
+    def _clearance(self, q: np.ndarray, pose: tuple[float, float, float], vox: VoxelView,
+                   grasped: RecallMatch | None) -> float:
+        """Least capsule-to-occupied-cell clearance at configuration ``q`` with the base at
+        ``pose`` (inf when nothing is within reach). With ``grasped``, the hand's capsules
+        are tested without that object's cells, exactly as the kernel's grasp exclusion."""
+        cfg = self.cfg
+        if len(cfg.capsules) == 0:
+            return math.inf
+        poses = cfg.arm.tree.link_poses(q[None])
+        start, end = cfg.capsules.segments(poses)
+        grid_from_base = np.linalg.inv(vox.map_from_grid) @ _pose_matrix(pose)
+        s = start[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
+        e = end[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
+        reach = cfg.voxel_clearance_m + vox.resolution
+        groups = [(np.ones(len(s), dtype=bool), vox.occupancy)]
+        if grasped is not None and cfg.hand_capsules.any():
+            masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
+                                          vox.map_from_grid, np.array(grasped.xyz),
+                                          np.array(grasped.extent))
+            groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
+        best = math.inf
+        for sel, occ in groups:
+            if not sel.any():
+                continue
+            hit = capsules_vs_grid(s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
+                                   vox.resolution, reach)
+            if hit is not None:
+                best = min(best, hit.clearance_m)
+        return best
+
+    def _carry_posture(self) -> np.ndarray | None:
+        """The arm high over the base's front edge, hand down, gripper open: what the base
+        drives with (nothing hangs low over a counter or sweeps over objects)."""
+        cfg = self.cfg
+        assert self._hold is not None
+        t = np.eye(4)
+        t[:3, :3] = look_rotation(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]))
+        t[:3, 3] = cfg.carry_tcp_base
+        r = solve_ik(cfg.arm, t, self._hold)
+        if not r.ok:
+            return None
+        q = r.q.copy()
+        q[cfg.gripper_cols] = cfg.gripper_open
+        return q
+
+    # -- helpers -------------------------------------------------------------------------
+    def _observations_ok(self, m: RecallMatch) -> bool:
+        return m.observations >= self.cfg.min_observations
+
+    def _follow(self, obs: Observation) -> bool:
+        """Track the current trajectory; True once it has ended and the robot settled."""
+        assert self._traj is not None
+        self._hold = self._traj.sample(obs.t)
+        if obs.t < self._traj.end:
+            return False
+        assert obs.q is not None
+        err = np.abs(obs.q - self._traj.rows[-1])
+        err[self.cfg.gripper_cols] = 0.0  # fingers stop on the object, by design
+        return bool(err.max() <= self.cfg.settle_tol) or \
+            obs.t - self._traj.end > self.cfg.settle_timeout_s
+
+    def _timed(self, t: float, rows: list[np.ndarray]) -> Trajectory:
+        return timed(t, rows, self.cfg.limits, self.cfg.speed_fraction)
+
+    def _base_from_origin(self, q: np.ndarray) -> np.ndarray:
+        tree = self.cfg.arm.tree
+        first = tree.movable_names[self.cfg.base_cols[0]]
+        root_parent = next(j.parent_link for j in tree.joints if j.name == first)
+        return tree.link_poses(q[None])[0, tree.link_index[root_parent]]
+
+    def _base_joints(self, pose: tuple[float, float, float]) -> np.ndarray:
+        """(forward, side, yaw) joint values that put base_link at ``pose`` (map)."""
+        assert self._map_from_origin is not None
+        t = np.linalg.inv(self._map_from_origin) @ _pose_matrix(pose)
+        return np.array([t[0, 3], t[1, 3], math.atan2(t[1, 0], t[0, 0])])
+
+    def _enter(self, phase: str, t: float, detail: str = "") -> None:
+        if self.records and self.records[-1].end is None:
+            self.records[-1].end = t
+        self.phase = phase
+        self._phase_t0 = t
+        self.records.append(PhaseRecord(phase, t, None, 0.0, detail))
+
+    def _abort(self, t: float, why: str) -> None:
+        self._declared = None
+        self.outcome = why
+        self._enter("aborted", t, why)
+
+
+def _pose_matrix(pose: tuple[float, float, float]) -> np.ndarray:
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    t = np.eye(4)
+    t[:2, :2] = [[c, -s], [s, c]]
+    t[0, 3], t[1, 3] = x, y
+    return t
+
+
+def _pose_of(t: np.ndarray) -> tuple[float, float, float]:
+    return float(t[0, 3]), float(t[1, 3]), math.atan2(t[1, 0], t[0, 0])
+
+
+def _occupied_points_map(vox: VoxelView) -> np.ndarray:
+    idx = np.argwhere(vox.occupancy > 0)
+    c = vox.origin + (idx + 0.5) * vox.resolution
+    return c @ vox.map_from_grid[:3, :3].T + vox.map_from_grid[:3, 3]
+
+
+def _densify(path: list[tuple[float, float, float]], step: float) -> list[tuple[float, ...]]:
+    out: list[tuple[float, ...]] = [path[0]]
+    for a, b in itertools.pairwise(path):
+        d = max(math.hypot(b[0] - a[0], b[1] - a[1]), abs(b[2] - a[2]) * 0.5)
+        k = max(math.ceil(d / step), 1)
+        for u in np.linspace(0, 1, k + 1)[1:]:
+            out.append((a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]),
+                        a[2] + u * (b[2] - a[2])))
+    return out

@@ -1,0 +1,130 @@
+"""Grasp choice from a recalled object's centre and extent (map frame), no ground truth.
+
+The lifted extent is the bounding box of the object's occupied voxels, so each side is
+about one voxel larger than the object (a 6.6 cm can reads ~17 cm at 5 cm cells). The
+size estimate is therefore ``extent - resolution``, and it is only trusted to refuse an
+object that is clearly wider than the open gripper.
+
+Which grasp:
+- **top_down** (hand pointing down, fingers closing horizontally across the direction
+  from the base to the object) whenever the space above the object is free for the hand
+  and wrist (``overhead_clearance_m``): every kitchen object here.
+- **side** (hand horizontal, pointing from the base at the object, fingers closing
+  horizontally) when something is above the object (a shelf), so the hand cannot come
+  from above.
+The pad centre (TCP) goes ``grip_depth_m`` below the estimated top, but never so low
+that the fingertips reach the estimated support surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+GraspKind = Literal["top_down", "side"]
+
+
+@dataclass(frozen=True)
+class GripperModel:
+    max_opening_m: float  # between the finger pads, fully open
+    finger_half_length_m: float  # pad centre to fingertip
+    hand_depth_m: float  # pad centre to the back of the hand (what must clear the top)
+
+
+@dataclass(frozen=True)
+class GraspChoice:
+    kind: GraspKind
+    tcp: np.ndarray  # (3,) map frame, the pad centre at the grasp
+    approach: np.ndarray  # (3,) unit, the hand's pointing direction
+    closing: np.ndarray  # (3,) unit, the fingers' travel axis
+    pregrasp: np.ndarray  # (3,) tcp moved back along -approach
+    lift: np.ndarray  # (3,) tcp raised by the lift height
+    est_size: np.ndarray  # (3,) estimated object size
+    reason: str
+
+
+@dataclass(frozen=True)
+class GraspRefusal:
+    reason: str
+
+
+def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
+    return np.maximum(np.asarray(extent, dtype=float) - resolution, 0.5 * resolution)
+
+
+def choose_grasp(centre: np.ndarray, extent: np.ndarray, resolution: float,
+                 base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
+                 pregrasp_m: float = 0.12, lift_m: float = 0.10, grip_depth_m: float = 0.025,
+                 fingertip_clearance_m: float = 0.012,
+                 tilt_rad: float = 0.0) -> GraspChoice | GraspRefusal:
+    centre = np.asarray(centre, dtype=float)
+    size = estimate_size(extent, resolution)
+    if min(size[0], size[1]) > gripper.max_opening_m + resolution:
+        return GraspRefusal(f"estimated width {min(size[:2]):.3f} m is wider than the "
+                            f"gripper opens ({gripper.max_opening_m:.3f} m)")
+    to_obj = centre[:2] - np.asarray(base_xy, dtype=float)
+    dist = float(np.linalg.norm(to_obj))
+    if dist < 1e-6:
+        return GraspRefusal("the object is at the base's own position")
+    forward = np.array([to_obj[0] / dist, to_obj[1] / dist, 0.0])
+    across = np.array([-forward[1], forward[0], 0.0])
+    # An elongated object (xy sizes differing by more than a voxel) is closed across its
+    # short axis; otherwise across the approach, so the arm's wrist stays unrolled.
+    closing = across
+    if abs(size[0] - size[1]) > resolution:
+        closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
+    top = centre[2] + size[2] / 2
+    bottom = centre[2] - size[2] / 2
+    lift = np.array([0.0, 0.0, lift_m])
+    if overhead_free:
+        z = max(top - grip_depth_m, bottom + gripper.finger_half_length_m + fingertip_clearance_m)
+        tcp = np.array([centre[0], centre[1], z])
+        # Tilted about the closing axis, the wrist leans back toward the base: the same
+        # pads-across grasp reached from a little closer (the Panda's reach over a counter).
+        approach = np.array([0.0, 0.0, -1.0]) * np.cos(tilt_rad) + forward * np.sin(tilt_rad)
+        if abs(float(closing @ forward)) > 0.5:  # closing along forward: tilt sideways no
+            approach = np.array([0.0, 0.0, -1.0])
+        return GraspChoice("top_down", tcp, approach, closing, tcp - approach * pregrasp_m,
+                           tcp + lift, size, "free space above the object: top-down"
+                           + (f", tilted {np.degrees(tilt_rad):.0f} deg" if tilt_rad else ""))
+    z = max(centre[2], bottom + gripper.finger_half_length_m + fingertip_clearance_m)
+    tcp = np.array([centre[0], centre[1], z])
+    return GraspChoice("side", tcp, forward, across, tcp - forward * pregrasp_m, tcp + lift,
+                       size, "something is above the object: from the side")
+
+
+def overhead_is_free(points_map: np.ndarray, centre: np.ndarray, extent: np.ndarray,
+                     clearance_m: float, resolution: float) -> bool:
+    """No occupied voxel centre (map frame, (k, 3)) above the object's estimated top
+    within ``clearance_m``, over the object's footprint grown by one voxel."""
+    if len(points_map) == 0:
+        return True
+    size = estimate_size(extent, resolution)
+    half = size[:2] / 2 + resolution
+    top = centre[2] + size[2] / 2 + resolution
+    above = ((np.abs(points_map[:, 0] - centre[0]) <= half[0])
+             & (np.abs(points_map[:, 1] - centre[1]) <= half[1])
+             & (points_map[:, 2] > top) & (points_map[:, 2] <= top + clearance_m))
+    return not bool(above.any())
+
+
+def standoff_candidates(obj_xy: np.ndarray, base_xy: np.ndarray, distances: tuple[float, ...],
+                        n_dirs: int = 16, base_yaw: float = 0.0,
+                        turn_cost_m_per_rad: float = 0.3) -> list[tuple[float, float, float]]:
+    """Base poses (x, y, yaw) facing the object at each distance and direction, cheapest
+    first: distance from the current base position plus a cost per radian of turning."""
+    obj_xy = np.asarray(obj_xy, dtype=float)
+    out = []
+    for d in distances:
+        for k in range(n_dirs):
+            a = 2 * np.pi * k / n_dirs
+            p = obj_xy - d * np.array([np.cos(a), np.sin(a)])
+            out.append((float(p[0]), float(p[1]), float(a)))
+    def cost(c: tuple[float, float, float]) -> float:
+        turn = abs(np.arctan2(np.sin(c[2] - base_yaw), np.cos(c[2] - base_yaw)))
+        return float(np.hypot(c[0] - base_xy[0], c[1] - base_xy[1])) + turn_cost_m_per_rad * turn
+
+    out.sort(key=lambda c: (cost(c), c[2]))
+    return out
