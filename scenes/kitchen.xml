@@ -5,7 +5,9 @@
      objects: contype=1 conaffinity=3; robots use contype=2 conaffinity=1 (no self-contacts). -->
 <mujoco model="kitchen">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast"/>
+  <!-- elliptic friction cones with impratio 10: a held object does not creep out of a
+       two-finger grasp (pyramidal soft cones let it slide down ~2 cm/s at 10 N grip) -->
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0"/>

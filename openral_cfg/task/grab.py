@@ -97,7 +97,7 @@ class GrabConfig:
     obstacle_band: tuple[float, float]
     standoff_distances: tuple[float, ...]
     voxel_clearance_m: float
-    min_observations: int = 3
+    min_observations: int = 5
     recall_timeout_s: float = 12.0
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
@@ -212,6 +212,9 @@ class GrabTask:
         if self._follow(obs):
             p = self._plan
             assert p is not None
+            # From the pre-grasp on, the hand works next to the object: declared, so the
+            # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
+            self._declared = p.target.track_id
             self._enter("pregrasp", obs.t)
             self._traj = self._timed(obs.t, [self._hold, p.q_pregrasp])
 
@@ -225,6 +228,7 @@ class GrabTask:
             if self._lost_since is None:
                 self._lost_since = obs.t
             if obs.t - self._lost_since > self.cfg.lost_timeout_s:
+                self._declared = None
                 self._abort(obs.t, f"the {self.cfg.label} disappeared from the world state "
                             f"before the approach ({obs.target_reason}); holding")
             return
@@ -236,10 +240,10 @@ class GrabTask:
                             f"{self.replans} re-plans; holding")
                 return
             self.replans += 1
+            self._declared = None
             self._enter("plan", obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall "
                         f"and re-plan ({self.replans})")
             return
-        self._declared = p.target.track_id
         self._enter("approach", obs.t)
         self._traj = self._timed(obs.t, [self._hold, *p.approach])
 
@@ -380,7 +384,7 @@ class GrabTask:
                 reasons.append("the arm would come within the voxel clearance (carry)")
                 return None
         stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
-        stage += [(carry + u * (pre_q - carry), cand, None, "pre-grasp")
+        stage += [(carry + u * (pre_q - carry), cand, m, "pre-grasp")
                   for u in np.linspace(0, 1, 8)]
         stage += [(row, cand, m, "approach/lift") for row in (*approach, *lift)]
         for qc, pose, grasped, what in stage:
