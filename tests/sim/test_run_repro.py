@@ -135,14 +135,16 @@ def test_folding_the_arm_into_itself_estops_self() -> None:
 
 
 def test_command_beyond_a_joint_limit_estops_envelope() -> None:
-    # Home has the finger at its 0.04 m limit; a slow (0.02 m/s) opening passes the speed
-    # bound and crosses the position limit on the first moving tick.
-    script = [{"t": 0.5, "positions": {"panda_finger_joint1": 0.05}}]
-    outcome = _run(task_script_plan(_plan(enable_octomap=False), script), duration=0.5)
+    # The finger opens slowly (0.02 m/s, within the speed bound) from home (0.04 m) to its
+    # 0.05 m limit at t = 0.5 s, then keeps going: the first tick past the limit trips.
+    script = [{"t": 0.5, "positions": {"panda_finger_joint1": 0.05}},
+              {"t": 0.75, "positions": {"panda_finger_joint1": 0.055}}]
+    outcome = _run(task_script_plan(_plan(enable_octomap=False), script), duration=0.75)
     assert outcome.report is not None
     estop = outcome.report.kernel.estop
     assert estop.triggered and estop.kind == "envelope"
-    assert estop.links == ("panda_finger_joint1",) and estop.step == 2
+    assert estop.links == ("panda_finger_joint1",)
+    assert estop.sim_time == pytest.approx(0.52, abs=1e-6)
     assert "outside" in estop.detail
 
 
