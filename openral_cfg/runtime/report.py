@@ -194,8 +194,9 @@ def render_text(report: RunReport) -> str:
                      + (f"; {'; '.join(g.failures)}" if g.failures else ""))
         lines.append("  phases: " + ", ".join(f"{p.phase}@{p.start_s:.2f}s" for p in g.phases))
         if g.rest_height_m is not None and g.final_height_m is not None:
+            rise = (g.final_height_m - g.rest_height_m) * 100
             lines.append(f"  object height: rest {g.rest_height_m:.3f} m, final "
-                         f"{g.final_height_m:.3f} m ({(g.final_height_m - g.rest_height_m) * 100:+.1f} cm)")
+                         f"{g.final_height_m:.3f} m ({rise:+.1f} cm)")
         bad = [c for c in g.contacts if not c.allowed]
         lines.append(f"  robot contacts: {len(g.contacts)} pairs, forbidden {len(bad)}"
                      + (f": {bad[0].robot_geom} with {bad[0].other_geom} at {bad[0].first_s:.2f}s"

@@ -161,7 +161,7 @@ def escape_pose(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, flo
     for k in (4, 3, 5, 2, 6, 1, 7, 0):  # back, back-left, back-right, ... forward last
         a = yaw + k * math.pi / 4
         prev = hits0
-        for i in range(1, int(round(max_m / step)) + 1):
+        for i in range(1, round(max_m / step) + 1):
             px, py = x + i * step * math.cos(a), y + i * step * math.sin(a)
             n = int(fp.hits(omap.points, px, py, yaw).sum())
             if n > prev:
