@@ -204,7 +204,10 @@ class SafetyKernelParams(Params):
     # tracks it is verified against.
     grasp_topic: Topic | None = None
     objects_topic: Topic | None = None
+    # A declaration is accepted only for a track seen this recently; it then lasts at most
+    # grasp_max_duration_s (the hand hides the object it holds, so the track goes stale).
     grasp_track_max_age_s: Annotated[float, Field(gt=0, le=5.0)] = 2.0
+    grasp_max_duration_s: Annotated[float, Field(gt=0, le=60.0)] = 30.0
 
 
 class ScriptedTarget(Params):
@@ -228,6 +231,7 @@ class GrabSpec(Params):
     speed_fraction: Annotated[float, Field(gt=0, le=1)]
     # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
     voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
+    kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
     objects_topic: Topic
     voxels_topic: Topic
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
@@ -242,6 +246,8 @@ class TaskControllerParams(Params):
     grab: GrabSpec | None = None
     # Grab tuning (overridable with --set task_controller.<name>=...).
     finger_half_length_m: Annotated[float, Field(gt=0, le=0.2)] = 0.027
+    # The hand's underside above the pad centre: what must stay clear of an object's top.
+    hand_underside_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0254
     footprint_front_m: Annotated[float, Field(gt=0, le=3)] = 0.30
     footprint_back_m: Annotated[float, Field(gt=0, le=3)] = 0.31
     footprint_half_width_m: Annotated[float, Field(gt=0, le=3)] = 0.46

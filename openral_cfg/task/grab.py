@@ -42,11 +42,11 @@ from openral_cfg.task.grasp import (
     GraspChoice,
     GraspRefusal,
     GripperModel,
-    choose_grasp,
+    grasp_options,
     overhead_is_free,
     standoff_candidates,
 )
-from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
+from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_ik
 from openral_cfg.task.navigation import Footprint, ObstacleMap, obstacle_map, plan_base_path
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 
@@ -96,15 +96,17 @@ class GrabConfig:
     footprint: Footprint
     obstacle_band: tuple[float, float]
     standoff_distances: tuple[float, ...]
-    voxel_clearance_m: float
+    voxel_clearance_m: float  # what a plan keeps from every voxel it must not touch
+    recheck_clearance_m: float  # what it must still keep at the declaration (kernel + 3 mm)
+    max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
     recall_timeout_s: float = 12.0
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
     max_replans: int = 2
     lift_m: float = 0.10
-    pregrasp_m: float = 0.10
-    tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5)
+    pregrasp_m: float = 0.12
+    tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
     carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
     hold_s: float = 1.5
     close_s: float = 1.0
@@ -128,7 +130,7 @@ class _Plan:
     grasp: GraspChoice
     standoff: tuple[float, float, float]
     q_carry: np.ndarray  # arm high and close to the base, for the drive
-    q_pregrasp: np.ndarray  # at the standoff
+    pregrasp: list[np.ndarray]  # carry -> pre-grasp at the standoff, IK waypoints
     base_path: list[tuple[float, float, float]]
     approach: list[np.ndarray]
     lift: list[np.ndarray]
@@ -148,6 +150,7 @@ class GrabTask:
     _lost_since: float | None = None
     _declared: int | None = None
     _phase_t0: float = 0.0
+    _refined: bool = False
 
     @property
     def tracked_id(self) -> int | None:
@@ -188,6 +191,13 @@ class GrabTask:
         result = self._make_plan(obs)
         self.records[-1].planning_ms += (time.perf_counter() - started) * 1e3
         if isinstance(result, str):
+            refining = self.records[-1].detail.startswith("refine")
+            if refining and self._plan is not None:
+                # Nothing better from here: keep the plan the robot is executing; the
+                # check at the declaration below decides whether it is still clear.
+                self._enter("navigate", obs.t, f"keep the first plan ({result[:80]})")
+                self._traj = self._timed(obs.t, [self._hold, self._hold])
+                return
             self._abort(obs.t, f"no grasp plan: {result}")
             return
         self._plan = result
@@ -212,11 +222,33 @@ class GrabTask:
         if self._follow(obs):
             p = self._plan
             assert p is not None
+            if not self._refined:
+                # Seen from the standoff the map and the object's box are better than from
+                # where the plan was made: plan once more from here (a short plan: the
+                # nearest standoff is this one) before the hand goes near the object.
+                self._refined = True
+                self._enter("plan", obs.t, "refine the grasp from the standoff")
+                return
+            # The map has grown and the track has been refined since planning: what the
+            # hand will do next must still be clear with the object's box as world_state
+            # has it NOW, the same box the kernel takes when it accepts the declaration.
+            m = obs.target
+            if m is not None and obs.voxels is not None and any(
+                    self._clearance(row, p.standoff, obs.voxels, m) < self.cfg.recheck_clearance_m
+                    for row in (*p.pregrasp, *p.approach, *p.lift)):
+                if self.replans >= self.cfg.max_replans:
+                    self._abort(obs.t, "the grasp is no longer clear of the voxel map after "
+                                f"{self.replans} re-plans; holding")
+                    return
+                self.replans += 1
+                self._enter("plan", obs.t, f"the grasp is no longer clear: re-plan "
+                            f"({self.replans})")
+                return
             # From the pre-grasp on, the hand works next to the object: declared, so the
             # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
             self._declared = p.target.track_id
             self._enter("pregrasp", obs.t)
-            self._traj = self._timed(obs.t, [self._hold, p.q_pregrasp])
+            self._traj = self._timed(obs.t, [self._hold, *p.pregrasp])
 
     def _pregrasp(self, obs: Observation) -> None:
         if not self._follow(obs):
@@ -298,17 +330,24 @@ class GrabTask:
         overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
                                     vox.resolution)
         reasons: list[str] = []
+        attempts = 0
         for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
                                         cfg.standoff_distances, base_yaw=base_now[2]):
             if not cfg.footprint.free(omap, *cand):
                 continue
-            for tilt in cfg.tilts_rad:
-                grasp = choose_grasp(centre, extent, vox.resolution, np.array(cand[:2]),
-                                     cfg.gripper, overhead_free=overhead,
-                                     pregrasp_m=cfg.pregrasp_m, lift_m=cfg.lift_m,
-                                     tilt_rad=tilt)
-                if isinstance(grasp, GraspRefusal):
-                    return grasp.reason
+            options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
+                                    cfg.gripper, overhead_free=overhead,
+                                    tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
+                                    lift_m=cfg.lift_m)
+            if isinstance(options, GraspRefusal):
+                return options.reason
+            for grasp in options:
+                if attempts >= cfg.max_arm_attempts:
+                    break
+                if not self._within_reach(cand, grasp):
+                    reasons.append("beyond the arm's reach")
+                    continue
+                attempts += 1
                 plan = self._arm_plan(obs, cand, grasp, vox, omap, m, reasons)
                 if plan is not None:
                     return plan
@@ -334,7 +373,7 @@ class GrabTask:
             return t
 
         seed = self._hold.copy()
-        pre = solve_ik(cfg.arm, target(grasp.pregrasp), seed)
+        pre = solve_ik(cfg.arm, target(grasp.pregrasp), seed, extra_seeds=3)
         if not pre.ok:
             reasons.append("pre-grasp out of reach")
             return None
@@ -344,11 +383,27 @@ class GrabTask:
         if carry is None:
             reasons.append("no carry posture")
             return None
+        # Carry -> pre-grasp as a Cartesian move of the TCP (position on a line, rotation
+        # about one axis), so the hand stays as high as the two ends and does not swing
+        # through neighbouring objects the way a joint-space blend can.
+        carry_tcp = cfg.arm.tcp_poses(carry)[0]
+        pre_tcp = target(grasp.pregrasp)
+        pre_path: list[np.ndarray] = []
+        q = carry
+        for u in np.linspace(0.0, 1.0, 7)[1:]:
+            r = solve_ik(cfg.arm, _blend(carry_tcp, pre_tcp, float(u)), q, extra_seeds=0,
+                         max_iter=300)
+            if not r.ok:
+                reasons.append("pre-grasp line out of reach")
+                return None
+            q = r.q.copy()
+            q[cfg.gripper_cols] = cfg.gripper_open
+            pre_path.append(q)
+        pre_q = pre_path[-1]
         approach, lift = [], []
-        q = pre.q
         for u in np.linspace(0.0, 1.0, 6)[1:]:
             r = solve_ik(cfg.arm, target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp)), q,
-                         extra_seeds=0)
+                         extra_seeds=0, max_iter=300)
             if not r.ok:
                 reasons.append("approach line out of reach")
                 return None
@@ -356,7 +411,7 @@ class GrabTask:
             approach.append(q.copy())
         for u in np.linspace(0.0, 1.0, 5)[1:]:
             r = solve_ik(cfg.arm, target(grasp.tcp + u * (grasp.lift - grasp.tcp)), q,
-                         extra_seeds=0)
+                         extra_seeds=0, max_iter=300)
             if not r.ok:
                 reasons.append("lift line out of reach")
                 return None
@@ -368,8 +423,7 @@ class GrabTask:
             reasons.append("no free base path")
             return None
         base_vals = self._base_joints(cand)
-        pre_q[list(cfg.base_cols)] = base_vals
-        for row in (*approach, *lift):
+        for row in (*pre_path, *approach, *lift):
             row[list(cfg.base_cols)] = base_vals
             row[cfg.gripper_cols] = cfg.gripper_open
         # Every planned configuration must clear the voxels by voxel_clearance_m: the drive,
@@ -384,14 +438,16 @@ class GrabTask:
                 reasons.append("the arm would come within the voxel clearance (carry)")
                 return None
         stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
-        stage += [(carry + u * (pre_q - carry), cand, m, "pre-grasp")
-                  for u in np.linspace(0, 1, 8)]
+        dense_pre = [a + u * (b - a) for a, b in itertools.pairwise([carry, *pre_path])
+                     for u in np.linspace(0, 1, 4)[1:]]
+        stage += [(row, cand, m, "pre-grasp") for row in dense_pre]
         stage += [(row, cand, m, "approach/lift") for row in (*approach, *lift)]
         for qc, pose, grasped, what in stage:
             if self._clearance(qc, pose, vox, grasped) < need:
                 reasons.append(f"the arm would come within the voxel clearance ({what})")
                 return None
-        return _Plan(m, grasp, cand, carry, pre_q, path, approach, lift)
+        carry = carry.copy()
+        return _Plan(m, grasp, cand, carry, pre_path, path, approach, lift)
 
     def _clearance(self, q: np.ndarray, pose: tuple[float, float, float], vox: VoxelView,
                    grasped: RecallMatch | None) -> float:
@@ -409,6 +465,8 @@ class GrabTask:
         reach = cfg.voxel_clearance_m + vox.resolution
         groups = [(np.ones(len(s), dtype=bool), vox.occupancy)]
         if grasped is not None and cfg.hand_capsules.any():
+            # No padding here (the kernel pads by one voxel): the plan keeps a voxel of
+            # slack for the track's box changing between planning and execution.
             masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
                                           vox.map_from_grid, np.array(grasped.xyz),
                                           np.array(grasped.extent))
@@ -422,6 +480,17 @@ class GrabTask:
             if hit is not None:
                 best = min(best, hit.clearance_m)
         return best
+
+    def _within_reach(self, cand: tuple[float, float, float], grasp: GraspChoice) -> bool:
+        """Cheap necessary condition before any IK: every TCP target of the grasp lies
+        within the arm's reach bound of its shoulder (ArmModel.reach_m)."""
+        base_from_map = np.linalg.inv(_pose_matrix(cand))
+        arm = self.cfg.arm
+        for p in (grasp.pregrasp, grasp.tcp, grasp.lift):
+            local = base_from_map[:3, :3] @ p + base_from_map[:3, 3]
+            if float(np.linalg.norm(local - arm.shoulder)) > arm.reach_m:
+                return False
+        return True
 
     def _carry_posture(self) -> np.ndarray | None:
         """The arm high over the base's front edge, hand down, gripper open: what the base
@@ -480,6 +549,23 @@ class GrabTask:
         self._declared = None
         self.outcome = why
         self._enter("aborted", t, why)
+
+
+def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
+    """The pose a fraction ``u`` of the way from ``a`` to ``b``: linear in position,
+    about the single rotation axis from a's orientation to b's."""
+    out = np.eye(4)
+    out[:3, 3] = a[:3, 3] + u * (b[:3, 3] - a[:3, 3])
+    w = rotation_error(b[:3, :3], a[:3, :3]) * u  # rotation from a to b, in the root frame
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        out[:3, :3] = a[:3, :3]
+        return out
+    k = w / angle
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    rot = np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+    out[:3, :3] = rot @ a[:3, :3]
+    return out
 
 
 def _pose_matrix(pose: tuple[float, float, float]) -> np.ndarray:

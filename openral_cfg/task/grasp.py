@@ -12,8 +12,9 @@ Which grasp:
 - **side** (hand horizontal, pointing from the base at the object, fingers closing
   horizontally) when something is above the object (a shelf), so the hand cannot come
   from above.
-The pad centre (TCP) goes ``grip_depth_m`` below the estimated top, but never so low
-that the fingertips reach the estimated support surface.
+The pad centre (TCP) goes as far below the estimated top as the hand's underside allows
+(it stays ``hand_clearance_m`` above the top), but never so low that the fingertips reach
+the estimated support surface.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ GraspKind = Literal["top_down", "side"]
 class GripperModel:
     max_opening_m: float  # between the finger pads, fully open
     finger_half_length_m: float  # pad centre to fingertip
-    hand_depth_m: float  # pad centre to the back of the hand (what must clear the top)
+    hand_depth_m: float  # pad centre to the hand's underside (what must clear the top)
+    hand_half_thickness_m: float = 0.025  # the hand's half size along the tilt direction
 
 
 @dataclass(frozen=True)
@@ -54,11 +56,15 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
     return np.maximum(np.asarray(extent, dtype=float) - resolution, 0.5 * resolution)
 
 
-def choose_grasp(centre: np.ndarray, extent: np.ndarray, resolution: float,
-                 base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
-                 pregrasp_m: float = 0.12, lift_m: float = 0.10, grip_depth_m: float = 0.025,
-                 fingertip_clearance_m: float = 0.012,
-                 tilt_rad: float = 0.0) -> GraspChoice | GraspRefusal:
+def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
+                  base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
+                  tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
+                  lift_m: float = 0.10, hand_clearance_m: float = 0.015,
+                  fingertip_clearance_m: float = 0.012) -> list[GraspChoice] | GraspRefusal:
+    """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
+    (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
+    above is free, then from the side at a few heights. The planner takes the first one
+    the arm can reach without coming near other voxels."""
     centre = np.asarray(centre, dtype=float)
     size = estimate_size(extent, resolution)
     if min(size[0], size[1]) > gripper.max_opening_m + resolution:
@@ -77,22 +83,39 @@ def choose_grasp(centre: np.ndarray, extent: np.ndarray, resolution: float,
         closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
+    lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
     lift = np.array([0.0, 0.0, lift_m])
+    out: list[GraspChoice] = []
+    down = np.array([0.0, 0.0, -1.0])
     if overhead_free:
-        z = max(top - grip_depth_m, bottom + gripper.finger_half_length_m + fingertip_clearance_m)
+        for tilt in tilts_rad:
+            if tilt and abs(float(closing @ forward)) > 0.5:
+                continue  # the tilt is about the closing axis; along forward it is a roll
+            # As deep as the hand's underside allows: it stays hand_clearance_m above the
+            # top, and a tilted hand's lower edge hangs lower by its half thickness.
+            under = (gripper.hand_depth_m * np.cos(tilt)
+                     - gripper.hand_half_thickness_m * np.sin(tilt))
+            tcp = np.array([centre[0], centre[1],
+                            max(top - max(under - hand_clearance_m, 0.0), lowest)])
+            # Tilted about the closing axis, the wrist leans back toward the base: the
+            # same pads-across grasp, reached from a little closer.
+            approach = down * np.cos(tilt) + forward * np.sin(tilt)
+            out.append(GraspChoice(
+                "top_down", tcp, approach, closing, tcp - approach * pregrasp_m, tcp + lift,
+                size, "top-down: free space above the object"
+                + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "")))
+    # From the side: hand horizontal, pointing from the base at the object, fingers
+    # closing across; high on the object first (the wrist stays clear of the support).
+    for f in (0.9, 0.7, 0.5):
+        z = max(bottom + f * size[2], lowest)
+        if z > top - 0.01:
+            continue
         tcp = np.array([centre[0], centre[1], z])
-        # Tilted about the closing axis, the wrist leans back toward the base: the same
-        # pads-across grasp reached from a little closer (the Panda's reach over a counter).
-        approach = np.array([0.0, 0.0, -1.0]) * np.cos(tilt_rad) + forward * np.sin(tilt_rad)
-        if abs(float(closing @ forward)) > 0.5:  # closing along forward: tilt sideways no
-            approach = np.array([0.0, 0.0, -1.0])
-        return GraspChoice("top_down", tcp, approach, closing, tcp - approach * pregrasp_m,
-                           tcp + lift, size, "free space above the object: top-down"
-                           + (f", tilted {np.degrees(tilt_rad):.0f} deg" if tilt_rad else ""))
-    z = max(centre[2], bottom + gripper.finger_half_length_m + fingertip_clearance_m)
-    tcp = np.array([centre[0], centre[1], z])
-    return GraspChoice("side", tcp, forward, across, tcp - forward * pregrasp_m, tcp + lift,
-                       size, "something is above the object: from the side")
+        out.append(GraspChoice(
+            "side", tcp, forward, across, tcp - forward * pregrasp_m, tcp + lift, size,
+            "from the side" + ("" if overhead_free else ": something is above the object")
+            + f", at {f:.0%} of its height"))
+    return out
 
 
 def overhead_is_free(points_map: np.ndarray, centre: np.ndarray, extent: np.ndarray,

@@ -49,6 +49,20 @@ class ArmModel:
         self._tcp_idx = self.tree.link_index[tcp_link]
         self._edges = self.tree.edges_to([tcp_link])
         self.tcp_offset = np.array(tcp_offset_xyz, dtype=float)
+        # Reach bound: the first arm joint's position (in the root frame, at q = 0) and
+        # the sum of the link offsets from it to the TCP, which no configuration exceeds.
+        first = by_name[self.arm_names[0]]
+        zero = self.tree.link_poses(np.zeros(len(self.tree.movable_names)))[0]
+        self.shoulder = zero[self.tree.link_index[first.child_link], :3, 3].copy()
+        chain = self.tree.edges_to([tcp_link])
+        start = self.tree.link_index[first.child_link]
+        passed, total = False, 0.0
+        for e in chain:
+            if e.from_link == start:
+                passed = True
+            if passed:
+                total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
+        self.reach_m = total + float(np.linalg.norm(self.tcp_offset))
 
     def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """(B, 4, 4) T_root_from_tcp for a (B, n) batch."""
@@ -58,7 +72,7 @@ class ArmModel:
         return out
 
 
-def _rot_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
+def rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Axis-angle vector rotating ``r`` onto ``r_target`` (in the root frame)."""
     m = r_target @ r.T
     cos = np.clip((np.trace(m) - 1.0) / 2.0, -1.0, 1.0)
@@ -112,7 +126,7 @@ def _dls(model: ArmModel, target: np.ndarray, q_full: np.ndarray, q_arm: np.ndar
         poses = model.tcp_poses(batch)
         now = poses[-1]
         e_pos = target[:3, 3] - now[:3, 3]
-        e_rot = _rot_error(target[:3, :3], now[:3, :3])
+        e_rot = rotation_error(target[:3, :3], now[:3, :3])
         pe, re = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
         if pe < pos_tol and re < rot_tol:
             return IkResult(True, q, pe, re, it)

@@ -127,6 +127,8 @@ class SafetyKernel(Component[SafetyKernelParams]):
         hand = set(p.posture.grasp_links) if self._grasp_on else set()
         self._hand = np.array([link in hand for link in self.capsules.links], dtype=bool)
         self._declared: GraspDeclaration | None = None
+        self._grasp_box: tuple[np.ndarray, np.ndarray] | None = None
+        self._grasp_since: float | None = None
         self._tracks: dict[int, DetectedObject] = {}
         self.grasp_verified_ticks = 0
         self._state: JointState | None = None
@@ -174,11 +176,11 @@ class SafetyKernel(Component[SafetyKernelParams]):
             for grid in self._grid_sub.drain():
                 self._grid = grid
         if self._grasp_sub is not None and self._objects_sub is not None:
-            for decl in self._grasp_sub.drain():
-                self._declared = decl if decl.active else None
             for objs in self._objects_sub.drain():
                 if isinstance(objs, WorldObjects):
                     self._tracks = {o.track_id: o for o in objs.objects}
+            for decl in self._grasp_sub.drain():
+                self._declare(decl, t)
         commands: list[JointCommand] = self._cmd_sub.drain()
         started = time.perf_counter()
         state_ok = self._update_state(t)
@@ -353,13 +355,18 @@ class SafetyKernel(Component[SafetyKernelParams]):
                    f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
         return False
 
-    def _verified_grasp_box(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
-        """(centre, extent) in map of the declared grasp, iff world_state holds that track
-        with the declared label, seen within grasp_track_max_age_s. Anything else: None,
-        and the full check runs for every link."""
-        decl = self._declared
-        if not self._grasp_on or decl is None:
-            return None
+    def _declare(self, decl: GraspDeclaration, t: float) -> None:
+        """Accept a declaration only if world_state holds that track, with that label,
+        seen within grasp_track_max_age_s of now: the box is then world_state's, never the
+        controller's. A withdrawal, or a declaration that fails, clears it."""
+        self._declared, self._grasp_box, self._grasp_since = None, None, None
+        if not decl.active:
+            return
+        box = self._track_box(decl, t)
+        if box is not None:
+            self._declared, self._grasp_box, self._grasp_since = decl, box, t
+
+    def _track_box(self, decl: GraspDeclaration, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         obj = self._tracks.get(decl.track_id)
         if obj is None or obj.label != decl.label:
             return None
@@ -369,6 +376,25 @@ class SafetyKernel(Component[SafetyKernelParams]):
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(e)) and np.all(e >= 0)):
             return None
         return c, e
+
+    def _verified_grasp_box(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(centre, extent) in map of the declared grasp, or None (the full check for every
+        link). The box verified at declaration, joined (bounding box of the two) with the
+        track's current box while world_state still sees it fresh: the object may move
+        with the hand, but what was allowed at declaration stays allowed. At most
+        grasp_max_duration_s after the declaration."""
+        decl, box0 = self._declared, self._grasp_box
+        if not self._grasp_on or decl is None or self._grasp_since is None or box0 is None:
+            return None
+        if t - self._grasp_since > self.params.grasp_max_duration_s:
+            self._declared, self._grasp_box = None, None
+            return None
+        fresh = self._track_box(decl, t)
+        if fresh is None:
+            return box0
+        lo = np.minimum(box0[0] - box0[1] / 2, fresh[0] - fresh[1] / 2)
+        hi = np.maximum(box0[0] + box0[1] / 2, fresh[0] + fresh[1] / 2)
+        return (lo + hi) / 2, hi - lo
 
     def _grasp_split_check(self, start: np.ndarray, end: np.ndarray, grid: VoxelGrid,
                            margin: float, box: tuple[np.ndarray, np.ndarray],

@@ -94,13 +94,14 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         gripper_closed=lo[grip],
         gripper=GripperModel(max_opening_m=spec.gripper_max_opening_m,
                              finger_half_length_m=params.finger_half_length_m,
-                             hand_depth_m=params.finger_half_length_m),
+                             hand_depth_m=params.hand_underside_m),
         footprint=Footprint(min_xy=(-params.footprint_back_m, -params.footprint_half_width_m),
                             max_xy=(params.footprint_front_m, params.footprint_half_width_m),
                             margin=params.footprint_margin_m),
         obstacle_band=(0.06, 1.55),
-        standoff_distances=(0.52, 0.56, 0.6, 0.62, 0.64, 0.67, 0.7),
+        standoff_distances=(0.52, 0.56, 0.6, 0.62, 0.64, 0.67, 0.7, 0.74, 0.78, 0.82, 0.86, 0.9),
         voxel_clearance_m=spec.voxel_clearance_m,
+        recheck_clearance_m=spec.kernel_margin_m + 0.003,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
     )
 
