@@ -47,7 +47,13 @@ from openral_cfg.task.grasp import (
     standoff_candidates,
 )
 from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_ik
-from openral_cfg.task.navigation import Footprint, ObstacleMap, obstacle_map, plan_base_path
+from openral_cfg.task.navigation import (
+    Footprint,
+    ObstacleMap,
+    for_planning,
+    obstacle_map,
+    plan_base_path,
+)
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 
 PHASES = ("recall", "plan", "carry", "navigate", "pregrasp", "approach", "close", "lift", "hold",
@@ -325,6 +331,7 @@ class GrabTask:
         base_now = _pose_of(obs.map_from_base)
         omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
                             *cfg.obstacle_band)
+        footprint = for_planning(cfg.footprint, vox.resolution)
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
         overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
@@ -333,7 +340,7 @@ class GrabTask:
         attempts = 0
         for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
                                         cfg.standoff_distances, base_yaw=base_now[2]):
-            if not cfg.footprint.free(omap, *cand):
+            if not footprint.free(omap, *cand):
                 continue
             options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
                                     cfg.gripper, overhead_free=overhead,
@@ -348,7 +355,7 @@ class GrabTask:
                     reasons.append("beyond the arm's reach")
                     continue
                 attempts += 1
-                plan = self._arm_plan(obs, cand, grasp, vox, omap, m, reasons)
+                plan = self._arm_plan(obs, cand, grasp, vox, omap, footprint, m, reasons)
                 if plan is not None:
                     return plan
         detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
@@ -356,8 +363,8 @@ class GrabTask:
                 f"collision-free arm ({detail or 'every footprint collides'})")
 
     def _arm_plan(self, obs: Observation, cand: tuple[float, float, float],
-                  grasp: GraspChoice, vox: VoxelView, omap: ObstacleMap, m: RecallMatch,
-                  reasons: list[str]) -> _Plan | None:
+                  grasp: GraspChoice, vox: VoxelView, omap: ObstacleMap, footprint: Footprint,
+                  m: RecallMatch, reasons: list[str]) -> _Plan | None:
         cfg = self.cfg
         assert self._hold is not None
         map_from_cand = _pose_matrix(cand)
@@ -418,7 +425,7 @@ class GrabTask:
             q = r.q
             lift.append(q.copy())
         base_now = _pose_of(obs.map_from_base)
-        path = plan_base_path(omap, cfg.footprint, base_now, cand)
+        path = plan_base_path(omap, footprint, base_now, cand)
         if path is None:
             reasons.append("no free base path")
             return None

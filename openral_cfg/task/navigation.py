@@ -1,11 +1,15 @@
 """Holonomic base planning on the voxel map: a 2-D obstacle map, the footprint test, A*.
 
-The base footprint is a rectangle in base_link (``footprint_min``/``footprint_max``, x/y)
-grown by ``margin``. A pose is free iff no occupied 2-D cell centre lies inside that
-rectangle at that pose; the planner only visits free poses, so the footprint never
-touches an occupied voxel of the obstacle band (by construction, up to the cell size,
-which the margin covers). Cells the map has never seen are free (OctoMap's view), but a
-path never leaves the mapped box.
+The base footprint is a rectangle in base_link (``min_xy``/``max_xy``) grown by
+``margin`` (at least half a cell's diagonal) and by ``sweep``. A pose is free iff no
+occupied 2-D cell centre lies inside the grown rectangle at that pose. Why the footprint
+never touches an occupied voxel of the obstacle band, between checked poses too: a cell
+whose centre is more than half its diagonal outside the rectangle cannot touch it (the
+margin), and every pose the base passes through lies within ``sweep`` of a checked pose
+(A* checks both ends of each cell-to-cell move, at most a diagonal long; straight
+shortcuts are sampled every cell; turns every ``sweep / corner radius`` radians), so
+growing the checked rectangle by ``sweep`` covers the poses in between. Cells the map
+has never seen are free (OctoMap's view), but a path never leaves the mapped box.
 """
 
 from __future__ import annotations
@@ -58,6 +62,12 @@ class Footprint:
     min_xy: tuple[float, float]
     max_xy: tuple[float, float]
     margin: float
+    sweep: float = 0.0  # set by the planner: how far the base moves between checked poses
+
+    def corner_radius(self) -> float:
+        g = self.margin + self.sweep
+        return float(max(np.hypot(x, y) for x in (self.min_xy[0] - g, self.max_xy[0] + g)
+                         for y in (self.min_xy[1] - g, self.max_xy[1] + g)))
 
     def hits(self, points: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
         """Which (k, 2) map points lie inside the grown rectangle at pose (x, y, yaw)."""
@@ -65,12 +75,17 @@ class Footprint:
         rel = points - np.array([x, y])
         local_x = rel[:, 0] * c + rel[:, 1] * s
         local_y = -rel[:, 0] * s + rel[:, 1] * c
-        m = self.margin
+        m = self.margin + self.sweep
         return ((local_x >= self.min_xy[0] - m) & (local_x <= self.max_xy[0] + m)
                 & (local_y >= self.min_xy[1] - m) & (local_y <= self.max_xy[1] + m))
 
     def free(self, omap: ObstacleMap, x: float, y: float, yaw: float) -> bool:
         return not bool(self.hits(omap.points, x, y, yaw).any()) if len(omap.points) else True
+
+
+def for_planning(fp: Footprint, resolution: float) -> Footprint:
+    """The footprint the planner checks at a map of this resolution (see module doc)."""
+    return Footprint(fp.min_xy, fp.max_xy, fp.margin, sweep=resolution * math.sqrt(0.5))
 
 
 def _yaw_steps(yaw0: float, yaw1: float, step: float = 0.1) -> np.ndarray:
@@ -94,7 +109,8 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
         start = found
     sx, sy, syaw = start
     gx, gy, gyaw = goal
-    for yaw in _yaw_steps(syaw, gyaw):
+    yaw_step = fp.sweep / fp.corner_radius() if fp.sweep > 0 else 0.05
+    for yaw in _yaw_steps(syaw, gyaw, yaw_step):
         if not fp.free(omap, sx, sy, float(yaw)):
             return None
     if not fp.free(omap, gx, gy, gyaw):
@@ -143,7 +159,7 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
         cells.append(c)
         c = came[c]
     cells.reverse()
-    path = [(sx, sy, float(y)) for y in _yaw_steps(syaw, gyaw)]
+    path = [(sx, sy, float(y)) for y in _yaw_steps(syaw, gyaw, yaw_step)]
     # Interior cells only: the start and goal are exact poses, already checked.
     path += [(float(p[0]), float(p[1]), gyaw) for p in (omap.centre(*c) for c in cells[1:-1])]
     path.append((gx, gy, gyaw))
@@ -154,8 +170,9 @@ def escape_pose(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, flo
                 step: float = 0.01, max_m: float = 0.15) -> tuple[float, float, float] | None:
     """A start whose grown footprint already covers occupied cells (a robot parked close
     to a counter: the voxels overstate the surface by up to a cell) may only leave in a
-    straight line along which the covered cells strictly decrease to none, at most
-    ``max_m``; the first such direction (8 in the base frame, straight back first)."""
+    straight line along which the covered cells never increase, until none, at most
+    ``max_m``; the first such direction (8 in the base frame, straight back first). The
+    base is then already as close as it is: leaving never brings it closer."""
     x, y, yaw = start
     hits0 = int(fp.hits(omap.points, x, y, yaw).sum())
     for k in (4, 3, 5, 2, 6, 1, 7, 0):  # back, back-left, back-right, ... forward last
@@ -174,7 +191,7 @@ def escape_pose(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, flo
 
 def _shortcut(omap: ObstacleMap, fp: Footprint,
               path: list[tuple[float, float, float]]) -> list[tuple[float, float, float]]:
-    """Drop waypoints whose straight replacement stays free (checked every half cell)."""
+    """Drop waypoints whose straight replacement stays free (checked every cell)."""
     out = [path[0]]
     i = 0
     while i < len(path) - 1:

@@ -1,0 +1,139 @@
+"""The grab task's pure parts: IK on the kernel's model, the base planner, the grasp
+choice, the speed-bounded trajectories."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.params import SafetyKernelParams
+from openral_cfg.compose import compile_robot
+from openral_cfg.task.grasp import GraspRefusal, GripperModel, grasp_options, overhead_is_free
+from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
+from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
+from openral_cfg.task.trajectory import Limits, timed
+
+ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
+        "panda_joint7": 0.785}
+
+
+@pytest.fixture(scope="module")
+def arm() -> ArmModel:
+    plan = compile_robot("panda_mobile", ROBOTS, LaunchOptions()).plan
+    assert plan is not None
+    k = plan.component("safety_kernel").typed(SafetyKernelParams)  # type: ignore[union-attr]
+    return ArmModel(k.joints, "base_link", "panda_hand", (0.0, 0.0, 0.0854))
+
+
+def _home(arm: ArmModel) -> np.ndarray:
+    return np.array([HOME.get(n, 0.0) for n in arm.tree.movable_names])
+
+
+@pytest.mark.parametrize("xyz", [(0.55, 0.3, 0.975), (0.6, -0.2, 1.05), (0.45, 0.0, 0.9)])
+def test_ik_reaches_top_down_poses_within_limits(arm: ArmModel, xyz: tuple[float, ...]) -> None:
+    target = np.eye(4)
+    target[:3, :3] = look_rotation(np.array([0, 0, -1.0]), np.array([0, 1.0, 0]))
+    target[:3, 3] = xyz
+    r = solve_ik(arm, target, _home(arm))
+    assert r.ok
+    got = arm.tcp_poses(r.q)[0]  # checked with the kernel's own FK
+    assert np.linalg.norm(got[:3, 3] - target[:3, 3]) < 2e-3
+    assert np.allclose(got[:3, 2], [0, 0, -1], atol=0.02)
+    arm_q = r.q[arm.arm_cols]
+    assert np.all(arm_q >= arm.lo - 1e-12) and np.all(arm_q <= arm.hi + 1e-12)
+
+
+def test_ik_says_so_when_out_of_reach(arm: ArmModel) -> None:
+    target = np.eye(4)
+    target[:3, 3] = (1.6, 0.0, 0.9)
+    assert arm.reach_m < 1.6
+    assert not solve_ik(arm, target, _home(arm)).ok
+
+
+def _wall_grid() -> tuple[np.ndarray, np.ndarray]:
+    """A 3 x 3 m grid (map = grid frame) with a wall at x in [1.5, 1.6] for y < 1.0."""
+    occ = np.zeros((60, 60, 10), np.uint8)
+    occ[30:32, :40, 2:6] = 1
+    return occ, np.array([0.0, 0.0, 0.0])
+
+
+def test_base_path_goes_round_the_wall_and_never_touches_it() -> None:
+    occ, origin = _wall_grid()
+    omap = obstacle_map(occ, origin, 0.05, np.eye(4), 0.06, 1.5)
+    fp = Footprint(min_xy=(-0.3, -0.25), max_xy=(0.3, 0.25), margin=0.0354)
+    path = plan_base_path(omap, for_planning(fp, 0.05), (0.8, 0.5, 0.0), (2.3, 0.5, 0.0))
+    assert path is not None and path[-1] == (2.3, 0.5, 0.0)
+    # Densely, with the margin alone (no sweep): the footprint never covers a cell centre.
+    for a, b in zip(path, path[1:], strict=False):
+        for u in np.linspace(0, 1, 200):
+            p = (a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), a[2])
+            assert fp.free(omap, *p)
+    assert max(p[1] for p in path) > 1.0  # it went round the wall's end
+
+
+def test_base_path_refused_when_enclosed() -> None:
+    occ, origin = _wall_grid()
+    occ[30:32, :, 2:6] = 1  # the wall now spans the whole map
+    omap = obstacle_map(occ, origin, 0.05, np.eye(4), 0.06, 1.5)
+    fp = Footprint(min_xy=(-0.3, -0.25), max_xy=(0.3, 0.25), margin=0.0354)
+    assert plan_base_path(omap, fp, (0.8, 0.5, 0.0), (2.3, 0.5, 0.0)) is None
+
+
+def test_a_start_inside_the_margin_backs_out_first() -> None:
+    occ, origin = _wall_grid()
+    omap = obstacle_map(occ, origin, 0.05, np.eye(4), 0.06, 1.5)
+    fp = for_planning(Footprint(min_xy=(-0.3, -0.25), max_xy=(0.3, 0.25), margin=0.0354), 0.05)
+    start = (1.18, 0.5, 0.0)  # front edge 2 cm from the wall: inside the margin
+    assert not fp.free(omap, *start)
+    path = plan_base_path(omap, fp, start, (0.6, 0.5, 0.0))
+    assert path is not None and path[0] == start
+    assert fp.free(omap, *path[1]) and path[1][0] < start[0]  # straight back
+
+
+GRIPPER = GripperModel(max_opening_m=0.1, finger_half_length_m=0.027, hand_depth_m=0.0254)
+
+
+def test_grasp_options_top_down_first_then_side() -> None:
+    opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15]), 0.05,
+                         np.array([1.0, 0.3]), GRIPPER, overhead_free=True,
+                         tilts_rad=(0.0, 0.5))
+    assert not isinstance(opts, GraspRefusal)
+    assert [o.kind for o in opts][:2] == ["top_down", "top_down"]
+    assert "side" in [o.kind for o in opts]
+    upright = opts[0]
+    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 1.5 cm above it.
+    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.015, abs=1e-9)
+    assert np.allclose(upright.approach, [0, 0, -1]) and np.allclose(upright.closing, [0, 1, 0])
+    assert upright.pregrasp[2] > upright.tcp[2] and upright.lift[2] == pytest.approx(
+        upright.tcp[2] + 0.10)
+
+
+def test_grasp_options_only_side_under_a_shelf() -> None:
+    pts = np.array([[1.6, 0.3, 1.2]])  # a voxel 20 cm above the object's top
+    centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
+    assert not overhead_is_free(pts, centre, extent, 0.35, 0.05)
+    opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                         overhead_free=False)
+    assert not isinstance(opts, GraspRefusal) and {o.kind for o in opts} == {"side"}
+    assert np.allclose(opts[0].approach, [1, 0, 0])
+
+
+def test_grasp_refused_when_clearly_wider_than_the_gripper() -> None:
+    opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.3, 0.3, 0.1]), 0.05,
+                         np.array([1.0, 0.3]), GRIPPER, overhead_free=True)
+    assert isinstance(opts, GraspRefusal) and "wider" in opts.reason
+
+
+def test_trajectory_never_exceeds_its_speed_fraction() -> None:
+    limits = Limits(lo=np.array([-1.0, -np.inf]), hi=np.array([1.0, np.inf]),
+                    vmax=np.array([2.0, 0.5]))
+    traj = timed(3.0, [np.zeros(2), np.array([0.8, 0.1]), np.array([5.0, -0.3])], limits, 0.4)
+    ts = np.arange(3.0, traj.end + 0.02, 0.02)
+    q = np.stack([traj.sample(t) for t in ts])
+    speed = np.abs(np.diff(q, axis=0)) / 0.02
+    assert np.all(speed <= limits.vmax * 0.4 + 1e-9)
+    assert q[:, 0].max() <= 1.0  # the waypoint past the limit was clamped
