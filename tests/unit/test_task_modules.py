@@ -3,6 +3,7 @@ choice, the speed-bounded trajectories."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +69,7 @@ def test_base_path_goes_round_the_wall_and_never_touches_it() -> None:
     path = plan_base_path(omap, for_planning(fp, 0.05), (0.8, 0.5, 0.0), (2.3, 0.5, 0.0))
     assert path is not None and path[-1] == (2.3, 0.5, 0.0)
     # Densely, with the margin alone (no sweep): the footprint never covers a cell centre.
-    for a, b in zip(path, path[1:], strict=False):
+    for a, b in itertools.pairwise(path):
         for u in np.linspace(0, 1, 200):
             p = (a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), a[2])
             assert fp.free(omap, *p)

@@ -1,0 +1,145 @@
+"""`openral run --grab`: the task from perception only, judged by MuJoCo.
+
+The "Done when" runs are here; the other kitchen objects are marked ``slow`` (CI runs
+them with ``pytest -m slow``; the 10-seed noise sweep is `openral bench grab`)."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import json
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from openral_cfg.cli import app
+from openral_cfg.compiler.options import LaunchOptions, Override
+from openral_cfg.compiler.params import ObjectDetectorParams
+from openral_cfg.compiler.plan import RuntimePlan, seal
+from openral_cfg.compose import compile_robot
+from openral_cfg.runtime.run import RunSettings, run_plan
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS = ROOT / "robots"
+SCENES = ROOT / "scenes"
+README_FLAGS = ["--enable-octomap", "--no-enable-octomap-kernel-check",
+                "--enable-object-detector"]
+runner = CliRunner()
+
+pytestmark = pytest.mark.sim
+
+
+def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None) -> dict[str, Any]:
+    args = ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS), *flags,
+            "--format", "json"]
+    if scenes is not None:
+        args += ["--scenes-dir", str(scenes)]
+    if out is not None:
+        args += ["--out", str(out)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def _assert_success(report: dict[str, Any]) -> None:
+    g = report["grab"]
+    assert g["success"], g["failures"]
+    assert g["final_height_m"] - g["rest_height_m"] >= 0.05
+    assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
+    assert not report["kernel"]["estop"]["triggered"]
+    assert all(c["allowed"] for c in g["contacts"])
+    # The fingers really held it: MuJoCo saw finger-object contacts.
+    assert any("finger" in c["robot_geom"] and "obj_mug" in c["other_geom"]
+               for c in g["contacts"])
+    phases = [p["phase"] for p in g["phases"]]
+    for a, b in [("recall", "plan"), ("navigate", "pregrasp"), ("approach", "close"),
+                 ("lift", "hold")]:
+        assert phases.index(a) < phases.index(b)
+    assert phases[-1] == "done"
+
+
+def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
+    report = _grab(*README_FLAGS, "--grab", "mug", out=tmp_path)
+    _assert_success(report)
+    assert report["recall"]["found"]  # --grab implies --recall
+    assert report["kernel"]["checks"] == ["envelope", "self_collision"]
+    assert report["grab"]["grasp_exclusion_ticks"] == 0  # the baseline has none
+    assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
+                                                    "detection.png"}
+
+
+def test_grab_mug_with_the_voxel_check_on_from_the_clear_start() -> None:
+    report = _grab("--enable-octomap", "--enable-object-detector", "--grab", "mug",
+                   "--start", "clear")
+    _assert_success(report)
+    assert "world_voxel" in report["kernel"]["checks"]
+    assert report["grab"]["grasp_exclusion_ticks"] > 0  # the hand used the exclusion
+
+
+def test_default_start_with_the_check_on_is_still_the_seed_repro() -> None:
+    report = _grab("--enable-octomap", "--enable-object-detector", "--grab", "mug",
+                   "--duration", "1")
+    estop = report["kernel"]["estop"]
+    assert estop["triggered"] and estop["step"] == 1 and estop["kind"] == "world"
+    assert not report["grab"]["success"]
+
+
+def test_grab_still_succeeds_with_the_mug_moved_10_cm(tmp_path: Path) -> None:
+    scenes = tmp_path / "scenes"
+    shutil.copytree(SCENES, scenes)
+    xml = scenes / "kitchen.xml"
+    text = xml.read_text()
+    moved = re.sub(r'<body name="obj_mug" pos="1\.63 0\.3 ', '<body name="obj_mug" pos="1.63 0.2 ',
+                   text)
+    assert moved != text
+    xml.write_text(moved)
+    report = _grab(*README_FLAGS, "--grab", "mug", scenes=scenes)
+    _assert_success(report)
+    truth = next(g for g in report["ground_truth"] if g["label"] == "mug")
+    assert truth["xyz"][1] == pytest.approx(0.2, abs=0.02)  # it really was elsewhere
+
+
+def _wrong_camera_plan() -> RuntimePlan:
+    """The seed's third failure: detections stamped with the depth sensor's id while the
+    detector runs on the RGB camera. The plan is edited and resealed (the compiler never
+    produces it); recall gets 3 s to find something."""
+    opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
+                         enable_object_detector=True, grab="mug",
+                         overrides=(Override(component="task_controller",
+                                             param="recall_timeout_s", value="3"),))
+    plan = compile_robot("panda_mobile", ROBOTS, opts).plan
+    assert plan is not None
+    comps = []
+    for c in plan.components:
+        if c.kind == "object_detector":
+            p = c.typed(ObjectDetectorParams).model_copy(update={"sensor_id": "front_depth"})
+            c = c.model_copy(update={"params": p.model_dump(mode="json")})
+        comps.append(c)
+    return seal(plan.model_copy(update={"components": tuple(comps)}))
+
+
+def test_wrong_camera_stamp_makes_the_grab_refuse() -> None:
+    outcome = run_plan(_wrong_camera_plan(), RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
+                                                         duration_s=10.0, recall="mug"))
+    assert outcome.exit_code == 0 and outcome.report is not None
+    g = outcome.report.grab
+    assert g is not None and not g.success
+    assert "found nothing" in g.outcome
+    assert [p.phase for p in g.phases] == ["recall", "aborted"]  # nothing moved toward air
+    assert g.contacts == () and abs(g.final_height_m - g.rest_height_m) < 1e-3
+    assert not outcome.report.recall.found  # type: ignore[union-attr]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label", ["apple", "can"])
+def test_other_objects_are_grabbed_the_same_way(label: str) -> None:
+    report = _grab(*README_FLAGS, "--grab", label)
+    g = report["grab"]
+    assert g["success"], g["failures"]
+    assert g["final_height_m"] - g["rest_height_m"] >= 0.05
