@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import typer
 
-from openral_cfg.bench import kernel, lift, run, sensors
+from openral_cfg.bench import grab, kernel, lift, run, sensors
 
 
 def register(app: typer.Typer) -> None:
     bench_app = typer.Typer(help="Measure speed and accuracy (figures, not tests).",
                             no_args_is_help=True)
-    for module in (sensors, lift, kernel, run):
+    for module in (sensors, lift, kernel, run, grab):
         module.register(bench_app)
     app.add_typer(bench_app, name="bench")

@@ -69,6 +69,26 @@ class GrabMonitor:
                 robot_geom=self._name(robot), other_geom=self._name(other), first_s=round(t, 4),
                 allowed=allowed)
 
+    def snapshot(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """An RGB picture of the object and the hand from a free camera beside them (for
+        grab.png and the README; the task never sees it)."""
+        m, d = self.world.model, self.world.data
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        target = d.xpos[self.object_body] if self.object_body is not None else d.xpos[0]
+        cam.lookat[:] = target + np.array([0.0, 0.0, 0.05])
+        # From the robot's side and to its right, a little above: the room behind the
+        # object is the counter and the wall, not the robot.
+        cam.distance, cam.azimuth, cam.elevation = 0.9, 35.0, -12.0
+        width = min(width, int(m.vis.global_.offwidth))
+        height = min(height, int(m.vis.global_.offheight))
+        renderer = mujoco.Renderer(m, height, width)
+        try:
+            renderer.update_scene(d, cam)
+            return renderer.render().copy()
+        finally:
+            renderer.close()
+
     def _name(self, g: int) -> str:
         m = self.world.model
         body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or "world"

@@ -84,6 +84,7 @@ class RunOutcome:
     detection_image: Image | None = None
     detections: Any = None  # runtime.messages.Detections | None
     image_from_map: np.ndarray | None = None  # T_optical_from_map at the image stamp
+    grab_image: np.ndarray | None = None  # --grab: the object and hand at the end (MuJoCo)
 
 
 # -- verification (before anything is built) ----------------------------------------------
@@ -215,6 +216,7 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         if monitor is not None and outcome.report is not None:
             outcome.report = outcome.report.model_copy(
                 update={"grab": _grab_report(plan, ex, monitor)})
+            outcome.grab_image = monitor.snapshot()
     fault = result.fault
     if fault is not None and isinstance(fault.exception, KernelRefused):
         outcome.exit_code = 1
@@ -403,8 +405,8 @@ def _topic_counts(plan: RuntimePlan, bus: Bus) -> dict[str, int]:
 # -- artefacts --------------------------------------------------------------------------
 
 def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list[Path]:
-    """plan.json, report.json and (when the detection camera produced an image)
-    detection.png; returns the paths written."""
+    """plan.json, report.json, (when the detection camera produced an image)
+    detection.png and (with --grab) grab.png; returns the paths written."""
     from openral_cfg.runtime.overlay import render_overlay
 
     # Everything is rendered before anything is written, so a failure while rendering
@@ -417,6 +419,12 @@ def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list
         render_overlay(outcome.detection_image, outcome.detections,
                        outcome.report.detected_objects, outcome.image_from_map).save(png, "PNG")
         files["detection.png"] = png.getvalue()
+    if outcome.grab_image is not None:
+        from PIL import Image as PilImage
+
+        png = io.BytesIO()
+        PilImage.fromarray(outcome.grab_image).save(png, "PNG")
+        files["grab.png"] = png.getvalue()
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, data in files.items():

@@ -71,7 +71,7 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
     assert report["kernel"]["checks"] == ["envelope", "self_collision"]
     assert report["grab"]["grasp_exclusion_ticks"] == 0  # the baseline has none
     assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
-                                                    "detection.png"}
+                                                    "detection.png", "grab.png"}
 
 
 def test_grab_mug_with_the_voxel_check_on_from_the_clear_start() -> None:
