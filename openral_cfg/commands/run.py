@@ -117,10 +117,6 @@ def run_command(
 
     flags = (enable_octomap, enable_octomap_kernel_check, enable_object_detector, scene, grab,
              start)
-    if grab is not None and recall is None:
-        recall = grab  # --grab LABEL implies --recall LABEL
-    if duration is None:
-        duration = GRAB_MAX_DURATION_S if grab is not None else 4.0
     if (plan_file is None) == (robot is None):
         raise typer.BadParameter("give either PLAN_FILE or --robot NAME (exactly one)")
     if plan_file is not None and (any(f is not None for f in flags) or sets):
@@ -164,6 +160,12 @@ def run_command(
         if missing is not None:
             raise _reject([missing], output_format)
 
+    # A plan compiled with --grab (from the flag, or in a plan file) grabs its label, which
+    # implies recalling it, and runs until the task ends (bounded).
+    if plan.options.grab is not None and recall is None:
+        recall = plan.options.grab
+    if duration is None:
+        duration = GRAB_MAX_DURATION_S if plan.options.grab is not None else 4.0
     settings = RunSettings(robots_dir=resolved_dir,
                            scenes_dir=scenes_dir or resolved_dir.parent / "scenes",
                            duration_s=duration, seed=seed, recall=recall)
