@@ -110,6 +110,8 @@ class GrabConfig:
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
     max_replans: int = 2
+    replan_wait_s: float = 4.0  # after a move, keep re-trying the plan this long
+    replan_every_s: float = 0.5
     lift_m: float = 0.10
     pregrasp_m: float = 0.12
     tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
@@ -157,6 +159,7 @@ class GrabTask:
     _declared: int | None = None
     _phase_t0: float = 0.0
     _refined: bool = False
+    _next_plan_t: float = 0.0
 
     @property
     def tracked_id(self) -> int | None:
@@ -193,6 +196,8 @@ class GrabTask:
                         f"{self.cfg.recall_timeout_s} s: {obs.target_reason}")
 
     def _plan_phase(self, obs: Observation) -> None:
+        if obs.t < self._next_plan_t:
+            return
         started = time.perf_counter()
         result = self._make_plan(obs)
         self.records[-1].planning_ms += (time.perf_counter() - started) * 1e3
@@ -203,6 +208,11 @@ class GrabTask:
                 # check at the declaration below decides whether it is still clear.
                 self._enter("navigate", obs.t, f"keep the first plan ({result[:80]})")
                 self._traj = self._timed(obs.t, [self._hold, self._hold])
+                return
+            if self.replans > 0 and obs.t - self._phase_t0 < self.cfg.replan_wait_s:
+                # The world just changed (the object moved): OctoMap needs a few updates
+                # to clear where it was. Hold and try again.
+                self._next_plan_t = obs.t + self.cfg.replan_every_s
                 return
             self._abort(obs.t, f"no grasp plan: {result}")
             return
@@ -224,41 +234,10 @@ class GrabTask:
             self._enter("navigate", obs.t, f"{len(p.base_path)} waypoints")
             self._traj = self._timed(obs.t, rows)
 
-    def _navigate(self, obs: Observation) -> None:
-        if self._follow(obs):
-            p = self._plan
-            assert p is not None
-            if not self._refined:
-                # Seen from the standoff the map and the object's box are better than from
-                # where the plan was made: plan once more from here (a short plan: the
-                # nearest standoff is this one) before the hand goes near the object.
-                self._refined = True
-                self._enter("plan", obs.t, "refine the grasp from the standoff")
-                return
-            # The map has grown and the track has been refined since planning: what the
-            # hand will do next must still be clear with the object's box as world_state
-            # has it NOW, the same box the kernel takes when it accepts the declaration.
-            m = obs.target
-            if m is not None and obs.voxels is not None and any(
-                    self._clearance(row, p.standoff, obs.voxels, m) < self.cfg.recheck_clearance_m
-                    for row in (*p.pregrasp, *p.approach, *p.lift)):
-                if self.replans >= self.cfg.max_replans:
-                    self._abort(obs.t, "the grasp is no longer clear of the voxel map after "
-                                f"{self.replans} re-plans; holding")
-                    return
-                self.replans += 1
-                self._enter("plan", obs.t, f"the grasp is no longer clear: re-plan "
-                            f"({self.replans})")
-                return
-            # From the pre-grasp on, the hand works next to the object: declared, so the
-            # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
-            self._declared = p.target.track_id
-            self._enter("pregrasp", obs.t)
-            self._traj = self._timed(obs.t, [self._hold, *p.pregrasp])
-
-    def _pregrasp(self, obs: Observation) -> None:
-        if not self._follow(obs):
-            return
+    def _object_still_there(self, obs: Observation) -> bool:
+        """Re-recall: True iff the object is where the plan put it. Moved more than
+        moved_tol_m -> back to plan (at most max_replans times, then abort); missing from
+        the world state for lost_timeout_s -> abort (holding). False while waiting."""
         p = self._plan
         assert p is not None
         m = obs.target
@@ -269,20 +248,56 @@ class GrabTask:
                 self._declared = None
                 self._abort(obs.t, f"the {self.cfg.label} disappeared from the world state "
                             f"before the approach ({obs.target_reason}); holding")
-            return
+            return False
         self._lost_since = None
         moved = float(np.linalg.norm(np.subtract(m.xyz, p.target.xyz)))
-        if moved > self.cfg.moved_tol_m:
-            if self.replans >= self.cfg.max_replans:
-                self._abort(obs.t, f"the {self.cfg.label} moved {moved:.3f} m again after "
-                            f"{self.replans} re-plans; holding")
-                return
-            self.replans += 1
-            self._declared = None
-            self._enter("plan", obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall "
-                        f"and re-plan ({self.replans})")
+        if moved <= self.cfg.moved_tol_m:
+            return True
+        self._replan(obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall and "
+                     "re-plan")
+        return False
+
+    def _replan(self, t: float, why: str) -> None:
+        self._declared = None
+        if self.replans >= self.cfg.max_replans:
+            self._abort(t, f"{why}, but {self.replans} re-plans are spent; holding")
+            return
+        self.replans += 1
+        self._enter("plan", t, f"{why} ({self.replans})")
+
+    def _navigate(self, obs: Observation) -> None:
+        if not self._follow(obs) or not self._object_still_there(obs):
+            return
+        p = self._plan
+        assert p is not None
+        if not self._refined:
+            # Seen from the standoff the map and the object's box are better than from
+            # where the plan was made: plan once more from here (a short plan: the
+            # nearest standoff is this one) before the hand goes near the object.
+            self._refined = True
+            self._enter("plan", obs.t, "refine the grasp from the standoff")
+            return
+        # The map has grown and the track has been refined since planning: what the
+        # hand will do next must still be clear with the object's box as world_state
+        # has it NOW, the same box the kernel takes when it accepts the declaration.
+        m = obs.target
+        if m is not None and obs.voxels is not None and any(
+                self._clearance(row, p.standoff, obs.voxels, m) < self.cfg.recheck_clearance_m
+                for row in (*p.pregrasp, *p.approach, *p.lift)):
+            self._replan(obs.t, "the grasp is no longer clear of the voxel map")
+            return
+        # From the pre-grasp on, the hand works next to the object: declared, so the
+        # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
+        self._declared = p.target.track_id
+        self._enter("pregrasp", obs.t)
+        self._traj = self._timed(obs.t, [self._hold, *p.pregrasp])
+
+    def _pregrasp(self, obs: Observation) -> None:
+        if not self._follow(obs) or not self._object_still_there(obs):
             return
         self._enter("approach", obs.t)
+        p = self._plan
+        assert p is not None
         self._traj = self._timed(obs.t, [self._hold, *p.approach])
 
     def _approach(self, obs: Observation) -> None:

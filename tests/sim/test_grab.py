@@ -143,3 +143,45 @@ def test_other_objects_are_grabbed_the_same_way(label: str) -> None:
     g = report["grab"]
     assert g["success"], g["failures"]
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
+
+
+def test_mug_moved_during_the_drive_is_re_recalled_and_still_grabbed() -> None:
+    """The test (not the task) slides the mug 10 cm along the counter while the robot
+    drives; the task must notice it from perception before the pre-grasp and re-plan."""
+    from openral_cfg.runtime import executor as executor_mod
+    from openral_cfg.runtime.bus import Bus
+    from openral_cfg.runtime.component import RuntimeContext
+    from openral_cfg.runtime.tf import TfBuffer
+
+    opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
+                         enable_object_detector=True, grab="mug")
+    plan = compile_robot("panda_mobile", ROBOTS, opts).plan
+    assert plan is not None
+    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
+                         scenes_dir=SCENES, plan_hash=plan.plan_hash)
+    ctx.resources["plan_hash_verified"] = plan.plan_hash
+    ex = executor_mod.build(plan, ctx)
+    with ex:
+        assert ex.start() is None
+        world = ctx.resources["sim_world"]
+        task = ex.component("task_controller").task
+        body = world.objects["mug"]
+        adr = int(world.model.jnt_qposadr[world.model.body_jntadr[body]])
+        rest_z = float(world.data.xpos[body][2])
+        moved = []
+
+        def tick(t: float) -> bool:
+            if not moved and task.phase == "navigate":
+                world.data.qpos[adr + 1] -= 0.10  # freejoint y
+                world.data.qvel[world.model.body_dofadr[body]:][:6] = 0.0
+                moved.append(t)
+            return task.phase in ("done", "aborted")
+
+        result = ex.run(45.0, tick)
+        assert result.fault is None
+        assert moved, "the drive never started"
+        details = [r.detail for r in task.records if r.phase == "plan"]
+        assert any("moved" in d for d in details), details
+        assert task.phase == "done", task.outcome
+        assert float(world.data.xpos[body][2]) - rest_z >= 0.05
+        assert float(world.data.xpos[body][1]) == pytest.approx(0.2, abs=0.03)
