@@ -8,6 +8,7 @@ compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 re
 
 from __future__ import annotations
 
+import re
 import sys
 from enum import StrEnum
 from pathlib import Path
@@ -19,6 +20,7 @@ from pydantic import ValidationError
 from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import parse_set_flag
 from openral_cfg.compose import DEFAULT_SCENE, compile_robot, scene_problem
+from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, render_json, render_text
 
 GRAB_MAX_DURATION_S = 60.0  # --grab stops when the task ends; this bounds a stuck task
@@ -126,6 +128,10 @@ def run_command(
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
 
+    for flag, value in (("--grab", grab), ("--start", start)):
+        if value is not None and not re.fullmatch(ROS_NAME_PATTERN, value):
+            raise typer.BadParameter(f"{value!r} is not a name ([A-Za-z][A-Za-z0-9_]*)",
+                                     param_hint=flag)
     if robot is not None:
         try:
             overrides: tuple[Override, ...] = tuple(parse_set_flag(s) for s in sets or ())
