@@ -226,6 +226,7 @@ def _grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         speed_fraction=round(0.8 * posture.max_joint_speed_factor, 6),
         voxel_clearance_m=round(posture.world_voxel_margin_m + 0.01, 6),
         kernel_margin_m=posture.world_voxel_margin_m,
+        grasp_lift_allowance_m=posture.grasp_lift_allowance_m,
         objects_topic=OBJECTS_TOPIC,
         voxels_topic=VOXELS_TOPIC,
         grasp_topic=GRASP_TOPIC if posture.grasp_exclusion else None,

@@ -183,6 +183,9 @@ class KernelPosture(Params):
     # ``grasp_links`` only. Decided by decide_posture alone; never without world_voxel.
     grasp_exclusion: bool = False
     grasp_links: tuple[RosName, ...] = ()
+    # The exclusion box also reaches this far above the object: the space it is lifted into
+    # (a held object hides from the detector, so world_state's track cannot follow it).
+    grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0
 
 
 class SafetyKernelParams(Params):
@@ -232,6 +235,7 @@ class GrabSpec(Params):
     # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
     voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
     kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
+    grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
     objects_topic: Topic
     voxels_topic: Topic
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion

@@ -40,6 +40,11 @@ def testable_link_pairs(
     return len(links), pairs
 
 
+# How far above the declared object the grasp exclusion reaches: the 10 cm lift plus one
+# voxel of slack. Fixed here, not a knob: it is part of what the exclusion is.
+GRASP_LIFT_ALLOWANCE_M = 0.15
+
+
 def hand_links(joints: Iterable[JointSpec]) -> tuple[str, ...]:
     """The links of the hand: the rigid body the gripper joints hang from (their parent
     link and every link joined to it by fixed joints) and the gripper joints' children.
@@ -86,6 +91,7 @@ def decide_posture(
     return KernelPosture(
         grasp_exclusion=grasp,
         grasp_links=tuple(grasp_links) if grasp else (),
+        grasp_lift_allowance_m=GRASP_LIFT_ALLOWANCE_M if grasp else 0.0,
         checks=checks,
         world_voxel_enabled=world_voxel,
         max_joint_speed_factor=safety.max_joint_speed_factor,
@@ -115,6 +121,10 @@ def baseline_violations(posture: KernelPosture, safety_floor: SafetySpec) -> lis
                         "a voxel check that runs)")
     if posture.grasp_exclusion != bool(posture.grasp_links):
         problems.append("grasp_exclusion disagrees with grasp_links")
+    if not posture.grasp_lift_allowance_m <= (
+            GRASP_LIFT_ALLOWANCE_M if posture.grasp_exclusion else 0.0):
+        problems.append(f"grasp_lift_allowance_m={posture.grasp_lift_allowance_m} is more than "
+                        "the posture decides")
     for knob, direction in KNOB_DIRECTION.items():
         value, floor = getattr(posture, knob), getattr(safety_floor, knob)
         # Comparisons are written as "not (allowed)" so a NaN, which compares False with
@@ -131,4 +141,5 @@ def baseline_violations(posture: KernelPosture, safety_floor: SafetySpec) -> lis
 def is_baseline(posture: KernelPosture) -> bool:
     """True iff the posture runs exactly the baseline checks (no world voxel check)."""
     return (tuple(posture.checks) == BASELINE_CHECKS and not posture.world_voxel_enabled
-            and not posture.grasp_exclusion and not posture.grasp_links)
+            and not posture.grasp_exclusion and not posture.grasp_links
+            and posture.grasp_lift_allowance_m == 0.0)

@@ -164,8 +164,9 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
                                                          kernel.posture.world_voxel_enabled):
         problems.append(f"the kernel runs {list(kernel.posture.checks)} but the plan's options "
                         f"decide {list(decided.checks)}")
-    if (decided.grasp_exclusion, decided.grasp_links) != (kernel.posture.grasp_exclusion,
-                                                          kernel.posture.grasp_links):
+    if (decided.grasp_exclusion, decided.grasp_links, decided.grasp_lift_allowance_m) != (
+            kernel.posture.grasp_exclusion, kernel.posture.grasp_links,
+            kernel.posture.grasp_lift_allowance_m):
         problems.append("the kernel's grasp exclusion differs from the one the plan's options "
                         f"decide ({list(decided.grasp_links)} excluded links)")
     for node, params in typed:

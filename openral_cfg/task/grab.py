@@ -104,16 +104,19 @@ class GrabConfig:
     standoff_distances: tuple[float, ...]
     voxel_clearance_m: float  # what a plan keeps from every voxel it must not touch
     recheck_clearance_m: float  # what it must still keep at the declaration (kernel + 3 mm)
+    grasp_lift_allowance_m: float = 0.0  # the kernel's (0 without the exclusion)
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
     recall_timeout_s: float = 12.0
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
     max_replans: int = 2
+    approach_speed_mps: float = 0.06
+    lift_speed_mps: float = 0.03
     replan_wait_s: float = 4.0  # after a move, keep re-trying the plan this long
     replan_every_s: float = 0.5
     lift_m: float = 0.10
-    pregrasp_m: float = 0.12
+    pregrasp_m: float = 0.10
     tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
     carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
     hold_s: float = 1.5
@@ -298,7 +301,8 @@ class GrabTask:
         self._enter("approach", obs.t)
         p = self._plan
         assert p is not None
-        self._traj = self._timed(obs.t, [self._hold, *p.approach])
+        self._traj = self._timed(obs.t, [self._hold, *p.approach],
+                                 self.cfg.pregrasp_m / self.cfg.approach_speed_mps)
 
     def _approach(self, obs: Observation) -> None:
         if self._follow(obs):
@@ -319,7 +323,9 @@ class GrabTask:
                     row[self.cfg.gripper_cols] = self.cfg.gripper_closed
                     rows.append(row)
                 self._enter("lift", obs.t)
-                self._traj = self._timed(obs.t, rows)
+                # Slowly: world_state's track of the object follows it with a lag, and the
+                # kernel's exclusion box follows the track (HZ-003).
+                self._traj = self._timed(obs.t, rows, self.cfg.lift_m / self.cfg.lift_speed_mps)
         elif self._traj is not None:
             self._hold = self._traj.sample(obs.t)
 
@@ -487,11 +493,12 @@ class GrabTask:
         reach = cfg.voxel_clearance_m + vox.resolution
         groups = [(np.ones(len(s), dtype=bool), vox.occupancy)]
         if grasped is not None and cfg.hand_capsules.any():
-            # No padding here (the kernel pads by one voxel): the plan keeps a voxel of
-            # slack for the track's box changing between planning and execution.
+            # The kernel's rule (HZ-003): the box (+1 voxel), raised by the lift allowance.
+            a = cfg.grasp_lift_allowance_m
             masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
-                                          vox.map_from_grid, np.array(grasped.xyz),
-                                          np.array(grasped.extent))
+                                          vox.map_from_grid,
+                                          np.array(grasped.xyz) + np.array([0, 0, a / 2]),
+                                          np.array(grasped.extent) + np.array([0, 0, a]))
             groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
         best = math.inf
         for sel, occ in groups:
@@ -545,8 +552,8 @@ class GrabTask:
         return bool(err.max() <= self.cfg.settle_tol) or \
             obs.t - self._traj.end > self.cfg.settle_timeout_s
 
-    def _timed(self, t: float, rows: list[np.ndarray]) -> Trajectory:
-        return timed(t, rows, self.cfg.limits, self.cfg.speed_fraction)
+    def _timed(self, t: float, rows: list[np.ndarray], min_s: float = 0.0) -> Trajectory:
+        return timed(t, rows, self.cfg.limits, self.cfg.speed_fraction, min_total_s=min_s)
 
     def _base_from_origin(self, q: np.ndarray) -> np.ndarray:
         tree = self.cfg.arm.tree

@@ -59,8 +59,9 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
 def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
-                  lift_m: float = 0.10, hand_clearance_m: float = 0.015,
-                  fingertip_clearance_m: float = 0.012) -> list[GraspChoice] | GraspRefusal:
+                  lift_m: float = 0.10, hand_clearance_m: float = 0.02,
+                  fingertip_clearance_m: float = 0.012,
+                  min_grip_m: float = 0.03) -> list[GraspChoice] | GraspRefusal:
     """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
     (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
     above is free, then from the side at a few heights. The planner takes the first one
@@ -95,8 +96,10 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             # top, and a tilted hand's lower edge hangs lower by its half thickness.
             under = (gripper.hand_depth_m * np.cos(tilt)
                      - gripper.hand_half_thickness_m * np.sin(tilt))
-            tcp = np.array([centre[0], centre[1],
-                            max(top - max(under - hand_clearance_m, 0.0), lowest)])
+            z = max(top - (under - hand_clearance_m), lowest)
+            if top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
+                continue  # the pads would hold less than min_grip_m of the object
+            tcp = np.array([centre[0], centre[1], z])
             # Tilted about the closing axis, the wrist leans back toward the base: the
             # same pads-across grasp, reached from a little closer.
             approach = down * np.cos(tilt) + forward * np.sin(tilt)

@@ -45,12 +45,17 @@ class Trajectory:
 
 
 def timed(t0: float, waypoints: list[np.ndarray], limits: Limits, speed_fraction: float,
-          min_segment_s: float = 0.05) -> Trajectory:
-    """Time a waypoint list (the first is the current target) under the speed bound."""
+          min_segment_s: float = 0.05, min_total_s: float = 0.0) -> Trajectory:
+    """Time a waypoint list (the first is the current target) under the speed bound;
+    ``min_total_s`` stretches it (slower is always within the bound)."""
     rows = [np.clip(np.asarray(w, dtype=float), limits.lo, limits.hi) for w in waypoints]
     vmax = limits.vmax * speed_fraction
     times = [t0]
     for a, b in itertools.pairwise(rows):
         dt = float(np.max(np.abs(b - a) / vmax)) if len(a) else 0.0
         times.append(times[-1] + max(dt, min_segment_s))
-    return Trajectory(t0=t0, times=np.array(times), rows=np.stack(rows))
+    arr = np.array(times)
+    total = arr[-1] - t0
+    if total < min_total_s and total > 0:
+        arr = t0 + (arr - t0) * (min_total_s / total)
+    return Trajectory(t0=t0, times=arr, rows=np.stack(rows))

@@ -101,13 +101,13 @@ GRIPPER = GripperModel(max_opening_m=0.1, finger_half_length_m=0.027, hand_depth
 def test_grasp_options_top_down_first_then_side() -> None:
     opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15]), 0.05,
                          np.array([1.0, 0.3]), GRIPPER, overhead_free=True,
-                         tilts_rad=(0.0, 0.5))
+                         tilts_rad=(0.0, 0.3), min_grip_m=0.02)
     assert not isinstance(opts, GraspRefusal)
     assert [o.kind for o in opts][:2] == ["top_down", "top_down"]
     assert "side" in [o.kind for o in opts]
     upright = opts[0]
-    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 1.5 cm above it.
-    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.015, abs=1e-9)
+    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 2 cm above it.
+    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.02, abs=1e-9)
     assert np.allclose(upright.approach, [0, 0, -1]) and np.allclose(upright.closing, [0, 1, 0])
     assert upright.pregrasp[2] > upright.tcp[2] and upright.lift[2] == pytest.approx(
         upright.tcp[2] + 0.10)

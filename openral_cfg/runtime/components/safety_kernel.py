@@ -380,8 +380,9 @@ class SafetyKernel(Component[SafetyKernelParams]):
     def _verified_grasp_box(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(centre, extent) in map of the declared grasp, or None (the full check for every
         link). The box verified at declaration, joined (bounding box of the two) with the
-        track's current box while world_state still sees it fresh: the object may move
-        with the hand, but what was allowed at declaration stays allowed. At most
+        track's current box while world_state still sees it fresh (what was allowed at
+        declaration stays allowed), raised at the top by the posture's
+        grasp_lift_allowance_m (the space the object is lifted into). At most
         grasp_max_duration_s after the declaration."""
         decl, box0 = self._declared, self._grasp_box
         if not self._grasp_on or decl is None or self._grasp_since is None or box0 is None:
@@ -390,10 +391,12 @@ class SafetyKernel(Component[SafetyKernelParams]):
             self._declared, self._grasp_box = None, None
             return None
         fresh = self._track_box(decl, t)
-        if fresh is None:
-            return box0
-        lo = np.minimum(box0[0] - box0[1] / 2, fresh[0] - fresh[1] / 2)
-        hi = np.maximum(box0[0] + box0[1] / 2, fresh[0] + fresh[1] / 2)
+        lo, hi = box0[0] - box0[1] / 2, box0[0] + box0[1] / 2
+        if fresh is not None:
+            lo = np.minimum(lo, fresh[0] - fresh[1] / 2)
+            hi = np.maximum(hi, fresh[0] + fresh[1] / 2)
+        # ... and the space the object is lifted into (the hand hides it from the detector).
+        hi = hi + np.array([0.0, 0.0, self.params.posture.grasp_lift_allowance_m])
         return (lo + hi) / 2, hi - lo
 
     def _grasp_split_check(self, start: np.ndarray, end: np.ndarray, grid: VoxelGrid,

@@ -102,6 +102,7 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         standoff_distances=(0.52, 0.56, 0.6, 0.62, 0.64, 0.67, 0.7, 0.74, 0.78, 0.82, 0.86, 0.9),
         voxel_clearance_m=spec.voxel_clearance_m,
         recheck_clearance_m=spec.kernel_margin_m + 0.003,
+        grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
     )
 
