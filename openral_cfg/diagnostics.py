@@ -244,6 +244,17 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo(
         "OR440", "topic-type-conflict", "error", "two ports declare one topic with different types"
     ),
+    CodeInfo(
+        "OR450", "grab-needs-perception", "error",
+        "--grab without the object detector and the voxel map to recall from",
+    ),
+    CodeInfo(
+        "OR451", "grab-needs-arm-and-gripper", "error",
+        "--grab on a robot without arm and gripper joints",
+    ),
+    CodeInfo(
+        "OR452", "unknown-start-pose", "error", "--start names a pose the scene does not declare"
+    ),
     # --- render to ROS 2 formats (issue 13) ---------------------------------------------
     CodeInfo(
         "OR460", "ros2-render-refused", "error",

@@ -18,6 +18,8 @@ OCTREE = "/openral/octomap/octree"
 WORLD_VOXELS = "/openral/world_voxels"
 DETECTIONS = "/openral/perception/objects"
 WORLD_OBJECTS = "/openral/world_state/detected_objects"
+# The grab task's grasp declaration (only in a plan whose kernel has the grasp exclusion).
+GRASP = "/openral/task/grasp"
 CAMERA_TOPIC_PREFIX = "/openral/cameras"
 
 
@@ -53,6 +55,7 @@ VOXEL_GRID_MSG = "openral_msgs/msg/VoxelGrid"
 DETECTION2D_ARRAY_MSG = "vision_msgs/msg/Detection2DArray"
 WORLD_OBJECTS_MSG = "openral_msgs/msg/WorldObjects"
 DIAGNOSTIC_ARRAY_MSG = "diagnostic_msgs/msg/DiagnosticArray"
+GRASP_DECLARATION_MSG = "openral_msgs/msg/GraspDeclaration"
 
 SENSOR_STREAM_TYPES = frozenset({IMAGE_MSG, POINT_CLOUD2_MSG, SEGMENTATION_MSG})
 

@@ -15,7 +15,7 @@ from typer.core import TyperGroup
 # command name -> module under openral_cfg.bench (one `register(bench_app)` each)
 BENCHES: dict[str, str] = {"sensors": "sensors", "lift": "lift", "kernel": "kernel",
                            "run": "run", "upstream-lint": "upstream_lint", "dds": "dds",
-                           "record": "record"}
+                           "record": "record", "grab": "grab"}
 
 
 class _LazyBenches(TyperGroup):

@@ -64,6 +64,7 @@ class MujocoSimParams(Params):
     map_frame: RosName
     joints: tuple[SimJoint, ...]
     home_joint_positions: dict[str, float] = Field(default_factory=dict)
+    start: RosName | None = None  # a named start pose of the scene (None: its default)
     # The only topic whose commands reach the actuators; the plan shows it explicitly.
     command_topic: Topic = T.KERNEL_COMMAND
     joint_states_topic: Topic = T.JOINT_STATES
@@ -183,6 +184,14 @@ class KernelPosture(Params):
     world_voxel_margin_m: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)]
     world_voxel_max_cells: Annotated[int, Field(gt=0)]
     world_voxel_deadline_s: Annotated[float, Field(gt=0, le=5.0, allow_inf_nan=False)]
+    # Grasp exclusion (HZ-012): while the controller declares a grasp of one world_state
+    # track, that track's box (+1 voxel) is left out of the world-voxel check for
+    # ``grasp_links`` only. Decided by decide_posture alone; never without world_voxel.
+    grasp_exclusion: bool = False
+    grasp_links: tuple[RosName, ...] = ()
+    # The exclusion box also reaches this far above the object: the space it is lifted into
+    # (a held object hides from the detector, so world_state's track cannot follow it).
+    grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0
 
 
 class SafetyKernelParams(Params):
@@ -200,11 +209,42 @@ class SafetyKernelParams(Params):
     command_out_topic: Topic = T.KERNEL_COMMAND
     status_topic: Topic = T.KERNEL_STATUS
     voxels_topic: Topic | None = None  # set iff posture.world_voxel_enabled
+    # Set iff posture.grasp_exclusion: the controller's declaration and the world state's
+    # tracks it is verified against.
+    grasp_topic: Topic | None = None
+    objects_topic: Topic | None = None
+    # A declaration is accepted only for a track seen this recently; it then lasts at most
+    # grasp_max_duration_s (the hand hides the object it holds, so the track goes stale).
+    grasp_track_max_age_s: Annotated[float, Field(gt=0, le=5.0)] = 2.0
+    grasp_max_duration_s: Annotated[float, Field(gt=0, le=60.0)] = 30.0
 
 
 class ScriptedTarget(Params):
     t: Annotated[float, Field(ge=0)]
     positions: dict[RosName, Finite]
+
+
+class GrabSpec(Params):
+    """What the grab task needs, derived at compile time (``--grab LABEL``)."""
+
+    label: RosName
+    base_frame: RosName
+    map_frame: RosName
+    joints: tuple[JointSpec, ...]
+    collision_geometry: tuple[CollisionGeometry, ...]
+    hand_links: tuple[RosName, ...]
+    tcp_link: RosName
+    tcp_offset_xyz: tuple[Finite, Finite, Finite]
+    gripper_max_opening_m: PositiveFinite
+    # The kernel's speed factor times a safety fraction: the task is slower by construction.
+    speed_fraction: Annotated[float, Field(gt=0, le=1)]
+    # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
+    voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
+    kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
+    grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
+    objects_topic: Topic
+    voxels_topic: Topic
+    grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
 
 
 class TaskControllerParams(Params):
@@ -213,6 +253,20 @@ class TaskControllerParams(Params):
     script: tuple[ScriptedTarget, ...] = ()
     joint_states_topic: Topic = T.JOINT_STATES
     command_topic: Topic = T.TASK_COMMAND
+    grab: GrabSpec | None = None
+    # Grab tuning (overridable with --set task_controller.<name>=...).
+    finger_half_length_m: Annotated[float, Field(gt=0, le=0.2)] = 0.027
+    # The hand's underside above the pad centre: what must stay clear of an object's top.
+    hand_underside_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0254
+    footprint_front_m: Annotated[float, Field(gt=0, le=3)] = 0.30
+    footprint_back_m: Annotated[float, Field(gt=0, le=3)] = 0.31
+    footprint_half_width_m: Annotated[float, Field(gt=0, le=3)] = 0.46
+    # At least half a 5 cm cell's diagonal: a cell whose centre is outside the grown
+    # rectangle cannot touch the footprint itself.
+    footprint_margin_m: Annotated[float, Field(ge=0.0354, le=0.5)] = 0.0354
+    recall_timeout_s: Annotated[float, Field(gt=0, le=120)] = 12.0
+    hold_s: Annotated[float, Field(gt=0, le=60)] = 1.5
+    lift_m: Annotated[float, Field(gt=0, le=0.3)] = 0.10
 
 
 # The kinds, their order and PARAMS_BY_KIND are declared by openral_cfg/kinds (one module

@@ -15,6 +15,13 @@ HZ-002): fail-closed rejections (no latch) for missing, stale, non-finite or unk
 inputs and, with world_voxel on, a missing, empty, stale, over-capacity or unplaceable
 grid; latched E-stops for envelope (position or speed), self-collision and world voxel
 hits, at the commanded and at the measured configuration (the latter every tick).
+
+The grasp exclusion (HZ-012) is part of the decision, not of the shell: a model whose
+posture has it (only ever on top of world_voxel) reads the controller's grasp
+declarations and world_state's tracks from ``Inputs``, verifies a declaration against
+the track it names (``GraspReason``), keeps the granted box in ``Memory`` and, while it
+lasts, tests the hand's capsules against the grid without that box's cells (+1 voxel);
+every other capsule, and the hand outside the box, stays checked.
 """
 
 from __future__ import annotations
@@ -29,11 +36,19 @@ import numpy as np
 from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.collision import (
+    VoxelHit,
     capsule_pair_clearance,
     capsules_vs_grid,
+    exclude_object_cells,
     self_collision_pairs,
 )
-from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
+from openral_cfg.runtime.messages import (
+    GraspDeclaration,
+    JointCommand,
+    JointState,
+    VoxelGrid,
+    WorldObjects,
+)
 
 MEASURED_SLACK_RAD = 0.01
 MEASURED_SLACK_M = 0.002
@@ -56,6 +71,40 @@ class Reason(StrEnum):
     WORLD_VOXEL = "world_voxel"
     ESTOPPED = "estopped"  # latched: nothing passes until reset
     SUPERSEDED = "superseded"  # a newer command came in the same period
+
+
+class GraspReason(StrEnum):
+    """What the kernel made of a grasp declaration (HZ-012), or why a grant ended."""
+
+    ACCEPTED = "grasp_accepted"  # world_state holds the track, label and box: granted
+    WITHDRAWN = "grasp_withdrawn"  # the controller withdrew it (active = false)
+    NO_TRACK = "grasp_no_track"  # world_state has no such track
+    LABEL_MISMATCH = "grasp_label_mismatch"  # the track carries another label
+    TRACK_STALE = "grasp_track_stale"  # the track was not seen within grasp_track_max_age_s
+    TRACK_INVALID = "grasp_track_invalid"  # the track's box is not finite or negative
+    EXPIRED = "grasp_expired"  # grasp_max_duration_s after it was granted
+
+
+@dataclass(frozen=True)
+class GraspEvent:
+    reason: GraspReason
+    track_id: int
+    detail: str
+
+    @property
+    def granted(self) -> bool:
+        return self.reason is GraspReason.ACCEPTED
+
+
+@dataclass(frozen=True, eq=False)
+class GraspGrant:
+    """A verified declaration: world_state's box of the track (map frame) at the time."""
+
+    track_id: int
+    label: str
+    lo: np.ndarray
+    hi: np.ndarray
+    since: float
 
 
 # The status `kind` and counter names the report and the earlier kernel used.
@@ -101,6 +150,8 @@ class KernelModel:
     max_step: np.ndarray
     checks: frozenset[str]
     world: bool
+    grasp: bool  # the grasp exclusion: only ever with world (decide_posture, re-checked)
+    hand: np.ndarray  # per capsule: a grasp link (all False without the exclusion)
     _cols: dict[tuple[str, ...], np.ndarray | None] = field(default_factory=dict)
 
     @classmethod
@@ -111,6 +162,10 @@ class KernelModel:
         movable = [j for j in p.joints if j.movable]
         vmax = np.array([j.velocity_limit or 0.0 for j in movable])
         checks = frozenset(p.posture.checks)
+        world = p.posture.world_voxel_enabled and "world_voxel" in checks
+        # No voxel check, no exclusion from it: nothing here can narrow a check that is off.
+        grasp = world and p.posture.grasp_exclusion and bool(p.posture.grasp_links)
+        hand_links = set(p.posture.grasp_links) if grasp else set()
         return cls(
             params=p, tree=tree, capsules=capsules, edges=tree.edges_to(capsules.links),
             pair_i=pi, pair_j=pj,
@@ -122,7 +177,8 @@ class KernelModel:
             slack=np.array([MEASURED_SLACK_M if j.joint_type == "prismatic"
                             else MEASURED_SLACK_RAD for j in movable]),
             max_step=vmax * p.posture.max_joint_speed_factor / p.rate_hz,
-            checks=checks, world=p.posture.world_voxel_enabled and "world_voxel" in checks,
+            checks=checks, world=world, grasp=grasp,
+            hand=np.array([link in hand_links for link in capsules.links], dtype=bool),
         )
 
     @property
@@ -151,13 +207,15 @@ class Memory:
     ref: np.ndarray  # last accepted target per joint
     commanded: np.ndarray  # whether ref holds a target (else the measured position counts)
     estop: Finding | None = None  # the latch
+    grasp: GraspGrant | None = None  # the verified grasp declaration, if any
 
     @classmethod
     def initial(cls, model: KernelModel) -> Memory:
         return cls(np.zeros(model.n), np.zeros(model.n, dtype=bool))
 
     def reset(self) -> Memory:
-        """Clear the latch; targets restart from the measured state."""
+        """Clear the latch (and any grasp grant); targets restart from the measured
+        state."""
         return Memory(self.ref.copy(), np.zeros_like(self.commanded), None)
 
 
@@ -169,6 +227,12 @@ class Inputs:
     grid: VoxelGrid | None = None  # the latest received (world_voxel only)
     # T_grid_from_base at ``now`` from TF, or None when TF cannot give it.
     grid_from_base: np.ndarray | None = None
+    # Grasp exclusion only (ignored by a model without it): this tick's declarations,
+    # oldest first, world_state's latest tracks, and T_map_from_grid at the grid's stamp
+    # (None when TF cannot give it: then nothing is excluded).
+    declarations: tuple[GraspDeclaration, ...] = ()
+    tracks: WorldObjects | None = None
+    map_from_grid: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,6 +241,8 @@ class Verdict:
     findings: tuple[Finding, ...]  # each is published as a status, in order
     counts: tuple[str, ...]  # counter names to bump (legacy kinds, "superseded")
     memory: Memory
+    grasp_events: tuple[GraspEvent, ...] = ()  # declarations judged, grants ended
+    exclusion_checks: int = 0  # voxel checks this tick that left the granted box out
 
     @property
     def estop(self) -> Finding | None:
@@ -198,6 +264,10 @@ class _Decision:
         self.ref = memory.ref.copy()
         self.commanded = memory.commanded.copy()
         self.estop = memory.estop
+        self.grant = memory.grasp
+        self.grasp_events: list[GraspEvent] = []
+        self.exclusion_checks = 0
+        self.box: tuple[np.ndarray, np.ndarray] | None = None
         self.q_now = np.zeros(model.n)
         self.batch = np.zeros((2, model.n))  # row 0 measured, row 1 commanded
         self.findings: list[Finding] = []
@@ -207,6 +277,9 @@ class _Decision:
 
     def run(self) -> Verdict:
         m = self.m
+        if m.grasp:
+            self._judge_declarations()
+            self.box = self._exclusion_box()
         state_problem = self._load_state()
         state_ok = state_problem is None
         if state_ok and self.estop is None and "envelope" in m.checks:
@@ -226,7 +299,71 @@ class _Decision:
             self._check_geometry(self.batch[:1], ("measured",))
         return Verdict(forward=self.forward, findings=tuple(self.findings),
                        counts=tuple(self.counts),
-                       memory=Memory(self.ref, self.commanded, self.estop))
+                       memory=Memory(self.ref, self.commanded, self.estop, self.grant),
+                       grasp_events=tuple(self.grasp_events),
+                       exclusion_checks=self.exclusion_checks)
+
+    # -- grasp exclusion (HZ-012) ------------------------------------------------------
+    def _judge_declarations(self) -> None:
+        """Each declaration replaces the grant: a withdrawal or one that fails
+        verification leaves none. The box is world_state's, never the controller's."""
+        for decl in self.x.declarations:
+            self.grant = None
+            if not decl.active:
+                self.grasp_events.append(GraspEvent(GraspReason.WITHDRAWN, decl.track_id,
+                                                    "the controller withdrew its grasp"))
+                continue
+            box, reason, detail = self._track_box(decl.track_id, decl.label)
+            if box is not None:
+                self.grant = GraspGrant(decl.track_id, decl.label, box[0], box[1], self.t)
+            self.grasp_events.append(GraspEvent(reason, decl.track_id, detail))
+
+    def _track_box(self, track_id: int, label: str
+                   ) -> tuple[tuple[np.ndarray, np.ndarray] | None, GraspReason, str]:
+        """(lo, hi) in map of world_state's track, if it holds that track with that label,
+        seen within grasp_track_max_age_s and with a finite box; else why not."""
+        p = self.m.params
+        tracks = self.x.tracks.objects if self.x.tracks is not None else ()
+        obj = next((o for o in tracks if o.track_id == track_id), None)
+        if obj is None:
+            return None, GraspReason.NO_TRACK, f"world_state has no track {track_id}"
+        if obj.label != label:
+            return None, GraspReason.LABEL_MISMATCH, \
+                f"track {track_id} is a {obj.label!r}, not a {label!r}"
+        age = self.t - obj.last_seen
+        if not 0.0 <= age <= p.grasp_track_max_age_s:
+            return None, GraspReason.TRACK_STALE, \
+                f"track {track_id} last seen {age:.3f} s ago (max {p.grasp_track_max_age_s} s)"
+        c, e = np.asarray(obj.xyz, dtype=float), np.asarray(obj.extent, dtype=float)
+        if not (c.shape == e.shape == (3,) and np.all(np.isfinite(c))
+                and np.all(np.isfinite(e)) and np.all(e >= 0)):
+            return None, GraspReason.TRACK_INVALID, f"track {track_id} has no finite box"
+        return (c - e / 2, c + e / 2), GraspReason.ACCEPTED, \
+            f"grasp of track {track_id} ({label}) granted"
+
+    def _exclusion_box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(centre, extent) in map left out of the hand's voxel check this tick, or None.
+        The box verified at declaration, joined (bounding box of the two) with the track's
+        current box while world_state still sees it fresh (what was allowed stays
+        allowed), raised at the top by grasp_lift_allowance_m (the space the object is
+        lifted into: a held object hides from the detector). At most
+        grasp_max_duration_s after it was granted."""
+        g = self.grant
+        if g is None:
+            return None
+        p = self.m.params
+        if not self.t - g.since <= p.grasp_max_duration_s:
+            self.grant = None
+            self.grasp_events.append(GraspEvent(
+                GraspReason.EXPIRED, g.track_id,
+                f"grasp of track {g.track_id} expired after {p.grasp_max_duration_s} s"))
+            return None
+        lo, hi = g.lo.copy(), g.hi.copy()
+        fresh, _, _ = self._track_box(g.track_id, g.label)
+        if fresh is not None:
+            lo, hi = np.minimum(lo, fresh[0]), np.maximum(hi, fresh[1])
+        hi[2] += p.posture.grasp_lift_allowance_m
+        return (lo + hi) / 2, hi - lo
 
     # -- inputs ------------------------------------------------------------------------
     def _load_state(self) -> tuple[Reason, str] | None:
@@ -373,14 +510,41 @@ class _Decision:
         start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
         end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
         margin = self.m.params.posture.world_voxel_margin_m
-        hit = capsules_vs_grid(start, end, self.m.capsules.radius, grid.occupancy,
-                               grid.origin, grid.resolution, margin)
+        if self.box is not None and self.x.map_from_grid is not None:
+            hit = self._split_check(start, end, grid, margin, self.box, self.x.map_from_grid)
+        else:  # no grant, or the box cannot be placed in the grid: exclude nothing
+            hit = capsules_vs_grid(start, end, self.m.capsules.radius, grid.occupancy,
+                                   grid.origin, grid.resolution, margin)
         if hit is None:
             return True
         link = self.m.capsules.links[hit.capsule]
         self._trip(Reason.WORLD_VOXEL, (link,), f"{link} within {margin} m of occupied cell "
                    f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
         return False
+
+    def _split_check(self, start: np.ndarray, end: np.ndarray, grid: VoxelGrid,
+                     margin: float, box: tuple[np.ndarray, np.ndarray],
+                     map_from_grid: np.ndarray) -> VoxelHit | None:
+        """Every non-hand capsule against the full grid; the hand's capsules against the
+        grid without the granted box's cells (+1 voxel). The worse hit, with capsule
+        indices of the full set."""
+        self.exclusion_checks += 1
+        radius, hand = self.m.capsules.radius, self.m.hand
+        hits = []
+        body_idx, hand_idx = np.flatnonzero(~hand), np.flatnonzero(hand)
+        if body_idx.size:
+            h = capsules_vs_grid(start[body_idx], end[body_idx], radius[body_idx],
+                                 grid.occupancy, grid.origin, grid.resolution, margin)
+            if h is not None:
+                hits.append(VoxelHit(int(body_idx[h.capsule]), h.cell, h.clearance_m))
+        if hand_idx.size:
+            masked = exclude_object_cells(grid.occupancy, np.asarray(grid.origin, float),
+                                          grid.resolution, map_from_grid, box[0], box[1])
+            h = capsules_vs_grid(start[hand_idx], end[hand_idx], radius[hand_idx], masked,
+                                 grid.origin, grid.resolution, margin)
+            if h is not None:
+                hits.append(VoxelHit(int(hand_idx[h.capsule]), h.cell, h.clearance_m))
+        return min(hits, key=lambda h: h.clearance_m) if hits else None
 
     def _grid_usable(self) -> bool:
         grid = self.x.grid
