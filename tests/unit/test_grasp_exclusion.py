@@ -4,11 +4,13 @@ object's cells (+1 voxel), for the hand links only"."""
 
 from __future__ import annotations
 
+import functools
 import itertools
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tf_script import BusTf
 
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.params import SafetyKernelParams, TaskControllerParams
@@ -26,6 +28,14 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.collision import exclude_object_cells
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.safety_kernel import SafetyKernel
+from openral_cfg.runtime.kernel_core import (
+    GraspReason,
+    Inputs,
+    KernelModel,
+    Memory,
+    Reason,
+    decide,
+)
 from openral_cfg.runtime.messages import (
     DetectedObject,
     GraspDeclaration,
@@ -36,8 +46,8 @@ from openral_cfg.runtime.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.runtime.run import verify_plan
-from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.runtime.run import verify, verify_plan
+from openral_cfg.runtime.verification import PlanVerification
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HAND = ("panda_hand", "panda_leftfinger", "panda_link7", "panda_link8", "panda_rightfinger")
@@ -50,6 +60,7 @@ SAFETY = SafetySpec(max_joint_speed_factor=0.5, world_voxel_margin_m=0.02,
                     world_voxel_deadline_s=1.0)
 
 
+@functools.cache
 def _grab_plan(check: bool, **kw: object) -> RuntimePlan:
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check,
                          enable_object_detector=True, grab="mug", **kw)  # type: ignore[arg-type]
@@ -166,15 +177,21 @@ def test_unknown_start_pose_is_OR452() -> None:
 # -- in the kernel -----------------------------------------------------------------------------
 
 class GraspRig:
-    """A check-on, exclusion-on kernel fed by hand; the base stays at the map origin."""
+    """A check-on, exclusion-on kernel shell on its own bus, fed by hand through its
+    ports (so the shell's wiring of the grasp inputs is under test too); the base stays
+    at the map origin."""
 
     def __init__(self) -> None:
-        node = _grab_plan(True).component("safety_kernel")
+        plan = _grab_plan(True)
+        node = plan.component("safety_kernel")
         assert node is not None
-        self.bus, self.tf = Bus(), TfBuffer()
+        self.bus = Bus()
+        self.tf = BusTf(self.bus)  # the kernel reads TF from /tf and /tf_static only
         self.tf.set_transform(TransformStamped(0.0, "map", "base_link", np.eye(4)), static=True)
-        ctx = RuntimeContext(bus=self.bus, tf=self.tf, seed=0, robots_dir=ROBOTS,
-                             scenes_dir=ROBOTS, plan_hash="0" * 64)
+        token = verify(plan)
+        assert isinstance(token, PlanVerification), token
+        ctx = RuntimeContext(bus=self.bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
+                             plan_hash=plan.plan_hash, verification=token)
         self.kernel = SafetyKernel(node, ctx)
         self.p: SafetyKernelParams = self.kernel.params
         self.names = self.kernel.tree.movable_names
@@ -189,17 +206,12 @@ class GraspRig:
 
     def capsule_end(self, q: np.ndarray, link: str, beyond_m: float = 0.0) -> np.ndarray:
         """The capsule's end point, or a point ``beyond_m`` further along its axis."""
-        start, end = self.kernel.capsules.segments(self.kernel.tree.link_poses(q))
-        i = self.kernel.capsules.links.index(link)
-        axis = (end[0, i] - start[0, i]) / np.linalg.norm(end[0, i] - start[0, i])
-        return end[0, i] + beyond_m * axis
+        return capsule_end(self.kernel.model, q, link, beyond_m)
 
     def feed(self, t: float, q: np.ndarray, occ: np.ndarray, obj: DetectedObject | None,
              declare: GraspDeclaration | None) -> None:
         self.bus.publish(self.p.joint_states_topic, JointState(t, self.names, q, 0 * q))
-        self.bus.publish("/openral/world_voxels", VoxelGrid(
-            stamp=t, frame_id="base_link", origin=ORIGIN, resolution=RES, size=SHAPE,
-            occupancy=occ))
+        self.bus.publish("/openral/world_voxels", _grid(t, occ))
         assert self.p.objects_topic is not None and self.p.grasp_topic is not None
         self.bus.publish(self.p.objects_topic, WorldObjects(t, (obj,) if obj else ()))
         if declare is not None:
@@ -209,6 +221,18 @@ class GraspRig:
         self.bus.publish(self.p.command_in_topic, JointCommand(t, self.names, q, "test"))
         self.kernel.step(t)
         return self.out.drain(), self.status.drain()
+
+
+def capsule_end(m: KernelModel, q: np.ndarray, link: str, beyond_m: float = 0.0) -> np.ndarray:
+    start, end = m.capsules.segments(m.tree.link_poses(q))
+    i = m.capsules.links.index(link)
+    axis = (end[0, i] - start[0, i]) / np.linalg.norm(end[0, i] - start[0, i])
+    return end[0, i] + beyond_m * axis
+
+
+def _grid(t: float, occ: np.ndarray) -> VoxelGrid:
+    return VoxelGrid(stamp=t, frame_id="base_link", origin=ORIGIN, resolution=RES, size=SHAPE,
+                     occupancy=occ)
 
 
 def _cell(p: np.ndarray) -> tuple[int, int, int]:
@@ -229,10 +253,11 @@ def rig() -> GraspRig:
     return GraspRig()
 
 
-def _object_grid(rig: GraspRig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _object_grid(rig: GraspRig | KernelModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # The object's voxel between the fingers: past link7's capsule (the hand's), within
     # its reach + margin, and out of reach of every other link.
-    tip = rig.capsule_end(q, "panda_link7", beyond_m=0.07)
+    m = rig.kernel.model if isinstance(rig, GraspRig) else rig
+    tip = capsule_end(m, q, "panda_link7", beyond_m=0.07)
     occ = np.zeros(SHAPE, np.uint8)
     occ[_cell(tip)] = 1
     return occ, tip
@@ -281,3 +306,117 @@ def test_forearm_into_the_counter_during_a_grasp_is_stopped(rig: GraspRig) -> No
     assert status[-1].state == "estop" and status[-1].kind == "world"
     assert status[-1].links == ("panda_link5",)
     assert rig.kernel.grasp_verified_ticks >= 1  # the exclusion was active all along
+
+
+def test_the_shell_publishes_what_became_of_a_declaration(rig: GraspRig) -> None:
+    q = rig.q()
+    occ, tip = _object_grid(rig, q)
+    rig.feed(0.0, q, occ, _mug_at(tip), DECL)
+    _out, status = rig.tick(0.0, q)
+    granted = [s for s in status if s.reason == GraspReason.ACCEPTED.value]
+    assert len(granted) == 1 and granted[0].state == "ok"
+
+
+# -- the pure core (kernel_core.decide) ---------------------------------------------------------
+
+IDENTITY = np.eye(4)
+
+
+@functools.cache
+def _model(check: bool) -> KernelModel:
+    node = _grab_plan(check).component("safety_kernel")
+    assert node is not None
+    return KernelModel.from_params(node.typed(SafetyKernelParams))
+
+
+def _home(m: KernelModel) -> np.ndarray:
+    return np.array([HOME.get(n, 0.0) for n in m.tree.movable_names])
+
+
+def _inputs(m: KernelModel, t: float, q: np.ndarray, occ: np.ndarray,
+            obj: DetectedObject | None, *decls: GraspDeclaration,
+            map_from_grid: np.ndarray | None = IDENTITY) -> Inputs:
+    names = m.tree.movable_names
+    return Inputs(now=t, state=JointState(t, names, q, 0 * q),
+                  commands=(JointCommand(t, names, q, "test"),), grid=_grid(t, occ),
+                  grid_from_base=np.eye(4), declarations=decls,
+                  tracks=WorldObjects(t, (obj,) if obj else ()), map_from_grid=map_from_grid)
+
+
+def test_model_has_the_exclusion_only_with_the_voxel_check() -> None:
+    on, off = _model(True), _model(False)
+    assert on.world and on.grasp
+    assert tuple(sorted(np.asarray(on.capsules.links)[on.hand])) == tuple(
+        sorted(set(HAND) & set(on.capsules.links)))
+    assert not off.world and not off.grasp and not off.hand.any()
+
+
+@pytest.mark.parametrize(("why", "reason"), [
+    ("wrong_label", GraspReason.LABEL_MISMATCH), ("stale_track", GraspReason.TRACK_STALE),
+    ("no_track", GraspReason.NO_TRACK), ("bad_box", GraspReason.TRACK_INVALID)])
+def test_core_refuses_an_unverifiable_declaration_with_its_reason(why: str,
+                                                                  reason: GraspReason) -> None:
+    m = _model(True)
+    q = _home(m)
+    occ, tip = _object_grid(m, q)
+    obj = {"wrong_label": _mug_at(tip, label="bowl"), "stale_track": _mug_at(tip, seen=-3.0),
+           "no_track": None,
+           "bad_box": DetectedObject(track_id=7, label="mug", xyz=(np.nan, 0.0, 0.0),
+                                     extent=(0.05, 0.05, 0.05), confidence=0.9,
+                                     frame_id="map", observations=3, last_seen=0.0)}[why]
+    v = decide(m, Memory.initial(m), _inputs(m, 0.0, q, occ, obj, DECL))
+    assert [e.reason for e in v.grasp_events] == [reason]
+    assert v.memory.grasp is None and v.exclusion_checks == 0
+    assert v.forward is None and v.estop is not None
+    assert (v.estop.reason, v.estop.links) == (Reason.WORLD_VOXEL, ("panda_link7",))
+
+
+def test_core_grant_lives_in_memory_is_pure_and_ends() -> None:
+    m = _model(True)
+    q = _home(m)
+    occ, tip = _object_grid(m, q)
+    mem0 = Memory.initial(m)
+    v = decide(m, mem0, _inputs(m, 0.0, q, occ, _mug_at(tip), DECL))
+    assert [e.reason for e in v.grasp_events] == [GraspReason.ACCEPTED]
+    assert v.forward is not None and v.estop is None and v.exclusion_checks >= 1
+    assert mem0.grasp is None  # decide mutates nothing
+    g = v.memory.grasp
+    assert g is not None and g.track_id == 7
+    assert np.allclose(g.hi - g.lo, 0.05)
+    # The grant carries over: a later tick, the track no longer seen (the hand hides it).
+    v2 = decide(m, v.memory, _inputs(m, 1.0, q, occ, None))
+    assert v2.forward is not None and v2.estop is None and not v2.grasp_events
+    # Withdrawn: the same command is an E-stop on the hand again.
+    withdraw = GraspDeclaration(1.02, 7, "mug", active=False, source="test")
+    v3 = decide(m, v2.memory, _inputs(m, 1.02, q, occ, None, withdraw))
+    assert [e.reason for e in v3.grasp_events] == [GraspReason.WITHDRAWN]
+    assert v3.memory.grasp is None and v3.estop is not None
+    # Expired: grasp_max_duration_s after the grant, nothing is excluded any more.
+    late = m.params.grasp_max_duration_s + 0.02
+    v4 = decide(m, v2.memory, _inputs(m, late, q, occ, None))
+    assert [e.reason for e in v4.grasp_events] == [GraspReason.EXPIRED]
+    assert v4.memory.grasp is None and v4.estop is not None
+    # A reset clears the grant with the latch.
+    assert v.memory.reset().grasp is None
+
+
+def test_core_without_a_grid_placement_excludes_nothing() -> None:
+    """A grant whose box cannot be placed in the grid (no TF map -> grid) is not used."""
+    m = _model(True)
+    q = _home(m)
+    occ, tip = _object_grid(m, q)
+    v = decide(m, Memory.initial(m), _inputs(m, 0.0, q, occ, _mug_at(tip), DECL,
+                                             map_from_grid=None))
+    assert v.memory.grasp is not None and v.exclusion_checks == 0
+    assert v.estop is not None and v.estop.links == ("panda_link7",)
+
+
+def test_core_ignores_grasp_inputs_without_the_exclusion() -> None:
+    """The baseline kernel (--no-enable-octomap-kernel-check) has no world check to narrow:
+    declarations change nothing and leave no trace."""
+    m = _model(False)
+    q = _home(m)
+    occ, tip = _object_grid(_model(True), q)
+    v = decide(m, Memory.initial(m), _inputs(m, 0.0, q, occ, _mug_at(tip), DECL))
+    assert v.grasp_events == () and v.memory.grasp is None and v.exclusion_checks == 0
+    assert v.forward is not None  # the baseline does not check voxels at all

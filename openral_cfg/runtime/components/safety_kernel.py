@@ -187,6 +187,12 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self.memory = verdict.memory
         for name in verdict.counts:
             self.rejected[name] = self.rejected.get(name, 0) + 1
+        # Grasp events first: the core judges declarations before the tick's command.
+        for e in verdict.grasp_events:
+            # The kernel stays ok; the status records when the exclusion was granted or
+            # ended and why (so a bag shows it beside the commands).
+            self._publish(KernelStatus(stamp=t, state="ok", kind="", detail=e.detail,
+                                       step=self.tick, reason=e.reason.value))
         for f in verdict.findings:
             status = KernelStatus(stamp=t, state=f.outcome, kind=f.kind,  # type: ignore[arg-type]
                                   detail=f.detail, links=f.links, cell=f.cell,
@@ -195,11 +201,6 @@ class SafetyKernel(Component[SafetyKernelParams]):
             if f.outcome == "estop":
                 self.estop = status
             self._publish(status)
-        for e in verdict.grasp_events:
-            # The kernel stays ok; the status records when the exclusion was granted or
-            # ended and why (so a bag shows it beside the commands).
-            self._publish(KernelStatus(stamp=t, state="ok", kind="", detail=e.detail,
-                                       step=self.tick, reason=e.reason.value))
         self.grasp_verified_ticks += verdict.exclusion_checks
         if verdict.forward is not None:
             self.accepted += 1
