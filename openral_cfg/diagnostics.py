@@ -250,7 +250,7 @@ _TABLE: tuple[CodeInfo, ...] = (
     ),
     CodeInfo(
         "OR451", "grab-needs-arm-and-gripper", "error",
-        "--grab on a robot without arm and gripper joints",
+        "--grab on a robot without arm and gripper joints or a planar base (x, y, yaw)",
     ),
     CodeInfo(
         "OR452", "unknown-start-pose", "error", "--start names a pose the scene does not declare"

@@ -259,6 +259,13 @@ def grab_rejections(description: RobotDescription, options: LaunchOptions,
         found.append(diag("OR451", f"--grab needs joints with role {' and '.join(missing)}; "
                           f"robot {description.name} has none", path=path,
                           hint="give the arm's and the gripper's joints their role in robot.yaml"))
+    base = [j for j in description.joints if j.movable and j.role == "base"]
+    if len(base) != 3:
+        # The task drives a holonomic planar base (x, y, yaw) to a standoff; refusing here
+        # keeps a robot it cannot drive from failing at run time.
+        found.append(diag("OR451", f"--grab drives a planar base of 3 joints (x, y, yaw); "
+                          f"robot {description.name} has {len(base)} base joint(s)", path=path,
+                          hint="the grab task needs a mobile base with role: base joints"))
     return found
 
 

@@ -74,12 +74,46 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
                                                     "detection.png", "grab.png"}
 
 
-def test_grab_mug_with_the_voxel_check_on_from_the_clear_start() -> None:
+def test_grab_mug_with_the_voxel_check_on_from_the_clear_start(tmp_path: Path) -> None:
+    """Also recorded: the bag holds the whole task, the grasp declaration and the kernel's
+    grant (the camera streams are left out here only to keep the test short)."""
+    bag = tmp_path / "bag"
     report = _grab("--enable-octomap", "--enable-object-detector", "--grab", "mug",
-                   "--start", "clear")
+                   "--start", "clear", "--record", str(bag),
+                   "--record-topics", "/openral/task/*", "--record-topics", "/openral/kernel/*",
+                   "--record-topics", "/openral/joint_states")
     _assert_success(report)
     assert "world_voxel" in report["kernel"]["checks"]
     assert report["grab"]["grasp_exclusion_ticks"] > 0  # the hand used the exclusion
+    phases = {p["phase"]: p["start_s"] for p in report["grab"]["phases"]}
+    assert report["recording"]["messages"]["/openral/task/grasp"] == 1
+    seen = _bag(bag)
+    # The whole task: from the first tick to the tick the task finished.
+    clock = [t for topic, t, _ in seen if topic == "/clock"]
+    assert clock[0] == 0.0 and clock[-1] == pytest.approx(phases["done"], abs=1e-6)
+    states = [t for topic, t, _ in seen if topic == "/openral/joint_states"]
+    assert states[-1] == pytest.approx(phases["done"], abs=0.021)
+    # The declaration (from the pre-grasp on) and the kernel's grant, in the same tick.
+    [(_, t_decl, decl)] = [s for s in seen if s[0] == "/openral/task/grasp"]
+    assert (decl.label, decl.active) == ("mug", True)
+    assert t_decl == pytest.approx(phases["pregrasp"], abs=1e-6)
+    grants = [(t, {kv.key: kv.value for kv in d.status[0].values}) for topic, t, d in seen
+              if topic == "/openral/kernel/status"]
+    assert [(t, v["state"]) for t, v in grants if v["reason"] == "grasp_accepted"] == [
+        (t_decl, "ok")]
+
+
+def _bag(bag: Path) -> list[tuple[str, float, Any]]:
+    """(topic, log time in s, decoded message) of every message in the bag, read with
+    mcap + mcap-ros2-support (not the writer's library)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    [mcap] = sorted(bag.glob("*.mcap"))
+    with mcap.open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        return [(ch.topic, msg.log_time / 1e9, dec)
+                for _, ch, msg, dec in reader.iter_decoded_messages()]
 
 
 def test_default_start_with_the_check_on_is_still_the_seed_repro() -> None:
@@ -151,19 +185,22 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_still_grabbed() -> None:
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
-    from openral_cfg.runtime.tf import TfBuffer
+    from openral_cfg.runtime.run import verify
+    from openral_cfg.runtime.verification import PlanVerification
 
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                          enable_object_detector=True, grab="mug")
     plan = compile_robot("panda_mobile", ROBOTS, opts).plan
     assert plan is not None
-    ctx = RuntimeContext(bus=Bus(), tf=TfBuffer(), seed=0, robots_dir=ROBOTS,
-                         scenes_dir=SCENES, plan_hash=plan.plan_hash)
-    ctx.resources["plan_hash_verified"] = plan.plan_hash
+    token = verify(plan)
+    assert isinstance(token, PlanVerification), token
+    ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=SCENES,
+                         plan_hash=plan.plan_hash, verification=token)
     ex = executor_mod.build(plan, ctx)
     with ex:
         assert ex.start() is None
-        world = ctx.resources["sim_world"]
+        world = ctx.sim.world
+        assert world is not None
         task = ex.component("task_controller").task
         body = world.objects["mug"]
         adr = int(world.model.jnt_qposadr[world.model.body_jntadr[body]])

@@ -25,21 +25,22 @@ from openral_cfg.runtime.verification import PlanVerification
 
 pytestmark = pytest.mark.sim
 
-FLAGS = list(itertools.product([False, True], repeat=3))
+FLAGS = list(itertools.product([False, True], repeat=4))
 
 
-def _plan(robot: str, octomap: bool, check: bool, detector: bool) -> RuntimePlan | None:
+def _plan(robot: str, octomap: bool, check: bool, detector: bool,
+          grab: bool = False) -> RuntimePlan | None:
     options = LaunchOptions(enable_octomap=octomap, enable_octomap_kernel_check=check,
-                            enable_object_detector=detector)
+                            enable_object_detector=detector, grab="mug" if grab else None)
     return compile_robot(robot, ROBOTS, options).plan
 
 
 @pytest.mark.parametrize("robot", ["panda_mobile", "franka_panda"])
-@pytest.mark.parametrize(("octomap", "check", "detector"), FLAGS,
-                         ids=[f"octomap-{o}-check-{c}-det-{d}" for o, c, d in FLAGS])
+@pytest.mark.parametrize(("octomap", "check", "detector", "grab"), FLAGS,
+                         ids=[f"octomap-{o}-check-{c}-det-{d}-grab-{g}" for o, c, d, g in FLAGS])
 def test_real_ports_equal_the_plan(robot: str, octomap: bool, check: bool,
-                                   detector: bool) -> None:
-    plan = _plan(robot, octomap, check, detector)
+                                   detector: bool, grab: bool) -> None:
+    plan = _plan(robot, octomap, check, detector, grab)
     if plan is None:
         pytest.skip("combination refused at compile time")
     token = verify(plan)

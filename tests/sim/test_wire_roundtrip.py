@@ -14,6 +14,7 @@ import pytest
 from conftest import ROBOTS, SCENES
 
 from openral_cfg import msgs
+from openral_cfg import topics as T
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compose import compile_robot
 from openral_cfg.runtime import wire
@@ -26,10 +27,10 @@ from openral_cfg.runtime.verification import PlanVerification
 pytestmark = pytest.mark.sim
 
 
-@pytest.mark.parametrize("kernel_check", [False, True], ids=["check-off", "check-on"])
-def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> None:
-    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=kernel_check,
-                            enable_object_detector=True)
+def _round_trip_run(options: LaunchOptions, duration: float, until: str | None = None
+                    ) -> tuple[Any, Counter[str], Bus, list[str]]:
+    """Run the plan with a tap that round-trips every message; stop at ``duration`` or
+    once a message has been seen on ``until``."""
     plan = compile_robot("panda_mobile", ROBOTS, options).plan
     assert plan is not None
     token = verify(plan)
@@ -54,8 +55,17 @@ def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> N
     ctx = RuntimeContext(bus=bus, seed=0, robots_dir=ROBOTS, scenes_dir=SCENES,
                          plan_hash=plan.plan_hash, verification=token)
     with build(plan, ctx) as ex:
-        result = ex.run(1.2)
+        result = ex.run(duration, None if until is None else lambda t: counts[until] > 0)
     assert result.ok, result.fault
+    return plan, counts, bus, problems
+
+
+@pytest.mark.parametrize("kernel_check", [False, True], ids=["check-off", "check-on"])
+def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> None:
+    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=kernel_check,
+                            enable_object_detector=True)
+    plan, counts, bus, problems = _round_trip_run(options, 1.2)
+    declared = {t.name: t.msg_type for t in plan.topics}
     assert problems == []
     # Every topic of the plan that carried anything was checked, and every type is there
     # (RGB cameras nobody reads are not rendered, so their topics stay silent).
@@ -64,3 +74,16 @@ def test_every_message_of_a_run_round_trips_through_cdr(kernel_check: bool) -> N
     # /tf_static: map -> odom (mujoco_sim) and the mounts welded to the base (bridge).
     assert counts["/openral/octomap/octree"] >= 3 and counts["/tf_static"] == 2
     assert counts["/openral/perception/objects"] >= 3
+
+
+def test_every_message_of_a_grab_up_to_its_grasp_declaration_round_trips() -> None:
+    """The grab with the voxel check on from the clear start (the plan with the grasp
+    exclusion): every message until the controller's first grasp declaration, which must
+    come (about 4.4 s sim), round-trips too, and so do the kernel's grasp statuses."""
+    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=True,
+                            enable_object_detector=True, grab="mug", start="clear")
+    plan, counts, _bus, problems = _round_trip_run(options, 8.0, until=T.GRASP)
+    declared = {t.name: t.msg_type for t in plan.topics}
+    assert problems == []
+    assert counts[T.GRASP] == 1 and declared[T.GRASP] == msgs.GRASP_DECLARATION
+    assert {declared[t] for t in counts} == set(declared.values())

@@ -167,6 +167,15 @@ def test_grab_without_perception_is_OR450() -> None:
     assert "OR450" in {d.code for d in compiled.diagnostics}
 
 
+def test_grab_on_a_fixed_arm_is_OR451() -> None:
+    """franka_panda has an arm and a gripper but no base the task could drive."""
+    opts = LaunchOptions(enable_octomap=True, enable_object_detector=True, grab="mug")
+    compiled = compile_robot("franka_panda", ROBOTS, opts)
+    assert compiled.plan is None
+    found = [d for d in compiled.diagnostics if d.code == "OR451"]
+    assert len(found) == 1 and "0 base joint(s)" in found[0].message
+
+
 def test_unknown_start_pose_is_OR452() -> None:
     compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(start="sofa"))
     assert compiled.plan is None
