@@ -61,7 +61,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
                   lift_m: float = 0.10, hand_clearance_m: float = 0.02,
                   fingertip_clearance_m: float = 0.012,
-                  min_grip_m: float = 0.03) -> list[GraspChoice] | GraspRefusal:
+                  min_grip_m: float = 0.02) -> list[GraspChoice] | GraspRefusal:
     """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
     (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
     above is free, then from the side at a few heights. The planner takes the first one
