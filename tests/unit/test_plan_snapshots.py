@@ -1,4 +1,6 @@
-"""Plan snapshots: every shipped robot x the 8 combinations of the three perception flags.
+"""Plan snapshots: every shipped robot x the 8 combinations of the three perception flags,
+plus panda_mobile's `--grab mug` plans with the kernel check on (the grasp exclusion) and
+off (the README's grab).
 
 A compiled plan is stored as its canonical JSON; a rejected combination as a small JSON
 with its error codes. A change to the compiler then shows up as a reviewable diff.
@@ -42,11 +44,16 @@ def combo_name(octomap: bool, check: bool, detector: bool) -> str:
     )
 
 
-def snapshot_path(robot: str, combo: tuple[bool, bool, bool]) -> Path:
-    return SNAPSHOTS / f"{robot}__{combo_name(*combo)}.json"
+# (robot, combo) of the `--grab mug` snapshots.
+GRAB_CASES = [("panda_mobile", (True, True, True)), ("panda_mobile", (True, False, True))]
 
 
-def compile_robot(robot: str, combo: tuple[bool, bool, bool]) -> CompileResult:
+def snapshot_path(robot: str, combo: tuple[bool, bool, bool], grab: str | None = None) -> Path:
+    return SNAPSHOTS / f"{robot}__{combo_name(*combo)}{f'__grab-{grab}' if grab else ''}.json"
+
+
+def compile_robot(robot: str, combo: tuple[bool, bool, bool],
+                  grab: str | None = None) -> CompileResult:
     linted = lint_file(ROBOTS_DIR / robot / "robot.yaml", ROBOTS_DIR)
     assert linted.description is not None
     assert not [d for d in linted.diagnostics if d.is_error], linted.diagnostics
@@ -56,12 +63,13 @@ def compile_robot(robot: str, combo: tuple[bool, bool, bool]) -> CompileResult:
         enable_octomap_kernel_check=check,
         enable_object_detector=detector,
         scene="kitchen" if linted.description.sim else None,
+        grab=grab,
     )
     return compile_plan(linted.description, linted.mjcf, options, f"{robot}/robot.yaml")
 
 
-def snapshot_text(robot: str, combo: tuple[bool, bool, bool]) -> str:
-    result = compile_robot(robot, combo)
+def snapshot_text(robot: str, combo: tuple[bool, bool, bool], grab: str | None = None) -> str:
+    result = compile_robot(robot, combo, grab)
     if result.plan is not None:
         return plan_to_json(result.plan)
     octomap, check, detector = combo
@@ -82,11 +90,15 @@ def test_shipped_robots_exist() -> None:
     assert {"panda_mobile", "franka_panda"} <= set(ROBOTS)
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
-@pytest.mark.parametrize("combo", COMBOS, ids=lambda c: combo_name(*c))
-def test_plan_matches_snapshot(robot: str, combo: tuple[bool, bool, bool]) -> None:
-    path = snapshot_path(robot, combo)
-    text = snapshot_text(robot, combo)
+CASES = [(r, c, None) for r in ROBOTS for c in COMBOS] + [(r, c, "mug") for r, c in GRAB_CASES]
+
+
+@pytest.mark.parametrize(("robot", "combo", "grab"), CASES,
+                         ids=[f"{r}-{combo_name(*c)}{'-grab' if g else ''}" for r, c, g in CASES])
+def test_plan_matches_snapshot(robot: str, combo: tuple[bool, bool, bool],
+                               grab: str | None) -> None:
+    path = snapshot_path(robot, combo, grab)
+    text = snapshot_text(robot, combo, grab)
     if UPDATE:
         SNAPSHOTS.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
@@ -98,7 +110,7 @@ def test_plan_matches_snapshot(robot: str, combo: tuple[bool, bool, bool]) -> No
 
 
 def test_no_stale_snapshots() -> None:
-    expected = {snapshot_path(r, c).name for r in ROBOTS for c in COMBOS}
+    expected = {snapshot_path(r, c, g).name for r, c, g in CASES}
     found = {p.name for p in SNAPSHOTS.glob("*.json")}
     assert found == expected
 

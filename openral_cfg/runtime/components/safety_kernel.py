@@ -24,6 +24,11 @@ over the next period) and q_ref is the last accepted target of that joint, or it
 measured position if it was never commanded since start/reset. Using the last accepted
 target (not the measured position) keeps servo tracking lag from reading as speed, and
 comparing against a fixed dt means a pause in the command stream cannot license a jump.
+
+Grasp exclusion (HZ-012, only in a posture that has it, never without world_voxel): the
+shell also reads the controller's declarations and world_state's tracks and looks up
+T_map_from_grid; ``kernel_core.decide`` verifies, grants and applies it, and each of its
+grasp events is published as an ``ok`` status with the event's reason.
 """
 
 from __future__ import annotations
