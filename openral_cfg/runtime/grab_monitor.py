@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from openral_cfg.compiler.params import MujocoSimParams
-from openral_cfg.runtime.report import GrabContact, GrabPhase, GrabReport
+from openral_cfg.runtime.report import GrabContact, GrabGraspEvent, GrabPhase, GrabReport
 from openral_cfg.runtime.sim_world import SimWorld
 
 MIN_LIFT_M = 0.05
@@ -96,7 +96,8 @@ class GrabMonitor:
         return f"{body}/{geom}"
 
     def report(self, outcome: str, phases: tuple[GrabPhase, ...], estop: bool,
-               accepted: int, rejected: dict[str, int], exclusion_ticks: int) -> GrabReport:
+               accepted: int, rejected: dict[str, int], exclusion_ticks: int,
+               grasp_events: tuple[GrabGraspEvent, ...] = ()) -> GrabReport:
         final = self.height()
         low = min((z for _, z in self.recent), default=None)
         failures = []
@@ -122,4 +123,4 @@ class GrabMonitor:
             min_height_last_1s_m=None if low is None else round(low, 5),
             contacts=tuple(sorted(self.contacts.values(), key=lambda c: c.first_s)),
             kernel_estop=estop, kernel_accepted=accepted, kernel_rejected=dict(rejected),
-            grasp_exclusion_ticks=exclusion_ticks)
+            grasp_exclusion_ticks=exclusion_ticks, grasp_events=grasp_events)

@@ -123,6 +123,14 @@ class GrabContact(ReportModel):
     allowed: bool  # fingers with the object, or base with the floor
 
 
+class GrabGraspEvent(ReportModel):
+    """What the kernel made of a grasp declaration, or why its grant ended (HZ-012)."""
+
+    t_s: float
+    reason: str  # kernel_core.GraspReason value (grasp_accepted, grasp_no_track, ...)
+    track_id: int
+
+
 class GrabReport(ReportModel):
     """`--grab`: what the task did (its own phases) and what MuJoCo says happened. The task
     never reads these; they are measured by the runner from the simulator."""
@@ -141,6 +149,7 @@ class GrabReport(ReportModel):
     kernel_accepted: int = 0
     kernel_rejected: dict[str, int] = Field(default_factory=dict)
     grasp_exclusion_ticks: int = 0  # kernel ticks that ran the split (hand) check
+    grasp_events: tuple[GrabGraspEvent, ...] = ()  # the kernel's grasp verdicts, in order
 
 
 class RunReport(ReportModel):

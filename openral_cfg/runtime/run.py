@@ -348,7 +348,7 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 
 
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
-    from openral_cfg.runtime.report import GrabPhase
+    from openral_cfg.runtime.report import GrabGraspEvent, GrabPhase
 
     ctl_node, kernel_node = plan.component("task_controller"), plan.component("safety_kernel")
     assert ctl_node is not None and kernel_node is not None
@@ -362,7 +362,10 @@ def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
                else f"still in phase {task.phase if task is not None else '?'}")
     return monitor.report(outcome, phases, getattr(kernel, "estop", None) is not None,
                           getattr(kernel, "accepted", 0), dict(getattr(kernel, "rejected", {})),
-                          getattr(kernel, "grasp_verified_ticks", 0))
+                          getattr(kernel, "grasp_verified_ticks", 0),
+                          tuple(GrabGraspEvent(t_s=round(t, 4), reason=e.reason.value,
+                                               track_id=e.track_id)
+                                for t, e in getattr(kernel, "grasp_events", ())))
 
 
 class _TopicWatch:

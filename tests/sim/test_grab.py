@@ -70,6 +70,7 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
     assert report["recall"]["found"]  # --grab implies --recall
     assert report["kernel"]["checks"] == ["envelope", "self_collision"]
     assert report["grab"]["grasp_exclusion_ticks"] == 0  # the baseline has none
+    assert report["grab"]["grasp_events"] == []  # ... and reads no declaration
     assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
                                                     "detection.png", "grab.png"}
 
@@ -101,6 +102,8 @@ def test_grab_mug_with_the_voxel_check_on_from_the_clear_start(tmp_path: Path) -
               if topic == "/openral/kernel/status"]
     assert [(t, v["state"]) for t, v in grants if v["reason"] == "grasp_accepted"] == [
         (t_decl, "ok")]
+    assert [(e["t_s"], e["reason"], e["track_id"]) for e in report["grab"]["grasp_events"]] == [
+        (pytest.approx(t_decl, abs=1e-4), "grasp_accepted", decl.track_id)]
 
 
 def _bag(bag: Path) -> list[tuple[str, float, Any]]:

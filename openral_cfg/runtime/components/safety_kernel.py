@@ -117,6 +117,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
                              if self.model.grasp and p.objects_topic else None)
         self._tracks: WorldObjects | None = None
         self.grasp_verified_ticks = 0  # voxel checks that left a granted box out
+        self.grasp_events: list[tuple[float, core.GraspEvent]] = []  # (t, event), for reports
         self._tf = ports.tf_listener()
         self._out = ports.publisher(p.command_out_topic)
         self._status = ports.publisher(p.status_topic)
@@ -194,6 +195,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
             self.rejected[name] = self.rejected.get(name, 0) + 1
         # Grasp events first: the core judges declarations before the tick's command.
         for e in verdict.grasp_events:
+            self.grasp_events.append((t, e))
             # The kernel stays ok; the status records when the exclusion was granted or
             # ended and why (so a bag shows it beside the commands).
             self._publish(KernelStatus(stamp=t, state="ok", kind="", detail=e.detail,
