@@ -113,7 +113,8 @@ class GrabConfig:
     max_replans: int = 2
     approach_speed_mps: float = 0.06
     lift_speed_mps: float = 0.03
-    replan_wait_s: float = 4.0  # after a move, keep re-trying the plan this long
+    settle_after_move_s: float = 3.0  # hold this long before re-planning for a moved object
+    replan_wait_s: float = 7.0  # after a move, keep re-trying the plan this long
     replan_every_s: float = 0.5
     lift_m: float = 0.10
     pregrasp_m: float = 0.10
@@ -163,6 +164,7 @@ class GrabTask:
     _phase_t0: float = 0.0
     _refined: bool = False
     _next_plan_t: float = 0.0
+    _settled: bool = False
 
     @property
     def tracked_id(self) -> int | None:
@@ -258,6 +260,8 @@ class GrabTask:
             return True
         self._replan(obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall and "
                      "re-plan")
+        # world_state's track follows a moved object over a few frames: let it settle.
+        self._next_plan_t = obs.t + self.cfg.settle_after_move_s
         return False
 
     def _replan(self, t: float, why: str) -> None:
@@ -305,7 +309,13 @@ class GrabTask:
                                  self.cfg.pregrasp_m / self.cfg.approach_speed_mps)
 
     def _approach(self, obs: Observation) -> None:
-        if self._follow(obs):
+        if self._follow(obs) and not self._settled:
+            # The hand did not get to the grasp pose (something is in the way, e.g. a
+            # finger on the object's rim): do not close on it.
+            self._declared = None
+            self._abort(obs.t, "the hand did not reach the grasp pose; holding")
+            return
+        if self._traj is not None and obs.t >= self._traj.end and self._settled:
             closed = self._hold.copy()
             closed[self.cfg.gripper_cols] = self.cfg.gripper_closed
             self._enter("close", obs.t)
@@ -549,8 +559,8 @@ class GrabTask:
         assert obs.q is not None
         err = np.abs(obs.q - self._traj.rows[-1])
         err[self.cfg.gripper_cols] = 0.0  # fingers stop on the object, by design
-        return bool(err.max() <= self.cfg.settle_tol) or \
-            obs.t - self._traj.end > self.cfg.settle_timeout_s
+        self._settled = bool(err.max() <= self.cfg.settle_tol)
+        return self._settled or obs.t - self._traj.end > self.cfg.settle_timeout_s
 
     def _timed(self, t: float, rows: list[np.ndarray], min_s: float = 0.0) -> Trajectory:
         return timed(t, rows, self.cfg.limits, self.cfg.speed_fraction, min_total_s=min_s)
