@@ -429,3 +429,31 @@ def test_core_ignores_grasp_inputs_without_the_exclusion() -> None:
     v = decide(m, Memory.initial(m), _inputs(m, 0.0, q, occ, _mug_at(tip), DECL))
     assert v.grasp_events == () and v.memory.grasp is None and v.exclusion_checks == 0
     assert v.forward is not None  # the baseline does not check voxels at all
+
+
+@pytest.mark.parametrize(("octomap", "check", "detector"),
+                         list(itertools.product([False, True], repeat=3)))
+def test_every_grab_plan_keeps_the_invariant(octomap: bool, check: bool, detector: bool) -> None:
+    """Over every flag combination with --grab: the plan is refused (OR450) without the
+    map and the detector; otherwise the exclusion exists iff world_voxel does, the grasp
+    topic is wired iff the exclusion exists, and with the check off the posture is exactly
+    the --no-enable-octomap baseline."""
+    opts = LaunchOptions(enable_octomap=octomap, enable_octomap_kernel_check=check,
+                         enable_object_detector=detector, grab="mug")
+    compiled = compile_robot("panda_mobile", ROBOTS, opts)
+    if not (octomap and detector):
+        assert compiled.plan is None
+        assert "OR450" in {d.code for d in compiled.diagnostics}
+        return
+    plan = compiled.plan
+    assert plan is not None
+    k = plan.kernel
+    assert k.grasp_exclusion == k.world_voxel_enabled == check
+    kernel, ctl = plan.component("safety_kernel"), plan.component("task_controller")
+    assert kernel is not None and ctl is not None
+    assert ("/openral/task/grasp" in kernel.subscribes) == k.grasp_exclusion
+    assert ("/openral/task/grasp" in ctl.publishes) == k.grasp_exclusion
+    assert baseline_violations(k, SafetySpec()) == []
+    if not check:
+        baseline = compile_robot("panda_mobile", ROBOTS, LaunchOptions()).plan
+        assert baseline is not None and k == baseline.kernel
