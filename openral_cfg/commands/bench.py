@@ -16,7 +16,7 @@ from typer.core import TyperGroup
 BENCHES: dict[str, str] = {"sensors": "sensors", "lift": "lift", "kernel": "kernel",
                            "run": "run", "upstream-lint": "upstream_lint", "dds": "dds",
                            "dds-run": "dds_run",
-                           "record": "record"}
+                           "record": "record", "grab": "grab"}
 
 
 class _LazyBenches(TyperGroup):

@@ -8,6 +8,7 @@ compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 re
 
 from __future__ import annotations
 
+import re
 import sys
 from enum import StrEnum
 from pathlib import Path
@@ -29,6 +30,8 @@ from openral_cfg.commands.reporting import ReportFormat, fail, note
 
 # The run's own output formats are the reporter table's.
 RunFormat = ReportFormat
+
+GRAB_MAX_DURATION_S = 60.0  # --grab stops when the task ends; this bounds a stuck task
 
 
 class Transport(StrEnum):
@@ -70,12 +73,21 @@ def run_command(
     sets: SetOpt = None,
     scene: SceneOpt = None,
     # Run-only options below (declared here, beside the shared launch flags).
-    duration: Annotated[float, typer.Option(
-        "--duration", min=0.0, max=3600.0, help="sim seconds to run")] = 4.0,
+    duration: Annotated[float | None, typer.Option(
+        "--duration", min=0.0, max=3600.0,
+        help="sim seconds to run [default: 4, or up to 60 with --grab]",
+        show_default=False)] = None,
     recall: Annotated[str | None, typer.Option(
         "--recall", help="recall_object(LABEL) at the end of the run",
         show_default=False)] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
+    # -- the grab (issue 12): compiled into the plan like the other plan flags ----------
+    grab: Annotated[str | None, typer.Option(
+        "--grab", help="grab the object recalled by LABEL (implies --recall LABEL)",
+        show_default=False)] = None,
+    start: Annotated[str | None, typer.Option(
+        "--start", help="start at one of the scene's named start poses",
+        show_default=False)] = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="write plan.json, report.json and detection.png here",
         show_default=False)] = None,
@@ -98,6 +110,7 @@ def run_command(
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
     from openral_cfg.compose import compile_robot, scene_problem
+    from openral_cfg.description.models import ROS_NAME_PATTERN
     from openral_cfg.diagnostics import Diagnostic
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
@@ -107,14 +120,19 @@ def run_command(
                            enable_object_detector, sets, scene)
     if (plan_file is None) == (robot is None):
         raise typer.BadParameter("give either PLAN_FILE or --robot NAME (exactly one)")
-    if plan_file is not None and flags.any_typed:
-        raise typer.BadParameter("plan flags (--enable-*, --set, --scene) only apply with "
+    if plan_file is not None and (flags.any_typed or grab is not None or start is not None):
+        raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start) only "
+                                 "apply with "
                                  "--robot; a plan file is run as compiled")
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
 
+    for flag, value in (("--grab", grab), ("--start", start)):
+        if value is not None and not re.fullmatch(ROS_NAME_PATTERN, value):
+            raise typer.BadParameter(f"{value!r} is not a name ([A-Za-z][A-Za-z0-9_]*)",
+                                     param_hint=flag)
     if robot is not None:
-        options = flags.options()
+        options = flags.options(grab=grab, start=start)
         compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
                                  scenes_dir=scenes_dir, require_scene=True)
         plan, shown, resolved_dir = compiled.plan, robot, compiled.robots_dir
@@ -136,7 +154,20 @@ def run_command(
         if missing is not None:
             raise fail([missing], output_format)
 
+    # A plan compiled with --grab (from the flag, or in a plan file) grabs its label, which
+    # implies recalling it, and runs until the task ends (bounded).
+    if plan.options.grab is not None and recall is None:
+        recall = plan.options.grab
+    if duration is None:
+        duration = GRAB_MAX_DURATION_S if plan.options.grab is not None else 4.0
+
     if transport is Transport.dds:
+        if plan.options.grab is not None:
+            # The grab's report is measured from the in-process simulator (MuJoCo contacts,
+            # heights); over DDS nothing would measure it, so a grab runs in-process only.
+            raise typer.BadParameter("--grab runs in-process only (its success is measured "
+                                     "from the simulator the run holds)",
+                                     param_hint="--transport")
         if record is not None:
             raise typer.BadParameter("--record records in-process runs; with --transport "
                                      "dds use `ros2 bag record` on the run's domain",

@@ -31,6 +31,7 @@ def build(inputs: NodeInputs) -> MujocoSimParams:
             if j.movable and j.sim_joint_name is not None
         ),
         home_joint_positions=dict(d.sim.home_joint_positions),
+        start=inputs.options.start,
     )
 
 

@@ -14,6 +14,7 @@ if TYPE_CHECKING:
 
 def build(inputs: NodeInputs) -> SafetyKernelParams:
     d = inputs.description
+    grasp = inputs.posture.grasp_exclusion
     return SafetyKernelParams(
         posture=inputs.posture,
         base_frame=d.base_frame,
@@ -24,6 +25,10 @@ def build(inputs: NodeInputs) -> SafetyKernelParams:
         # Subscribed only when the check runs: with the check off the kernel is exactly the
         # baseline and has no voxel input at all.
         voxels_topic=T.WORLD_VOXELS if inputs.posture.world_voxel_enabled else None,
+        # Subscribed only with the grasp exclusion (HZ-012): the controller's declaration
+        # and world_state's tracks, against which the kernel verifies it.
+        grasp_topic=T.GRASP if grasp else None,
+        objects_topic=T.WORLD_OBJECTS if grasp else None,
     )
 
 
@@ -32,8 +37,13 @@ def ports(p: SafetyKernelParams) -> Ports:
     # the baseline kernel, not one that reads voxels and ignores them.
     voxels: tuple[T.Port, ...] = ((p.voxels_topic, T.VOXEL_GRID_MSG),) \
         if p.voxels_topic is not None else ()
+    grasp: tuple[T.Port, ...] = ()
+    if p.grasp_topic is not None:
+        grasp += ((p.grasp_topic, T.GRASP_DECLARATION_MSG),)
+    if p.objects_topic is not None:
+        grasp += ((p.objects_topic, T.WORLD_OBJECTS_MSG),)
     inputs = ((p.joint_states_topic, T.JOINT_STATE_MSG),
-              (p.command_in_topic, T.JOINT_TRAJECTORY_MSG), *T.TF_IN, *voxels)
+              (p.command_in_topic, T.JOINT_TRAJECTORY_MSG), *T.TF_IN, *voxels, *grasp)
     return ((p.command_out_topic, T.JOINT_TRAJECTORY_MSG),
             (p.status_topic, T.DIAGNOSTIC_ARRAY_MSG)), inputs
 

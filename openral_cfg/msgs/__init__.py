@@ -37,6 +37,7 @@ MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 VOXEL_GRID = "openral_msgs/msg/VoxelGrid"
 LABELLED_SEGMENTATION = "openral_msgs/msg/LabelledSegmentation"
 WORLD_OBJECTS = "openral_msgs/msg/WorldObjects"
+GRASP_DECLARATION = "openral_msgs/msg/GraspDeclaration"
 
 
 def project_msg_texts() -> dict[str, str]:

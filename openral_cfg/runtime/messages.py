@@ -179,6 +179,19 @@ class KernelStatus:
     reason: str = ""
 
 
+@dataclass(frozen=True)
+class GraspDeclaration:
+    """The task controller says it is grasping world_state track ``track_id`` (labelled
+    ``label``); ``active=False`` withdraws it. The kernel takes the object's box from its
+    own copy of world_state's tracks, never from this message."""
+
+    stamp: float
+    track_id: int
+    label: str
+    active: bool
+    source: str
+
+
 # The ROS 2 type each class travels as (runtime/wire.py converts; a typed port checks a
 # published message against its topic's declared type with this table, without loading
 # the message library).
@@ -195,4 +208,5 @@ WIRE_TYPE: dict[type, str] = {
     Detections: "vision_msgs/msg/Detection2DArray",
     WorldObjects: "openral_msgs/msg/WorldObjects",
     KernelStatus: "diagnostic_msgs/msg/DiagnosticArray",
+    GraspDeclaration: "openral_msgs/msg/GraspDeclaration",
 }

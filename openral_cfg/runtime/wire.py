@@ -20,6 +20,7 @@ Mapping notes (what is not one-to-one and why):
 - kernel status: one DiagnosticStatus (level OK/WARN/ERROR for ok/rejected/estop|refused,
   ``name`` the kernel, ``message`` the detail) whose KeyValues hold state, kind, step and
   the E-stop's links, cell, min distance and extra figures (floats as ``repr``, exact).
+- grasp declaration: openral_msgs/GraspDeclaration; the sender is the topic's publisher.
 - octree: octomap_msgs/Octomap with OctoMap's own binary serialisation (binary = true,
   id "OcTree"), as octomap_server publishes ``octomap_binary``.
 """
@@ -235,6 +236,12 @@ def _world_objects(msg: m.WorldObjects) -> Any:
                       reason=s.reason, detail=s.detail) for s in msg.skipped])
 
 
+def _grasp(msg: m.GraspDeclaration) -> Any:
+    return _ros(msgs.GRASP_DECLARATION)(header=cv.header(msg.stamp, ""),
+                                        track_id=int(msg.track_id), label=msg.label,
+                                        active=bool(msg.active))
+
+
 _LEVEL = {"ok": 0, "rejected": 1, "estop": 2, "refused": 2}
 
 
@@ -268,6 +275,7 @@ ENCODERS: dict[type, tuple[str, Callable[[Any], Any]]] = {
     m.Detections: (msgs.DETECTION2D_ARRAY, _detections),
     m.WorldObjects: (msgs.WORLD_OBJECTS, _world_objects),
     m.KernelStatus: (msgs.DIAGNOSTIC_ARRAY, _kernel_status),
+    m.GraspDeclaration: (msgs.GRASP_DECLARATION, _grasp),
 }
 
 
@@ -370,6 +378,11 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,
                               skipped=skipped)
+    if msg_type == msgs.GRASP_DECLARATION:
+        # The sender is the topic's one publisher, as for joint commands.
+        return m.GraspDeclaration(stamp=cv.from_time(ros.header.stamp),
+                                  track_id=int(ros.track_id), label=ros.label,
+                                  active=bool(ros.active), source=ctx.publisher)
     if msg_type == msgs.DIAGNOSTIC_ARRAY:
         st = ros.status[0]
         v = {kv.key: kv.value for kv in st.values}

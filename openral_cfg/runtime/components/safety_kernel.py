@@ -24,6 +24,11 @@ over the next period) and q_ref is the last accepted target of that joint, or it
 measured position if it was never commanded since start/reset. Using the last accepted
 target (not the measured position) keeps servo tracking lag from reading as speed, and
 comparing against a fixed dt means a pause in the command stream cannot license a jump.
+
+Grasp exclusion (HZ-012, only in a posture that has it, never without world_voxel): the
+shell also reads the controller's declarations and world_state's tracks and looks up
+T_map_from_grid; ``kernel_core.decide`` verifies, grants and applies it, and each of its
+grasp events is published as an ``ok`` status with the event's reason.
 """
 
 from __future__ import annotations
@@ -40,7 +45,13 @@ from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime import kernel_core as core
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.kernel_core import Inputs, KernelModel, Memory, decide, with_source
-from openral_cfg.runtime.messages import JointState, KernelStatus, VoxelGrid
+from openral_cfg.runtime.messages import (
+    GraspDeclaration,
+    JointState,
+    KernelStatus,
+    VoxelGrid,
+    WorldObjects,
+)
 from openral_cfg.runtime.verification import PlanVerification
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
@@ -72,6 +83,9 @@ def posture_problems(params: SafetyKernelParams) -> list[str]:
                  if c not in params.posture.checks and not any(c in p for p in problems)]
     if params.posture.world_voxel_enabled and params.voxels_topic is None:
         problems.append("world_voxel is enabled but the kernel has no voxels_topic")
+    if params.posture.grasp_exclusion and (params.grasp_topic is None
+                                           or params.objects_topic is None):
+        problems.append("the grasp exclusion is on but the kernel has no grasp or objects topic")
     if params.command_in_topic == params.command_out_topic:
         problems.append("command_in_topic equals command_out_topic: the kernel is bypassed")
     return problems
@@ -95,6 +109,15 @@ class SafetyKernel(Component[SafetyKernelParams]):
         self._cmd_sub = ports.subscribe(p.command_in_topic)
         self._grid_sub = (ports.subscribe(p.voxels_topic)
                           if self.model.world and p.voxels_topic else None)
+        # Grasp exclusion (HZ-012): the declaration and world_state's tracks to verify it
+        # against, read only by a model that has the exclusion (never without world_voxel).
+        self._grasp_sub = (ports.subscribe(p.grasp_topic)
+                           if self.model.grasp and p.grasp_topic else None)
+        self._objects_sub = (ports.subscribe(p.objects_topic)
+                             if self.model.grasp and p.objects_topic else None)
+        self._tracks: WorldObjects | None = None
+        self.grasp_verified_ticks = 0  # voxel checks that left a granted box out
+        self.grasp_events: list[tuple[float, core.GraspEvent]] = []  # (t, event), for reports
         self._tf = ports.tf_listener()
         self._out = ports.publisher(p.command_out_topic)
         self._status = ports.publisher(p.status_topic)
@@ -151,15 +174,32 @@ class SafetyKernel(Component[SafetyKernelParams]):
         if self._grid_sub is not None:
             for grid in self._grid_sub.drain():
                 self._grid = grid
+        declarations: tuple[GraspDeclaration, ...] = ()
+        if self._grasp_sub is not None and self._objects_sub is not None:
+            # Tracks first: a declaration is verified against the newest world state.
+            for objs in self._objects_sub.drain():
+                self._tracks = objs
+            declarations = tuple(self._grasp_sub.drain())
         commands = tuple(self._cmd_sub.drain())
         started = time.perf_counter()
         grid_from_base = (self._grid_from_base(self._grid, t)
                           if self.model.world and self._grid is not None else None)
+        map_from_grid = (self._map_from_grid(self._grid)
+                         if self.model.grasp and self._grid is not None else None)
         verdict = decide(self.model, self.memory,
-                         Inputs(t, self._state, commands, self._grid, grid_from_base))
+                         Inputs(t, self._state, commands, self._grid, grid_from_base,
+                                declarations=declarations, tracks=self._tracks,
+                                map_from_grid=map_from_grid))
         self.memory = verdict.memory
         for name in verdict.counts:
             self.rejected[name] = self.rejected.get(name, 0) + 1
+        # Grasp events first: the core judges declarations before the tick's command.
+        for e in verdict.grasp_events:
+            self.grasp_events.append((t, e))
+            # The kernel stays ok; the status records when the exclusion was granted or
+            # ended and why (so a bag shows it beside the commands).
+            self._publish(KernelStatus(stamp=t, state="ok", kind="", detail=e.detail,
+                                       step=self.tick, reason=e.reason.value))
         for f in verdict.findings:
             status = KernelStatus(stamp=t, state=f.outcome, kind=f.kind,  # type: ignore[arg-type]
                                   detail=f.detail, links=f.links, cell=f.cell,
@@ -168,6 +208,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
             if f.outcome == "estop":
                 self.estop = status
             self._publish(status)
+        self.grasp_verified_ticks += verdict.exclusion_checks
         if verdict.forward is not None:
             self.accepted += 1
             self._out.publish(with_source(verdict.forward, self.name))
@@ -187,6 +228,14 @@ class SafetyKernel(Component[SafetyKernelParams]):
                 map_from_now = self._tf.lookup(p.map_frame, p.base_frame, t)
                 return then_from_map @ map_from_now
             return self._tf.lookup(grid.frame_id, p.base_frame, t)
+        except LookupError:
+            return None
+
+    def _map_from_grid(self, grid: VoxelGrid) -> np.ndarray | None:
+        """T_map_from_grid at the grid's stamp (where the granted box, in map, lies in the
+        grid), or None: then the core excludes nothing."""
+        try:
+            return self._tf.lookup(self.params.map_frame, grid.frame_id, grid.stamp)
         except LookupError:
             return None
 
