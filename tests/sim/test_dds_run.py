@@ -4,7 +4,7 @@ types, and every kind of process killed mid-run (fail closed, exit 3, nothing le
 
 Every wait is bounded (run_dds's wall budget, the listener's timeout); every process is
 started by a ProcessGroup or here, and ended by its pid. Kill tests run 2 s of sim time,
-one per process kind.
+one per process kind, plus the voxel bridge with the voxel check on (clear start).
 """
 
 from __future__ import annotations
@@ -309,3 +309,34 @@ def test_a_process_that_fails_at_start_ends_the_run_at_once(tmp_path: Path) -> N
     assert report is not None and report.dds is not None and report.dds.died is not None
     assert "exited with 1" in report.fault.message  # type: ignore[union-attr]
     assert all(_gone(p.pid) for p in report.dds.processes)
+
+
+def test_a_killed_voxel_bridge_with_the_voxel_check_on_stops_commands_at_the_deadline() -> None:
+    """The voxel map goes stale over DDS: from the clear start (the voxel check allows it),
+    the kernel forwards commands until world_voxel_deadline_s after the last grid, then none."""
+    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=True,
+                            enable_object_detector=True, start="clear")
+    plan = _plan(options)
+    kernel_node = plan.component("safety_kernel")
+    assert kernel_node is not None
+    kill_t, duration = 0.5, 2.5
+    settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=duration,
+                              kill_at=("voxel_bridge", kill_t), wall_budget_s=300)
+    outcome = run_dds(plan, settings)
+    assert outcome.exit_code == 3
+    report = outcome.report
+    assert report is not None and report.dds is not None
+    assert report.dds.died == "voxel_bridge"
+    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    kernel = report.kernel
+    assert kernel.world_voxel_enabled and not kernel.estop.triggered
+    deadline = kernel_node.params["posture"]["world_voxel_deadline_s"]
+    # Grids come at 5 Hz, so the last one is at most 0.2 s before the kill: the kernel
+    # forwards commands until that grid is older than the deadline, then refuses them as
+    # stale, and the simulator holds the kernel's last target.
+    reaction = report.dds.kernel_reaction
+    last = float(reaction.split("the last at t=")[1].split(" s")[0])
+    period = 1 / 50
+    assert kill_t - 0.2 + deadline - 2 * period <= last <= kill_t + deadline + 2 * period
+    assert kernel.rejected_commands.get("stale", 0) >= 1
+    assert "holding its last target" in reaction
