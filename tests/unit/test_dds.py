@@ -5,21 +5,19 @@ No ``from __future__ import annotations``: the outside subscriber below defines 
 IdlStruct, and cyclonedds needs real annotation objects.
 """
 
+import importlib.util
 import json
 import os
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 from cyclonedds.core import Policy
 from cyclonedds.domain import Domain, DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl import types as t
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
@@ -218,51 +216,31 @@ def test_second_process_receives_joint_states() -> None:
         lease.release()
 
 
-RAW: list[bytes] = []
-
-
-@dataclass
-class OutsideHeaderTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: t.int32
-    nanosec: t.uint32
-
-
-@dataclass
-class OutsideHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: OutsideHeaderTime
-    frame_id: str
-
-
-@dataclass
-class OutsideJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    """sensor_msgs/msg/JointState as any ROS 2 peer declares it, written here by hand."""
-
-    header: OutsideHeader
-    name: t.sequence[str]
-    position: t.sequence[t.float64]
-    velocity: t.sequence[t.float64]
-    effort: t.sequence[t.float64]
-
-    @classmethod
-    def deserialize(cls, data, has_header=True, use_version_2=None):
-        RAW.append(bytes(data))  # the bytes exactly as they came off the wire
-        return super().deserialize(data, has_header=has_header, use_version_2=use_version_2)
+def _outside_listener():
+    """The outside peer's hand-written types (tests/fixtures/dds/outside_listener.py, the
+    same module the DDS run test starts as a process): one copy of the ROS 2 declaration."""
+    path = Path(__file__).resolve().parents[1] / "fixtures" / "dds" / "outside_listener.py"
+    spec = importlib.util.spec_from_file_location("outside_listener", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_outside_subscriber_with_its_own_type_receives_and_rosbags_decodes() -> None:
     lease = lease_domain_id()
     config = loopback_config()
     proc = None
-    RAW.clear()
+    outside = _outside_listener()
     try:
         # The outside peer joins through CYCLONEDDS_URI, as a user would.
         proc = _start("talk", str(lease.domain_id), "30",
                       env={**os.environ, "CYCLONEDDS_URI": config})
         domain = Domain(lease.domain_id, config)
         participant = DomainParticipant(lease.domain_id)
-        topic = Topic(participant, "rt/openral/joint_states", OutsideJointState)
+        topic = Topic(participant, "rt/openral/joint_states", outside.JointState)
         reader = DataReader(participant, topic, qos=STATE.reader)
-        got: list[OutsideJointState] = []
+        got: list = []
 
         def received() -> bool:
             got.extend(reader.take(N=16))
@@ -270,7 +248,7 @@ def test_outside_subscriber_with_its_own_type_receives_and_rosbags_decodes() -> 
 
         assert wait_until(received, 20), "no JointState from the project's publisher in 20 s"
         assert got[0].name == ["panda_joint1", "panda_joint2"]
-        decoded = STORE.deserialize_cdr(RAW[0], "sensor_msgs/msg/JointState")
+        decoded = STORE.deserialize_cdr(outside.RAW[0], "sensor_msgs/msg/JointState")
         assert decoded.header.frame_id == "base_link"
         assert decoded.position[1] == -0.785 and list(decoded.name) == got[0].name
         assert decoded.header.stamp.sec == got[0].header.stamp.sec
