@@ -49,7 +49,6 @@ from openral_cfg.task.grasp import (
 from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_ik
 from openral_cfg.task.navigation import (
     Footprint,
-    ObstacleMap,
     for_planning,
     obstacle_map,
     plan_base_path,
@@ -119,6 +118,7 @@ class GrabConfig:
     lift_m: float = 0.10
     pregrasp_m: float = 0.10
     tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
+    side_pitches_rad: tuple[float, ...] = (0.0, 0.26, 0.52)
     carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
     hold_s: float = 1.5
     close_s: float = 1.0
@@ -371,11 +371,17 @@ class GrabTask:
         attempts = 0
         for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
                                         cfg.standoff_distances, base_yaw=base_now[2]):
-            if not footprint.free(omap, *cand):
+            if not omap.contains(cand[0], cand[1]) or not footprint.free(omap, *cand):
+                continue
+            # The base path first: it is cheap, and without one no arm plan matters.
+            path = plan_base_path(omap, footprint, base_now, cand)
+            if path is None:
+                reasons.append("no free base path")
                 continue
             options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
                                     cfg.gripper, overhead_free=overhead,
                                     tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
+                                    side_pitches_rad=cfg.side_pitches_rad,
                                     lift_m=cfg.lift_m)
             if isinstance(options, GraspRefusal):
                 return options.reason
@@ -386,7 +392,7 @@ class GrabTask:
                     reasons.append("beyond the arm's reach")
                     continue
                 attempts += 1
-                plan = self._arm_plan(obs, cand, grasp, vox, omap, footprint, m, reasons)
+                plan = self._arm_plan(obs, cand, path, grasp, vox, m, reasons)
                 if plan is not None:
                     return plan
         detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
@@ -394,14 +400,28 @@ class GrabTask:
                 f"collision-free arm ({detail or 'every footprint collides'})")
 
     def _arm_plan(self, obs: Observation, cand: tuple[float, float, float],
-                  grasp: GraspChoice, vox: VoxelView, omap: ObstacleMap, footprint: Footprint,
+                  path: list[tuple[float, float, float]], grasp: GraspChoice, vox: VoxelView,
                   m: RecallMatch, reasons: list[str]) -> _Plan | None:
         cfg = self.cfg
         assert self._hold is not None
-        map_from_cand = _pose_matrix(cand)
-        base_from_map = np.linalg.inv(map_from_cand)
         hand_y_now = (obs.map_from_base[:3, :3] @ cfg.arm.tcp_poses(self._hold)[0][:3, 1])
         closing = grasp.closing if float(grasp.closing @ hand_y_now) >= 0 else -grasp.closing
+        # A parallel gripper is symmetric about its closing axis: both signs are the same
+        # grasp. The one nearer the hand's current roll first, the other if that fails.
+        for sign in (1.0, -1.0):
+            plan = self._arm_plan_rolled(obs, cand, path, grasp, sign * closing, vox, m,
+                                         reasons)
+            if plan is not None:
+                return plan
+        return None
+
+    def _arm_plan_rolled(self, obs: Observation, cand: tuple[float, float, float],
+                         path: list[tuple[float, float, float]], grasp: GraspChoice,
+                         closing: np.ndarray, vox: VoxelView, m: RecallMatch,
+                         reasons: list[str]) -> _Plan | None:
+        cfg = self.cfg
+        assert self._hold is not None
+        base_from_map = np.linalg.inv(_pose_matrix(cand))
         rot = base_from_map[:3, :3] @ look_rotation(grasp.approach, closing)
 
         def target(p_map: np.ndarray) -> np.ndarray:
@@ -456,10 +476,6 @@ class GrabTask:
             q = r.q
             lift.append(q.copy())
         base_now = _pose_of(obs.map_from_base)
-        path = plan_base_path(omap, footprint, base_now, cand)
-        if path is None:
-            reasons.append("no free base path")
-            return None
         base_vals = self._base_joints(cand)
         for row in (*pre_path, *approach, *lift):
             row[list(cfg.base_cols)] = base_vals

@@ -61,7 +61,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
                   lift_m: float = 0.10, hand_clearance_m: float = 0.02,
                   fingertip_clearance_m: float = 0.012,
-                  min_grip_m: float = 0.02) -> list[GraspChoice] | GraspRefusal:
+                  min_grip_m: float = 0.02,
+                  side_pitches_rad: tuple[float, ...] = (0.0,)) -> list[GraspChoice] | GraspRefusal:
     """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
     (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
     above is free, then from the side at a few heights. The planner takes the first one
@@ -107,17 +108,22 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                 "top_down", tcp, approach, closing, tcp - approach * pregrasp_m, tcp + lift,
                 size, "top-down: free space above the object"
                 + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "")))
-    # From the side: hand horizontal, pointing from the base at the object, fingers
-    # closing across; high on the object first (the wrist stays clear of the support).
+    # From the side: pointing from the base at the object, fingers closing across; high
+    # on the object first (the wrist stays clear of the support). Horizontal first, then
+    # pitched down about the closing axis, which raises the wrist and forearm behind the
+    # hand (over a counter's edge) while the pads still close on the object's side.
     for f in (0.9, 0.7, 0.5):
         z = max(bottom + f * size[2], lowest)
         if z > top - 0.01:
             continue
         tcp = np.array([centre[0], centre[1], z])
-        out.append(GraspChoice(
-            "side", tcp, forward, across, tcp - forward * pregrasp_m, tcp + lift, size,
-            "from the side" + ("" if overhead_free else ": something is above the object")
-            + f", at {f:.0%} of its height"))
+        for pitch in side_pitches_rad:
+            approach = forward * np.cos(pitch) + down * np.sin(pitch)
+            out.append(GraspChoice(
+                "side", tcp, approach, across, tcp - approach * pregrasp_m, tcp + lift, size,
+                "from the side" + ("" if overhead_free else ": something is above the object")
+                + f", at {f:.0%} of its height"
+                + (f", pitched down {np.degrees(pitch):.0f} deg" if pitch else "")))
     return out
 
 

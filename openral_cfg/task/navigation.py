@@ -33,6 +33,12 @@ class ObstacleMap:
     def centre(self, i: int, j: int) -> np.ndarray:
         return self.origin_xy + (np.array([i, j]) + 0.5) * self.resolution
 
+    def contains(self, x: float, y: float) -> bool:
+        """True iff (x, y) lies in the mapped box: a base path never leaves it, so a
+        pose outside it (behind a wall the sensors have not seen past) is unreachable."""
+        hi = self.origin_xy + np.asarray(self.occupied.shape) * self.resolution
+        return bool(self.origin_xy[0] <= x < hi[0] and self.origin_xy[1] <= y < hi[1])
+
 
 def obstacle_map(occupancy: np.ndarray, origin: np.ndarray, resolution: float,
                  map_from_grid: np.ndarray, z_min: float, z_max: float) -> ObstacleMap:

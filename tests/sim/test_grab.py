@@ -173,13 +173,23 @@ def test_wrong_camera_stamp_makes_the_grab_refuse() -> None:
     assert not outcome.report.recall.found  # type: ignore[union-attr]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("label", ["apple", "can"])
-def test_other_objects_are_grabbed_the_same_way(label: str) -> None:
+@pytest.mark.parametrize(("label", "body", "kind"), [
+    ("apple", "obj_apple", "top_down"), ("can", "obj_can", "top_down"),
+    ("bottle", "obj_bottle", "side")])
+def test_other_objects_are_grabbed_the_same_way(label: str, body: str, kind: str) -> None:
+    """Four of the six kitchen objects with the same code: the apple and the can from
+    above, the bottle (46 cm deep on the counter, beyond a top-down reach) from the side,
+    pitched down so the forearm stays clear of the counter's edge."""
     report = _grab(*README_FLAGS, "--grab", label)
     g = report["grab"]
     assert g["success"], g["failures"]
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
+    assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
+    assert not report["kernel"]["estop"]["triggered"]
+    assert all(c["allowed"] for c in g["contacts"])
+    assert any("finger" in c["robot_geom"] and body in c["other_geom"] for c in g["contacts"])
+    chosen = next(p["detail"] for p in reversed(g["phases"]) if p["phase"] == "carry")
+    assert chosen.startswith(f"{kind} grasp"), chosen
 
 
 def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:

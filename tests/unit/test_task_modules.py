@@ -123,6 +123,24 @@ def test_grasp_options_only_side_under_a_shelf() -> None:
     assert np.allclose(opts[0].approach, [1, 0, 0])
 
 
+def test_side_grasps_pitch_down_about_the_closing_axis() -> None:
+    """Each side height is offered horizontal first, then pitched down: the approach
+    tips toward -z about the closing axis, the TCP stays where the pads close."""
+    centre, extent = np.array([1.6, 0.3, 1.0]), np.array([0.15, 0.10, 0.2])
+    opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                         overhead_free=False, side_pitches_rad=(0.0, 0.5))
+    assert not isinstance(opts, GraspRefusal)
+    assert len(opts) == 6 and [o.kind for o in opts] == ["side"] * 6
+    flat, pitched = opts[0], opts[1]
+    np.testing.assert_allclose(flat.approach, [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(pitched.approach, [np.cos(0.5), 0, -np.sin(0.5)], atol=1e-12)
+    np.testing.assert_allclose(pitched.tcp, flat.tcp)
+    assert abs(float(pitched.approach @ pitched.closing)) < 1e-12
+    # The pre-grasp backs off along the approach: higher than the TCP when pitched.
+    assert pitched.pregrasp[2] - pitched.tcp[2] == pytest.approx(0.10 * np.sin(0.5))
+    assert "pitched down 29 deg" in pitched.reason
+
+
 def test_grasp_refused_when_clearly_wider_than_the_gripper() -> None:
     opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.3, 0.3, 0.1]), 0.05,
                          np.array([1.0, 0.3]), GRIPPER, overhead_free=True)
