@@ -120,6 +120,7 @@ class GrabConfig:
     tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
     side_pitches_rad: tuple[float, ...] = (0.0, 0.26, 0.52)
     carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
+    escape_up_m: float = 0.08
     hold_s: float = 1.5
     close_s: float = 1.0
     overhead_clearance_m: float = 0.35
@@ -141,7 +142,7 @@ class _Plan:
     target: RecallMatch
     grasp: GraspChoice
     standoff: tuple[float, float, float]
-    q_carry: np.ndarray  # arm high and close to the base, for the drive
+    q_carry: list[np.ndarray]  # to the arm high and close to the base, for the drive
     pregrasp: list[np.ndarray]  # carry -> pre-grasp at the standoff, IK waypoints
     base_path: list[tuple[float, float, float]]
     approach: list[np.ndarray]
@@ -225,7 +226,7 @@ class GrabTask:
         self._enter("carry", obs.t, f"{result.grasp.kind} grasp ({result.grasp.reason}) "
                     f"from base pose ({result.standoff[0]:.2f}, {result.standoff[1]:.2f}, "
                     f"{math.degrees(result.standoff[2]):.0f} deg)")
-        self._traj = self._timed(obs.t, [self._hold, result.q_carry])
+        self._traj = self._timed(obs.t, [self._hold, *result.q_carry])
 
     def _carry(self, obs: Observation) -> None:
         if self._follow(obs):
@@ -485,12 +486,10 @@ class GrabTask:
         # posture change at the start may not come closer than the start itself is (a
         # robot parked within the clearance may leave it, never go deeper).
         need = cfg.voxel_clearance_m
-        here = min(need, self._clearance(self._hold, base_now, vox, None))
-        for u in np.linspace(0, 1, 8):
-            if self._clearance(self._hold + u * (carry - self._hold), base_now, vox,
-                               None) < here - 1e-6:
-                reasons.append("the arm would come within the voxel clearance (carry)")
-                return None
+        to_carry = self._carry_rows(carry, base_now, vox)
+        if to_carry is None:
+            reasons.append("the arm would come within the voxel clearance (carry)")
+            return None
         stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
         dense_pre = [a + u * (b - a) for a, b in itertools.pairwise([carry, *pre_path])
                      for u in np.linspace(0, 1, 4)[1:]]
@@ -500,8 +499,41 @@ class GrabTask:
             if self._clearance(qc, pose, vox, grasped) < need:
                 reasons.append(f"the arm would come within the voxel clearance ({what})")
                 return None
-        carry = carry.copy()
-        return _Plan(m, grasp, cand, carry, pre_path, path, approach, lift)
+        return _Plan(m, grasp, cand, to_carry, pre_path, path, approach, lift)
+
+    def _carry_rows(self, carry: np.ndarray, base_now: tuple[float, float, float],
+                    vox: VoxelView) -> list[np.ndarray] | None:
+        """Rows from the current configuration to ``carry``: directly, or first lifting
+        the hand straight up ``escape_up_m`` (a hand parked low over a counter, whose
+        joint-space blend to the carry posture would first dip toward it). No row or
+        blend between rows comes closer to the voxels than the start itself is (a robot
+        parked within the clearance may leave it, never go deeper)."""
+        cfg = self.cfg
+        assert self._hold is not None
+        here = min(cfg.voxel_clearance_m, self._clearance(self._hold, base_now, vox, None))
+
+        def clear(rows: list[np.ndarray]) -> bool:
+            # 1 mm of slack: where the nearest cell is beside a capsule rather than below
+            # it, a straight lift keeps the clearance constant up to the IK's own error.
+            return all(self._clearance(a + u * (b - a), base_now, vox, None) >= here - 1e-3
+                       for a, b in itertools.pairwise([self._hold, *rows])
+                       for u in np.linspace(0, 1, 8)[1:])
+
+        if clear([carry]):
+            return [carry]
+        tcp = cfg.arm.tcp_poses(self._hold)[0]
+        q, rows = self._hold, []
+        for u in np.linspace(0.0, 1.0, 5)[1:]:
+            up = tcp.copy()
+            up[2, 3] += u * cfg.escape_up_m
+            r = solve_ik(cfg.arm, up, q, extra_seeds=0, max_iter=300)
+            if not r.ok:
+                return None
+            q = r.q.copy()
+            q[cfg.gripper_cols] = self._hold[cfg.gripper_cols]
+            rows.append(q)
+        rows.append(carry)
+        return rows if clear(rows) else None
 
     def _clearance(self, q: np.ndarray, pose: tuple[float, float, float], vox: VoxelView,
                    grasped: RecallMatch | None) -> float:

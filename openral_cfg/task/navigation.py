@@ -131,13 +131,18 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
     # C-space at the goal yaw: each cell centre tested once, lazily.
     free_cache: dict[tuple[int, int], bool] = {}
 
+    a, b = cell(sx, sy), cell(gx, gy)
+
     def free(c: tuple[int, int]) -> bool:
+        if c == b:
+            # The goal's cell: its centre may be blocked where the exact goal (checked
+            # above) is not; the move into the goal is checked on its own below.
+            return True
         if c not in free_cache:
             p = omap.centre(*c)
             free_cache[c] = fp.free(omap, float(p[0]), float(p[1]), gyaw)
         return free_cache[c]
 
-    a, b = cell(sx, sy), cell(gx, gy)
     came: dict[tuple[int, int], tuple[int, int] | None] = {a: None}
     cost = {a: 0.0}
     heap = [(0.0, a)]
@@ -168,6 +173,8 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
     path = [(sx, sy, float(y)) for y in _yaw_steps(syaw, gyaw, yaw_step)]
     # Interior cells only: the start and goal are exact poses, already checked.
     path += [(float(p[0]), float(p[1]), gyaw) for p in (omap.centre(*c) for c in cells[1:-1])]
+    if not _segment_free(omap, fp, path[-1], (gx, gy, gyaw)):
+        return None
     path.append((gx, gy, gyaw))
     return escape + _shortcut(omap, fp, path)
 

@@ -217,18 +217,27 @@ collision_geometry:
   - link_name: panda_link3
     shape: {shape: capsule, radius_m: 0.075, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.17, 0.0, 0.0, 0.0]
+  - link_name: panda_link3  # the elbow between joint 3 and joint 4
+    shape: {shape: capsule, radius_m: 0.065, length_m: 0.0825}
+    origin_xyz_rpy: [0.0, 0.0, 0.0, 0.0, 1.5707963268, 0.0]
   - link_name: panda_link4
     shape: {shape: capsule, radius_m: 0.075, length_m: 0.1456236588}
     origin_xyz_rpy: [0.0, 0.0, 0.0, 0.0, 1.5707963268, 2.1730836729]
   - link_name: panda_link5
     shape: {shape: capsule, radius_m: 0.07, length_m: 0.25}
     origin_xyz_rpy: [0.0, 0.02, -0.27, 0.0, 0.0, 0.0]
+  - link_name: panda_link5  # the forearm's lower housing, offset 7 cm from its axis
+    shape: {shape: capsule, radius_m: 0.05, length_m: 0.13}
+    origin_xyz_rpy: [0.0, 0.07, -0.23, 0.0, 0.0, 0.0]
   - link_name: panda_link6
     shape: {shape: capsule, radius_m: 0.07, length_m: 0.088}
     origin_xyz_rpy: [0.0, 0.0, -0.02, 0.0, 1.5707963268, 0.0]
   - link_name: panda_link7
     shape: {shape: capsule, radius_m: 0.08, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.04, 0.0, 0.0, 0.0]
+  # The hand and the fingers have no capsule of their own: link7's covers the hand's
+  # middle but not its box's ends (2.5 cm out), and the fingers not at all. A known gap,
+  # measured by tests/unit/test_collision_model.py; docs/grab.md says why it is not closed.
 allowed_collision_pairs:
   - [panda_link1, panda_link2]
   - [panda_link2, panda_link3]

@@ -92,7 +92,7 @@ def test_batched_equals_single(robot: RobotDescription) -> None:
 def test_capsule_segments_follow_links(robot: RobotDescription) -> None:
     tree = KinematicTree(robot.joints, robot.base_frame)
     caps = CapsuleSet(robot.collision_geometry, tree)
-    assert len(caps) == 7
+    assert len(caps) == 9  # links 1-7, plus the elbow (link3) and forearm housing (link5)
     poses = tree.link_poses(np.zeros(len(tree.movable_names)))
     start, end = caps.segments(poses)
     lengths = np.linalg.norm(end[0] - start[0], axis=1)

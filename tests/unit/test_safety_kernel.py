@@ -370,7 +370,7 @@ def test_world_voxel_hit_reports_cell_and_link(world_node: ComponentNode) -> Non
     rig = Rig(world_node)
     q = rig.q()
     _start, end = rig.kernel.capsules.segments(rig.kernel.tree.link_poses(q))
-    tip = end[0, 6]  # panda_link7's capsule end
+    tip = end[0, rig.kernel.capsules.links.index("panda_link7")]  # link7's capsule end
     cell = tuple(int(c) for c in np.floor((tip - ORIGIN) / RES))
     occ = np.zeros(SHAPE, np.uint8)
     occ[cell] = 1
@@ -423,7 +423,7 @@ def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) ->
 def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
     p = SafetyKernelParams.model_validate(world_node.params)
     caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
-    assert len(caps) == 7
+    assert len(caps) == 9
 
 
 def test_a_measured_joint_past_its_limit_estops_without_a_command(

@@ -95,6 +95,24 @@ def test_a_start_inside_the_margin_backs_out_first() -> None:
     assert fp.free(omap, *path[1]) and path[1][0] < start[0]  # straight back
 
 
+def test_a_free_goal_whose_cell_centre_is_blocked_is_still_reached() -> None:
+    """The goal pose is exact, the A* grid is not: a goal 1 cm short of the wall's margin
+    sits in a cell whose centre is inside it. The path still ends at the goal, and every
+    pose on it (densely, margin only) is free."""
+    occ, origin = _wall_grid()  # the wall's nearest cell centres at x = 1.525
+    omap = obstacle_map(occ, origin, 0.05, np.eye(4), 0.06, 1.5)
+    fp = Footprint(min_xy=(-0.3, -0.25), max_xy=(0.3, 0.25), margin=0.0354)
+    planning = for_planning(fp, 0.05)
+    goal = (1.152, 0.5, 0.0)  # grown front at 1.5228; its cell's centre 1.175 is not free
+    centre = omap.centre(*np.floor((np.array(goal[:2]) - omap.origin_xy) / 0.05).astype(int))
+    assert planning.free(omap, *goal) and not planning.free(omap, centre[0], centre[1], 0.0)
+    path = plan_base_path(omap, planning, (0.6, 0.5, 0.0), goal)
+    assert path is not None and path[-1] == goal
+    for a, b in itertools.pairwise(path):
+        for u in np.linspace(0, 1, 200):
+            assert fp.free(omap, a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), a[2])
+
+
 GRIPPER = GripperModel(max_opening_m=0.1, finger_half_length_m=0.027, hand_depth_m=0.0254)
 
 
