@@ -40,9 +40,10 @@ def testable_link_pairs(
     return len(links), pairs
 
 
-# How far above the declared object the grasp exclusion reaches: the 10 cm lift plus one
-# voxel of slack. Fixed here, not a knob: it is part of what the exclusion is.
-GRASP_LIFT_ALLOWANCE_M = 0.15
+# How far the grasp exclusion's box is raised above the declared object: the task's 10 cm
+# lift, the space the held object is carried into (the box's one-voxel pad covers the rest).
+# Fixed here, not a knob: it is part of what the exclusion is.
+GRASP_LIFT_ALLOWANCE_M = 0.10
 
 
 def hand_links(joints: Iterable[JointSpec]) -> tuple[str, ...]:
