@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pyoctomap
+import pytest
 from tf_script import TfScript as TfBuffer
 
 from openral_cfg.compiler.graph import make_node
@@ -17,7 +18,7 @@ from openral_cfg.geometry import make_transform, rot_z
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.components.octomap_server import OctomapServer, speckles
-from openral_cfg.runtime.components.voxel_bridge import VoxelBridge
+from openral_cfg.runtime.components.voxel_bridge import VoxelBridge, lower
 from openral_cfg.runtime.messages import OctreeHandle, PointCloud, TransformStamped, VoxelGrid
 from openral_cfg.runtime.voxels import expand_leaves, grid_centres, occupied_leaves
 
@@ -199,3 +200,73 @@ def test_rotated_base_grid_has_no_holes():
     for k in z_layers[1:-1]:
         cols = np.flatnonzero(occ[:, :, k].any(axis=1))
         assert cols.size and np.all(np.diff(cols) == 1)
+
+
+def _scattered_tree(seed: int = 3) -> tuple[OctreeHandle, np.ndarray]:
+    """A real OcTree with 150 scattered occupied cells (some neighbours, some alone)
+    around map (1, 0, 1), and the finest occupied cells' centres."""
+    rng = np.random.default_rng(seed)
+    tree = pyoctomap.OcTree(RES)
+    for p in rng.uniform([0.6, -0.4, 0.6], [1.4, 0.4, 1.4], size=(150, 3)):
+        for _ in range(5):
+            tree.updateNode(p, True)
+    tree.updateInnerOccupancy()
+    centres, sizes = occupied_leaves(tree)
+    handle = OctreeHandle(stamp=0.5, frame_id="map", resolution=RES, tree=tree,
+                          occupied_centres=centres, occupied_sizes=sizes)
+    return handle, expand_leaves(centres, sizes, RES)
+
+
+BOX = (np.array([-0.4, -1.2, -0.1]), np.array([1.6, 1.2, 2.0]))
+
+
+def _base_facing_scatter(yaw_deg: float, offset: tuple[float, float]) -> np.ndarray:
+    """T_base_from_map of a base 0.7 m from the scatter's centre, facing it, shifted by
+    ``offset`` (off the map lattice)."""
+    a = np.radians(yaw_deg)
+    xyz = (1.0 - 0.7 * np.cos(a) + offset[0], -0.7 * np.sin(a) + offset[1], 0.0)
+    return np.linalg.inv(make_transform(rot_z(a), xyz))
+
+
+@pytest.mark.parametrize("offset", [(0.03, 0.0), (0.0, 0.0), (-0.012, 0.071)])
+@pytest.mark.parametrize("yaw_deg", [0.0, 90.0, 180.0])
+def test_at_a_lattice_yaw_every_map_cube_is_exactly_one_base_cell(
+        offset: tuple[float, float], yaw_deg: float) -> None:
+    """Base translated off the map's 5 cm lattice: the grid's origin moves down onto
+    the lattice, by less than a cell, and the occupied base cells are the map cells
+    themselves, one for one."""
+    handle, cells = _scattered_tree()
+    base_from_map = _base_facing_scatter(yaw_deg, offset)
+    occ, origin = lower(handle, base_from_map, *BOX)
+    assert np.all(origin <= BOX[0] + 1e-12) and np.all(origin > BOX[0] - RES)
+    got = grid_centres(occ, origin, RES)
+    want = cells @ base_from_map[:3, :3].T + base_from_map[:3, 3]
+    top = origin + np.asarray(occ.shape) * RES
+    want = want[np.all((want > origin) & (want < top), axis=1)]
+    assert len(want) > 20 and len(got) == len(want)
+    np.testing.assert_allclose(np.sort(got.round(6), axis=0), np.sort(want.round(6), axis=0),
+                               atol=1e-6)
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 17.0, 30.0, 45.0, 133.0])
+def test_every_point_of_an_occupied_map_cube_lies_in_an_occupied_base_cell(
+        yaw_deg: float) -> None:
+    """What the kernel's voxel check relies on (it treats a marked cell as filled out to
+    its corners, so nothing occupied may reach past the marked cells): 6 x 6 x 6 points
+    spanning each map cube, 0.11 mm inside its faces (overlaps under 0.1 mm do not
+    count), all fall in marked cells. Binning
+    only the cube's centre (the bridge before) failed this by up to half a cell."""
+    handle, cells = _scattered_tree(seed=11)
+    base_from_map = _base_facing_scatter(yaw_deg, (0.03, 0.02))
+    occ, origin = lower(handle, base_from_map, *BOX)
+    u = np.linspace(-0.5 * RES + 1.1e-4, 0.5 * RES - 1.1e-4, 6)
+    offsets = np.stack(np.meshgrid(u, u, u, indexing="ij"), -1).reshape(-1, 3)
+    pts_map = (cells[:, None, :] + offsets[None]).reshape(-1, 3)
+    pts = pts_map @ base_from_map[:3, :3].T + base_from_map[:3, 3]
+    ijk = np.floor((pts - origin) / RES).astype(int)
+    inside = np.all((ijk >= 0) & (ijk < occ.shape), axis=1)
+    assert inside.mean() > 0.9  # the scatter is in the box at every yaw
+    ijk = ijk[inside]
+    assert occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]].all()
+    if yaw_deg == 0.0:  # and at a lattice yaw it marks nothing more than the cubes
+        assert int(occ.sum()) == len(cells)

@@ -9,10 +9,16 @@ looked up AT that stamp: the octree is a map-frame model as of its last cloud.
 
 Lowering: the box's corners go to the map frame, the octree's occupied leaves inside
 that map-frame bounding box are taken from the handle's snapshot, pruned leaves are
-expanded so a large block fills every cell it covers, the centres go map -> base and
-are binned. When base is rotated relative to map (yaw not a multiple of 90 degrees) the
-two lattices do not line up and one centre per map cell could leave holes in the base
-grid, so each map cell is then sampled at its 8 half-offsets (±res/4) instead.
+expanded so a large block fills every cell it covers, and every base cell that an
+occupied map cube overlaps is marked (the cube's bounding box in base; an overlap thinner
+than 0.1 mm does not count, so a shared face is not an overlap). The kernel's voxel check
+treats a marked cell as occupied out to its own corners, so a map cube reaching past the
+cells marked for it eats into the check's margin: binning only the cube's centre, as the
+bridge did before, let it reach up to half a cell past them. When base's rotation
+relative to map is a signed permutation (yaw a multiple of 90 degrees, to 1 mrad) the
+grid's origin moves down onto the map lattice (by less than a cell; the box grows by at
+most one cell per axis), so each map cube is exactly one base cell. At any other yaw each
+cube marks the up to 3 x 3 x 2 cells its rotated bounding box touches.
 
 Capacity: nx·ny·nz > max_cells publishes a grid with status "over_capacity" and no
 cells, never a silently truncated one (the kernel fails closed on it). No octree yet or
@@ -29,38 +35,74 @@ from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.messages import OctreeHandle, VoxelGrid
 from openral_cfg.runtime.tf import TfError
 from openral_cfg.runtime.voxels import (
-    bin_points,
     box_corners,
     expand_leaves,
     grid_size,
     leaves_in_box,
 )
 
-_HALF_OFFSETS = np.array(
-    [(i, j, k) for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=np.float64
-) / 4.0
-
 
 def _lattice_aligned(rotation: np.ndarray) -> bool:
-    """True when the rotation maps axes onto axes (a signed permutation)."""
-    return bool(np.all(np.isclose(np.abs(rotation), np.rint(np.abs(rotation)), atol=1e-6)))
+    """True when the rotation maps axes onto axes (a signed permutation) to within 1 mrad.
+    It only picks the grid's origin; what is marked stays conservative either way."""
+    return bool(np.all(np.isclose(np.abs(rotation), np.rint(np.abs(rotation)), atol=1e-3)))
+
+
+def grid_origin(t_base_from_map: np.ndarray, box_min: np.ndarray, resolution: float
+                ) -> np.ndarray:
+    """Where the grid starts (base frame): ``box_min``, or just below it on the map's
+    lattice when the two lattices can line up (see the module docstring)."""
+    box_min = np.asarray(box_min, dtype=np.float64)
+    if not _lattice_aligned(t_base_from_map[:3, :3]):
+        return box_min
+    # Map cell faces sit at k·res in map, so at t + m·res along each base axis.
+    t = t_base_from_map[:3, 3]
+    return t + np.floor((box_min - t) / resolution + 1e-9) * resolution
+
+
+# Overlaps thinner than this are not counted: a cube that shares a face with a cell (or
+# that a base yaw of a few microradians tilts 20 micrometres into it) does not occupy it.
+# What may stick out of the marked cells is this thin, so the kernel's margin is met to
+# within sqrt(3) x 0.1 mm (the bridge before binned centres: up to half a cell).
+_TOUCH_EPS = 1e-4
+
+
+def mark_cubes(centres: np.ndarray, half: np.ndarray, origin: np.ndarray, resolution: float,
+               size: tuple[int, int, int]) -> np.ndarray:
+    """(nx, ny, nz) uint8: 1 in every cell that an axis-aligned box ``centre ± half``
+    (base frame) overlaps; boxes outside the grid are ignored."""
+    grid = np.zeros(size, dtype=np.uint8)
+    if centres.shape[0] == 0:
+        return grid
+    rel = (centres - origin) / resolution
+    lo = np.floor(rel - half / resolution + _TOUCH_EPS).astype(np.int64)
+    hi = np.floor(rel + half / resolution - _TOUCH_EPS).astype(np.int64)
+    span = int((hi - lo).max()) + 1
+    dims = np.asarray(size)
+    for off in np.ndindex(span, span, span):
+        ijk = lo + np.asarray(off)
+        keep = np.all((ijk <= hi) & (ijk >= 0) & (ijk < dims), axis=1)
+        i, j, k = ijk[keep].T
+        grid[i, j, k] = 1
+    return grid
 
 
 def lower(handle: OctreeHandle, t_base_from_map: np.ndarray,
-          box_min: np.ndarray, box_max: np.ndarray) -> np.ndarray:
-    """Occupancy (nx, ny, nz) uint8 of the box (base frame) from the octree's occupied
-    leaves (map frame)."""
+          box_min: np.ndarray, box_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(occupancy (nx, ny, nz) uint8, origin) of the box (base frame) from the octree's
+    occupied leaves (map frame): every cell an occupied map cube overlaps."""
     resolution = float(handle.resolution)
-    size = grid_size(box_min, box_max, resolution)
+    origin = grid_origin(t_base_from_map, box_min, resolution)
+    size = grid_size(origin, box_max, resolution)
     t_map_from_base = invert_transform(t_base_from_map)
-    corners = transform_points(t_map_from_base, box_corners(box_min, box_max))
+    corners = transform_points(t_map_from_base, box_corners(origin, box_max))
     centres, sizes = leaves_in_box(handle.occupied_centres, handle.occupied_sizes,
                                    corners.min(axis=0), corners.max(axis=0))
     cells = expand_leaves(centres, sizes, resolution)
-    if not _lattice_aligned(t_base_from_map[:3, :3]):
-        cells = (cells[:, None, :] + _HALF_OFFSETS[None] * resolution).reshape(-1, 3)
     pts = transform_points(t_base_from_map, cells) if cells.shape[0] else cells
-    return bin_points(pts, np.asarray(box_min, float), resolution, size)
+    # A map cube's half extent along each base axis (|R| maps the cube's half sides).
+    half = np.abs(t_base_from_map[:3, :3]) @ np.full(3, resolution / 2)
+    return mark_cubes(pts, half, origin, resolution, size), origin
 
 
 class VoxelBridge(Component[VoxelBridgeParams]):
@@ -92,7 +134,9 @@ class VoxelBridge(Component[VoxelBridgeParams]):
         box_min = np.asarray(p.box_min_base, dtype=np.float64)
         box_max = np.asarray(p.box_max_base, dtype=np.float64)
         res = float(handle.resolution)
-        size = grid_size(box_min, box_max, res)
+        # The capacity is judged on the largest grid this box can become (one more cell
+        # per axis once the origin moves to the map lattice), before any TF lookup.
+        size = tuple(n + 1 for n in grid_size(box_min, box_max, res))
         n_cells = size[0] * size[1] * size[2]
         if n_cells > p.max_cells:
             return VoxelGrid(
@@ -107,7 +151,7 @@ class VoxelBridge(Component[VoxelBridgeParams]):
         except TfError:
             self.tf_missing += 1
             return None
-        occ = lower(handle, t_base_from_map, box_min, box_max)
+        occ, origin = lower(handle, t_base_from_map, box_min, box_max)
         status = "ok" if occ.any() else "empty"
-        return VoxelGrid(stamp=handle.stamp, frame_id=p.base_frame, origin=box_min,
-                         resolution=res, size=size, occupancy=occ, status=status)
+        return VoxelGrid(stamp=handle.stamp, frame_id=p.base_frame, origin=origin,
+                         resolution=res, size=occ.shape, occupancy=occ, status=status)
