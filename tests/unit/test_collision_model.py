@@ -14,35 +14,27 @@ sampled every 2 degrees.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
-import yaml
+from panda_mobile_model import LINK_TO_BODY, load_mjcf, load_robot
 
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
 
-ROBOT_DIR = Path(__file__).resolve().parents[2] / "robots" / "panda_mobile"
-# The arm's links (robot.yaml) and their MJCF bodies, as the robot.yaml header documents.
-ARM_BODIES = {
-    **{f"panda_link{i}": f"robot0_link{i}" for i in range(1, 8)},
-    "panda_hand": "robot0_hand",
-    "panda_leftfinger": "gripper0_leftfinger",
-    "panda_rightfinger": "gripper0_rightfinger",
-}
+# The arm's links and their MJCF bodies.
+ARM_BODIES = {link: body for link, body in LINK_TO_BODY.items()
+              if link not in ("base_link", "panda_link0", "panda_link8")}
 
 
 @pytest.fixture(scope="module")
 def robot() -> RobotDescription:
-    data = yaml.safe_load((ROBOT_DIR / "robot.yaml").read_text())
-    return RobotDescription.model_validate(data)
+    return load_robot()
 
 
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(ROBOT_DIR / "panda_mobile.xml"))
+    return load_mjcf()
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -2,37 +2,24 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
-import yaml
+from panda_mobile_model import LINK_TO_BODY, load_mjcf, load_robot
 
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.geometry import make_transform, rot_z
 from openral_cfg.kinematics import CapsuleSet, KinematicTree
 
-ROBOT_DIR = Path(__file__).resolve().parents[2] / "robots" / "panda_mobile"
-# robot.yaml link -> MJCF body (the robot.yaml header documents this correspondence).
-LINK_TO_BODY = {
-    "base_link": "mobilebase0_base",
-    **{f"panda_link{i}": f"robot0_link{i}" for i in range(8 + 1)},
-    "panda_hand": "robot0_hand",
-    "panda_leftfinger": "gripper0_leftfinger",
-    "panda_rightfinger": "gripper0_rightfinger",
-}
-
 
 @pytest.fixture(scope="module")
 def robot() -> RobotDescription:
-    data = yaml.safe_load((ROBOT_DIR / "robot.yaml").read_text())
-    return RobotDescription.model_validate(data)
+    return load_robot()
 
 
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(ROBOT_DIR / "panda_mobile.xml"))
+    return load_mjcf()
 
 
 def _body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> np.ndarray:
