@@ -35,7 +35,7 @@ class ObstacleMap:
 
     def contains(self, x: float, y: float) -> bool:
         """True iff (x, y) lies in the mapped box: a base path never leaves it, so a
-        pose outside it (behind a wall the sensors have not seen past) is unreachable."""
+        pose outside it is unreachable."""
         hi = self.origin_xy + np.asarray(self.occupied.shape) * self.resolution
         return bool(self.origin_xy[0] <= x < hi[0] and self.origin_xy[1] <= y < hi[1])
 

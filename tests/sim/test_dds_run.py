@@ -331,12 +331,13 @@ def test_a_killed_voxel_bridge_with_the_voxel_check_on_stops_commands_at_the_dea
     kernel = report.kernel
     assert kernel.world_voxel_enabled and not kernel.estop.triggered
     deadline = kernel_node.params["posture"]["world_voxel_deadline_s"]
-    # Grids come at 5 Hz, so the last one is at most 0.2 s before the kill: the kernel
-    # forwards commands until that grid is older than the deadline, then refuses them as
-    # stale, and the simulator holds the kernel's last target.
+    # Grids come at 5 Hz, so the last one the kernel got is from the last octree or the one
+    # before (under load the bridge may still hold the newest when it is killed): at most
+    # 0.4 s before the kill. The kernel forwards commands until that grid is older than
+    # the deadline, then refuses them as stale, and the simulator holds its last target.
     reaction = report.dds.kernel_reaction
     last = float(reaction.split("the last at t=")[1].split(" s")[0])
     period = 1 / 50
-    assert kill_t - 0.2 + deadline - 2 * period <= last <= kill_t + deadline + 2 * period
+    assert kill_t - 0.4 + deadline - 2 * period <= last <= kill_t + deadline + 2 * period
     assert kernel.rejected_commands.get("stale", 0) >= 1
     assert "holding its last target" in reaction

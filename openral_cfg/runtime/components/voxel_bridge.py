@@ -75,8 +75,9 @@ def mark_cubes(centres: np.ndarray, half: np.ndarray, origin: np.ndarray, resolu
     if centres.shape[0] == 0:
         return grid
     rel = (centres - origin) / resolution
-    lo = np.floor(rel - half / resolution + _TOUCH_EPS).astype(np.int64)
-    hi = np.floor(rel + half / resolution - _TOUCH_EPS).astype(np.int64)
+    eps = _TOUCH_EPS / resolution  # in cells
+    lo = np.floor(rel - half / resolution + eps).astype(np.int64)
+    hi = np.floor(rel + half / resolution - eps).astype(np.int64)
     span = int((hi - lo).max()) + 1
     dims = np.asarray(size)
     for off in np.ndindex(span, span, span):
