@@ -562,12 +562,22 @@ def same(a: Any, b: Any, where: str = "") -> list[str]:
 
 
 def _same_leaves(a: m.OctreeHandle, b: m.OctreeHandle, where: str) -> list[str]:
-    def rows(h: m.OctreeHandle) -> np.ndarray:
-        r = np.column_stack([h.occupied_centres, h.occupied_sizes]) if h.occupied_sizes.size \
-            else np.zeros((0, 4))
-        return r[np.lexsort(r.T[::-1])] if r.shape[0] else r
+    """The same occupied space, cell by cell at the finest resolution. Not the same
+    leaves: OctoMap's binary keeps occupied/free only, so eight occupied children whose
+    log-odds differed (unpruned in the sender's tree) arrive equal and are pruned into
+    one leaf by the reader."""
+    from openral_cfg.runtime.voxels import expand_leaves
 
-    ra, rb = rows(a), rows(b)
-    if ra.shape != rb.shape or not np.allclose(ra, rb, rtol=0, atol=1e-9):
-        return [f"{where}: occupied leaves differ ({ra.shape[0]} vs {rb.shape[0]})"]
+    def keys(h: m.OctreeHandle) -> np.ndarray:
+        res = float(h.resolution)
+        c = expand_leaves(np.asarray(h.occupied_centres, float).reshape(-1, 3),
+                          np.asarray(h.occupied_sizes, float).reshape(-1), res)
+        # Cell centres sit at (k + 1/2)·res; a pruned leaf's cells come from its (float32)
+        # centre, so compare the lattice indices, not the floats.
+        k = np.rint(c / res - 0.5).astype(np.int64)
+        return k[np.lexsort(k.T[::-1])] if k.shape[0] else k.reshape(0, 3)
+
+    ka, kb = keys(a), keys(b)
+    if ka.shape != kb.shape or not np.array_equal(ka, kb):
+        return [f"{where}: occupied cells differ ({ka.shape[0]} vs {kb.shape[0]})"]
     return []
