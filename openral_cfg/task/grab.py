@@ -436,8 +436,6 @@ class GrabTask:
         if not pre.ok:
             reasons.append("pre-grasp out of reach")
             return None
-        pre_q = pre.q.copy()
-        pre_q[cfg.gripper_cols] = cfg.gripper_open
         carry = self._carry_posture()
         if carry is None:
             reasons.append("no carry posture")
@@ -447,35 +445,23 @@ class GrabTask:
         # through neighbouring objects the way a joint-space blend can.
         carry_tcp = cfg.arm.tcp_poses(carry)[0]
         pre_tcp = target(grasp.pregrasp)
-        pre_path: list[np.ndarray] = []
-        q = carry
-        for u in np.linspace(0.0, 1.0, 7)[1:]:
-            r = solve_ik(cfg.arm, _blend(carry_tcp, pre_tcp, float(u)), q, extra_seeds=0,
-                         max_iter=300)
-            if not r.ok:
-                reasons.append("pre-grasp line out of reach")
-                return None
-            q = r.q.copy()
-            q[cfg.gripper_cols] = cfg.gripper_open
-            pre_path.append(q)
-        pre_q = pre_path[-1]
-        approach, lift = [], []
-        for u in np.linspace(0.0, 1.0, 6)[1:]:
-            r = solve_ik(cfg.arm, target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp)), q,
-                         extra_seeds=0, max_iter=300)
-            if not r.ok:
-                reasons.append("approach line out of reach")
-                return None
-            q = r.q
-            approach.append(q.copy())
-        for u in np.linspace(0.0, 1.0, 5)[1:]:
-            r = solve_ik(cfg.arm, target(grasp.tcp + u * (grasp.lift - grasp.tcp)), q,
-                         extra_seeds=0, max_iter=300)
-            if not r.ok:
-                reasons.append("lift line out of reach")
-                return None
-            q = r.q
-            lift.append(q.copy())
+        # The carry posture's gripper is open, and IK moves only the arm: every row
+        # below keeps it open.
+        pre_path = self._ik_rows([_blend(carry_tcp, pre_tcp, float(u))
+                                  for u in np.linspace(0.0, 1.0, 7)[1:]], carry)
+        if pre_path is None:
+            reasons.append("pre-grasp line out of reach")
+            return None
+        approach = self._ik_rows([target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp))
+                                  for u in np.linspace(0.0, 1.0, 6)[1:]], pre_path[-1])
+        if approach is None:
+            reasons.append("approach line out of reach")
+            return None
+        lift = self._ik_rows([target(grasp.tcp + u * (grasp.lift - grasp.tcp))
+                              for u in np.linspace(0.0, 1.0, 5)[1:]], approach[-1])
+        if lift is None:
+            reasons.append("lift line out of reach")
+            return None
         base_now = _pose_of(obs.map_from_base)
         base_vals = self._base_joints(cand)
         for row in (*pre_path, *approach, *lift):
@@ -522,18 +508,29 @@ class GrabTask:
         if clear([carry]):
             return [carry]
         tcp = cfg.arm.tcp_poses(self._hold)[0]
-        q, rows = self._hold, []
+        ups = []
         for u in np.linspace(0.0, 1.0, 5)[1:]:
             up = tcp.copy()
             up[2, 3] += u * cfg.escape_up_m
-            r = solve_ik(cfg.arm, up, q, extra_seeds=0, max_iter=300)
+            ups.append(up)
+        rows = self._ik_rows(ups, self._hold)  # the fingers stay as they are
+        if rows is None:
+            return None
+        rows.append(carry)
+        return rows if clear(rows) else None
+
+    def _ik_rows(self, poses: list[np.ndarray], q: np.ndarray) -> list[np.ndarray] | None:
+        """IK at each TCP pose in turn (base frame), each seeded with the previous
+        solution, the first with ``q``; None as soon as one is out of reach. Only the
+        arm's joints change: the base and the gripper stay as in ``q``."""
+        rows = []
+        for pose in poses:
+            r = solve_ik(self.cfg.arm, pose, q, extra_seeds=0, max_iter=300)
             if not r.ok:
                 return None
             q = r.q.copy()
-            q[cfg.gripper_cols] = self._hold[cfg.gripper_cols]
             rows.append(q)
-        rows.append(carry)
-        return rows if clear(rows) else None
+        return rows
 
     def _clearance(self, q: np.ndarray, pose: tuple[float, float, float], vox: VoxelView,
                    grasped: RecallMatch | None) -> float:

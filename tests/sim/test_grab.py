@@ -47,7 +47,7 @@ def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None) -> d
     return json.loads(result.stdout)
 
 
-def _assert_success(report: dict[str, Any]) -> None:
+def _assert_success(report: dict[str, Any], body: str = "obj_mug") -> None:
     g = report["grab"]
     assert g["success"], g["failures"]
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
@@ -55,7 +55,7 @@ def _assert_success(report: dict[str, Any]) -> None:
     assert not report["kernel"]["estop"]["triggered"]
     assert all(c["allowed"] for c in g["contacts"])
     # The fingers really held it: MuJoCo saw finger-object contacts.
-    assert any("finger" in c["robot_geom"] and "obj_mug" in c["other_geom"]
+    assert any("finger" in c["robot_geom"] and body in c["other_geom"]
                for c in g["contacts"])
     phases = [p["phase"] for p in g["phases"]]
     for a, b in [("recall", "plan"), ("navigate", "pregrasp"), ("approach", "close"),
@@ -181,14 +181,9 @@ def test_other_objects_are_grabbed_the_same_way(label: str, body: str, kind: str
     above, the bottle (46 cm deep on the counter, beyond a top-down reach) from the side,
     pitched down so the forearm stays clear of the counter's edge."""
     report = _grab(*README_FLAGS, "--grab", label)
-    g = report["grab"]
-    assert g["success"], g["failures"]
-    assert g["final_height_m"] - g["rest_height_m"] >= 0.05
-    assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
-    assert not report["kernel"]["estop"]["triggered"]
-    assert all(c["allowed"] for c in g["contacts"])
-    assert any("finger" in c["robot_geom"] and body in c["other_geom"] for c in g["contacts"])
-    chosen = next(p["detail"] for p in reversed(g["phases"]) if p["phase"] == "carry")
+    _assert_success(report, body)
+    chosen = next(p["detail"] for p in reversed(report["grab"]["phases"])
+                  if p["phase"] == "carry")
     assert chosen.startswith(f"{kind} grasp"), chosen
 
 
