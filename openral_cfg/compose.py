@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RobotsDirOrigin, RuntimePlan
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 from openral_cfg.lint.pipeline import ROBOT_FILE, lint_file
@@ -105,7 +105,7 @@ def scene_problem(scene: str | None, scenes: Path, path: str,
 
 def start_problem(scene: str | None, start: str, scenes: Path, path: str) -> list[Diagnostic]:
     """OR452 unless ``start`` is one of the scene's named start poses."""
-    from openral_cfg.runtime.scene import SceneError, load_scene, scene_path
+    from openral_cfg.description.scene import SceneError, load_scene, scene_path
 
     if scene is None:
         return [diag("OR452", f"--start {start} needs a scene", path=path,

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 if TYPE_CHECKING:
     import jinja2
 
-from openral_cfg.compiler.params import BASELINE_CHECKS
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.safety.params import BASELINE_CHECKS
 
 Format = Literal["summary", "yaml", "json", "launch", "dot", "mermaid", "urdf", "ros2-params"]
 FORMATS: tuple[str, ...] = get_args(Format)

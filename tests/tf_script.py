@@ -8,8 +8,8 @@ harmless: a transform re-sent at the same stamp replaces itself.
 
 from __future__ import annotations
 
+from openral_cfg.contracts.messages import TFMessage, TransformStamped
 from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.messages import TFMessage, TransformStamped
 from openral_cfg.runtime.tf import TfBuffer
 
 

@@ -27,8 +27,8 @@ def dds_run_bench(robots_dir: Path | None, scenes_dir: Path | None, duration: fl
     os.environ.setdefault("MUJOCO_GL", "egl")
     from openral_cfg.commands.flags import LaunchFlags
     from openral_cfg.compose import compile_robot
-    from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
-    from openral_cfg.runtime.run import RunSettings, run_plan
+    from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     options = LaunchFlags.of(enable_octomap=True, enable_octomap_kernel_check=False,
                              enable_object_detector=True).options()

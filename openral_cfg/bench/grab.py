@@ -26,9 +26,9 @@ def grab_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: list[st
                jitter_px: float, drop: float, check_on: bool,
                start: str | None) -> dict[str, object]:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from openral_cfg.compiler.options import LaunchOptions, Override
     from openral_cfg.compose import compile_robot
-    from openral_cfg.runtime.run import RunSettings, run_plan
+    from openral_cfg.contracts.options import LaunchOptions, Override
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     per_object: dict[str, dict[str, object]] = {}
     for label in labels:

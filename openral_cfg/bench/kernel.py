@@ -20,24 +20,24 @@ import numpy as np
 import typer
 
 from openral_cfg.commands.flags import RobotsDirOpt
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.collision import capsules_vs_grid
-from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.runtime.messages import (
+from openral_cfg.contracts.messages import (
     JointCommand,
     JointState,
     TFMessage,
     TransformStamped,
     VoxelGrid,
 )
-from openral_cfg.runtime.run import verify
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.model.collision import capsules_vs_grid
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.runner.inprocess import verify
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.safety.params import SafetyKernelParams
+from openral_cfg.safety.verification import PlanVerification
 
 GRID_SHAPE = (64, 64, 64)
 RESOLUTION = 0.05

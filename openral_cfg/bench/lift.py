@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Annotated
 import numpy as np
 import typer
 
-from openral_cfg.runtime.lifter import (
+from openral_cfg.perception.lifter import (
     BoxQuery,
     LiftConfig,
     LiftResult,
@@ -39,10 +39,10 @@ from openral_cfg.runtime.lifter import (
 )
 
 if TYPE_CHECKING:  # MuJoCo-side types only; the module imports them late (MUJOCO_GL)
-    from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+    from openral_cfg.contracts.messages import Detections, Segmentation, VoxelGrid
+    from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
     from openral_cfg.runtime.component import RuntimeContext
-    from openral_cfg.runtime.messages import Detections, Segmentation, VoxelGrid
-    from openral_cfg.runtime.sim_world import SimWorld
+    from openral_cfg.sim.world import SimWorld
 
 
 
@@ -83,19 +83,17 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     Robots and scenes default as for every command (resources.py): ./robots, else the
     bundled examples."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
-    from openral_cfg.compiler.options import LaunchOptions
-    from openral_cfg.compiler.params import (
-        ObjectDetectorParams,
-        SimSensorBridgeParams,
-        WorldStateParams,
-    )
     from openral_cfg.compose import compile_robot
+    from openral_cfg.contracts.options import LaunchOptions
+    from openral_cfg.kinds.object_detector import ObjectDetectorParams
+    from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+    from openral_cfg.kinds.world_state import WorldStateParams
+    from openral_cfg.runner.inprocess import verify
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.runtime.executor import build
-    from openral_cfg.runtime.run import verify
     from openral_cfg.runtime.tf import TfBuffer
-    from openral_cfg.runtime.verification import PlanVerification
+    from openral_cfg.safety.verification import PlanVerification
 
     options = LaunchOptions(scene="kitchen", enable_octomap=True,
                             enable_octomap_kernel_check=False, enable_object_detector=True)
@@ -144,7 +142,7 @@ def _frame(ctx: RuntimeContext, ws_p: WorldStateParams, lift_cam: LiftCamera, gr
            msg: Detections, seg: Segmentation | None, mjcf_cam: str) -> LiftDataset:
     """One detection frame: grid centres in base at the detection stamp, TF, truth."""
     from openral_cfg.geometry import invert_transform, transform_points
-    from openral_cfg.runtime.voxels import grid_centres
+    from openral_cfg.perception.voxels import grid_centres
 
     stamp = msg.stamp
     tf = ctx.tf

@@ -25,7 +25,7 @@ from typing import Annotated
 
 import typer
 
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.contracts.options import LaunchOptions
 
 GOAL_RATIO = 1.20
 
@@ -34,7 +34,7 @@ def run_bench(robots_dir: Path, scenes_dir: Path, robot: str, duration: float,
               repeats: int) -> dict[str, object]:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from openral_cfg.compose import compile_robot
-    from openral_cfg.runtime.run import RunSettings, run_plan
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                             enable_object_detector=True)

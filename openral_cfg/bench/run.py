@@ -26,7 +26,7 @@ def run_bench(robots_dir: Path | None, scenes_dir: Path | None, robot: str, dura
     os.environ.setdefault("MUJOCO_GL", "egl")
     from openral_cfg.commands.flags import LaunchFlags
     from openral_cfg.compose import compile_robot
-    from openral_cfg.runtime.run import RunSettings, run_plan
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     # The README main run: these three flags are what is measured, so they are fixed.
     options = LaunchFlags.of(enable_octomap=True, enable_octomap_kernel_check=False,

@@ -22,16 +22,16 @@ import numpy as np
 import typer
 
 from openral_cfg.commands.flags import RobotsDirOpt, SceneOpt, ScenesDirOpt
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.components.sim_sensor_bridge import SimSensorBridge
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.resources import DEFAULT_SCENE
 from openral_cfg.resources import robots_dir as robots_dir_default
 from openral_cfg.resources import scenes_dir as scenes_dir_default
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.sim_sensor_bridge import SimSensorBridge
 from openral_cfg.runtime.executor import build
 from openral_cfg.runtime.tf import TfBuffer
 

@@ -21,7 +21,7 @@ import typer
 from openral_cfg.resources import DEFAULT_SCENE
 
 if TYPE_CHECKING:  # pydantic models: imported when options are built, not for --help
-    from openral_cfg.compiler.options import LaunchOptions
+    from openral_cfg.contracts.options import LaunchOptions
 
 RobotOpt = Annotated[str, typer.Option(
     "--robot", help="robot NAME in --robots-dir, or a robot.yaml PATH", show_default=False)]
@@ -83,8 +83,8 @@ class LaunchFlags:
         (typer.BadParameter naming the flag of the field, exit 2)."""
         from pydantic import ValidationError
 
-        from openral_cfg.compiler.options import LaunchOptions
         from openral_cfg.compiler.overrides import parse_set_flag
+        from openral_cfg.contracts.options import LaunchOptions
 
         try:
             overrides = tuple(parse_set_flag(s) for s in self.sets)

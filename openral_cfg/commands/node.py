@@ -66,8 +66,8 @@ def node_command(
     from openral_cfg.diagnostics import Diagnostic, diag, render_text
     from openral_cfg.resources import robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
-    from openral_cfg.runtime.node import NodeSettings, run_node
-    from openral_cfg.runtime.run import load_plan_file
+    from openral_cfg.runner.inprocess import load_plan_file
+    from openral_cfg.transport.node import NodeSettings, run_node
 
     shown = str(plan_file)
     loaded = load_plan_file(plan_file)

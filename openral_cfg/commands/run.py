@@ -114,7 +114,7 @@ def run_command(
     from openral_cfg.diagnostics import Diagnostic
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
-    from openral_cfg.runtime.run import load_plan_file
+    from openral_cfg.runner.inprocess import load_plan_file
 
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
                            enable_object_detector, sets, scene)
@@ -172,8 +172,8 @@ def run_command(
             raise typer.BadParameter("--record records in-process runs; with --transport "
                                      "dds use `ros2 bag record` on the run's domain",
                                      param_hint="--record")
-        from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
-        from openral_cfg.runtime.run import RunOutcome
+        from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
+        from openral_cfg.runner.inprocess import RunOutcome
 
         try:
             dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
@@ -199,7 +199,7 @@ def run_command(
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
                    duration: float, seed: int, recall: str | None, record: Path | None,
                    record_topics: list[str] | None, output_format: RunFormat) -> Any:
-    from openral_cfg.runtime.run import RunSettings, run_plan
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
@@ -215,9 +215,9 @@ def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: P
 
 
 def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat) -> None:
+    from openral_cfg.contracts.report import render_text as report_text
     from openral_cfg.diagnostics import render_text
-    from openral_cfg.runtime.report import render_text as report_text
-    from openral_cfg.runtime.run import report_to_json, write_outputs
+    from openral_cfg.runner.inprocess import report_to_json, write_outputs
 
     if outcome.report is None:
         raise fail(outcome.diagnostics, output_format, outcome.exit_code)

@@ -73,13 +73,13 @@ def plan_schema() -> dict[str, Any]:
 
 
 def scene_schema() -> dict[str, Any]:
-    from openral_cfg.runtime.scene import scene_json_schema
+    from openral_cfg.description.scene import scene_json_schema
 
     return scene_json_schema()
 
 
 def report_schema() -> dict[str, Any]:
-    from openral_cfg.runtime.report import RunReport
+    from openral_cfg.contracts.report import RunReport
 
     return model_schema(RunReport, "report.schema.json", "RunReport")
 

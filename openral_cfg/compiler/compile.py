@@ -11,26 +11,21 @@ from dataclasses import dataclass
 
 from pydantic import ValidationError
 
-from openral_cfg.compiler import cameras as cam
-from openral_cfg.compiler.graph import (
-    NodeInputs,
-    build_nodes,
-    check_graph,
-    external_topics,
-    topic_table,
-)
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.graph import build_nodes, check_graph, external_topics, topic_table
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
-from openral_cfg.compiler.params import KernelPosture
 from openral_cfg.compiler.plan import ComponentNode, RobotRef, RobotsDirOrigin, RuntimePlan, seal
-from openral_cfg.compiler.posture import (
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
+from openral_cfg.diagnostics import Diagnostic, diag, has_errors
+from openral_cfg.kinds import cameras as cam
+from openral_cfg.kinds.spec import NodeInputs
+from openral_cfg.safety.params import KernelPosture
+from openral_cfg.safety.posture import (
     baseline_violations,
     decide_posture,
     hand_links,
     testable_link_pairs,
 )
-from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
-from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
 
 @dataclass(frozen=True)

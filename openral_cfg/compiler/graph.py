@@ -13,31 +13,21 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 from pydantic import ValidationError
 
 from openral_cfg import kinds
 from openral_cfg import topics as T
-from openral_cfg.compiler import cameras as cam
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.overrides import apply_param_overrides
-from openral_cfg.compiler.params import (
-    KernelPosture,
-    ObjectDetectorParams,
-    Params,
-    SimSensorBridgeParams,
-    TfBroadcast,
-)
 from openral_cfg.compiler.plan import ComponentNode, TopicDecl
-from openral_cfg.description.models import (
-    ROS_NAME_PATTERN,
-    MjcfFacts,
-    RobotDescription,
-    SensorSpec,
-)
+from openral_cfg.contracts.params import Params
+from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import typed_wiring
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+from openral_cfg.kinds.spec import NodeInputs
 
 # Topic names and port types live in openral_cfg/topics.py; these names stay for callers.
 TF = T.TF
@@ -53,20 +43,6 @@ Topics = tuple[tuple[str, ...], tuple[str, ...]]  # (publishes, subscribes)
 
 # Plan order is start/step order at run time: openral_cfg/kinds lists the kinds in it.
 COMPONENT_ORDER: tuple[str, ...] = kinds.KIND_NAMES
-
-
-@dataclass(frozen=True)
-class NodeInputs:
-    """What every builder reads; derived once so the builders cannot disagree."""
-
-    description: RobotDescription
-    mjcf: MjcfFacts | None
-    options: LaunchOptions
-    path: str
-    cameras: cam.CameraDerivation
-    cloud_source: SensorSpec | None
-    tfs: tuple[TfBroadcast, ...]
-    posture: KernelPosture
 
 
 # --- building -----------------------------------------------------------------------
@@ -147,17 +123,6 @@ def _component_params(inputs: NodeInputs) -> dict[str, Params]:
 
 
 # --- wiring and checks ------------------------------------------------------------
-
-
-Port = T.Port
-TypedTopics = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
-
-
-def typed_wiring(params: Params) -> TypedTopics:
-    """(publishes, subscribes) of a component with each port's message type, as its
-    kind declares them (read from its own params). TF users subscribe to /tf and
-    /tf_static (each into its own buffer)."""
-    return kinds.spec_for(params).ports(params)
 
 
 def wiring(params: Params) -> Topics:

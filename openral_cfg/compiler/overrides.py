@@ -22,12 +22,13 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
-from openral_cfg.compiler.options import Override
-from openral_cfg.compiler.params import KernelPosture, Params
-from openral_cfg.compiler.posture import KNOB_DIRECTION
+from openral_cfg.contracts.options import Override
+from openral_cfg.contracts.params import Params
 from openral_cfg.description.loader import resolve_plain
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import PARAMS_BY_KIND
+from openral_cfg.safety.params import KernelPosture
+from openral_cfg.safety.posture import KNOB_DIRECTION
 
 KERNEL = "safety_kernel"
 

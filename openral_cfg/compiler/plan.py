@@ -13,11 +13,13 @@ from typing import Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import KernelPosture, Params, TfBroadcast
-from openral_cfg.description.models import Intrinsics, RosName, SourceFormat
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.contracts.params import Params
+from openral_cfg.description.models import RosName, SourceFormat
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.kinds import PARAMS_BY_KIND, ComponentKind
+from openral_cfg.kinds.cameras import DetectionCamera, RejectedCamera, TfBroadcast
+from openral_cfg.safety.params import KernelPosture
 
 PLAN_VERSION = 1
 RobotsDirOrigin = Literal["given", "working_dir", "bundled"]
@@ -40,25 +42,6 @@ class RobotRef(Artifact):
     map_frame: RosName
     # Which reader the description came through; recorded, never branched on.
     source_format: SourceFormat = "openral-cfg/1"
-
-
-class DetectionCamera(Artifact):
-    sensor_id: RosName
-    image_topic: str
-    frame_id: RosName
-    mjcf_camera: RosName | None
-    intrinsics: Intrinsics
-
-
-RejectionReason = Literal[
-    "framed_on_robot_link", "no_optical_frame", "no_mjcf_camera", "mjcf_camera_missing"
-]
-
-
-class RejectedCamera(Artifact):
-    sensor: RosName
-    reason: RejectionReason
-    detail: str
 
 
 QosProfile = Literal["reliable", "sensor_data", "transient_local"]

@@ -21,11 +21,7 @@ from pydantic import BaseModel, ValidationError
 
 from openral_cfg.description.loader import PathKey, SourceDoc
 from openral_cfg.description.models import ROS_NAME_PATTERN, RobotDescription, SourceFormat
-from openral_cfg.description.upstream import (
-    DROPPED_KEYS,
-    UPSTREAM_SCHEMA_VERSION,
-    UpstreamRobot,
-)
+from openral_cfg.description.upstream import DROPPED_KEYS, UPSTREAM_SCHEMA_VERSION, UpstreamRobot
 from openral_cfg.diagnostics import Diagnostic, diag
 
 FORMAT_1: SourceFormat = "openral-cfg/1"

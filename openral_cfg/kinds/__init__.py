@@ -15,8 +15,8 @@ from __future__ import annotations
 import importlib
 from typing import Literal
 
-from openral_cfg.compiler.params import Params
-from openral_cfg.kinds.spec import KindSpec
+from openral_cfg.contracts.params import Params
+from openral_cfg.kinds.spec import KindSpec, Ports
 
 _MODULES = (
     "mujoco_sim",
@@ -41,6 +41,18 @@ KIND_NAMES: tuple[str, ...] = tuple(k.name for k in KINDS)
 PARAMS_BY_KIND: dict[str, type[Params]] = {k.name: k.params for k in KINDS}
 # The plan's kind field (an enum in plan.schema.json), in plan order.
 ComponentKind = Literal[KIND_NAMES]  # type: ignore[valid-type]
+
+
+TypedTopics = Ports  # (publishes, subscribes), each port with its message type
+
+
+def typed_wiring(params: Params) -> TypedTopics:
+    """(publishes, subscribes) of a component with each port's message type, as its
+    kind declares them (read from its own params). TF users subscribe to /tf and
+    /tf_static (each into its own buffer)."""
+    return spec_for(params).ports(params)
+
+
 
 
 def spec_for(params: Params) -> KindSpec:

@@ -4,14 +4,48 @@ odometry TF; reads commands only from the kernel's output."""
 from __future__ import annotations
 
 import posixpath
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import MujocoSimParams, SimJoint
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    RosName,
+)
 from openral_cfg.kinds.spec import KindSpec, Ports
+from openral_cfg.resources import DEFAULT_SCENE
+
+
+class SimJoint(Params):
+    name: RosName
+    sim_joint_name: RosName
+    role: str
+
+class MujocoSimParams(Params):
+    rate_hz: Rate = 50.0  # control rate: one step() advances physics by 1/rate_hz
+    physics_dt: Annotated[float, Field(gt=0, le=0.01)] = 0.002
+    # Relative to the robots dir, e.g. "panda_mobile/panda_mobile.xml"; never absolute or
+    # climbing out of it (a plan file is user-editable, its hash is no signature).
+    robot_mjcf: Annotated[
+        str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)*\.xml$",
+                   max_length=256)
+    ]
+    scene: RosName | None = DEFAULT_SCENE
+    base_body: RosName
+    base_frame: RosName
+    odom_frame: RosName
+    map_frame: RosName
+    joints: tuple[SimJoint, ...]
+    home_joint_positions: dict[str, float] = Field(default_factory=dict)
+    start: RosName | None = None  # a named start pose of the scene (None: its default)
+    # The only topic whose commands reach the actuators; the plan shows it explicitly.
+    command_topic: Topic = T.KERNEL_COMMAND
+    joint_states_topic: Topic = T.JOINT_STATES
+
 
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def build(inputs: NodeInputs) -> MujocoSimParams:
@@ -45,5 +79,5 @@ KIND = KindSpec(
     name="mujoco_sim", params=MujocoSimParams,
     present=lambda inputs: inputs.description.sim is not None,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.mujoco_sim:MujocoSim",
+    runtime="openral_cfg.components.mujoco_sim:MujocoSim",
 )

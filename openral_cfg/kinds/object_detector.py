@@ -2,14 +2,32 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import ObjectDetectorParams
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    RosName,
+)
 from openral_cfg.kinds.spec import KindSpec, Ports
 
+
+class ObjectDetectorParams(Params):
+    rate_hz: Rate = 5.0
+    sensor_id: RosName
+    image_topic: Topic
+    segmentation_topic: Topic
+    detections_topic: Topic = T.DETECTIONS
+    min_visible_pixels: Annotated[int, Field(ge=1)] = 150
+    box_jitter_px: Annotated[float, Field(ge=0, le=50)] = 0.0
+    drop_probability: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    false_positive_rate: Annotated[float, Field(ge=0, le=5)] = 0.0
+
+
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def present(inputs: NodeInputs) -> bool:
@@ -33,5 +51,5 @@ def ports(p: ObjectDetectorParams) -> Ports:
 
 KIND = KindSpec(
     name="object_detector", params=ObjectDetectorParams, present=present, build=build,
-    ports=ports, runtime="openral_cfg.runtime.components.object_detector:ObjectDetector",
+    ports=ports, runtime="openral_cfg.components.object_detector:ObjectDetector",
 )

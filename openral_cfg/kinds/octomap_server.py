@@ -2,14 +2,43 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated, Literal
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import OctomapServerParams
+from openral_cfg.contracts.params import Params, Probability, Rate, Topic
+from openral_cfg.description.models import (
+    RosName,
+)
 from openral_cfg.kinds.spec import KindSpec, Ports
 
+
+class OctomapServerParams(Params):
+    # Which program builds the map in a ROS 2 launch: the project's own node, or the real
+    # octomap_server package's octomap_server_node (docs/ros2.md). The in-process run
+    # always uses the project's own (the same OctoMap library underneath).
+    implementation: Literal["openral", "ros2"] = "openral"
+    rate_hz: Rate = 5.0
+    resolution: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05
+    max_range_m: Annotated[float, Field(gt=0, le=20)] = 4.0
+    occupancy_threshold: Probability = 0.6
+    prob_hit: Probability = 0.7
+    prob_miss: Probability = 0.4
+    clamping_min: Probability = 0.12
+    clamping_max: Probability = 0.97
+    speckle_filter: bool = True
+    # OctoMap's computeDiscreteUpdate: endpoints are merged per cell before ray casting,
+    # one ray per occupied cell instead of per pixel (same map at this resolution).
+    discretize: bool = True
+    map_frame: RosName
+    sensor_frame: RosName
+    cloud_topic: Topic
+    octree_topic: Topic = T.OCTREE
+
+
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def present(inputs: NodeInputs) -> bool:
@@ -31,5 +60,5 @@ def ports(p: OctomapServerParams) -> Ports:
 
 KIND = KindSpec(
     name="octomap_server", params=OctomapServerParams, present=present, build=build,
-    ports=ports, runtime="openral_cfg.runtime.components.octomap_server:OctomapServer",
+    ports=ports, runtime="openral_cfg.components.octomap_server:OctomapServer",
 )

@@ -5,11 +5,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.kinds.spec import KindSpec, Ports
+from openral_cfg.safety.params import SafetyKernelParams
 
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def build(inputs: NodeInputs) -> SafetyKernelParams:
@@ -51,5 +51,5 @@ def ports(p: SafetyKernelParams) -> Ports:
 KIND = KindSpec(
     name="safety_kernel", params=SafetyKernelParams, present=lambda inputs: True,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.safety_kernel:SafetyKernel",
+    runtime="openral_cfg.components.safety_kernel:SafetyKernel",
 )

@@ -3,19 +3,58 @@ segmentation) and broadcasts base -> optical frames; shares mujoco_sim's world (
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated, Literal
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    Intrinsics,
+    PositiveFinite,
+    RosName,
+)
+from openral_cfg.kinds.cameras import TfBroadcast
 from openral_cfg.kinds.spec import KindSpec, Ports
 
+
+class BridgeCamera(Params):
+    sensor: RosName
+    modality: Literal["rgb", "depth"]
+    mjcf_camera: RosName
+    frame_id: RosName
+    intrinsics: Intrinsics
+    rate_hz: Rate
+    range_min_m: PositiveFinite | None = None
+    range_max_m: PositiveFinite | None = None
+    image_topic: Topic | None = None  # rgb
+    depth_topic: Topic | None = None  # depth
+    points_topic: Topic | None = None  # depth
+    segmentation_topic: Topic | None = None  # rgb, sim only, when the detector needs it
+    # The segmentation pass stands in for the detector's inference, so it runs at the
+    # detector's rate (on frames of this camera), not at the camera's.
+    segmentation_rate_hz: Rate | None = None
+
+class SimSensorBridgeParams(Params):
+    rate_hz: Rate = 50.0  # tick rate; each camera renders at its own rate_hz
+    base_frame: RosName
+    base_body: RosName
+    render_scale: Annotated[float, Field(gt=0, le=4)] = 1.0
+    shadows: bool = False
+    # Offscreen multisampling (MSAA). Off by default: on a CPU renderer 4x MSAA triples the
+    # cost of an RGB frame, and blended edge pixels would corrupt segmentation ids.
+    msaa_samples: Annotated[int, Field(ge=0, le=16)] = 0
+    cameras: tuple[BridgeCamera, ...]
+    tf_broadcasts: tuple[TfBroadcast, ...]
+
+
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
     from openral_cfg.description.models import SensorSpec
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def build(inputs: NodeInputs) -> SimSensorBridgeParams:
-    from openral_cfg.compiler import cameras as cam
+    from openral_cfg.kinds import cameras as cam
 
     d = inputs.description
     assert d.sim is not None
@@ -68,5 +107,5 @@ KIND = KindSpec(
     name="sim_sensor_bridge", params=SimSensorBridgeParams,
     present=lambda inputs: inputs.description.sim is not None,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.sim_sensor_bridge:SimSensorBridge",
+    runtime="openral_cfg.components.sim_sensor_bridge:SimSensorBridge",
 )

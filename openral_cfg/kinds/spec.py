@@ -17,15 +17,31 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from openral_cfg.compiler.params import Params
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.contracts.params import Params
+from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
+from openral_cfg.kinds import cameras as cam
+from openral_cfg.kinds.cameras import TfBroadcast
+from openral_cfg.safety.params import KernelPosture
 from openral_cfg.topics import Port
 
-if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
-
 Ports = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
+
+
+@dataclass(frozen=True)
+class NodeInputs:
+    """What every builder reads; derived once so the builders cannot disagree."""
+
+    description: RobotDescription
+    mjcf: MjcfFacts | None
+    options: LaunchOptions
+    path: str
+    cameras: cam.CameraDerivation
+    cloud_source: SensorSpec | None
+    tfs: tuple[TfBroadcast, ...]
+    posture: KernelPosture
 
 
 @dataclass(frozen=True)

@@ -3,15 +3,73 @@ its commands go to the kernel."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import GrabSpec, TaskControllerParams
-from openral_cfg.compiler.posture import hand_links
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    CollisionGeometry,
+    Finite,
+    JointSpec,
+    PositiveFinite,
+    RosName,
+)
 from openral_cfg.kinds.spec import KindSpec, Ports
+from openral_cfg.safety.posture import hand_links
+
+
+class ScriptedTarget(Params):
+    t: Annotated[float, Field(ge=0)]
+    positions: dict[RosName, Finite]
+
+class GrabSpec(Params):
+    """What the grab task needs, derived at compile time (``--grab LABEL``)."""
+
+    label: RosName
+    base_frame: RosName
+    map_frame: RosName
+    joints: tuple[JointSpec, ...]
+    collision_geometry: tuple[CollisionGeometry, ...]
+    hand_links: tuple[RosName, ...]
+    tcp_link: RosName
+    tcp_offset_xyz: tuple[Finite, Finite, Finite]
+    gripper_max_opening_m: PositiveFinite
+    # The kernel's speed factor times a safety fraction: the task is slower by construction.
+    speed_fraction: Annotated[float, Field(gt=0, le=1)]
+    # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
+    voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
+    kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
+    grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
+    objects_topic: Topic
+    voxels_topic: Topic
+    grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
+
+class TaskControllerParams(Params):
+    rate_hz: Rate = 50.0
+    home_joint_positions: dict[str, float]
+    script: tuple[ScriptedTarget, ...] = ()
+    joint_states_topic: Topic = T.JOINT_STATES
+    command_topic: Topic = T.TASK_COMMAND
+    grab: GrabSpec | None = None
+    # Grab tuning (overridable with --set task_controller.<name>=...).
+    finger_half_length_m: Annotated[float, Field(gt=0, le=0.2)] = 0.027
+    # The hand's underside above the pad centre: what must stay clear of an object's top.
+    hand_underside_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0254
+    footprint_front_m: Annotated[float, Field(gt=0, le=3)] = 0.30
+    footprint_back_m: Annotated[float, Field(gt=0, le=3)] = 0.31
+    footprint_half_width_m: Annotated[float, Field(gt=0, le=3)] = 0.46
+    # At least half a 5 cm cell's diagonal: a cell whose centre is outside the grown
+    # rectangle cannot touch the footprint itself.
+    footprint_margin_m: Annotated[float, Field(ge=0.0354, le=0.5)] = 0.0354
+    recall_timeout_s: Annotated[float, Field(gt=0, le=120)] = 12.0
+    hold_s: Annotated[float, Field(gt=0, le=60)] = 1.5
+    lift_m: Annotated[float, Field(gt=0, le=0.3)] = 0.10
+
 
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
@@ -71,5 +129,5 @@ def ports(p: TaskControllerParams) -> Ports:
 KIND = KindSpec(
     name="task_controller", params=TaskControllerParams, present=lambda inputs: True,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.task_controller:TaskController",
+    runtime="openral_cfg.components.task_controller:TaskController",
 )

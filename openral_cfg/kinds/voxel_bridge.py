@@ -2,15 +2,34 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import VoxelBridgeParams
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    Finite,
+    RosName,
+)
 from openral_cfg.kinds import octomap_server
 from openral_cfg.kinds.spec import KindSpec, Ports
 
+
+class VoxelBridgeParams(Params):
+    rate_hz: Rate = 5.0
+    base_frame: RosName
+    map_frame: RosName
+    # Box in base_frame coordinates covering the workspace in front of the robot.
+    box_min_base: tuple[Finite, Finite, Finite] = (-0.4, -1.2, -0.1)
+    box_max_base: tuple[Finite, Finite, Finite] = (1.6, 1.2, 2.0)
+    max_cells: Annotated[int, Field(gt=0)] = 262_144
+    octree_topic: Topic = T.OCTREE
+    voxels_topic: Topic = T.WORLD_VOXELS
+
+
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def build(inputs: NodeInputs) -> VoxelBridgeParams:
@@ -31,5 +50,5 @@ def ports(p: VoxelBridgeParams) -> Ports:
 KIND = KindSpec(
     name="voxel_bridge", params=VoxelBridgeParams, present=octomap_server.present,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.voxel_bridge:VoxelBridge",
+    runtime="openral_cfg.components.voxel_bridge:VoxelBridge",
 )

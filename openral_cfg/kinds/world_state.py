@@ -2,15 +2,41 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
+
+from pydantic import Field
 
 from openral_cfg import topics as T
-from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+from openral_cfg.contracts.params import Params, Rate, Topic
+from openral_cfg.description.models import (
+    Intrinsics,
+    RosName,
+)
 from openral_cfg.kinds import object_detector
 from openral_cfg.kinds.spec import KindSpec, Ports
 
+
+class LiftCamera(Params):
+    sensor_id: RosName
+    frame_id: RosName
+    intrinsics: Intrinsics
+
+class WorldStateParams(Params):
+    rate_hz: Rate = 5.0
+    map_frame: RosName
+    base_frame: RosName
+    cameras: tuple[LiftCamera, ...]  # intrinsics resolved by sensor_id
+    detections_topic: Topic = T.DETECTIONS
+    voxels_topic: Topic = T.WORLD_VOXELS
+    objects_topic: Topic = T.WORLD_OBJECTS
+    min_voxels: Annotated[int, Field(ge=1)] = 2
+    voxel_staleness_s: Annotated[float, Field(gt=0, le=10)] = 1.0
+    merge_distance_m: Annotated[float, Field(gt=0, le=1)] = 0.08
+    evict_after_ticks: Annotated[int, Field(ge=1)] = 25
+
+
 if TYPE_CHECKING:
-    from openral_cfg.compiler.graph import NodeInputs
+    from openral_cfg.kinds.spec import NodeInputs
 
 
 def build(inputs: NodeInputs) -> WorldStateParams:
@@ -35,5 +61,5 @@ def ports(p: WorldStateParams) -> Ports:
 KIND = KindSpec(
     name="world_state", params=WorldStateParams, present=object_detector.present,
     build=build, ports=ports,
-    runtime="openral_cfg.runtime.components.world_state:WorldState",
+    runtime="openral_cfg.components.world_state:WorldState",
 )

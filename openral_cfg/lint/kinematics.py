@@ -109,7 +109,7 @@ def _compare(
     import numpy as np
 
     from openral_cfg.geometry import rotation_angle_deg
-    from openral_cfg.kinematics import KinematicTree
+    from openral_cfg.model.kinematics import KinematicTree
 
     model, data = compiled.model, compiled.data
     order = tree_order(joints, base_frame)

@@ -497,7 +497,7 @@ def _fk_against_urdf(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> l
     import numpy as np
 
     from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
-    from openral_cfg.kinematics import KinematicTree
+    from openral_cfg.model.kinematics import KinematicTree
 
     mount = robot.assets.urdf
     root = (mount.root_frame if mount is not None and mount.root_frame else robot.base_frame)

@@ -19,13 +19,13 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 
-from openral_cfg.compiler.graph import typed_wiring
-from openral_cfg.compiler.params import Params
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.contracts.params import Params
+from openral_cfg.kinds import typed_wiring
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.ports import Ports
 from openral_cfg.runtime.tf import TfBuffer
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.safety.verification import PlanVerification
 
 P = TypeVar("P", bound=Params)
 
@@ -101,5 +101,22 @@ def component_rng(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
 
 
-# kind -> runtime class, filled from the kind declarations by components.load_all().
+# kind -> runtime class, filled from the kind declarations by load_registry().
 REGISTRY: dict[str, type[Component[Any]]] = {}
+
+
+def load_registry() -> tuple[str, ...]:
+    """Import every kind's runtime class into the registry (idempotent); returns the
+    kind names in plan order. Which class implements a kind is declared by the kind
+    (``openral_cfg/kinds/<kind>.py``, ``runtime = "module:Class"``)."""
+    from openral_cfg import kinds
+
+    for spec in kinds.KINDS:
+        if spec.name not in REGISTRY:
+            try:
+                cls = spec.runtime_class()
+            except (ImportError, AttributeError):
+                continue  # no implementation: build() names the kind and component
+            cls.kind = spec.name
+            REGISTRY[spec.name] = cls
+    return kinds.KIND_NAMES

@@ -22,8 +22,7 @@ from fractions import Fraction
 from typing import Any
 
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime import components as _components
-from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext
+from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext, load_registry
 from openral_cfg.runtime.ports import PortError
 
 OnTick = Callable[[float], bool | None]  # return True to stop after this tick
@@ -205,7 +204,7 @@ def _close_all(components: list[Component[Any]]) -> None:
 
 def build(plan: RuntimePlan, ctx: RuntimeContext) -> Executor:
     """Construct every component of ``plan`` in plan order (through the registry)."""
-    _components.load_all()
+    load_registry()
     missing = [n for n in plan.components if n.kind not in REGISTRY]
     if missing:
         raise BuildError("no runtime implementation for component kind(s) "

@@ -18,11 +18,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from openral_cfg.compiler.graph import TF, TF_STATIC
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.contracts.messages import WIRE_TYPE, TFMessage
 from openral_cfg.runtime.bus import Bus, Subscription
-from openral_cfg.runtime.messages import WIRE_TYPE, TFMessage
 from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.topics import TF, TF_STATIC
 
 
 class PortError(RuntimeError):

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from openral_cfg.contracts.messages import TransformStamped
 from openral_cfg.geometry import interpolate_transform, invert_transform
-from openral_cfg.runtime.messages import TransformStamped
 
 
 class TfError(LookupError):

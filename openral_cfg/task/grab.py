@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from openral_cfg.kinematics import CapsuleSet
-from openral_cfg.runtime.collision import capsules_vs_grid, exclude_object_cells
-from openral_cfg.runtime.recall import RecallMatch
+from openral_cfg.model.collision import capsules_vs_grid, exclude_object_cells
+from openral_cfg.model.kinematics import CapsuleSet
+from openral_cfg.perception.recall import RecallMatch
 from openral_cfg.task.grasp import (
     GraspChoice,
     GraspRefusal,
@@ -47,12 +47,7 @@ from openral_cfg.task.grasp import (
     standoff_candidates,
 )
 from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_ik
-from openral_cfg.task.navigation import (
-    Footprint,
-    for_planning,
-    obstacle_map,
-    plan_base_path,
-)
+from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 
 PHASES = ("recall", "plan", "carry", "navigate", "pregrasp", "approach", "close", "lift", "hold",

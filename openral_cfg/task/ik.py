@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from openral_cfg.description.models import JointSpec
-from openral_cfg.kinematics import KinematicTree
+from openral_cfg.model.kinematics import KinematicTree
 
 LIMIT_INSET_RAD = 0.02  # stay off the hard limits: the kernel trips AT the limit
 

@@ -28,9 +28,9 @@ from dataclasses import replace
 from typing import Any
 
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime import wire
 from openral_cfg.runtime.bus import Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
+from openral_cfg.wire import convert as wire
 
 MULTI_WRITER = frozenset({"/tf", "/tf_static"})
 

@@ -21,17 +21,17 @@ import numpy as np
 import pytest
 
 from openral_cfg import compose
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.components.mujoco_sim import MujocoSim
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
+from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus, Subscription
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.mujoco_sim import MujocoSim
 from openral_cfg.runtime.executor import Executor, build
-from openral_cfg.runtime.run import verify
-from openral_cfg.runtime.sim_world import SimWorld
 from openral_cfg.runtime.tf import TfBuffer
-from openral_cfg.runtime.verification import PlanVerification, issue
+from openral_cfg.safety.verification import PlanVerification, issue
+from openral_cfg.sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"

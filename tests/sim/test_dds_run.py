@@ -17,12 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime.dds_run import DdsRunSettings, run_dds
-from openral_cfg.runtime.node import processes
-from openral_cfg.runtime.run import RunSettings, run_plan
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
+from openral_cfg.runner.inprocess import RunSettings, run_plan
 from openral_cfg.transport.dds import lease_domain_id, loopback_config
+from openral_cfg.transport.node import processes
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
@@ -255,8 +255,8 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
 
     from openral_cfg.compiler.plan import plan_to_json
     from openral_cfg.render import render
-    from openral_cfg.runtime.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE
     from openral_cfg.transport.dds import DdsTransport, wait_until
+    from openral_cfg.transport.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE
     from openral_cfg.transport.processes import ProcessGroup
 
     plan = _plan()

@@ -19,11 +19,11 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.params import ObjectDetectorParams
 from openral_cfg.compiler.plan import RuntimePlan, seal
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime.run import RunSettings, run_plan
+from openral_cfg.contracts.options import LaunchOptions, Override
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
+from openral_cfg.runner.inprocess import RunSettings, run_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
@@ -194,11 +194,11 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
     off by more than the pads' ~1 cm of slack and a finger lands on the rim) aborts at
     the approach without closing. The kernel may stop a finger that the rim forced past
     its limit (as it must); nothing else may trip it."""
+    from openral_cfg.runner.inprocess import verify
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
-    from openral_cfg.runtime.run import verify
-    from openral_cfg.runtime.verification import PlanVerification
+    from openral_cfg.safety.verification import PlanVerification
 
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                          enable_object_detector=True, grab="mug")

@@ -16,10 +16,10 @@ from conftest import (
     start_harness,
 )
 
-from openral_cfg.compiler.params import MujocoSimParams
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime.components.mujoco_sim import MujocoSim, base_pose
-from openral_cfg.runtime.messages import JointCommand, JointState
+from openral_cfg.components.mujoco_sim import MujocoSim, base_pose
+from openral_cfg.contracts.messages import JointCommand, JointState
+from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 
 
 @pytest.fixture(scope="module")

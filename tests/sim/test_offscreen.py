@@ -23,8 +23,8 @@ import pytest
 from conftest import ROBOTS, SCENES, Harness, start_harness
 
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime.components.sim_sensor_bridge import scale_intrinsics
-from openral_cfg.runtime.offscreen import OffscreenRenderer
+from openral_cfg.components.sim_sensor_bridge import scale_intrinsics
+from openral_cfg.sim.offscreen import OffscreenRenderer
 
 CAMERAS = ("agentview_left", "agentview_right", "wrist", "front_depth")
 DEPTH_ATOL_M = 1e-4

@@ -20,19 +20,16 @@ from conftest import Harness, start_harness
 
 from openral_cfg.bench.lift import _visible_fraction
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import (
-    LiftCamera,
-    ObjectDetectorParams,
-    SimSensorBridgeParams,
-    WorldStateParams,
-)
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.components.world_state import WorldState
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.messages import Detection2D, Detections
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
 from openral_cfg.lint.pipeline import lint_file
-from openral_cfg.runtime.components.world_state import WorldState
-from openral_cfg.runtime.messages import Detection2D, Detections
-from openral_cfg.runtime.recall import recall_object
+from openral_cfg.perception.recall import recall_object
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"

@@ -12,16 +12,16 @@ import pytest
 from conftest import ROBOTS, SCENES
 
 from openral_cfg.compiler.graph import make_node
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compiler.plan import RuntimePlan, seal
+from openral_cfg.components.object_detector import ObjectDetector
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.runner.inprocess import RunSettings, run_plan, verify
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.object_detector import ObjectDetector
-from openral_cfg.runtime.run import RunSettings, run_plan, verify
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.safety.params import SafetyKernelParams
+from openral_cfg.safety.verification import PlanVerification
 
 pytestmark = pytest.mark.sim
 
@@ -87,7 +87,7 @@ def test_publishing_on_an_undeclared_topic_fails_at_start(monkeypatch) -> None:
 def test_a_message_of_the_wrong_type_is_refused(monkeypatch) -> None:
     plan = _plan("panda_mobile", True, False, True)
     assert plan is not None
-    from openral_cfg.runtime.messages import KernelStatus
+    from openral_cfg.contracts.messages import KernelStatus
 
     original = ObjectDetector.detect
     monkeypatch.setattr(ObjectDetector, "detect",

@@ -20,15 +20,15 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from openral_cfg import msgs
-from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.components.world_state import WorldState
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.geometry import make_transform, quat_to_matrix
-from openral_cfg.runtime import wire
+from openral_cfg.runner.inprocess import RunOutcome, RunSettings, run_plan
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.world_state import WorldState
-from openral_cfg.runtime.run import RunOutcome, RunSettings, run_plan
 from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.wire import convert as wire
 
 pytestmark = pytest.mark.sim
 
@@ -137,7 +137,7 @@ def test_image_decodes_to_the_rendered_pixels(recorded) -> None:
 
 def _bag_tf(bag: Path) -> TfBuffer:
     buf = TfBuffer(history_s=60.0)
-    from openral_cfg.runtime.messages import TransformStamped
+    from openral_cfg.contracts.messages import TransformStamped
 
     for topic, _, dec in _decoded(bag, ["/tf", "/tf_static"]):
         for ts in dec.transforms:

@@ -17,13 +17,13 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.compiler.posture import is_baseline
+from openral_cfg.components.task_controller import TaskController
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime.components.task_controller import TaskController
-from openral_cfg.runtime.report import RunReport
-from openral_cfg.runtime.run import RunOutcome, RunSettings, run_plan, task_script_plan
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.contracts.report import RunReport
+from openral_cfg.runner.inprocess import RunOutcome, RunSettings, run_plan, task_script_plan
+from openral_cfg.safety.posture import is_baseline
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"

@@ -28,14 +28,14 @@ from conftest import (
     start_harness,
 )
 
-from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.components.sim_sensor_bridge import CameraMismatchError
+from openral_cfg.contracts.messages import PointCloud, Segmentation
 from openral_cfg.geometry import invert_transform, transform_points
+from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.sim_sensor_bridge import CameraMismatchError
 from openral_cfg.runtime.executor import build
-from openral_cfg.runtime.messages import PointCloud, Segmentation
 from openral_cfg.runtime.tf import TfBuffer, TfExtrapolationError
 
 MOVE = (-0.22, 0.12, 0.15)  # base offset from the start pose: x, y (m), yaw (rad)

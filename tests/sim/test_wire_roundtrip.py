@@ -15,14 +15,14 @@ from conftest import ROBOTS, SCENES
 
 from openral_cfg import msgs
 from openral_cfg import topics as T
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime import wire
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.executor import build
-from openral_cfg.runtime.run import verify
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.wire import convert as wire
 
 pytestmark = pytest.mark.sim
 

@@ -11,12 +11,12 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions, Override
 from openral_cfg.runtime import executor as executor_mod
-from openral_cfg.runtime.lockstep import tick_of, tick_time
-from openral_cfg.runtime.node import base_rate, last_tick, processes
+from openral_cfg.transport.lockstep import tick_of, tick_time
+from openral_cfg.transport.node import base_rate, last_tick, processes
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
@@ -97,7 +97,7 @@ def test_clock_ticks_round_trip_exactly() -> None:
 
 
 def test_a_real_ros2_octomap_server_is_not_a_lockstep_process() -> None:
-    from openral_cfg.runtime.node import external_components
+    from openral_cfg.transport.node import external_components
 
     compiled = compile_robot("panda_mobile", ROOT / "robots", LaunchOptions(
         enable_octomap=True, enable_octomap_kernel_check=False, enable_object_detector=True,

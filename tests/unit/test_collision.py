@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from openral_cfg.runtime.collision import (
+from openral_cfg.model.collision import (
     capsule_pair_clearance,
     capsules_vs_grid,
     point_segment_distance_sq,

@@ -20,7 +20,7 @@ import pytest
 from panda_mobile_model import LINK_TO_BODY, load_mjcf, load_robot
 
 from openral_cfg.description.models import RobotDescription
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
 
 # The arm's links and their MJCF bodies.
 ARM_BODIES = {link: body for link, body in LINK_TO_BODY.items()

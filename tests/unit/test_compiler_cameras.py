@@ -5,15 +5,13 @@ from __future__ import annotations
 
 from robot_fixtures import fixture_robot
 
-from openral_cfg.compiler import cameras as cam
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import (
-    ObjectDetectorParams,
-    SimSensorBridgeParams,
-    WorldStateParams,
-)
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.models import RobotDescription
+from openral_cfg.kinds import cameras as cam
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+from openral_cfg.kinds.world_state import WorldStateParams
 
 DETECT = LaunchOptions(enable_octomap=True, enable_object_detector=True)
 

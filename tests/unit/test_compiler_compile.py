@@ -6,16 +6,14 @@ import pytest
 from robot_fixtures import FIXTURES, fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.params import (
-    MujocoSimParams,
-    OctomapServerParams,
-    SafetyKernelParams,
-    SimSensorBridgeParams,
-    VoxelBridgeParams,
-)
 from openral_cfg.compiler.plan import content_hash, plan_to_json
+from openral_cfg.contracts.options import LaunchOptions, Override
 from openral_cfg.description.models import RobotDescription
+from openral_cfg.kinds.mujoco_sim import MujocoSimParams
+from openral_cfg.kinds.octomap_server import OctomapServerParams
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+from openral_cfg.kinds.voxel_bridge import VoxelBridgeParams
+from openral_cfg.safety.params import SafetyKernelParams
 
 PATH = "twocam/robot.yaml"
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from openral_cfg.compiler.graph import check_graph, make_node
-from openral_cfg.compiler.params import TaskControllerParams
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.kinds.task_controller import TaskControllerParams
 
 
 def _node(name: str, pubs: tuple[str, ...], subs: tuple[str, ...]) -> ComponentNode:

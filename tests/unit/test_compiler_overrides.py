@@ -8,9 +8,11 @@ import pytest
 from robot_fixtures import fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.overrides import overridable_fields, parse_scalar, parse_set_flag
-from openral_cfg.compiler.params import ComponentKind, OctomapServerParams, VoxelBridgeParams
+from openral_cfg.contracts.options import LaunchOptions, Override
+from openral_cfg.kinds import ComponentKind
+from openral_cfg.kinds.octomap_server import OctomapServerParams
+from openral_cfg.kinds.voxel_bridge import VoxelBridgeParams
 
 
 def _compile(*sets: str, **flags: bool):

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime import wire
-from openral_cfg.runtime.messages import JointCommand, TFMessage, TransformStamped
+from openral_cfg.contracts.messages import JointCommand, TFMessage, TransformStamped
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.transport.dds import DdsTransport, lease_domain_id, loopback_config, wait_until
 from openral_cfg.transport.dds_bus import DdsBus
+from openral_cfg.wire import convert as wire
 
 ROOT = Path(__file__).resolve().parents[2]
 CMD = "/openral/kernel/joint_command"

@@ -8,14 +8,20 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import KernelPosture, TaskControllerParams
 from openral_cfg.compiler.plan import ComponentNode, RobotRef, RuntimePlan
-from openral_cfg.runtime import components
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.component import REGISTRY, Component, RuntimeContext, component_rng
+from openral_cfg.runtime.component import (
+    REGISTRY,
+    Component,
+    RuntimeContext,
+    component_rng,
+    load_registry,
+)
 from openral_cfg.runtime.executor import BuildError, ComponentFault, build
 from openral_cfg.runtime.tf import TfBuffer
+from openral_cfg.safety.params import KernelPosture
 
 KIND = "task_controller"  # a real kind (nodes are validated); its class is swapped below
 
@@ -47,7 +53,7 @@ class Probe(Component[TaskControllerParams]):
 
 @pytest.fixture(autouse=True)
 def probe_registry(monkeypatch: pytest.MonkeyPatch) -> None:
-    components.load_all()  # real modules register first; then swap in the probe
+    load_registry()  # real modules register first; then swap in the probe
     monkeypatch.setitem(REGISTRY, KIND, Probe)
     Probe.log, Probe.fail_at, Probe.fail_close = [], {}, set()
 
@@ -138,7 +144,7 @@ def test_unimplemented_kind_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) ->
 
     monkeypatch.delitem(REGISTRY, KIND)
     monkeypatch.setattr(kinds, "KINDS", tuple(
-        replace(k, runtime="openral_cfg.runtime.components.nowhere:Nothing")
+        replace(k, runtime="openral_cfg.components.nowhere:Nothing")
         if k.name == KIND else k for k in kinds.KINDS))
     with pytest.raises(BuildError, match=r"task_controller.*component ctl"):
         build(_plan(_node("ctl", 10)), _ctx())

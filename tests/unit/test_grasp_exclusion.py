@@ -12,31 +12,10 @@ import numpy as np
 import pytest
 from tf_script import BusTf
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SafetyKernelParams, TaskControllerParams
 from openral_cfg.compiler.plan import RuntimePlan, seal
-from openral_cfg.compiler.posture import (
-    baseline_violations,
-    decide_posture,
-    hand_links,
-    is_baseline,
-)
+from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
-from openral_cfg.description.models import SafetySpec
-from openral_cfg.geometry import make_transform, rpy_to_matrix
-from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.collision import exclude_object_cells
-from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.safety_kernel import SafetyKernel
-from openral_cfg.runtime.kernel_core import (
-    GraspReason,
-    Inputs,
-    KernelModel,
-    Memory,
-    Reason,
-    decide,
-)
-from openral_cfg.runtime.messages import (
+from openral_cfg.contracts.messages import (
     DetectedObject,
     GraspDeclaration,
     JointCommand,
@@ -46,8 +25,18 @@ from openral_cfg.runtime.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.runtime.run import verify, verify_plan
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.description.models import SafetySpec
+from openral_cfg.geometry import make_transform, rpy_to_matrix
+from openral_cfg.kinds.task_controller import TaskControllerParams
+from openral_cfg.model.collision import exclude_object_cells
+from openral_cfg.runner.inprocess import verify, verify_plan
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.safety.decide import GraspReason, Inputs, KernelModel, Memory, Reason, decide
+from openral_cfg.safety.params import SafetyKernelParams
+from openral_cfg.safety.posture import baseline_violations, decide_posture, hand_links, is_baseline
+from openral_cfg.safety.verification import PlanVerification
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HAND = ("panda_hand", "panda_leftfinger", "panda_link7", "panda_link8", "panda_rightfinger")

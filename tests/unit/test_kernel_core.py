@@ -8,18 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compose import compile_robot
-from openral_cfg.runtime.kernel_core import (
-    STATE_MAX_AGE_S,
-    Inputs,
-    KernelModel,
-    Memory,
-    Reason,
-    decide,
-)
-from openral_cfg.runtime.messages import JointCommand, JointState, VoxelGrid
+from openral_cfg.contracts.messages import JointCommand, JointState, VoxelGrid
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.safety.decide import STATE_MAX_AGE_S, Inputs, KernelModel, Memory, Reason, decide
+from openral_cfg.safety.params import SafetyKernelParams
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,

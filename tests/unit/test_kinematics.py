@@ -9,7 +9,7 @@ from panda_mobile_model import LINK_TO_BODY, load_mjcf, load_robot
 
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.geometry import make_transform, rot_z
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
 
 
 @pytest.fixture(scope="module")

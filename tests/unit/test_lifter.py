@@ -7,13 +7,7 @@ import numpy as np
 import pytest
 
 from openral_cfg.geometry import invert_transform, make_transform, rot_y
-from openral_cfg.runtime.lifter import (
-    BoxQuery,
-    LiftResult,
-    LiftSkip,
-    PinholeCamera,
-    lift_boxes,
-)
+from openral_cfg.perception.lifter import BoxQuery, LiftResult, LiftSkip, PinholeCamera, lift_boxes
 
 RES = 0.05
 CAM = PinholeCamera(207.8461, 207.8461, 160.0, 120.0, 320, 240)
@@ -181,7 +175,7 @@ def test_map_frame_output_uses_t_map_from_base():
 
 
 def lift_internals_kept(voxels: np.ndarray, boxes_px: np.ndarray) -> int:
-    from openral_cfg.runtime.lifter import LiftConfig, _project
+    from openral_cfg.perception.lifter import LiftConfig, _project
 
     return len(_project(voxels, RES, CAM, camera_pose(), boxes_px, LiftConfig()).index)
 
@@ -206,7 +200,7 @@ def brute_zbuffer(p, ncx: int, ncy: int, cfg, tol: float) -> tuple[np.ndarray, n
 
 
 def test_pyramid_z_buffer_equals_the_per_cell_splat():
-    from openral_cfg.runtime.lifter import LiftConfig, _Projected, _zbuffer
+    from openral_cfg.perception.lifter import LiftConfig, _Projected, _zbuffer
 
     rng = np.random.default_rng(11)
     ncx, ncy, k = 80, 60, 4000
@@ -231,7 +225,7 @@ def test_pyramid_z_buffer_equals_the_per_cell_splat():
 
 
 def test_hidden_voxels_behind_objects_lift_like_the_per_cell_z_buffer(monkeypatch):
-    from openral_cfg.runtime import lifter
+    from openral_cfg.perception import lifter
 
     xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
     objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
@@ -258,8 +252,8 @@ def test_hidden_voxels_behind_objects_lift_like_the_per_cell_z_buffer(monkeypatc
 
 
 def test_voxel_set_from_points_or_grid_lifts_like_the_plain_array():
-    from openral_cfg.runtime.lifter import voxel_set_from_grid, voxel_set_from_points
-    from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
+    from openral_cfg.perception.lifter import voxel_set_from_grid, voxel_set_from_points
+    from openral_cfg.perception.voxels import bin_points, grid_centres, grid_size
 
     xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
     objs = [cylinder(xy, seed=i) for i, xy in enumerate(xys)]
@@ -292,7 +286,7 @@ def test_voxel_set_from_points_or_grid_lifts_like_the_plain_array():
 def test_depth_threshold_folds_the_translation_exactly(near):
     """The plain input's depth pass tests s > s_star instead of fl32(s + t_z) > near;
     both must agree on every float32 s, in particular the ones next to the threshold."""
-    from openral_cfg.runtime.lifter import _sum_threshold
+    from openral_cfg.perception.lifter import _sum_threshold
 
     rng = np.random.default_rng(3)
     near32 = np.float32(near)
@@ -311,7 +305,7 @@ def test_depth_threshold_folds_the_translation_exactly(near):
 def test_footprint_box_test_equals_the_brute_force_overlap():
     """_touches_boxes (summed-area table over float cell edges) against the overlap of
     each footprint rectangle with each box's cells, one rectangle at a time."""
-    from openral_cfg.runtime.lifter import _box_cells_all, _touches_boxes
+    from openral_cfg.perception.lifter import _box_cells_all, _touches_boxes
 
     rng = np.random.default_rng(4)
     ncx, ncy, block = 80, 60, 4
@@ -334,7 +328,7 @@ def test_footprint_box_test_equals_the_brute_force_overlap():
 def test_row_by_row_and_whole_array_paths_lift_identically(monkeypatch):
     """Above _WIDE voxels the optical rows and frustum planes are computed row by row;
     both ways must give the same bits (and the plain input the VoxelSet's)."""
-    import openral_cfg.runtime.lifter as lifter
+    import openral_cfg.perception.lifter as lifter
 
     xys = [(1.0, 0.0), (1.2, 0.35), (0.9, -0.35)]
     pts = np.concatenate([*(cylinder(xy, seed=i) for i, xy in enumerate(xys)), surroundings()])

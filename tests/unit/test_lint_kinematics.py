@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from openral_cfg.description.models import JointSpec
-from openral_cfg.kinematics import KinematicTree
 from openral_cfg.lint.kinematics import tree_order
 from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.model.kinematics import KinematicTree
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from openral_cfg.runtime.messages import Detection2D, Detections, Image
-from openral_cfg.runtime.overlay import project, render_overlay
-from openral_cfg.runtime.report import DetectedObjectReport
+from openral_cfg.contracts.messages import Detection2D, Detections, Image
+from openral_cfg.contracts.report import DetectedObjectReport
+from openral_cfg.runner.overlay import project, render_overlay
 
 
 def _image() -> Image:

@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 
 from openral_cfg.compiler.compile import CompileResult, compile_plan
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import canonical_json, plan_to_json
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.lint.pipeline import lint_file
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,10 +12,10 @@ import pytest
 from robot_fixtures import fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.params import BASELINE_CHECKS, KernelPosture
-from openral_cfg.compiler.posture import baseline_violations, decide_posture, is_baseline
+from openral_cfg.contracts.options import LaunchOptions, Override
 from openral_cfg.description.models import SafetySpec
+from openral_cfg.safety.params import BASELINE_CHECKS, KernelPosture
+from openral_cfg.safety.posture import baseline_violations, decide_posture, is_baseline
 
 SAFETY = SafetySpec()
 
@@ -162,7 +162,7 @@ def test_posture_module_imports_without_mujoco() -> None:
     """The runtime re-checks the posture before starting the kernel; that check must not
     drag in MuJoCo (or the rest of the compiler)."""
     code = (
-        "import sys; import openral_cfg.compiler.posture as p; "
+        "import sys; import openral_cfg.safety.posture as p; "
         "assert 'mujoco' not in sys.modules, 'mujoco imported'; "
         "assert 'openral_cfg.compiler.compile' not in sys.modules; print(p.baseline_violations)"
     )

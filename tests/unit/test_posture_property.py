@@ -10,15 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.params import BASELINE_CHECKS, SafetyKernelParams
-from openral_cfg.compiler.posture import baseline_violations, decide_posture
-from openral_cfg.description.models import (
-    MjcfCamera,
-    MjcfFacts,
-    RobotDescription,
-    SafetySpec,
-)
+from openral_cfg.contracts.options import LaunchOptions, Override
+from openral_cfg.description.models import MjcfCamera, MjcfFacts, RobotDescription, SafetySpec
+from openral_cfg.safety.params import BASELINE_CHECKS, SafetyKernelParams
+from openral_cfg.safety.posture import baseline_violations, decide_posture
 
 LINKS = ("base_link", "upper_link", "hand_link")
 INTRINSICS = {"width": 64, "height": 48, "fx": 58.0, "fy": 58.0, "cx": 32.0, "cy": 24.0}

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from openral_cfg.runtime.messages import DetectedObject, WorldObjects
-from openral_cfg.runtime.recall import recall_object
+from openral_cfg.contracts.messages import DetectedObject, WorldObjects
+from openral_cfg.perception.recall import recall_object
 
 
 def obj(track_id: int, label: str, conf: float = 0.9, last_seen: float = 1.0) -> DetectedObject:

@@ -10,8 +10,8 @@ import yaml
 from robot_fixtures import fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.render import FORMATS, dot_quote, mermaid_label, one_line, py_literal, render
 
 

@@ -18,17 +18,11 @@ from pydantic import ValidationError
 from robot_fixtures import fixture_robot
 
 from openral_cfg.compiler.compile import compile_plan
-from openral_cfg.compiler.options import LaunchOptions, Override
-from openral_cfg.compiler.params import TfBroadcast
-from openral_cfg.compiler.plan import (
-    ComponentNode,
-    DetectionCamera,
-    RejectedCamera,
-    RobotRef,
-    RuntimePlan,
-)
+from openral_cfg.compiler.plan import ComponentNode, RobotRef, RuntimePlan
+from openral_cfg.contracts.options import LaunchOptions, Override
 from openral_cfg.description.models import RobotDescription
 from openral_cfg.diagnostics import Diagnostic
+from openral_cfg.kinds.cameras import DetectionCamera, RejectedCamera, TfBroadcast
 from openral_cfg.render import render
 from openral_cfg.ros2.urdf import Ros2RenderError
 

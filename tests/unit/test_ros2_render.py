@@ -15,11 +15,11 @@ import yaml
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions, Override
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compose import compile_robot
-from openral_cfg.kinematics import KinematicTree
+from openral_cfg.contracts.options import LaunchOptions, Override
 from openral_cfg.lint.pipeline import lint_file
+from openral_cfg.model.kinematics import KinematicTree
 from openral_cfg.render import render
 from openral_cfg.ros2.params import rule_violations, to_ros2_parameters
 from openral_cfg.ros2.urdf import tree_below

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from openral_cfg.commands.schema import SCHEMAS, render
-from openral_cfg.runtime.scene import SceneError, load_scene, scene_json_schema
-from openral_cfg.runtime.sim_world import SimCompositionError, compose
+from openral_cfg.description.scene import SceneError, load_scene, scene_json_schema
+from openral_cfg.sim.world import SimCompositionError, compose
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURE = ROOT / "tests" / "fixtures" / "two_cam_sim"
@@ -116,14 +116,14 @@ def test_robot_alone_without_a_scene() -> None:
 
 
 def test_intrinsics_scaling_and_the_mjcf_camera_check() -> None:
-    from openral_cfg.compiler.params import BridgeCamera
-    from openral_cfg.description.models import Intrinsics
-    from openral_cfg.runtime.components.sim_sensor_bridge import (
+    from openral_cfg.components.sim_sensor_bridge import (
         CameraMismatchError,
         check_intrinsics,
         ray_grid,
         scale_intrinsics,
     )
+    from openral_cfg.description.models import Intrinsics
+    from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera
 
     k = Intrinsics(width=320, height=240, fx=207.8461, fy=207.8461, cx=160.0, cy=120.0)
     half = scale_intrinsics(k, 0.5)

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import SafetyKernelParams
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.task.grasp import GraspRefusal, GripperModel, grasp_options, overhead_is_free
 from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
 from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path

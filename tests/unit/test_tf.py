@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from openral_cfg.contracts.messages import TransformStamped
 from openral_cfg.geometry import invert_transform, make_transform, rot_z, rpy_to_matrix
-from openral_cfg.runtime.messages import TransformStamped
 from openral_cfg.runtime.tf import (
     TfBuffer,
     TfConnectivityError,

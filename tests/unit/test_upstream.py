@@ -17,15 +17,15 @@ import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import BASELINE_CHECKS
 from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.models import CollisionGeometry
 from openral_cfg.description.upstream_convert import centred_capsule_origin
 from openral_cfg.geometry import rpy_to_matrix
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.lint.pipeline import lint_file
-from openral_cfg.runtime.run import RunSettings, run_plan
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.runner.inprocess import RunSettings, run_plan
+from openral_cfg.safety.params import BASELINE_CHECKS
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 VALID = CASES / "valid"

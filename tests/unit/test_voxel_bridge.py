@@ -12,15 +12,16 @@ import pytest
 from tf_script import TfScript as TfBuffer
 
 from openral_cfg.compiler.graph import make_node
-from openral_cfg.compiler.params import OctomapServerParams, VoxelBridgeParams
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.components.octomap_server import OctomapServer, speckles
+from openral_cfg.components.voxel_bridge import VoxelBridge, lower
+from openral_cfg.contracts.messages import OctreeHandle, PointCloud, TransformStamped, VoxelGrid
 from openral_cfg.geometry import make_transform, rot_z
+from openral_cfg.kinds.octomap_server import OctomapServerParams
+from openral_cfg.kinds.voxel_bridge import VoxelBridgeParams
+from openral_cfg.perception.voxels import expand_leaves, grid_centres, occupied_leaves
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.octomap_server import OctomapServer, speckles
-from openral_cfg.runtime.components.voxel_bridge import VoxelBridge, lower
-from openral_cfg.runtime.messages import OctreeHandle, PointCloud, TransformStamped, VoxelGrid
-from openral_cfg.runtime.voxels import expand_leaves, grid_centres, occupied_leaves
 
 RES = 0.05
 CLOUD = "/openral/cameras/depth/points"

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pyoctomap
 
-from openral_cfg.runtime import wire
-from openral_cfg.runtime.messages import OctreeHandle
-from openral_cfg.runtime.voxels import occupied_leaves
+from openral_cfg.contracts.messages import OctreeHandle
+from openral_cfg.perception.voxels import occupied_leaves
+from openral_cfg.wire import convert as wire
 
 RES = 0.05
 BLOCK = np.array([[x, y, z] for x in (1.025, 1.075) for y in (0.025, 0.075)

@@ -22,23 +22,23 @@ from test_lifter import (
 from tf_script import TfScript
 
 from openral_cfg.compiler.graph import make_node
-from openral_cfg.compiler.params import LiftCamera, WorldStateParams
 from openral_cfg.compiler.plan import ComponentNode
-from openral_cfg.description.models import Intrinsics
-from openral_cfg.geometry import invert_transform, make_transform
-from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.world_state import WorldState
-from openral_cfg.runtime.lifter import BoxQuery, LiftResult, lift_boxes
-from openral_cfg.runtime.messages import (
+from openral_cfg.components.world_state import WorldState
+from openral_cfg.contracts.messages import (
     Detection2D,
     Detections,
     TransformStamped,
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.runtime.recall import recall_object
-from openral_cfg.runtime.voxels import bin_points, grid_centres, grid_size
+from openral_cfg.description.models import Intrinsics
+from openral_cfg.geometry import invert_transform, make_transform
+from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
+from openral_cfg.perception.lifter import BoxQuery, LiftResult, lift_boxes
+from openral_cfg.perception.recall import recall_object
+from openral_cfg.perception.voxels import bin_points, grid_centres, grid_size
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
 
 SPEED = 0.5  # m/s sideways (map y): motion across the view, where a stale pose shows
 OBJ_MAP = (2.5, 0.1)  # the object's xy in map: 1 m ahead of the base at t = 1
@@ -204,8 +204,8 @@ def test_track_in_view_but_not_seen_is_evicted():
 # -- the (sim) detector that feeds it ---------------------------------------------------
 
 def detector(seed: int = 0, **overrides):
-    from openral_cfg.compiler.params import ObjectDetectorParams
-    from openral_cfg.runtime.components.object_detector import ObjectDetector
+    from openral_cfg.components.object_detector import ObjectDetector
+    from openral_cfg.kinds.object_detector import ObjectDetectorParams
 
     params = ObjectDetectorParams(sensor_id="cam", image_topic="/openral/cameras/cam/image",
                                   segmentation_topic="/openral/cameras/cam/segmentation",
@@ -222,7 +222,7 @@ def detector(seed: int = 0, **overrides):
 
 
 def frame(stamp: float, sensor: str = "cam"):
-    from openral_cfg.runtime.messages import Image, Segmentation
+    from openral_cfg.contracts.messages import Image, Segmentation
 
     ids = np.zeros((240, 320), dtype=np.int32)
     ids[100:120, 10:20] = 1  # mug: columns 10..19, rows 100..119

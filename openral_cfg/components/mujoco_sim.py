@@ -13,12 +13,12 @@ from pathlib import PurePosixPath
 import mujoco
 import numpy as np
 
-from openral_cfg.compiler.params import MujocoSimParams
 from openral_cfg.compiler.plan import ComponentNode
+from openral_cfg.contracts.messages import JointCommand, JointState, TFMessage, TransformStamped
+from openral_cfg.description.scene import scene_path
+from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.runtime.component import Component, RuntimeContext
-from openral_cfg.runtime.messages import JointCommand, JointState, TFMessage, TransformStamped
-from openral_cfg.runtime.scene import scene_path
-from openral_cfg.runtime.sim_world import SimWorld, compose
+from openral_cfg.sim.world import SimWorld, compose
 
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 

@@ -38,21 +38,21 @@ from typing import Any
 
 import numpy as np
 
-from openral_cfg.compiler.params import BASELINE_CHECKS, SafetyKernelParams
-from openral_cfg.compiler.posture import baseline_violations
-from openral_cfg.description.models import SafetySpec
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runtime import kernel_core as core
-from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.kernel_core import Inputs, KernelModel, Memory, decide, with_source
-from openral_cfg.runtime.messages import (
+from openral_cfg.contracts.messages import (
     GraspDeclaration,
     JointState,
     KernelStatus,
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.runtime.verification import PlanVerification
+from openral_cfg.description.models import SafetySpec
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.runtime.component import Component
+from openral_cfg.safety import decide as core
+from openral_cfg.safety.decide import Inputs, KernelModel, Memory, decide, with_source
+from openral_cfg.safety.params import BASELINE_CHECKS, SafetyKernelParams
+from openral_cfg.safety.posture import baseline_violations
+from openral_cfg.safety.verification import PlanVerification
 
 # The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
 # does not read robot.yaml, so it re-checks the baseline checks and posture consistency

@@ -25,29 +25,11 @@ from pydantic import ValidationError
 
 from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
-from openral_cfg.compiler.params import (
-    MujocoSimParams,
-    Params,
-    SafetyKernelParams,
-    TaskControllerParams,
-    WorldStateParams,
-)
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, plan_to_json
-from openral_cfg.compiler.posture import decide_posture, hand_links
-from openral_cfg.description.models import has_capsules
-from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import PARAMS_BY_KIND
-from openral_cfg.runtime import executor as executor_mod
-from openral_cfg.runtime.bus import Bus
-from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.components.safety_kernel import (
-    RUNTIME_FLOOR,
-    KernelRefused,
-    posture_problems,
-)
-from openral_cfg.runtime.messages import DetectedObject, Image, KernelStatus, WorldObjects
-from openral_cfg.runtime.ports import PortError
-from openral_cfg.runtime.report import (
+from openral_cfg.components.safety_kernel import RUNTIME_FLOOR, KernelRefused, posture_problems
+from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
+from openral_cfg.contracts.params import Params
+from openral_cfg.contracts.report import (
     ComponentTiming,
     DetectedObjectReport,
     EStop,
@@ -60,7 +42,19 @@ from openral_cfg.runtime.report import (
     RunReport,
     TimingReport,
 )
-from openral_cfg.runtime.verification import PlanVerification, issue
+from openral_cfg.description.models import has_capsules
+from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import PARAMS_BY_KIND
+from openral_cfg.kinds.mujoco_sim import MujocoSimParams
+from openral_cfg.kinds.task_controller import TaskControllerParams
+from openral_cfg.kinds.world_state import WorldStateParams
+from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.ports import PortError
+from openral_cfg.safety.params import SafetyKernelParams
+from openral_cfg.safety.posture import decide_posture, hand_links
+from openral_cfg.safety.verification import PlanVerification, issue
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 OnTick = Callable[[float], bool | None]
@@ -229,7 +223,7 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     clock: list[Any] = [lambda: 0.0]  # the executor's clock, once it exists
     if settings.record is not None:
         # Imported only to record: rosbags and the message definitions load here.
-        from openral_cfg.runtime.record import Recorder, RecordError, select_topics
+        from openral_cfg.wire.record import Recorder, RecordError, select_topics
 
         try:
             recorder = Recorder(plan, settings.record,
@@ -327,7 +321,7 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
     ctl_node = plan.component("task_controller")
     if plan.options.grab is None or world is None or sim is None or ctl_node is None:
         return None, on_tick
-    from openral_cfg.runtime.grab_monitor import GrabMonitor
+    from openral_cfg.sim.grab_monitor import GrabMonitor
 
     monitor = GrabMonitor(world, sim.typed(MujocoSimParams), plan.options.grab)
     controller = _component(ex, ctl_node.name)
@@ -348,7 +342,7 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 
 
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
-    from openral_cfg.runtime.report import GrabGraspEvent, GrabPhase
+    from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase
 
     ctl_node, kernel_node = plan.component("task_controller"), plan.component("safety_kernel")
     assert ctl_node is not None and kernel_node is not None
@@ -465,7 +459,7 @@ def _world_objects(plan: RuntimePlan, bus: Bus) -> tuple[DetectedObject, ...]:
 
 
 def _recall(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
-    from openral_cfg.runtime.recall import recall_object
+    from openral_cfg.perception.recall import recall_object
 
     result = recall_object(objects, label)
     return RecallReport(label=label, found=result.found, reason=result.reason, matches=tuple(
@@ -498,7 +492,7 @@ def _topic_counts(plan: RuntimePlan, bus: Bus) -> dict[str, int]:
 def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list[Path]:
     """plan.json, report.json, (when the detection camera produced an image)
     detection.png and (with --grab) grab.png; returns the paths written."""
-    from openral_cfg.runtime.overlay import render_overlay
+    from openral_cfg.runner.overlay import render_overlay
 
     # Everything is rendered before anything is written, so a failure while rendering
     # leaves the folder as it was; each file is then replaced atomically.

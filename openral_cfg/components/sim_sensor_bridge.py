@@ -22,12 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from openral_cfg.compiler.params import BridgeCamera, SimSensorBridgeParams
-from openral_cfg.description.models import Intrinsics
-from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
-from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.components.mujoco_sim import base_pose
-from openral_cfg.runtime.messages import (
+from openral_cfg.components.mujoco_sim import base_pose
+from openral_cfg.contracts.messages import (
     DepthImage,
     Image,
     PointCloud,
@@ -35,8 +31,12 @@ from openral_cfg.runtime.messages import (
     TFMessage,
     TransformStamped,
 )
-from openral_cfg.runtime.offscreen import OffscreenRenderer
-from openral_cfg.runtime.sim_world import SimWorld
+from openral_cfg.description.models import Intrinsics
+from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
+from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
+from openral_cfg.runtime.component import Component
+from openral_cfg.sim.offscreen import OffscreenRenderer
+from openral_cfg.sim.world import SimWorld
 
 F_TOLERANCE = 5e-3  # relative; robot.yaml focal lengths are written to ~4 decimals
 C_TOLERANCE_PX = 0.5

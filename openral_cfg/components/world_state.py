@@ -34,10 +34,17 @@ from typing import Literal
 
 import numpy as np
 
-from openral_cfg.compiler.params import LiftCamera, WorldStateParams
+from openral_cfg.contracts.messages import (
+    DetectedObject,
+    Detection2D,
+    Detections,
+    SkippedDetection,
+    VoxelGrid,
+    WorldObjects,
+)
 from openral_cfg.geometry import invert_transform
-from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.lifter import (
+from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
+from openral_cfg.perception.lifter import (
     BoxQuery,
     LiftConfig,
     LiftResult,
@@ -47,14 +54,7 @@ from openral_cfg.runtime.lifter import (
     voxel_set_from_grid,
     voxel_set_from_points,
 )
-from openral_cfg.runtime.messages import (
-    DetectedObject,
-    Detection2D,
-    Detections,
-    SkippedDetection,
-    VoxelGrid,
-    WorldObjects,
-)
+from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
 
 SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_id"]

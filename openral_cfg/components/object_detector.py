@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from openral_cfg.compiler.params import ObjectDetectorParams
+from openral_cfg.contracts.messages import Detection2D, Detections, Image, Segmentation
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.messages import Detection2D, Detections, Image, Segmentation
 
 
 def boxes_from_segmentation(ids: np.ndarray, labels: dict[int, str], min_pixels: int

@@ -33,22 +33,22 @@ from typing import Literal
 
 import numpy as np
 
-from openral_cfg.compiler.params import SafetyKernelParams
-from openral_cfg.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runtime.collision import (
-    VoxelHit,
-    capsule_pair_clearance,
-    capsules_vs_grid,
-    exclude_object_cells,
-    self_collision_pairs,
-)
-from openral_cfg.runtime.messages import (
+from openral_cfg.contracts.messages import (
     GraspDeclaration,
     JointCommand,
     JointState,
     VoxelGrid,
     WorldObjects,
 )
+from openral_cfg.model.collision import (
+    VoxelHit,
+    capsule_pair_clearance,
+    capsules_vs_grid,
+    exclude_object_cells,
+    self_collision_pairs,
+)
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
+from openral_cfg.safety.params import SafetyKernelParams
 
 MEASURED_SLACK_RAD = 0.01
 MEASURED_SLACK_M = 0.002

@@ -20,8 +20,7 @@ from pydantic import (
     model_validator,
 )
 
-from openral_cfg.compiler.params import Pose2D
-from openral_cfg.description.models import RosName
+from openral_cfg.description.models import Finite, RosName
 
 MAX_SCENE_BYTES = 256 * 1024
 
@@ -29,6 +28,15 @@ MAX_SCENE_BYTES = 256 * 1024
 MjcfFile = Annotated[
     str, StringConstraints(min_length=1, max_length=256, pattern=r"^[^/\\:]+\.xml$")
 ]
+
+
+class Pose2D(BaseModel):
+    """Planar pose of the robot root in the scene's world frame."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    xyz: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
+    yaw_deg: Finite = 0.0
 
 
 class SceneObject(BaseModel):

@@ -9,10 +9,16 @@ stamped with the wrong sensor (ADR-0052 cause 3).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-from openral_cfg.compiler.params import TfBroadcast
-from openral_cfg.compiler.plan import DetectionCamera, RejectedCamera
-from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec
+from openral_cfg.contracts.params import Params
+from openral_cfg.description.models import (
+    Intrinsics,
+    MjcfFacts,
+    RobotDescription,
+    RosName,
+    SensorSpec,
+)
 
 # Re-exported: the camera topics' one home is openral_cfg/topics.py.
 from openral_cfg.topics import CAMERA_TOPIC_PREFIX as CAMERA_TOPIC_PREFIX
@@ -20,6 +26,32 @@ from openral_cfg.topics import depth_topic as depth_topic
 from openral_cfg.topics import image_topic as image_topic
 from openral_cfg.topics import points_topic as points_topic
 from openral_cfg.topics import segmentation_topic as segmentation_topic
+
+
+class TfBroadcast(Params):
+    parent: RosName
+    child: RosName
+    sensor: RosName
+    mjcf_camera: RosName
+
+
+class DetectionCamera(Params):
+    sensor_id: RosName
+    image_topic: str
+    frame_id: RosName
+    mjcf_camera: RosName | None
+    intrinsics: Intrinsics
+
+
+RejectionReason = Literal[
+    "framed_on_robot_link", "no_optical_frame", "no_mjcf_camera", "mjcf_camera_missing"
+]
+
+
+class RejectedCamera(Params):
+    sensor: RosName
+    reason: RejectionReason
+    detail: str
 
 
 @dataclass(frozen=True)

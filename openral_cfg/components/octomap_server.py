@@ -24,12 +24,12 @@ from __future__ import annotations
 import numpy as np
 import pyoctomap
 
-from openral_cfg.compiler.params import OctomapServerParams
+from openral_cfg.contracts.messages import OctreeHandle, PointCloud
 from openral_cfg.geometry import transform_points
+from openral_cfg.kinds.octomap_server import OctomapServerParams
+from openral_cfg.perception.voxels import expand_leaves, occupied_leaves
 from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.messages import OctreeHandle, PointCloud
 from openral_cfg.runtime.tf import TfError
-from openral_cfg.runtime.voxels import expand_leaves, occupied_leaves
 
 _STEPS = (-1, 0, 1)
 _NEIGHBOURS = np.array(

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
-from openral_cfg.compiler.params import BASELINE_CHECKS, KernelCheck, KernelPosture
+from openral_cfg.contracts.params import KernelCheck
 from openral_cfg.description.models import CollisionGeometry, JointSpec, SafetySpec
+from openral_cfg.safety.params import BASELINE_CHECKS, KernelPosture
 
 # The knobs an override may change, and the direction that makes the kernel stricter.
 # "min" = the value may only go down (slower joints, less time before a stale voxel map

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
-from openral_cfg.runtime.messages import DetectedObject, WorldObjects
+from openral_cfg.contracts.messages import DetectedObject, WorldObjects
 
 MatchKind = Literal["exact", "substring"]
 

@@ -29,17 +29,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from openral_cfg.compiler.params import VoxelBridgeParams
+from openral_cfg.contracts.messages import OctreeHandle, VoxelGrid
 from openral_cfg.geometry import invert_transform, transform_points
+from openral_cfg.kinds.voxel_bridge import VoxelBridgeParams
+from openral_cfg.perception.voxels import box_corners, expand_leaves, grid_size, leaves_in_box
 from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.messages import OctreeHandle, VoxelGrid
 from openral_cfg.runtime.tf import TfError
-from openral_cfg.runtime.voxels import (
-    box_corners,
-    expand_leaves,
-    grid_size,
-    leaves_in_box,
-)
 
 
 def _lattice_aligned(rotation: np.ndarray) -> bool:

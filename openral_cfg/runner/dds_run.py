@@ -27,9 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
-from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.runtime.node import EXIT_OK, processes
-from openral_cfg.runtime.report import (
+from openral_cfg.contracts.report import (
     ComponentTiming,
     DdsProcessReport,
     DdsReport,
@@ -41,6 +39,8 @@ from openral_cfg.runtime.report import (
     RunReport,
     TimingReport,
 )
+from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.transport.node import EXIT_OK, processes
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,8 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
 
 def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             on_started: Any = None) -> DdsRunOutcome:
-    from openral_cfg.runtime.run import simulator_missing, verify
-    from openral_cfg.runtime.verification import PlanVerification
+    from openral_cfg.runner.inprocess import simulator_missing, verify
+    from openral_cfg.safety.verification import PlanVerification
     from openral_cfg.transport.dds import DdsTransport, lease_domain_id
     from openral_cfg.transport.processes import ProcessGroup
 
@@ -106,8 +106,8 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
         plan_path = work / "plan.json"
         plan_path.write_text(plan_to_json(plan), encoding="utf-8")
         procs = processes(plan)
-        from openral_cfg.runtime.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE, tick_of
-        from openral_cfg.runtime.node import base_rate
+        from openral_cfg.transport.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE, tick_of
+        from openral_cfg.transport.node import base_rate
 
         base_hz = base_rate(plan)
         transport = DdsTransport.on_loopback_unless_configured(domain_id)
@@ -188,10 +188,10 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
               dead: tuple[str, int, float] | None, timed_out: bool, stepping: float,
               startup: float | None, shown: str, group_pids: dict[str, int]
               ) -> DdsRunOutcome:
-    from openral_cfg.runtime import wire
-    from openral_cfg.runtime.messages import WorldObjects
-    from openral_cfg.runtime.run import _recall, _vec
+    from openral_cfg.contracts.messages import WorldObjects
+    from openral_cfg.runner.inprocess import _recall, _vec
     from openral_cfg.transport.dds import default_typestore
+    from openral_cfg.wire import convert as wire
 
     kernel_name = next(n for n, nodes in procs if any(c.kind == "safety_kernel" for c in nodes))
     k = results.get(kernel_name, {}).get("kernel") or {}

@@ -23,9 +23,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from openral_cfg.compiler.params import Pose2D
 from openral_cfg.description.mjcf_guard import mjcf_problems
-from openral_cfg.runtime.scene import SceneDescription, SceneError, load_scene
+from openral_cfg.description.scene import Pose2D, SceneDescription, SceneError, load_scene
 
 # Spec element lists whose names share one namespace per type in a compiled model.
 _NAMED_LISTS = (

@@ -38,15 +38,12 @@ from typing import Any
 import numpy as np
 
 from openral_cfg import msgs
-from openral_cfg.compiler.params import (
-    BridgeCamera,
-    ObjectDetectorParams,
-    SimSensorBridgeParams,
-    WorldStateParams,
-)
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.contracts import messages as m
+from openral_cfg.kinds.object_detector import ObjectDetectorParams
+from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
+from openral_cfg.kinds.world_state import WorldStateParams
 from openral_cfg.msgs import convert as cv
-from openral_cfg.runtime import messages as m
 
 OCTOMAP_HEADER = ("# Octomap OcTree binary file\n"
                   "# (feel free to add / change comments, but leave the first line as it is!)\n"
@@ -502,7 +499,7 @@ def octree_from_binary(resolution: float, data: bytes, tree_id: str = "OcTree") 
 
 
 def octree_handle(ros: Any) -> m.OctreeHandle:
-    from openral_cfg.runtime.voxels import occupied_leaves
+    from openral_cfg.perception.voxels import occupied_leaves
 
     if not ros.binary or ros.id != "OcTree":
         raise ValueError(f"unsupported octomap (binary={ros.binary}, id={ros.id!r})")
@@ -566,7 +563,7 @@ def _same_leaves(a: m.OctreeHandle, b: m.OctreeHandle, where: str) -> list[str]:
     leaves: OctoMap's binary keeps occupied/free only, so eight occupied children whose
     log-odds differed (unpruned in the sender's tree) arrive equal and are pruned into
     one leaf by the reader."""
-    from openral_cfg.runtime.voxels import expand_leaves
+    from openral_cfg.perception.voxels import expand_leaves
 
     def keys(h: m.OctreeHandle) -> np.ndarray:
         res = float(h.resolution)

@@ -10,8 +10,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from openral_cfg.compiler.options import LaunchOptions
-from openral_cfg.compiler.params import KernelCheck
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.contracts.params import KernelCheck
 
 REPORT_VERSION = 1
 Vec3 = tuple[float, float, float]

@@ -22,17 +22,17 @@ from typing import Any
 
 import numpy as np
 
-from openral_cfg.compiler.params import GrabSpec, TaskControllerParams
-from openral_cfg.kinematics import CapsuleSet
-from openral_cfg.runtime.component import Component
-from openral_cfg.runtime.messages import (
+from openral_cfg.contracts.messages import (
     GraspDeclaration,
     JointCommand,
     JointState,
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.runtime.recall import recall_object
+from openral_cfg.kinds.task_controller import GrabSpec, TaskControllerParams
+from openral_cfg.model.kinematics import CapsuleSet
+from openral_cfg.perception.recall import recall_object
+from openral_cfg.runtime.component import Component
 from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, VoxelView
 from openral_cfg.task.grasp import GripperModel
 from openral_cfg.task.ik import ArmModel

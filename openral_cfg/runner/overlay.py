@@ -15,8 +15,8 @@ import numpy as np
 from PIL import Image as PILImage
 from PIL import ImageDraw
 
-from openral_cfg.runtime.messages import Image
-from openral_cfg.runtime.report import DetectedObjectReport
+from openral_cfg.contracts.messages import Image
+from openral_cfg.contracts.report import DetectedObjectReport
 
 BOX = (40, 220, 60)
 CENTRE = (240, 40, 220)

@@ -14,9 +14,9 @@ from collections import deque
 import mujoco
 import numpy as np
 
-from openral_cfg.compiler.params import MujocoSimParams
-from openral_cfg.runtime.report import GrabContact, GrabGraspEvent, GrabPhase, GrabReport
-from openral_cfg.runtime.sim_world import SimWorld
+from openral_cfg.contracts.report import GrabContact, GrabGraspEvent, GrabPhase, GrabReport
+from openral_cfg.kinds.mujoco_sim import MujocoSimParams
+from openral_cfg.sim.world import SimWorld
 
 MIN_LIFT_M = 0.05
 HOLD_S = 1.0

@@ -109,8 +109,8 @@ def node_problem(plan: RuntimePlan, kind: str, shown: str,
 
 def run_node(plan: RuntimePlan, kind: str, settings: NodeSettings,
              shown: str = "<plan>") -> tuple[int, list[Diagnostic]]:
-    from openral_cfg.runtime.run import simulator_missing, verify
-    from openral_cfg.runtime.verification import PlanVerification
+    from openral_cfg.runner.inprocess import simulator_missing, verify
+    from openral_cfg.safety.verification import PlanVerification
 
     token = verify(plan, shown)
     if not isinstance(token, PlanVerification):
@@ -179,9 +179,9 @@ class _Node:
     def _run(self) -> tuple[int, list[Diagnostic], Any, Any]:
         from openral_cfg.runtime import executor as executor_mod
         from openral_cfg.runtime.component import RuntimeContext
-        from openral_cfg.runtime.lockstep import Lockstep
         from openral_cfg.transport.dds import DdsTransport, wait_matched
         from openral_cfg.transport.dds_bus import DdsBus
+        from openral_cfg.transport.lockstep import Lockstep
 
         s = self.settings
         transport = DdsTransport.on_loopback_unless_configured(s.domain_id)
@@ -233,7 +233,7 @@ class _Node:
             fault = self._loop(ex, bus, lock)
         self.result["dead_peers"] = lock.dead_peers()
         if fault is not None:
-            from openral_cfg.runtime.components.safety_kernel import KernelRefused
+            from openral_cfg.components.safety_kernel import KernelRefused
 
             self.result["end"] = "fault"
             self.result["fault"] = str(fault)
@@ -249,7 +249,7 @@ class _Node:
         return EXIT_OK, [], ex, bus
 
     def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
-        from openral_cfg.runtime.lockstep import due
+        from openral_cfg.transport.lockstep import due
 
         tick = -1
         parent = os.getppid()
@@ -301,7 +301,7 @@ class _Node:
         self._last_pub[topic] = self._t
 
     def _write_result(self, ex: Any, bus: Any) -> None:
-        from openral_cfg.runtime import wire
+        from openral_cfg.wire import convert as wire
 
         r = self.result
         r["last_published_t"] = dict(sorted(self._last_pub.items()))

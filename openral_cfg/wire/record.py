@@ -62,10 +62,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from openral_cfg import msgs
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.contracts import messages as m
 from openral_cfg.msgs import convert as cv
-from openral_cfg.runtime import messages as m
-from openral_cfg.runtime import wire
 from openral_cfg.runtime.tf import TfBuffer, TfError
+from openral_cfg.wire import convert as wire
 
 CLOCK = "/clock"
 VIZ_VOXELS = "/openral/viz/voxels"
