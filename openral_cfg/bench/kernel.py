@@ -21,6 +21,7 @@ import typer
 
 from openral_cfg.commands.flags import RobotsDirOpt
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.compiler.verify import verify
 from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
@@ -33,7 +34,6 @@ from openral_cfg.contracts.messages import (
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.model.collision import capsules_vs_grid
 from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.safety.params import SafetyKernelParams

@@ -83,12 +83,12 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     Robots and scenes default as for every command (resources.py): ./robots, else the
     bundled examples."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
+    from openral_cfg.compiler.verify import verify
     from openral_cfg.compose import compile_robot
     from openral_cfg.contracts.options import LaunchOptions
     from openral_cfg.kinds.object_detector import ObjectDetectorParams
     from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
     from openral_cfg.kinds.world_state import WorldStateParams
-    from openral_cfg.runner.inprocess import verify
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.runtime.executor import build

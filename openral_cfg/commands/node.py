@@ -62,11 +62,11 @@ def node_command(
         help="wall seconds to wait for every subscription to match")] = 60.0,
 ) -> None:
     """Run one component of a plan as its own process over Cyclone DDS."""
+    from openral_cfg.compiler.verify import load_plan_file
     from openral_cfg.compose import scene_problem
     from openral_cfg.diagnostics import Diagnostic, diag, render_text
     from openral_cfg.resources import robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
-    from openral_cfg.runner.inprocess import load_plan_file
     from openral_cfg.transport.node import NodeSettings, run_node
 
     shown = str(plan_file)

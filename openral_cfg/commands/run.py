@@ -109,12 +109,12 @@ def run_command(
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
+    from openral_cfg.compiler.verify import load_plan_file
     from openral_cfg.compose import compile_robot, scene_problem
     from openral_cfg.description.models import ROS_NAME_PATTERN
     from openral_cfg.diagnostics import Diagnostic
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
-    from openral_cfg.runner.inprocess import load_plan_file
 
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
                            enable_object_detector, sets, scene)

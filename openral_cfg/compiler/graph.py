@@ -29,20 +29,11 @@ from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.kinds.spec import NodeInputs
 
-# Topic names and port types live in openral_cfg/topics.py; these names stay for callers.
-TF = T.TF
-TF_STATIC = T.TF_STATIC
-JOINT_STATES = T.JOINT_STATES
-MULTI_PUBLISHER_TOPICS = T.MULTI_PUBLISHER_TOPICS
-ComponentKind = kinds.ComponentKind
 
 _NAME = re.compile(ROS_NAME_PATTERN)
 _TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 
 Topics = tuple[tuple[str, ...], tuple[str, ...]]  # (publishes, subscribes)
-
-# Plan order is start/step order at run time: openral_cfg/kinds lists the kinds in it.
-COMPONENT_ORDER: tuple[str, ...] = kinds.KIND_NAMES
 
 
 # --- building -----------------------------------------------------------------------
@@ -54,7 +45,7 @@ def external_topics(inputs: NodeInputs) -> tuple[str, ...]:
     d = inputs.description
     if d.sim is not None:
         return ()
-    topics = {JOINT_STATES, TF, TF_STATIC}
+    topics = {T.JOINT_STATES, T.TF, T.TF_STATIC}
     for s in d.sensors:
         if s.modality == "rgb":
             topics.add(T.image_topic(s.name))
@@ -86,7 +77,7 @@ def build_nodes(
         ]
     final: dict[str, Params] = {}
     found: list[Diagnostic] = []
-    for kind in COMPONENT_ORDER:
+    for kind in kinds.KIND_NAMES:
         params = built.get(kind)
         if params is None:
             continue
@@ -131,7 +122,6 @@ def wiring(params: Params) -> Topics:
     return tuple(t for t, _ in pubs), tuple(t for t, _ in subs)
 
 
-topic_qos = T.topic_qos
 
 
 def topic_table(nodes: Sequence[ComponentNode], path: str
@@ -150,7 +140,7 @@ def topic_table(nodes: Sequence[ComponentNode], path: str
                     "OR440", f"{node.name} declares {topic} as {msg_type} but {first[1]} "
                     f"declares it as {first[0]}", path=path,
                     hint="every port of a topic carries the same ROS 2 message type"))
-    return tuple(TopicDecl(name=t, msg_type=ty, qos=topic_qos(t, ty))  # type: ignore[arg-type]
+    return tuple(TopicDecl(name=t, msg_type=ty, qos=T.topic_qos(t, ty))  # type: ignore[arg-type]
                  for t, (ty, _) in sorted(seen.items())), found
 
 
@@ -200,7 +190,7 @@ def check_graph(
             found.append(diag("OR411", f"topic {topic!r} is not a valid ROS topic name", path=path))
     publishers = _publishers(nodes, external)
     for topic, names in sorted(publishers.items()):
-        if len(names) > 1 and topic not in MULTI_PUBLISHER_TOPICS:
+        if len(names) > 1 and topic not in T.MULTI_PUBLISHER_TOPICS:
             found.append(
                 diag(
                     "OR410",

@@ -45,50 +45,16 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.description.models import SafetySpec
 from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.component import Component
 from openral_cfg.safety import decide as core
 from openral_cfg.safety.decide import Inputs, KernelModel, Memory, decide, with_source
-from openral_cfg.safety.params import BASELINE_CHECKS, SafetyKernelParams
-from openral_cfg.safety.posture import baseline_violations
-from openral_cfg.safety.verification import PlanVerification
-
-# The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
-# does not read robot.yaml, so it re-checks the baseline checks and posture consistency
-# against this floor; the robot's own, tighter floor was enforced at compile time.
-RUNTIME_FLOOR = SafetySpec(
-    max_joint_speed_factor=1.0, world_voxel_margin_m=0.0, world_voxel_deadline_s=5.0
-)
-
+from openral_cfg.safety.params import SafetyKernelParams
+from openral_cfg.safety.posture import posture_problems
+from openral_cfg.safety.verification import KernelRefused, PlanVerification
 
 MEASURED_SLACK_RAD, MEASURED_SLACK_M, STATE_MAX_AGE_S = (
     core.MEASURED_SLACK_RAD, core.MEASURED_SLACK_M, core.STATE_MAX_AGE_S)
-
-
-class KernelRefused(RuntimeError):
-    """The plan's posture fails the runtime re-check (OR502) or the kernel has no
-    verification token for its plan (OR510); the kernel will not start."""
-
-    def __init__(self, message: str, code: str = "OR502") -> None:
-        super().__init__(message)
-        self.code = code
-
-
-def posture_problems(params: SafetyKernelParams) -> list[str]:
-    """Why this kernel configuration is weaker than the baseline (empty iff it is not)."""
-    problems = baseline_violations(params.posture, RUNTIME_FLOOR)
-    # Belt and braces against a future change of the compiler helper's semantics.
-    problems += [f"the {c} check is missing" for c in BASELINE_CHECKS
-                 if c not in params.posture.checks and not any(c in p for p in problems)]
-    if params.posture.world_voxel_enabled and params.voxels_topic is None:
-        problems.append("world_voxel is enabled but the kernel has no voxels_topic")
-    if params.posture.grasp_exclusion and (params.grasp_topic is None
-                                           or params.objects_topic is None):
-        problems.append("the grasp exclusion is on but the kernel has no grasp or objects topic")
-    if params.command_in_topic == params.command_out_topic:
-        problems.append("command_in_topic equals command_out_topic: the kernel is bypassed")
-    return problems
 
 
 class SafetyKernel(Component[SafetyKernelParams]):

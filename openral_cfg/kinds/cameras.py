@@ -20,12 +20,7 @@ from openral_cfg.description.models import (
     SensorSpec,
 )
 
-# Re-exported: the camera topics' one home is openral_cfg/topics.py.
-from openral_cfg.topics import CAMERA_TOPIC_PREFIX as CAMERA_TOPIC_PREFIX
-from openral_cfg.topics import depth_topic as depth_topic
-from openral_cfg.topics import image_topic as image_topic
-from openral_cfg.topics import points_topic as points_topic
-from openral_cfg.topics import segmentation_topic as segmentation_topic
+from openral_cfg.topics import depth_topic, image_topic, points_topic, segmentation_topic
 
 
 class TfBroadcast(Params):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -56,6 +56,12 @@ def build(inputs: NodeInputs) -> OctomapServerParams:
 
 def ports(p: OctomapServerParams) -> Ports:
     return ((p.octree_topic, T.OCTOMAP_MSG),), ((p.cloud_topic, T.POINT_CLOUD2_MSG), *T.TF_IN)
+
+
+def uses_ros2_octomap(node: Any) -> bool:
+    """True iff a plan node (kind, params) is the real octomap_server package's node in a
+    ROS 2 launch: not an `openral node`, so not part of the lockstep."""
+    return node.kind == "octomap_server" and node.params.get("implementation") == "ros2"
 
 
 KIND = KindSpec(

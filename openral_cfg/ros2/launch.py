@@ -25,6 +25,7 @@ from typing import Any
 import yaml
 
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
+from openral_cfg.kinds.octomap_server import uses_ros2_octomap
 from openral_cfg.ros2.params import Ros2Value, rule_violations, to_ros2_parameters
 from openral_cfg.ros2.urdf import Ros2RenderError, render_urdf
 
@@ -48,10 +49,6 @@ class OpenralProcess:
 
     name: str
     kind: str
-
-
-def uses_ros2_octomap(c: ComponentNode) -> bool:
-    return c.kind == "octomap_server" and c.params.get("implementation") == "ros2"
 
 
 def _octomap_node(plan: RuntimePlan, c: ComponentNode) -> RosNode:

@@ -82,7 +82,7 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
 
 def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             on_started: Any = None) -> DdsRunOutcome:
-    from openral_cfg.runner.inprocess import simulator_missing, verify
+    from openral_cfg.compiler.verify import simulator_missing, verify
     from openral_cfg.safety.verification import PlanVerification
     from openral_cfg.transport.dds import DdsTransport, lease_domain_id
     from openral_cfg.transport.processes import ProcessGroup

@@ -21,14 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from openral_cfg.atomic import write_bytes_atomically
-from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
-from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash, plan_to_json
-from openral_cfg.components.safety_kernel import RUNTIME_FLOOR, KernelRefused, posture_problems
+from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.compiler.verify import simulator_missing, verify
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
-from openral_cfg.contracts.params import Params
 from openral_cfg.contracts.report import (
     ComponentTiming,
     DetectedObjectReport,
@@ -42,9 +39,7 @@ from openral_cfg.contracts.report import (
     RunReport,
     TimingReport,
 )
-from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import PARAMS_BY_KIND
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
@@ -52,9 +47,7 @@ from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.ports import PortError
-from openral_cfg.safety.params import SafetyKernelParams
-from openral_cfg.safety.posture import decide_posture, hand_links
-from openral_cfg.safety.verification import PlanVerification, issue
+from openral_cfg.safety.verification import KernelRefused, PlanVerification
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 OnTick = Callable[[float], bool | None]
@@ -84,129 +77,6 @@ class RunOutcome:
 
 
 # -- verification (before anything is built) ----------------------------------------------
-
-def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
-    """Parse a plan file; every failure is an OR503 diagnostic, never an exception."""
-    shown = str(path)
-    try:
-        if not path.is_file():  # a FIFO or device would block or never end
-            return diag("OR503", "the plan is not a regular file", path=shown,
-                        hint="pass a file written by `openral plan --format json`")
-        if path.stat().st_size > MAX_PLAN_BYTES:
-            return diag("OR503", f"plan file exceeds {MAX_PLAN_BYTES} bytes", path=shown)
-        text = path.read_text(encoding="utf-8")
-        data = json.loads(text)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        return diag("OR503", f"cannot read the plan: {exc}", path=shown,
-                    hint="pass a file written by `openral plan --format json`")
-    try:
-        return RuntimePlan.model_validate(data)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "(top level)"
-        return diag("OR503", f"not a valid RuntimePlan: {where}: {first['msg']} "
-                    f"({exc.error_count()} error(s))", path=shown,
-                    hint="regenerate it with `openral plan --format json`")
-
-
-def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
-    """OR501 (hash) and OR502 (kernel weaker than baseline or bypassable)."""
-    found: list[Diagnostic] = []
-    actual = content_hash(plan)
-    if actual != plan.plan_hash:
-        found.append(diag("OR501", f"plan_hash {plan.plan_hash[:16] or '(empty)'}... does not "
-                          f"match the content ({actual[:16]}...): the plan was edited after "
-                          "compile", path=shown, hint="recompile with `openral plan`"))
-    for problem in kernel_wiring_problems(plan):
-        found.append(diag("OR502", problem, path=shown,
-                          hint="the baseline is {envelope, self_collision}; recompile the plan"))
-    if not found:
-        derived, _ = topic_table(plan.components, shown)
-        if derived != plan.topics:
-            found.append(diag("OR508", "the plan's topic table differs from the one its "
-                              "components' params give", path=shown,
-                              hint="recompile the plan with `openral plan`"))
-    return found
-
-
-def verify(plan: RuntimePlan, shown: str = "<plan>") -> PlanVerification | list[Diagnostic]:
-    """``verify_plan``, and on success the token the safety kernel needs to start."""
-    rejected = verify_plan(plan, shown)
-    return rejected if rejected else issue(plan.plan_hash)
-
-
-def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
-    """The kernel exists, its posture is the plan's, the one the options decide, and not
-    below baseline, and it is the only way a command reaches the simulator.
-
-    Wiring is re-derived from each node's typed params (what the component will really
-    subscribe to and publish), never taken from the node's declared topic lists, and the
-    compiler's graph checks run again on it: one publisher per topic means nothing but
-    the kernel can feed the simulator's command topic."""
-    problems: list[str] = []
-    typed: list[tuple[ComponentNode, Params]] = []
-    for node in plan.components:
-        try:
-            params = PARAMS_BY_KIND[node.kind].model_validate(node.params)
-        except ValidationError as exc:
-            return [f"{node.name} params invalid: {exc.errors()[0]['msg']}"]
-        pubs, subs = node_topics(params)
-        if pubs != node.publishes or subs != node.subscribes:
-            problems.append(f"{node.name}'s declared topics differ from its params")
-        typed.append((node.model_copy(update={"publishes": pubs, "subscribes": subs}), params))
-    problems += [d.message for d in check_graph([n for n, _ in typed], plan.external_topics,
-                                                "<plan>") if d.is_error]
-    kernels = [p for n, p in typed if isinstance(p, SafetyKernelParams)]
-    if len(kernels) != 1:
-        return [*problems, f"the plan has {len(kernels)} safety_kernel components "
-                "(exactly 1 required)"]
-    kernel = kernels[0]
-    problems += posture_problems(kernel)
-    if kernel.posture != plan.kernel:
-        problems.append("the safety_kernel's posture differs from the plan's kernel posture")
-    decided = decide_posture(plan.options.enable_octomap, plan.options.enable_octomap_kernel_check,
-                             has_capsules(kernel.collision_geometry), RUNTIME_FLOOR,
-                             grasp_requested=plan.options.grab is not None,
-                             grasp_links=hand_links(kernel.joints))
-    if (decided.checks, decided.world_voxel_enabled) != (kernel.posture.checks,
-                                                         kernel.posture.world_voxel_enabled):
-        problems.append(f"the kernel runs {list(kernel.posture.checks)} but the plan's options "
-                        f"decide {list(decided.checks)}")
-    if (decided.grasp_exclusion, decided.grasp_links, decided.grasp_lift_allowance_m) != (
-            kernel.posture.grasp_exclusion, kernel.posture.grasp_links,
-            kernel.posture.grasp_lift_allowance_m):
-        problems.append("the kernel's grasp exclusion differs from the one the plan's options "
-                        f"decide ({list(decided.grasp_links)} excluded links)")
-    for node, params in typed:
-        if isinstance(params, MujocoSimParams):
-            if params.command_topic != kernel.command_out_topic:
-                problems.append(f"{node.name} does not read the kernel's output topic")
-            # One forwarded target per simulator step at most: a slower kernel would let
-            # each target jump further than the speed limit allows per step.
-            if kernel.rate_hz < params.rate_hz:
-                problems.append(f"the kernel runs at {kernel.rate_hz} Hz, slower than "
-                                f"{node.name} ({params.rate_hz} Hz)")
-        if isinstance(params, TaskControllerParams) and \
-                params.command_topic != kernel.command_in_topic:
-            problems.append(f"{node.name} does not send its commands to the kernel")
-    return problems
-
-
-def simulator_missing(plan: RuntimePlan, shown: str = "<plan>") -> Diagnostic | None:
-    """OR520: `openral run` runs plans on MuJoCo. A hardware plan (no mujoco_sim; every
-    upstream-format robot, whose MJCF is a package reference) would start its kernel and
-    perception against an empty world and report nothing true: refuse it instead."""
-    if plan.component("mujoco_sim") is not None:
-        return None
-    return diag(
-        "OR520",
-        f"plan for robot '{plan.robot.name}' ({plan.robot.source_format}) has no simulator: "
-        "`openral run` runs plans on MuJoCo, and this one targets hardware",
-        path=shown,
-        hint="render it for the robot instead (`openral plan --format launch`), or give the "
-        "robot a format-1 sim: block with its MJCF",
-    )
-
 
 # -- running ----------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ from collections.abc import Iterable, Mapping
 
 from openral_cfg.contracts.params import KernelCheck
 from openral_cfg.description.models import CollisionGeometry, JointSpec, SafetySpec
-from openral_cfg.safety.params import BASELINE_CHECKS, KernelPosture
+from openral_cfg.safety.params import BASELINE_CHECKS, KernelPosture, SafetyKernelParams
 
 # The knobs an override may change, and the direction that makes the kernel stricter.
 # "min" = the value may only go down (slower joints, less time before a stale voxel map
@@ -145,3 +145,27 @@ def is_baseline(posture: KernelPosture) -> bool:
     return (tuple(posture.checks) == BASELINE_CHECKS and not posture.world_voxel_enabled
             and not posture.grasp_exclusion and not posture.grasp_links
             and posture.grasp_lift_allowance_m == 0.0)
+
+
+# The loosest knob values a posture may carry at all (the SafetySpec bounds). The runtime
+# does not read robot.yaml, so it re-checks the baseline checks and posture consistency
+# against this floor; the robot's own, tighter floor was enforced at compile time.
+RUNTIME_FLOOR = SafetySpec(
+    max_joint_speed_factor=1.0, world_voxel_margin_m=0.0, world_voxel_deadline_s=5.0
+)
+
+
+def posture_problems(params: SafetyKernelParams) -> list[str]:
+    """Why this kernel configuration is weaker than the baseline (empty iff it is not)."""
+    problems = baseline_violations(params.posture, RUNTIME_FLOOR)
+    # Belt and braces against a future change of the compiler helper's semantics.
+    problems += [f"the {c} check is missing" for c in BASELINE_CHECKS
+                 if c not in params.posture.checks and not any(c in p for p in problems)]
+    if params.posture.world_voxel_enabled and params.voxels_topic is None:
+        problems.append("world_voxel is enabled but the kernel has no voxels_topic")
+    if params.posture.grasp_exclusion and (params.grasp_topic is None
+                                           or params.objects_topic is None):
+        problems.append("the grasp exclusion is on but the kernel has no grasp or objects topic")
+    if params.command_in_topic == params.command_out_topic:
+        problems.append("command_in_topic equals command_out_topic: the kernel is bypassed")
+    return problems

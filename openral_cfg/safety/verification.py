@@ -32,3 +32,12 @@ class PlanVerification:
 def issue(plan_hash: str) -> PlanVerification:
     """For ``runtime.run.verify`` only: the plan with this hash passed every check."""
     return PlanVerification(plan_hash, _SEAL)
+
+
+class KernelRefused(RuntimeError):
+    """The plan's posture fails the runtime re-check (OR502) or the kernel has no
+    verification token for its plan (OR510); the kernel will not start."""
+
+    def __init__(self, message: str, code: str = "OR502") -> None:
+        super().__init__(message)
+        self.code = code

@@ -54,7 +54,7 @@ class NodeSettings:
 def external_components(plan: RuntimePlan) -> frozenset[str]:
     """Components the launch file starts as a real ROS 2 package (octomap_server with
     ``implementation: ros2``): not an `openral node`, so not part of the lockstep."""
-    from openral_cfg.ros2.launch import uses_ros2_octomap
+    from openral_cfg.kinds.octomap_server import uses_ros2_octomap
 
     return frozenset(c.name for c in plan.components if uses_ros2_octomap(c))
 
@@ -109,7 +109,7 @@ def node_problem(plan: RuntimePlan, kind: str, shown: str,
 
 def run_node(plan: RuntimePlan, kind: str, settings: NodeSettings,
              shown: str = "<plan>") -> tuple[int, list[Diagnostic]]:
-    from openral_cfg.runner.inprocess import simulator_missing, verify
+    from openral_cfg.compiler.verify import simulator_missing, verify
     from openral_cfg.safety.verification import PlanVerification
 
     token = verify(plan, shown)
@@ -233,7 +233,7 @@ class _Node:
             fault = self._loop(ex, bus, lock)
         self.result["dead_peers"] = lock.dead_peers()
         if fault is not None:
-            from openral_cfg.components.safety_kernel import KernelRefused
+            from openral_cfg.safety.verification import KernelRefused
 
             self.result["end"] = "fault"
             self.result["fault"] = str(fault)

@@ -22,10 +22,10 @@ import pytest
 
 from openral_cfg import compose
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.compiler.verify import verify
 from openral_cfg.components.mujoco_sim import MujocoSim
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
-from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus, Subscription
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.executor import Executor, build

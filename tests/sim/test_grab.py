@@ -194,7 +194,7 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
     off by more than the pads' ~1 cm of slack and a finger lands on the rim) aborts at
     the approach without closing. The kernel may stop a finger that the rim forced past
     its limit (as it must); nothing else may trip it."""
-    from openral_cfg.runner.inprocess import verify
+    from openral_cfg.compiler.verify import verify
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext

@@ -13,10 +13,11 @@ from conftest import ROBOTS, SCENES
 
 from openral_cfg.compiler.graph import make_node
 from openral_cfg.compiler.plan import RuntimePlan, seal
+from openral_cfg.compiler.verify import verify
 from openral_cfg.components.object_detector import ObjectDetector
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
-from openral_cfg.runner.inprocess import RunSettings, run_plan, verify
+from openral_cfg.runner.inprocess import RunSettings, run_plan
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext

@@ -15,9 +15,9 @@ from conftest import ROBOTS, SCENES
 
 from openral_cfg import msgs
 from openral_cfg import topics as T
+from openral_cfg.compiler.verify import verify
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
-from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.executor import build

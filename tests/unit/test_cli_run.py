@@ -11,9 +11,9 @@ from typer.testing import CliRunner
 
 from openral_cfg.cli import app
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
+from openral_cfg.compiler.verify import kernel_wiring_problems, verify_plan
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
-from openral_cfg.runner.inprocess import kernel_wiring_problems, verify_plan
 from openral_cfg.runtime import component as component_mod
 from openral_cfg.runtime import executor as executor_mod
 

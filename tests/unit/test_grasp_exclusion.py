@@ -13,6 +13,7 @@ import pytest
 from tf_script import BusTf
 
 from openral_cfg.compiler.plan import RuntimePlan, seal
+from openral_cfg.compiler.verify import verify, verify_plan
 from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
@@ -30,7 +31,6 @@ from openral_cfg.description.models import SafetySpec
 from openral_cfg.geometry import make_transform, rpy_to_matrix
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.model.collision import exclude_object_cells
-from openral_cfg.runner.inprocess import verify, verify_plan
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.safety.decide import GraspReason, Inputs, KernelModel, Memory, Reason, decide

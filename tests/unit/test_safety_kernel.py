@@ -10,7 +10,8 @@ import pytest
 from tf_script import BusTf
 
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
-from openral_cfg.components.safety_kernel import KernelRefused, SafetyKernel
+from openral_cfg.compiler.verify import verify
+from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
     JointCommand,
@@ -23,12 +24,11 @@ from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.geometry import make_transform
 from openral_cfg.model.collision import capsule_pair_clearance, self_collision_pairs
 from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
-from openral_cfg.runner.inprocess import verify
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.safety.decide import Inputs, KernelModel, Memory, Reason, decide
 from openral_cfg.safety.params import SafetyKernelParams
-from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.safety.verification import KernelRefused, PlanVerification
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
