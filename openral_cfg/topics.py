@@ -21,6 +21,17 @@ WORLD_OBJECTS = "/openral/world_state/detected_objects"
 # The grab task's grasp declaration (only in a plan whose kernel has the grasp exclusion).
 GRASP = "/openral/task/grasp"
 CAMERA_TOPIC_PREFIX = "/openral/cameras"
+# Not ports of a component: sim time and the lockstep's acknowledgements (DDS runs), and
+# the recorder's Foxglove markers (bags).
+CLOCK = "/clock"
+LOCKSTEP_PREFIX = "/openral/lockstep"
+VIZ_VOXELS = "/openral/viz/voxels"
+VIZ_OBJECTS = "/openral/viz/objects"
+VIZ_DETECTIONS = "/openral/viz/detections"
+
+
+def lockstep_ack_topic(process: str) -> str:
+    return f"{LOCKSTEP_PREFIX}/{process}"
 
 
 def image_topic(sensor: str) -> str:
@@ -56,6 +67,12 @@ DETECTION2D_ARRAY_MSG = "vision_msgs/msg/Detection2DArray"
 WORLD_OBJECTS_MSG = "openral_msgs/msg/WorldObjects"
 DIAGNOSTIC_ARRAY_MSG = "diagnostic_msgs/msg/DiagnosticArray"
 GRASP_DECLARATION_MSG = "openral_msgs/msg/GraspDeclaration"
+# Types of the recorder's and the DDS lockstep's own topics (not ports of a component).
+CAMERA_INFO_MSG = "sensor_msgs/msg/CameraInfo"
+DETECTION3D_ARRAY_MSG = "vision_msgs/msg/Detection3DArray"
+CLOCK_MSG = "rosgraph_msgs/msg/Clock"
+MARKER_ARRAY_MSG = "visualization_msgs/msg/MarkerArray"
+IMAGE_MARKER_ARRAY_MSG = "foxglove_msgs/msg/ImageMarkerArray"
 
 SENSOR_STREAM_TYPES = frozenset({IMAGE_MSG, POINT_CLOUD2_MSG, SEGMENTATION_MSG})
 
@@ -63,9 +80,16 @@ Port = tuple[str, str]  # (topic, ROS 2 message type)
 TF_IN: tuple[Port, ...] = ((TF, TF_MSG), (TF_STATIC, TF_MSG))  # what every TF user reads
 
 
+# Readers of state take the newest sample and judge its age themselves, so on DDS they
+# request best effort (which matches a reliable writer, as ROS 2's own readers of these do).
+BEST_EFFORT_READERS = frozenset({JOINT_STATES, TF, CLOCK})
+
+
 def topic_qos(topic: str, msg_type: str) -> str:
-    """The QoS a topic's publisher offers: sensor streams best effort, /tf_static transient
-    local (depth 1), everything else reliable."""
+    """The QoS a topic's publisher offers, in the plan, the bag and on the wire alike:
+    sensor streams best effort, /tf_static transient local (depth 1), everything else
+    reliable (the voxel grid and the octree too: live streams judged by their stamps, which
+    a late reader must not be handed from the past)."""
     if topic == TF_STATIC:
         return "transient_local"
     return "sensor_data" if msg_type in SENSOR_STREAM_TYPES else "reliable"

@@ -29,7 +29,6 @@ from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.kinds.spec import NodeInputs
 
-
 _NAME = re.compile(ROS_NAME_PATTERN)
 _TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 

@@ -10,6 +10,8 @@ from typing import Literal
 
 import numpy as np
 
+from openral_cfg import topics as T
+
 
 @dataclass(frozen=True)
 class JointState:
@@ -196,17 +198,17 @@ class GraspDeclaration:
 # published message against its topic's declared type with this table, without loading
 # the message library).
 WIRE_TYPE: dict[type, str] = {
-    JointState: "sensor_msgs/msg/JointState",
-    JointCommand: "trajectory_msgs/msg/JointTrajectory",
-    TFMessage: "tf2_msgs/msg/TFMessage",
-    Image: "sensor_msgs/msg/Image",
-    DepthImage: "sensor_msgs/msg/Image",
-    PointCloud: "sensor_msgs/msg/PointCloud2",
-    Segmentation: "openral_msgs/msg/LabelledSegmentation",
-    OctreeHandle: "octomap_msgs/msg/Octomap",
-    VoxelGrid: "openral_msgs/msg/VoxelGrid",
-    Detections: "vision_msgs/msg/Detection2DArray",
-    WorldObjects: "openral_msgs/msg/WorldObjects",
-    KernelStatus: "diagnostic_msgs/msg/DiagnosticArray",
-    GraspDeclaration: "openral_msgs/msg/GraspDeclaration",
+    JointState: T.JOINT_STATE_MSG,
+    JointCommand: T.JOINT_TRAJECTORY_MSG,
+    TFMessage: T.TF_MSG,
+    Image: T.IMAGE_MSG,
+    DepthImage: T.IMAGE_MSG,
+    PointCloud: T.POINT_CLOUD2_MSG,
+    Segmentation: T.SEGMENTATION_MSG,
+    OctreeHandle: T.OCTOMAP_MSG,
+    VoxelGrid: T.VOXEL_GRID_MSG,
+    Detections: T.DETECTION2D_ARRAY_MSG,
+    WorldObjects: T.WORLD_OBJECTS_MSG,
+    KernelStatus: T.DIAGNOSTIC_ARRAY_MSG,
+    GraspDeclaration: T.GRASP_DECLARATION_MSG,
 }

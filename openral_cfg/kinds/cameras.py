@@ -19,8 +19,7 @@ from openral_cfg.description.models import (
     RosName,
     SensorSpec,
 )
-
-from openral_cfg.topics import depth_topic, image_topic, points_topic, segmentation_topic
+from openral_cfg.topics import image_topic
 
 
 class TfBroadcast(Params):

@@ -21,25 +21,6 @@ from rosbags.typesys.store import Typestore
 MSG_DIR = Path(__file__).parent / "msg"
 STORE = Stores.ROS2_JAZZY
 
-# The message types the project's topics carry (compiler/topics.py names them per topic).
-JOINT_STATE = "sensor_msgs/msg/JointState"
-JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
-TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-IMAGE = "sensor_msgs/msg/Image"
-CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
-POINT_CLOUD2 = "sensor_msgs/msg/PointCloud2"
-OCTOMAP = "octomap_msgs/msg/Octomap"
-DETECTION2D_ARRAY = "vision_msgs/msg/Detection2DArray"
-DETECTION3D_ARRAY = "vision_msgs/msg/Detection3DArray"
-DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
-CLOCK = "rosgraph_msgs/msg/Clock"
-MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
-VOXEL_GRID = "openral_msgs/msg/VoxelGrid"
-LABELLED_SEGMENTATION = "openral_msgs/msg/LabelledSegmentation"
-WORLD_OBJECTS = "openral_msgs/msg/WorldObjects"
-GRASP_DECLARATION = "openral_msgs/msg/GraspDeclaration"
-
-
 def project_msg_texts() -> dict[str, str]:
     """``pkg/msg/Type`` -> ``.msg`` text of every definition kept in the project."""
     out: dict[str, str] = {}

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
 from openral_cfg.contracts.report import (
     ComponentTiming,
@@ -106,12 +107,12 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
         plan_path = work / "plan.json"
         plan_path.write_text(plan_to_json(plan), encoding="utf-8")
         procs = processes(plan)
-        from openral_cfg.transport.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE, tick_of
+        from openral_cfg.transport.lockstep import _CLOCK_READER_QOS, tick_of
         from openral_cfg.transport.node import base_rate
 
         base_hz = base_rate(plan)
         transport = DdsTransport.on_loopback_unless_configured(domain_id)
-        clock = transport.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+        clock = transport.subscriber(T.CLOCK, T.CLOCK_MSG, _CLOCK_READER_QOS)
         env = dict(os.environ)
         env.setdefault("MUJOCO_GL", "egl")
         t_start = time.monotonic()

@@ -52,6 +52,8 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 from rosbags.typesys.store import Typestore
 
+from openral_cfg import topics as T
+
 TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 MSGTYPE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/msg/[A-Za-z][A-Za-z0-9_]*$")
 # ROS 2 on Linux keeps domain ids within 0..101 (ports below the ephemeral range); 0 is
@@ -247,56 +249,49 @@ class TopicQos:
 _XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
 
 
-def _qos(*policies: Any) -> Qos:
+def xcdr1_qos(*policies: Any) -> Qos:
     return Qos(_XCDR1, *policies)
 
 
 SENSOR_DATA = TopicQos(  # rclcpp SensorDataQoS: best effort, volatile, keep last 5
     "sensor_data",
-    writer=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
-    reader=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
+    writer=xcdr1_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
+    reader=xcdr1_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5)),
 )
 TF_STATIC = TopicQos(  # tf2_ros StaticBroadcasterQoS / StaticListenerQoS
     "tf_static",
-    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
-                Policy.History.KeepLast(1)),
-    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
-                Policy.History.KeepLast(1)),
+    writer=xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                     Policy.Durability.TransientLocal, Policy.History.KeepLast(1)),
+    reader=xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                     Policy.Durability.TransientLocal, Policy.History.KeepLast(1)),
 )
 # A reliable writer matches both reliable readers (tf2 listeners on /tf, ros2 topic echo)
 # and best-effort ones (robot_state_publisher on joint_states, rclcpp's /clock reader);
 # our own readers of state take the latest and judge staleness, so best effort suffices.
 STATE = TopicQos(
     "state",
-    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
-    reader=_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(10)),
+    writer=xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                     Policy.History.KeepLast(10)),
+    reader=xcdr1_qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(10)),
 )
-# Commands and the kernel's status are never dropped silently: reliable on both sides.
+# Commands, the kernel's status, the maps: never dropped silently, reliable on both sides.
 RELIABLE = TopicQos(
     "reliable",
-    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
-    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)),
+    writer=xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                     Policy.History.KeepLast(10)),
+    reader=xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                     Policy.History.KeepLast(10)),
 )
-# A map is latched, as octomap_server's `latch` publishes it: a late reader gets the last.
-MAP = TopicQos(
-    "map",
-    writer=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
-                Policy.History.KeepLast(1)),
-    reader=_qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1)),
-)
+_PROFILES = {"sensor_data": SENSOR_DATA, "transient_local": TF_STATIC, "reliable": RELIABLE}
 
 
-def qos_for(topic: str) -> TopicQos:
-    """The QoS of one ROS topic of the plan (names: DESIGN.md §4)."""
-    if topic == "/tf_static":
-        return TF_STATIC
-    if topic.startswith("/openral/cameras/"):
-        return SENSOR_DATA
-    if topic in ("/tf", "/clock") or topic.endswith("/joint_states"):
+def qos_for(topic: str, msg_type: str) -> TopicQos:
+    """The QoS of one ROS topic on the wire: the writer offers the plan's profile
+    (``topics.topic_qos``, the one rule the plan, the bag and the wire share); readers of
+    state request best effort (``topics.BEST_EFFORT_READERS``)."""
+    if topic in T.BEST_EFFORT_READERS:
         return STATE
-    if topic in ("/openral/world_voxels", "/openral/octomap/octree"):
-        return MAP
-    return RELIABLE  # commands, kernel status, detections, world state
+    return _PROFILES[T.topic_qos(topic, msg_type)]
 
 
 # --- configuration and domain ids --------------------------------------------------------------
@@ -373,7 +368,7 @@ class DdsPublisher:
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
         self.writer = DataWriter(transport.participant, dds_topic,
-                                 qos=qos if qos is not None else qos_for(topic).writer)
+                                 qos=qos if qos is not None else qos_for(topic, msgtype).writer)
         transport.writer_gids.append(self.writer.guid.bytes)
 
     def publish(self, msg: Any) -> None:
@@ -390,7 +385,7 @@ class DdsSubscriber:
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
         self.reader = DataReader(transport.participant, dds_topic,
-                                 qos=qos if qos is not None else qos_for(topic).reader)
+                                 qos=qos if qos is not None else qos_for(topic, msgtype).reader)
         transport.reader_gids.append(self.reader.guid.bytes)
         # A wait set wakes the caller when data arrives, instead of a polling sleep that
         # would add its period to every latency.
@@ -450,7 +445,7 @@ class DdsTransport:
         msgtype = "rmw_dds_common/msg/ParticipantEntitiesInfo"
         if self._discovery is None:
             topic = Topic(self.participant, "ros_discovery_info", self.types.idl_type(msgtype))
-            self._discovery = DataWriter(self.participant, topic, qos=_qos(
+            self._discovery = DataWriter(self.participant, topic, qos=xcdr1_qos(
                 Policy.Reliability.Reliable(duration(seconds=1)),
                 Policy.Durability.TransientLocal, Policy.History.KeepLast(1)))
         g = self.types.store.types

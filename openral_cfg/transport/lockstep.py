@@ -42,20 +42,15 @@ from typing import Any
 from cyclonedds.core import InstanceState, Policy, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.util import duration
 
-from openral_cfg.transport.dds import DdsTransport, _qos
+from openral_cfg import topics as T
+from openral_cfg.transport.dds import DdsTransport, xcdr1_qos
 
-CLOCK = "/clock"
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 READY = -1  # the acknowledgement a process sends once it is ready for tick 0
 # Reliable and latched: a late reader gets the latest acknowledgement on match.
-_ACK_QOS = _qos(Policy.Reliability.Reliable(duration(seconds=1)),
+_ACK_QOS = xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
                 Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
-_CLOCK_READER_QOS = _qos(Policy.Reliability.Reliable(duration(seconds=1)),
+_CLOCK_READER_QOS = xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
                          Policy.History.KeepLast(10))
-
-
-def ack_topic(process: str) -> str:
-    return f"/openral/lockstep/{process}"
 
 
 def tick_time(tick: int, base_hz: Fraction) -> tuple[int, int]:
@@ -115,20 +110,21 @@ class Lockstep:
         self.me, self.base_hz, self.is_clock = me, base_hz, is_clock
         self.ack_timeout_s, self.clock_timeout_s = ack_timeout_s, clock_timeout_s
         store = transport.types.store.types
-        self._clock_cls = store[CLOCK_TYPE]
+        self._clock_cls = store[T.CLOCK_MSG]
         self._time_cls = store["builtin_interfaces/msg/Time"]
         self._waitset = WaitSet(transport.participant)
         cond = SampleState.Any | ViewState.Any | InstanceState.Any
-        self.peers = [Peer(n, transport.subscriber(ack_topic(n), CLOCK_TYPE, _ACK_QOS), rates)
-                      for n, rates in waits_for]
+        self.peers = [
+            Peer(n, transport.subscriber(T.lockstep_ack_topic(n), T.CLOCK_MSG, _ACK_QOS), rates)
+            for n, rates in waits_for]
         for p in self.peers:
             self._waitset.attach(ReadCondition(p.reader.reader, cond))
         if is_clock:
-            self._out = transport.publisher(CLOCK, CLOCK_TYPE)
+            self._out = transport.publisher(T.CLOCK, T.CLOCK_MSG)
             self._clock_reader = None
         else:
-            self._out = transport.publisher(ack_topic(me), CLOCK_TYPE, _ACK_QOS)
-            self._clock_reader = transport.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+            self._out = transport.publisher(T.lockstep_ack_topic(me), T.CLOCK_MSG, _ACK_QOS)
+            self._clock_reader = transport.subscriber(T.CLOCK, T.CLOCK_MSG, _CLOCK_READER_QOS)
             self._waitset.attach(ReadCondition(self._clock_reader.reader, cond))
         self.clock_tick: int | None = None
         self._clock_changed = time.monotonic()

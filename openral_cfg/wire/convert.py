@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from openral_cfg import msgs
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.contracts import messages as m
 from openral_cfg.kinds.object_detector import ObjectDetectorParams
@@ -125,7 +126,7 @@ def _ros(name: str) -> Any:
 
 
 def _joint_state(msg: m.JointState) -> Any:
-    return _ros(msgs.JOINT_STATE)(
+    return _ros(T.JOINT_STATE_MSG)(
         header=cv.header(msg.stamp, ""), name=list(msg.names),
         position=np.asarray(msg.positions, dtype=np.float64).copy(),
         velocity=np.asarray(msg.velocities, dtype=np.float64).copy(),
@@ -137,13 +138,13 @@ def _joint_command(msg: m.JointCommand) -> Any:
         positions=np.asarray(msg.positions, dtype=np.float64).copy(),
         velocities=np.zeros(0), accelerations=np.zeros(0), effort=np.zeros(0),
         time_from_start=_ros("builtin_interfaces/msg/Duration")(sec=0, nanosec=0))
-    return _ros(msgs.JOINT_TRAJECTORY)(header=cv.header(msg.stamp, ""),
+    return _ros(T.JOINT_TRAJECTORY_MSG)(header=cv.header(msg.stamp, ""),
                                        joint_names=list(msg.names), points=[point])
 
 
 def _tf(msg: m.TFMessage) -> Any:
     ts = _ros("geometry_msgs/msg/TransformStamped")
-    return _ros(msgs.TF_MESSAGE)(transforms=[
+    return _ros(T.TF_MSG)(transforms=[
         ts(header=cv.header(t.stamp, t.parent), child_frame_id=t.child,
            transform=cv.transform_msg(t.matrix)) for t in msg.transforms])
 
@@ -166,7 +167,7 @@ def _segmentation(msg: m.Segmentation) -> Any:
     labels = _ros("vision_msgs/msg/LabelInfo")(
         header=cv.header(msg.stamp, ""), threshold=0.0,
         class_map=[vc(class_id=int(k), class_name=v) for k, v in sorted(msg.labels.items())])
-    return _ros(msgs.LABELLED_SEGMENTATION)(
+    return _ros(T.SEGMENTATION_MSG)(
         header=cv.header(msg.stamp, ""), ids=cv.image_msg(msg.stamp, "", msg.ids, "32SC1"),
         labels=labels)
 
@@ -174,7 +175,7 @@ def _segmentation(msg: m.Segmentation) -> Any:
 def _octree(msg: m.OctreeHandle) -> Any:
     tree = msg.tree
     data = binary_from_snapshot(tree) if isinstance(tree, OctreeSnapshot) else octree_binary(tree)
-    return _ros(msgs.OCTOMAP)(header=cv.header(msg.stamp, msg.frame_id), binary=True,
+    return _ros(T.OCTOMAP_MSG)(header=cv.header(msg.stamp, msg.frame_id), binary=True,
                               id="OcTree", resolution=float(msg.resolution),
                               data=np.frombuffer(data, dtype=np.int8).copy())
 
@@ -182,7 +183,7 @@ def _octree(msg: m.OctreeHandle) -> Any:
 def _voxels(msg: m.VoxelGrid) -> Any:
     point = _ros("geometry_msgs/msg/Point")
     o = np.asarray(msg.origin, dtype=float)
-    return _ros(msgs.VOXEL_GRID)(
+    return _ros(T.VOXEL_GRID_MSG)(
         header=cv.header(msg.stamp, msg.frame_id), origin=point(x=o[0], y=o[1], z=o[2]),
         resolution=float(msg.resolution), size=np.asarray(msg.size, dtype=np.uint32),
         occupancy=np.ascontiguousarray(msg.occupancy, dtype=np.uint8).ravel().copy(),
@@ -211,7 +212,7 @@ def _detections(msg: m.Detections) -> Any:
                       bbox=box(center=pose2(position=pt2(x=(x0 + x1) / 2, y=(y0 + y1) / 2),
                                             theta=0.0),
                                size_x=x1 - x0, size_y=y1 - y0)))
-    return _ros(msgs.DETECTION2D_ARRAY)(header=cv.header(msg.stamp, frame), detections=out)
+    return _ros(T.DETECTION2D_ARRAY_MSG)(header=cv.header(msg.stamp, frame), detections=out)
 
 
 def _world_objects(msg: m.WorldObjects) -> Any:
@@ -219,14 +220,14 @@ def _world_objects(msg: m.WorldObjects) -> Any:
     box = _ros("vision_msgs/msg/BoundingBox3D")
     vec = _ros("geometry_msgs/msg/Vector3")
     frame = msg.objects[0].frame_id if msg.objects else ""
-    objects = _ros(msgs.DETECTION3D_ARRAY)(header=cv.header(msg.stamp, frame), detections=[
+    objects = _ros(T.DETECTION3D_ARRAY_MSG)(header=cv.header(msg.stamp, frame), detections=[
         d3(header=cv.header(o.last_seen, o.frame_id), id=str(o.track_id),
            results=[_hypothesis(o.label, o.confidence)],
            bbox=box(center=cv.pose_msg(o.xyz), size=vec(x=o.extent[0], y=o.extent[1],
                                                         z=o.extent[2])))
         for o in msg.objects])
     skip = _ros("openral_msgs/msg/SkippedDetection")
-    return _ros(msgs.WORLD_OBJECTS)(
+    return _ros(T.WORLD_OBJECTS_MSG)(
         header=cv.header(msg.stamp, frame), objects=objects,
         observations=np.array([o.observations for o in msg.objects], dtype=np.uint32),
         skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
@@ -234,7 +235,7 @@ def _world_objects(msg: m.WorldObjects) -> Any:
 
 
 def _grasp(msg: m.GraspDeclaration) -> Any:
-    return _ros(msgs.GRASP_DECLARATION)(header=cv.header(msg.stamp, ""),
+    return _ros(T.GRASP_DECLARATION_MSG)(header=cv.header(msg.stamp, ""),
                                         track_id=int(msg.track_id), label=msg.label,
                                         active=bool(msg.active))
 
@@ -256,23 +257,23 @@ def _kernel_status(msg: m.KernelStatus, publisher: str = "safety_kernel") -> Any
     status = _ros("diagnostic_msgs/msg/DiagnosticStatus")(
         level=_LEVEL[msg.state], name=publisher, message=msg.detail,
         hardware_id="", values=values)
-    return _ros(msgs.DIAGNOSTIC_ARRAY)(header=cv.header(msg.stamp, ""), status=[status])
+    return _ros(T.DIAGNOSTIC_ARRAY_MSG)(header=cv.header(msg.stamp, ""), status=[status])
 
 
 ENCODERS: dict[type, tuple[str, Callable[[Any], Any]]] = {
-    m.JointState: (msgs.JOINT_STATE, _joint_state),
-    m.JointCommand: (msgs.JOINT_TRAJECTORY, _joint_command),
-    m.TFMessage: (msgs.TF_MESSAGE, _tf),
-    m.Image: (msgs.IMAGE, _image),
-    m.DepthImage: (msgs.IMAGE, _depth),
-    m.PointCloud: (msgs.POINT_CLOUD2, _points),
-    m.Segmentation: (msgs.LABELLED_SEGMENTATION, _segmentation),
-    m.OctreeHandle: (msgs.OCTOMAP, _octree),
-    m.VoxelGrid: (msgs.VOXEL_GRID, _voxels),
-    m.Detections: (msgs.DETECTION2D_ARRAY, _detections),
-    m.WorldObjects: (msgs.WORLD_OBJECTS, _world_objects),
-    m.KernelStatus: (msgs.DIAGNOSTIC_ARRAY, _kernel_status),
-    m.GraspDeclaration: (msgs.GRASP_DECLARATION, _grasp),
+    m.JointState: (T.JOINT_STATE_MSG, _joint_state),
+    m.JointCommand: (T.JOINT_TRAJECTORY_MSG, _joint_command),
+    m.TFMessage: (T.TF_MSG, _tf),
+    m.Image: (T.IMAGE_MSG, _image),
+    m.DepthImage: (T.IMAGE_MSG, _depth),
+    m.PointCloud: (T.POINT_CLOUD2_MSG, _points),
+    m.Segmentation: (T.SEGMENTATION_MSG, _segmentation),
+    m.OctreeHandle: (T.OCTOMAP_MSG, _octree),
+    m.VoxelGrid: (T.VOXEL_GRID_MSG, _voxels),
+    m.Detections: (T.DETECTION2D_ARRAY_MSG, _detections),
+    m.WorldObjects: (T.WORLD_OBJECTS_MSG, _world_objects),
+    m.KernelStatus: (T.DIAGNOSTIC_ARRAY_MSG, _kernel_status),
+    m.GraspDeclaration: (T.GRASP_DECLARATION_MSG, _grasp),
 }
 
 
@@ -303,22 +304,22 @@ def _need_camera(ctx: TopicContext) -> CameraWire:
 
 def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
     """The in-process message for a ROS message received on ``ctx.topic``."""
-    if msg_type == msgs.JOINT_STATE:
+    if msg_type == T.JOINT_STATE_MSG:
         return m.JointState(stamp=cv.from_time(ros.header.stamp), names=tuple(ros.name),
                             positions=np.asarray(ros.position, dtype=float).copy(),
                             velocities=np.asarray(ros.velocity, dtype=float).copy())
-    if msg_type == msgs.JOINT_TRAJECTORY:
+    if msg_type == T.JOINT_TRAJECTORY_MSG:
         if len(ros.points) != 1:
             raise ValueError(f"{ctx.topic}: a joint command has exactly one point")
         return m.JointCommand(stamp=cv.from_time(ros.header.stamp), names=tuple(ros.joint_names),
                               positions=np.asarray(ros.points[0].positions, float).copy(),
                               source=ctx.publisher)
-    if msg_type == msgs.TF_MESSAGE:
+    if msg_type == T.TF_MSG:
         tfs = tuple(m.TransformStamped(cv.from_time(t.header.stamp), t.header.frame_id,
                                        t.child_frame_id, cv.transform_matrix(t.transform))
                     for t in ros.transforms)
         return m.TFMessage(stamp=max((t.stamp for t in tfs), default=0.0), transforms=tfs)
-    if msg_type == msgs.IMAGE:
+    if msg_type == T.IMAGE_MSG:
         cam = _need_camera(ctx)
         stamp, frame = cv.from_time(ros.header.stamp), ros.header.frame_id
         data = cv.image_array(ros)
@@ -328,18 +329,18 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
             depth = np.where(np.isfinite(data), data, 0.0).astype(np.float32)
             return m.DepthImage(stamp, cam.sensor, frame, depth, cam.fx, cam.fy, cam.cx, cam.cy)
         raise ValueError(f"{ctx.topic}: unsupported image encoding {ros.encoding!r}")
-    if msg_type == msgs.POINT_CLOUD2:
+    if msg_type == T.POINT_CLOUD2_MSG:
         cam = _need_camera(ctx)
         return m.PointCloud(cv.from_time(ros.header.stamp), cam.sensor, ros.header.frame_id,
                             cv.point_cloud2_xyz(ros))
-    if msg_type == msgs.LABELLED_SEGMENTATION:
+    if msg_type == T.SEGMENTATION_MSG:
         cam = _need_camera(ctx)
         return m.Segmentation(cv.from_time(ros.header.stamp), cam.sensor,
                               cv.image_array(ros.ids).astype(np.int32),
                               {int(c.class_id): c.class_name for c in ros.labels.class_map})
-    if msg_type == msgs.OCTOMAP:
+    if msg_type == T.OCTOMAP_MSG:
         return octree_handle(ros)
-    if msg_type == msgs.VOXEL_GRID:
+    if msg_type == T.VOXEL_GRID_MSG:
         size = tuple(int(v) for v in ros.size)
         occ = np.asarray(ros.occupancy, dtype=np.uint8)
         occ = occ.reshape(size) if occ.size == size[0] * size[1] * size[2] and occ.size \
@@ -348,7 +349,7 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                            origin=np.array([ros.origin.x, ros.origin.y, ros.origin.z]),
                            resolution=float(ros.resolution), size=size,  # type: ignore[arg-type]
                            occupancy=occ.copy(), status=ros.status, detail=ros.detail)
-    if msg_type == msgs.DETECTION2D_ARRAY:
+    if msg_type == T.DETECTION2D_ARRAY_MSG:
         cam = _need_camera(ctx)
         dets = []
         for d in ros.detections:
@@ -361,7 +362,7 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                 image_height=cam.height))
         return m.Detections(stamp=cv.from_time(ros.header.stamp), sensor_id=cam.sensor,
                             detections=tuple(dets))
-    if msg_type == msgs.WORLD_OBJECTS:
+    if msg_type == T.WORLD_OBJECTS_MSG:
         objs = tuple(
             m.DetectedObject(
                 track_id=int(d.id), label=d.results[0].hypothesis.class_id,
@@ -375,12 +376,12 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,
                               skipped=skipped)
-    if msg_type == msgs.GRASP_DECLARATION:
+    if msg_type == T.GRASP_DECLARATION_MSG:
         # The sender is the topic's one publisher, as for joint commands.
         return m.GraspDeclaration(stamp=cv.from_time(ros.header.stamp),
                                   track_id=int(ros.track_id), label=ros.label,
                                   active=bool(ros.active), source=ctx.publisher)
-    if msg_type == msgs.DIAGNOSTIC_ARRAY:
+    if msg_type == T.DIAGNOSTIC_ARRAY_MSG:
         st = ros.status[0]
         v = {kv.key: kv.value for kv in st.values}
         return m.KernelStatus(

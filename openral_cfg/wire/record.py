@@ -61,17 +61,13 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from openral_cfg import msgs
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.contracts import messages as m
 from openral_cfg.msgs import convert as cv
 from openral_cfg.runtime.tf import TfBuffer, TfError
 from openral_cfg.wire import convert as wire
 
-CLOCK = "/clock"
-VIZ_VOXELS = "/openral/viz/voxels"
-VIZ_OBJECTS = "/openral/viz/objects"
-VIZ_DETECTIONS = "/openral/viz/detections"
-IMAGE_MARKER_ARRAY = "foxglove_msgs/msg/ImageMarkerArray"
 # Voxel markers are thousands of points each (one Python object per cell, for rosbags):
 # drawn once per sim second, the grid itself is recorded at its full rate.
 VOXEL_MARKER_HZ = 1.0
@@ -170,9 +166,9 @@ class BagSink:
         return {self._types[t] for t in self._selected}
 
     def process(self, topic: str, msg: Any, now: float) -> None:
-        if topic == CLOCK:
-            clock = msgs.message_class(msgs.CLOCK)(clock=cv.to_time(now))
-            self._write(CLOCK, msgs.CLOCK, clock, now, "reliable")
+        if topic == T.CLOCK:
+            clock = msgs.message_class(T.CLOCK_MSG)(clock=cv.to_time(now))
+            self._write(T.CLOCK, T.CLOCK_MSG, clock, now, "reliable")
             return
         if topic in ("/tf", "/tf_static"):
             for ts in msg.transforms:
@@ -184,20 +180,20 @@ class BagSink:
         if isinstance(msg, m.Image | m.DepthImage):
             base = topic.rsplit("/", 1)[0]
             h, w = msg.data.shape[:2]
-            self._write(f"{base}/camera_info", msgs.CAMERA_INFO,
+            self._write(f"{base}/camera_info", T.CAMERA_INFO_MSG,
                         cv.camera_info_msg(msg.stamp, msg.frame_id, w, h, msg.fx, msg.fy,
                                            msg.cx, msg.cy), now, "sensor_data")
         elif isinstance(msg, m.VoxelGrid) and now >= self._next_voxel_markers:
             markers = self._voxel_markers(msg)
             if markers is not None:
                 self._next_voxel_markers = now + 1.0 / VOXEL_MARKER_HZ
-                self._write(VIZ_VOXELS, msgs.MARKER_ARRAY, markers, now, "reliable")
+                self._write(T.VIZ_VOXELS, T.MARKER_ARRAY_MSG, markers, now, "reliable")
         elif isinstance(msg, m.WorldObjects):
-            self._write(VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), now, "reliable")
+            self._write(T.VIZ_OBJECTS, T.MARKER_ARRAY_MSG, object_markers(msg), now, "reliable")
         elif isinstance(msg, m.Detections):
             cam = self._wire.of(topic).camera
             frame = cam.frame_id if cam is not None else ""
-            self._write(VIZ_DETECTIONS, IMAGE_MARKER_ARRAY, box_markers(msg, frame), now,
+            self._write(T.VIZ_DETECTIONS, T.IMAGE_MARKER_ARRAY_MSG, box_markers(msg, frame), now,
                         "reliable")
 
     def _voxel_markers(self, grid: m.VoxelGrid) -> Any | None:
@@ -240,8 +236,8 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         # rosbags generates each type's (de)serialiser on first use; do it now, while the
         # run is still being built, not in the middle of stepping.
         store = msgs.typestore()
-        for msg_type in {*sink.declared_types(), msgs.CLOCK, msgs.CAMERA_INFO,
-                         msgs.MARKER_ARRAY, IMAGE_MARKER_ARRAY}:
+        for msg_type in {*sink.declared_types(), T.CLOCK_MSG, T.CAMERA_INFO_MSG,
+                         T.MARKER_ARRAY_MSG, T.IMAGE_MARKER_ARRAY_MSG}:
             store.get_msgdef(msg_type)
         conn.send(("ready", None))
     except BaseException as exc:
@@ -342,7 +338,7 @@ class Recorder:
 
     def tick(self, t: float) -> None:
         """After each base tick: the sim clock."""
-        self._send((CLOCK, None, t))
+        self._send((T.CLOCK, None, t))
 
     def close(self) -> Recording:
         if self._closed:
@@ -418,7 +414,7 @@ def box_markers(dets: m.Detections, frame: str) -> Any:
             position=point(x=0.0, y=0.0, z=0.0), scale=2.0,
             outline_color=_color(0.1, 1.0, 0.2), filled=0, fill_color=_color(0, 0, 0, 0),
             lifetime=duration(sec=0, nanosec=0), points=corners, outline_colors=[]))
-    return msgs.message_class(IMAGE_MARKER_ARRAY)(markers=out)
+    return msgs.message_class(T.IMAGE_MARKER_ARRAY_MSG)(markers=out)
 
 
 def voxel_markers(centres_map: np.ndarray, resolution: float, stamp: float,
@@ -429,7 +425,7 @@ def voxel_markers(centres_map: np.ndarray, resolution: float, stamp: float,
     cubes = _marker(header=cv.header(stamp, frame), ns="voxels", id=0, type=CUBE_LIST,
                     scale=vec(x=resolution, y=resolution, z=resolution),
                     color=_color(0.2, 0.6, 1.0, 0.6), points=pts)
-    return msgs.message_class(msgs.MARKER_ARRAY)(markers=[cubes])
+    return msgs.message_class(T.MARKER_ARRAY_MSG)(markers=[cubes])
 
 
 def object_markers(world: m.WorldObjects) -> Any:
@@ -446,4 +442,4 @@ def object_markers(world: m.WorldObjects) -> Any:
         out.append(_marker(header=h, ns="labels", id=o.track_id, type=TEXT_VIEW_FACING,
                            pose=cv.pose_msg(above), scale=vec(x=0.0, y=0.0, z=0.05),
                            color=_color(1, 1, 1), text=f"{o.label} ({o.confidence:.2f})"))
-    return msgs.message_class(msgs.MARKER_ARRAY)(markers=out)
+    return msgs.message_class(T.MARKER_ARRAY_MSG)(markers=out)

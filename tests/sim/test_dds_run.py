@@ -255,8 +255,9 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
 
     from openral_cfg.compiler.plan import plan_to_json
     from openral_cfg.render import render
+    from openral_cfg.topics import CLOCK, CLOCK_MSG
     from openral_cfg.transport.dds import DdsTransport, wait_until
-    from openral_cfg.transport.lockstep import _CLOCK_READER_QOS, CLOCK, CLOCK_TYPE
+    from openral_cfg.transport.lockstep import _CLOCK_READER_QOS
     from openral_cfg.transport.processes import ProcessGroup
 
     plan = _plan()
@@ -278,7 +279,7 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
         env = {**os.environ, "ROS_DOMAIN_ID": str(lease.domain_id)}
         env.pop("CYCLONEDDS_URI", None)
         observer = DdsTransport(lease.domain_id, config=loopback_config())  # kept alive
-        clock = observer.subscriber(CLOCK, CLOCK_TYPE, _CLOCK_READER_QOS)
+        clock = observer.subscriber(CLOCK, CLOCK_MSG, _CLOCK_READER_QOS)
         seen: list[float] = []
         with ProcessGroup(grace_s=10.0, log_dir=tmp_path) as group:
             for argv in commands:

@@ -85,5 +85,5 @@ def test_every_message_of_a_grab_up_to_its_grasp_declaration_round_trips() -> No
     plan, counts, _bus, problems = _round_trip_run(options, 8.0, until=T.GRASP)
     declared = {t.name: t.msg_type for t in plan.topics}
     assert problems == []
-    assert counts[T.GRASP] == 1 and declared[T.GRASP] == msgs.GRASP_DECLARATION
+    assert counts[T.GRASP] == 1 and declared[T.GRASP] == T.GRASP_DECLARATION_MSG
     assert {declared[t] for t in counts} == set(declared.values())

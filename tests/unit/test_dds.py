@@ -21,8 +21,8 @@ from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
+from openral_cfg import topics as T
 from openral_cfg.transport.dds import (
-    MAP,
     RELIABLE,
     SENSOR_DATA,
     STATE,
@@ -120,19 +120,24 @@ def test_wire_bytes_equal_rosbags_cdr(msgtype: str, make) -> None:
 
 
 def test_qos_per_topic() -> None:
-    assert qos_for("/tf_static") is TF_STATIC
-    assert qos_for("/openral/cameras/front_depth/points") is SENSOR_DATA
-    assert qos_for("/openral/joint_states") is STATE and qos_for("/tf") is STATE
-    assert qos_for("/openral/kernel/joint_command") is RELIABLE
-    assert qos_for("/openral/kernel/status") is RELIABLE
-    assert qos_for("/openral/world_voxels") is MAP
+    assert qos_for("/tf_static", T.TF_MSG) is TF_STATIC
+    assert qos_for("/openral/cameras/front_depth/points", T.POINT_CLOUD2_MSG) is SENSOR_DATA
+    assert qos_for("/openral/joint_states", T.JOINT_STATE_MSG) is STATE
+    assert qos_for("/tf", T.TF_MSG) is STATE and qos_for("/clock", T.CLOCK_MSG) is STATE
+    assert qos_for("/openral/kernel/joint_command", T.JOINT_TRAJECTORY_MSG) is RELIABLE
+    assert qos_for("/openral/kernel/status", T.DIAGNOSTIC_ARRAY_MSG) is RELIABLE
+    # One rule for the plan, the bag and the wire (issue 19): the grid and the octree are
+    # reliable, volatile streams, as the plan and the bag always said.
+    assert qos_for("/openral/world_voxels", T.VOXEL_GRID_MSG) is RELIABLE
+    assert qos_for("/openral/octomap/octree", T.OCTOMAP_MSG) is RELIABLE
+    assert RELIABLE.writer[Policy.Durability] is None
     static = TF_STATIC.writer
     assert static[Policy.Durability] == Policy.Durability.TransientLocal
     assert static[Policy.History] == Policy.History.KeepLast(1)
     assert SENSOR_DATA.reader[Policy.Reliability] == Policy.Reliability.BestEffort
     assert STATE.reader[Policy.Reliability] == Policy.Reliability.BestEffort
     assert isinstance(STATE.writer[Policy.Reliability], Policy.Reliability.Reliable)
-    for profile in (TF_STATIC, SENSOR_DATA, STATE, RELIABLE, MAP):
+    for profile in (TF_STATIC, SENSOR_DATA, STATE, RELIABLE):
         for q in (profile.writer, profile.reader):
             assert q[Policy.DataRepresentation] == Policy.DataRepresentation(
                 use_cdrv0_representation=True

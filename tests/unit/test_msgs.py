@@ -7,6 +7,7 @@ import pytest
 from mcap_ros2._dynamic import generate_dynamic
 
 from openral_cfg import msgs
+from openral_cfg import topics as T
 from openral_cfg.msgs import convert as cv
 
 PROJECT = ["vision_msgs/msg/Detection2DArray", "vision_msgs/msg/Detection3DArray",
@@ -18,8 +19,8 @@ PROJECT = ["vision_msgs/msg/Detection2DArray", "vision_msgs/msg/Detection3DArray
 def test_typestore_has_jazzy_and_the_project_types() -> None:
     store = msgs.typestore()
     assert store is msgs.typestore()  # built once
-    for name in [*PROJECT, msgs.IMAGE, msgs.TF_MESSAGE, msgs.CLOCK, msgs.MARKER_ARRAY,
-                 msgs.DIAGNOSTIC_ARRAY, msgs.JOINT_TRAJECTORY, msgs.CAMERA_INFO]:
+    for name in [*PROJECT, T.IMAGE_MSG, T.TF_MSG, T.CLOCK_MSG, T.MARKER_ARRAY_MSG,
+                 T.DIAGNOSTIC_ARRAY_MSG, T.JOINT_TRAJECTORY_MSG, T.CAMERA_INFO_MSG]:
         assert name in store.types, name
     assert set(msgs.project_msg_texts()) >= set(PROJECT)
 
@@ -41,13 +42,13 @@ def test_image_and_cloud_helpers_round_trip_through_cdr() -> None:
     depth = np.array([[1.5, np.nan], [0.25, 3.0]], dtype=np.float32)
     for arr, enc in ((rgb, "rgb8"), (depth, "32FC1")):
         msg = cv.image_msg(0.02, "cam_optical_frame", arr, enc)
-        back = msgs.deserialize(msgs.serialize(msg, msgs.IMAGE), msgs.IMAGE)
+        back = msgs.deserialize(msgs.serialize(msg, T.IMAGE_MSG), T.IMAGE_MSG)
         np.testing.assert_array_equal(cv.image_array(back), arr)
         assert back.header.frame_id == "cam_optical_frame"
         assert cv.from_time(back.header.stamp) == 0.02
     pts = np.array([[0.1, -0.2, 1.5], [3.0, 0.0, 0.5]], dtype=np.float32)
     cloud = msgs.deserialize(msgs.serialize(cv.point_cloud2_msg(1.0, "f", pts),
-                                            msgs.POINT_CLOUD2), msgs.POINT_CLOUD2)
+                                            T.POINT_CLOUD2_MSG), T.POINT_CLOUD2_MSG)
     np.testing.assert_array_equal(cv.point_cloud2_xyz(cloud), pts)
 
 
