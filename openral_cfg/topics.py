@@ -78,6 +78,7 @@ SENSOR_STREAM_TYPES = frozenset({IMAGE_MSG, POINT_CLOUD2_MSG, SEGMENTATION_MSG})
 
 Port = tuple[str, str]  # (topic, ROS 2 message type)
 TF_IN: tuple[Port, ...] = ((TF, TF_MSG), (TF_STATIC, TF_MSG))  # what every TF user reads
+TF_TOPICS: tuple[str, ...] = (TF, TF_STATIC)
 
 
 # Readers of state take the newest sample and judge its age themselves, so on DDS they

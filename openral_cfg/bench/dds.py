@@ -17,11 +17,12 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from openral_cfg import topics
 from openral_cfg.transport.dds import DdsTransport, lease_domain_id, loopback_config, wait_until
 
 CASES: dict[str, tuple[str, str]] = {
-    "image": ("/openral/cameras/bench/image", "sensor_msgs/msg/Image"),
-    "joint_state": ("/openral/joint_states", "sensor_msgs/msg/JointState"),
+    "image": (topics.image_topic("bench"), topics.IMAGE_MSG),
+    "joint_state": (topics.JOINT_STATES, topics.JOINT_STATE_MSG),
 }
 
 

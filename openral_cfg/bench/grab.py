@@ -28,14 +28,15 @@ def grab_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: list[st
     os.environ.setdefault("MUJOCO_GL", "egl")
     from openral_cfg.compose import compile_robot
     from openral_cfg.contracts.options import LaunchOptions, Override
+    from openral_cfg.kinds import object_detector
     from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     per_object: dict[str, dict[str, object]] = {}
     for label in labels:
-        overrides = [Override(component="object_detector", param="box_jitter_px",
-                              value=str(jitter_px))]
+        detector = object_detector.KIND.name
+        overrides = [Override(component=detector, param="box_jitter_px", value=str(jitter_px))]
         if drop > 0:
-            overrides.append(Override(component="object_detector", param="drop_probability",
+            overrides.append(Override(component=detector, param="drop_probability",
                                       value=str(drop)))
         options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check_on,
                                 enable_object_detector=True, grab=label, start=start,

@@ -19,6 +19,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from openral_cfg import topics as T
 from openral_cfg.commands.flags import RobotsDirOpt
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.verify import verify
@@ -32,6 +33,7 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
 )
 from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds import safety_kernel as kernel_kind
 from openral_cfg.model.collision import capsules_vs_grid
 from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.runtime.bus import Bus
@@ -67,7 +69,7 @@ def kernel_plan(robots_dir: Path | None, robot: str) -> RuntimePlan:
 
 
 def kernel_params(robots_dir: Path | None, robot: str) -> SafetyKernelParams:
-    node = kernel_plan(robots_dir, robot).component("safety_kernel")
+    node = kernel_plan(robots_dir, robot).component(kernel_kind.KIND.name)
     assert node is not None
     return node.typed(SafetyKernelParams)
 
@@ -90,7 +92,7 @@ def _stats(samples_ms: list[float]) -> dict[str, float]:
 def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str, object]:
 
     plan = kernel_plan(robots_dir, robot)
-    node = plan.component("safety_kernel")
+    node = plan.component(kernel_kind.KIND.name)
     assert node is not None
     params = node.typed(SafetyKernelParams)
     tree = KinematicTree(params.joints, params.base_frame)
@@ -120,7 +122,7 @@ def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str,
 
     bus = Bus()
     # A base standing at the map origin: the kernel moves base_link grids through TF.
-    bus.publish("/tf_static", TFMessage(stamp=0.0, transforms=(
+    bus.publish(T.TF_STATIC, TFMessage(stamp=0.0, transforms=(
         TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),)))
     token = verify(plan)
     assert isinstance(token, PlanVerification), token
@@ -136,7 +138,7 @@ def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str,
         t = k / params.rate_hz
         bus.publish(params.joint_states_topic,
                     JointState(stamp=t, names=names, positions=q, velocities=np.zeros_like(q)))
-        bus.publish(params.voxels_topic or "/openral/world_voxels",
+        bus.publish(params.voxels_topic or T.WORLD_VOXELS,
                     VoxelGrid(**{**grid.__dict__, "stamp": t}))
         bus.publish(params.command_in_topic,
                     JointCommand(stamp=t, names=names, positions=q, source="bench"))

@@ -86,6 +86,7 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     from openral_cfg.compiler.verify import verify
     from openral_cfg.compose import compile_robot
     from openral_cfg.contracts.options import LaunchOptions
+    from openral_cfg.kinds import object_detector, sim_sensor_bridge, world_state
     from openral_cfg.kinds.object_detector import ObjectDetectorParams
     from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
     from openral_cfg.kinds.world_state import WorldStateParams
@@ -103,11 +104,12 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     if plan is None or compiled.scenes_dir is None:
         raise RuntimeError(f"kitchen plan rejected: {compiled.diagnostics}")
     robots_dir, scenes_dir = compiled.robots_dir, compiled.scenes_dir
-    det_node, ws_node = plan.component("object_detector"), plan.component("world_state")
+    det_node = plan.component(object_detector.KIND.name)
+    ws_node = plan.component(world_state.KIND.name)
     assert det_node is not None and ws_node is not None
     det_p, ws_p = det_node.typed(ObjectDetectorParams), ws_node.typed(WorldStateParams)
     lift_cam = next(c for c in ws_p.cameras if c.sensor_id == det_p.sensor_id)
-    bridge_node = plan.component("sim_sensor_bridge")
+    bridge_node = plan.component(sim_sensor_bridge.KIND.name)
     assert bridge_node is not None
     mjcf_cam = next(c.mjcf_camera for c in bridge_node.typed(SimSensorBridgeParams).cameras
                     if c.sensor == det_p.sensor_id)

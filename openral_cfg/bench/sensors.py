@@ -26,6 +26,7 @@ from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.components.sim_sensor_bridge import SimSensorBridge
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds import mujoco_sim, sim_sensor_bridge
 from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.resources import DEFAULT_SCENE
 from openral_cfg.resources import robots_dir as robots_dir_default
@@ -35,7 +36,7 @@ from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.executor import build
 from openral_cfg.runtime.tf import TfBuffer
 
-SIM_KINDS = ("mujoco_sim", "sim_sensor_bridge")
+SIM_KINDS = (mujoco_sim.KIND.name, sim_sensor_bridge.KIND.name)
 
 
 def sensor_plan(robots_dir: Path, robot: str, shadows: bool, scene: str) -> RuntimePlan:
@@ -46,7 +47,7 @@ def sensor_plan(robots_dir: Path, robot: str, shadows: bool, scene: str) -> Runt
     for node in compiled.plan.components:
         if node.kind not in SIM_KINDS:
             continue
-        if node.kind == "sim_sensor_bridge":
+        if node.kind == sim_sensor_bridge.KIND.name:
             p = node.typed(SimSensorBridgeParams).model_copy(update={"shadows": shadows})
             node = node.model_copy(update={"params": p.model_dump(mode="json")})
         nodes.append(node)
@@ -71,7 +72,7 @@ def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: f
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=robots_dir,
                          scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
     ex = build(plan, ctx)
-    bridge_node = plan.component("sim_sensor_bridge")
+    bridge_node = plan.component(sim_sensor_bridge.KIND.name)
     assert bridge_node is not None
     params = bridge_node.typed(SimSensorBridgeParams)
     for cam in params.cameras:  # a reader per topic, so every camera renders

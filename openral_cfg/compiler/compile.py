@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from pydantic import ValidationError
 
+from openral_cfg import kinds
 from openral_cfg.compiler.graph import build_nodes, check_graph, external_topics, topic_table
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
 from openral_cfg.compiler.plan import ComponentNode, RobotRef, RobotsDirOrigin, RuntimePlan, seal
@@ -18,6 +19,7 @@ from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 from openral_cfg.kinds import cameras as cam
+from openral_cfg.kinds import octomap_server
 from openral_cfg.kinds.spec import NodeInputs
 from openral_cfg.safety.params import KernelPosture
 from openral_cfg.safety.posture import (
@@ -117,18 +119,17 @@ def ros2_octomap_differences(nodes: list[ComponentNode], path: str) -> list[Diag
     for node in nodes:
         p = node.params
         if (
-            node.kind == "octomap_server"
-            and p.get("implementation") == "ros2"
+            octomap_server.uses_ros2_octomap(node)
             and p.get("occupancy_threshold") != ROS2_OCTOMAP_THRESHOLD
         ):
             found.append(
                 diag(
                     "OR462",
-                    f"the real octomap_server has no occupancy_threshold parameter and uses "
+                    f"the real {node.kind} has no occupancy_threshold parameter and uses "
                     f"{ROS2_OCTOMAP_THRESHOLD}, not {p.get('occupancy_threshold')}; a ROS 2 "
                     "launch of this plan builds a map with that threshold",
                     path=path,
-                    hint=f"--set octomap_server.occupancy_threshold={ROS2_OCTOMAP_THRESHOLD} "
+                    hint=f"--set {node.kind}.occupancy_threshold={ROS2_OCTOMAP_THRESHOLD} "
                     "to make the in-process run agree with it",
                 )
             )
@@ -151,14 +152,9 @@ def cloud_source(description: RobotDescription, mjcf: MjcfFacts | None) -> Senso
 
 
 def present_kinds(description: RobotDescription, options: LaunchOptions) -> frozenset[str]:
-    kinds = {"task_controller", "safety_kernel"}
-    if description.sim is not None:
-        kinds |= {"mujoco_sim", "sim_sensor_bridge"}
-    if options.enable_octomap:
-        kinds |= {"octomap_server", "voxel_bridge"}
-    if options.enable_object_detector:
-        kinds |= {"object_detector", "world_state"}
-    return frozenset(kinds)
+    """The kinds a plan for this robot and these flags has, by each kind's presence rule
+    (what a `--set` may name)."""
+    return frozenset(k.name for k in kinds.KINDS if k.presence(description, options))
 
 
 # --- rejections -------------------------------------------------------------------------

@@ -24,7 +24,7 @@ from openral_cfg.compiler.plan import ComponentNode, TopicDecl
 from openral_cfg.contracts.params import Params
 from openral_cfg.description.models import ROS_NAME_PATTERN
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import typed_wiring
+from openral_cfg.kinds import object_detector, sim_sensor_bridge, typed_wiring
 from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.kinds.spec import NodeInputs
@@ -93,7 +93,8 @@ def build_nodes(
 def _link_segmentation_rate(final: dict[str, Params]) -> None:
     """The bridge renders the detector's segmentation at the detector's final rate (after
     --set), never faster than the camera: a frame the detector would skip is not drawn."""
-    bridge, detector = final.get("sim_sensor_bridge"), final.get("object_detector")
+    bridge_kind = sim_sensor_bridge.KIND.name
+    bridge, detector = final.get(bridge_kind), final.get(object_detector.KIND.name)
     if not isinstance(bridge, SimSensorBridgeParams) or not isinstance(
         detector, ObjectDetectorParams
     ):
@@ -104,7 +105,7 @@ def _link_segmentation_rate(final: dict[str, Params]) -> None:
         else c
         for c in bridge.cameras
     )
-    final["sim_sensor_bridge"] = bridge.model_copy(update={"cameras": cameras})
+    final[bridge_kind] = bridge.model_copy(update={"cameras": cameras})
 
 
 def _component_params(inputs: NodeInputs) -> dict[str, Params]:

@@ -26,11 +26,12 @@ from openral_cfg.contracts.options import Override
 from openral_cfg.contracts.params import Params
 from openral_cfg.description.loader import resolve_plain
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import PARAMS_BY_KIND
+from openral_cfg.kinds import BY_NAME, PARAMS_BY_KIND
+from openral_cfg.kinds import safety_kernel as kernel_kind
 from openral_cfg.safety.params import KernelPosture
 from openral_cfg.safety.posture import KNOB_DIRECTION
 
-KERNEL = "safety_kernel"
+KERNEL = kernel_kind.KIND.name
 
 # Fields that look like scalars but are derived from robot.yaml or from another
 # component; overriding them would make the plan disagree with its own description.
@@ -39,17 +40,6 @@ KERNEL = "safety_kernel"
 DERIVED_FIELDS = frozenset(
     {"robot_mjcf", "scene", "base_body", "sensor_id", "max_cells", "box_min_base", "box_max_base"}
 )
-
-# Which flag (or robot.yaml block) brings a component into a plan: the hint for an
-# override that names a component this plan does not run.
-ADDED_BY: Mapping[str, str] = {
-    "mujoco_sim": "a `sim:` block in robot.yaml",
-    "sim_sensor_bridge": "a `sim:` block in robot.yaml",
-    "octomap_server": "--enable-octomap",
-    "voxel_bridge": "--enable-octomap",
-    "object_detector": "--enable-object-detector",
-    "world_state": "--enable-object-detector",
-}
 
 _SET_FLAG = re.compile(r"^(?P<component>[^.=\s]+)\.(?P<param>[^.=\s]+)=(?P<value>.*)$", re.S)
 
@@ -234,7 +224,8 @@ def _unknown(o: Override, present: frozenset[str], path: str) -> Diagnostic | No
             "OR407",
             f"{flag}: {o.component} is not part of this plan",
             path=path,
-            hint=f"{o.component} is added by {ADDED_BY.get(o.component, 'the robot')}",
+            # Which flag (or robot.yaml block) brings it into a plan, as its kind declares.
+            hint=f"{o.component} is added by {BY_NAME[o.component].added_by}",
         )
     allowed = overridable_fields(o.component)
     if o.param not in allowed:

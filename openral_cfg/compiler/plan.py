@@ -17,7 +17,7 @@ from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.contracts.params import Params
 from openral_cfg.description.models import RosName, SourceFormat
 from openral_cfg.diagnostics import Diagnostic
-from openral_cfg.kinds import PARAMS_BY_KIND, ComponentKind
+from openral_cfg.kinds import PARAMS_BY_KIND, KindName
 from openral_cfg.kinds.cameras import DetectionCamera, RejectedCamera, TfBroadcast
 from openral_cfg.safety.params import KernelPosture
 
@@ -58,7 +58,7 @@ class TopicDecl(Artifact):
 
 class ComponentNode(Artifact):
     name: RosName
-    kind: ComponentKind
+    kind: KindName
     params: dict[str, Any]
     publishes: tuple[str, ...]
     subscribes: tuple[str, ...]

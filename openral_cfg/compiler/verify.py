@@ -19,7 +19,7 @@ from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash
 from openral_cfg.contracts.params import Params
 from openral_cfg.description.models import has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import PARAMS_BY_KIND
+from openral_cfg.kinds import PARAMS_BY_KIND, mujoco_sim
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.safety.params import SafetyKernelParams
@@ -140,7 +140,7 @@ def simulator_missing(plan: RuntimePlan, shown: str = "<plan>") -> Diagnostic | 
     """OR520: `openral run` runs plans on MuJoCo. A hardware plan (no mujoco_sim; every
     upstream-format robot, whose MJCF is a package reference) would start its kernel and
     perception against an empty world and report nothing true: refuse it instead."""
-    if plan.component("mujoco_sim") is not None:
+    if plan.component(mujoco_sim.KIND.name) is not None:
         return None
     return diag(
         "OR520",

@@ -45,6 +45,8 @@ class MujocoSimParams(Params):
 
 
 if TYPE_CHECKING:
+    from openral_cfg.contracts.options import LaunchOptions
+    from openral_cfg.description.models import RobotDescription
     from openral_cfg.kinds.spec import NodeInputs
 
 
@@ -75,9 +77,14 @@ def ports(p: MujocoSimParams) -> Ports:
             (T.TF_STATIC, T.TF_MSG)), ((p.command_topic, T.JOINT_TRAJECTORY_MSG),)
 
 
+def has_sim(description: RobotDescription, options: LaunchOptions) -> bool:
+    """A robot with a `sim:` block runs on MuJoCo: the simulator and its sensor bridge."""
+    return description.sim is not None
+
+
 KIND = KindSpec(
-    name="mujoco_sim", params=MujocoSimParams,
-    present=lambda inputs: inputs.description.sim is not None,
+    name="mujoco_sim", params=MujocoSimParams, presence=has_sim,
+    added_by="a `sim:` block in robot.yaml",
     build=build, ports=ports,
     runtime="openral_cfg.components.mujoco_sim:MujocoSim",
 )

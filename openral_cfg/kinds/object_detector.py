@@ -27,11 +27,17 @@ class ObjectDetectorParams(Params):
 
 
 if TYPE_CHECKING:
+    from openral_cfg.contracts.options import LaunchOptions
+    from openral_cfg.description.models import RobotDescription
     from openral_cfg.kinds.spec import NodeInputs
 
 
-def present(inputs: NodeInputs) -> bool:
-    return inputs.options.enable_object_detector and inputs.cameras.detection is not None
+def presence(description: RobotDescription, options: LaunchOptions) -> bool:
+    return options.enable_object_detector
+
+
+def requires(inputs: NodeInputs) -> bool:
+    return inputs.cameras.detection is not None  # else OR402 has refused the compile
 
 
 def build(inputs: NodeInputs) -> ObjectDetectorParams:
@@ -50,6 +56,7 @@ def ports(p: ObjectDetectorParams) -> Ports:
 
 
 KIND = KindSpec(
-    name="object_detector", params=ObjectDetectorParams, present=present, build=build,
-    ports=ports, runtime="openral_cfg.components.object_detector:ObjectDetector",
+    name="object_detector", params=ObjectDetectorParams, presence=presence, requires=requires,
+    added_by="--enable-object-detector", build=build, ports=ports,
+    runtime="openral_cfg.components.object_detector:ObjectDetector",
 )

@@ -38,11 +38,17 @@ class OctomapServerParams(Params):
 
 
 if TYPE_CHECKING:
+    from openral_cfg.contracts.options import LaunchOptions
+    from openral_cfg.description.models import RobotDescription
     from openral_cfg.kinds.spec import NodeInputs
 
 
-def present(inputs: NodeInputs) -> bool:
-    return inputs.options.enable_octomap and inputs.cloud_source is not None
+def presence(description: RobotDescription, options: LaunchOptions) -> bool:
+    return options.enable_octomap
+
+
+def requires(inputs: NodeInputs) -> bool:
+    return inputs.cloud_source is not None  # else OR403 has refused the compile
 
 
 def build(inputs: NodeInputs) -> OctomapServerParams:
@@ -58,6 +64,11 @@ def ports(p: OctomapServerParams) -> Ports:
     return ((p.octree_topic, T.OCTOMAP_MSG),), ((p.cloud_topic, T.POINT_CLOUD2_MSG), *T.TF_IN)
 
 
+# The real ROS 2 node a plan's `implementation: ros2` octomap_server launches.
+ROS2_PACKAGE = "octomap_server"
+ROS2_EXECUTABLE = "octomap_server_node"
+
+
 def uses_ros2_octomap(node: Any) -> bool:
     """True iff a plan node (kind, params) is the real octomap_server package's node in a
     ROS 2 launch: not an `openral node`, so not part of the lockstep."""
@@ -65,6 +76,7 @@ def uses_ros2_octomap(node: Any) -> bool:
 
 
 KIND = KindSpec(
-    name="octomap_server", params=OctomapServerParams, present=present, build=build,
-    ports=ports, runtime="openral_cfg.components.octomap_server:OctomapServer",
+    name="octomap_server", params=OctomapServerParams, presence=presence, requires=requires,
+    added_by="--enable-octomap", build=build, ports=ports,
+    runtime="openral_cfg.components.octomap_server:OctomapServer",
 )

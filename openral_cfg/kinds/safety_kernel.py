@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from openral_cfg import topics as T
-from openral_cfg.kinds.spec import KindSpec, Ports
+from openral_cfg.kinds.spec import KindSpec, Ports, always
 from openral_cfg.safety.params import SafetyKernelParams
 
 if TYPE_CHECKING:
@@ -49,7 +49,7 @@ def ports(p: SafetyKernelParams) -> Ports:
 
 
 KIND = KindSpec(
-    name="safety_kernel", params=SafetyKernelParams, present=lambda inputs: True,
+    name="safety_kernel", params=SafetyKernelParams, presence=always,
     build=build, ports=ports,
     runtime="openral_cfg.components.safety_kernel:SafetyKernel",
 )

@@ -14,6 +14,7 @@ from openral_cfg.description.models import (
     PositiveFinite,
     RosName,
 )
+from openral_cfg.kinds import mujoco_sim
 from openral_cfg.kinds.cameras import TfBroadcast
 from openral_cfg.kinds.spec import KindSpec, Ports
 
@@ -105,7 +106,9 @@ def ports(p: SimSensorBridgeParams) -> Ports:
 
 KIND = KindSpec(
     name="sim_sensor_bridge", params=SimSensorBridgeParams,
-    present=lambda inputs: inputs.description.sim is not None,
+    presence=mujoco_sim.has_sim, added_by=mujoco_sim.KIND.added_by,
+    # It renders the simulator's MjData, so it runs in the simulator's process.
+    hosted_by=mujoco_sim.KIND.name,
     build=build, ports=ports,
     runtime="openral_cfg.components.sim_sensor_bridge:SimSensorBridge",
 )

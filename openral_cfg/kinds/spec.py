@@ -1,13 +1,18 @@
 """What a component kind declares, in one module per kind (``openral_cfg/kinds/<kind>.py``).
 
 - ``params``: its typed params model (the compile/run contract for the node);
-- ``present(inputs)``: whether a plan for these inputs has the component;
+- ``presence(description, options)``: whether a plan for this robot and these flags has
+  the component, readable before anything is built (``--set`` is checked against it);
+- ``requires(inputs)``: what its builder needs beyond that (a depth sensor, a liftable
+  camera), false only for a compile already refused for it (OR402, OR403);
 - ``build(inputs)``: its params, derived from the description, cameras and posture
   (``--set`` overrides are applied by the compiler afterwards);
 - ``ports(params)``: what it publishes and subscribes, each port with its ROS 2 type,
   read from its own params (names and types from ``openral_cfg/topics.py``);
 - ``runtime``: ``"module:Class"`` of its runtime implementation, imported only when a
-  plan runs (the compiler never imports MuJoCo or a component).
+  plan runs (the compiler never imports MuJoCo or a component);
+- ``added_by``: what brings it into a plan, the hint of a ``--set`` on it when absent;
+- ``hosted_by``: the kind whose process it runs in when components are processes.
 
 The declaration modules import nothing heavy: the compiler, the plan model and the
 runtime all read them.
@@ -28,6 +33,12 @@ from openral_cfg.safety.params import KernelPosture
 from openral_cfg.topics import Port
 
 Ports = tuple[tuple[Port, ...], tuple[Port, ...]]  # (publishes, subscribes)
+Presence = Callable[[RobotDescription, LaunchOptions], bool]
+
+
+def always(description: RobotDescription, options: LaunchOptions) -> bool:
+    """The presence rule of a kind every plan has."""
+    return True
 
 
 @dataclass(frozen=True)
@@ -48,10 +59,18 @@ class NodeInputs:
 class KindSpec:
     name: str
     params: type[Params]
-    present: Callable[[NodeInputs], bool]
+    presence: Presence
     build: Callable[[NodeInputs], Params]
     ports: Callable[[Any], Ports]
     runtime: str
+    requires: Callable[[NodeInputs], bool] | None = None
+    added_by: str = "the robot"
+    hosted_by: str | None = None
+
+    def present(self, inputs: NodeInputs) -> bool:
+        """Whether the plan being built has the component (and its builder its inputs)."""
+        return self.presence(inputs.description, inputs.options) and (
+            self.requires is None or self.requires(inputs))
 
     def runtime_class(self) -> type[Any]:
         import importlib

@@ -16,7 +16,7 @@ from openral_cfg.description.models import (
     PositiveFinite,
     RosName,
 )
-from openral_cfg.kinds.spec import KindSpec, Ports
+from openral_cfg.kinds.spec import KindSpec, Ports, always
 from openral_cfg.safety.posture import hand_links
 
 
@@ -127,7 +127,7 @@ def ports(p: TaskControllerParams) -> Ports:
 
 
 KIND = KindSpec(
-    name="task_controller", params=TaskControllerParams, present=lambda inputs: True,
+    name="task_controller", params=TaskControllerParams, presence=always,
     build=build, ports=ports,
     runtime="openral_cfg.components.task_controller:TaskController",
 )

@@ -48,7 +48,8 @@ def ports(p: VoxelBridgeParams) -> Ports:
 
 
 KIND = KindSpec(
-    name="voxel_bridge", params=VoxelBridgeParams, present=octomap_server.present,
+    name="voxel_bridge", params=VoxelBridgeParams, presence=octomap_server.presence,
+    requires=octomap_server.requires, added_by=octomap_server.KIND.added_by,
     build=build, ports=ports,
     runtime="openral_cfg.components.voxel_bridge:VoxelBridge",
 )

@@ -59,7 +59,8 @@ def ports(p: WorldStateParams) -> Ports:
 
 
 KIND = KindSpec(
-    name="world_state", params=WorldStateParams, present=object_detector.present,
+    name="world_state", params=WorldStateParams, presence=object_detector.presence,
+    requires=object_detector.requires, added_by=object_detector.KIND.added_by,
     build=build, ports=ports,
     runtime="openral_cfg.components.world_state:WorldState",
 )

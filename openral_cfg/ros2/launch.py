@@ -25,7 +25,9 @@ from typing import Any
 import yaml
 
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
-from openral_cfg.kinds.octomap_server import uses_ros2_octomap
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds.octomap_server import ROS2_EXECUTABLE, ROS2_PACKAGE, uses_ros2_octomap
 from openral_cfg.ros2.params import Ros2Value, rule_violations, to_ros2_parameters
 from openral_cfg.ros2.urdf import Ros2RenderError, render_urdf
 
@@ -68,8 +70,8 @@ def _octomap_node(plan: RuntimePlan, c: ComponentNode) -> RosNode:
         "filter_speckles": bool(p["speckle_filter"]),
     }
     return RosNode(
-        package="octomap_server",
-        executable="octomap_server_node",
+        package=ROS2_PACKAGE,
+        executable=ROS2_EXECUTABLE,
         name=c.name,
         parameters=parameters,
         remappings=(("cloud_in", p["cloud_topic"]), ("octomap_binary", p["octree_topic"])),
@@ -77,8 +79,8 @@ def _octomap_node(plan: RuntimePlan, c: ComponentNode) -> RosNode:
 
 
 def _state_publisher(plan: RuntimePlan) -> RosNode | None:
-    sim = plan.component("mujoco_sim")
-    kernel = plan.component("safety_kernel")
+    sim = plan.component(sim_kind.KIND.name)
+    kernel = plan.component(kernel_kind.KIND.name)
     if kernel is None:
         return None
     joint_states = (sim or kernel).params["joint_states_topic"]

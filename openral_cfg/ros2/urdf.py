@@ -24,6 +24,7 @@ import numpy as np
 
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.geometry import rpy_to_matrix
+from openral_cfg.kinds import safety_kernel as kernel_kind
 from openral_cfg.ros2 import Ros2RenderError
 
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
@@ -122,10 +123,11 @@ def tree_below(joints: Sequence[Mapping[str, Any]], root: str) -> list[Mapping[s
 
 
 def render_urdf(plan: RuntimePlan) -> str:
-    kernel = plan.component("safety_kernel")
+    kernel = plan.component(kernel_kind.KIND.name)
     if kernel is None:
         raise Ros2RenderError(
-            "OR460", "the plan has no safety_kernel, whose params carry the joint tree",
+            "OR460", f"the plan has no {kernel_kind.KIND.name}, whose params carry the joint "
+            "tree",
             "compile the plan with `openral plan`",
         )
     params = kernel.params

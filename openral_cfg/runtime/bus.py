@@ -13,8 +13,10 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from openral_cfg import topics as T
+
 QUEUE_DEPTH = 32  # bounded like a ROS QoS depth; oldest messages drop first
-TRANSIENT_LOCAL = frozenset({"/tf_static"})
+TRANSIENT_LOCAL = frozenset({T.TF_STATIC})
 LATCH_DEPTH = 64  # /tf_static messages kept for late joiners (one per broadcaster in ROS)
 
 

@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.contracts.params import Params
 from openral_cfg.kinds import typed_wiring
@@ -56,9 +57,9 @@ class RuntimeContext:
         buffer = self.tf
 
         def observe(topic: str, msg: Any) -> None:
-            if topic in ("/tf", "/tf_static"):
+            if topic in T.TF_TOPICS:
                 for ts in msg.transforms:
-                    buffer.set_transform(ts, static=topic == "/tf_static")
+                    buffer.set_transform(ts, static=topic == T.TF_STATIC)
 
         self.bus.add_tap(observe)
 
@@ -103,14 +104,23 @@ def component_rng(seed: int, name: str) -> np.random.Generator:
 
 # kind -> runtime class, filled from the kind declarations by load_registry().
 REGISTRY: dict[str, type[Component[Any]]] = {}
+# kind -> (the KindSpec, the class) load_registry() put into REGISTRY for it
+_LOADED_FROM: dict[str, tuple[Any, type[Component[Any]]]] = {}
 
 
 def load_registry() -> tuple[str, ...]:
     """Import every kind's runtime class into the registry (idempotent); returns the
     kind names in plan order. Which class implements a kind is declared by the kind
-    (``openral_cfg/kinds/<kind>.py``, ``runtime = "module:Class"``)."""
+    (``openral_cfg/kinds/<kind>.py``, ``runtime = "module:Class"``), and a kind that has
+    left the registry (``kinds.register(...).undo()``) leaves this one too."""
     from openral_cfg import kinds
 
+    current = {k.name: k for k in kinds.KINDS}
+    for name, (spec, loaded) in list(_LOADED_FROM.items()):
+        if current.get(name) is not spec:
+            del _LOADED_FROM[name]
+            if REGISTRY.get(name) is loaded:  # not one a test put there itself
+                del REGISTRY[name]
     for spec in kinds.KINDS:
         if spec.name not in REGISTRY:
             try:
@@ -119,4 +129,5 @@ def load_registry() -> tuple[str, ...]:
                 continue  # no implementation: build() names the kind and component
             cls.kind = spec.name
             REGISTRY[spec.name] = cls
+            _LOADED_FROM[spec.name] = (spec, cls)
     return kinds.KIND_NAMES

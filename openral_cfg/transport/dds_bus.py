@@ -27,12 +27,13 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.runtime.bus import Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
 from openral_cfg.wire import convert as wire
 
-MULTI_WRITER = frozenset({"/tf", "/tf_static"})
+MULTI_WRITER = T.MULTI_PUBLISHER_TOPICS
 
 
 class DdsBus:
@@ -70,7 +71,7 @@ class DdsBus:
         if writer is None:
             writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
         sent = msg
-        if topic == "/tf_static":
+        if topic == T.TF_STATIC:
             # /tf_static keeps one sample per writer (transient local, depth 1), and one
             # process has one writer: like tf2's static broadcaster, send every static
             # transform this process has broadcast so far, not just the newest ones.

@@ -29,8 +29,11 @@ from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import HOSTED_BY
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import world_state as world_state_kind
 
-SIM_KIND = "mujoco_sim"
+SIM_KIND = sim_kind.KIND.name
 PAIRED = HOSTED_BY  # kind -> the kind whose process hosts it
 EXIT_OK, EXIT_REJECTED, EXIT_FAULT, EXIT_CLOCK_LOST, EXIT_TERMINATED = 0, 1, 3, 4, 143
 
@@ -326,7 +329,7 @@ class _Node:
             r["timings"] = {name: {"calls": t.calls, "total_ms": t.total_ms}
                             for name, t in ex.timings.items()}
             for c in ex.components:
-                if c.node.kind == "safety_kernel":
+                if c.node.kind == kernel_kind.KIND.name:
                     r["kernel"] = _kernel_state(c)
             world = getattr(getattr(self, "ctx", None), "sim", None)
             if world is not None and world.world is not None:
@@ -343,7 +346,7 @@ class _Node:
 def _report_topics(plan: RuntimePlan) -> set[str]:
     """The topics whose last message the run's report needs (what in-process reads off
     the bus at the end): world state's objects."""
-    node = plan.component("world_state")
+    node = plan.component(world_state_kind.KIND.name)
     return {node.params["objects_topic"]} if node is not None else set()
 
 

@@ -41,6 +41,8 @@ from openral_cfg import msgs
 from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.contracts import messages as m
+from openral_cfg.kinds import PARAMS_BY_KIND
+from openral_cfg.kinds import safety_kernel as kernel_kind
 from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.kinds.world_state import WorldStateParams
@@ -97,7 +99,7 @@ def wire_context(plan: RuntimePlan) -> WireContext:
     for node in plan.components:
         for topic in node.publishes:
             topics.setdefault(topic, TopicContext(topic, publisher=node.name))
-        if node.kind == "sim_sensor_bridge":
+        if PARAMS_BY_KIND[node.kind] is SimSensorBridgeParams:
             bridge = node.typed(SimSensorBridgeParams)
             for c in bridge.cameras:
                 wire = _scaled(c, bridge.render_scale)
@@ -106,13 +108,14 @@ def wire_context(plan: RuntimePlan) -> WireContext:
                     if t is not None:
                         topics[t] = TopicContext(t, node.name, wire)
     for node in plan.components:
-        if node.kind == "world_state":  # hardware robots: the plan's unscaled intrinsics
+        # hardware robots: the plan's unscaled intrinsics
+        if PARAMS_BY_KIND[node.kind] is WorldStateParams:
             for lc in node.typed(WorldStateParams).cameras:
                 k = lc.intrinsics
                 cams.setdefault(lc.sensor_id, CameraWire(lc.sensor_id, lc.frame_id, k.width,
                                                          k.height, k.fx, k.fy, k.cx, k.cy))
     for node in plan.components:
-        if node.kind == "object_detector":
+        if PARAMS_BY_KIND[node.kind] is ObjectDetectorParams:
             det = node.typed(ObjectDetectorParams)
             topics[det.detections_topic] = TopicContext(det.detections_topic, node.name,
                                                         cams.get(det.sensor_id))
@@ -243,7 +246,7 @@ def _grasp(msg: m.GraspDeclaration) -> Any:
 _LEVEL = {"ok": 0, "rejected": 1, "estop": 2, "refused": 2}
 
 
-def _kernel_status(msg: m.KernelStatus, publisher: str = "safety_kernel") -> Any:
+def _kernel_status(msg: m.KernelStatus, publisher: str = kernel_kind.KIND.name) -> Any:
     kv = _ros("diagnostic_msgs/msg/KeyValue")
     values = [kv(key="state", value=msg.state), kv(key="kind", value=msg.kind),
               kv(key="reason", value=msg.reason),

@@ -170,9 +170,9 @@ class BagSink:
             clock = msgs.message_class(T.CLOCK_MSG)(clock=cv.to_time(now))
             self._write(T.CLOCK, T.CLOCK_MSG, clock, now, "reliable")
             return
-        if topic in ("/tf", "/tf_static"):
+        if topic in T.TF_TOPICS:
             for ts in msg.transforms:
-                self._tf.set_transform(ts, static=topic == "/tf_static")
+                self._tf.set_transform(ts, static=topic == T.TF_STATIC)
         if topic not in self._selected:
             return
         msg_type, ros = wire.encode(msg, self._wire.of(topic))
@@ -282,7 +282,7 @@ class Recorder:
         self.path = path
         self._clock = clock  # () -> sim time of the tick being run
         self._wire = wire.wire_context(plan)
-        self._wanted = frozenset(topics) | {"/tf", "/tf_static"}
+        self._wanted = frozenset(topics) | set(T.TF_TOPICS)
         parent = path.parent if str(path.parent) else Path(".")
         parent.mkdir(parents=True, exist_ok=True)
         self._tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
