@@ -7,6 +7,9 @@ RPY is URDF's fixed-axis roll-pitch-yaw, R = Rz(yaw)·Ry(pitch)·Rx(roll); quate
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 # REP-103 optical frame (z forward, x right, y down) from a MuJoCo camera frame (looks along
@@ -116,3 +119,34 @@ def rotation_angle_deg(r: np.ndarray) -> float:
     """Angle of a rotation matrix (e.g. of R_a^T R_b, to compare two orientations)."""
     c = (np.trace(r) - 1.0) / 2.0
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+@dataclass(frozen=True)
+class Pinhole:
+    """Pinhole intrinsics of an image as it is really produced: its size and, in pixels,
+    the focal lengths and principal point (u right, v down: the REP-103 optical frame).
+    The one intrinsics type of the runtime: the bridge renders with it, the wire context
+    decodes camera streams with it, the lifter projects through it."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    @classmethod
+    def of(cls, k: Any) -> Pinhole:
+        """From anything with the six fields (robot.yaml's ``Intrinsics``)."""
+        return cls(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+
+    def scaled(self, scale: float) -> Pinhole:
+        """The intrinsics of this camera rendered at ``scale`` times its size: the size is
+        rounded, and the exact ratios of the rounded size scale the rest."""
+        w, h = max(1, round(self.width * scale)), max(1, round(self.height * scale))
+        sx, sy = w / self.width, h / self.height
+        return Pinhole(w, h, self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy)
+
+    def as_array(self) -> np.ndarray:
+        """[fx, fy, cx, cy, width, height], the layout of the lift dataset's npz."""
+        return np.array([self.fx, self.fy, self.cx, self.cy, self.width, self.height], float)

@@ -28,11 +28,11 @@ from typing import TYPE_CHECKING, Annotated
 import numpy as np
 import typer
 
+from openral_cfg.geometry import Pinhole
 from openral_cfg.perception.lifter import (
     BoxQuery,
     LiftConfig,
     LiftResult,
-    PinholeCamera,
     lift_boxes,
     scale_box,
     voxel_set_from_points,
@@ -60,9 +60,9 @@ class LiftDataset:
     visible_fraction: np.ndarray  # (m,) visible / unoccluded pixels, NaN if unknown
 
     @property
-    def camera(self) -> PinholeCamera:
+    def camera(self) -> Pinhole:
         fx, fy, cx, cy, w, h = (float(v) for v in self.intrinsics)
-        return PinholeCamera(fx, fy, cx, cy, int(w), int(h))
+        return Pinhole(int(w), int(h), fx, fy, cx, cy)
 
     def queries(self) -> list[BoxQuery]:
         return [BoxQuery(str(lab), (float(b[0]), float(b[1]), float(b[2]), float(b[3])),

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,7 +31,7 @@ from openral_cfg.contracts.messages import (
     TransformStamped,
 )
 from openral_cfg.description.models import Intrinsics
-from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, invert_transform
+from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, Pinhole, invert_transform
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.runtime.component import Component
 from openral_cfg.sim.offscreen import OffscreenRenderer
@@ -49,25 +48,12 @@ class CameraMismatchError(ValueError):
     """robot.yaml's intrinsics disagree with the MJCF camera the bridge renders."""
 
 
-@dataclass(frozen=True)
-class Scaled:
+def scale_intrinsics(k: Intrinsics, scale: float) -> Pinhole:
     """Intrinsics of the image actually rendered (robot.yaml's, times render_scale)."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
+    return Pinhole.of(k).scaled(scale)
 
 
-def scale_intrinsics(k: Intrinsics, scale: float) -> Scaled:
-    w, h = max(1, round(k.width * scale)), max(1, round(k.height * scale))
-    sx, sy = w / k.width, h / k.height  # exact ratios: the rounded size rules
-    return Scaled(w, h, k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy)
-
-
-def check_intrinsics(cam: BridgeCamera, k: Scaled, fovy_deg: float) -> None:
+def check_intrinsics(cam: BridgeCamera, k: Pinhole, fovy_deg: float) -> None:
     f = k.height / (2.0 * np.tan(np.radians(fovy_deg) / 2.0))
     problems = [
         f"{name}={val:.4f} but the MJCF camera gives {want:.4f}"
@@ -105,7 +91,7 @@ def rigidly_on(world: SimWorld, body: int, base: int) -> bool:
     return True
 
 
-def ray_grid(k: Scaled) -> tuple[np.ndarray, np.ndarray]:
+def ray_grid(k: Pinhole) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel (x/z, y/z) in the optical frame, at pixel centres."""
     u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
     v = (np.arange(k.height) + 0.5 - k.cy) / k.fy

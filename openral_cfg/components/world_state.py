@@ -42,13 +42,12 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.geometry import invert_transform
+from openral_cfg.geometry import Pinhole, invert_transform
 from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
 from openral_cfg.perception.lifter import (
     BoxQuery,
     LiftConfig,
     LiftResult,
-    PinholeCamera,
     lift_boxes,
     scale_box,
     voxel_set_from_grid,
@@ -92,9 +91,9 @@ class Track:
             observations=self.observations, last_seen=float(self.last_seen))
 
 
-def pinhole(cam: LiftCamera) -> PinholeCamera:
+def pinhole(cam: LiftCamera) -> Pinhole:
     k = cam.intrinsics
-    return PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
+    return Pinhole.of(k)
 
 
 class _GridCache:
@@ -218,7 +217,7 @@ class WorldState(Component[WorldStateParams]):
                                            res.extent.copy(), det.confidence, 1, stamp)
         self._next_id += 1
 
-    def _age_tracks(self, dets: list[Detection2D], camera: PinholeCamera,
+    def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
                     t_cam_from_map: np.ndarray) -> None:
         """Count a miss for every track this camera should see but no same-label box
         covers; evict after evict_after_ticks consecutive misses."""

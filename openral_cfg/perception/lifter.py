@@ -64,7 +64,7 @@ from typing import Literal
 
 import numpy as np
 
-from openral_cfg.geometry import invert_transform
+from openral_cfg.geometry import Pinhole, invert_transform
 
 # Rows per chunk of the plain-input depth pass: the float64 chunk (768 kB) and its
 # float32 copy stay in a core's 2 MB L2 cache while they are read several times.
@@ -74,22 +74,6 @@ _CHUNK = 32768
 # buffers, whose smaller working set measured faster than the saved calls (a plain
 # input's ~53,000 survivors: (3, k) temporaries of 1.9 MB against a 1 MB L2 per core).
 _WIDE = 1 << 15
-
-
-@dataclass(frozen=True)
-class PinholeCamera:
-    """Intrinsics of the camera the boxes are lifted through (the plan's, by sensor_id)."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    def as_array(self) -> np.ndarray:
-        """[fx, fy, cx, cy, width, height], the layout of the lift dataset's npz."""
-        return np.array([self.fx, self.fy, self.cx, self.cy, self.width, self.height], float)
 
 
 @dataclass(frozen=True)
@@ -161,7 +145,7 @@ class VoxelSet:
     def size(self) -> int:
         return int(self.rows.shape[1])
 
-    def candidates(self, t_cam_from_base: np.ndarray, camera: PinholeCamera,
+    def candidates(self, t_cam_from_base: np.ndarray, camera: Pinhole,
                    boxes_px: np.ndarray, near: float) -> np.ndarray:
         """Indices (into rows) of the voxels of every block that may be in view."""
         if self.starts.size <= 1:
@@ -231,7 +215,7 @@ def voxel_set_from_points(centres: np.ndarray, resolution: float, block_cells: i
     return _voxel_set(c[order], inverse[order], n_blocks, block_centres, edge, resolution)
 
 
-def scale_box(box: BoxQuery, camera: PinholeCamera) -> np.ndarray:
+def scale_box(box: BoxQuery, camera: Pinhole) -> np.ndarray:
     """The box in the lift camera's pixels; a detector that ran on a resized image
     reports boxes in that image's pixels."""
     sx = camera.width / float(box.image_size[0])
@@ -240,7 +224,7 @@ def scale_box(box: BoxQuery, camera: PinholeCamera) -> np.ndarray:
     return np.array([x0 * sx, y0 * sy, x1 * sx, y1 * sy], dtype=np.float64)
 
 
-def _scale_boxes(boxes: Sequence[BoxQuery], camera: PinholeCamera) -> np.ndarray:
+def _scale_boxes(boxes: Sequence[BoxQuery], camera: Pinhole) -> np.ndarray:
     """(m, 4) scale_box of every box, as two small arrays instead of m tiny ones."""
     xyxy = np.array([b.bbox_xyxy for b in boxes], dtype=np.float64)
     size = np.array([b.image_size for b in boxes], dtype=np.float64)
@@ -330,7 +314,7 @@ def _optical(rows: np.ndarray, r: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
+def _frustum_mask(cam: np.ndarray, radius: float, camera: Pinhole,
                   boxes_px: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """Which spheres of ``radius`` (voxels, or blocks of them) reach the frustum of the
     rectangle around all boxes: four planes through the optical centre, evaluated as a
@@ -381,7 +365,7 @@ def _frustum_mask(cam: np.ndarray, radius: float, camera: PinholeCamera,
 def _project(
     centers_base: np.ndarray | VoxelSet,
     resolution: float,
-    camera: PinholeCamera,
+    camera: Pinhole,
     t_cam_from_base: np.ndarray,
     boxes_px: np.ndarray,
     cfg: LiftConfig,
@@ -547,7 +531,7 @@ def _zbuffer(p: _Projected, ncx: int, ncy: int, cfg: LiftConfig, tol: float
 def lift_boxes(
     centers_base: np.ndarray | VoxelSet,
     resolution: float,
-    camera: PinholeCamera,
+    camera: Pinhole,
     t_cam_from_base: np.ndarray,
     t_map_from_base: np.ndarray,
     boxes: Sequence[BoxQuery],
@@ -620,7 +604,7 @@ def _low_quantiles(cells: np.ndarray, zbuf: np.ndarray, cfg: LiftConfig) -> np.n
 
 
 def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarray,
-              p: _Projected, vis: np.ndarray, camera: PinholeCamera, resolution: float,
+              p: _Projected, vis: np.ndarray, camera: Pinhole, resolution: float,
               t_map_from_cam: np.ndarray, cfg: LiftConfig, tol: float,
               shape: tuple[int, int]) -> list[LiftResult | LiftSkip]:
     """All boxes at once: (m boxes) x (visible voxels) masks instead of a loop of small
@@ -678,7 +662,7 @@ def _lift_all(boxes: Sequence[BoxQuery], boxes_px: np.ndarray, fronts: np.ndarra
 
 
 def _extents(boxes_px: np.ndarray, depth_c: np.ndarray, size: np.ndarray,
-             camera: PinholeCamera, rot_map_from_cam: np.ndarray) -> np.ndarray:
+             camera: Pinhole, rot_map_from_cam: np.ndarray) -> np.ndarray:
     """(m, 3) map-axis-aligned extents: a camera-aligned block as wide and high as the
     box at the centre depth and ``size`` deep, rotated into map. The box measures an
     object's outline to a pixel; its voxels only to 5 cm."""

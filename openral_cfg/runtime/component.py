@@ -19,10 +19,11 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.contracts.params import Params
 from openral_cfg.kinds import typed_wiring
-from openral_cfg.runtime.bus import Bus
+from openral_cfg.runtime.bus import MessageBus
 from openral_cfg.runtime.ports import Ports
 from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.safety.verification import PlanVerification
@@ -41,7 +42,7 @@ class SimHost:
 
 @dataclass
 class RuntimeContext:
-    bus: Bus
+    bus: MessageBus
     seed: int
     robots_dir: Path
     scenes_dir: Path
@@ -56,9 +57,9 @@ class RuntimeContext:
         buffer = self.tf
 
         def observe(topic: str, msg: Any) -> None:
-            if topic in ("/tf", "/tf_static"):
+            if topic in (T.TF, T.TF_STATIC):
                 for ts in msg.transforms:
-                    buffer.set_transform(ts, static=topic == "/tf_static")
+                    buffer.set_transform(ts, static=topic == T.TF_STATIC)
 
         self.bus.add_tap(observe)
 

@@ -20,7 +20,7 @@ from typing import Any
 
 from openral_cfg.compiler.plan import ComponentNode
 from openral_cfg.contracts.messages import WIRE_TYPE, TFMessage
-from openral_cfg.runtime.bus import Bus, Subscription
+from openral_cfg.runtime.bus import MessageBus, Subscription
 from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.topics import TF, TF_STATIC
 
@@ -40,7 +40,7 @@ class Opened:
 
 
 class Publisher:
-    def __init__(self, bus: Bus, topic: str, msg_type: str | None, owner: str) -> None:
+    def __init__(self, bus: MessageBus, topic: str, msg_type: str | None, owner: str) -> None:
         self._bus = bus
         self.topic = topic
         self.msg_type = msg_type
@@ -78,7 +78,7 @@ class TfListener:
 
 
 class Ports:
-    def __init__(self, bus: Bus, node: ComponentNode,
+    def __init__(self, bus: MessageBus, node: ComponentNode,
                  types: Mapping[str, str] | None = None) -> None:
         self._bus = bus
         self.node = node

@@ -27,26 +27,23 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
+from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime.bus import Subscription
+from openral_cfg.runtime.bus import PublishedLog, Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
 from openral_cfg.wire import convert as wire
 
-MULTI_WRITER = frozenset({"/tf", "/tf_static"})
 
-
-class DdsBus:
+class DdsBus(PublishedLog):
     def __init__(self, transport: DdsTransport, plan: RuntimePlan) -> None:
+        super().__init__()
         self.transport = transport
         self._types = {t.name: t.msg_type for t in plan.topics}
         self._wire = wire.wire_context(plan)
         self._writers: dict[str, DdsPublisher] = {}
         self._readers: dict[str, DdsSubscriber] = {}
         self._subs: dict[str, list[Subscription]] = {}
-        self._latest: dict[str, Any] = {}
-        self._counts: dict[str, int] = {}
         self._received: dict[str, int] = {}
-        self._taps: list[Callable[[str, Any], None]] = []
         self.foreign_writers: set[str] = set()
         self._static: dict[str, Any] = {}  # child frame -> its /tf_static transform
 
@@ -70,7 +67,7 @@ class DdsBus:
         if writer is None:
             writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
         sent = msg
-        if topic == "/tf_static":
+        if topic == T.TF_STATIC:
             # /tf_static keeps one sample per writer (transient local, depth 1), and one
             # process has one writer: like tf2's static broadcaster, send every static
             # transform this process has broadcast so far, not just the newest ones.
@@ -81,25 +78,13 @@ class DdsBus:
         if msg_type != writer.msgtype:
             raise TypeError(f"{topic} carries {writer.msgtype}, not {msg_type}")
         writer.publish(ros)
-        self._latest[topic] = msg
-        self._counts[topic] = self._counts.get(topic, 0) + 1
-        for tap in self._taps:
-            tap(topic, msg)
-
-    def latest(self, topic: str) -> Any | None:
-        return self._latest.get(topic)
-
-    def count(self, topic: str) -> int:
-        return self._counts.get(topic, 0)
+        self._published(topic, msg)
 
     def has_subscribers(self, topic: str) -> bool:
         writer = self._writers.get(topic)
         if writer is None:  # opened lazily: make it now so it can match readers
             writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
         return writer.matched() > 0
-
-    def add_tap(self, tap: Callable[[str, Any], None]) -> None:
-        self._taps.append(tap)
 
     # -- DDS side ---------------------------------------------------------------------
     def open_writer(self, topic: str) -> None:
@@ -119,7 +104,7 @@ class DdsBus:
             samples = reader.take(256)
             if not samples:
                 continue
-            if topic not in MULTI_WRITER and reader.matched() > 1:
+            if topic not in T.MULTI_PUBLISHER_TOPICS and reader.matched() > 1:
                 self.foreign_writers.add(topic)
             if topic in self.foreign_writers:
                 continue  # never trust a topic that has had a second writer

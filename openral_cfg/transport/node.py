@@ -187,7 +187,7 @@ class _Node:
         transport = DdsTransport.on_loopback_unless_configured(s.domain_id)
         bus = DdsBus(transport, self.plan)
         bus.add_tap(self._published)
-        ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,  # type: ignore[arg-type]
+        ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,
                              scenes_dir=s.scenes_dir, plan_hash=self.plan.plan_hash,
                              verification=self.token)
         self.ctx = ctx

@@ -41,6 +41,7 @@ from openral_cfg import msgs
 from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.contracts import messages as m
+from openral_cfg.geometry import Pinhole
 from openral_cfg.kinds.object_detector import ObjectDetectorParams
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.kinds.world_state import WorldStateParams
@@ -52,17 +53,12 @@ OCTOMAP_HEADER = ("# Octomap OcTree binary file\n"
 
 
 @dataclass(frozen=True)
-class CameraWire:
-    """What a camera topic's consumer knows from the camera's CameraInfo."""
+class CameraWire(Pinhole):
+    """What a camera topic's consumer knows from the camera's CameraInfo: the pinhole of
+    the image as rendered, its sensor and its frame."""
 
-    sensor: str
-    frame_id: str
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
+    sensor: str = ""
+    frame_id: str = ""
 
 
 @dataclass(frozen=True)
@@ -84,11 +80,9 @@ class WireContext:
 
 
 def _scaled(cam: BridgeCamera, scale: float) -> CameraWire:
-    # Same rounding as the bridge's scale_intrinsics: the rounded size rules.
-    k = cam.intrinsics
-    w, h = max(1, round(k.width * scale)), max(1, round(k.height * scale))
-    sx, sy = w / k.width, h / k.height
-    return CameraWire(cam.sensor, cam.frame_id, w, h, k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy)
+    # The bridge's own rule (Pinhole.scaled): the rounded size rules.
+    k = Pinhole.of(cam.intrinsics).scaled(scale)
+    return CameraWire(k.width, k.height, k.fx, k.fy, k.cx, k.cy, cam.sensor, cam.frame_id)
 
 
 def wire_context(plan: RuntimePlan) -> WireContext:
@@ -109,8 +103,8 @@ def wire_context(plan: RuntimePlan) -> WireContext:
         if node.kind == "world_state":  # hardware robots: the plan's unscaled intrinsics
             for lc in node.typed(WorldStateParams).cameras:
                 k = lc.intrinsics
-                cams.setdefault(lc.sensor_id, CameraWire(lc.sensor_id, lc.frame_id, k.width,
-                                                         k.height, k.fx, k.fy, k.cx, k.cy))
+                cams.setdefault(lc.sensor_id, CameraWire(k.width, k.height, k.fx, k.fy, k.cx,
+                                                         k.cy, lc.sensor_id, lc.frame_id))
     for node in plan.components:
         if node.kind == "object_detector":
             det = node.typed(ObjectDetectorParams)

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from openral_cfg.geometry import invert_transform, make_transform, rot_y
-from openral_cfg.perception.lifter import BoxQuery, LiftResult, LiftSkip, PinholeCamera, lift_boxes
+from openral_cfg.geometry import Pinhole, invert_transform, make_transform, rot_y
+from openral_cfg.perception.lifter import BoxQuery, LiftResult, LiftSkip, lift_boxes
 
 RES = 0.05
-CAM = PinholeCamera(207.8461, 207.8461, 160.0, 120.0, 320, 240)
+CAM = Pinhole(320, 240, 207.8461, 207.8461, 160.0, 120.0)
 COUNTER_Z = 0.9
 
 
