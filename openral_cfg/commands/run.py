@@ -217,7 +217,7 @@ def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: P
 def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat) -> None:
     from openral_cfg.contracts.report import render_text as report_text
     from openral_cfg.diagnostics import render_text
-    from openral_cfg.runner.inprocess import report_to_json, write_outputs
+    from openral_cfg.runner.outputs import report_to_json, write_outputs
 
     if outcome.report is None:
         raise fail(outcome.diagnostics, output_format, outcome.exit_code)

@@ -32,15 +32,17 @@ from openral_cfg.contracts.report import (
     ComponentTiming,
     DdsProcessReport,
     DdsReport,
-    DetectedObjectReport,
-    EStop,
     FaultReport,
     GroundTruthObject,
-    KernelReport,
     RunReport,
-    TimingReport,
 )
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.runner.report import (
+    ground_truth_report,
+    kernel_report,
+    plan_topics,
+    run_report,
+)
 from openral_cfg.transport.node import EXIT_OK, processes
 
 
@@ -190,29 +192,17 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
               startup: float | None, shown: str, group_pids: dict[str, int]
               ) -> DdsRunOutcome:
     from openral_cfg.contracts.messages import WorldObjects
-    from openral_cfg.runner.inprocess import _recall, _vec
     from openral_cfg.transport.dds import default_typestore
     from openral_cfg.wire import convert as wire
 
     kernel_name = next(n for n, nodes in procs if any(c.kind == "safety_kernel" for c in nodes))
     k = results.get(kernel_name, {}).get("kernel") or {}
-    e = k.get("estop")
-    estop = EStop(triggered=False) if not e else EStop(
-        triggered=True, step=e.get("step"), sim_time=e.get("sim_time"),
-        kind=e["kind"] if e.get("kind") in ("envelope", "self", "world") else None,
-        links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
-        cell=tuple(e["cell"]) if e.get("cell") else None, detail=e.get("detail", ""))
-    runs = max(int(k.get("checks_run", 0)), 1)
+    estop = k.get("estop")
     if not k:  # the kernel left no result (killed): count what the simulator got from it
         out_topic = plan.component("safety_kernel").params["command_out_topic"]  # type: ignore[union-attr]
         k = {"accepted": int((results.get("mujoco_sim", {}).get("received") or {})
                              .get(out_topic, 0))}
-    kernel_report = KernelReport(
-        checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
-        estop=estop, accepted_commands=int(k.get("accepted", 0)),
-        rejected_commands=dict(k.get("rejected", {})),
-        check_ms_mean=float(k.get("check_ms_total", 0.0)) / runs,
-        check_ms_max=float(k.get("check_ms_max", 0.0)))
+    kernel = kernel_report(plan, {**k, "estop": estop})
     objects: tuple[Any, ...] = ()
     ws = plan.component("world_state")
     if ws is not None:
@@ -225,12 +215,6 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
                 msg = wire.decode(item["type"], ros, wire.wire_context(plan).of(topic))
                 if isinstance(msg, WorldObjects):
                     objects = msg.objects
-    detected = tuple(
-        DetectedObjectReport(label=o.label, xyz=_vec(o.xyz), extent=_vec(o.extent),
-                             confidence=float(o.confidence), frame_id=o.frame_id,
-                             track_id=o.track_id, observations=o.observations)
-        for o in objects)
-    recall = _recall(objects, settings.recall) if settings.recall is not None else None
     truth = _truth(results, objects)
     timings: dict[str, ComponentTiming] = {}
     counts: dict[str, int] = {}
@@ -245,8 +229,7 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
             counts[topic] = counts.get(topic, 0) + int(n)
         if name == procs[0][0]:
             sim_time = float(r.get("sim_time", 0.0))
-    all_topics = sorted({t for c in plan.components for t in (*c.publishes, *c.subscribes)})
-    topics = {t: counts.get(t, 0) for t in all_topics}
+    topics = {t: counts.get(t, 0) for t in plan_topics(plan)}
     reaction = kernel_reaction(plan, results, kernel_name, dead)
     fault = None
     found: list[Diagnostic] = []
@@ -273,34 +256,20 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
             sim_time=float(results.get(name, {}).get("sim_time", 0.0)),
             dead_peers=tuple(sorted(results.get(name, {}).get("dead_peers", {}))))
             for name, nodes in procs))
-    report = RunReport(
-        plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
-        options=plan.options, seed=settings.seed, duration_s=settings.duration_s,
-        completed=fault is None and not found, kernel=kernel_report, detected_objects=detected,
-        recall=recall, ground_truth=truth,
-        timing=TimingReport(sim_s=sim_time, wall_s=round(stepping, 4),
-                            build_s=round(startup or 0.0, 4),
-                            rtf=round(sim_time / stepping, 3) if stepping > 0 else 0.0,
-                            components=timings),
+    report = run_report(
+        plan, seed=settings.seed, duration_s=settings.duration_s, recall=settings.recall,
+        completed=fault is None and not found, kernel=kernel, objects=objects, truth=truth,
+        sim_s=sim_time, wall_s=stepping, build_s=startup or 0.0, timings=timings,
         topics=topics, fault=fault, dds=dds)
     return DdsRunOutcome(3 if found else 0, report, found)
 
 
 def _truth(results: dict[str, dict[str, Any]], objects: tuple[Any, ...]
            ) -> tuple[GroundTruthObject, ...]:
-    import numpy as np
-
     truth: dict[str, list[float]] = {}
     for r in results.values():
         truth.update(r.get("ground_truth") or {})
-    out = []
-    for label, xyz in sorted(truth.items()):
-        same = [np.asarray(o.xyz) for o in objects if o.label == label]
-        err = min(float(np.linalg.norm(p - np.asarray(xyz))) for p in same) if same else None
-        out.append(GroundTruthObject(label=label, xyz=(float(xyz[0]), float(xyz[1]),
-                                                       float(xyz[2])),
-                                     lift_error_m=None if err is None else round(err, 5)))
-    return tuple(out)
+    return ground_truth_report(sorted(truth.items()), objects)
 
 
 def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kernel: str,

@@ -12,8 +12,6 @@ or the world could not be built).
 
 from __future__ import annotations
 
-import io
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,27 +20,25 @@ from typing import Any
 
 import numpy as np
 
-from openral_cfg.atomic import write_bytes_atomically
-from openral_cfg.compiler.plan import RuntimePlan, plan_to_json
+from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.verify import simulator_missing, verify
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.contracts.report import (
     ComponentTiming,
-    DetectedObjectReport,
-    EStop,
     FaultReport,
-    GroundTruthObject,
-    KernelReport,
-    RecallMatch,
-    RecallReport,
     RecordingReport,
     RunReport,
-    TimingReport,
 )
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
+from openral_cfg.runner.report import (
+    ground_truth_report,
+    kernel_report,
+    plan_topics,
+    run_report,
+)
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
@@ -256,29 +252,20 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
     assert kernel_node is not None  # verify_plan guarantees it
     kernel = _component(ex, kernel_node.name)
     status: KernelStatus | None = getattr(kernel, "estop", None)
-    estop = EStop(triggered=False)
-    if status is not None:
-        estop = EStop(triggered=True, step=status.step, sim_time=status.stamp,
-                      kind=status.kind if status.kind in ("envelope", "self", "world") else None,
-                      links=status.links, min_distance_m=status.min_distance_m,
-                      cell=status.cell, detail=status.detail)
-    runs = max(getattr(kernel, "checks_run", 0), 1)
-    kernel_report = KernelReport(
-        checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
-        estop=estop, accepted_commands=getattr(kernel, "accepted", 0),
-        rejected_commands=dict(getattr(kernel, "rejected", {})),
-        check_ms_mean=getattr(kernel, "check_ms_total", 0.0) / runs,
-        check_ms_max=getattr(kernel, "check_ms_max", 0.0),
-    )
+    counters = {
+        "accepted": getattr(kernel, "accepted", 0),
+        "rejected": getattr(kernel, "rejected", {}),
+        "checks_run": getattr(kernel, "checks_run", 0),
+        "check_ms_total": getattr(kernel, "check_ms_total", 0.0),
+        "check_ms_max": getattr(kernel, "check_ms_max", 0.0),
+        "estop": None if status is None else {
+            "step": status.step, "sim_time": status.stamp, "kind": status.kind,
+            "links": status.links, "min_distance_m": status.min_distance_m,
+            "cell": status.cell, "detail": status.detail},
+    }
     objects = _world_objects(plan, ctx.bus)
-    detected = tuple(
-        DetectedObjectReport(label=o.label, xyz=_vec(o.xyz), extent=_vec(o.extent),
-                             confidence=float(o.confidence), frame_id=o.frame_id,
-                             track_id=o.track_id, observations=o.observations)
-        for o in objects
-    )
-    recall = _recall(objects, settings.recall) if settings.recall is not None else None
-    truth = _ground_truth(ctx, objects)
+    world = ctx.sim.world
+    truth = () if world is None else ground_truth_report(world.ground_truth().items(), objects)
     timings = {name: ComponentTiming(calls=t.calls, total_ms=round(t.total_ms, 3),
                                      mean_ms=round(t.mean_ms, 4))
                for name, t in result.timings.items()}
@@ -287,17 +274,11 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         f = result.fault
         fault = FaultReport(component=f.component_name, phase=f.phase, sim_time=f.sim_time,
                             message=f"{type(f.exception).__name__}: {f.exception}")
-    report = RunReport(
-        plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
-        options=plan.options, seed=settings.seed, duration_s=settings.duration_s,
-        completed=result.fault is None, kernel=kernel_report, detected_objects=detected,
-        recall=recall, ground_truth=truth,
-        timing=TimingReport(sim_s=result.sim_time, wall_s=round(wall, 4),
-                            build_s=round(build_s, 4),
-                            rtf=round(result.sim_time / wall, 3) if wall > 0 else 0.0,
-                            components=timings),
-        topics=_topic_counts(plan, ctx.bus), fault=fault,
-    )
+    report = run_report(
+        plan, seed=settings.seed, duration_s=settings.duration_s, recall=settings.recall,
+        completed=result.fault is None, kernel=kernel_report(plan, counters), objects=objects,
+        truth=truth, sim_s=result.sim_time, wall_s=wall, build_s=build_s, timings=timings,
+        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault)
     outcome = RunOutcome(exit_code=0, report=report, detection_image=watch.image,
                          detections=watch.detections)
     if watch.image is not None:
@@ -316,80 +297,12 @@ def _component(ex: Any, name: str) -> Any:
         return None
 
 
-def _vec(v: Any) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))
-
-
 def _world_objects(plan: RuntimePlan, bus: Bus) -> tuple[DetectedObject, ...]:
     node = plan.component("world_state")
     if node is None:
         return ()
     latest = bus.latest(node.typed(WorldStateParams).objects_topic)
     return latest.objects if isinstance(latest, WorldObjects) else ()
-
-
-def _recall(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
-    from openral_cfg.perception.recall import recall_object
-
-    result = recall_object(objects, label)
-    return RecallReport(label=label, found=result.found, reason=result.reason, matches=tuple(
-        RecallMatch(label=m.label, match=m.match, xyz=_vec(m.xyz),
-                    confidence=float(m.confidence), frame_id=m.frame_id)
-        for m in result.matches))
-
-
-def _ground_truth(ctx: RuntimeContext,
-                  objects: tuple[DetectedObject, ...]) -> tuple[GroundTruthObject, ...]:
-    world = ctx.sim.world
-    if world is None:
-        return ()
-    out = []
-    for label, xyz in world.ground_truth().items():
-        same = [np.asarray(o.xyz) for o in objects if o.label == label]
-        err = min(float(np.linalg.norm(p - xyz)) for p in same) if same else None
-        out.append(GroundTruthObject(label=label, xyz=_vec(xyz),
-                                     lift_error_m=None if err is None else round(err, 5)))
-    return tuple(out)
-
-
-def _topic_counts(plan: RuntimePlan, bus: Bus) -> dict[str, int]:
-    topics = sorted({t for c in plan.components for t in (*c.publishes, *c.subscribes)})
-    return {t: bus.count(t) for t in topics}
-
-
-# -- artefacts --------------------------------------------------------------------------
-
-def write_outputs(out_dir: Path, plan: RuntimePlan, outcome: RunOutcome) -> list[Path]:
-    """plan.json, report.json, (when the detection camera produced an image)
-    detection.png and (with --grab) grab.png; returns the paths written."""
-    from openral_cfg.runner.overlay import render_overlay
-
-    # Everything is rendered before anything is written, so a failure while rendering
-    # leaves the folder as it was; each file is then replaced atomically.
-    files: dict[str, bytes] = {"plan.json": plan_to_json(plan).encode("utf-8")}
-    if outcome.report is not None:
-        files["report.json"] = report_to_json(outcome.report).encode("utf-8")
-    if outcome.detection_image is not None and outcome.report is not None:
-        png = io.BytesIO()
-        render_overlay(outcome.detection_image, outcome.detections,
-                       outcome.report.detected_objects, outcome.image_from_map).save(png, "PNG")
-        files["detection.png"] = png.getvalue()
-    if outcome.grab_image is not None:
-        from PIL import Image as PilImage
-
-        png = io.BytesIO()
-        PilImage.fromarray(outcome.grab_image).save(png, "PNG")
-        files["grab.png"] = png.getvalue()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, data in files.items():
-        write_bytes_atomically(out_dir / name, data)
-        written.append(out_dir / name)
-    return written
-
-
-def report_to_json(report: RunReport) -> str:
-    return json.dumps(report.model_dump(mode="json"), indent=2, sort_keys=True) + "\n"
 
 
 def task_script_plan(plan: RuntimePlan, script: list[dict[str, Any]]) -> RuntimePlan:

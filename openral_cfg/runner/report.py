@@ -1,0 +1,115 @@
+"""The one report builder of both runners: a ``RunReport`` from what a run observed.
+
+The in-process runner reads its observations from the live components and the bus; the
+DDS runner from each process's result file. Both hand them here in the same plain
+shapes (the kernel's counters and E-stop as a mapping, the world state's objects, the
+simulator's ground truth, per-component timings and per-topic counts), so the two
+transports cannot describe the same run differently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.contracts.messages import DetectedObject
+from openral_cfg.contracts.report import (
+    ComponentTiming,
+    DdsReport,
+    DetectedObjectReport,
+    EStop,
+    FaultReport,
+    GroundTruthObject,
+    KernelReport,
+    RecallMatch,
+    RecallReport,
+    RunReport,
+    TimingReport,
+)
+
+ESTOP_KINDS = ("envelope", "self", "world")
+
+
+def vec3(v: Any) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def estop_report(e: Mapping[str, Any] | None) -> EStop:
+    """The kernel's latched E-stop (``step``, ``sim_time``, ``kind``, ``links``,
+    ``min_distance_m``, ``cell``, ``detail``), or none."""
+    if not e:
+        return EStop(triggered=False)
+    cell = e.get("cell")
+    return EStop(triggered=True, step=e.get("step"), sim_time=e.get("sim_time"),
+                 kind=e["kind"] if e.get("kind") in ESTOP_KINDS else None,
+                 links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
+                 cell=tuple(cell) if cell is not None else None, detail=e.get("detail", ""))
+
+
+def kernel_report(plan: RuntimePlan, counters: Mapping[str, Any]) -> KernelReport:
+    """From the kernel's counters: ``accepted``, ``rejected`` (reason -> count),
+    ``checks_run``, ``check_ms_total``, ``check_ms_max`` and ``estop``."""
+    runs = max(int(counters.get("checks_run", 0)), 1)
+    return KernelReport(
+        checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,
+        estop=estop_report(counters.get("estop")),
+        accepted_commands=int(counters.get("accepted", 0)),
+        rejected_commands=dict(counters.get("rejected", {})),
+        check_ms_mean=float(counters.get("check_ms_total", 0.0)) / runs,
+        check_ms_max=float(counters.get("check_ms_max", 0.0)))
+
+
+def detected_report(objects: Iterable[DetectedObject]) -> tuple[DetectedObjectReport, ...]:
+    return tuple(
+        DetectedObjectReport(label=o.label, xyz=vec3(o.xyz), extent=vec3(o.extent),
+                             confidence=float(o.confidence), frame_id=o.frame_id,
+                             track_id=o.track_id, observations=o.observations)
+        for o in objects)
+
+
+def recall_report(objects: tuple[DetectedObject, ...], label: str) -> RecallReport:
+    from openral_cfg.perception.recall import recall_object
+
+    result = recall_object(objects, label)
+    return RecallReport(label=label, found=result.found, reason=result.reason, matches=tuple(
+        RecallMatch(label=m.label, match=m.match, xyz=vec3(m.xyz),
+                    confidence=float(m.confidence), frame_id=m.frame_id)
+        for m in result.matches))
+
+
+def ground_truth_report(truth: Iterable[tuple[str, Any]],
+                        objects: tuple[DetectedObject, ...]) -> tuple[GroundTruthObject, ...]:
+    """Each simulated object (label, xyz) with the lift error of the nearest same-label
+    object the world state reports."""
+    out = []
+    for label, xyz in truth:
+        same = [np.asarray(o.xyz) for o in objects if o.label == label]
+        err = min(float(np.linalg.norm(p - np.asarray(xyz))) for p in same) if same else None
+        out.append(GroundTruthObject(label=label, xyz=vec3(xyz),
+                                     lift_error_m=None if err is None else round(err, 5)))
+    return tuple(out)
+
+
+def plan_topics(plan: RuntimePlan) -> list[str]:
+    return sorted({t for c in plan.components for t in (*c.publishes, *c.subscribes)})
+
+
+def run_report(plan: RuntimePlan, *, seed: int, duration_s: float, recall: str | None,
+               completed: bool, kernel: KernelReport, objects: tuple[DetectedObject, ...],
+               truth: tuple[GroundTruthObject, ...], sim_s: float, wall_s: float,
+               build_s: float, timings: Mapping[str, ComponentTiming],
+               topics: Mapping[str, int], fault: FaultReport | None,
+               dds: DdsReport | None = None) -> RunReport:
+    return RunReport(
+        plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
+        options=plan.options, seed=seed, duration_s=duration_s,
+        completed=completed, kernel=kernel, detected_objects=detected_report(objects),
+        recall=recall_report(objects, recall) if recall is not None else None,
+        ground_truth=truth,
+        timing=TimingReport(sim_s=sim_s, wall_s=round(wall_s, 4), build_s=round(build_s, 4),
+                            rtf=round(sim_s / wall_s, 3) if wall_s > 0 else 0.0,
+                            components=dict(timings)),
+        topics=dict(topics), fault=fault, **({"dds": dds} if dds is not None else {}))
