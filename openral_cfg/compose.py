@@ -14,7 +14,7 @@ from pathlib import Path
 from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.options import LaunchOptions
 from openral_cfg.compiler.plan import RobotsDirOrigin, RuntimePlan
-from openral_cfg.description.models import ROS_NAME_PATTERN
+from openral_cfg.description.models import ROS_NAME_PATTERN, RobotDescription
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 from openral_cfg.lint.pipeline import ROBOT_FILE, lint_file
 from openral_cfg.resources import DEFAULT_SCENE, RobotsDir
@@ -120,6 +120,48 @@ def start_problem(scene: str | None, start: str, scenes: Path, path: str) -> lis
                  hint=f"start poses in {scene}: {', '.join(names) or 'none'}")]
 
 
+def label_problems(label: str, flag: str, scene: str | None, scenes: Path,
+                   path: str) -> list[Diagnostic]:
+    """OR454 unless some class of the detector can match ``label``. In sim the detector's
+    classes are the labels of the scene's objects (the segmentation is labelled from
+    them, runtime/sim_world.py), so they are known before anything runs. Without a scene
+    (a hardware plan) the classes are the real detector's, unknown here: no finding."""
+    from openral_cfg.labels import matching_labels
+    from openral_cfg.runtime.scene import SceneError, load_scene, scene_path
+
+    if scene is None or not scene_path(scenes, scene).is_file():
+        return []
+    try:
+        labels = [o.label for o in load_scene(scene_path(scenes, scene)).objects]
+    except SceneError as exc:
+        return [diag("OR602", str(exc), path=path)]
+    if matching_labels(label, labels):
+        return []
+    known = ", ".join(sorted(labels)) or "none"
+    return [diag("OR454", f"{flag} {label}: no object of scene {scene} is labelled like "
+                 f"{label!r}, so the detector can never report it", path=path,
+                 hint=f"labels the detector knows in {scene}: {known} (a label matches "
+                 "exactly or as part of one, case-insensitively)")]
+
+
+def recall_problems(label: str, detector_on: bool, scene: str | None, scenes: Path,
+                    path: str) -> list[Diagnostic]:
+    """`run --recall LABEL`: OR453 without the detector (the world state it recalls from
+    would stay empty), else OR454 for a label no detector class matches."""
+    if not detector_on:
+        return [diag("OR453", f"--recall {label} needs the object detector: without it "
+                     "the world state holds no objects and nothing can be recalled",
+                     path=path, hint="pass --enable-octomap --enable-object-detector")]
+    return label_problems(label, "--recall", scene, scenes, path)
+
+
+def _voxel_check_wanted(description: RobotDescription, options: LaunchOptions) -> bool:
+    """Whether the plan can turn the kernel's voxel check on (the compiler decides; this
+    only spares measuring clearances for plans that cannot have it)."""
+    return (options.enable_octomap and options.enable_octomap_kernel_check
+            and description.sim is not None and description.has_capsules)
+
+
 def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
                   scene_given: bool = False, scenes_dir: Path | None = None,
                   require_scene: bool = False) -> Compiled:
@@ -143,17 +185,30 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
     description = linted.description
     if not scene_given and description.sim is None:
         options = options.model_copy(update={"scene": None})
+    scenes = default_scenes_dir(scenes_dir, resolved.robots_dir)
+    unknown = scene_problem(options.scene, scenes, resolved.description_path, require_scene)
+    clearance = None
+    if unknown is None and _voxel_check_wanted(description, options) \
+            and linted.mjcf is not None and options.scene is not None:
+        from openral_cfg.start_clearance import measure
+
+        clearance = measure(description, linted.mjcf, resolved.robots_dir,
+                            resolved.description_path, options.scene, scenes)
     result = compile_plan(description, linted.mjcf, options, resolved.description_path,
                           source_format=linted.source_format,
-                          robots_dir_origin=resolved.origin)
+                          robots_dir_origin=resolved.origin, start_clearance=clearance)
     # Lint warnings travel with the plan; info findings are for `openral lint` to show.
     found = [d for d in linted.diagnostics if d.severity == "warning"]
     found.extend(result.diagnostics)
-    scenes = default_scenes_dir(scenes_dir, resolved.robots_dir)
-    unknown = scene_problem(options.scene, scenes, resolved.description_path, require_scene)
     if unknown is not None and description.sim is not None:
         found.append(unknown)
-    elif options.start is not None:
-        found += start_problem(options.scene, options.start, scenes, resolved.description_path)
+    else:
+        if options.start is not None:
+            found += start_problem(options.scene, options.start, scenes,
+                                   resolved.description_path)
+        if options.grab is not None and options.enable_object_detector:
+            # Without the detector OR450 already says why nothing could be grabbed.
+            found += label_problems(options.grab, "--grab", options.scene, scenes,
+                                    resolved.description_path)
     plan = None if result.plan is None or has_errors(found) else result.plan
     return Compiled(plan, tuple(found), resolved.robots_dir, scenes, resolved.origin)

@@ -255,6 +255,18 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo(
         "OR452", "unknown-start-pose", "error", "--start names a pose the scene does not declare"
     ),
+    CodeInfo(
+        "OR453", "recall-needs-detector", "error",
+        "--recall without the object detector: nothing would ever be recalled",
+    ),
+    CodeInfo(
+        "OR454", "label-unknown-to-detector", "error",
+        "--grab/--recall LABEL that no label of the scene's objects matches",
+    ),
+    CodeInfo(
+        "OR455", "start-inside-voxel-margin", "warning",
+        "a kernel capsule at the start pose is inside the voxel check's reach: E-stop at step 1",
+    ),
     # --- render to ROS 2 formats (issue 13) ---------------------------------------------
     CodeInfo(
         "OR460", "ros2-render-refused", "error",

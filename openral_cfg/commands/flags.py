@@ -47,6 +47,24 @@ DetectorOpt = Annotated[bool | None, typer.Option(
     show_default=False)]
 SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", help="component.param=value, repeatable", show_default=False)]
+# -- the grab (issue 12) and the start pose: plan options that `plan` and `run` share ------
+GrabOpt = Annotated[str | None, typer.Option(
+    "--grab", help="grab the object recalled by LABEL (implies --recall LABEL)",
+    show_default=False)]
+StartOpt = Annotated[str | None, typer.Option(
+    "--start", help="start at one of the scene's named start poses", show_default=False)]
+
+
+def check_names(**flags: str | None) -> None:
+    """A usage error (exit 2) for a --grab/--start value that is not a ROS name."""
+    import re
+
+    from openral_cfg.description.models import ROS_NAME_PATTERN
+
+    for flag, value in flags.items():
+        if value is not None and not re.fullmatch(ROS_NAME_PATTERN, value):
+            raise typer.BadParameter(f"{value!r} is not a name ([A-Za-z][A-Za-z0-9_]*)",
+                                     param_hint="--" + flag)
 
 
 @dataclass(frozen=True)

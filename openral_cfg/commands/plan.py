@@ -2,7 +2,8 @@
 
 The command only composes stages: compose.compile_robot (resolve the robot, lint,
 compile), then render. Exit 0 compiled (written to stdout or, atomically, to -o FILE),
-1 rejected (diagnostics on stderr, nothing written), 2 usage.
+1 rejected (diagnostics on stderr, nothing written; with ``--strict`` a warning rejects
+too: an OR318 error beside each, as `lint --strict` does), 2 usage.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import typer
 
 from openral_cfg.commands.flags import (
     DetectorOpt,
+    GrabOpt,
     KernelCheckOpt,
     LaunchFlags,
     OctomapOpt,
@@ -23,6 +25,8 @@ from openral_cfg.commands.flags import (
     SceneOpt,
     ScenesDirOpt,
     SetOpt,
+    StartOpt,
+    check_names,
 )
 from openral_cfg.commands.reporting import fail, note
 
@@ -48,6 +52,10 @@ def plan_command(
     enable_octomap_kernel_check: KernelCheckOpt = None,
     enable_object_detector: DetectorOpt = None,
     sets: SetOpt = None,
+    grab: GrabOpt = None,
+    start: StartOpt = None,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="warnings fail too (exit 1, nothing written)")] = False,
     output_format: Annotated[
         PlanFormat,
         typer.Option(
@@ -66,7 +74,8 @@ def plan_command(
     """Compile a robot and launch flags into a safety-checked RuntimePlan and render it."""
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
                            enable_object_detector, sets, scene)
-    options = flags.options()
+    check_names(grab=grab, start=start)
+    options = flags.options(grab=grab, start=start)
     if output is not None and not output.parent.is_dir():
         raise typer.BadParameter(f"folder {output.parent} does not exist", param_hint="-o")
 
@@ -81,6 +90,11 @@ def plan_command(
                              scenes_dir=scenes_dir)
     if compiled.plan is None:
         raise fail(compiled.diagnostics)
+    if strict and any(d.severity == "warning" for d in compiled.diagnostics):
+        from openral_cfg.commands.lint import promote_warnings
+
+        found = list(compiled.diagnostics)
+        raise fail(found + promote_warnings(found))
     try:
         text = render(compiled.plan, output_format.value)
     except Ros2RenderError as exc:  # a ROS 2 format this plan has no faithful form in

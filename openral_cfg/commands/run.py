@@ -8,7 +8,6 @@ compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 re
 
 from __future__ import annotations
 
-import re
 import sys
 from enum import StrEnum
 from pathlib import Path
@@ -18,6 +17,7 @@ import typer
 
 from openral_cfg.commands.flags import (
     DetectorOpt,
+    GrabOpt,
     KernelCheckOpt,
     LaunchFlags,
     OctomapOpt,
@@ -25,6 +25,8 @@ from openral_cfg.commands.flags import (
     SceneOpt,
     ScenesDirOpt,
     SetOpt,
+    StartOpt,
+    check_names,
 )
 from openral_cfg.commands.reporting import ReportFormat, fail, note
 
@@ -82,12 +84,8 @@ def run_command(
         show_default=False)] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
     # -- the grab (issue 12): compiled into the plan like the other plan flags ----------
-    grab: Annotated[str | None, typer.Option(
-        "--grab", help="grab the object recalled by LABEL (implies --recall LABEL)",
-        show_default=False)] = None,
-    start: Annotated[str | None, typer.Option(
-        "--start", help="start at one of the scene's named start poses",
-        show_default=False)] = None,
+    grab: GrabOpt = None,
+    start: StartOpt = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="write plan.json, report.json and detection.png here",
         show_default=False)] = None,
@@ -109,8 +107,7 @@ def run_command(
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
-    from openral_cfg.compose import compile_robot, scene_problem
-    from openral_cfg.description.models import ROS_NAME_PATTERN
+    from openral_cfg.compose import compile_robot, recall_problems, scene_problem
     from openral_cfg.diagnostics import Diagnostic
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
@@ -127,10 +124,7 @@ def run_command(
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
 
-    for flag, value in (("--grab", grab), ("--start", start)):
-        if value is not None and not re.fullmatch(ROS_NAME_PATTERN, value):
-            raise typer.BadParameter(f"{value!r} is not a name ([A-Za-z][A-Za-z0-9_]*)",
-                                     param_hint=flag)
+    check_names(grab=grab, start=start)
     if robot is not None:
         options = flags.options(grab=grab, start=start)
         compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
@@ -153,6 +147,15 @@ def run_command(
         missing = scene_problem(plan.scene, resolved_scenes, shown, required=True)
         if missing is not None:
             raise fail([missing], output_format)
+
+    if recall is not None:
+        # Refused before anything starts: a recall that cannot find anything would only
+        # say so after the whole run (OR453, OR454).
+        problems = recall_problems(recall, plan.options.enable_object_detector, plan.scene,
+                                   resolved_scenes, plan.robot.description_path
+                                   if robot is not None else shown)
+        if problems:
+            raise fail(problems, output_format)
 
     # A plan compiled with --grab (from the flag, or in a plan file) grabs its label, which
     # implies recalling it, and runs until the task ends (bounded).

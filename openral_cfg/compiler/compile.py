@@ -29,6 +29,7 @@ from openral_cfg.compiler.posture import (
     hand_links,
     testable_link_pairs,
 )
+from openral_cfg.compiler.start_check import SceneClearance, start_pose_findings
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SensorSpec, SourceFormat
 from openral_cfg.diagnostics import Diagnostic, diag, has_errors
 
@@ -50,9 +51,12 @@ def compile_plan(
     description_path: str,
     source_format: SourceFormat = "openral-cfg/1",
     robots_dir_origin: RobotsDirOrigin = "working_dir",
+    start_clearance: SceneClearance | None = None,
 ) -> CompileResult:
     """The sealed plan, or None with every error found. ``description_path`` is relative
-    to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic."""
+    to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic.
+    ``start_clearance`` (measured from the scene by the caller) lets the compiler predict
+    a step-1 E-stop of the voxel check (OR455); without it nothing is predicted."""
     path = description_path
     derivation = cam.derive_cameras(description, mjcf)
     cloud = cloud_source(description, mjcf)
@@ -78,6 +82,8 @@ def compile_plan(
     nodes, node_found = build_nodes(inputs, overrides.params)
     found += node_found
     found += ros2_octomap_differences(nodes, path)
+    found += start_pose_findings(start_clearance, posture, octomap_resolution(nodes),
+                                 options.start, path)
     external = external_topics(inputs)
     found += check_graph(nodes, external, path)
     topics, type_found = topic_table(nodes, path) if not has_errors(found) else ((), [])
@@ -138,6 +144,12 @@ def ros2_octomap_differences(nodes: list[ComponentNode], path: str) -> list[Diag
                 )
             )
     return found
+
+
+def octomap_resolution(nodes: list[ComponentNode]) -> float | None:
+    """The voxel size the map (and so the kernel's grid) is built at, after any --set."""
+    node = next((n for n in nodes if n.kind == "octomap_server"), None)
+    return None if node is None else float(node.params["resolution"])
 
 
 def _rejected(found: list[Diagnostic]) -> CompileResult:

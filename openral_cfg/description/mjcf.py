@@ -22,6 +22,7 @@ from typing import Any
 
 from openral_cfg import facts_cache
 from openral_cfg.description.loader import SourceDoc
+from openral_cfg.description.mjcf_geometry import BodyPose, GeomFact, extract
 from openral_cfg.description.mjcf_guard import mjcf_problems
 from openral_cfg.description.models import MjcfCamera, MjcfFacts
 from openral_cfg.diagnostics import Diagnostic, diag
@@ -38,6 +39,10 @@ class CompiledMjcf:
     joints: tuple[str, ...]
     bodies: tuple[str, ...]
     text: str = field(repr=False, compare=False, default="")
+    # Geometry at qpos0 (description/mjcf_geometry.py): what the start-pose clearance
+    # check measures against without MuJoCo.
+    geoms: tuple[GeomFact, ...] = field(repr=False, compare=False, default=())
+    body_poses: dict[str, BodyPose] = field(repr=False, compare=False, default_factory=dict)
     _live: list[Any] = field(default_factory=list, repr=False, compare=False)
 
     def _model_and_data(self) -> tuple[Any, Any]:
@@ -96,7 +101,8 @@ def _to_disk(found: CompiledMjcf | str) -> dict[str, Any]:
     if isinstance(found, str):
         return {"error": found}
     return {"cameras": [c.model_dump() for c in found.cameras], "joints": list(found.joints),
-            "bodies": list(found.bodies)}
+            "bodies": list(found.bodies), "geoms": [g.model_dump() for g in found.geoms],
+            "body_poses": {k: v.model_dump() for k, v in found.body_poses.items()}}
 
 
 def _from_disk(payload: dict[str, Any] | None, key: str, text: str) -> CompiledMjcf | str | None:
@@ -110,9 +116,11 @@ def _from_disk(payload: dict[str, Any] | None, key: str, text: str) -> CompiledM
         joints, bodies = payload["joints"], payload["bodies"]
         if not all(isinstance(n, str) for n in (*joints, *bodies)):
             return None
+        geoms = tuple(GeomFact.model_validate(g) for g in payload["geoms"])
+        poses = {str(k): BodyPose.model_validate(v) for k, v in payload["body_poses"].items()}
         return CompiledMjcf(sha256=key, cameras=cameras, joints=tuple(joints),
-                            bodies=tuple(bodies), text=text)
-    except (KeyError, TypeError, ValueError):
+                            bodies=tuple(bodies), text=text, geoms=geoms, body_poses=poses)
+    except (KeyError, TypeError, ValueError, AttributeError):
         return None
 
 
@@ -135,12 +143,15 @@ def _compile_with_mujoco(key: str, text: str) -> CompiledMjcf | str:
         if name:
             body = mujoco.mj_id2name(model, obj.mjOBJ_BODY, int(model.cam_bodyid[i])) or ""
             cameras.append(MjcfCamera(name=name, fovy_deg=float(model.cam_fovy[i]), body=body))
+    geoms, body_poses = extract(mujoco, model)
     return CompiledMjcf(
         sha256=key,
         cameras=tuple(cameras),
         joints=names(obj.mjOBJ_JOINT, model.njnt),
         bodies=names(obj.mjOBJ_BODY, model.nbody),
         text=text,
+        geoms=geoms,
+        body_poses=body_poses,
         _live=[model, mujoco.MjData(model)],
     )
 

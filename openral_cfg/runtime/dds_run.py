@@ -200,7 +200,9 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
         triggered=True, step=e.get("step"), sim_time=e.get("sim_time"),
         kind=e["kind"] if e.get("kind") in ("envelope", "self", "world") else None,
         links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
-        cell=tuple(e["cell"]) if e.get("cell") else None, detail=e.get("detail", ""))
+        cell=tuple(e["cell"]) if e.get("cell") else None, detail=e.get("detail", ""),
+        margin_m=(e.get("extra") or {}).get("margin_m"),
+        voxel_half_diagonal_m=(e.get("extra") or {}).get("voxel_half_diagonal_m"))
     runs = max(int(k.get("checks_run", 0)), 1)
     if not k:  # the kernel left no result (killed): count what the simulator got from it
         out_topic = plan.component("safety_kernel").params["command_out_topic"]  # type: ignore[union-attr]

@@ -126,6 +126,12 @@ class Finding:
     links: tuple[str, ...] = ()
     cell: tuple[int, int, int] | None = None
     min_distance_m: float | None = None
+    # A world-voxel trip: the margin it was inside and half the grid's voxel diagonal, so
+    # a report can say the hit in the kernel's own terms (the hit is a cell whose centre
+    # is within margin + half diagonal of the capsule). Reporting only: nothing reads
+    # them to decide.
+    margin_m: float | None = None
+    voxel_half_diagonal_m: float | None = None
 
     @property
     def kind(self) -> str:
@@ -519,7 +525,8 @@ class _Decision:
             return True
         link = self.m.capsules.links[hit.capsule]
         self._trip(Reason.WORLD_VOXEL, (link,), f"{link} within {margin} m of occupied cell "
-                   f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell)
+                   f"{hit.cell} at the {which} configuration", hit.clearance_m, cell=hit.cell,
+                   margin=margin, half_diagonal=0.5 * math.sqrt(3.0) * grid.resolution)
         return False
 
     def _split_check(self, start: np.ndarray, end: np.ndarray, grid: VoxelGrid,
@@ -589,9 +596,11 @@ class _Decision:
 
     def _trip(self, reason: Reason, links: tuple[str, ...], detail: str,
               min_distance: float | None = None,
-              cell: tuple[int, int, int] | None = None) -> None:
+              cell: tuple[int, int, int] | None = None, margin: float | None = None,
+              half_diagonal: float | None = None) -> None:
         self.estop = Finding("estop", reason, detail, links=links, cell=cell,
-                             min_distance_m=min_distance)
+                             min_distance_m=min_distance, margin_m=margin,
+                             voxel_half_diagonal_m=half_diagonal)
         self.findings.append(self.estop)
 
 

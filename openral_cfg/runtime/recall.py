@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal
 
+from openral_cfg.labels import MatchKind, label_match, normalise
 from openral_cfg.runtime.messages import DetectedObject, WorldObjects
 
-MatchKind = Literal["exact", "substring"]
+__all__ = ["MatchKind", "RecallMatch", "RecallResult", "recall_object"]
 
 
 @dataclass(frozen=True)
@@ -43,26 +43,20 @@ class RecallResult:
         return self.matches[0] if self.matches else None
 
 
-def _norm(text: str) -> str:
-    return text.strip().casefold()
-
-
 def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
                   label: str) -> RecallResult:
     """All remembered objects matching ``label``, best first (see module doc)."""
     if isinstance(objects, WorldObjects):
         objects = objects.objects
     pool = tuple(objects or ())
-    query = _norm(label)
+    query = normalise(label)
     if not query:
         return RecallResult(label, False, (), "empty query label")
     if not pool:
         return RecallResult(label, False, (), "the world state holds no objects")
     ranked: list[tuple[int, float, float, int, RecallMatch]] = []
     for obj in pool:
-        name = _norm(obj.label)
-        kind: MatchKind | None = "exact" if name == query else (
-            "substring" if query in name else None)
+        kind = label_match(label, obj.label)
         if kind is None:
             continue
         m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,

@@ -30,6 +30,11 @@ class EStop(ReportModel):
     min_distance_m: float | None = None  # clearance when it tripped (negative = overlap)
     cell: tuple[int, int, int] | None = None  # world: the voxel grid cell (i, j, k)
     detail: str = ""
+    # world: the kernel's margin and half its grid's voxel diagonal. A cell trips when its
+    # centre is within margin + half diagonal of a capsule's surface; min_distance_m is
+    # that centre distance minus the half diagonal.
+    margin_m: float | None = None
+    voxel_half_diagonal_m: float | None = None
 
 
 class KernelReport(ReportModel):
@@ -193,6 +198,49 @@ class RunReport(ReportModel):
     grab: GrabReport | None = None
 
 
+# What each refusal counter means, in words (KernelReport.rejected_commands keys).
+_REFUSED_WORDS = {
+    "estopped": "while E-stopped", "world": "world voxel hit", "self": "self-collision",
+    "envelope": "outside the envelope", "nan": "no usable joint state",
+    "no_grid": "no voxel grid yet", "stale": "voxel grid too old",
+    "over_capacity": "voxel grid unusable", "tf": "no transform to the grid",
+    "superseded": "superseded by a newer command",
+}
+
+
+def refused_words(counts: dict[str, int]) -> str:
+    """", 51 refused (50 while E-stopped, 1 world voxel hit)", or "" when none was."""
+    if not counts:
+        return ""
+    parts = ", ".join(f"{n} {_REFUSED_WORDS.get(kind, kind)}"
+                      for kind, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+    return f", {sum(counts.values())} refused ({parts})"
+
+
+def _cm(metres: float) -> str:
+    return f"{metres * 100:.1f} cm"
+
+
+def estop_sentence(e: EStop) -> str:
+    """The E-stop in words: "E-stop at step 1 (t=0.000 s): panda_link7 is 3.4 cm from a
+    voxel; the margin is 6.3 cm (...)". The voxel distance is from the capsule's surface
+    to the cell's centre and the margin the kernel's plus half a voxel diagonal, the
+    terms the kernel's test is in (runtime/collision.py)."""
+    head = f"E-stop at step {e.step} (t={e.sim_time:.3f} s): "
+    link = " and ".join(e.links) or "a link"
+    if (e.kind == "world" and e.min_distance_m is not None and e.margin_m is not None
+            and e.voxel_half_diagonal_m is not None):
+        half = e.voxel_half_diagonal_m
+        voxel = 2.0 * half / 3.0 ** 0.5
+        cell = f" (cell {', '.join(str(i) for i in e.cell)})" if e.cell is not None else ""
+        return (f"{head}{link} is {_cm(e.min_distance_m + half)} from a voxel{cell}; the "
+                f"margin is {_cm(e.margin_m + half)} ({_cm(e.margin_m)} plus half a "
+                f"{_cm(voxel)} voxel's diagonal)")
+    if e.kind == "self" and e.min_distance_m is not None and e.min_distance_m < 0:
+        return f"{head}{e.detail} (by {_cm(-e.min_distance_m)})"
+    return head + (e.detail or f"{e.kind or 'a check'} tripped on {link}")
+
+
 def render_text(report: RunReport) -> str:
     """A short summary for people; the JSON report is the complete record."""
     k = report.kernel
@@ -201,14 +249,11 @@ def render_text(report: RunReport) -> str:
         f"{report.timing.sim_s:.2f} s sim in {report.timing.wall_s:.2f} s wall "
         f"(rtf {report.timing.rtf:.2f}), plan {report.plan_hash[:12]}",
         f"kernel: {', '.join(k.checks)}; {k.accepted_commands} commands forwarded"
-        + (f", rejected {dict(sorted(k.rejected_commands.items()))}"
-           if k.rejected_commands else ""),
+        + refused_words(k.rejected_commands),
     ]
     e = k.estop
     if e.triggered:
-        dist = f", clearance {e.min_distance_m:+.3f} m" if e.min_distance_m is not None else ""
-        lines.append(f"E-STOP at step {e.step} (t={e.sim_time:.3f} s): {e.kind} "
-                     f"[{', '.join(e.links)}]{dist} - {e.detail}")
+        lines.append(estop_sentence(e))
     else:
         lines.append("no E-stop")
     voxels = report.topics.get("/openral/world_voxels", 0)

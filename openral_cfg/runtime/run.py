@@ -397,7 +397,9 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         estop = EStop(triggered=True, step=status.step, sim_time=status.stamp,
                       kind=status.kind if status.kind in ("envelope", "self", "world") else None,
                       links=status.links, min_distance_m=status.min_distance_m,
-                      cell=status.cell, detail=status.detail)
+                      cell=status.cell, detail=status.detail,
+                      margin_m=status.extra.get("margin_m"),
+                      voxel_half_diagonal_m=status.extra.get("voxel_half_diagonal_m"))
     runs = max(getattr(kernel, "checks_run", 0), 1)
     kernel_report = KernelReport(
         checks=plan.kernel.checks, world_voxel_enabled=plan.kernel.world_voxel_enabled,

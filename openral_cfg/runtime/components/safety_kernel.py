@@ -204,7 +204,7 @@ class SafetyKernel(Component[SafetyKernelParams]):
             status = KernelStatus(stamp=t, state=f.outcome, kind=f.kind,  # type: ignore[arg-type]
                                   detail=f.detail, links=f.links, cell=f.cell,
                                   min_distance_m=f.min_distance_m, step=self.tick,
-                                  reason=f.reason.value)
+                                  reason=f.reason.value, extra=_voxel_terms(f))
             if f.outcome == "estop":
                 self.estop = status
             self._publish(status)
@@ -241,3 +241,9 @@ class SafetyKernel(Component[SafetyKernelParams]):
 
     def _publish(self, status: KernelStatus) -> None:
         self._status.publish(status)
+
+
+def _voxel_terms(f: core.Finding) -> dict[str, float]:
+    """A world-voxel finding's margin and half voxel diagonal, for the report's words."""
+    terms = {"margin_m": f.margin_m, "voxel_half_diagonal_m": f.voxel_half_diagonal_m}
+    return {k: float(v) for k, v in terms.items() if v is not None}
