@@ -7,6 +7,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.posture import is_baseline
 from openral_cfg.compose import compile_robot
 from openral_cfg.runtime.components.task_controller import TaskController
-from openral_cfg.runtime.report import RunReport
+from openral_cfg.runtime.report import RunReport, render_text
 from openral_cfg.runtime.run import RunOutcome, RunSettings, run_plan, task_script_plan
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,6 +77,17 @@ def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
     assert estop.links and estop.cell is not None
     assert estop.min_distance_m is not None and estop.min_distance_m < 0.02
     assert outcome.report.kernel.accepted_commands == 0  # nothing ever reached the robot
+    # The compiler predicted it (OR455), naming the link the kernel tripped on.
+    (predicted,) = [d for d in plan.diagnostics if d.code == "OR455"]
+    assert f", {estop.links[0]} is 3.0 cm from counter_back_top;" in predicted.message
+    # And the text report says it in words, in the kernel's terms.
+    half = 0.05 * math.sqrt(3) / 2
+    assert estop.margin_m == 0.02 and estop.voxel_half_diagonal_m == pytest.approx(half)
+    text = render_text(outcome.report)
+    assert (f"E-stop at step {estop.step} (t={estop.sim_time:.3f} s): {estop.links[0]} is "
+            f"{(estop.min_distance_m + half) * 100:.1f} cm from a voxel (cell ") in text
+    assert "; the margin is 6.3 cm (2.0 cm plus half a 5.0 cm voxel's diagonal)" in text
+    assert "refused (" in text and "{" not in text
 
 
 def test_main_run_lifts_and_recalls_the_mug(main_run: tuple[dict[str, Any], Path],

@@ -147,6 +147,9 @@ def test_help_lint_and_warm_plan_import_no_heavy_module(tmp_path: Path) -> None:
     assert "mujoco" in _modules_after(["lint", "robots"], tmp_path, env)
     assert _modules_after(["lint", "robots"], tmp_path, env) == set()
     plan = ["plan", "--robot", "panda_mobile", "--enable-octomap", "--format", "json"]
+    # With the voxel check on, the plan measures the start pose's clearances (OR455)
+    # against the scene, which lint never reads: the first such plan compiles the scene.
+    assert "mujoco" in _modules_after(plan, tmp_path, env)
     assert _modules_after(plan, tmp_path, env) == set()
     # The launch file embeds the generated URDF (capsule end points: numpy), nothing more.
     assert _modules_after([*plan[:-1], "launch"], tmp_path, env) == {"numpy"}
