@@ -42,6 +42,9 @@ class StartClearance(_Frozen):
     def nearest(self) -> CapsuleClearance | None:
         return min(self.capsules, key=lambda c: c.clearance_m, default=None)
 
+    def clear_of(self, reach: float) -> bool:
+        return all(c.clearance_m >= reach for c in self.capsules)
+
 
 class SceneClearance(_Frozen):
     scene: str
@@ -88,11 +91,10 @@ def start_pose_findings(clearance: SceneClearance | None, posture: KernelPosture
         f"stops within {_cm(reach)} (margin {_cm(posture.world_voxel_margin_m)} + half a "
         f"{_cm(resolution)} voxel's diagonal): expect an E-stop at step 1"
     )
-    clear = [s for s in clearance.starts if s.name is not None and s.name != start
-             and (s.nearest() is None or s.nearest().clearance_m >= reach)]  # type: ignore[union-attr]
-    ways = [f"`--start {s.name}`" for s in clear]
-    ways.append("the map without the kernel's voxel check: `--enable-octomap "
-                "--no-enable-octomap-kernel-check`")
-    hint = "start clear of the scene: " + "; or ".join(ways) if clear else \
-        "keep " + ways[-1]
+    clear = [s for s in clearance.starts
+             if s.name is not None and s.name != start and s.clear_of(reach)]
+    decoupled = ("keep the map without the kernel's voxel check: `--enable-octomap "
+                 "--no-enable-octomap-kernel-check`")
+    starts = ", ".join(f"`--start {s.name}`" for s in clear)
+    hint = f"start where the arm is clear: {starts}; or {decoupled}" if clear else decoupled
     return [diag("OR455", message, path=path, hint=hint)]

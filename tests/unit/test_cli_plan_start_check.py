@@ -36,8 +36,8 @@ def test_check_on_at_the_default_start_warns_in_the_summary_and_on_stderr() -> N
                             "3.0 cm from counter_back_top; the kernel's voxel check stops "
                             "within 6.3 cm (margin 2.0 cm + half a 5.0 cm voxel's diagonal)")
     assert "panda_mobile/robot.yaml:0:0: OR455 warning:" in err
-    assert "hint: start clear of the scene: `--start clear`; or the map without the " \
-           "kernel's voxel check: `--enable-octomap --no-enable-octomap-kernel-check`" in err
+    assert "hint: start where the arm is clear: `--start clear`; or keep the map without " \
+           "the kernel's voxel check: `--enable-octomap --no-enable-octomap-kernel-check`" in err
 
 
 def test_the_warning_travels_in_the_plan() -> None:
@@ -58,11 +58,15 @@ def test_no_warning_from_the_clear_start_or_with_the_check_off(extra: list[str])
 def test_a_tighter_margin_is_read_from_the_plan() -> None:
     """--set raises the margin to 0.2 m: at `clear` the arm is inside it now (reach =
     0.2 + 0.0433 m), and the message quotes the plan's own numbers."""
-    code, out, _ = plan("--start", "clear", "--set", "safety_kernel.world_voxel_margin_m=0.2")
+    code, out, err = plan("--start", "clear", "--set", "safety_kernel.world_voxel_margin_m=0.2")
     assert code == 0
     (shown,) = warnings_section(out)
-    assert "start pose 'clear' (x 0.80 m" in shown and "panda_link7 is 14.2 cm" in shown
+    assert "start pose 'clear' (x 0.80 m" in shown
+    assert "panda_link7 is 14.2 cm from counter_back_top (also panda_link6 23.8 cm)" in shown
     assert "stops within 24.3 cm (margin 20.0 cm + half a 5.0 cm voxel's diagonal)" in shown
+    # No start pose of the scene is clear of that: the hint offers only the flags.
+    assert "hint: keep the map without the kernel's voxel check: `--enable-octomap " \
+           "--no-enable-octomap-kernel-check`" in err and "--start" not in err.split("hint:")[1]
 
 
 def test_strict_makes_the_warning_an_error_and_writes_nothing(tmp_path: Path) -> None:
