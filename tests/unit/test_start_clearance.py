@@ -24,6 +24,7 @@ from openral_cfg.capsule_distance import capsule_clearances
 from openral_cfg.compiler.start_check import SceneClearance
 from openral_cfg.description import mjcf
 from openral_cfg.description.mjcf_geometry import extract
+from openral_cfg.description.models import MjcfFacts, RobotDescription
 from openral_cfg.geometry import rpy_to_matrix
 from openral_cfg.lint import kinematics
 from openral_cfg.lint.pipeline import lint_file
@@ -100,10 +101,22 @@ def test_every_primitive_kind_matches_mj_geomDistance() -> None:
     assert compared > 200 and overlaps > 20  # both branches really ran
 
 
-def _ground_truth(start: str | None) -> dict[str, tuple[float, str]]:
+def _panda(home: dict[str, float] | None = None) -> tuple[RobotDescription, MjcfFacts]:
+    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
+    description, facts = linted.description, linted.mjcf
+    assert description is not None and description.sim is not None and facts is not None
+    if home:
+        sim = description.sim.model_copy(update={"home_joint_positions": {
+            **description.sim.home_joint_positions, **home}})
+        description = description.model_copy(update={"sim": sim})
+    return description, facts
+
+
+def _ground_truth(start: str | None, home: dict[str, float] | None = None
+                  ) -> dict[str, tuple[float, str]]:
     """Per kernel link: least MuJoCo distance to a rendered kitchen geom, and its name."""
-    description = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS).description
-    assert description is not None and description.sim is not None
+    description, _ = _panda(home)
+    assert description.sim is not None
     world = compose(SCENES / "kitchen.yaml", ROBOTS / "panda_mobile" / "panda_mobile.xml",
                     "panda_mobile", start_name=start)
     by_name = {j.name: j for j in description.joints}
@@ -142,11 +155,9 @@ def truth() -> dict[str | None, dict[str, tuple[float, str]]]:
     return {start: _ground_truth(start) for start in (None, "clear")}
 
 
-def _measured() -> SceneClearance:
-    linted = lint_file(ROBOTS / "panda_mobile" / "robot.yaml", ROBOTS)
-    assert linted.description is not None and linted.mjcf is not None
-    found = measure(linted.description, linted.mjcf, ROBOTS, "panda_mobile/robot.yaml",
-                    "kitchen", SCENES)
+def _measured(home: dict[str, float] | None = None) -> SceneClearance:
+    description, facts = _panda(home)
+    found = measure(description, facts, ROBOTS, "panda_mobile/robot.yaml", "kitchen", SCENES)
     assert found is not None
     return found
 
@@ -161,6 +172,18 @@ def test_kitchen_clearances_match_mujoco(cache: Path, truth: dict, start: str | 
         d, name = expected[c.link]
         assert c.clearance_m == pytest.approx(d, abs=TOLERANCE_M), c.link
         assert c.nearest == name, c.link
+
+
+def test_home_values_of_base_joints_move_the_base(cache: Path) -> None:
+    """A home that drives the base (28 cm back, turned 0.3 rad) is where the simulator
+    puts it: robot.yaml's base chain moves the base body from its qpos0 pose."""
+    home = {"mobilebase0_joint_mobile_forward": -0.28, "mobilebase0_joint_mobile_yaw": 0.3}
+    here = _measured(home).at(None)
+    assert here is not None
+    expected = _ground_truth(None, home)
+    for c in here.capsules:
+        assert c.clearance_m == pytest.approx(expected[c.link][0], abs=TOLERANCE_M), c.link
+        assert c.nearest == expected[c.link][1], c.link
 
 
 def test_default_start_is_inside_the_reach_and_clear_is_not(cache: Path) -> None:
