@@ -23,22 +23,12 @@ import numpy as np
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.verify import simulator_missing, verify
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
-from openral_cfg.contracts.report import (
-    ComponentTiming,
-    FaultReport,
-    RecordingReport,
-    RunReport,
-)
+from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
-from openral_cfg.runner.report import (
-    ground_truth_report,
-    kernel_report,
-    plan_topics,
-    run_report,
-)
+from openral_cfg.runner.report import ground_truth_report, kernel_report, plan_topics, run_report
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
@@ -261,7 +251,7 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         "estop": None if status is None else {
             "step": status.step, "sim_time": status.stamp, "kind": status.kind,
             "links": status.links, "min_distance_m": status.min_distance_m,
-            "cell": status.cell, "detail": status.detail},
+            "cell": status.cell, "detail": status.detail, "extra": status.extra},
     }
     objects = _world_objects(plan, ctx.bus)
     world = ctx.sim.world

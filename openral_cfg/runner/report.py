@@ -39,14 +39,17 @@ def vec3(v: Any) -> tuple[float, float, float]:
 
 def estop_report(e: Mapping[str, Any] | None) -> EStop:
     """The kernel's latched E-stop (``step``, ``sim_time``, ``kind``, ``links``,
-    ``min_distance_m``, ``cell``, ``detail``), or none."""
+    ``min_distance_m``, ``cell``, ``detail``, and in ``extra`` the check's ``margin_m`` and
+    ``voxel_half_diagonal_m``), or none."""
     if not e:
         return EStop(triggered=False)
     cell = e.get("cell")
     return EStop(triggered=True, step=e.get("step"), sim_time=e.get("sim_time"),
                  kind=e["kind"] if e.get("kind") in ESTOP_KINDS else None,
                  links=tuple(e.get("links") or ()), min_distance_m=e.get("min_distance_m"),
-                 cell=tuple(cell) if cell is not None else None, detail=e.get("detail", ""))
+                 cell=tuple(cell) if cell is not None else None, detail=e.get("detail", ""),
+                 margin_m=(e.get("extra") or {}).get("margin_m"),
+                 voxel_half_diagonal_m=(e.get("extra") or {}).get("voxel_half_diagonal_m"))
 
 
 def kernel_report(plan: RuntimePlan, counters: Mapping[str, Any]) -> KernelReport:
