@@ -190,7 +190,7 @@ class _Node:
         transport = DdsTransport.on_loopback_unless_configured(s.domain_id)
         bus = DdsBus(transport, self.plan)
         bus.add_tap(self._published)
-        ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,  # type: ignore[arg-type]
+        ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,
                              scenes_dir=s.scenes_dir, plan_hash=self.plan.plan_hash,
                              verification=self.token)
         self.ctx = ctx
@@ -357,7 +357,8 @@ def _kernel_state(k: Any) -> dict[str, Any]:
             "step": estop.step, "sim_time": estop.stamp, "kind": estop.kind,
             "links": list(estop.links), "min_distance_m": estop.min_distance_m,
             "cell": list(estop.cell) if estop.cell is not None else None,
-            "detail": estop.detail, "reason": getattr(estop, "reason", "")},
+            "detail": estop.detail, "reason": getattr(estop, "reason", ""),
+            "extra": dict(getattr(estop, "extra", {}))},
         "accepted": k.accepted, "rejected": dict(k.rejected),
         "check_ms_total": k.check_ms_total, "check_ms_max": k.check_ms_max,
         "checks_run": k.checks_run,
