@@ -179,6 +179,19 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR343", "frame-only-in-urdf", "warning",
         "a sensor frame is not in joints[] and the URDF that may hold it cannot be read",
     ),
+    CodeInfo(
+        "OR344", "urdf-limit-judged", "warning",
+        "a limit is looser than the URDF's beyond print precision but within 15 %: a person "
+        "must say which file is right",
+    ),
+    CodeInfo(
+        "OR345", "urdf-fixed-joint-folded", "info",
+        "joints[] fold a fixed URDF joint into the next joint's origin: the same chain by FK",
+    ),
+    CodeInfo(
+        "OR346", "urdf-name-mapping", "warning",
+        "joints[] and the URDF name links/joints apart by one consistent prefix or suffix",
+    ),
     # --- compile: flags + description -> plan ----------------------------------------
     CodeInfo(
         "OR401",

@@ -28,17 +28,25 @@ SCHEMA_CODES = {"OR201", "OR202", "OR203", "OR204", "OR205", "OR206", "OR208"}
 MARKER = Path("/tmp/openral_pwned_marker")  # what the python_tag case would create
 
 
-def expected(case: Path) -> Counter[tuple[str, int]]:
-    pairs = Counter()
+def expected(case: Path) -> Counter[tuple[str | int, ...]]:
+    """``CODE:LINE`` or ``CODE:LINE:COL`` per line; one form per file (with columns,
+    every finding's column is compared too)."""
+    pairs: Counter[tuple[str | int, ...]] = Counter()
     for raw in (case / "expected.txt").read_text().splitlines():
         if raw.strip() and not raw.startswith("#"):
-            code, line = raw.strip().split(":")
-            pairs[(code, int(line))] += 1
+            code, *where = raw.strip().split(":")
+            pairs[(code, *(int(v) for v in where))] += 1
+    assert len({len(k) for k in pairs}) <= 1, f"{case.name}: mixed CODE:LINE and CODE:LINE:COL"
     return pairs
 
 
-def found(case: Path) -> Counter[tuple[str, int]]:
-    return Counter((d.code, d.line) for d in lint_file(case / "robot.yaml").diagnostics)
+def found(case: Path, with_col: bool = False) -> Counter[tuple[str | int, ...]]:
+    return Counter((d.code, d.line, d.col) if with_col else (d.code, d.line)
+                   for d in lint_file(case / "robot.yaml").diagnostics)
+
+
+def _with_col(want: Counter[tuple[str | int, ...]]) -> bool:
+    return any(len(k) == 3 for k in want)
 
 
 class _BySchemaVersion:
@@ -72,7 +80,7 @@ def test_there_are_enough_cases() -> None:
 def test_cases_cover_every_lint_and_load_code() -> None:
     # Valid cases count too: OR209 (no schema_version) and OR210 (a key upstream drops)
     # are an info and a warning on files that load.
-    covered = {code for case in INVALID + VALID for code, _ in expected(case)}
+    covered = {code for case in INVALID + VALID for code, *_ in expected(case)}
     wanted = {c for c in CODES if c[:3] in ("OR1", "OR2", "OR3")}
     # OR110 (missing path) and OR318 (--strict) are CLI-level: see test_cli_lint.py;
     # OR101 (> 1 MiB) is generated in test_loader.py rather than committed.
@@ -84,7 +92,7 @@ def test_invalid_case(case: Path) -> None:
     MARKER.unlink(missing_ok=True)
     want = expected(case)
     assert want, f"{case.name}: an invalid case needs expected findings"
-    assert found(case) == want
+    assert found(case, _with_col(want)) == want
     assert not MARKER.exists(), "a YAML tag was executed"
 
 
@@ -93,7 +101,8 @@ def test_valid_case(case: Path) -> None:
     result = lint_file(case / "robot.yaml")
     assert not [d for d in result.diagnostics if d.is_error]
     assert result.description is not None
-    assert found(case) == expected(case)  # warnings/infos a valid case may carry
+    want = expected(case)
+    assert found(case, _with_col(want)) == want  # warnings/infos a valid case may carry
 
 
 @pytest.mark.parametrize("case", VALID, ids=lambda p: p.name)
@@ -107,7 +116,7 @@ def test_valid_case_passes_json_schema(
 
 @pytest.mark.parametrize(
     "case",
-    [c for c in INVALID if {code for code, _ in expected(c)} & SCHEMA_CODES],
+    [c for c in INVALID if {code for code, *_ in expected(c)} & SCHEMA_CODES],
     ids=lambda p: p.name,
 )
 def test_schema_invalid_case_fails_json_schema(
@@ -120,7 +129,7 @@ def test_schema_invalid_case_fails_json_schema(
 
 @pytest.mark.parametrize(
     "case",
-    [c for c in INVALID if all(code[:3] == "OR3" for code, _ in expected(c))],
+    [c for c in INVALID if all(code[:3] == "OR3" for code, *_ in expected(c))],
     ids=lambda p: p.name,
 )
 def test_lint_only_case_passes_json_schema(

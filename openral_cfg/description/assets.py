@@ -44,6 +44,7 @@ class UrdfJoint:
     lower: float | None
     upper: float | None
     velocity: float | None
+    effort: float | None = None  # <limit effort>, N·m or N
 
 
 @dataclass(frozen=True)
@@ -162,15 +163,17 @@ def parse_urdf(text: str) -> UrdfFacts:
         raise ValueError(f"not well-formed XML: {exc}") from exc
     if root.tag != "robot":
         raise ValueError(f"the root element is <{root.tag}>, not <robot>")
-    by_child: dict[str, tuple[str, str, float | None]] = {}
+    by_child: dict[str, tuple[str, str, float | None, float | None]] = {}
     for el in root.findall("joint"):
         child = el.find("child")
         limit = el.find("limit")
         velocity = limit.get("velocity") if limit is not None else None
+        effort = limit.get("effort") if limit is not None else None
         if child is not None and child.get("link"):
             by_child[str(child.get("link"))] = (
                 str(el.get("name", "")), str(el.get("type", "")),
                 _number(velocity) if velocity is not None else None,
+                _number(effort) if effort is not None else None,
             )
     import mujoco  # already a dependency; imported here so lint imports it only when needed
     import numpy as np
@@ -188,7 +191,7 @@ def parse_urdf(text: str) -> UrdfFacts:
         parent = body.parent.name if body.parent is not None else ""
         if parent == "world" or body.name not in by_child:
             continue  # the root link
-        name, jtype, velocity = by_child[body.name]
+        name, jtype, velocity, effort = by_child[body.name]
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, np.asarray(body.quat, dtype=float))
         origin = np.eye(4)
@@ -200,7 +203,7 @@ def parse_urdf(text: str) -> UrdfFacts:
         if mj_joints and jtype in ("revolute", "prismatic") and _has_limit(root, name):
             lower, upper = (float(v) for v in mj_joints[0].range)
         joints.append(UrdfJoint(name, jtype, parent, body.name, origin, axis,  # type: ignore[arg-type]
-                                lower, upper, velocity))
+                                lower, upper, velocity, effort))
     children = {j.child for j in joints}
     roots = sorted(links - children)
     return UrdfFacts(frozenset(links), tuple(joints), roots[0] if len(roots) == 1 else None)

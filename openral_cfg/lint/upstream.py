@@ -9,17 +9,10 @@ from __future__ import annotations
 
 import math
 import re
-from typing import TYPE_CHECKING
 
-from openral_cfg.description.assets import UrdfFacts, UrdfJoint
-from openral_cfg.description.models import JointSpec
-from openral_cfg.description.upstream import UJoint, UpstreamRobot
 from openral_cfg.diagnostics import Diagnostic
 from openral_cfg.lint.context import LintInput
 from openral_cfg.lint.kinematics import tree_order
-
-if TYPE_CHECKING:
-    import numpy as np
 
 FOV_TOLERANCE = 0.01  # 1 %, as for the MJCF fovy (OR307)
 CAMERA_MODALITIES = frozenset({"rgb", "depth", "stereo", "ir"})
@@ -397,157 +390,12 @@ def srdf_mismatch(ctx: LintInput) -> list[Diagnostic]:
 
 
 def urdf_mismatch(ctx: LintInput) -> list[Diagnostic]:
-    """OR340: joints[] against a file: URDF: names, parent/child links, type, origin,
-    axis; limits no looser than the URDF's; then FK agreement of every shared link to
-    1 mm / 0.1° at q = 0 and seeded random configurations."""
+    """OR340 (and OR344, OR345, OR346): joints[] against a file: URDF, by forward
+    kinematics of every joint frame with fixed joints folded, numbers at the precision
+    files print, one finding for a consistent name mapping (lint/urdf_check.py)."""
     robot = ctx.upstream
     if robot is None or ctx.assets is None or ctx.assets.urdf is None:
         return []
-    urdf = ctx.assets.urdf
-    out: list[Diagnostic] = []
-    for i, j in enumerate(robot.joints):
-        u = urdf.joint(j.name)
-        if u is None:
-            # Base joints move the robot in odom and synthetic gripper channels (one
-            # width DoF over two fingers) are not URDF joints by design.
-            if j.role not in ("base", "gripper"):
-                out.append(ctx.report_source(
-                    "OR340", f"joint '{j.name}' is not a joint of the URDF",
-                    ("joints", i, "name"), _closest_hint(j.name, urdf)))
-            continue
-        out.extend(_joint_against_urdf(ctx, i, j, u))
-    if not out:
-        out.extend(_fk_against_urdf(ctx, robot, urdf))
-    return out
+    from openral_cfg.lint import urdf_check
 
-
-def _closest_hint(name: str, urdf: UrdfFacts) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, [u.name for u in urdf.joints], n=1, cutoff=0.6)
-    return f"did you mean '{close[0]}'?" if close else "name the URDF joint this one drives"
-
-
-def _joint_against_urdf(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint) -> list[Diagnostic]:
-    # numpy and the FK load only when a file: URDF is there to compare against.
-    import numpy as np
-
-    from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
-
-    out = []
-    for field, mine, theirs in (("parent_link", j.parent_link, u.parent),
-                                ("child_link", j.child_link, u.child),
-                                ("joint_type", j.joint_type, u.joint_type)):
-        if mine != theirs:
-            out.append(ctx.report_source(
-                "OR340", f"joint '{j.name}' {field} '{mine}' but the URDF says '{theirs}'",
-                ("joints", i, field), f"set {field}: {theirs}"))
-    origin = make_transform(rpy_to_matrix(j.origin_rpy), j.origin_xyz)
-    dist = float(np.linalg.norm(origin[:3, 3] - u.origin[:3, 3]))
-    angle = rotation_angle_deg(origin[:3, :3].T @ u.origin[:3, :3])
-    if dist > URDF_POSITION_M or angle > URDF_ANGLE_DEG:
-        xyz = [round(float(v), 6) for v in u.origin[:3, 3]]
-        out.append(ctx.report_source(
-            "OR340", f"joint '{j.name}' origin is {dist * 1000:.1f} mm / {angle:.2f}° away "
-            f"from the URDF's (xyz {xyz})", ("joints", i, "origin_xyz"),
-            "copy the URDF joint's <origin xyz rpy>"))
-    a = np.asarray(j.axis_xyz, dtype=float)
-    b = np.asarray(u.axis, dtype=float)
-    if j.joint_type != "fixed" and np.linalg.norm(a) > 0 and np.linalg.norm(b) > 0:
-        cos = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
-        if math.degrees(math.acos(max(-1.0, min(1.0, cos)))) > URDF_ANGLE_DEG:
-            out.append(ctx.report_source(
-                "OR340", f"joint '{j.name}' axis_xyz {list(j.axis_xyz)} but the URDF's axis "
-                f"is {[round(float(v), 6) for v in b]}", ("joints", i, "axis_xyz"),
-                "copy the URDF joint's <axis xyz>"))
-    if j.position_limits is not None and u.lower is not None and u.upper is not None \
-            and j.joint_type in ("revolute", "prismatic"):
-        lo, hi = j.position_limits
-        if lo < u.lower - URDF_LIMIT_SLACK or hi > u.upper + URDF_LIMIT_SLACK:
-            out.append(ctx.report_source(
-                "OR340", f"joint '{j.name}' position_limits [{lo:g}, {hi:g}] are looser than "
-                f"the URDF's [{u.lower:g}, {u.upper:g}]", ("joints", i, "position_limits"),
-                "the kernel's envelope must not exceed the robot's own limits"))
-    if j.velocity_limit is not None and u.velocity is not None and u.velocity > 0 \
-            and j.velocity_limit > u.velocity * (1 + URDF_LIMIT_SLACK):
-        out.append(ctx.report_source(
-            "OR340", f"joint '{j.name}' velocity_limit {j.velocity_limit:g} exceeds the "
-            f"URDF's {u.velocity:g}", ("joints", i, "velocity_limit"),
-            "the kernel's envelope must not exceed the robot's own limits"))
-    return out
-
-
-def _as_spec(name: str, jtype: str, parent: str, child: str, origin: np.ndarray,
-             axis: tuple[float, ...]) -> JointSpec:
-    # model_construct: URDF names need not be ROS names and the FK needs no validation.
-    return JointSpec.model_construct(
-        name=name, joint_type=jtype if jtype in ("revolute", "prismatic", "continuous")
-        else "fixed", parent_link=parent, child_link=child,
-        origin_xyz=tuple(float(v) for v in origin[:3, 3]),
-        origin_rpy=matrix_to_rpy(origin[:3, :3]), axis_xyz=tuple(axis),
-        position_limits=None, velocity_limit=None, effort_limit=None, role="other",
-        sim_joint_name=None,
-    )
-
-
-def _fk_against_urdf(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnostic]:
-    """Every link both trees know, posed from base_frame: URDF links through
-    base_frame -> root_frame (base_to_root_xyz_rpy)."""
-    # numpy and the FK load only when a file: URDF is there to compare against.
-    import numpy as np
-
-    from openral_cfg.geometry import make_transform, rotation_angle_deg, rpy_to_matrix
-    from openral_cfg.kinematics import KinematicTree
-
-    mount = robot.assets.urdf
-    root = (mount.root_frame if mount is not None and mount.root_frame else robot.base_frame)
-    offset = (mount.base_to_root_xyz_rpy if mount is not None and mount.base_to_root_xyz_rpy
-              else (0.0,) * 6)
-    theirs = [_as_spec(u.name, u.joint_type, u.parent, u.child, u.origin, u.axis)
-              for u in urdf.joints]
-    if root != robot.base_frame:
-        theirs.append(_as_spec("__mount__", "fixed", robot.base_frame, root,
-                               make_transform(rpy_to_matrix(offset[3:]), offset[:3]),
-                               (0.0, 0.0, 1.0)))
-    mine_tree = KinematicTree(ctx.description.joints, robot.base_frame)
-    their_tree = KinematicTree(theirs, robot.base_frame)
-    shared = [n for n in mine_tree.link_names
-              if n in their_tree.link_index and n != robot.base_frame]
-    if not shared:
-        return []
-    rng = np.random.default_rng(SEED)
-    specs = {j.name: j for j in ctx.description.joints}
-    configs = [dict.fromkeys(mine_tree.movable_names, 0.0)]
-    for _ in range(RANDOM_CONFIGURATIONS):
-        configs.append({n: _sample(specs[n], rng) for n in mine_tree.movable_names})
-    for c, q in enumerate(configs):
-        q_mine = np.array([q[n] for n in mine_tree.movable_names])
-        q_theirs = np.array([q.get(n, 0.0) for n in their_tree.movable_names])
-        p_mine = mine_tree.link_poses(q_mine)[0]
-        p_theirs = their_tree.link_poses(q_theirs)[0]
-        for link in shared:
-            a = p_mine[mine_tree.link_index[link]]
-            b = p_theirs[their_tree.link_index[link]]
-            dist = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
-            angle = rotation_angle_deg(a[:3, :3].T @ b[:3, :3])
-            if dist > URDF_POSITION_M or angle > URDF_ANGLE_DEG:
-                i = next((k for k, j in enumerate(robot.joints) if j.child_link == link), 0)
-                where = "q = 0" if c == 0 else f"random configuration {c} (seed {SEED})"
-                return [ctx.report_source(
-                    "OR340", f"link '{link}' is {dist * 1000:.1f} mm / {angle:.2f}° away from "
-                    f"the URDF's at {where}", ("joints", i),
-                    "check this joint (and base_to_root_xyz_rpy) against the URDF")]
-    return []
-
-
-def matrix_to_rpy(r: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of ``rpy_to_matrix`` (URDF: R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(r[2, 0]))))
-    if abs(math.cos(pitch)) > 1e-9:
-        return (math.atan2(r[2, 1], r[2, 2]), pitch, math.atan2(r[1, 0], r[0, 0]))
-    return (0.0, pitch, math.atan2(-r[0, 1], r[1, 1]))  # gimbal lock: roll folded into yaw
-
-
-def _sample(joint: JointSpec, rng: np.random.Generator) -> float:
-    low, high = joint.position_limits or (-math.pi, math.pi)
-    return float(rng.uniform(low, high))
+    return urdf_check.check(ctx, robot, ctx.assets.urdf)

@@ -1,0 +1,73 @@
+# upstream-format (OpenRAL "0.2") test case, written for openral-cfg: joint1 is looser
+# than the URDF beyond print precision but within 15 %: +-2.09 rad where the URDF says
+# +-2 (4.5 % of the half-range) and 10 rad/s where it says 9 (11 %). A datasheet figure
+# against a derated URDF: two OR344 warnings, a person decides which file is right.
+name: "up_urdf_judged"
+embodiment_kind: "manipulator"
+base_frame: "base_link"
+assets:
+  urdf:
+    ref: "file:up_urdf_judged.urdf"
+joints:
+  - name: "joint1"
+    joint_type: "revolute"
+    parent_link: "base_link"
+    child_link: "link1"
+    origin_xyz: [0, 0, 0.333]
+    position_limits: [-2.09, 2.09]
+    velocity_limit: 10.0
+    effort_limit: 87.0
+    role: "arm"
+  - name: "joint2"
+    joint_type: "revolute"
+    parent_link: "link1"
+    child_link: "link2"
+    origin_xyz: [0.0825, 0, 0.3161]
+    origin_rpy: [-1.5708, 0, 0]
+    position_limits: [-1.763, 1.763]
+    velocity_limit: 2.175
+    effort_limit: 87.0
+    role: "arm"
+  - name: "slide"
+    joint_type: "prismatic"
+    parent_link: "link2"
+    child_link: "hand"
+    origin_xyz: [0, 0.107, 0]
+    origin_rpy: [1.5708, 0, 0]
+    position_limits: [0.0, 0.2]
+    velocity_limit: 0.15
+    effort_limit: 120.0
+    role: "arm"
+capabilities:
+  locomotion: ["none"]
+  has_vision: true
+  has_lidar: false
+  bimanual: false
+  supported_control_modes: ["joint_position"]
+safety:
+  max_ee_speed_m_s: 0.5
+sensors:
+  - name: "scene_camera"
+    modality: "rgb"
+    frame_id: "scene_camera_optical_frame"
+    parent_frame: "base_link"
+    rate_hz: 30.0
+    intrinsics: {width: 640, height: 480, fx: 415.692, fy: 415.692, cx: 320.0, cy: 240.0}
+    encoding: "rgb8"
+  - name: "scene_depth"
+    modality: "depth"
+    frame_id: "scene_depth_optical_frame"
+    parent_frame: "base_link"
+    rate_hz: 10.0
+    intrinsics: {width: 320, height: 240, fx: 207.846, fy: 207.846, cx: 160.0, cy: 120.0}
+    encoding: "32FC1"
+    range_min_m: 0.1
+    range_max_m: 4.0
+collision_geometry:
+  - link_name: "link1"
+    shape: {shape: "capsule", radius_m: 0.06, length_m: 0.3}
+  - link_name: "hand"
+    shape: {radius_m: 0.05}
+allowed_collision_pairs:
+  - [link1, hand]
+schema_version: '0.2'
