@@ -163,11 +163,9 @@ class _Chain:
 
     def relative(self, parent: str, origin: np.ndarray) -> np.ndarray:
         """The frame ``pose[parent] · origin`` relative to ``parent``'s anchor."""
-        import numpy as np
-
         anchor = self.anchor[parent]
-        base = self.pose[anchor] if anchor is not None else np.eye(4)
-        return np.linalg.inv(base) @ self.pose[parent] @ origin
+        frame = self.pose[parent] @ origin
+        return frame if anchor is None else _rigid_inverse(self.pose[anchor]) @ frame
 
     def fixed_path(self, a: str, b: str) -> list[str]:
         """Joint names between links a and b (one above the other, or siblings)."""
@@ -186,6 +184,13 @@ class _Chain:
         return names
 
 
+def _rigid_inverse(t: np.ndarray) -> np.ndarray:
+    out = t.copy()
+    out[:3, :3] = t[:3, :3].T
+    out[:3, 3] = -(t[:3, :3].T @ t[:3, 3])
+    return out
+
+
 def _transform(xyz: tuple[float, ...], rpy: tuple[float, ...]) -> np.ndarray:
     from openral_cfg.geometry import make_transform, rpy_to_matrix
 
@@ -194,11 +199,10 @@ def _transform(xyz: tuple[float, ...], rpy: tuple[float, ...]) -> np.ndarray:
 
 def _angle(r: np.ndarray) -> float:
     """Rotation angle (rad) of a 3x3 rotation matrix, accurate near zero."""
-    import numpy as np
-
-    s = np.linalg.norm([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / 2.0
-    c = (np.trace(r) - 1.0) / 2.0
-    return float(math.atan2(s, c))
+    s = math.sqrt(float(r[2, 1] - r[1, 2]) ** 2 + float(r[0, 2] - r[2, 0]) ** 2
+                  + float(r[1, 0] - r[0, 1]) ** 2) / 2.0
+    c = (float(r[0, 0] + r[1, 1] + r[2, 2]) - 1.0) / 2.0
+    return math.atan2(s, c)
 
 
 def _rpy(r: np.ndarray) -> tuple[float, float, float]:
@@ -218,7 +222,6 @@ def _fmt(values: tuple[float, ...] | list[float], digits: int = 6) -> str:
 
 
 def check(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnostic]:
-
     out: list[Diagnostic] = []
     joints = [(i, j) for i, j in enumerate(robot.joints) if j.role != "base"]
     known = frozenset(urdf.links | {u.name for u in urdf.joints})
@@ -242,7 +245,7 @@ def check(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnos
               else (0.0,) * 6)
     mount_edge = None
     if root is not None and root != base:
-        mount_edge = _Edge("__mount__", "fixed", base, root,
+        mount_edge = _Edge(f"{base} -> {root} (base_to_root_xyz_rpy)", "fixed", base, root,
                            _transform(offset[:3], offset[3:]))
     theirs = [_Edge(u.name, u.joint_type, u.parent, u.child, u.origin) for u in urdf.joints]
     has_parent = {u.child for u in urdf.joints}
@@ -274,13 +277,12 @@ def check(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnos
                     "OR340", f"joint '{j.name}' is not a joint of the URDF",
                     ("joints", i, "name"), _closest_hint(m(j.name), urdf)))
             continue
-        out.extend(_one_joint(ctx, i, j, u, m, (y_chain, u_chain), synthetic, urdf))
+        out.extend(_one_joint(ctx, i, j, u, m, (y_chain, u_chain), synthetic))
     return out
 
 
 def _one_joint(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint, m: Callable[[str], str],
-               chains: tuple[_Chain, _Chain], synthetic: bool,
-               urdf: UrdfFacts) -> list[Diagnostic]:
+               chains: tuple[_Chain, _Chain], synthetic: bool) -> list[Diagnostic]:
     import numpy as np
 
     y_chain, u_chain = chains
@@ -296,8 +298,9 @@ def _one_joint(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint, m: Callable[[str
     parent = m(j.parent_link)
     origin = _transform(j.origin_xyz, j.origin_rpy)
     posed = parent in y_chain.pose and u.parent in u_chain.pose
-    # A parent the URDF lacks is no fold: the URDF's TF never publishes that link.
-    if parent != u.parent and (not posed or parent not in urdf.links):
+    # A parent the URDF's tree lacks (its links and the base_frame -> root_frame mount)
+    # is no fold: the TF published from the URDF never has that link.
+    if parent != u.parent and (not posed or parent not in u_chain.pose):
         return [ctx.report_source(
             "OR340", f"joint '{j.name}' parent_link '{j.parent_link}' but the URDF says "
             f"'{u.parent}'", ("joints", i, "parent_link"), f"set parent_link: {u.parent}")]
@@ -377,9 +380,12 @@ def _one_joint(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint, m: Callable[[str
 
 
 def _between(a: np.ndarray, b: np.ndarray) -> float:
-    import numpy as np
-
-    return float(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
+    """Angle (rad) between two unit vectors, accurate near zero."""
+    ax, ay, az = (float(v) for v in a)
+    bx, by, bz = (float(v) for v in b)
+    cross = math.sqrt((ay * bz - az * by) ** 2 + (az * bx - ax * bz) ** 2
+                      + (ax * by - ay * bx) ** 2)
+    return math.atan2(cross, ax * bx + ay * by + az * bz)
 
 
 def _limits(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint) -> list[Diagnostic]:
