@@ -180,9 +180,9 @@ _TABLE: tuple[CodeInfo, ...] = (
         "a sensor frame is not in joints[] and the URDF that may hold it cannot be read",
     ),
     CodeInfo(
-        "OR344", "urdf-limit-judged", "warning",
-        "a limit is looser than the URDF's beyond print precision but within 15 %: a person "
-        "must say which file is right",
+        "OR344", "urdf-difference-judged", "warning",
+        "a limit looser than the URDF's by at most 15 %, or a frame/axis within 1 mm / 0.1°, "
+        "beyond print precision: a person must say which file is right",
     ),
     CodeInfo(
         "OR345", "urdf-fixed-joint-folded", "info",

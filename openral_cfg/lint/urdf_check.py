@@ -22,6 +22,9 @@ compared the way the two files mean the robot, not row by row.
   datasheet figure against a derated or rounded URDF (10 vs 9 rad/s, ±2.09 vs ±2 rad)
   needs a person to say which file is right. The kernel enforces robot.yaml's value
   either way; ``lint --strict`` makes the warning fail.
+- **Frames and axes** off by more than print precision are OR340, except within the MJCF
+  check's tolerance (OR313: 1 mm / 0.1°), where they are OR344 too: 3.14 for π in an
+  rpy (1.6 mrad) is beyond 0.05 % but not a different robot.
 """
 
 from __future__ import annotations
@@ -44,6 +47,10 @@ ANGLE_TOL = 1e-3  # rad (and rad/s): 1 mrad
 LENGTH_TOL = 1e-4  # m (and m/s): 0.1 mm
 RELATIVE_TOL = 5e-4  # 0.05 % of the value
 JUDGE_FRACTION = 0.15  # looser by at most this much: a warning (OR344), beyond: OR340
+# Frames and axes off by more than print precision but within the MJCF check's tolerance
+# (OR313: 1 mm / 0.1°, below what the kernel's capsules resolve): OR344, beyond: OR340.
+JUDGE_POSITION_M = 1e-3
+JUDGE_ANGLE_RAD = math.radians(0.1)
 MOVABLE = ("revolute", "continuous", "prismatic")
 
 
@@ -106,8 +113,14 @@ def find_mapping(evidence: list[str], everything: list[str],
     if not votes:
         return None
     # Most names explained; then the longer affix ('left_' over '_'); then a stable order.
-    (kind, side, affix), names = max(
-        votes.items(), key=lambda kv: (len(kv[1]), len(kv[0][2]), kv[0]))
+    most = max(len(v) for v in votes.values())
+    top = sorted((k for k, v in votes.items() if len(v) == most), key=lambda k: -len(k[2]))
+    kind, side, affix = top[0]
+    names = votes[top[0]]
+    # Two different affixes explaining as many names (left_ and right_ of a bimanual URDF)
+    # is no consistent mapping; 'ur_' over '_' (one inside the other) is.
+    if any(k[2] not in affix for k in top[1:]):
+        return None
     if len(names) < 2 or 2 * len(names) < len(unmatched):
         return None
     pairs = []
@@ -342,9 +355,12 @@ def _one_joint(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint, m: Callable[[str
         note = (f"; parent_link '{j.parent_link}' where the URDF says '{u.parent}'"
                 if parent != u.parent else "")
         anchor = (y_chain.anchor[parent] or y_chain.root) if posed else j.parent_link
+        small = dist <= JUDGE_POSITION_M and angle <= JUDGE_ANGLE_RAD
         out.append(ctx.report_source(
-            "OR340", f"joint '{j.name}' frame is {dist * 1000:.1f} mm / {angle * 1000:.1f} mrad "
-            f"from the URDF's, posed from '{anchor}' at q = 0{note}", key,
+            "OR344" if small else "OR340",
+            f"joint '{j.name}' frame is {dist * 1000:.2f} mm / {angle * 1000:.2f} mrad "
+            f"from the URDF's, posed from '{anchor}' at q = 0{note}"
+            + (" (more than print precision, within 1 mm / 0.1°)" if small else ""), key,
             f"from parent_link '{j.parent_link}' the URDF's frame is origin_xyz: {_fmt(xyz)}, "
             f"origin_rpy: {_fmt(rpy)}"))
     elif folded:
@@ -371,7 +387,8 @@ def _one_joint(ctx: LintInput, i: int, j: UJoint, u: UrdfJoint, m: Callable[[str
         if in_anchor > ANGLE_TOL and (frame_ok or local > ANGLE_TOL):
             want = rel_mine[:3, :3].T @ rel_theirs[:3, :3] @ axis_theirs
             out.append(ctx.report_source(
-                "OR340", f"joint '{j.name}' axis_xyz {_fmt(list(j.axis_xyz))} is "
+                "OR344" if in_anchor <= JUDGE_ANGLE_RAD else "OR340",
+                f"joint '{j.name}' axis_xyz {_fmt(list(j.axis_xyz))} is "
                 f"{in_anchor * 1000:.0f} mrad ({math.degrees(in_anchor):.1f}°) from the URDF's "
                 f"axis {_fmt(list(u.axis))}", ("joints", i, "axis_xyz"),
                 f"set axis_xyz: {_fmt([float(v) for v in want], 4)}"))

@@ -120,7 +120,7 @@ def test_a_mapping_does_not_hide_a_real_difference(tmp_path: Path) -> None:
                          ("    origin_xyz: [0, 0, 0.3]\n", "    origin_xyz: [0, 0, 0.32]\n"))
     assert found(result) == [("OR340", 25, 5), ("OR346", 7, 1)]
     (err,) = [d for d in result.diagnostics if d.code == "OR340"]
-    assert "20.0 mm" in err.message and "posed from 'link1'" in err.message
+    assert "20.00 mm" in err.message and "posed from 'link1'" in err.message
 
 
 # --- the chain by FK --------------------------------------------------------------------
@@ -146,7 +146,7 @@ def test_a_fold_without_the_yaw_is_one_error_on_origin_rpy(tmp_path: Path) -> No
     result = lint_edited(tmp_path, FOLD, ("    origin_rpy: [0, 0, 3.1415927]\n", ""))
     (d,) = result.diagnostics
     assert (d.code, d.line, d.col) == ("OR340", 16, 5)  # origin_xyz: no origin_rpy key
-    assert "0.0 mm / 3141.6 mrad" in d.message
+    assert "0.00 mm / 3141.59 mrad" in d.message
     assert "parent_link 'base_link' where the URDF says 'base_link_inertia'" in d.message
     assert d.hint is not None and "origin_rpy: [0, 0, 3.14159]" in d.hint
     # Its children are compared against their own anchors: not reported again.
@@ -158,7 +158,26 @@ def test_a_rotated_frame_is_reported_on_origin_rpy(tmp_path: Path) -> None:
                                           "    origin_rpy: [1.5808, 0, 0]\n"))
     (d,) = result.diagnostics[1:]  # after the fold info
     assert (d.code, d.line, d.col) == ("OR340", 26, 5)
-    assert "0.0 mm / 10.0 mrad" in d.message
+    assert "0.00 mm / 10.00 mrad" in d.message
+
+
+@pytest.mark.parametrize(("edit", "code", "line"), [
+    (("    origin_xyz: [-0.425, 0, 0]\n", "    origin_xyz: [-0.4255, 0, 0]\n"), "OR344", 35),
+    (("    origin_xyz: [-0.425, 0, 0]\n", "    origin_xyz: [-0.4262, 0, 0]\n"), "OR340", 35),
+    (("    origin_rpy: [1.5708, 0, 0]\n", "    origin_rpy: [1.5708, 0, 0.0016]\n"), "OR344", 26),
+    (("    origin_rpy: [1.5708, 0, 0]\n", "    origin_rpy: [1.5708, 0, 0.002]\n"), "OR340", 26),
+])
+def test_frames_beyond_print_precision_within_1_mm_or_0_1_deg_are_judged(
+        tmp_path: Path, edit: tuple[str, str], code: str, line: int) -> None:
+    # 0.5 mm and 1.6 mrad (what 3.14 for pi is) are warnings; 1.2 mm and 2 mrad errors.
+    result = lint_edited(tmp_path, FOLD, edit)
+    assert [(d.code, d.line) for d in result.diagnostics[1:]] == [(code, line)]
+
+
+def test_two_affixes_explaining_as_many_names_are_no_mapping() -> None:
+    # A bimanual URDF (left_ and right_) against an unprefixed single arm: ambiguous.
+    known = frozenset({"left_a", "left_b", "right_a", "right_b"})
+    assert find_mapping(["a", "b"], ["a", "b"], known) is None
 
 
 def test_rotations_within_one_mrad_are_the_same(tmp_path: Path) -> None:
