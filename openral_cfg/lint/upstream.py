@@ -369,9 +369,16 @@ def srdf_mismatch(ctx: LintInput) -> list[Diagnostic]:
         return []
     srdf = ctx.assets.srdf
     disabled = {frozenset(p) for p in srdf.disabled}
+    # Through the one prefix/suffix OR346 reports (the SRDF names the URDF's links).
+    mapping = None
+    if ctx.assets.urdf is not None:
+        from openral_cfg.lint.urdf_check import name_mapping
+
+        mapping = name_mapping(ctx.upstream, ctx.assets.urdf)
+    m = mapping if mapping is not None else str
     out = []
     for i, (a, b) in enumerate(ctx.upstream.allowed_collision_pairs):
-        if frozenset((a, b)) not in disabled:
+        if frozenset((m(a), m(b))) not in disabled:
             out.append(ctx.report_source(
                 "OR341",
                 f"allowed collision pair [{a}, {b}] is not disabled in the SRDF: the kernel "

@@ -234,20 +234,31 @@ def _fmt(values: tuple[float, ...] | list[float], digits: int = 6) -> str:
 # --- the check --------------------------------------------------------------------------
 
 
-def check(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnostic]:
-    out: list[Diagnostic] = []
-    joints = [(i, j) for i, j in enumerate(robot.joints) if j.role != "base"]
+def name_mapping(robot: UpstreamRobot, urdf: UrdfFacts) -> NameMap | None:
+    """The consistent prefix/suffix between joints[] (with base_frame) and the URDF, if
+    any. OR341 maps allowed_collision_pairs through it too: the SRDF names the URDF's
+    links, so one prefix must not become one warning per pair there either."""
     known = frozenset(urdf.links | {u.name for u in urdf.joints})
     mount = robot.assets.urdf
     root_frame = mount.root_frame if mount is not None else None
     evidence = [robot.base_frame]
     everything = [robot.base_frame] + ([root_frame] if root_frame else [])
-    for _, j in joints:
+    for j in robot.joints:
+        if j.role == "base":
+            continue
         if j.role != "gripper":
             evidence += [j.name, j.child_link]
         evidence.append(j.parent_link)
         everything += [j.name, j.parent_link, j.child_link]
-    mapping = find_mapping(evidence, everything, known)
+    return find_mapping(evidence, everything, known)
+
+
+def check(ctx: LintInput, robot: UpstreamRobot, urdf: UrdfFacts) -> list[Diagnostic]:
+    out: list[Diagnostic] = []
+    joints = [(i, j) for i, j in enumerate(robot.joints) if j.role != "base"]
+    mount = robot.assets.urdf
+    root_frame = mount.root_frame if mount is not None else None
+    mapping = name_mapping(robot, urdf)
     m: Callable[[str], str] = mapping if mapping is not None else str
     if mapping is not None:
         out.append(_mapping_finding(ctx, robot, mapping))

@@ -118,9 +118,19 @@ def test_prefixed_joint_and_link_names_are_one_warning(tmp_path: Path) -> None:
 def test_a_mapping_does_not_hide_a_real_difference(tmp_path: Path) -> None:
     result = lint_edited(tmp_path, CASES / "valid" / "up_urdf_prefix",
                          ("    origin_xyz: [0, 0, 0.3]\n", "    origin_xyz: [0, 0, 0.32]\n"))
-    assert found(result) == [("OR340", 25, 5), ("OR346", 7, 1)]
+    assert found(result) == [("OR340", 26, 5), ("OR346", 7, 1)]
     (err,) = [d for d in result.diagnostics if d.code == "OR340"]
     assert "20.00 mm" in err.message and "posed from 'link1'" in err.message
+
+
+def test_allowed_pairs_are_read_through_the_mapping_too(tmp_path: Path) -> None:
+    # [left_link1, left_hand] is the SRDF's [link1, hand]: no OR341 for the prefix; a pair
+    # the SRDF does not disable is still one.
+    result = lint_edited(tmp_path, CASES / "valid" / "up_urdf_prefix",
+                         ("  - [left_link1, left_hand]\n",
+                          "  - [left_link1, left_hand]\n  - [left_base_link, left_hand]\n"))
+    assert found(result) == [("OR341", 82, 5), ("OR346", 7, 1)]
+    assert "[left_base_link, left_hand]" in result.diagnostics[1].message
 
 
 # --- the chain by FK --------------------------------------------------------------------

@@ -1,13 +1,14 @@
 # upstream-format (OpenRAL "0.2") test case, written for openral-cfg: the left arm of a
 # pair, whose link names all carry the prefix "left_" that the vendored URDF (generated
-# without the xacro prefix) lacks. One cause, one finding: OR346 lists the pairs, and
-# the chain is then compared through the mapping (it agrees).
+# without the xacro prefix) lacks, like its SRDF. One cause, one finding: OR346 lists the
+# pairs, and the chain and the allowed pair (OR341) are compared through the mapping.
 name: "up_urdf_prefix"
 embodiment_kind: "manipulator"
 base_frame: "left_base_link"
 assets:
   urdf:
     ref: "file:up_urdf_prefix.urdf"
+  srdf: "file:up_urdf_prefix.srdf"
 joints:
   - name: "joint1"
     joint_type: "revolute"
