@@ -99,7 +99,7 @@ def find_mapping(evidence: list[str], everything: list[str],
         return None
     votes: dict[tuple[str, str, str], set[str]] = {}
     for n in unmatched:
-        for u in known:
+        for u in sorted(known):
             if len(n) > len(u):
                 if n.endswith(u):
                     votes.setdefault(("prefix", "robot.yaml", n[: -len(u)]), set()).add(n)
@@ -114,7 +114,7 @@ def find_mapping(evidence: list[str], everything: list[str],
         return None
     # Most names explained; then the longer affix ('left_' over '_'); then a stable order.
     most = max(len(v) for v in votes.values())
-    top = sorted((k for k, v in votes.items() if len(v) == most), key=lambda k: -len(k[2]))
+    top = sorted((k for k, v in votes.items() if len(v) == most), key=lambda k: (-len(k[2]), k))
     kind, side, affix = top[0]
     names = votes[top[0]]
     # Two different affixes explaining as many names (left_ and right_ of a bimanual URDF)

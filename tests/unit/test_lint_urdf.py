@@ -264,3 +264,23 @@ def test_effort_limit_is_compared_too(tmp_path: Path) -> None:
     (d,) = result.diagnostics
     assert (d.code, d.line) == ("OR340", 18)
     assert "effort_limit 12.5 is looser than the URDF's 10 N·m by 25%" in d.message
+
+
+def test_the_hinted_rpy_is_the_rotation_including_gimbal_lock() -> None:
+    # The OR340 hint prints the origin_rpy that poses the URDF's frame: _rpy must invert
+    # rpy_to_matrix everywhere, pitch = ±pi/2 included.
+    import math
+
+    import numpy as np
+
+    from openral_cfg.geometry import rpy_to_matrix
+    from openral_cfg.lint.urdf_check import _angle, _rpy
+
+    rng = np.random.default_rng(1)
+    for k in range(400):
+        rpy = rng.uniform(-math.pi, math.pi, 3)
+        if k % 4 == 0:
+            rpy[1] = math.copysign(math.pi / 2, rpy[1])
+        r = rpy_to_matrix(rpy)
+        assert _angle(r.T @ rpy_to_matrix(_rpy(r))) < 1e-9
+    assert _angle(rpy_to_matrix((0.0, 0.0, 1e-6))) == pytest.approx(1e-6, rel=1e-6)
