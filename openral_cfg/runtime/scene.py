@@ -32,10 +32,13 @@ MjcfFile = Annotated[
 
 
 class SceneObject(BaseModel):
+    """A body of the scene MJCF that the detector may label and the grab may lift."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    label: RosName
-    body: RosName
+    label: RosName = Field(description=(
+        "What the detector calls it, and the LABEL of `--recall` and `--grab`; unique."))
+    body: RosName = Field(description="The scene MJCF's <body> that is this object; unique.")
 
 
 class SceneDescription(BaseModel):
@@ -43,15 +46,23 @@ class SceneDescription(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    schema_version: Literal[1]
-    name: RosName
-    mjcf: MjcfFile
-    robot_start: Pose2D = Pose2D()
+    schema_version: Literal[1] = Field(description="1, the only scene format.")
+    name: RosName = Field(description=(
+        "Scene name, the NAME of `--scene`; by convention the file's stem."))
+    mjcf: MjcfFile = Field(description=(
+        "The scene's MJCF, a file name beside this YAML (no folders); the robot's MJCF is "
+        "composed into it."))
+    robot_start: Pose2D = Field(Pose2D(), description=(
+        "Where the robot's sim.base_body starts, in the scene's world frame."))
     # Per-robot start poses (keyed by robot.yaml name) for robots that need another spot.
-    robot_start_overrides: dict[RosName, Pose2D] = Field(default_factory=dict)
-    objects: tuple[SceneObject, ...] = ()
+    robot_start_overrides: dict[RosName, Pose2D] = Field(default_factory=dict, description=(
+        "Start poses by robot name (robot.yaml's name), for robots that need another spot "
+        "than robot_start."))
+    objects: tuple[SceneObject, ...] = Field((), description=(
+        "The scene's objects: the bodies the detector labels."))
     # Named alternatives to robot_start (`openral run --start NAME`), any robot.
-    start_poses: dict[RosName, Pose2D] = Field(default_factory=dict)
+    start_poses: dict[RosName, Pose2D] = Field(default_factory=dict, description=(
+        "Named alternatives to robot_start for any robot, chosen with `--start NAME`."))
 
     @model_validator(mode="after")
     def _unique_objects(self) -> SceneDescription:
@@ -76,9 +87,20 @@ class SceneError(ValueError):
     """A scene file that cannot be used; the message starts with the file's path."""
 
 
+# Pose2D is the compiler's params model (compiler/params.py); its fields are described
+# here, for the scene schema only, until that model carries descriptions of its own.
+POSE2D_DESCRIPTIONS = {
+    "xyz": "Position of the robot's root, metres, in the scene's world frame (z up).",
+    "yaw_deg": "Heading of the robot's root about the world's +z, degrees "
+               "(0: facing +x, counter-clockwise positive).",
+}
+
+
 def scene_json_schema() -> dict[str, Any]:
     """JSON Schema of scenes/<name>.yaml, stamped like the other generated schemas."""
     schema = SceneDescription.model_json_schema()
+    for name, text in POSE2D_DESCRIPTIONS.items():
+        schema["$defs"]["Pose2D"]["properties"][name].setdefault("description", text)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["$id"] = "urn:openral-cfg:schema:scene.schema.json"
     schema["title"] = "openral scene"
