@@ -15,6 +15,8 @@ import os
 # another. This must happen before anything imports mujoco (lint does, for MJCF facts).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from typing import Annotated
+
 import typer
 
 from openral_cfg.commands import bench, examples, lint, node, plan, run, schema
@@ -23,9 +25,32 @@ app = typer.Typer(
     name="openral",
     help="Lint robot descriptions, compile them into safety-checked plans, render and run them.",
     no_args_is_help=True,
-    add_completion=False,
+    # --install-completion / --show-completion (bash, zsh, fish, PowerShell).
+    add_completion=True,
     pretty_exceptions_enable=False,
+    # Plain help: click's layout wraps long option names onto their own line at 80
+    # columns, where rich's table cuts them ("--enable-octom…") and adds a type column.
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"openral-cfg {version('openral-cfg')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    _show_version: Annotated[bool, typer.Option(
+        "--version", callback=_version, is_eager=True, help="print the version and exit")
+    ] = False,
+) -> None:
+    """Lint robot descriptions, compile them into safety-checked plans, render and run them."""
+
 
 for _module in (lint, schema, plan, run, node, bench, examples):
     _module.register(app)

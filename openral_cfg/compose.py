@@ -56,32 +56,56 @@ def resolve_robot(robot: str, robots_dir: Path | None) -> ResolvedRobot | Diagno
     (after symlinks); a PATH names a robot.yaml, anchored at --robots-dir if given, else
     at the robot folder's parent, and must resolve inside that anchor too."""
     origin: RobotsDirOrigin = "given"
+    if robots_dir is not None and not robots_dir.is_dir():
+        return _no_robots_dir(robots_dir)
     if is_path_argument(robot):
         file = Path(robot)
         if file.is_dir():  # a robot folder stands for its robot.yaml
             file = file / ROBOT_FILE
         root = robots_dir if robots_dir is not None else file.parent.parent
+        shown = str(root)
     else:
         chosen: RobotsDir = default_robots_dir(robots_dir)
-        root, origin = chosen.path, chosen.origin
+        root, origin, shown = chosen.path, chosen.origin, chosen.describe()
         if not _NAME.match(robot):
-            return _not_found(robot, f"--robot {robot!r} is not a ROS name", root)
+            return _not_found(robot, f"{robot!r} is not a ROS name", root, shown)
         file = root / robot / ROBOT_FILE
     resolved, anchor = file.resolve(), root.resolve()
     if not resolved.is_relative_to(anchor):
-        return _not_found(robot, f"--robot {robot!r} resolves outside {root}", root)
+        return _not_found(robot, f"{robot!r} resolves outside {shown}", root, shown)
+    if not resolved.is_file() and is_path_argument(robot):
+        return diag("OR413", f"no such file {file}", path=ROBOT_FLAG)
     if not resolved.is_file():
-        return _not_found(robot, f"no {ROBOT_FILE} for --robot {robot!r} in {root}", root)
+        return _not_found(robot, f"no {ROBOT_FILE} for {robot!r} in {shown}", root, shown)
     return ResolvedRobot(
         file=file, robots_dir=root, description_path=resolved.relative_to(anchor).as_posix(),
         origin=origin,
     )
 
 
-def _not_found(robot: str, message: str, root: Path) -> Diagnostic:
-    known = sorted(p.parent.name for p in root.glob(f"*/{ROBOT_FILE}")) if root.is_dir() else []
-    hint = f"robots in {root}: {', '.join(known)}" if known else "pass --robots-dir DIR"
-    return diag("OR413", message, path=robot, hint=hint)
+# OR413 is about the --robot value, not about a file: the flag is its location.
+ROBOT_FLAG = "--robot"
+
+
+def _not_found(robot: str, message: str, root: Path, shown: str) -> Diagnostic:
+    """``shown`` names the robots dir as the user knows it (``./robots``, ``the bundled
+    examples`` or the path given)."""
+    from openral_cfg.wording import known_hint
+
+    known = [p.parent.name for p in root.glob(f"*/{ROBOT_FILE}")] if root.is_dir() else []
+    if known:
+        hint = known_hint(robot, known, f"robots in {shown}")
+    else:
+        hint = (f"{shown} holds no robot folders (NAME/{ROBOT_FILE}); `openral examples copy "
+                "DIR` writes two to start from")
+    return diag("OR413", message, path=ROBOT_FLAG, hint=hint)
+
+
+def _no_robots_dir(given: Path) -> Diagnostic:
+    what = "is not a folder" if given.exists() else "does not exist"
+    return diag("OR413", f"{given} {what}", path="--robots-dir",
+                hint="`openral examples copy DIR` writes DIR/robots to start from; without "
+                "--robots-dir, ./robots is used if it exists, else the bundled examples")
 
 
 def scene_problem(scene: str | None, scenes: Path, path: str,
@@ -93,14 +117,15 @@ def scene_problem(scene: str | None, scenes: Path, path: str,
         return None
     if any((scenes / f"{scene}{suffix}").is_file() for suffix in SCENE_SUFFIXES):
         return None
-    known = (sorted({p.stem for p in scenes.iterdir() if p.suffix in SCENE_SUFFIXES})
-             if scenes.is_dir() else [])
-    return diag(
-        "OR415",
-        f"unknown scene {scene!r}",
-        path=path,
-        hint=f"scenes in {scenes}: {', '.join(known) or 'none'}",
-    )
+    from openral_cfg.wording import known_hint
+
+    if not scenes.is_dir():
+        hint = (f"{scenes} does not exist; give --scenes-dir DIR, or put scenes/ beside the "
+                "robots dir")
+    else:
+        known = {p.stem for p in scenes.iterdir() if p.suffix in SCENE_SUFFIXES}
+        hint = known_hint(scene, known, f"scenes in {scenes}")
+    return diag("OR415", f"unknown scene {scene!r}", path=path, hint=hint)
 
 
 def start_problem(scene: str | None, start: str, scenes: Path, path: str) -> list[Diagnostic]:
@@ -116,8 +141,10 @@ def start_problem(scene: str | None, start: str, scenes: Path, path: str) -> lis
         return [diag("OR602", str(exc), path=path)]
     if start in names:
         return []
+    from openral_cfg.wording import known_hint
+
     return [diag("OR452", f"scene {scene} has no start pose {start!r}", path=path,
-                 hint=f"start poses in {scene}: {', '.join(names) or 'none'}")]
+                 hint=known_hint(start, names, f"start poses in {scene}"))]
 
 
 def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,

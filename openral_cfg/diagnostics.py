@@ -387,9 +387,18 @@ def printable(text: str) -> str:
     )
 
 
+def location(d: Diagnostic) -> str:
+    """``path:line:col``, ``path:line``, or ``path`` alone: a position of 0 means none
+    (a finding about a whole file, or about a flag named as the path), and printing it as
+    ``:0:0`` would point editors at a line that does not exist."""
+    where = printable(d.path)
+    if d.line > 0:
+        where += f":{d.line}" + (f":{d.col}" if d.col > 0 else "")
+    return where
+
+
 def format_text(d: Diagnostic) -> str:
-    head = (f"{printable(d.path)}:{d.line}:{d.col}: {d.code} {d.severity}: "
-            f"{printable(d.message)}")
+    head = f"{location(d)}: {d.code} {d.severity}: {printable(d.message)}"
     return head if not d.hint else f"{head}\n  hint: {printable(d.hint)}"
 
 

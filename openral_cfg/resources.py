@@ -25,8 +25,9 @@ Origin = Literal["given", "working_dir", "bundled"]
 ROBOTS_DIR_NAME = "robots"
 SCENES_DIR_NAME = "scenes"
 DEFAULT_SCENE = "kitchen"
-# What `openral examples copy` writes: the shipped robots and scenes, nothing else.
-EXAMPLE_KINDS: tuple[Kind, ...] = ("robots", "scenes")
+# What `openral examples copy` writes: the shipped robots and scenes, and the schemas
+# their `# yaml-language-server: $schema=../../schemas/...` lines point at (beside robots/).
+EXAMPLE_KINDS: tuple[Kind, ...] = ("robots", "scenes", "schemas")
 _NOT_DATA = ("__init__.py", "__pycache__", "*.pyc")
 
 
@@ -85,9 +86,10 @@ def scenes_dir(given: Path | None, robots: Path) -> Path:
 
 
 def copy_examples(dest: Path) -> list[Path]:
-    """Copy the bundled robots and scenes into ``dest/robots`` and ``dest/scenes``.
+    """Copy the bundled robots, scenes and schemas into ``dest/robots``, ``dest/scenes``
+    and ``dest/schemas``.
 
-    Refuses (FileExistsError) if either exists: a user's edited robots are never written
+    Refuses (FileExistsError) if any exists: a user's edited robots are never written
     over. Copies into a temporary folder inside ``dest`` first and renames, so a failed
     copy leaves nothing half-written. Returns the folders written."""
     import shutil  # here: shutil and tempfile cost every command ~10 ms to import

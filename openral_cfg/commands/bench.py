@@ -28,7 +28,7 @@ class _LazyBenches(TyperGroup):
         if module_name is None:
             return None
         module = importlib.import_module(f"openral_cfg.bench.{module_name}")
-        one = typer.Typer()
+        one = typer.Typer(rich_markup_mode=None)  # plain help, like the root's
         module.register(one)
         # typer vendors its click; go through typer's own builder, not a click import.
         return typer.main.get_group(one).get_command(ctx, cmd_name)

@@ -1,7 +1,8 @@
 """`openral examples copy DIR`: write the bundled example robots and scenes into DIR.
 
 A user who installed the package starts from these: `openral examples copy .` gives
-``./robots`` and ``./scenes``, which every command then uses by default. Existing
+``./robots`` and ``./scenes``, which every command then uses by default, and
+``./schemas``, so the files' ``$schema`` lines resolve in an editor. Existing
 folders are never written over (exit 1); a failed copy leaves nothing half-written.
 """
 
@@ -14,10 +15,12 @@ import typer
 
 
 def copy_command(
-    dest: Annotated[Path, typer.Argument(help="folder to create robots/ and scenes/ in",
-                                         show_default=False)],
+    dest: Annotated[Path, typer.Argument(
+        help="folder to create robots/, scenes/ and schemas/ in", metavar="DIR",
+        show_default=False)],
 ) -> None:
-    """Copy the bundled example robots (panda_mobile, franka_panda) and scenes to DIR."""
+    """Copy the bundled example robots (panda_mobile, franka_panda), scenes and the
+    schemas their $schema lines name to DIR."""
     from openral_cfg.resources import copy_examples
 
     if dest.exists() and not dest.is_dir():
@@ -38,5 +41,6 @@ def copy_command(
 def register(app: typer.Typer) -> None:
     examples_app = typer.Typer(no_args_is_help=True,
                                help="The example robots and scenes shipped with openral.")
-    examples_app.command("copy")(copy_command)
+    examples_app.command("copy", short_help="Copy the example robots, scenes and schemas to DIR.")(
+        copy_command)
     app.add_typer(examples_app, name="examples")

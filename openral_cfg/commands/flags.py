@@ -23,17 +23,38 @@ from openral_cfg.resources import DEFAULT_SCENE
 if TYPE_CHECKING:  # pydantic models: imported when options are built, not for --help
     from openral_cfg.compiler.options import LaunchOptions
 
+def complete_robot(ctx: typer.Context, incomplete: str) -> list[str]:
+    """Shell completion of --robot: the robot folders of --robots-dir (or its default)."""
+    from openral_cfg.resources import robots_dir
+
+    root = robots_dir(ctx.params.get("robots_dir")).path
+    return sorted(p.parent.name for p in root.glob("*/robot.yaml")
+                  if p.parent.name.startswith(incomplete or ""))
+
+
+def complete_scene(ctx: typer.Context, incomplete: str) -> list[str]:
+    """Shell completion of --scene: the scene files of --scenes-dir (or its default)."""
+    from openral_cfg.resources import robots_dir, scenes_dir
+
+    root = scenes_dir(ctx.params.get("scenes_dir"), robots_dir(ctx.params.get("robots_dir")).path)
+    return sorted(p.stem for p in root.glob("*.yaml") if p.stem.startswith(incomplete or ""))
+
+
 RobotOpt = Annotated[str, typer.Option(
-    "--robot", help="robot NAME in --robots-dir, or a robot.yaml PATH", show_default=False)]
+    "--robot", help="robot NAME in --robots-dir, or a robot.yaml PATH", metavar="NAME|PATH",
+    autocompletion=complete_robot, show_default=False)]
 RobotsDirOpt = Annotated[Path | None, typer.Option(
-    "--robots-dir", help="folder of robot folders (default: ./robots if it exists, else the "
+    "--robots-dir", metavar="DIR",
+    help="folder of robot folders (default: ./robots if it exists, else the "
     "bundled examples)", show_default=False)]
 ScenesDirOpt = Annotated[Path | None, typer.Option(
-    "--scenes-dir", help="folder of scenes (default: scenes/ beside the robots dir, or "
+    "--scenes-dir", metavar="DIR",
+    help="folder of scenes (default: scenes/ beside the robots dir, or "
     "./scenes, if it exists; else the bundled scenes)", show_default=False)]
 SceneOpt = Annotated[str | None, typer.Option(
-    "--scene", help=f"scene to place a simulated robot into (default: {DEFAULT_SCENE})",
-    show_default=False)]
+    "--scene", metavar="NAME",
+    help=f"scene to place a simulated robot into (default: {DEFAULT_SCENE})",
+    autocompletion=complete_scene, show_default=False)]
 OctomapOpt = Annotated[bool | None, typer.Option(
     "--enable-octomap/--no-enable-octomap", help="build a world voxel map [default: off]",
     show_default=False)]
@@ -46,7 +67,8 @@ DetectorOpt = Annotated[bool | None, typer.Option(
     help="run the detector and world state (needs --enable-octomap) [default: off]",
     show_default=False)]
 SetOpt = Annotated[list[str] | None, typer.Option(
-    "--set", help="component.param=value, repeatable", show_default=False)]
+    "--set", help="override a component parameter (repeatable)",
+    metavar="COMPONENT.PARAM=VALUE", show_default=False)]
 
 
 @dataclass(frozen=True)

@@ -38,11 +38,12 @@ def promote_warnings(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
 
 
 def summary(files: int, diagnostics: list[Diagnostic]) -> str:
+    from openral_cfg.wording import plural
+
     counts = {s: sum(d.severity == s for d in diagnostics) for s in ("error", "warning", "info")}
-    noun = "file" if files == 1 else "files"
     return (
-        f"openral lint: {files} {noun}, {counts['error']} errors, "
-        f"{counts['warning']} warnings, {counts['info']} info"
+        f"openral lint: {plural(files, 'file')}, {plural(counts['error'], 'error')}, "
+        f"{plural(counts['warning'], 'warning')}, {counts['info']} info"
     )
 
 
@@ -52,6 +53,7 @@ def lint_command(
         typer.Argument(
             help="robot.yaml files or directories searched for robot.yaml (default: ./robots "
             "if it exists, else the bundled examples)",
+            metavar="PATH",
             show_default=False,
         ),
     ] = None,
@@ -96,4 +98,5 @@ def lint_command(
 
 
 def register(app: typer.Typer) -> None:
-    app.command("lint")(lint_command)
+    app.command("lint", short_help="Check robot.yaml files: YAML, schema, semantics, MJCF.")(
+        lint_command)

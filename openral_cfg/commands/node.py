@@ -27,30 +27,33 @@ def _default_domain() -> int:
 
 
 def node_command(
-    kind: Annotated[str, typer.Argument(help="the component kind to run (e.g. safety_kernel)")],
+    kind: Annotated[str, typer.Argument(help="the component kind to run (e.g. safety_kernel)",
+                                        metavar="KIND")],
     plan_file: Annotated[Path, typer.Option("--plan", help="a plan written by "
-                                            "`openral plan --format json`")],
+                                            "`openral plan --format json`", metavar="FILE")],
     plan_hash: Annotated[str | None, typer.Option(
-        "--plan-hash", help="refuse a plan whose hash is not this one",
+        "--plan-hash", help="refuse a plan whose hash is not this one", metavar="HASH",
         show_default=False)] = None,
     domain_id: Annotated[int | None, typer.Option(
-        "--domain-id", min=0, max=232, help="DDS domain (default: $ROS_DOMAIN_ID or 0)",
+        "--domain-id", min=0, max=232, metavar="N",
+        help="DDS domain (default: $ROS_DOMAIN_ID or 0)",
         show_default=False)] = None,
     duration: Annotated[float | None, typer.Option(
-        "--duration", min=0.0, max=3600.0,
+        "--duration", min=0.0, max=3600.0, metavar="SECONDS",
         help="sim seconds to run (default: until stopped, as under ros2 launch)",
         show_default=False)] = None,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="random seed", metavar="N")] = 0,
     robots_dir: RobotsDirOpt = None,
     scenes_dir: ScenesDirOpt = None,
     result_file: Annotated[Path | None, typer.Option(
         "--result-file", help="write this process's result (JSON) here at exit",
+        metavar="FILE",
         show_default=False)] = None,
     ack_timeout: Annotated[float, typer.Option(
-        "--ack-timeout", min=0.1, max=600.0,
+        "--ack-timeout", min=0.1, max=600.0, metavar="SECONDS",
         help="wall seconds a silent peer is waited for before it is taken for dead")] = 3.0,
     clock_timeout: Annotated[float, typer.Option(
-        "--clock-timeout", min=0.1, max=600.0,
+        "--clock-timeout", min=0.1, max=600.0, metavar="SECONDS",
         help="wall seconds without /clock before this process ends")] = 6.0,
     project_implementations: Annotated[bool, typer.Option(
         "--project-implementations",
@@ -58,7 +61,7 @@ def node_command(
         "(default: components the launch file starts as real ROS 2 packages, e.g. "
         "octomap_server.implementation=ros2, are left to them)")] = False,
     match_timeout: Annotated[float, typer.Option(
-        "--match-timeout", min=0.1, max=600.0,
+        "--match-timeout", min=0.1, max=600.0, metavar="SECONDS",
         help="wall seconds to wait for every subscription to match")] = 60.0,
 ) -> None:
     """Run one component of a plan as its own process over Cyclone DDS."""

@@ -59,7 +59,8 @@ def plan_command(
     output: Annotated[
         Path | None,
         typer.Option(
-            "-o", "--output", help="write here (atomically) instead of stdout", show_default=False
+            "-o", "--output", help="write here (atomically) instead of stdout",
+            metavar="FILE", show_default=False
         ),
     ] = None,
 ) -> None:
@@ -102,4 +103,5 @@ def plan_command(
 
 
 def register(app: typer.Typer) -> None:
-    app.command("plan")(plan_command)
+    app.command("plan", short_help="Compile a robot and flags into a safety-checked plan.")(
+        plan_command)

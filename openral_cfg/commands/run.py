@@ -25,6 +25,7 @@ from openral_cfg.commands.flags import (
     SceneOpt,
     ScenesDirOpt,
     SetOpt,
+    complete_robot,
 )
 from openral_cfg.commands.reporting import ReportFormat, fail, note
 
@@ -61,9 +62,11 @@ class _Progress:
 
 def run_command(
     plan_file: Annotated[Path | None, typer.Argument(
-        help="a plan written by `openral plan --format json`", show_default=False)] = None,
+        help="a plan written by `openral plan --format json`", metavar="PLAN_FILE",
+        show_default=False)] = None,
     robot: Annotated[str | None, typer.Option(
-        "--robot", help="compile this robot (NAME in --robots-dir) and run it",
+        "--robot", help="compile this robot (NAME in --robots-dir, or a robot.yaml PATH) "
+        "and run it", metavar="NAME|PATH", autocompletion=complete_robot,
         show_default=False)] = None,
     robots_dir: RobotsDirOpt = None,
     scenes_dir: ScenesDirOpt = None,
@@ -74,37 +77,41 @@ def run_command(
     scene: SceneOpt = None,
     # Run-only options below (declared here, beside the shared launch flags).
     duration: Annotated[float | None, typer.Option(
-        "--duration", min=0.0, max=3600.0,
+        "--duration", min=0.0, max=3600.0, metavar="SECONDS",
         help="sim seconds to run [default: 4, or up to 60 with --grab]",
         show_default=False)] = None,
     recall: Annotated[str | None, typer.Option(
-        "--recall", help="recall_object(LABEL) at the end of the run",
+        "--recall", help="recall_object(LABEL) at the end of the run", metavar="LABEL",
         show_default=False)] = None,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="random seed")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="random seed", metavar="N")] = 0,
     # -- the grab (issue 12): compiled into the plan like the other plan flags ----------
     grab: Annotated[str | None, typer.Option(
         "--grab", help="grab the object recalled by LABEL (implies --recall LABEL)",
+        metavar="LABEL",
         show_default=False)] = None,
     start: Annotated[str | None, typer.Option(
-        "--start", help="start at one of the scene's named start poses",
+        "--start", help="start at one of the scene's named start poses", metavar="NAME",
         show_default=False)] = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="write plan.json, report.json and detection.png here",
+        "--out", help="write plan.json, report.json and detection.png here", metavar="DIR",
         show_default=False)] = None,
-    output_format: Annotated[RunFormat, typer.Option("--format")] = RunFormat.text,
+    output_format: Annotated[RunFormat, typer.Option(
+        "--format", help="text for people; json: the report, and nothing else, on stdout")
+    ] = RunFormat.text,
     # --- recording (issue 11): options only; the recorder is runtime/record.py -------
     record: Annotated[Path | None, typer.Option(
         "--record", help="write a rosbag2 bag (MCAP) of the run to this new folder",
+        metavar="DIR",
         show_default=False)] = None,
     record_topics: Annotated[list[str] | None, typer.Option(
         "--record-topics", help="record only plan topics matching GLOB (repeatable; "
-        "default: every topic)", show_default=False)] = None,
+        "default: every topic)", metavar="GLOB", show_default=False)] = None,
     # --- transport (issue 13): the runtime is runtime/dds_run.py ----------------------
     transport: Annotated[Transport, typer.Option(
         "--transport", help="inprocess: one process; dds: one process per component over "
         "Cyclone DDS (loopback unless CYCLONEDDS_URI is set)")] = Transport.inprocess,
     domain_id: Annotated[int | None, typer.Option(
-        "--domain-id", min=0, max=232, help="DDS domain of a --transport dds run "
+        "--domain-id", min=0, max=232, metavar="N", help="DDS domain of a --transport dds run "
         "(default: a free one)", show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
@@ -238,4 +245,5 @@ def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat)
 
 
 def register(app: typer.Typer) -> None:
-    app.command("run")(run_command)
+    app.command("run", short_help="Run a plan on MuJoCo and report what happened.")(
+        run_command)

@@ -118,10 +118,23 @@ def schema_command(
         bool, typer.Option("--check", help="exit 1 if a committed schema is out of date")
     ] = False,
     directory: Annotated[
-        Path, typer.Option("--dir", help="where the schema files live")
+        Path, typer.Option("--dir", help="where the schema files live", metavar="DIR")
     ] = DEFAULT_DIR,
+    print_path: Annotated[
+        bool, typer.Option("--print-path", help="print the folder of the installed schemas "
+                           "(for an editor's settings) and exit")
+    ] = False,
 ) -> None:
     """Generate the JSON Schemas of robot.yaml and the other file formats from the models."""
+    if print_path:
+        if check or directory != DEFAULT_DIR:
+            raise typer.BadParameter("--print-path takes neither --check nor --dir",
+                                     param_hint="--print-path")
+        from openral_cfg.resources import bundled_dir
+
+        # Absolute: an editor's settings are read from another working directory.
+        typer.echo(str(bundled_dir("schemas").resolve()))
+        return
     if check:
         stale = stale_files(directory)
         for name in stale:
@@ -139,4 +152,5 @@ def schema_command(
 
 
 def register(app: typer.Typer) -> None:
-    app.command("schema")(schema_command)
+    app.command("schema", short_help="Write (or --check) the JSON Schemas of the formats.")(
+        schema_command)

@@ -61,6 +61,7 @@ from openral_cfg.runtime.report import (
     TimingReport,
 )
 from openral_cfg.runtime.verification import PlanVerification, issue
+from openral_cfg.wording import plural
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 OnTick = Callable[[float], bool | None]
@@ -95,6 +96,10 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
     """Parse a plan file; every failure is an OR503 diagnostic, never an exception."""
     shown = str(path)
     try:
+        if not path.exists():
+            return diag("OR503", "no such plan file", path=shown,
+                        hint="write one with `openral plan --robot NAME --format json -o "
+                        "FILE`, or run `openral run --robot NAME` directly")
         if not path.is_file():  # a FIFO or device would block or never end
             return diag("OR503", "the plan is not a regular file", path=shown,
                         hint="pass a file written by `openral plan --format json`")
@@ -111,7 +116,7 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "(top level)"
         return diag("OR503", f"not a valid RuntimePlan: {where}: {first['msg']} "
-                    f"({exc.error_count()} error(s))", path=shown,
+                    f"({plural(exc.error_count(), 'error')})", path=shown,
                     hint="regenerate it with `openral plan --format json`")
 
 

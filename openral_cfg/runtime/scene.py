@@ -77,8 +77,10 @@ class SceneDescription(BaseModel):
     def start_for(self, robot: str, start: str | None = None) -> Pose2D:
         if start is not None:
             if start not in self.start_poses:
-                raise SceneError(f"scene {self.name} has no start pose {start!r} (known: "
-                                 f"{', '.join(sorted(self.start_poses)) or 'none'})")
+                from openral_cfg.wording import known_hint
+
+                raise SceneError(f"scene {self.name} has no start pose {start!r} ("
+                                 f"{known_hint(start, self.start_poses, 'known')})")
             return self.start_poses[start]
         return self.robot_start_overrides.get(robot, self.robot_start)
 

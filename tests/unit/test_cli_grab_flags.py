@@ -28,7 +28,7 @@ def test_a_label_that_is_not_a_name_is_a_usage_error(flag: str) -> None:
 def test_grab_without_perception_is_OR450_and_runs_nothing() -> None:
     code, out = _run("--grab", "mug")
     assert code == 1
-    assert "panda_mobile/robot.yaml:0:0: OR450 error" in out and "hint:" in out
+    assert "panda_mobile/robot.yaml: OR450 error" in out and "hint:" in out
 
 
 def test_unknown_start_is_OR452_with_the_known_ones() -> None:

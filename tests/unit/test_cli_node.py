@@ -54,7 +54,7 @@ def test_wrong_plan_hash_is_refused(tmp_path: Path, plan: RuntimePlan,
                                     nothing_built: list[str]) -> None:
     res = _node(tmp_path, plan_to_json(plan), "safety_kernel", "--plan-hash", "0" * 64)
     assert res.exit_code == 1
-    assert f"{tmp_path / 'plan.json'}:0:0: OR543" in res.output
+    assert f"{tmp_path / 'plan.json'}: OR543" in res.output
     assert nothing_built == []
 
 

@@ -40,7 +40,8 @@ def test_bundled_folders_hold_the_repository_files(kind: str) -> None:
 def test_examples_copy_writes_robots_and_scenes_and_never_overwrites(tmp_path: Path) -> None:
     code, out, _ = invoke("examples", "copy", str(tmp_path / "ex"))
     assert code == 0 and "wrote" in out
-    assert sorted(p.name for p in (tmp_path / "ex").iterdir()) == ["robots", "scenes"]
+    assert sorted(p.name for p in (tmp_path / "ex").iterdir()) == ["robots", "scenes",
+                                                                   "schemas"]
     copied = tmp_path / "ex" / "robots" / "panda_mobile" / "robot.yaml"
     assert copied.read_bytes() == (REPO / "robots" / "panda_mobile" / "robot.yaml").read_bytes()
     assert not list((tmp_path / "ex").rglob("__init__.py"))

@@ -274,7 +274,7 @@ def test_cli_warns_about_the_real_octomap_threshold() -> None:
               "--enable-octomap", "--set", "octomap_server.implementation=ros2"],
     )
     assert result.exit_code == 0
-    assert "panda_mobile/robot.yaml:0:0: OR462 warning" in result.output
+    assert "panda_mobile/robot.yaml: OR462 warning" in result.output
 
 
 def test_every_compiled_snapshot_is_checked() -> None:
