@@ -51,7 +51,7 @@ class JointSpec(Frozen):
 
     name: RosName = Field(description=(
         "Joint name, unique in joints[]: the name in joint_states, the kernel's envelope "
-        "and `--set`."))
+        "and --set."))
     joint_type: JointType = Field(description=(
         "revolute: rotation within position_limits; continuous: rotation without limits; "
         "prismatic: translation within position_limits; fixed: does not move."))
@@ -285,7 +285,7 @@ class RobotDescription(Frozen):
         "[link_a, link_b] pairs the self-collision check skips (links that touch by "
         "design, e.g. neighbours)."))
     safety: SafetySpec = Field(SafetySpec(), description=(
-        "Safety kernel parameters; `--set` may tighten them, never loosen them."))
+        "Safety kernel parameters; --set may tighten them, never loosen them."))
     sim: SimSpec | None = Field(None, description=(
         "How to simulate the robot in MuJoCo; without it the plan is for hardware."))
 

@@ -37,7 +37,7 @@ class SceneObject(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     label: RosName = Field(description=(
-        "What the detector calls it, and the LABEL of `--recall` and `--grab`; unique."))
+        "What the detector calls it, and the LABEL of --recall and --grab; unique."))
     body: RosName = Field(description="The scene MJCF's <body> that is this object; unique.")
 
 
@@ -48,7 +48,7 @@ class SceneDescription(BaseModel):
 
     schema_version: Literal[1] = Field(description="1, the only scene format.")
     name: RosName = Field(description=(
-        "Scene name, the NAME of `--scene`; by convention the file's stem."))
+        "Scene name, the NAME of --scene; by convention the file's stem."))
     mjcf: MjcfFile = Field(description=(
         "The scene's MJCF, a file name beside this YAML (no folders); the robot's MJCF is "
         "composed into it."))
@@ -62,7 +62,7 @@ class SceneDescription(BaseModel):
         "The scene's objects: the bodies the detector labels."))
     # Named alternatives to robot_start (`openral run --start NAME`), any robot.
     start_poses: dict[RosName, Pose2D] = Field(default_factory=dict, description=(
-        "Named alternatives to robot_start for any robot, chosen with `--start NAME`."))
+        "Named alternatives to robot_start for any robot, chosen with --start NAME."))
 
     @model_validator(mode="after")
     def _unique_objects(self) -> SceneDescription:
