@@ -73,7 +73,8 @@ class JointSpec(Frozen):
         "Top speed, rad/s (revolute, continuous) or m/s (prismatic). Required for every "
         "joint that moves; the kernel allows safety.max_joint_speed_factor of it."))
     effort_limit: PositiveFinite | None = Field(None, description=(
-        "Top effort, N·m (revolute, continuous) or N (prismatic); recorded, not enforced."))
+        "Top effort, N·m (revolute, continuous) or N (prismatic); goes into the URDF, "
+        "not enforced by the kernel."))
     role: JointRole = Field("other", description=(
         "Which part of the robot the joint belongs to; the grab task drives the arm, "
         "gripper and base joints by this."))
@@ -140,7 +141,7 @@ class SensorSpec(Frozen):
         "range_min_m and range_max_m."))
     frame_id: RosName = Field(description=(
         "Frame stamped on the sensor's messages: a link, or a camera's *_optical_frame "
-        "(z forward, x right, y down, REP-103); never world, map or odom."))
+        "(z forward, x right, y down, REP-103); a camera's is never world, map or odom."))
     parent_frame: RosName | None = Field(None, description=(
         "Link an *_optical_frame frame_id is attached to; must be a link of joints[]."))
     rate_hz: PositiveFinite = Field(description="Publishing rate, Hz.")
