@@ -25,6 +25,7 @@ from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.safety.posture import RUNTIME_FLOOR, decide_posture, hand_links, posture_problems
 from openral_cfg.safety.verification import PlanVerification, issue
+from openral_cfg.wording import plural
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 
@@ -33,6 +34,10 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
     """Parse a plan file; every failure is an OR503 diagnostic, never an exception."""
     shown = str(path)
     try:
+        if not path.exists():
+            return diag("OR503", "no such plan file", path=shown,
+                        hint="write one with `openral plan --robot NAME --format json -o "
+                        "FILE`, or run `openral run --robot NAME` directly")
         if not path.is_file():  # a FIFO or device would block or never end
             return diag("OR503", "the plan is not a regular file", path=shown,
                         hint="pass a file written by `openral plan --format json`")
@@ -49,7 +54,7 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "(top level)"
         return diag("OR503", f"not a valid RuntimePlan: {where}: {first['msg']} "
-                    f"({exc.error_count()} error(s))", path=shown,
+                    f"({plural(exc.error_count(), 'error')})", path=shown,
                     hint="regenerate it with `openral plan --format json`")
 
 

@@ -35,7 +35,7 @@ def test_check_on_at_the_default_start_warns_in_the_summary_and_on_stderr() -> N
                             "y 0.00 m, yaw 0 deg) in its home configuration, panda_link7 is "
                             "3.0 cm from counter_back_top; the kernel's voxel check stops "
                             "within 6.3 cm (margin 2.0 cm + half a 5.0 cm voxel's diagonal)")
-    assert "panda_mobile/robot.yaml:0:0: OR455 warning:" in err
+    assert "panda_mobile/robot.yaml: OR455 warning:" in err
     assert "hint: start where the arm is clear: `--start clear`; or keep the map without " \
            "the kernel's voxel check: `--enable-octomap --no-enable-octomap-kernel-check`" in err
 
@@ -92,7 +92,7 @@ def test_plan_start_unknown_is_OR452() -> None:
 def test_grab_label_no_detector_class_matches_is_OR454_with_the_labels() -> None:
     code, out, err = plan("--grab", "spoon", "--start", "clear")
     assert code == 1 and out == ""
-    assert ("panda_mobile/robot.yaml:0:0: OR454 error: --grab spoon: no object of scene "
+    assert ("panda_mobile/robot.yaml: OR454 error: --grab spoon: no object of scene "
             "kitchen is labelled like 'spoon', so the detector can never report it") in err
     assert "labels the detector knows in kitchen: apple, banana, bottle, bowl, can, mug" in err
 
