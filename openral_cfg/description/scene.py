@@ -35,15 +35,22 @@ class Pose2D(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    xyz: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
-    yaw_deg: Finite = 0.0
+    xyz: tuple[Finite, Finite, Finite] = Field(
+        (0.0, 0.0, 0.0),
+        description="Position of the robot's root, metres, in the scene's world frame (z up).")
+    yaw_deg: Finite = Field(
+        0.0, description="Heading of the robot's root about the world's +z, degrees "
+        "(0: facing +x, counter-clockwise positive).")
 
 
 class SceneObject(BaseModel):
+    """A body of the scene MJCF that the detector may label and the grab may lift."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    label: RosName
-    body: RosName
+    label: RosName = Field(description=(
+        "What the detector calls it, and the LABEL of --recall and --grab; unique."))
+    body: RosName = Field(description="The scene MJCF's <body> that is this object; unique.")
 
 
 class SceneDescription(BaseModel):
@@ -51,15 +58,23 @@ class SceneDescription(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    schema_version: Literal[1]
-    name: RosName
-    mjcf: MjcfFile
-    robot_start: Pose2D = Pose2D()
+    schema_version: Literal[1] = Field(description="1, the only scene format.")
+    name: RosName = Field(description=(
+        "Scene name, the NAME of --scene; by convention the file's stem."))
+    mjcf: MjcfFile = Field(description=(
+        "The scene's MJCF, a file name beside this YAML (no folders); the robot's MJCF is "
+        "composed into it."))
+    robot_start: Pose2D = Field(Pose2D(), description=(
+        "Where the robot's sim.base_body starts, in the scene's world frame."))
     # Per-robot start poses (keyed by robot.yaml name) for robots that need another spot.
-    robot_start_overrides: dict[RosName, Pose2D] = Field(default_factory=dict)
-    objects: tuple[SceneObject, ...] = ()
+    robot_start_overrides: dict[RosName, Pose2D] = Field(default_factory=dict, description=(
+        "Start poses by robot name (robot.yaml's name), for robots that need another spot "
+        "than robot_start."))
+    objects: tuple[SceneObject, ...] = Field((), description=(
+        "The scene's objects: the bodies the detector labels."))
     # Named alternatives to robot_start (`openral run --start NAME`), any robot.
-    start_poses: dict[RosName, Pose2D] = Field(default_factory=dict)
+    start_poses: dict[RosName, Pose2D] = Field(default_factory=dict, description=(
+        "Named alternatives to robot_start for any robot, chosen with --start NAME."))
 
     @model_validator(mode="after")
     def _unique_objects(self) -> SceneDescription:
@@ -74,8 +89,10 @@ class SceneDescription(BaseModel):
     def start_for(self, robot: str, start: str | None = None) -> Pose2D:
         if start is not None:
             if start not in self.start_poses:
-                raise SceneError(f"scene {self.name} has no start pose {start!r} (known: "
-                                 f"{', '.join(sorted(self.start_poses)) or 'none'})")
+                from openral_cfg.wording import known_hint
+
+                raise SceneError(f"scene {self.name} has no start pose {start!r} ("
+                                 f"{known_hint(start, self.start_poses, 'known')})")
             return self.start_poses[start]
         return self.robot_start_overrides.get(robot, self.robot_start)
 
@@ -84,6 +101,8 @@ class SceneError(ValueError):
     """A scene file that cannot be used; the message starts with the file's path."""
 
 
+# Pose2D is the compiler's params model (compiler/params.py); its fields are described
+# here, for the scene schema only, until that model carries descriptions of its own.
 def scene_json_schema() -> dict[str, Any]:
     """JSON Schema of scenes/<name>.yaml, stamped like the other generated schemas."""
     schema = SceneDescription.model_json_schema()

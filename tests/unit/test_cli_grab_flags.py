@@ -28,7 +28,7 @@ def test_a_label_that_is_not_a_name_is_a_usage_error(flag: str) -> None:
 def test_grab_without_perception_is_OR450_and_runs_nothing() -> None:
     code, out = _run("--grab", "mug")
     assert code == 1
-    assert "panda_mobile/robot.yaml:0:0: OR450 error" in out and "hint:" in out
+    assert "panda_mobile/robot.yaml: OR450 error" in out and "hint:" in out
 
 
 def test_unknown_start_is_OR452_with_the_known_ones() -> None:
@@ -48,7 +48,7 @@ def test_plan_file_takes_no_grab_flag(tmp_path: Path) -> None:
 def test_recall_without_the_detector_is_OR453_and_runs_nothing() -> None:
     code, out = _run("--recall", "mug")
     assert code == 1
-    assert "panda_mobile/robot.yaml:0:0: OR453 error: --recall mug needs the object detector" \
+    assert "panda_mobile/robot.yaml: OR453 error: --recall mug needs the object detector" \
         in out
     assert "hint: pass --enable-octomap --enable-object-detector" in out
     assert "run panda_mobile" not in out  # refused before anything ran
@@ -72,4 +72,4 @@ def test_recall_is_checked_against_a_plan_files_options(tmp_path: Path) -> None:
     plan.write_text(compiled.stdout)
     result = runner.invoke(app, ["run", str(plan), "--robots-dir", str(ROBOTS),
                                  "--recall", "mug"])
-    assert result.exit_code == 1 and f"{plan}:0:0: OR453 error" in result.output
+    assert result.exit_code == 1 and f"{plan}: OR453 error" in result.output
