@@ -333,11 +333,14 @@ _TABLE: tuple[CodeInfo, ...] = (
     CodeInfo("OR543", "node-plan-hash", "error",
              "`openral node --plan-hash` differs from the plan file's hash"),
     CodeInfo("OR544", "dds-process-died", "error",
-             "a process of a DDS run ended before the run did"),
+             "a process of a DDS run ended before the run did, or stalled (dropped from "
+             "the lockstep)"),
     CodeInfo("OR545", "dds-run-timeout", "error",
              "a DDS run did not finish within its wall-clock budget"),
     CodeInfo("OR546", "dds-no-domain", "error",
              "no free DDS domain id for a run (every automatic one is leased)"),
+    CodeInfo("OR547", "dds-foreign-writer", "error",
+             "a writer outside the plan wrote on a single-publisher topic of a DDS run"),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(
         "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"

@@ -123,14 +123,28 @@ class DdsProcessReport(ReportModel):
     dead_peers: tuple[str, ...] = ()  # processes it stopped waiting for
 
 
+class ForeignWriterReport(ReportModel):
+    """A writer outside the plan on a single-publisher topic (OR547): its samples were
+    dropped and the topic held by every process that reads it (docs/ros2.md)."""
+
+    topic: str
+    guid: str  # the writer's DDS GUID ("handle:..." if it left before it could be asked)
+    first_seen_sim_time: float  # sim time of the first pump that took one of its samples
+    samples_dropped: int  # the most any one reader dropped
+    seen_by: tuple[str, ...]  # the processes whose readers dropped them
+
+
 class DdsReport(ReportModel):
     """How a `--transport dds` run went: one process per component (docs/runtime.md)."""
 
     domain_id: int
     startup_s: float | None  # first process started -> first /clock tick (wall)
     died: str | None = None  # the first process to end before the run did
+    # the first process dropped from the lockstep (or whose clock stood still) while alive
+    stalled: str | None = None
     kernel_reaction: str = ""  # what the kernel and the simulator did (words)
     processes: tuple[DdsProcessReport, ...] = ()
+    foreign_writers: tuple[ForeignWriterReport, ...] = ()
 
 
 class GrabPhase(ReportModel):
@@ -298,6 +312,12 @@ def render_text(report: RunReport) -> str:
                      + ", ".join(f"{p.name} {p.end}" for p in d.processes))
         if d.died is not None:
             lines.append(f"process died: {d.died}; {d.kernel_reaction}")
+        elif d.stalled is not None:
+            lines.append(f"process stalled: {d.stalled}; {d.kernel_reaction}")
+        for fw in d.foreign_writers:
+            lines.append(f"foreign writer on {fw.topic}: {fw.guid}, first at "
+                         f"t={fw.first_seen_sim_time:.2f} s, {fw.samples_dropped} samples "
+                         f"dropped by {', '.join(fw.seen_by)}")
     if report.recording is not None:
         rec = report.recording
         lines.append(f"recorded {sum(rec.messages.values())} messages on "

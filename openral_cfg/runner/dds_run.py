@@ -33,6 +33,7 @@ from openral_cfg.contracts.report import (
     DdsProcessReport,
     DdsReport,
     FaultReport,
+    ForeignWriterReport,
     GroundTruthObject,
     RunReport,
 )
@@ -43,7 +44,7 @@ from openral_cfg.runner.report import (
     plan_topics,
     run_report,
 )
-from openral_cfg.transport.node import EXIT_OK, processes
+from openral_cfg.transport.node import EXIT_CLOCK_LOST, EXIT_OK, processes
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,8 @@ class DdsRunSettings:
     match_timeout_s: float = 90.0
     wall_budget_s: float | None = None  # None: start-up + 60 s + 30 x duration
     kill_at: tuple[str, float] | None = None  # (process, sim time): fault injection
+    # (process, sim time, wall seconds): SIGSTOP it then, SIGCONT after (fault injection)
+    stall_at: tuple[str, float, float] | None = None
     log_dir: Path | None = None  # keep each process's log and result file here
 
 
@@ -131,7 +134,8 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             budget = settings.wall_budget_s or (settings.match_timeout_s + 60.0
                                                 + 30.0 * settings.duration_s)
             deadline = t_start + budget
-            killed = False
+            killed = resumed = False
+            stopped: float | None = None
             finished: set[str] = set()
             while len(finished) < len(procs):
                 for msg in clock.take():
@@ -145,11 +149,22 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
                         and t_sim >= settings.kill_at[1] and sim_tick >= 0):
                     group.kill(settings.kill_at[0], signal.SIGKILL)
                     killed = True
+                stall = settings.stall_at
+                if stall is not None and stopped is None and t_sim >= stall[1] \
+                        and sim_tick >= 0:
+                    group.kill(stall[0], signal.SIGSTOP)
+                    stopped = time.monotonic()
+                if stall is not None and stopped is not None and not resumed \
+                        and time.monotonic() - stopped >= stall[2]:
+                    group.kill(stall[0], signal.SIGCONT)
+                    resumed = True
                 for ex in group.exited():
                     if ex.name in finished:
                         continue
                     finished.add(ex.name)
-                    if ex.returncode != EXIT_OK and dead is None:
+                    # A process whose clock stopped (exit 4) is not the culprit: the
+                    # simulator is (dead, or stalled: the report tells which).
+                    if ex.returncode not in (EXIT_OK, EXIT_CLOCK_LOST) and dead is None:
                         dead = (ex.name, ex.returncode, t_sim)
                 if dead is not None and first_clock is None:
                     break  # a process died before tick 0: nothing ran, stop the rest now
@@ -157,6 +172,8 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
                     timed_out = True
                     break
                 clock.wait(0.05)
+            if stopped is not None and not resumed:  # never leave it stopped
+                group.kill(settings.stall_at[0], signal.SIGCONT)  # type: ignore[index]
             # the block's end stops whatever still runs (SIGTERM, then SIGKILL), by pid
         stepping = (last_clock - first_clock) if first_clock and last_clock else 0.0
         startup = (first_clock - t_start) if first_clock else None
@@ -230,7 +247,12 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
         if name == procs[0][0]:
             sim_time = float(r.get("sim_time", 0.0))
     topics = {t: counts.get(t, 0) for t in plan_topics(plan)}
-    reaction = kernel_reaction(plan, results, kernel_name, dead)
+    from openral_cfg.transport.node import base_rate
+
+    stalled = None if dead is not None else stalled_process(procs, results, base_rate(plan))
+    foreign = foreign_writers(procs, results)
+    reaction = kernel_reaction(plan, results, kernel_name, dead,
+                               stalled[0] if stalled else None, foreign)
     fault = None
     found: list[Diagnostic] = []
     if dead is not None:
@@ -239,16 +261,36 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
         fault = FaultReport(component=name, phase="process", sim_time=round(t_dead, 3),
                             message=message)
         found.append(diag("OR544", message, path=shown))
+    elif stalled is not None:
+        name, t_stall, how = stalled
+        message = f"process {name} stalled at t~{t_stall:.2f} s ({how}); {reaction}"
+        fault = FaultReport(component=name, phase="process", sim_time=round(t_stall, 3),
+                            message=message)
+        found.append(diag("OR544", message, path=shown,
+                          hint="a process of the run stopped answering (stopped, swapped "
+                          "out, hung in a step); the run does not trust what follows"))
     elif timed_out:
         fault = FaultReport(component="(run)", phase="timeout", sim_time=sim_time,
                             message="the DDS run exceeded its wall-clock budget")
         found.append(diag("OR545", fault.message, path=shown))
+    for fw in foreign:
+        message = (f"a writer outside the plan ({fw.guid}) wrote on {fw.topic}, a "
+                   f"single-publisher topic, first at t={fw.first_seen_sim_time:.2f} s: "
+                   f"{fw.samples_dropped} samples dropped, {fw.topic} held by "
+                   f"{', '.join(fw.seen_by)}")
+        if fault is None:
+            fault = FaultReport(component=fw.seen_by[0], phase="foreign_writer",
+                                sim_time=fw.first_seen_sim_time, message=message)
+        found.append(diag("OR547", message, path=shown,
+                          hint="another process on this DDS domain publishes on the run's "
+                          "topics; see docs/ros2.md (domain ids, DDS Security)"))
     unmatched = sorted({t for r in results.values() for t in r.get("unmatched", [])})
     if unmatched and not found:
         found.append(diag("OR542", f"never matched: {', '.join(unmatched)}", path=shown))
     dds = DdsReport(
         domain_id=domain_id, startup_s=None if startup is None else round(startup, 3),
-        died=dead[0] if dead else None, kernel_reaction=reaction,
+        died=dead[0] if dead else None, stalled=stalled[0] if stalled else None,
+        kernel_reaction=reaction, foreign_writers=tuple(foreign),
         processes=tuple(DdsProcessReport(
             name=name, components=tuple(c.name for c in nodes), pid=group_pids.get(name, 0),
             end=str(results.get(name, {}).get("end", "no result")),
@@ -272,8 +314,56 @@ def _truth(results: dict[str, dict[str, Any]], objects: tuple[Any, ...]
     return ground_truth_report(sorted(truth.items()), objects)
 
 
+def stalled_process(procs: list[tuple[str, Any]], results: dict[str, dict[str, Any]],
+                    base_hz: Any) -> tuple[str, float, str] | None:
+    """The process that stalled while alive, if one did: (name, sim time, how).
+
+    A process waits only for the ones before it in plan order (and the simulator for all),
+    so when one stalls, the ones after it stall behind it and may be dropped at the same
+    tick: the culprit is the earliest dropped, in tick and then plan order. A clock that
+    stood still while nobody was dropped is the simulator's own stall."""
+    order = [n for n, _ in procs]
+    dropped = []
+    for by, r in results.items():
+        for peer, tick in (r.get("dead_peers") or {}).items():
+            if peer in order and tick is not None:
+                dropped.append((int(tick), order.index(peer), peer, by))
+    if dropped:
+        tick, _, peer, by = min(dropped)
+        return peer, max(tick, 0) / float(base_hz), f"dropped from the lockstep by {by}"
+    stalls = [(int(r["clock_stall"][0]), float(r["clock_stall"][1]), n)
+              for n, r in results.items() if r.get("clock_stall")]
+    lost = [n for n, r in results.items() if r.get("end") == "clock_lost"]
+    if stalls:
+        tick, gap, by = min(stalls)
+        return order[0], tick / float(base_hz), f"{by} saw its clock stand still {gap:.1f} s"
+    if lost:
+        t = max(float(results[n].get("sim_time", 0.0)) for n in lost)
+        return order[0], t, f"the clock stopped for {', '.join(lost)}"
+    return None
+
+
+def foreign_writers(procs: list[tuple[str, Any]], results: dict[str, dict[str, Any]]
+                    ) -> list[ForeignWriterReport]:
+    """Every foreign writer any process saw, once per (topic, GUID)."""
+    seen: dict[tuple[str, str], dict[str, Any]] = {}
+    for name, _ in procs:
+        for fw in results.get(name, {}).get("foreign_writers") or []:
+            if not isinstance(fw, dict):
+                continue
+            e = seen.setdefault((str(fw["topic"]), str(fw["guid"])),
+                                {"t": float(fw["first_seen_t"]), "n": 0, "by": []})
+            e["t"] = min(e["t"], float(fw["first_seen_t"]))
+            e["n"] = max(e["n"], int(fw["dropped"]))
+            e["by"].append(name)
+    return [ForeignWriterReport(topic=topic, guid=guid, first_seen_sim_time=round(e["t"], 3),
+                                samples_dropped=e["n"], seen_by=tuple(e["by"]))
+            for (topic, guid), e in sorted(seen.items(), key=lambda kv: (kv[1]["t"], kv[0]))]
+
+
 def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kernel: str,
-                    dead: tuple[str, int, float] | None) -> str:
+                    dead: tuple[str, int, float] | None, stalled: str | None = None,
+                    foreign: list[ForeignWriterReport] | None = None) -> str:
     """What the kernel (and the simulator it feeds) did, in words, from their results."""
     kp = plan.component("safety_kernel")
     sim = plan.component("mujoco_sim")
@@ -285,6 +375,17 @@ def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kerne
     parts = []
     if dead is not None and dead[0] == kernel:
         parts.append("the kernel is gone: nothing forwards commands")
+    if stalled == kernel:
+        parts.append("the kernel stalled: it forwarded nothing while stopped, and the "
+                     "simulator stopped waiting for it")
+    elif stalled is not None and sim is not None and stalled == "mujoco_sim":
+        parts.append("the simulator stalled: nothing stepped or moved while it was stopped")
+    elif stalled is not None:
+        parts.append(f"{stalled} stalled: the others stopped waiting for it, the kernel "
+                     "judges its inputs by their age")
+    for fw in foreign or ():
+        parts.append(f"foreign writer on {fw.topic} from t={fw.first_seen_sim_time:.2f} s: "
+                     f"its {fw.samples_dropped} samples dropped, {fw.topic} held")
     kstate = k.get("kernel") or {}
     if kstate.get("estop"):
         es = kstate["estop"]

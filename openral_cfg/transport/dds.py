@@ -21,6 +21,7 @@ No ``from __future__ import annotations`` here: cyclonedds resolves IdlStruct fi
 from real annotation objects, and stringified annotations break that.
 """
 
+import contextlib
 import fcntl
 import os
 import re
@@ -35,6 +36,7 @@ from typing import Any
 
 from cyclonedds.core import (
     InstanceState,
+    Listener,
     Policy,
     Qos,
     ReadCondition,
@@ -378,14 +380,23 @@ class DdsPublisher:
         return len(self.writer.get_matched_subscriptions())
 
 
+_HANDLE = (1 << 64) - 1  # instance handles are uint64 in SampleInfo, int64 in statuses
+
+
 class DdsSubscriber:
     def __init__(self, transport: "DdsTransport", topic: str, msgtype: str,
-                 qos: Qos | None = None) -> None:
+                 qos: Qos | None = None, track_writers: bool = False) -> None:
         self.topic, self.msgtype = topic, msgtype
         self._types = transport.types
+        # publication handle -> writer GUID, in the order the writers matched this reader
+        # (``track_writers``). Recorded by a listener at the moment of the match, so even
+        # a writer that matched, wrote and left before the next take is known by GUID.
+        self.writers: dict[int, str] = {}
+        listener = Listener(on_subscription_matched=self._on_matched) if track_writers else None
         dds_topic = transport.topic(topic, msgtype)
         self.reader = DataReader(transport.participant, dds_topic,
-                                 qos=qos if qos is not None else qos_for(topic, msgtype).reader)
+                                 qos=qos if qos is not None else qos_for(topic, msgtype).reader,
+                                 listener=listener)
         transport.reader_gids.append(self.reader.guid.bytes)
         # A wait set wakes the caller when data arrives, instead of a polling sleep that
         # would add its period to every latency.
@@ -402,6 +413,45 @@ class DdsSubscriber:
         # A writer that goes away (its process ended) leaves an invalid sample: no data.
         return [self._types.from_wire(s, self.msgtype) for s in self.reader.take(N=n)
                 if isinstance(s, WireSample)]
+
+    def take_with_writers(self, n: int = 64) -> list[tuple[WireSample, int]]:
+        """Every valid sample waiting (up to ``n``), oldest first, undecoded, each with
+        the publication handle of the writer that wrote it (from its SampleInfo): the
+        caller judges the writer before it decodes a byte (``decode``)."""
+        return [(s, s.sample_info.publication_handle & _HANDLE)
+                for s in self.reader.take(N=n) if isinstance(s, WireSample)]
+
+    def decode(self, sample: WireSample) -> Any:
+        return self._types.from_wire(sample, self.msgtype)
+
+    def writer_guid(self, handle: int) -> str:
+        """The GUID of writer ``handle``: recorded at its match, else asked now (it may be
+        gone by then; "" if nobody knows it any more)."""
+        guid = self.writers.get(handle)
+        if guid:
+            return guid
+        try:
+            data = self.reader.get_matched_publication_data(handle)
+        except Exception:  # an unknown handle is reported as such, never raised
+            data = None
+        return str(data.key) if data is not None else ""
+
+    def _on_matched(self, reader: DataReader, status: Any) -> None:
+        # On Cyclone's thread or the caller's: only dict updates (atomic under the GIL).
+        handles = [status.last_publication_handle & _HANDLE]
+        with contextlib.suppress(Exception):  # else the last handle alone still counts
+            handles += [h & _HANDLE for h in reader.get_matched_publications()]
+        for handle in handles:
+            if handle in self.writers or handle == 0:
+                continue
+            try:
+                data = reader.get_matched_publication_data(handle)
+            except Exception:  # unmatched again already: GUID unknown
+                data = None
+            if data is not None:
+                self.writers[handle] = str(data.key)
+            elif status.current_count_change > 0 and handle == handles[0]:
+                self.writers[handle] = ""
 
     def matched(self) -> int:
         return len(self.reader.get_matched_publications())
@@ -463,8 +513,9 @@ class DdsTransport:
     def publisher(self, topic: str, msgtype: str, qos: Qos | None = None) -> DdsPublisher:
         return DdsPublisher(self, topic, msgtype, qos)
 
-    def subscriber(self, topic: str, msgtype: str, qos: Qos | None = None) -> DdsSubscriber:
-        return DdsSubscriber(self, topic, msgtype, qos)
+    def subscriber(self, topic: str, msgtype: str, qos: Qos | None = None,
+                   track_writers: bool = False) -> DdsSubscriber:
+        return DdsSubscriber(self, topic, msgtype, qos, track_writers)
 
 
 def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 0.005) -> bool:

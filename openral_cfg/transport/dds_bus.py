@@ -14,11 +14,12 @@ it unchanged.
   what someone reads, as in-process).
 
 Single writer: every plan topic except /tf and /tf_static has exactly one publisher
-(the compiler's OR409/OR410). When a reader sees more than one matched writer on such a
-topic, something outside the plan is writing on it (another process on the domain): the
-bus drops every sample of that topic from then on and records it in ``foreign_writers``.
-For the simulator's command topic that means it accepts commands from the kernel only,
-and holds position otherwise (HZ-013).
+(the compiler's OR409/OR410). Its reader pins the first writer that matched it and checks
+the writer of every sample it takes (``transport/pinning.py``): a sample from any other
+writer is dropped undecoded, the topic is held from then on, and ``foreign_writers``
+lists each such writer for the run's report (OR547, exit 3). For the simulator's command
+topic that means it applies commands from the kernel only, and holds its last target
+once anyone else has written there (HZ-013).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.runtime.bus import PublishedLog, Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
+from openral_cfg.transport.pinning import WriterPins
 from openral_cfg.wire import convert as wire
 
 
@@ -44,7 +46,7 @@ class DdsBus(PublishedLog):
         self._readers: dict[str, DdsSubscriber] = {}
         self._subs: dict[str, list[Subscription]] = {}
         self._received: dict[str, int] = {}
-        self.foreign_writers: set[str] = set()
+        self.pins = WriterPins()
         self._static: dict[str, Any] = {}  # child frame -> its /tf_static transform
 
     def _type(self, topic: str) -> str:
@@ -58,7 +60,9 @@ class DdsBus(PublishedLog):
                   callback: Callable[[Any], None] | None = None) -> Subscription:
         sub = Subscription(topic, owner, callback)
         if topic not in self._readers:
-            self._readers[topic] = self.transport.subscriber(topic, self._type(topic))
+            self._readers[topic] = self.transport.subscriber(
+                topic, self._type(topic),
+                track_writers=topic not in T.MULTI_PUBLISHER_TOPICS)
         self._subs.setdefault(topic, []).append(sub)
         return sub
 
@@ -96,27 +100,32 @@ class DdsBus(PublishedLog):
     def readers(self) -> list[DdsSubscriber]:
         return list(self._readers.values())
 
-    def pump(self) -> int:
+    def pump(self, t: float = 0.0) -> int:
         """Deliver every sample waiting on every reader to the local subscriptions, oldest
-        first per topic; returns how many were delivered."""
+        first per topic; returns how many were delivered. ``t``: the sim time of this
+        pump, for the report of a foreign writer."""
         delivered = 0
         for topic, reader in self._readers.items():
-            samples = reader.take(256)
-            if not samples:
+            taken = reader.take_with_writers(256)
+            if not taken:
                 continue
-            if topic not in T.MULTI_PUBLISHER_TOPICS and reader.matched() > 1:
-                self.foreign_writers.add(topic)
-            if topic in self.foreign_writers:
-                continue  # never trust a topic that has had a second writer
+            if topic not in T.MULTI_PUBLISHER_TOPICS:
+                taken = [(x, h) for x, h in taken
+                         if self.pins.admit(topic, h, reader.writers, reader.writer_guid, t)]
             ctx = self._wire.of(topic)
-            for ros in samples:
-                msg = wire.decode(reader.msgtype, ros, ctx)
+            for sample, _ in taken:
+                msg = wire.decode(reader.msgtype, reader.decode(sample), ctx)
                 self._latest[topic] = msg
                 self._received[topic] = self._received.get(topic, 0) + 1
                 for sub in self._subs.get(topic, ()):
                     sub._push(msg)
                 delivered += 1
         return delivered
+
+    @property
+    def foreign_writers(self) -> list[dict[str, object]]:
+        """Every writer outside the plan seen on a single-publisher topic (report form)."""
+        return self.pins.report()
 
     @property
     def published(self) -> dict[str, int]:

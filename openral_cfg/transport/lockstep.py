@@ -27,7 +27,9 @@ The protocol (all topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 
 
 Fail closed: a process whose acknowledgement has not advanced for ``ack_timeout_s``
 (wall) is declared dead by whoever waits for it and no longer waited for; the run goes
-on without it (the kernel then judges its inputs stale by sim time). A process that sees
+on without it (the kernel then judges its inputs stale by sim time), and the run's end is
+a fault (OR544, exit 3), even if the process comes back. A clock that stands still for
+longer than ``ack_timeout_s`` is recorded the same way (the simulator stalled). A process that sees
 no new ``/clock`` for ``clock_timeout_s`` ends: the simulator is gone, nothing steps, the
 kernel forwards nothing.
 """
@@ -128,6 +130,7 @@ class Lockstep:
             self._waitset.attach(ReadCondition(self._clock_reader.reader, cond))
         self.clock_tick: int | None = None
         self._clock_changed = time.monotonic()
+        self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
 
     def endpoints(self) -> list[Any]:
         readers = [p.reader for p in self.peers]
@@ -180,10 +183,16 @@ class Lockstep:
         stopped for ``clock_timeout_s``. The caller waits for its peers (``wait_peers``)
         on the ticks it steps on."""
         limit = self.clock_timeout_s if timeout_s is None else timeout_s
-        self._clock_changed = time.monotonic()
+        self._clock_changed = since = time.monotonic()
         while True:
             self._take()
             if self.clock_tick is not None and self.clock_tick > after:
+                gap = time.monotonic() - since
+                # The clock stood still longer than a peer may stay silent: the simulator
+                # stalled (or waited that long for someone it then dropped; the run's
+                # report tells the two apart by the simulator's dropped peers).
+                if after >= 0 and gap > self.ack_timeout_s and self.clock_stall is None:
+                    self.clock_stall = (after, round(gap, 3))
                 return self.clock_tick
             if time.monotonic() - self._clock_changed > limit:
                 return None

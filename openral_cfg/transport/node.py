@@ -19,12 +19,14 @@ import contextlib
 import json
 import os
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from openral_cfg import topics as T
 from openral_cfg.atomic import write_bytes_atomically
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
 from openral_cfg.diagnostics import Diagnostic, diag
@@ -209,6 +211,7 @@ class _Node:
         lock = Lockstep(transport, self.kind, self.base_hz,
                         self.others if self.is_clock else self.before, self.is_clock,
                         s.ack_timeout_s, s.clock_timeout_s)
+        self._lock = lock
         unmatched = wait_matched([*bus.readers(), *lock.endpoints()], s.match_timeout_s)
         transport.announce(self.kind)
         if unmatched:
@@ -295,7 +298,13 @@ class _Node:
 
     def _pump(self, bus: Any) -> None:
         before = bus.received
-        bus.pump()
+        known = len(bus.pins.foreign)
+        bus.pump(self._t)
+        if len(bus.pins.foreign) != known:  # said at once, in the process's log
+            for fw in bus.foreign_writers[known:]:
+                print(f"openral node {self.kind}: foreign writer on {fw['topic']} "
+                      f"({fw['guid']}) at t={self._t:.3f} s: its samples dropped, the topic "
+                      "held", file=sys.stderr, flush=True)
         for topic, n in bus.received.items():
             if n != before.get(topic, 0):
                 self._last_recv[topic] = self._t
@@ -307,12 +316,20 @@ class _Node:
         from openral_cfg.wire import convert as wire
 
         r = self.result
+        lock = getattr(self, "_lock", None)
+        if lock is not None:  # however the process ends: whom it dropped, a stopped clock
+            r["dead_peers"] = lock.dead_peers()
+            r["clock_stall"] = lock.clock_stall
         r["last_published_t"] = dict(sorted(self._last_pub.items()))
         r["last_received_t"] = dict(sorted(self._last_recv.items()))
         if bus is not None:
             r["published"] = dict(sorted(bus.published.items()))
             r["received"] = dict(sorted(bus.received.items()))
-            r["foreign_writers"] = sorted(bus.foreign_writers)
+            r["foreign_writers"] = bus.foreign_writers
+            js = bus.latest(T.JOINT_STATES) if T.JOINT_STATES in self._last_pub else None
+            if js is not None:  # where the simulator left the robot
+                r["final_joint_positions"] = {n: float(v) for n, v in
+                                              zip(js.names, js.positions, strict=True)}
             latest: dict[str, Any] = {}
             keep = _report_topics(self.plan)
             for node in self.nodes:
