@@ -314,10 +314,13 @@ def render_text(report: RunReport) -> str:
             lines.append(f"process died: {d.died}; {d.kernel_reaction}")
         elif d.stalled is not None:
             lines.append(f"process stalled: {d.stalled}; {d.kernel_reaction}")
-        for fw in d.foreign_writers:
+        for fw in d.foreign_writers[:5]:
             lines.append(f"foreign writer on {fw.topic}: {fw.guid}, first at "
                          f"t={fw.first_seen_sim_time:.2f} s, {fw.samples_dropped} samples "
                          f"dropped by {', '.join(fw.seen_by)}")
+        if len(d.foreign_writers) > 5:
+            lines.append(f"... and {len(d.foreign_writers) - 5} more foreign writers "
+                         "(the JSON report lists every one)")
     if report.recording is not None:
         rec = report.recording
         lines.append(f"recorded {sum(rec.messages.values())} messages on "

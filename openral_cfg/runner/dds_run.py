@@ -273,14 +273,17 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
         fault = FaultReport(component="(run)", phase="timeout", sim_time=sim_time,
                             message="the DDS run exceeded its wall-clock budget")
         found.append(diag("OR545", fault.message, path=shown))
-    for fw in foreign:
-        message = (f"a writer outside the plan ({fw.guid}) wrote on {fw.topic}, a "
-                   f"single-publisher topic, first at t={fw.first_seen_sim_time:.2f} s: "
-                   f"{fw.samples_dropped} samples dropped, {fw.topic} held by "
-                   f"{', '.join(fw.seen_by)}")
+    for topic, fws in _by_topic(foreign):
+        first = fws[0]
+        who = (f"a writer outside the plan ({first.guid})" if len(fws) == 1 else
+               f"{len(fws)} writers outside the plan (the first {first.guid})")
+        message = (f"{who} wrote on {topic}, a single-publisher topic, first at "
+                   f"t={first.first_seen_sim_time:.2f} s: "
+                   f"{sum(f.samples_dropped for f in fws)} samples dropped, {topic} held by "
+                   f"{', '.join(sorted({p for f in fws for p in f.seen_by}))} from then on")
         if fault is None:
-            fault = FaultReport(component=fw.seen_by[0], phase="foreign_writer",
-                                sim_time=fw.first_seen_sim_time, message=message)
+            fault = FaultReport(component=first.seen_by[0], phase="foreign_writer",
+                                sim_time=first.first_seen_sim_time, message=message)
         found.append(diag("OR547", message, path=shown,
                           hint="another process on this DDS domain publishes on the run's "
                           "topics; see docs/ros2.md (domain ids, DDS Security)"))
@@ -361,6 +364,14 @@ def foreign_writers(procs: list[tuple[str, Any]], results: dict[str, dict[str, A
             for (topic, guid), e in sorted(seen.items(), key=lambda kv: (kv[1]["t"], kv[0]))]
 
 
+def _by_topic(foreign: list[ForeignWriterReport]
+              ) -> list[tuple[str, list[ForeignWriterReport]]]:
+    out: dict[str, list[ForeignWriterReport]] = {}
+    for fw in foreign:  # already in first-seen order
+        out.setdefault(fw.topic, []).append(fw)
+    return list(out.items())
+
+
 def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kernel: str,
                     dead: tuple[str, int, float] | None, stalled: str | None = None,
                     foreign: list[ForeignWriterReport] | None = None) -> str:
@@ -383,9 +394,10 @@ def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kerne
     elif stalled is not None:
         parts.append(f"{stalled} stalled: the others stopped waiting for it, the kernel "
                      "judges its inputs by their age")
-    for fw in foreign or ():
-        parts.append(f"foreign writer on {fw.topic} from t={fw.first_seen_sim_time:.2f} s: "
-                     f"its {fw.samples_dropped} samples dropped, {fw.topic} held")
+    for topic, fws in _by_topic(foreign or []):
+        parts.append(f"{len(fws)} foreign writer{'s' if len(fws) > 1 else ''} on {topic} "
+                     f"from t={fws[0].first_seen_sim_time:.2f} s: "
+                     f"{sum(f.samples_dropped for f in fws)} samples dropped, {topic} held")
     kstate = k.get("kernel") or {}
     if kstate.get("estop"):
         es = kstate["estop"]

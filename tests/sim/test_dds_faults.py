@@ -92,7 +92,7 @@ def test_a_hit_and_run_writer_on_the_command_topic_never_moves_a_joint(tmp_path:
     assert len({fw.guid for fw in foreign}) == len(foreign)
     assert all(not fw.guid.startswith("handle:") for fw in foreign)  # named by its GUID
     assert outcome.exit_code == 3
-    assert {d.code for d in outcome.diagnostics or []} == {"OR547"}
+    assert [d.code for d in outcome.diagnostics or []] == ["OR547"]  # one per topic
     assert report.fault is not None and report.fault.phase == "foreign_writer"
     assert report.completed is False
     # The simulator never applied one: the base yaw stays where the kernel left it, far
