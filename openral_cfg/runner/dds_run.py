@@ -339,7 +339,7 @@ def stalled_process(procs: list[tuple[str, Any]], results: dict[str, dict[str, A
     lost = [n for n, r in results.items() if r.get("end") == "clock_lost"]
     if stalls:
         tick, gap, by = min(stalls)
-        return order[0], tick / float(base_hz), f"{by} saw its clock stand still {gap:.1f} s"
+        return order[0], tick / float(base_hz), f"the clock stood still {gap:.1f} s, seen by {by}"
     if lost:
         t = max(float(results[n].get("sim_time", 0.0)) for n in lost)
         return order[0], t, f"the clock stopped for {', '.join(lost)}"

@@ -48,6 +48,12 @@ from openral_cfg import topics as T
 from openral_cfg.transport.dds import DdsTransport, xcdr1_qos
 
 READY = -1  # the acknowledgement a process sends once it is ready for tick 0
+# One pass of a wait loop takes about its 50 ms wait; a pass much longer than that means
+# this process itself was not running (stopped, starved): time it did not watch is not
+# held against a peer or the clock, and what arrived meanwhile is taken first. Without
+# this, a simulator resumed after a stop dropped a peer whose acknowledgement was still in
+# its socket buffer.
+SELF_STALL_S = 1.0
 # Reliable and latched: a late reader gets the latest acknowledgement on match.
 _ACK_QOS = xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
                 Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
@@ -171,8 +177,12 @@ class Lockstep:
     def wait_peers(self, tick: int, timeout_s: float | None = None) -> None:
         """Block until every live peer acknowledged ``tick`` (dead ones are dropped)."""
         limit = self.ack_timeout_s if timeout_s is None else timeout_s
-        since = time.monotonic()
+        since = last = time.monotonic()
         while True:
+            now = time.monotonic()
+            if now - last > SELF_STALL_S:
+                since = now  # this process was stopped itself: peers get a fresh window
+            last = now
             self._take()
             if self._peers_at(tick, limit, since):
                 return
@@ -183,8 +193,12 @@ class Lockstep:
         stopped for ``clock_timeout_s``. The caller waits for its peers (``wait_peers``)
         on the ticks it steps on."""
         limit = self.clock_timeout_s if timeout_s is None else timeout_s
-        self._clock_changed = since = time.monotonic()
+        self._clock_changed = since = last = time.monotonic()
         while True:
+            now = time.monotonic()
+            if now - last > SELF_STALL_S:  # stopped ourselves: not the clock's silence
+                self._clock_changed = since = now
+            last = now
             self._take()
             if self.clock_tick is not None and self.clock_tick > after:
                 gap = time.monotonic() - since

@@ -150,14 +150,14 @@ def test_a_stalled_process_is_a_fault(victim: str, tmp_path: Path) -> None:
     assert report.dds.died is None and report.dds.stalled == victim
     assert report.fault is not None and report.fault.component == victim
     assert f"process {victim} stalled at" in report.fault.message
-    assert 0.5 <= report.fault.sim_time <= 2.0
+    assert 0.4 <= report.fault.sim_time <= 2.0  # the tick it stood at, or after
     assert report.completed is False
     reaction = report.dds.kernel_reaction
     if victim == "safety_kernel":
         assert "the kernel stalled" in reaction
     elif victim == "mujoco_sim":
         assert "the simulator stalled" in reaction
-        assert "saw its clock stand still" in report.fault.message
+        assert "the clock stood still" in report.fault.message
     else:
         assert f"{victim} stalled" in reaction
         assert "dropped from the lockstep by mujoco_sim" in report.fault.message
