@@ -1,6 +1,7 @@
 """The DDS bus under the ports (transport/dds_bus.py), over loopback on a leased domain:
-it delivers decoded in-process messages, refuses a single-publisher topic for good once a
-second writer appears (the simulator takes commands from the kernel only), and sends the
+it delivers decoded in-process messages, drops every sample of a second writer on a
+single-publisher topic and holds that topic from then on (the simulator takes commands
+from the kernel only), names that writer by its GUID, and sends the
 process's whole /tf_static set in each sample. Every wait is bounded."""
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def test_commands_arrive_decoded_until_a_second_writer_appears(plan: RuntimePlan
     assert wait_until(lambda: pumped(1), 10)
     assert got[0].names == ("panda_joint1", "panda_joint2")
     np.testing.assert_allclose(got[0].positions, [0.1, -0.5])
-    assert abs(got[0].stamp - 0.02) < 1e-9 and sim_bus.foreign_writers == set()
+    assert abs(got[0].stamp - 0.02) < 1e-9 and sim_bus.foreign_writers == []
     # Something else on the domain starts writing the kernel's output topic.
     intruder = transport.publisher(CMD, kernel_type)
     assert wait_until(lambda: sim_bus.readers()[0].matched() == 2, 10)
@@ -70,7 +71,9 @@ def test_commands_arrive_decoded_until_a_second_writer_appears(plan: RuntimePlan
     kernel.publish(wire.encode(_command(2))[1])
     wait_until(lambda: pumped(3), 1.0)  # nothing may arrive: bounded, then look
     sim_bus.pump()
-    assert len(got) == 1 and sim_bus.foreign_writers == {CMD}
+    assert len(got) == 1
+    assert sim_bus.foreign_writers == [{"topic": CMD, "guid": str(intruder.writer.guid),
+                                        "first_seen_t": 0.0, "dropped": 1}]
 
 
 def test_tf_static_sample_carries_every_static_frame(plan: RuntimePlan,
