@@ -456,6 +456,9 @@ class DdsSubscriber:
     def matched(self) -> int:
         return len(self.reader.get_matched_publications())
 
+    def matched_handles(self) -> list[int]:
+        return [h & _HANDLE for h in self.reader.get_matched_publications()]
+
 
 class DdsTransport:
     """One participant on one domain; publishers and subscribers by ROS topic and type."""

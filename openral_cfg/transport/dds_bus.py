@@ -97,6 +97,16 @@ class DdsBus(PublishedLog):
         if topic not in self._writers:
             self._writers[topic] = self.transport.publisher(topic, self._type(topic))
 
+    def seal(self) -> None:
+        """Pin every single-publisher topic to the writer matched now (the run starts:
+        every reader has matched its plan writer); see ``WriterPins.seal``."""
+        for topic, reader in self._readers.items():
+            if topic not in T.MULTI_PUBLISHER_TOPICS:
+                matched = reader.matched_handles()
+                order = {h: i for i, h in enumerate(reader.writers)}  # match order first
+                matched.sort(key=lambda h: (order.get(h, len(order)), h))
+                self.pins.seal(topic, matched, reader.writer_guid)
+
     def readers(self) -> list[DdsSubscriber]:
         return list(self._readers.values())
 

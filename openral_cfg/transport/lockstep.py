@@ -46,6 +46,7 @@ from cyclonedds.util import duration
 
 from openral_cfg import topics as T
 from openral_cfg.transport.dds import DdsTransport, xcdr1_qos
+from openral_cfg.transport.pinning import WriterPins
 
 READY = -1  # the acknowledgement a process sends once it is ready for tick 0
 # One pass of a wait loop takes about its 50 ms wait; a pass much longer than that means
@@ -122,8 +123,13 @@ class Lockstep:
         self._time_cls = store["builtin_interfaces/msg/Time"]
         self._waitset = WaitSet(transport.participant)
         cond = SampleState.Any | ViewState.Any | InstanceState.Any
+        # /clock and each acknowledgement have one writer too: pinned as the plan's topics
+        # are (a foreign /clock or acknowledgement is dropped, and that stream held: the
+        # process then sees its clock stop or its peer fall silent, both faults).
+        self.pins = WriterPins()
         self.peers = [
-            Peer(n, transport.subscriber(T.lockstep_ack_topic(n), T.CLOCK_MSG, _ACK_QOS), rates)
+            Peer(n, transport.subscriber(T.lockstep_ack_topic(n), T.CLOCK_MSG, _ACK_QOS,
+                                         track_writers=True), rates)
             for n, rates in waits_for]
         for p in self.peers:
             self._waitset.attach(ReadCondition(p.reader.reader, cond))
@@ -132,7 +138,8 @@ class Lockstep:
             self._clock_reader = None
         else:
             self._out = transport.publisher(T.lockstep_ack_topic(me), T.CLOCK_MSG, _ACK_QOS)
-            self._clock_reader = transport.subscriber(T.CLOCK, T.CLOCK_MSG, _CLOCK_READER_QOS)
+            self._clock_reader = transport.subscriber(T.CLOCK, T.CLOCK_MSG, _CLOCK_READER_QOS,
+                                                      track_writers=True)
             self._waitset.attach(ReadCondition(self._clock_reader.reader, cond))
         self.clock_tick: int | None = None
         self._clock_changed = time.monotonic()
@@ -146,15 +153,25 @@ class Lockstep:
         sec, ns = tick_time(tick, self.base_hz)
         self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)))
 
+    def seal(self) -> None:
+        """Pin every lockstep reader to the writer matched now (``WriterPins.seal``)."""
+        for r in self.endpoints():
+            self.pins.seal(r.topic, r.matched_handles(), r.writer_guid)
+
+    def _admitted(self, reader: Any) -> list[Any]:
+        t = float(max(self.clock_tick or 0, 0) / self.base_hz)
+        return [reader.decode(sample) for sample, h in reader.take_with_writers()
+                if self.pins.admit(reader.topic, h, reader.writers, reader.writer_guid, t)]
+
     def _take(self) -> None:
         now = time.monotonic()
         for p in self.peers:
-            for msg in p.reader.take():
+            for msg in self._admitted(p.reader):
                 tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
                 if p.tick is None or tick > p.tick:
                     p.tick, p.changed = tick, now
         if self._clock_reader is not None:
-            for msg in self._clock_reader.take():
+            for msg in self._admitted(self._clock_reader):
                 tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
                 if self.clock_tick is None or tick > self.clock_tick:
                     self.clock_tick, self._clock_changed = tick, now

@@ -230,6 +230,8 @@ class _Node:
                 self.result["unmatched"] = missing
                 return EXIT_FAULT, [diag("OR542", f"processes never ready: "
                                          f"{', '.join(missing)}", path=self.shown)], ex, bus
+        bus.seal()  # every reader matched, everyone ready: pin the writers matched now
+        lock.seal()
         fault = ex.start()
         if fault is None and not self.is_clock:
             lock.publish(-1)
@@ -325,7 +327,8 @@ class _Node:
         if bus is not None:
             r["published"] = dict(sorted(bus.published.items()))
             r["received"] = dict(sorted(bus.received.items()))
-            r["foreign_writers"] = bus.foreign_writers
+            r["foreign_writers"] = bus.foreign_writers + (
+                lock.pins.report() if lock is not None else [])
             js = bus.latest(T.JOINT_STATES) if T.JOINT_STATES in self._last_pub else None
             if js is not None:  # where the simulator left the robot
                 r["final_joint_positions"] = {n: float(v) for n, v in

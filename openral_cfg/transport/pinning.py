@@ -15,9 +15,15 @@ the simulator's command topic that is the fail-closed reaction: it keeps the ker
 last target and never applies a foreign one (HZ-013). The run reports every foreign
 writer (topic, GUID, first seen, samples dropped) and ends with exit 3 and OR547.
 
-Residual: a writer that matches before the plan's own writer does (an attacker ready
-before the run starts) takes the pin; the plan's writer is then the foreign one, the
-topic is held from its first sample and the run still ends with OR547 (docs/ros2.md).
+At the start of the run (every reader matched, every process ready) the pin is sealed
+(``seal``): the one writer matched then; two or more, and the topic is held from tick 0.
+So a writer that matched, wrote and left before the start is foreign too.
+
+Residual: a writer matched at the start while the plan's own writer is not yet (a
+discovery race an attacker on the domain would have to win) takes the pin; the plan's
+writer is then the foreign one, the topic is held from its first sample and the run still
+ends with OR547, but what the attacker wrote before that was applied (docs/ros2.md:
+DDS Security is what closes this).
 """
 
 from __future__ import annotations
@@ -45,6 +51,20 @@ class WriterPins:
         self.pinned: dict[str, int] = {}
         self.held: set[str] = set()  # topics that had a foreign sample: none delivered since
         self.foreign: dict[tuple[str, int], ForeignWriter] = {}
+
+    def seal(self, topic: str, matched_now: list[int], guid_of: object) -> None:
+        """Pin ``topic`` at the start of the run, when the plan's own writer has matched:
+        exactly one writer matched is the pin (samples still queued from a writer that
+        matched and left before are then foreign); more than one, and the topic is held
+        from the start, every writer but the first matched recorded as foreign (which of
+        them is the plan's cannot be told: nothing of it is applied)."""
+        if not matched_now:
+            return  # the first sample pins (it cannot come before its writer matched)
+        self.pinned[topic] = matched_now[0]
+        for handle in matched_now[1:]:
+            self.foreign.setdefault((topic, handle), ForeignWriter(
+                topic, guid_of(handle), handle, 0.0))  # type: ignore[operator]
+            self.held.add(topic)
 
     def admit(self, topic: str, handle: int, matched_in_order: dict[int, str],
               guid_of: object, t: float) -> bool:

@@ -55,3 +55,34 @@ def test_a_hit_and_run_writer_between_two_takes_is_dropped_by_its_sample_info() 
         assert reader.writers[pins.pinned[COMMAND]] == str(own.writer.guid)
     finally:
         lease.release()
+
+
+def test_a_writer_that_came_and_went_before_the_start_is_foreign_once_sealed() -> None:
+    """It matched first and left a sample in the queue; at the start the kernel's writer
+    is the one matched, so the pin is the kernel's and the early sample is dropped."""
+    lease = lease_domain_id()
+    try:
+        sim = DdsTransport(lease.domain_id, config=loopback_config())
+        attacker = DdsTransport(lease.domain_id)
+        kernel = DdsTransport(lease.domain_id)
+        reader = sim.subscriber(COMMAND, COMMAND_TYPE, track_writers=True)
+        early = attacker.publisher(COMMAND, COMMAND_TYPE)
+        assert wait_until(lambda: early.matched() == 1, 20)
+        early.publish(command(attacker.types.store))
+        assert early.writer.wait_for_acks(2_000_000_000)
+        early_guid = str(early.writer.guid)
+        early.writer.__del__()
+        own = kernel.publisher(COMMAND, COMMAND_TYPE)
+        assert wait_until(lambda: reader.matched() == 1 and own.matched() == 1, 20)
+        pins = WriterPins()
+        pins.seal(COMMAND, reader.matched_handles(), reader.writer_guid)
+        own.publish(command(kernel.types.store))
+        got: list[tuple[object, int]] = []
+        assert wait_until(lambda: bool(got.extend(reader.take_with_writers()) or
+                                       len(got) >= 2), 20)
+        assert [pins.admit(COMMAND, h, reader.writers, reader.writer_guid, 0.0)
+                for _, h in got] == [False, False]  # the early one; then held
+        assert [r["guid"] for r in pins.report()] == [early_guid]
+        assert reader.writers[pins.pinned[COMMAND]] == str(own.writer.guid)
+    finally:
+        lease.release()
