@@ -103,7 +103,8 @@ class DdsBus(PublishedLog):
         for topic, reader in self._readers.items():
             if topic not in T.MULTI_PUBLISHER_TOPICS:
                 matched = reader.matched_handles()
-                order = {h: i for i, h in enumerate(reader.writers)}  # match order first
+                # match order first; list() copies at once (the listener may add meanwhile)
+                order = {h: i for i, h in enumerate(list(reader.writers))}
                 matched.sort(key=lambda h: (order.get(h, len(order)), h))
                 self.pins.seal(topic, matched, reader.writer_guid)
 
