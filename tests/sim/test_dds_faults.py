@@ -1,14 +1,15 @@
 """Faults of a DDS run that are not a process dying (issue 18, parts 2 and 3):
 
 - a writer outside the plan on the kernel's command topic, hit and run (a writer made,
-  matched, written once, deleted, again and again) or persistent: every one of its samples
-  is dropped, the simulator holds the kernel's last target, the report names each writer,
-  exit 3 and OR547;
+  matched, written once, deleted, again and again), persistent, or already there when the
+  run starts: every one of its samples is dropped, the simulator holds the kernel's last
+  target (or applies nothing at all), the report names each writer, exit 3 and OR547;
 - a process stopped (SIGSTOP) for longer than the acknowledgement timeout, then resumed:
   the kernel, the simulator, a perception process: exit 3, OR544 naming it.
 
 Loopback, a leased domain id, every wait bounded, every process started here ended by its
-pid (the run's own by its ProcessGroup). Each test is one run of 1.5-2 s of sim time.
+pid (the run's own by its ProcessGroup). Each test is one run of 1-2 s of sim time
+(10-20 s wall each on a loaded 2-core machine).
 """
 
 from __future__ import annotations
@@ -127,6 +128,24 @@ def test_a_persistent_second_writer_is_named_in_the_report(tmp_path: Path) -> No
     # reported, not a run stopped in the middle.
     ends = {p.name: p.end for p in report.dds.processes}
     assert ends["mujoco_sim"] == "completed"
+
+
+def test_a_writer_already_there_when_the_run_starts_holds_the_topic_from_tick_0(
+        tmp_path: Path) -> None:
+    """Two writers matched at the start: which is the kernel's cannot be told, so the
+    simulator applies no command at all (the pin is sealed with the topic held), exit 3."""
+    outcome, sim = _run_with_attacker("persist", tmp_path, duration=1.0, start=0.0,
+                                      period=0.05)
+    report = outcome.report
+    assert report is not None and report.dds is not None
+    assert outcome.exit_code == 3
+    assert [d.code for d in outcome.diagnostics or []] == ["OR547"]
+    (fw,) = report.dds.foreign_writers
+    assert fw.topic == T.KERNEL_COMMAND and fw.first_seen_sim_time == 0.0
+    assert fw.samples_dropped >= 1
+    assert T.KERNEL_COMMAND not in sim["last_received_t"]  # nothing ever applied
+    assert "never received a command" in report.dds.kernel_reaction
+    assert abs(sim["final_joint_positions"][YAW]) < 1e-6
 
 
 STALLS = ["safety_kernel", "mujoco_sim", "object_detector"]
