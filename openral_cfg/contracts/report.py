@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from openral_cfg import topics as T
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.contracts.params import KernelCheck
 
@@ -256,7 +257,7 @@ def render_text(report: RunReport) -> str:
         lines.append(estop_sentence(e))
     else:
         lines.append("no E-stop")
-    voxels = report.topics.get("/openral/world_voxels", 0)
+    voxels = report.topics.get(T.WORLD_VOXELS, 0)
     lines.append(f"world voxel grids published: {voxels}")
     if report.detected_objects:
         lines.append("detected objects:")

@@ -37,6 +37,9 @@ from openral_cfg.contracts.report import (
     RunReport,
 )
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import world_state as world_state_kind
 from openral_cfg.runner.report import (
     ground_truth_report,
     kernel_report,
@@ -195,16 +198,17 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
     from openral_cfg.transport.dds import default_typestore
     from openral_cfg.wire import convert as wire
 
-    kernel_name = next(n for n, nodes in procs if any(c.kind == "safety_kernel" for c in nodes))
+    kernel_name = next(n for n, nodes in procs
+                       if any(c.kind == kernel_kind.KIND.name for c in nodes))
     k = results.get(kernel_name, {}).get("kernel") or {}
     estop = k.get("estop")
     if not k:  # the kernel left no result (killed): count what the simulator got from it
-        out_topic = plan.component("safety_kernel").params["command_out_topic"]  # type: ignore[union-attr]
-        k = {"accepted": int((results.get("mujoco_sim", {}).get("received") or {})
+        out_topic = plan.component(kernel_kind.KIND.name).params["command_out_topic"]  # type: ignore[union-attr]
+        k = {"accepted": int((results.get(sim_kind.KIND.name, {}).get("received") or {})
                              .get(out_topic, 0))}
     kernel = kernel_report(plan, {**k, "estop": estop})
     objects: tuple[Any, ...] = ()
-    ws = plan.component("world_state")
+    ws = plan.component(world_state_kind.KIND.name)
     if ws is not None:
         topic = ws.params["objects_topic"]
         for r in results.values():
@@ -275,11 +279,11 @@ def _truth(results: dict[str, dict[str, Any]], objects: tuple[Any, ...]
 def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kernel: str,
                     dead: tuple[str, int, float] | None) -> str:
     """What the kernel (and the simulator it feeds) did, in words, from their results."""
-    kp = plan.component("safety_kernel")
-    sim = plan.component("mujoco_sim")
+    kp = plan.component(kernel_kind.KIND.name)
+    sim = plan.component(sim_kind.KIND.name)
     out_topic = kp.params["command_out_topic"] if kp else ""
     k = results.get(kernel, {})
-    sim_r = results.get("mujoco_sim", {})
+    sim_r = results.get(sim_kind.KIND.name, {})
     last_fwd = (k.get("last_published_t") or {}).get(out_topic)
     last_cmd = (sim_r.get("last_received_t") or {}).get(out_topic) if sim else None
     parts = []
@@ -301,7 +305,7 @@ def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kerne
         parts.append("kernel forwarded no command")
     if sim is not None:
         if sim_r.get("end") in (None, "no result") or (dead is not None
-                                                       and dead[0] == "mujoco_sim"):
+                                                       and dead[0] == sim_kind.KIND.name):
             parts.append("the simulator is gone: nothing moves")
         else:
             held = "never received a command" if last_cmd is None else \

@@ -25,6 +25,11 @@ from openral_cfg.compiler.verify import simulator_missing, verify
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import object_detector as detector_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import task_controller as controller_kind
+from openral_cfg.kinds import world_state as world_state_kind
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
@@ -173,8 +178,8 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
     """With --grab: a MuJoCo referee ticking after every step, and a stop once the task
     has finished (done, or aborted and lingered). Without: on_tick unchanged."""
     world = ctx.sim.world
-    sim = plan.component("mujoco_sim")
-    ctl_node = plan.component("task_controller")
+    sim = plan.component(sim_kind.KIND.name)
+    ctl_node = plan.component(controller_kind.KIND.name)
     if plan.options.grab is None or world is None or sim is None or ctl_node is None:
         return None, on_tick
     from openral_cfg.sim.grab_monitor import GrabMonitor
@@ -200,7 +205,8 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
     from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase
 
-    ctl_node, kernel_node = plan.component("task_controller"), plan.component("safety_kernel")
+    ctl_node = plan.component(controller_kind.KIND.name)
+    kernel_node = plan.component(kernel_kind.KIND.name)
     assert ctl_node is not None and kernel_node is not None
     task = getattr(_component(ex, ctl_node.name), "task", None)
     kernel = _component(ex, kernel_node.name)
@@ -224,7 +230,7 @@ class _TopicWatch:
     def __init__(self, plan: RuntimePlan) -> None:
         cam = plan.detection_camera
         self.image_topic = cam.image_topic if cam else None
-        detector = plan.component("object_detector")
+        detector = plan.component(detector_kind.KIND.name)
         self.detections_topic = detector.params.get("detections_topic") if detector else None
         self.image: Image | None = None
         self.detections: Any = None
@@ -238,7 +244,7 @@ class _TopicWatch:
 
 def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: Any,
              result: Any, wall: float, build_s: float, watch: _TopicWatch) -> RunOutcome:
-    kernel_node = plan.component("safety_kernel")
+    kernel_node = plan.component(kernel_kind.KIND.name)
     assert kernel_node is not None  # verify_plan guarantees it
     kernel = _component(ex, kernel_node.name)
     status: KernelStatus | None = getattr(kernel, "estop", None)
@@ -288,7 +294,7 @@ def _component(ex: Any, name: str) -> Any:
 
 
 def _world_objects(plan: RuntimePlan, bus: Bus) -> tuple[DetectedObject, ...]:
-    node = plan.component("world_state")
+    node = plan.component(world_state_kind.KIND.name)
     if node is None:
         return ()
     latest = bus.latest(node.typed(WorldStateParams).objects_topic)
@@ -302,7 +308,7 @@ def task_script_plan(plan: RuntimePlan, script: list[dict[str, Any]]) -> Runtime
 
     comps = []
     for c in plan.components:
-        if c.kind == "task_controller":
+        if c.kind == controller_kind.KIND.name:
             params = TaskControllerParams.model_validate({**c.params, "script": script})
             c = c.model_copy(update={"params": params.model_dump(mode="json")})
         comps.append(c)
