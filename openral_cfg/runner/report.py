@@ -116,3 +116,19 @@ def run_report(plan: RuntimePlan, *, seed: int, duration_s: float, recall: str |
                             rtf=round(sim_s / wall_s, 3) if wall_s > 0 else 0.0,
                             components=dict(timings)),
         topics=dict(topics), fault=fault, **({"dds": dds} if dds is not None else {}))
+
+
+def unmet_goal(report: RunReport) -> str | None:
+    """Why a run that completed did not do what it was asked, in one sentence, or None
+    when it did: the kernel E-stopped, the grab failed, or the recall found nothing. The
+    CLI exits 4 on it (completed but not done); 0 only when every goal was met."""
+    from openral_cfg.contracts.report import estop_sentence
+
+    if report.kernel.estop.triggered:
+        return f"the kernel E-stopped the robot: {estop_sentence(report.kernel.estop)}"
+    if report.grab is not None and not report.grab.success:
+        return f"the grab of '{report.grab.label}' failed: {report.grab.outcome}"
+    if report.recall is not None and not report.recall.found:
+        reason = f": {report.recall.reason}" if report.recall.reason else ""
+        return f"recall_object('{report.recall.label}') found nothing{reason}"
+    return None
