@@ -323,6 +323,10 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR520", "plan-without-simulator", "error",
         "`openral run` of a plan that has no simulator (a hardware plan)",
     ),
+    CodeInfo("OR525", "out-unwritable", "error",
+             "`openral run --out DIR` where DIR is not a folder this run can write"),
+    CodeInfo("OR526", "partial-bag-removed", "info",
+             "a partial bag a killed run left beside the --record target was removed"),
     # --- DDS runs (openral node, openral run --transport dds) -------------------------
     CodeInfo("OR540", "node-kind-absent", "error",
              "`openral node KIND` names a kind the plan has no component of"),

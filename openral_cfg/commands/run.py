@@ -3,7 +3,8 @@
 Either a plan file (validated OR503, hash OR501, posture OR502; nothing starts on
 failure) or ``--robot`` (compiled exactly as `openral plan` does:
 compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
-3 runtime fault. ``--format json`` puts the report, and nothing else, on stdout.
+3 runtime fault, 143 terminated by SIGTERM (a clean abnormal end: nothing left behind).
+``--format json`` puts the report, and nothing else, on stdout.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from openral_cfg.commands.flags import (
     complete_robot,
 )
 from openral_cfg.commands.reporting import ReportFormat, fail, note
+from openral_cfg.runner.terminate import EXIT_TERMINATED, Terminated, sigterm_raises
 
 # The run's own output formats are the reporter table's.
 RunFormat = ReportFormat
@@ -115,7 +117,7 @@ def run_command(
     # Imported here: MuJoCo and the components load only when something runs.
     from openral_cfg.compiler.verify import load_plan_file
     from openral_cfg.compose import compile_robot, recall_problems, scene_problem
-    from openral_cfg.diagnostics import Diagnostic
+    from openral_cfg.diagnostics import Diagnostic, diag
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
 
@@ -127,8 +129,15 @@ def run_command(
         raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start) only "
                                  "apply with "
                                  "--robot; a plan file is run as compiled")
-    if out is not None and out.exists() and not out.is_dir():
-        raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
+    if out is not None:
+        from openral_cfg.runner.outputs import out_problem
+
+        # Before anything is compiled or run: found after the run, the run would be lost.
+        problem = out_problem(out)
+        if problem is not None:
+            raise fail([diag("OR525", problem, path=str(out),
+                             hint="give --out a folder you can write (it is made if new)")],
+                       output_format)
 
     check_names(grab=grab, start=start)
     if robot is not None:
@@ -184,11 +193,18 @@ def run_command(
         from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
         from openral_cfg.runner.inprocess import RunOutcome
 
+        _fresh_out(out, output_format)
         try:
-            dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
-                                               scenes_dir=resolved_scenes, duration_s=duration,
-                                               seed=seed, recall=recall, domain_id=domain_id),
-                          shown=shown)
+            with sigterm_raises():
+                dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
+                                                   scenes_dir=resolved_scenes,
+                                                   duration_s=duration, seed=seed,
+                                                   recall=recall, domain_id=domain_id),
+                              shown=shown)
+        except Terminated:
+            typer.echo("openral run: terminated (SIGTERM); every process of the run was "
+                       "stopped", err=True)
+            raise typer.Exit(EXIT_TERMINATED) from None
         except KeyboardInterrupt:
             # run_dds has stopped every process it started (by pid) before this point.
             typer.echo("openral run: interrupted; every process of the run was stopped",
@@ -200,9 +216,31 @@ def run_command(
         if domain_id is not None:
             raise typer.BadParameter("--domain-id applies to --transport dds only",
                                      param_hint="--domain-id")
-        outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration, seed,
-                                 recall, record, record_topics, output_format)
+        _fresh_out(out, output_format)
+        try:
+            with sigterm_raises():
+                outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration,
+                                         seed, recall, record, record_topics, output_format)
+        except Terminated:
+            # run_plan's cleanup has run on the way out: the recorder aborted (its partial
+            # bag removed, its process ended) and the executor closed.
+            typer.echo("openral run: terminated (SIGTERM); the run was stopped"
+                       + ("; its partial bag was removed" if record is not None else ""),
+                       err=True)
+            raise typer.Exit(EXIT_TERMINATED) from None
     _finish(outcome, plan, out, output_format)
+
+
+def _fresh_out(out: Path | None, output_format: RunFormat) -> None:
+    """--out holds one run's set: the earlier run's files go before this run starts."""
+    if out is None:
+        return
+    from openral_cfg.runner.outputs import clear_outputs
+
+    removed = clear_outputs(out) if out.is_dir() else []
+    if removed and output_format is RunFormat.text:
+        typer.echo(f"openral run: removed {', '.join(removed)} of an earlier run from {out} "
+                   "(--out holds this run's files only)", err=True)
 
 
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,

@@ -44,8 +44,15 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
         if path.stat().st_size > MAX_PLAN_BYTES:
             return diag("OR503", f"plan file exceeds {MAX_PLAN_BYTES} bytes", path=shown)
         text = path.read_text(encoding="utf-8")
-        data = json.loads(text)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        data = json.loads(text, parse_int=_plan_int)
+    except _IntTooLong as exc:
+        line, col = _position(text, exc.digits)
+        return diag("OR503", f"an integer of {len(exc.digits.lstrip('-'))} digits (more than "
+                    f"{MAX_INT_DIGITS}): no field of a plan holds such a number", path=shown,
+                    line=line, col=col,
+                    hint="pass a file written by `openral plan --format json`")
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        # ValueError: json.JSONDecodeError and any other refusal of the JSON reader.
         return diag("OR503", f"cannot read the plan: {exc}", path=shown,
                     hint="pass a file written by `openral plan --format json`")
     try:
@@ -56,6 +63,33 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
         return diag("OR503", f"not a valid RuntimePlan: {where}: {first['msg']} "
                     f"({plural(exc.error_count(), 'error')})", path=shown,
                     hint="regenerate it with `openral plan --format json`")
+
+
+# Python refuses int() of more than 4300 digits (sys.int_info.str_digits_check_threshold
+# is the floor of that limit); json would raise a bare ValueError saying to raise the
+# limit. No plan field wants such a number: refused with its position instead.
+MAX_INT_DIGITS = 4300
+
+
+class _IntTooLong(ValueError):
+    def __init__(self, digits: str) -> None:
+        super().__init__(f"integer of {len(digits)} characters")
+        self.digits = digits
+
+
+def _plan_int(digits: str) -> int:
+    if len(digits.lstrip("-")) > MAX_INT_DIGITS:
+        raise _IntTooLong(digits)
+    return int(digits)
+
+
+def _position(text: str, token: str) -> tuple[int, int]:
+    """1-based line and column of the first occurrence of ``token`` in ``text``."""
+    at = text.find(token)
+    if at < 0:
+        return 0, 0
+    line = text.count("\n", 0, at) + 1
+    return line, at - (text.rfind("\n", 0, at) + 1) + 1
 
 
 def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:

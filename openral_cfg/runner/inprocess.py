@@ -90,6 +90,24 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
                 "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
                 hint="give --record a new folder (rosbag2 writes metadata.yaml and one .mcap)")])
         bus.add_tap(recorder)
+    try:
+        outcome = _run_verified(plan, settings, on_tick, shown, token, bus, recorder, clock)
+    finally:
+        # Whatever ended the run (an exception, Ctrl-C, SIGTERM made an exception by
+        # `openral run`): a bag not closed by now is partial and goes (a no-op once closed).
+        if recorder is not None:
+            recorder.abort()
+    if recorder is not None:
+        outcome.diagnostics[:0] = [diag(
+            "OR526", f"removed {folder}, a partial bag a killed run left beside "
+            f"{settings.record}", path=str(folder)) for folder in recorder.leftovers_removed]
+    return outcome
+
+
+def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None,
+                  shown: str, token: PlanVerification, bus: Bus, recorder: Any,
+                  clock: list[Any]) -> RunOutcome:
+    """run_plan once the plan is verified and the recorder (if any) started."""
     ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
                          scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
                          verification=token)

@@ -18,9 +18,21 @@ does not publish):
   box outline over the detection camera's image, stamped with the image's stamp
   (Foxglove's Image panel draws ImageMarkerArrays, not vision_msgs).
 
-The bag is written into a temporary folder beside PATH and renamed to PATH only when it
-is complete, so a failed run leaves nothing half-written. PATH must not exist yet (or be
-an empty folder); otherwise OR509 before the run starts.
+The bag is written into a temporary folder beside PATH (``.NAME.xxxxxxxx/``) and renamed
+to PATH only when it is complete, so a failed run leaves nothing half-written. PATH must
+not exist yet (or be an empty folder); otherwise OR509 before the run starts.
+
+Nothing is left behind, whatever ends the run (issue 18):
+
+- an exception, Ctrl-C or SIGTERM (``openral run`` turns SIGTERM into an exception,
+  ``runner/terminate.py``) aborts the recorder: the child removes the temporary folder;
+- the recorder dies with the run's process: it asks the kernel for SIGTERM when its parent
+  dies (``PR_SET_PDEATHSIG``, Linux), and it holds no copy of the parent's pipe end (a
+  forked child inherits one; it is closed first thing), so a parent killed even by SIGKILL
+  gives the child EOF or SIGTERM, and either removes the temporary folder;
+- when both are killed too fast for that (SIGKILL of both, power loss), the folder holds a
+  lock (``.lock``, ``flock``) that dies with them: the next recorder over the same PATH
+  removes every unlocked ``.NAME.*`` folder beside it (``remove_leftovers``; OR526 says so).
 
 A tap is not a subscriber (``Bus.add_tap``): recording never makes the bridge render a
 camera nobody reads, so a recorded run steps exactly like an unrecorded one.
@@ -37,13 +49,16 @@ snapshot (OctoMap's const full serialisation, ``wire.octree_snapshot``) first.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import fnmatch
 import os
 import pickle
 import queue
 import shutil
+import signal
 import tempfile
 import threading
+import time
 from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -111,6 +126,90 @@ def check_target(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if parent.exists() and not parent.is_dir():
         raise RecordError(f"{parent} is not a folder")
+
+
+LOCK_NAME = ".lock"  # held (flock) by the run and its recorder while they live
+# A leftover folder without a lock file is taken for stale only when it is this old: a
+# live run creates its lock right after the folder, and this leaves that moment alone.
+UNLOCKED_GRACE_S = 60.0
+
+
+def _temp_prefix(path: Path) -> str:
+    return f".{path.name}."
+
+
+def remove_leftovers(path: Path) -> list[Path]:
+    """Remove the temporary folders beside PATH that no live run holds: the partial bags
+    of runs killed too fast to clean up. Returns the folders removed."""
+    parent = path.parent if str(path.parent) else Path(".")
+    prefix = _temp_prefix(path)
+    removed: list[Path] = []
+    try:
+        candidates = sorted(c for c in parent.iterdir()
+                            if c.name.startswith(prefix) and c.is_dir() and not c.is_symlink())
+    except OSError:
+        return removed
+    for folder in candidates:
+        rest = folder.name[len(prefix):]
+        if not rest or "." in rest:  # mkdtemp's suffix has no dot: not one of ours
+            continue
+        if _held(folder):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        if not folder.exists():
+            removed.append(folder)
+    return removed
+
+
+def _held(folder: Path) -> bool:
+    """Whether a live run holds FOLDER (its lock is taken)."""
+    lock = folder / LOCK_NAME
+    try:
+        fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        try:
+            return time.time() - folder.stat().st_mtime < UNLOCKED_GRACE_S
+        except OSError:
+            return True
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # closing drops the lock we may just have taken
+    return False
+
+
+def _lock(folder: Path) -> int:
+    """Take FOLDER's lock for as long as this process (and a forked recorder) lives."""
+    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o600)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    return fd
+
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """SIGTERM this process when its parent dies (Linux; elsewhere the pipe's EOF is the
+    only signal). Note the kernel sends it when the *thread* that forked us ends: the
+    recorder is made on the run's main thread. If the parent is already gone (it died
+    before the request), exit now."""
+    import ctypes
+    import sys
+
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent_pid:
+        raise SystemExit(0)
+
+
+def _on_term(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
 
 
 def select_topics(plan: RuntimePlan, patterns: tuple[str, ...] = ()) -> tuple[str, ...]:
@@ -220,11 +319,28 @@ class BagSink:
         return Recording(path=self.path, counts=counts, types=types, size_bytes=size)
 
 
-def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str, ...]) -> None:
+def _sink_main(conn: Any, parent_end: Any, parent_pid: int, plan_json: str, tmp: str,
+               path: str, topics: tuple[str, ...]) -> None:
     """The recorder process: messages in, a bag out. Replies ("ok", Recording) or
-    ("error", text) once the parent sends None (finish) or "abort"."""
-    import pickle
+    ("error", text) once the parent sends None (finish) or "abort". Whatever ends it
+    (EOF, SIGTERM, an error), the temporary folder goes with it."""
+    # First: our own SIGTERM (a fork inherits the run's), Ctrl-C left to the run (which
+    # then aborts us), and no copy of the parent's pipe end, so its death is our EOF.
+    signal.signal(signal.SIGTERM, _on_term)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent_end is not None:
+        parent_end.close()
+    try:
+        die_with_parent(parent_pid)
+        _sink_loop(conn, plan_json, tmp, path, topics)
+    finally:
+        # Not to be cut short by a SIGTERM (the parent's death) arriving meanwhile.
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+        shutil.rmtree(tmp, ignore_errors=True)  # gone already after a finished bag
 
+
+def _sink_loop(conn: Any, plan_json: str, tmp: str, path: str,
+               topics: tuple[str, ...]) -> None:
     # Lower priority than the run: on a busy machine the bag waits, not the simulation
     # (the queue absorbs the backlog; close() waits for it).
     with contextlib.suppress(OSError, AttributeError):
@@ -240,7 +356,7 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
                          T.MARKER_ARRAY_MSG, T.IMAGE_MARKER_ARRAY_MSG}:
             store.get_msgdef(msg_type)
         conn.send(("ready", None))
-    except BaseException as exc:
+    except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
     error: str | None = None
@@ -255,7 +371,7 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         if error is None:
             try:
                 sink.process(*item)
-            except BaseException as exc:  # reported at finish as OR509
+            except Exception as exc:  # reported at finish as OR509
                 error = f"{type(exc).__name__}: {exc}"
     if item == "abort" or error is not None:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -263,7 +379,7 @@ def _sink_main(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str
         return
     try:
         conn.send(("ok", sink.finish()))
-    except BaseException as exc:
+    except Exception as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
@@ -275,7 +391,7 @@ class Recorder:
     """The bus tap of ``--record``: queues each message to the recorder process."""
 
     def __init__(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...],
-                 clock: Any) -> None:
+                 clock: Any, start_method: str | None = None) -> None:
         import multiprocessing as mp
 
         check_target(path)
@@ -285,17 +401,24 @@ class Recorder:
         self._wanted = frozenset(topics) | {T.TF, T.TF_STATIC}
         parent = path.parent if str(path.parent) else Path(".")
         parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
+        self.leftovers_removed = remove_leftovers(path)
+        self._tmp = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), dir=parent))
+        self._lock_fd: int | None = _lock(self._tmp)
         # fork where there is one: the recorder is made before any component (no GL
         # context, no MuJoCo state yet), and a forked child needs no second import of
         # numpy, pydantic and rosbags (a second of CPU on a loaded machine).
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        if start_method is None:
+            start_method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        ctx = mp.get_context(start_method)
         self._conn, child = ctx.Pipe()
+        # A forked child inherits our end of the pipe too; it closes that copy (a spawned
+        # one never has it), else our death would not reach it as EOF.
         self._proc = ctx.Process(target=_sink_main, name="openral-recorder", daemon=True,
-                                 args=(child, plan.model_dump_json(), str(self._tmp),
+                                 args=(child, self._conn if start_method == "fork" else None,
+                                       os.getpid(), plan.model_dump_json(), str(self._tmp),
                                        str(path), tuple(topics)))
         self._proc.start()
-        child.close()
+        child.close()  # ours: the child's death is then our EOF
         self._closed = False
         # A pipe holds 64 KiB: sending from the run's thread would wait for the child on
         # every image. A sender thread does the (GIL-free) pipe writes instead.
@@ -351,7 +474,7 @@ class Recorder:
         if status == "ready":
             status, detail = self._reply()
         self._proc.join(timeout=60)
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        self._release()
         if status != "ok":
             raise RecordError(str(detail))
         return detail
@@ -371,7 +494,15 @@ class Recorder:
         self._proc.join(timeout=60)
         if self._proc.is_alive():
             self._proc.kill()
+            self._proc.join(timeout=10)
+        self._release()
+
+    def _release(self) -> None:
+        # The folder goes before its lock: no other run ever sees it unlocked.
         shutil.rmtree(self._tmp, ignore_errors=True)
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
 
 # -- markers --------------------------------------------------------------------------------
