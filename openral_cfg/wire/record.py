@@ -484,17 +484,17 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
-        try:
-            self._send("abort")
-            self._flush()
-            if self._reply()[0] == "ready":
-                self._reply()
-        except OSError:
-            pass
-        self._proc.join(timeout=60)
+        # Not queued behind the backlog (the child would encode every pending image
+        # first): our own child is told at once, by its pid, and removes its folder on the
+        # way out (_sink_main). The sender then stops, on the queue's end or a broken pipe.
+        self._outbox.put(None)
+        self._proc.terminate()
+        self._proc.join(timeout=30)
         if self._proc.is_alive():
             self._proc.kill()
             self._proc.join(timeout=10)
+        self._sender.join(timeout=10)
+        self._conn.close()
         self._release()
 
     def _release(self) -> None:

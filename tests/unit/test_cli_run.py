@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -224,3 +225,65 @@ def test_a_missing_scene_is_or415_before_anything_runs(tmp_path: Path,
                                  "--scenes-dir", str(tmp_path)])
     assert result.exit_code == 1 and "OR415" in result.output
     assert nothing_built == []
+
+
+# -- --out is checked before anything runs (issue 18): OR525, exit 1 --------------------
+
+def _read_only(folder: Path) -> bool:
+    """Make FOLDER unwritable for this process, really: mode bits do not stop root, so
+    as root it is also made immutable (chattr +i). False if neither holds."""
+    import subprocess
+    import tempfile
+
+    folder.chmod(0o555)
+    if os.geteuid() == 0:
+        subprocess.run(["chattr", "+i", str(folder)], capture_output=True, check=False)
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder)
+    except OSError:
+        return True
+    os.close(fd)
+    os.unlink(probe)
+    return False
+
+
+def _writable_again(folder: Path) -> None:
+    import subprocess
+
+    if os.geteuid() == 0:
+        subprocess.run(["chattr", "-i", str(folder)], capture_output=True, check=False)
+    folder.chmod(0o755)
+
+
+def test_an_unwritable_out_is_or525_before_anything_runs(tmp_path: Path,
+                                                         nothing_built: list[str]) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    try:
+        if not _read_only(locked):
+            pytest.skip("no way to make a folder read-only for this user here")
+        result = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out",
+                      str(locked))
+        also_new = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out",
+                        str(locked / "new" / "deeper"))
+    finally:
+        _writable_again(locked)
+    assert result.exit_code == 1, result.output
+    assert f"{locked}: OR525 error: cannot write in {locked}" in result.output
+    assert also_new.exit_code == 1 and f"OR525 error: cannot write in {locked}" in \
+        also_new.output
+    assert nothing_built == []
+
+
+@pytest.mark.parametrize("where", ["file", "under_file"])
+def test_an_out_that_is_no_folder_is_or525(tmp_path: Path, where: str,
+                                           nothing_built: list[str]) -> None:
+    a_file = tmp_path / "report.txt"
+    a_file.write_text("x")
+    out = a_file if where == "file" else a_file / "out"
+    result = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out", str(out))
+    assert result.exit_code == 1, result.output
+    expected = (f"{out} exists and is not a folder" if where == "file"
+                else f"{a_file} is not a folder, so {out} cannot be made")
+    assert f"{out}: OR525 error: {expected}" in result.output
+    assert a_file.read_text() == "x" and nothing_built == []

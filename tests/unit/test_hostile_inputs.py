@@ -7,10 +7,14 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
 from openral_cfg.compiler.overrides import parse_scalar
+from openral_cfg.compiler.plan import plan_to_json
+from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.mjcf_guard import mjcf_problems
 from openral_cfg.lint.pipeline import lint_file
 
@@ -66,3 +70,26 @@ def test_the_mjcf_guard_bounds_what_mujoco_would_allocate_or_read() -> None:
     nested = ('<mujoco><worldbody><replicate count="200"><replicate count="200">'
               '<geom size="0.1"/></replicate></replicate></worldbody></mujoco>')
     assert mjcf_problems(nested) == ["<replicate> blocks make 40000 copies (limit 10000)"]
+
+
+@pytest.mark.parametrize("command", ["run", "node"])
+def test_a_5000_digit_integer_in_a_plan_is_or503_not_a_traceback(tmp_path: Path,
+                                                                 command: str) -> None:
+    """json refuses int() of more than 4300 digits with a bare ValueError; a plan file
+    with one is OR503 at its line and column, in `run` and in `node`, exit 1."""
+    plan = compile_robot("panda_mobile", ROBOTS, LaunchOptions()).plan
+    assert plan is not None
+    text = plan_to_json(plan)
+    field = '"plan_version": 1'
+    assert text.count(field) == 1
+    path = tmp_path / "plan.json"
+    path.write_text(text.replace(field, '"plan_version": ' + "9" * 5000), encoding="utf-8")
+    at = text.index(field) + len('"plan_version": ')
+    line, col = text.count("\n", 0, at) + 1, at - text.rfind("\n", 0, at)
+    args = ["run", str(path)] if command == "run" else [
+        "node", "safety_kernel", "--plan", str(path)]
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith(
+        f"{path}:{line}:{col}: OR503 error: an integer of 5000 digits (more than 4300)")
+    assert "Traceback" not in result.output and "set_int_max_str_digits" not in result.output
