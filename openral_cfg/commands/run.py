@@ -92,7 +92,8 @@ def run_command(
     grab: GrabOpt = None,
     start: StartOpt = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="write plan.json, report.json and detection.png here", metavar="DIR",
+        "--out", help="write plan.json, report.json and detection.png here (an earlier "
+        "run's are removed first)", metavar="DIR",
         show_default=False)] = None,
     output_format: Annotated[RunFormat, typer.Option(
         "--format", help="text for people; json: the report, and nothing else, on stdout")
