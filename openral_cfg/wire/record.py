@@ -392,8 +392,6 @@ class Recorder:
 
     def __init__(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...],
                  clock: Any, start_method: str | None = None) -> None:
-        import multiprocessing as mp
-
         check_target(path)
         self.path = path
         self._clock = clock  # () -> sim time of the tick being run
@@ -403,7 +401,29 @@ class Recorder:
         parent.mkdir(parents=True, exist_ok=True)
         self.leftovers_removed = remove_leftovers(path)
         self._tmp = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), dir=parent))
-        self._lock_fd: int | None = _lock(self._tmp)
+        self._lock_fd: int | None = None
+        try:  # a failure (or SIGTERM) while starting leaves no folder either
+            self._lock_fd = _lock(self._tmp)
+            self._start(plan, path, topics, start_method)
+        except BaseException:
+            proc = getattr(self, "_proc", None)
+            if proc is not None and proc.is_alive():
+                proc.terminate()
+                proc.join(timeout=10)
+            self._release()
+            raise
+        self._closed = False
+        # A pipe holds 64 KiB: sending from the run's thread would wait for the child on
+        # every image. A sender thread does the (GIL-free) pipe writes instead.
+        self._outbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._pump, name="openral-recorder-send",
+                                        daemon=True)
+        self._sender.start()
+
+    def _start(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...],
+               start_method: str | None) -> None:
+        import multiprocessing as mp
+
         # fork where there is one: the recorder is made before any component (no GL
         # context, no MuJoCo state yet), and a forked child needs no second import of
         # numpy, pydantic and rosbags (a second of CPU on a loaded machine).
@@ -419,13 +439,6 @@ class Recorder:
                                        str(path), tuple(topics)))
         self._proc.start()
         child.close()  # ours: the child's death is then our EOF
-        self._closed = False
-        # A pipe holds 64 KiB: sending from the run's thread would wait for the child on
-        # every image. A sender thread does the (GIL-free) pipe writes instead.
-        self._outbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._sender = threading.Thread(target=self._pump, name="openral-recorder-send",
-                                        daemon=True)
-        self._sender.start()
 
     def _pump(self) -> None:
         # Pickling here, not in the tap: the run's thread only queues a reference (bus

@@ -147,6 +147,10 @@ kids = []
 for task in Path("/proc/self/task").glob("*"):
     kids += (task / "children").read_text().split()
 print(" ".join(kids), flush=True)
+# Does the recorder hold a copy of our end of the pipe (a fork inherits one)?
+ours = f"socket:[{os.fstat(rec._conn.fileno()).st_ino}]"
+fds = [os.readlink(f) for f in Path(f"/proc/{rec._proc.pid}/fd").iterdir()]
+print("holds our end" if ours in fds else "free", flush=True)
 os.kill(os.getpid(), signal.SIGKILL)
 """
 
@@ -166,7 +170,9 @@ def test_the_recorder_dies_with_its_parent_however_it_was_started(
                           timeout=START_LIMIT_S)
     t0 = time.monotonic()
     assert done.returncode == -signal.SIGKILL, done.stderr
-    kids = [int(k) for k in done.stdout.split()]
+    pids, held = done.stdout.splitlines()
+    assert held == "free"
+    kids = [int(k) for k in pids.split()]
     assert kids  # the recorder (and with spawn, multiprocessing's resource tracker)
     _assert_all_gone(kids, t0)
     while _partial(bag):  # the recorder removes its folder on the way out
