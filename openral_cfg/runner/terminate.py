@@ -23,20 +23,36 @@ class Terminated(BaseException):
     ``except Exception`` on the way (a component's fault handler) swallows it."""
 
 
-def _raise(signum: int, frame: Any) -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    raise Terminated()
-
-
 @contextlib.contextmanager
 def sigterm_raises() -> Iterator[None]:
     """SIGTERM raises ``Terminated`` inside the block (main thread only: elsewhere Python
-    cannot install a handler, and the block runs unchanged)."""
+    cannot install a handler, and the block runs unchanged).
+
+    The block ends in ``Terminated`` whenever a SIGTERM came, even if what was raised got
+    turned into something else on the way (a C extension's import reports any error as
+    ImportError: a TERM during the components' imports once read "no runtime
+    implementation for mujoco_sim", exit 3) or swallowed."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise)
+    received: list[int] = []
+
+    def on_term(signum: int, frame: Any) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        received.append(signum)
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, on_term)
     try:
         yield
+    except Terminated:
+        raise
+    except BaseException as exc:
+        if received:
+            raise Terminated() from exc
+        raise
+    else:
+        if received:
+            raise Terminated()
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -96,7 +96,7 @@ def test_a_killed_record_run_leaves_no_process_and_no_partial_bag(
             proc.kill()
             proc.wait()
     if sig is signal.SIGTERM:  # a clean abnormal end: said, and the partial bag removed
-        assert proc.returncode == 143
+        assert proc.returncode == 143, err.decode()
         assert "terminated (SIGTERM)" in err.decode() and "Traceback" not in err.decode()
     else:
         assert proc.returncode == -signal.SIGKILL
