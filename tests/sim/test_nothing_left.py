@@ -195,3 +195,27 @@ def test_out_holds_this_runs_files_only(tmp_path: Path) -> None:
     assert json.loads((out / "report.json").read_text())["completed"] is True
     assert (f"openral run: removed report.json, detection.png, grab.png of an earlier run "
             f"from {out}") in done.stderr
+
+
+def test_an_exception_out_of_a_recorded_run_leaves_no_bag_and_no_recorder(
+        tmp_path: Path) -> None:
+    """run_plan's way out, whatever it is: the partial bag goes, the recorder ends."""
+    import multiprocessing as mp
+
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
+
+    plan = compile_robot("panda_mobile", ROBOTS, LaunchOptions()).plan
+    assert plan is not None
+    bag = tmp_path / "run"
+    seen: list[int] = []
+
+    def explode(t: float) -> None:
+        seen.extend(c.pid for c in mp.active_children() if c.pid is not None)
+        if t >= 0.1:
+            raise RuntimeError("an error out of the run")
+
+    with pytest.raises(RuntimeError, match="an error out of the run"):
+        run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=1.0,
+                                   record=bag), explode)
+    assert seen and all(_gone(pid) for pid in set(seen))
+    assert not bag.exists() and _partial(bag) == []
