@@ -223,7 +223,8 @@ def compile_robot(robot: str, robots_dir: Path | None, options: LaunchOptions,
                             resolved.description_path, options.scene, scenes)
     result = compile_plan(description, linted.mjcf, options, resolved.description_path,
                           source_format=linted.source_format,
-                          robots_dir_origin=resolved.origin, start_clearance=clearance)
+                          robots_dir_origin=resolved.origin, start_clearance=clearance,
+                          description_hash=linted.digest)
     # Lint warnings travel with the plan; info findings are for `openral lint` to show.
     found = [d for d in linted.diagnostics if d.severity == "warning"]
     found.extend(result.diagnostics)

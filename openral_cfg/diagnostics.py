@@ -323,6 +323,20 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR520", "plan-without-simulator", "error",
         "`openral run` of a plan that has no simulator (a hardware plan)",
     ),
+    # --- where a plan's kernel comes from (openral run PLAN, openral node) -------------
+    CodeInfo("OR530", "plan-differs-from-description", "error",
+             "the plan differs from the one the compiler derives from its robot description "
+             "and options (the first differing field is named)"),
+    CodeInfo("OR531", "description-changed", "error",
+             "the robot description's content hash is not the one the plan records"),
+    CodeInfo("OR532", "description-not-found", "error",
+             "the plan's robot description is not found and no signature is required"),
+    CodeInfo("OR533", "plan-unsigned", "error",
+             "--require-signature given, and the plan carries no signature"),
+    CodeInfo("OR534", "plan-signature-invalid", "error",
+             "the plan's signature is not a valid ed25519 signature by the required key"),
+    CodeInfo("OR535", "key-file-invalid", "error",
+             "a key file for signing or verifying cannot be read as an ed25519 key"),
     # --- DDS runs (openral node, openral run --transport dds) -------------------------
     CodeInfo("OR540", "node-kind-absent", "error",
              "`openral node KIND` names a kind the plan has no component of"),

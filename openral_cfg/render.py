@@ -234,7 +234,9 @@ def _ros2() -> Any:
 def _yaml(plan: RuntimePlan) -> str:
     import yaml
 
-    return yaml.safe_dump(plan.model_dump(mode="json"), sort_keys=True, allow_unicode=False)
+    exclude = {"signature"} if plan.signature is None else None
+    return yaml.safe_dump(plan.model_dump(mode="json", exclude=exclude), sort_keys=True,
+                          allow_unicode=False)
 
 
 RENDERERS: Mapping[str, Callable[[RuntimePlan], str]] = {

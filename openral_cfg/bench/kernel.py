@@ -22,7 +22,6 @@ import typer
 from openral_cfg import topics as T
 from openral_cfg.commands.flags import RobotsDirOpt
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.compiler.verify import verify
 from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
@@ -124,7 +123,11 @@ def run_bench(robots_dir: Path | None, robot: str, iterations: int) -> dict[str,
     # A base standing at the map origin: the kernel moves base_link grids through TF.
     bus.publish(T.TF_STATIC, TFMessage(stamp=0.0, transforms=(
         TransformStamped(0.0, params.map_frame, params.base_frame, np.eye(4)),)))
-    token = verify(plan)
+    from openral_cfg.resources import robots_dir_for_plan
+    from openral_cfg.trust import verify_for_run
+
+    token = verify_for_run(plan, robots_dir_for_plan(robots_dir,
+                                                     plan.robot.robots_dir_origin).path)
     assert isinstance(token, PlanVerification), token
     ctx = RuntimeContext(bus=bus, seed=0, robots_dir=Path("."), scenes_dir=Path("."),
                          plan_hash=plan.plan_hash, verification=token)

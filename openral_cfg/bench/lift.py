@@ -83,7 +83,6 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     Robots and scenes default as for every command (resources.py): ./robots, else the
     bundled examples."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
-    from openral_cfg.compiler.verify import verify
     from openral_cfg.compose import compile_robot
     from openral_cfg.contracts.options import LaunchOptions
     from openral_cfg.kinds import object_detector, sim_sensor_bridge, world_state
@@ -95,6 +94,7 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     from openral_cfg.runtime.executor import build
     from openral_cfg.runtime.tf import TfBuffer
     from openral_cfg.safety.verification import PlanVerification
+    from openral_cfg.trust import verify_for_run
 
     options = LaunchOptions(scene="kitchen", enable_octomap=True,
                             enable_octomap_kernel_check=False, enable_object_detector=True)
@@ -114,7 +114,7 @@ def collect_kitchen(sim_seconds: float = 2.0, seed: int = 0, robots_dir: Path | 
     mjcf_cam = next(c.mjcf_camera for c in bridge_node.typed(SimSensorBridgeParams).cameras
                     if c.sensor == det_p.sensor_id)
     bus = Bus()
-    token = verify(plan)
+    token = verify_for_run(plan, robots_dir)
     if not isinstance(token, PlanVerification):
         raise typer.BadParameter("; ".join(d.message for d in token))
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=seed, robots_dir=robots_dir,

@@ -1,8 +1,14 @@
 """`openral node KIND --plan PLAN.json [--plan-hash HASH] [--domain-id N] [--duration S]`:
 one component of a sealed plan as a process on Cyclone DDS (runtime/node.py).
 
-The plan is verified exactly as `openral run` verifies it; with ``--plan-hash`` a plan
-whose hash is another is refused (OR543) before anything starts. This is the command the
+The plan is verified exactly as `openral run` verifies it: its robot description is
+found the way `openral plan` finds it (``--robots-dir``, else ``$OPENRAL_ROBOTS_DIR``,
+else ``./robots``, else the bundled examples) and the kernel is re-derived from it
+(trust.py); where the description is absent only a plan signed by the
+``--require-signature`` key (or ``$OPENRAL_REQUIRE_SIGNATURE``) runs. The environment
+variables are how a rendered launch file, whose command line is fixed, is pointed at
+them. With ``--plan-hash`` a plan whose hash is another is refused (OR543) before
+anything starts. This is the command the
 rendered launch file runs for each of the project's components, and what
 `openral run --transport dds` starts. Exit 0 the run's duration completed, 1 rejected,
 3 a fault, 4 the clock stopped (the simulator is gone).
@@ -16,8 +22,19 @@ from typing import Annotated
 
 import typer
 
-from openral_cfg.commands.flags import RobotsDirOpt, ScenesDirOpt
+from openral_cfg.commands.flags import ScenesDirOpt
 from openral_cfg.commands.reporting import ReportFormat, fail
+
+# `openral node` is what a launch file runs, with a command line fixed at render time:
+# these two can also come from the environment `ros2 launch` was started in.
+NodeRobotsDirOpt = Annotated[Path | None, typer.Option(
+    "--robots-dir", metavar="DIR", envvar="OPENRAL_ROBOTS_DIR",
+    help="folder of robot folders holding the plan's robot description (default: "
+    "./robots if it exists, else the bundled examples)", show_default=False)]
+NodeSignatureOpt = Annotated[Path | None, typer.Option(
+    "--require-signature", metavar="PUBKEY", envvar="OPENRAL_REQUIRE_SIGNATURE",
+    help="run only a plan signed by this ed25519 public key (`openral plan --sign`); "
+    "needed where the plan's robot description is not", show_default=False)]
 
 
 def _default_domain() -> int:
@@ -43,8 +60,9 @@ def node_command(
         help="sim seconds to run (default: until stopped, as under ros2 launch)",
         show_default=False)] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="random seed", metavar="N")] = 0,
-    robots_dir: RobotsDirOpt = None,
+    robots_dir: NodeRobotsDirOpt = None,
     scenes_dir: ScenesDirOpt = None,
+    require_signature: NodeSignatureOpt = None,
     result_file: Annotated[Path | None, typer.Option(
         "--result-file", help="write this process's result (JSON) here at exit",
         metavar="FILE",
@@ -91,7 +109,8 @@ def node_command(
                             duration_s=duration, seed=seed, result_file=result_file,
                             project_implementations=project_implementations,
                             match_timeout_s=match_timeout, ack_timeout_s=ack_timeout,
-                            clock_timeout_s=clock_timeout)
+                            clock_timeout_s=clock_timeout,
+                            require_signature=require_signature)
     code, found = run_node(loaded, kind, settings, shown)
     if found:
         typer.echo(render_text(found), err=True)

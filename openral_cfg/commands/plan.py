@@ -71,6 +71,9 @@ def plan_command(
             metavar="FILE", show_default=False
         ),
     ] = None,
+    sign: Annotated[Path | None, typer.Option(
+        "--sign", metavar="KEYFILE", help="sign the plan with this ed25519 private key "
+        "(`openral keys generate`); --format json only", show_default=False)] = None,
 ) -> None:
     """Compile a robot and launch flags into a safety-checked RuntimePlan and render it."""
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
@@ -79,6 +82,10 @@ def plan_command(
     options = flags.options(grab=grab, start=start)
     if output is not None and not output.parent.is_dir():
         raise typer.BadParameter(f"folder {output.parent} does not exist", param_hint="-o")
+    if sign is not None and output_format is not PlanFormat.json:
+        # The signature travels in the plan file; the other formats are renderings.
+        raise typer.BadParameter("--sign writes a signed plan file: use --format json",
+                                 param_hint="--sign")
 
     # Imported here, not at module level: `openral --help` should not pay for them.
     from openral_cfg.atomic import write_atomically
@@ -87,10 +94,24 @@ def plan_command(
     from openral_cfg.render import render
     from openral_cfg.ros2 import Ros2RenderError
 
+    private_key = None
+    if sign is not None:
+        from openral_cfg.compiler.signing import load_private_key
+        from openral_cfg.diagnostics import Diagnostic
+
+        private_key = load_private_key(sign)
+        if isinstance(private_key, Diagnostic):
+            raise fail([private_key])
     compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
                              scenes_dir=scenes_dir)
     if compiled.plan is None:
         raise fail(compiled.diagnostics)
+    if private_key is not None:
+        from dataclasses import replace
+
+        from openral_cfg.compiler.signing import sign_plan
+
+        compiled = replace(compiled, plan=sign_plan(compiled.plan, private_key))
     if strict and any(d.severity == "warning" for d in compiled.diagnostics):
         from openral_cfg.commands.lint import promote_warnings
 

@@ -1,7 +1,8 @@
 """`openral run [PLAN_FILE] --robot NAME ...`: run a plan's components on MuJoCo.
 
-Either a plan file (validated OR503, hash OR501, posture OR502; nothing starts on
-failure) or ``--robot`` (compiled exactly as `openral plan` does:
+Either a plan file (validated OR503, hash OR501, its robot description's hash OR531 or
+signature OR533/OR534, posture OR502, re-derived from the description OR530: trust.py;
+nothing starts on failure) or ``--robot`` (compiled exactly as `openral plan` does:
 compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
 3 runtime fault. ``--format json`` puts the report, and nothing else, on stdout.
 """
@@ -21,6 +22,7 @@ from openral_cfg.commands.flags import (
     KernelCheckOpt,
     LaunchFlags,
     OctomapOpt,
+    RequireSignatureOpt,
     RobotsDirOpt,
     SceneOpt,
     ScenesDirOpt,
@@ -110,6 +112,7 @@ def run_command(
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, metavar="N", help="DDS domain of a --transport dds run "
         "(default: a free one)", show_default=False)] = None,
+    require_signature: RequireSignatureOpt = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
@@ -187,7 +190,8 @@ def run_command(
         try:
             dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
                                                scenes_dir=resolved_scenes, duration_s=duration,
-                                               seed=seed, recall=recall, domain_id=domain_id),
+                                               seed=seed, recall=recall, domain_id=domain_id,
+                                               require_signature=require_signature),
                           shown=shown)
         except KeyboardInterrupt:
             # run_dds has stopped every process it started (by pid) before this point.
@@ -201,18 +205,21 @@ def run_command(
             raise typer.BadParameter("--domain-id applies to --transport dds only",
                                      param_hint="--domain-id")
         outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration, seed,
-                                 recall, record, record_topics, output_format)
+                                 recall, record, record_topics, output_format,
+                                 require_signature)
     _finish(outcome, plan, out, output_format)
 
 
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
                    duration: float, seed: int, recall: str | None, record: Path | None,
-                   record_topics: list[str] | None, output_format: RunFormat) -> Any:
+                   record_topics: list[str] | None, output_format: RunFormat,
+                   require_signature: Path | None = None) -> Any:
     from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
-                           record=record, record_topics=tuple(record_topics or ()))
+                           record=record, record_topics=tuple(record_topics or ()),
+                           require_signature=require_signature)
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
     try:

@@ -49,11 +49,14 @@ def compile_plan(
     source_format: SourceFormat = "openral-cfg/1",
     robots_dir_origin: RobotsDirOrigin = "working_dir",
     start_clearance: SceneClearance | None = None,
+    description_hash: str = "",
 ) -> CompileResult:
     """The sealed plan, or None with every error found. ``description_path`` is relative
     to the robots dir ("panda_mobile/robot.yaml") and is the path of every diagnostic.
     ``start_clearance`` (measured from the scene by the caller) lets the compiler predict
-    a step-1 E-stop of the voxel check (OR455); without it nothing is predicted."""
+    a step-1 E-stop of the voxel check (OR455); without it nothing is predicted.
+    ``description_hash`` (description/digest.py, of the files the caller read) is
+    recorded in the plan for the runtime to re-check."""
     path = description_path
     derivation = cam.derive_cameras(description, mjcf)
     cloud = cloud_source(description, mjcf)
@@ -99,6 +102,7 @@ def compile_plan(
             odom_frame=description.odom_frame,
             map_frame=description.map_frame,
             source_format=source_format,
+            description_hash=description_hash,
         ),
         options=options,
         scene=options.scene,

@@ -42,6 +42,10 @@ class RobotRef(Artifact):
     map_frame: RosName
     # Which reader the description came through; recorded, never branched on.
     source_format: SourceFormat = "openral-cfg/1"
+    # sha256 of robot.yaml and the MJCF, URDF and SRDF it reads (description/digest.py).
+    # The runtime recomputes it from the files it finds and refuses a mismatch (OR512);
+    # "" (a plan of an older openral) is refused the same way.
+    description_hash: str = ""
 
 
 QosProfile = Literal["reliable", "sensor_data", "transient_local"]
@@ -74,6 +78,16 @@ class ComponentNode(Artifact):
         return model.model_validate(self.params)
 
 
+class PlanSignature(Artifact):
+    """An ed25519 signature over the canonical JSON of the plan without this field
+    (compiler/signing.py). Outside the plan hash too: signing leaves ``plan_hash`` (and
+    the launch file's ``--plan-hash``) unchanged."""
+
+    algorithm: Literal["ed25519"] = "ed25519"
+    key_id: str  # sha256 of the raw 32-byte public key, hex: which key signed
+    value: str  # the 64-byte signature, base64
+
+
 class RuntimePlan(Artifact):
     plan_version: Literal[1] = PLAN_VERSION
     robot: RobotRef
@@ -93,6 +107,8 @@ class RuntimePlan(Artifact):
     topics: tuple[TopicDecl, ...] = ()
     diagnostics: tuple[Diagnostic, ...] = ()
     plan_hash: str = ""
+    # Present only in a plan written by `openral plan --sign KEYFILE`.
+    signature: PlanSignature | None = None
 
     def component(self, kind: str) -> ComponentNode | None:
         return next((c for c in self.components if c.kind == kind), None)
@@ -106,9 +122,15 @@ def canonical_json(data: Any) -> str:
 
 
 def content_hash(plan: RuntimePlan) -> str:
-    """sha256 over the canonical JSON of everything but plan_hash itself."""
-    body = plan.model_dump(mode="json", exclude={"plan_hash"})
+    """sha256 over the canonical JSON of everything but plan_hash and the signature."""
+    body = plan.model_dump(mode="json", exclude={"plan_hash", "signature"})
     return hashlib.sha256(canonical_json(body).encode("utf-8")).hexdigest()
+
+
+def signed_bytes(plan: RuntimePlan) -> bytes:
+    """What a signature covers: the canonical JSON of the whole plan but the signature
+    (so the plan_hash is signed with the content it seals)."""
+    return canonical_json(plan.model_dump(mode="json", exclude={"signature"})).encode("utf-8")
 
 
 def seal(plan: RuntimePlan) -> RuntimePlan:
@@ -116,4 +138,6 @@ def seal(plan: RuntimePlan) -> RuntimePlan:
 
 
 def plan_to_json(plan: RuntimePlan) -> str:
-    return canonical_json(plan.model_dump(mode="json"))
+    # An unsigned plan has no signature key at all: its file is the one it always was.
+    exclude = {"signature"} if plan.signature is None else None
+    return canonical_json(plan.model_dump(mode="json", exclude=exclude))

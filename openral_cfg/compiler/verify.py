@@ -1,23 +1,33 @@
 """Plan verification: what the runtime checks before it builds anything from a plan file.
 
-Order is the safety argument: the content hash (OR501), then, since a hash can be
-recomputed by anyone, the wiring re-derived from each node's typed params with the
-compiler's own graph checks, the kernel's posture against the one the plan's options
-decide and against the baseline (OR502), and the topic table (OR508). Only a plan that
+Order is the safety argument: the content hash (OR501); then, since a hash can be
+recomputed by anyone, what the plan is checked against (its ``Basis``): the required
+signature (OR533, OR534) and the robot description's content hash (OR531); then the
+wiring re-derived from each node's typed params with the compiler's own graph checks,
+the kernel's posture against the one the description and the options decide and against
+the baseline (OR502), the topic table (OR508), and last the whole plan against the one
+the compiler derives from the description (OR530, compiler/rederive.py). Only a plan that
 passes gets the ``PlanVerification`` token the safety kernel needs to start.
+
+Without a description (a signed plan run where the robot's files are not), the signature
+is what vouches for the plan's kernel model: the required checks are then decided from
+the signed plan's geometry, which the signer's compiler derived from the description.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
 from openral_cfg.compiler.graph import check_graph, node_topics, topic_table
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, content_hash
+from openral_cfg.compiler.rederive import DescriptionBasis, rederive_problems
 from openral_cfg.contracts.params import Params
-from openral_cfg.description.models import has_capsules
+from openral_cfg.description.models import RobotDescription, has_capsules
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import PARAMS_BY_KIND, mujoco_sim
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
@@ -27,7 +37,19 @@ from openral_cfg.safety.posture import RUNTIME_FLOOR, decide_posture, hand_links
 from openral_cfg.safety.verification import PlanVerification, issue
 from openral_cfg.wording import plural
 
+if TYPE_CHECKING:
+    from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PublicKey
+
 MAX_PLAN_BYTES = 8 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Basis:
+    """What a plan is checked against: the robot description found for it, the public
+    key it must be signed by, or both (openral_cfg/trust.py finds them). Never neither."""
+
+    description: DescriptionBasis | None = None
+    public_key: Ed25519PublicKey | None = None
 
 
 def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
@@ -58,15 +80,20 @@ def load_plan_file(path: Path) -> RuntimePlan | Diagnostic:
                     hint="regenerate it with `openral plan --format json`")
 
 
-def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
-    """OR501 (hash) and OR502 (kernel weaker than baseline or bypassable)."""
+def verify_plan(plan: RuntimePlan, basis: Basis, shown: str = "<plan>") -> list[Diagnostic]:
+    """OR501 (hash), OR533/OR534 (signature), OR531 (description hash), OR502 (kernel
+    weaker than decided or bypassable), OR508 (topics), OR530 (not the derived plan)."""
     found: list[Diagnostic] = []
     actual = content_hash(plan)
     if actual != plan.plan_hash:
         found.append(diag("OR501", f"plan_hash {plan.plan_hash[:16] or '(empty)'}... does not "
                           f"match the content ({actual[:16]}...): the plan was edited after "
                           "compile", path=shown, hint="recompile with `openral plan`"))
-    for problem in kernel_wiring_problems(plan):
+    found += basis_problems(plan, basis, shown)
+    if any(d.code != "OR501" for d in found):
+        return found  # nothing the plan says can be trusted: stop here
+    description = basis.description.description if basis.description is not None else None
+    for problem in kernel_wiring_problems(plan, description):
         found.append(diag("OR502", problem, path=shown,
                           hint="the baseline is {envelope, self_collision}; recompile the plan"))
     if not found:
@@ -75,18 +102,61 @@ def verify_plan(plan: RuntimePlan, shown: str = "<plan>") -> list[Diagnostic]:
             found.append(diag("OR508", "the plan's topic table differs from the one its "
                               "components' params give", path=shown,
                               hint="recompile the plan with `openral plan`"))
+    if not found and basis.description is not None:
+        found += rederive_problems(plan, basis.description, shown)
     return found
 
 
-def verify(plan: RuntimePlan, shown: str = "<plan>") -> PlanVerification | list[Diagnostic]:
+def basis_problems(plan: RuntimePlan, basis: Basis, shown: str) -> list[Diagnostic]:
+    """The signature the basis requires, and the description hash the plan records."""
+    from openral_cfg.compiler.signing import signature_problem
+
+    found: list[Diagnostic] = []
+    if basis.description is None and basis.public_key is None:
+        found.append(diag("OR532", "the plan has neither its robot description nor a "
+                          "required signature to be checked against", path=shown,
+                          hint="give --robots-dir DIR, or --require-signature PUBKEY"))
+    if basis.public_key is not None:
+        problem = signature_problem(plan, basis.public_key, shown)
+        if problem is not None:
+            found.append(problem)
+    if basis.description is not None:
+        problem = description_hash_problem(plan, basis.description.digest,
+                                           basis.description.where, shown)
+        if problem is not None:
+            found.append(problem)
+    return found
+
+
+def description_hash_problem(plan: RuntimePlan, digest: str, where: str,
+                             shown: str) -> Diagnostic | None:
+    """OR531 unless ``digest`` (of the description found now) is the plan's."""
+    recorded = plan.robot.description_hash
+    if recorded == digest:
+        return None
+    if not recorded:
+        return diag("OR531", f"the plan records no description hash to check {where} against "
+                    "(a plan of an older openral)", path=shown,
+                    hint="recompile the plan with `openral plan`")
+    return diag("OR531", f"{where} has changed since the plan was compiled (description hash "
+                f"{digest[:16]}..., the plan records {recorded[:16]}...)", path=shown,
+                hint="recompile the plan from the description as it is now, or run it with "
+                "the description it was compiled from (--robots-dir DIR)")
+
+
+def verify(plan: RuntimePlan, shown: str = "<plan>", *,
+           basis: Basis) -> PlanVerification | list[Diagnostic]:
     """``verify_plan``, and on success the token the safety kernel needs to start."""
-    rejected = verify_plan(plan, shown)
+    rejected = verify_plan(plan, basis, shown)
     return rejected if rejected else issue(plan.plan_hash)
 
 
-def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
-    """The kernel exists, its posture is the plan's, the one the options decide, and not
-    below baseline, and it is the only way a command reaches the simulator.
+def kernel_wiring_problems(plan: RuntimePlan,
+                           description: RobotDescription | None) -> list[str]:
+    """The kernel exists, its posture is the plan's, the one the description and the
+    options decide, and not below baseline, and it is the only way a command reaches the
+    simulator. ``description`` is the robot's as found on disk; None only for a plan
+    whose signature was verified (its geometry is then the signer's compiler's).
 
     Wiring is re-derived from each node's typed params (what the component will really
     subscribe to and publish), never taken from the node's declared topic lists, and the
@@ -113,14 +183,21 @@ def kernel_wiring_problems(plan: RuntimePlan) -> list[str]:
     problems += posture_problems(kernel)
     if kernel.posture != plan.kernel:
         problems.append("the safety_kernel's posture differs from the plan's kernel posture")
+    # Which checks are required is the compiler's decision on the description and the
+    # options, never the plan's own geometry: emptying the kernel's collision_geometry
+    # must not argue the voxel check away.
+    if description is not None:
+        capsules, hand = description.has_capsules, hand_links(description.joints)
+    else:
+        capsules, hand = has_capsules(kernel.collision_geometry), hand_links(kernel.joints)
     decided = decide_posture(plan.options.enable_octomap, plan.options.enable_octomap_kernel_check,
-                             has_capsules(kernel.collision_geometry), RUNTIME_FLOOR,
+                             capsules, RUNTIME_FLOOR,
                              grasp_requested=plan.options.grab is not None,
-                             grasp_links=hand_links(kernel.joints))
+                             grasp_links=hand)
     if (decided.checks, decided.world_voxel_enabled) != (kernel.posture.checks,
                                                          kernel.posture.world_voxel_enabled):
-        problems.append(f"the kernel runs {list(kernel.posture.checks)} but the plan's options "
-                        f"decide {list(decided.checks)}")
+        problems.append(f"the kernel runs {list(kernel.posture.checks)} but the robot "
+                        f"description and the plan's options decide {list(decided.checks)}")
     if (decided.grasp_exclusion, decided.grasp_links, decided.grasp_lift_allowance_m) != (
             kernel.posture.grasp_exclusion, kernel.posture.grasp_links,
             kernel.posture.grasp_lift_allowance_m):

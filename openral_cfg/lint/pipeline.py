@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from openral_cfg.description.assets import asset_facts
+from openral_cfg.description.digest import description_digest
 from openral_cfg.description.loader import load
 from openral_cfg.description.mjcf import mjcf_facts
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SourceFormat
@@ -30,6 +31,9 @@ class LintResult:
     mjcf: MjcfFacts | None
     diagnostics: tuple[Diagnostic, ...]
     source_format: SourceFormat = FORMAT_1
+    # description/digest.py: what a plan records and the runtime re-checks; "" when the
+    # file did not load.
+    digest: str = ""
 
 
 def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
@@ -40,10 +44,11 @@ def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
     found = list(loaded.diagnostics)
     if loaded.doc is None:
         return LintResult(shown, None, None, tuple(found))
+    digest = description_digest(loaded.doc)
     checked = validate(loaded.doc)
     found.extend(checked.diagnostics)
     if checked.description is None:
-        return LintResult(shown, None, None, tuple(found), checked.source_format)
+        return LintResult(shown, None, None, tuple(found), checked.source_format, digest)
     facts = mjcf_facts(loaded.doc, robots_dir) if checked.description.sim else None
     if facts is not None:
         found.extend(facts.diagnostics)
@@ -62,7 +67,8 @@ def lint_file(path: Path, robots_dir: Path | None = None) -> LintResult:
     )
     found.extend(lint(ctx))
     ordered = tuple(sorted(found, key=Diagnostic.sort_key))
-    return LintResult(shown, checked.description, ctx.mjcf, ordered, checked.source_format)
+    return LintResult(shown, checked.description, ctx.mjcf, ordered, checked.source_format,
+                      digest)
 
 
 # Below this many files a worker pool costs more to start than it saves.

@@ -60,6 +60,7 @@ class DdsRunSettings:
     wall_budget_s: float | None = None  # None: start-up + 60 s + 30 x duration
     kill_at: tuple[str, float] | None = None  # (process, sim time): fault injection
     log_dir: Path | None = None  # keep each process's log and result file here
+    require_signature: Path | None = None  # --require-signature PUBKEY (trust.py)
 
 
 @dataclass
@@ -80,17 +81,20 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
             "--match-timeout", repr(settings.match_timeout_s),
             # as in-process: every component is the project's own, whatever the plan's
             # `implementation` says for a launch file
-            "--project-implementations"]
+            "--project-implementations",
+            *(["--require-signature", str(settings.require_signature)]
+              if settings.require_signature is not None else [])]
 
 
 def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             on_started: Any = None) -> DdsRunOutcome:
-    from openral_cfg.compiler.verify import simulator_missing, verify
+    from openral_cfg.compiler.verify import simulator_missing
     from openral_cfg.safety.verification import PlanVerification
     from openral_cfg.transport.dds import DdsTransport, lease_domain_id
     from openral_cfg.transport.processes import ProcessGroup
+    from openral_cfg.trust import verify_for_run
 
-    token = verify(plan, shown)
+    token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
     if not isinstance(token, PlanVerification):
         return DdsRunOutcome(1, diagnostics=token)
     no_sim = simulator_missing(plan, shown)

@@ -1,8 +1,10 @@
 """The run stage: RuntimePlan -> RunReport (+ the artefacts written by ``--out``).
 
 Order matters and is the safety argument: the plan is verified (content hash, OR501;
-kernel posture and wiring against the baseline, OR502) before any component is
-constructed, so a tampered or weakened plan starts nothing. Only then are the components
+its robot description's hash, OR531, or its signature, OR533/OR534; kernel posture and
+wiring against the baseline, OR502; the plan re-derived from the description, OR530:
+trust.py) before any component is constructed, so a tampered or weakened plan starts
+nothing. Only then are the components
 built (executor.build) and stepped; the safety kernel re-checks its posture in start().
 
 Exit codes carried in ``RunOutcome.exit_code``: 0 the run completed (an E-stop is an
@@ -21,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.compiler.verify import simulator_missing, verify
+from openral_cfg.compiler.verify import simulator_missing
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
 from openral_cfg.diagnostics import Diagnostic, diag
@@ -34,6 +36,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.ports import PortError
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
+from openral_cfg.trust import verify_for_run
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 OnTick = Callable[[float], bool | None]
@@ -48,6 +51,8 @@ class RunSettings:
     recall: str | None = None
     record: Path | None = None  # write a rosbag2 bag (MCAP) here
     record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
+    # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
+    require_signature: Path | None = None
 
 
 @dataclass
@@ -68,7 +73,9 @@ class RunOutcome:
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
              shown: str = "<plan>") -> RunOutcome:
-    token = verify(plan, shown)
+    # The kernel's model is re-derived from the robot description found in robots_dir
+    # (or the plan's signature checked): trust.py, compiler/verify.py.
+    token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
     if not isinstance(token, PlanVerification):
         return RunOutcome(exit_code=1, diagnostics=token)
     no_sim = simulator_missing(plan, shown)

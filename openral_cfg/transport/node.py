@@ -52,6 +52,8 @@ class NodeSettings:
     match_timeout_s: float = 60.0
     ack_timeout_s: float = 3.0
     clock_timeout_s: float = 6.0
+    # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
+    require_signature: Path | None = None
 
 
 def external_components(plan: RuntimePlan) -> frozenset[str]:
@@ -112,10 +114,13 @@ def node_problem(plan: RuntimePlan, kind: str, shown: str,
 
 def run_node(plan: RuntimePlan, kind: str, settings: NodeSettings,
              shown: str = "<plan>") -> tuple[int, list[Diagnostic]]:
-    from openral_cfg.compiler.verify import simulator_missing, verify
+    from openral_cfg.compiler.verify import simulator_missing
     from openral_cfg.safety.verification import PlanVerification
+    from openral_cfg.trust import verify_for_run
 
-    token = verify(plan, shown)
+    # The kernel's model is re-derived from the robot description (or the plan's
+    # signature checked) in every process, not only by whoever started it.
+    token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
     if not isinstance(token, PlanVerification):
         return EXIT_REJECTED, token
     problem = (node_problem(plan, kind, shown, _external(plan, settings))

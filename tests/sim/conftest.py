@@ -22,7 +22,6 @@ import pytest
 
 from openral_cfg import compose
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.compiler.verify import verify
 from openral_cfg.components.mujoco_sim import MujocoSim
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
@@ -32,6 +31,7 @@ from openral_cfg.runtime.executor import Executor, build
 from openral_cfg.runtime.tf import TfBuffer
 from openral_cfg.safety.verification import PlanVerification, issue
 from openral_cfg.sim.world import SimWorld
+from openral_cfg.trust import verify_for_run
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
@@ -149,7 +149,7 @@ def start_harness(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, seed: i
     # Harness plans may be partial or deliberately broken (the ADR-0052 causes put back
     # by hand): such a plan fails verification, and the harness then issues the kernel's
     # token itself, by name, as only a test may. Runs through run_plan never do.
-    token = verify(plan)
+    token = verify_for_run(plan, robots_dir)
     if not isinstance(token, PlanVerification):
         token = issue(plan.plan_hash)
     ctx = RuntimeContext(bus=bus, tf=tf or TfBuffer(), seed=seed, robots_dir=robots_dir,

@@ -194,17 +194,17 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
     off by more than the pads' ~1 cm of slack and a finger lands on the rim) aborts at
     the approach without closing. The kernel may stop a finger that the rim forced past
     its limit (as it must); nothing else may trip it."""
-    from openral_cfg.compiler.verify import verify
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.safety.verification import PlanVerification
+    from openral_cfg.trust import verify_for_run
 
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                          enable_object_detector=True, grab="mug")
     plan = compile_robot("panda_mobile", ROBOTS, opts).plan
     assert plan is not None
-    token = verify(plan)
+    token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification), token
     ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=SCENES,
                          plan_hash=plan.plan_hash, verification=token)

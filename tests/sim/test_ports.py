@@ -13,7 +13,6 @@ from conftest import ROBOTS, SCENES
 
 from openral_cfg.compiler.graph import make_node
 from openral_cfg.compiler.plan import RuntimePlan, seal
-from openral_cfg.compiler.verify import verify
 from openral_cfg.components.object_detector import ObjectDetector
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
@@ -23,6 +22,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.trust import verify_for_run
 
 pytestmark = pytest.mark.sim
 
@@ -44,7 +44,7 @@ def test_real_ports_equal_the_plan(robot: str, octomap: bool, check: bool,
     plan = _plan(robot, octomap, check, detector, grab)
     if plan is None:
         pytest.skip("combination refused at compile time")
-    token = verify(plan)
+    token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification)
     bus = Bus()
     senders: dict[str, set[str]] = defaultdict(set)

@@ -15,13 +15,13 @@ from conftest import ROBOTS, SCENES
 
 from openral_cfg import msgs
 from openral_cfg import topics as T
-from openral_cfg.compiler.verify import verify
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.executor import build
 from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.trust import verify_for_run
 from openral_cfg.wire import convert as wire
 
 pytestmark = pytest.mark.sim
@@ -33,7 +33,7 @@ def _round_trip_run(options: LaunchOptions, duration: float, until: str | None =
     once a message has been seen on ``until``."""
     plan = compile_robot("panda_mobile", ROBOTS, options).plan
     assert plan is not None
-    token = verify(plan)
+    token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification)
     declared = {t.name: t.msg_type for t in plan.topics}
     ctx_wire = wire.wire_context(plan)

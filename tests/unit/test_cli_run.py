@@ -11,11 +11,12 @@ from typer.testing import CliRunner
 
 from openral_cfg.cli import app
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
-from openral_cfg.compiler.verify import kernel_wiring_problems, verify_plan
+from openral_cfg.compiler.verify import Basis, kernel_wiring_problems, verify_plan
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runtime import component as component_mod
 from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.trust import find_basis
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
@@ -97,8 +98,21 @@ def test_kernel_bypass_is_or502(plan: RuntimePlan) -> None:
                                                 "command_topic": "/openral/task/joint_command"}})
         comps.append(c)
     bypass = seal(plan.model_copy(update={"components": tuple(comps)}))
-    assert any("does not read" in p for p in kernel_wiring_problems(bypass))
-    assert {d.code for d in verify_plan(bypass)} == {"OR502"}
+    assert any("does not read" in p for p in kernel_wiring_problems(bypass, _described(bypass)))
+    assert {d.code for d in verify_plan(bypass, _basis(bypass))} == {"OR502"}
+
+
+def _basis(plan: RuntimePlan) -> Basis:
+    """What `openral run` checks the plan against: its description in ROBOTS."""
+    basis = find_basis(plan, ROBOTS, None, "<plan>")
+    assert not isinstance(basis, list), basis
+    return basis
+
+
+def _described(plan: RuntimePlan) -> Any:
+    described = _basis(plan).description
+    assert described is not None
+    return described.description
 
 
 def _edited(plan: RuntimePlan, kind: str, params: dict[str, Any] | None = None,
@@ -136,8 +150,8 @@ KERNEL_OUT = "/openral/kernel/joint_command"
 def test_resealed_bypasses_are_or502(plan: RuntimePlan, kind: str, params: dict[str, Any],
                                      node: dict[str, Any]) -> None:
     edited = _edited(plan, kind, params, **node)
-    assert kernel_wiring_problems(edited)
-    assert {d.code for d in verify_plan(edited)} == {"OR502"}
+    assert kernel_wiring_problems(edited, _described(edited))
+    assert {d.code for d in verify_plan(edited, _basis(edited))} == {"OR502"}
 
 
 def test_world_voxel_dropped_against_the_options_is_or502(plan: RuntimePlan) -> None:
@@ -153,13 +167,13 @@ def test_world_voxel_dropped_against_the_options_is_or502(plan: RuntimePlan) -> 
         for c in plan.components
     )
     edited = seal(plan.model_copy(update={"kernel": weaker, "components": comps}))
-    problems = kernel_wiring_problems(edited)
+    problems = kernel_wiring_problems(edited, _described(edited))
     assert any("options decide" in p for p in problems), problems
-    assert {d.code for d in verify_plan(edited)} == {"OR502"}
+    assert {d.code for d in verify_plan(edited, _basis(edited))} == {"OR502"}
 
 
 def test_compiled_plan_verifies(plan: RuntimePlan) -> None:
-    assert verify_plan(plan) == []
+    assert verify_plan(plan, _basis(plan)) == []
 
 
 @pytest.mark.parametrize("content", ["{not json", "[]", '{"plan_version": 1}', ""])

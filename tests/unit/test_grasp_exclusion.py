@@ -13,7 +13,7 @@ import pytest
 from tf_script import BusTf
 
 from openral_cfg.compiler.plan import RuntimePlan, seal
-from openral_cfg.compiler.verify import verify, verify_plan
+from openral_cfg.compiler.verify import verify_plan
 from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
@@ -37,6 +37,7 @@ from openral_cfg.safety.decide import GraspReason, Inputs, KernelModel, Memory, 
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.safety.posture import baseline_violations, decide_posture, hand_links, is_baseline
 from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.trust import find_basis, verify_for_run
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HAND = ("panda_hand", "panda_leftfinger", "panda_link7", "panda_link8", "panda_rightfinger")
@@ -146,7 +147,9 @@ def test_a_plan_edited_to_add_the_exclusion_is_refused() -> None:
         comps.append(c)
     forged = seal(plan.model_copy(update={"kernel": forged_posture,
                                           "components": tuple(comps)}))
-    codes = {d.code for d in verify_plan(forged)}
+    basis = find_basis(forged, ROBOTS, None, "<plan>")
+    assert not isinstance(basis, list), basis
+    codes = {d.code for d in verify_plan(forged, basis)}
     assert codes == {"OR502"}
 
 
@@ -186,7 +189,7 @@ class GraspRig:
         self.bus = Bus()
         self.tf = BusTf(self.bus)  # the kernel reads TF from /tf and /tf_static only
         self.tf.set_transform(TransformStamped(0.0, "map", "base_link", np.eye(4)), static=True)
-        token = verify(plan)
+        token = verify_for_run(plan, ROBOTS)
         assert isinstance(token, PlanVerification), token
         ctx = RuntimeContext(bus=self.bus, seed=0, robots_dir=ROBOTS, scenes_dir=ROBOTS,
                              plan_hash=plan.plan_hash, verification=token)

@@ -20,12 +20,12 @@ from openral_cfg.commands.schema import plan_schema
 from openral_cfg.compiler.compile import present_kinds
 from openral_cfg.compiler.overrides import overridable_fields, parse_set_flag
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan, plan_to_json
-from openral_cfg.compiler.verify import verify
 from openral_cfg.compose import Compiled, compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.kinds import safety_kernel
 from openral_cfg.runtime.component import REGISTRY, load_registry
 from openral_cfg.safety.verification import PlanVerification
+from openral_cfg.trust import verify_for_run
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS_DIR = ROOT / "robots"
@@ -80,7 +80,7 @@ def test_registered_kind_compiles_into_the_plan_with_set(heartbeat: kinds.KindSp
     # verification (wiring re-derived from each node's typed params).
     again = RuntimePlan.model_validate_json(plan_to_json(plan))
     assert again == plan
-    assert isinstance(verify(again), PlanVerification)
+    assert isinstance(verify_for_run(again, ROBOTS_DIR), PlanVerification)
 
 
 def test_default_rate_without_set(heartbeat: kinds.KindSpec) -> None:

@@ -10,7 +10,6 @@ import pytest
 from tf_script import BusTf
 
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
-from openral_cfg.compiler.verify import verify
 from openral_cfg.components.safety_kernel import SafetyKernel
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.messages import (
@@ -29,6 +28,7 @@ from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.safety.decide import Inputs, KernelModel, Memory, Reason, decide
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
+from openral_cfg.trust import verify_for_run
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 HOME = {"panda_joint2": -0.785, "panda_joint4": -2.356, "panda_joint6": 1.571,
@@ -60,7 +60,7 @@ def baseline_node() -> ComponentNode:
 
 
 def _token(plan: RuntimePlan) -> PlanVerification:
-    token = verify(plan)
+    token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification), token
     return token
 
