@@ -65,7 +65,8 @@ def compile_robot(robot: str, combo: tuple[bool, bool, bool],
         scene="kitchen" if linted.description.sim else None,
         grab=grab,
     )
-    return compile_plan(linted.description, linted.mjcf, options, f"{robot}/robot.yaml")
+    return compile_plan(linted.description, linted.mjcf, options, f"{robot}/robot.yaml",
+                        description_hash=linted.digest)
 
 
 def snapshot_text(robot: str, combo: tuple[bool, bool, bool], grab: str | None = None) -> str:
