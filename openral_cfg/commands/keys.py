@@ -28,7 +28,7 @@ def generate_command(
         dest.mkdir(parents=True, exist_ok=True)
         private_path, public_path = generate_keys(dest)
     except FileExistsError as exc:
-        typer.echo(f"openral keys: {exc} already exists; nothing written (a key is never "
+        typer.echo(f"openral keys: already there: {exc}; nothing written (a key is never "
                    "replaced: pick another DIR or move it away)", err=True)
         raise typer.Exit(1) from None
     except OSError as exc:

@@ -289,7 +289,7 @@ def test_keys_generate_writes_0600_and_never_overwrites(tmp_path: Path,
     before = private.read_bytes(), public.read_bytes()
     again = runner.invoke(app, ["keys", "generate", str(private.parent)],
                           catch_exceptions=False)
-    assert again.exit_code == 1 and "already exists" in again.output
+    assert again.exit_code == 1 and "already there" in again.output
     assert (private.read_bytes(), public.read_bytes()) == before
 
 
