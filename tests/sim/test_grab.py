@@ -161,9 +161,19 @@ def _wrong_camera_plan() -> RuntimePlan:
     return seal(plan.model_copy(update={"components": tuple(comps)}))
 
 
-def test_wrong_camera_stamp_makes_the_grab_refuse() -> None:
-    outcome = run_plan(_wrong_camera_plan(), RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
-                                                         duration_s=10.0, recall="mug"))
+def test_wrong_camera_stamp_makes_the_grab_refuse(monkeypatch: pytest.MonkeyPatch) -> None:
+    from openral_cfg.runner import inprocess
+    from openral_cfg.safety.verification import issue
+
+    plan = _wrong_camera_plan()
+    # run_plan refuses this plan now (OR530: not what the compiler derives from the
+    # description, issue 18); the test is about the grab, so it issues the kernel's
+    # token itself, by name, as only a test may (tests/sim/conftest.py does the same).
+    refused = inprocess.verify_for_run(plan, ROBOTS)
+    assert isinstance(refused, list) and [d.code for d in refused] == ["OR530"]
+    monkeypatch.setattr(inprocess, "verify_for_run", lambda p, *a, **k: issue(p.plan_hash))
+    outcome = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
+                                         duration_s=10.0, recall="mug"))
     assert outcome.exit_code == 0 and outcome.report is not None
     g = outcome.report.grab
     assert g is not None and not g.success
