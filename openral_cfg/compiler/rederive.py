@@ -79,13 +79,15 @@ def first_difference(ours: Any, theirs: Any, where: str) -> str | None:
                 return found
         return None
     if isinstance(ours, list) and isinstance(theirs, list):
-        for i in range(min(len(ours), len(theirs))):
-            found = first_difference(ours[i], theirs[i], where + _label(theirs, i))
-            if found is not None:
-                return found
+        # A count first: "36 allowed pairs, 8 from the description" says more than the
+        # first pair that differs once the lists are out of step.
         if len(ours) != len(theirs):
             return (f"{where} has {len(ours)} items in the plan, {len(theirs)} from the "
                     "description")
+        for i in range(len(ours)):
+            found = first_difference(ours[i], theirs[i], where + _label(theirs, i))
+            if found is not None:
+                return found
         return None
     # type() too: True == 1 and 1 == 1.0 in Python, but not in a plan.
     if type(ours) is not type(theirs) or ours != theirs:
@@ -119,7 +121,12 @@ def plan_difference(plan: RuntimePlan, derived: RuntimePlan) -> str | None:
 def rederive_problems(plan: RuntimePlan, basis: DescriptionBasis,
                       shown: str) -> list[Diagnostic]:
     """OR530 unless the plan is exactly what the compiler derives from ``basis``."""
-    derived = derived_plan(plan, basis)
+    try:
+        derived = derived_plan(plan, basis)
+    except Exception as exc:  # a plan's options are input: fail closed, never a traceback
+        return [diag("OR530", f"the plan cannot be re-derived from {basis.where}: "
+                     f"{type(exc).__name__}: {exc}", path=shown,
+                     hint="recompile the plan with `openral plan`")]
     if isinstance(derived, list):
         first = derived[0].message if derived else "no plan"
         return [diag("OR530", f"the plan's options no longer compile for {basis.where}: "

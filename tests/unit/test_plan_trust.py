@@ -181,10 +181,17 @@ def _first_limit(plan: RuntimePlan) -> str:
             f"{lo - 1.0} in the plan, {lo} from the description")
 
 
+def _pair_count(plan: RuntimePlan) -> str:
+    ours = _kernel_params(all_pairs_allowed(plan))["allowed_collision_pairs"]
+    theirs = _kernel_params(plan)["allowed_collision_pairs"]
+    assert len(ours) > len(theirs)
+    return (f"components[safety_kernel].params.allowed_collision_pairs has {len(ours)} items "
+            f"in the plan, {len(theirs)} from the description")
+
+
 @pytest.mark.parametrize(("tamper", "field"), [
     (shrunk, _first_capsule),
-    (all_pairs_allowed,
-     lambda plan: "components[safety_kernel].params.allowed_collision_pairs"),
+    (all_pairs_allowed, _pair_count),
     (widened, _first_limit),
     (faster, lambda plan: "kernel.max_joint_speed_factor is 1.0 in the plan, "
                           f"{plan.kernel.max_joint_speed_factor} from the description"),
