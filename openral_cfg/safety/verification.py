@@ -1,8 +1,9 @@
 """The token plan verification hands to the safety kernel.
 
 The kernel starts only with a ``PlanVerification`` for the exact plan it was built from;
-only ``issue()`` (called by ``runtime.run.verify`` after the hash, wiring and posture
-checks pass) makes one. This is a guard against a harness or code path that skips
+only ``issue()`` (called by ``compiler.verify.verify``, through ``trust.verify_for_run``,
+after the hash, the description or signature, wiring, posture and re-derivation checks
+pass) makes one. This is a guard against a harness or code path that skips
 verification by accident (the old check accepted any non-empty hash string); it is not
 a cryptographic capability: code in the same process could still import the seal.
 """
