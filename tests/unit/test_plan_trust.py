@@ -265,6 +265,10 @@ def test_no_description_and_unsigned_names_both_ways(tmp_path: Path, own_robots:
     node = runner.invoke(app, ["node", KERNEL, "--plan", str(path), "--robots-dir", str(empty)],
                          catch_exceptions=False)
     assert node.exit_code == 1 and "OR532" in node.output
+    # A launch file's command line is fixed: the folder comes from the environment then.
+    from_env = runner.invoke(app, ["node", KERNEL, "--plan", str(path)],
+                             env={"OPENRAL_ROBOTS_DIR": str(empty)}, catch_exceptions=False)
+    assert from_env.exit_code == 1 and "elsewhere/panda_mobile/robot.yaml" in from_env.output
     assert nothing_built == []
 
 
