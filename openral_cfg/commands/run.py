@@ -1,7 +1,8 @@
 """`openral run [PLAN_FILE] --robot NAME ...`: run a plan's components on MuJoCo.
 
-Either a plan file (validated OR503, hash OR501, posture OR502; nothing starts on
-failure) or ``--robot`` (compiled exactly as `openral plan` does:
+Either a plan file (validated OR503, hash OR501, its robot description's hash OR531 or
+signature OR533/OR534, posture OR502, re-derived from the description OR530: trust.py;
+nothing starts on failure) or ``--robot`` (compiled exactly as `openral plan` does:
 compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
 3 runtime fault, 143 terminated by SIGTERM (a clean abnormal end: nothing left behind).
 ``--format json`` puts the report, and nothing else, on stdout.
@@ -22,6 +23,7 @@ from openral_cfg.commands.flags import (
     KernelCheckOpt,
     LaunchFlags,
     OctomapOpt,
+    RequireSignatureOpt,
     RobotsDirOpt,
     SceneOpt,
     ScenesDirOpt,
@@ -113,6 +115,7 @@ def run_command(
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, metavar="N", help="DDS domain of a --transport dds run "
         "(default: a free one)", show_default=False)] = None,
+    require_signature: RequireSignatureOpt = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
@@ -200,7 +203,8 @@ def run_command(
                 dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
                                                    scenes_dir=resolved_scenes,
                                                    duration_s=duration, seed=seed,
-                                                   recall=recall, domain_id=domain_id),
+                                                   recall=recall, domain_id=domain_id,
+                                                   require_signature=require_signature),
                               shown=shown)
         except Terminated:
             typer.echo("openral run: terminated (SIGTERM); every process of the run was "
@@ -221,7 +225,8 @@ def run_command(
         try:
             with sigterm_raises():
                 outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration,
-                                         seed, recall, record, record_topics, output_format)
+                                         seed, recall, record, record_topics, output_format,
+                                         require_signature)
         except Terminated:
             # run_plan's cleanup has run on the way out: the recorder aborted (its partial
             # bag removed, its process ended) and the executor closed.
@@ -246,12 +251,14 @@ def _fresh_out(out: Path | None, output_format: RunFormat) -> None:
 
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
                    duration: float, seed: int, recall: str | None, record: Path | None,
-                   record_topics: list[str] | None, output_format: RunFormat) -> Any:
+                   record_topics: list[str] | None, output_format: RunFormat,
+                   require_signature: Path | None = None) -> Any:
     from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
-                           record=record, record_topics=tuple(record_topics or ()))
+                           record=record, record_topics=tuple(record_topics or ()),
+                           require_signature=require_signature)
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
     try:

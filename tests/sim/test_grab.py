@@ -161,9 +161,19 @@ def _wrong_camera_plan() -> RuntimePlan:
     return seal(plan.model_copy(update={"components": tuple(comps)}))
 
 
-def test_wrong_camera_stamp_makes_the_grab_refuse() -> None:
-    outcome = run_plan(_wrong_camera_plan(), RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
-                                                         duration_s=10.0, recall="mug"))
+def test_wrong_camera_stamp_makes_the_grab_refuse(monkeypatch: pytest.MonkeyPatch) -> None:
+    from openral_cfg.runner import inprocess
+    from openral_cfg.safety.verification import issue
+
+    plan = _wrong_camera_plan()
+    # run_plan refuses this plan now (OR530: not what the compiler derives from the
+    # description, issue 18); the test is about the grab, so it issues the kernel's
+    # token itself, by name, as only a test may (tests/sim/conftest.py does the same).
+    refused = inprocess.verify_for_run(plan, ROBOTS)
+    assert isinstance(refused, list) and [d.code for d in refused] == ["OR530"]
+    monkeypatch.setattr(inprocess, "verify_for_run", lambda p, *a, **k: issue(p.plan_hash))
+    outcome = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
+                                         duration_s=10.0, recall="mug"))
     assert outcome.exit_code == 0 and outcome.report is not None
     g = outcome.report.grab
     assert g is not None and not g.success
@@ -194,17 +204,17 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
     off by more than the pads' ~1 cm of slack and a finger lands on the rim) aborts at
     the approach without closing. The kernel may stop a finger that the rim forced past
     its limit (as it must); nothing else may trip it."""
-    from openral_cfg.compiler.verify import verify
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
     from openral_cfg.safety.verification import PlanVerification
+    from openral_cfg.trust import verify_for_run
 
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                          enable_object_detector=True, grab="mug")
     plan = compile_robot("panda_mobile", ROBOTS, opts).plan
     assert plan is not None
-    token = verify(plan)
+    token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification), token
     ctx = RuntimeContext(bus=Bus(), seed=0, robots_dir=ROBOTS, scenes_dir=SCENES,
                          plan_hash=plan.plan_hash, verification=token)
