@@ -294,6 +294,8 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR510", "kernel-unverified", "error",
         "the safety kernel was built without the token plan verification produces",
     ),
+    CodeInfo("OR511", "live-view-failed", "error",
+             "the --foxglove live view could not listen on the address given"),
     CodeInfo(
         "OR520", "plan-without-simulator", "error",
         "`openral run` of a plan that has no simulator (a hardware plan)",

@@ -106,6 +106,11 @@ def run_command(
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, help="DDS domain of a --transport dds run "
         "(default: a free one)", show_default=False)] = None,
+    # --- live view (issue 21): the server is live/foxglove.py -------------------------
+    foxglove: Annotated[str | None, typer.Option(
+        "--foxglove", metavar="[HOST:]PORT", help="stream the run live to Foxglove (Open "
+        "connection > Foxglove WebSocket > ws://127.0.0.1:PORT); HOST defaults to "
+        "127.0.0.1; see docs/foxglove.md", show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
@@ -126,6 +131,7 @@ def run_command(
                                  "--robot; a plan file is run as compiled")
     if out is not None and out.exists() and not out.is_dir():
         raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
+    live = _live_address(foxglove, transport)
 
     for flag, value in (("--grab", grab), ("--start", start)):
         if value is not None and not re.fullmatch(ROS_NAME_PATTERN, value):
@@ -192,18 +198,49 @@ def run_command(
             raise typer.BadParameter("--domain-id applies to --transport dds only",
                                      param_hint="--domain-id")
         outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration, seed,
-                                 recall, record, record_topics, output_format)
+                                 recall, record, record_topics, output_format, live)
     _finish(outcome, plan, out, output_format)
+
+
+def _live_address(value: str | None, transport: Transport) -> tuple[str, int] | None:
+    """--foxglove [HOST:]PORT, checked before anything is compiled (usage error, 2)."""
+    if value is None:
+        return None
+    from openral_cfg.live.address import AddressError, parse_address
+
+    if transport is Transport.dds:
+        raise typer.BadParameter("--foxglove streams in-process runs; with --transport dds "
+                                 "run foxglove_bridge on the run's domain", param_hint="--foxglove")
+    try:
+        host, port = parse_address(value)
+    except AddressError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--foxglove") from None
+    return host, port
+
+
+def _announce(host: str, port: int) -> None:
+    from openral_cfg.live.address import is_loopback, url
+
+    typer.echo(f"openral run: live view on {url(host, port)} (Foxglove: Open connection > "
+               "Foxglove WebSocket; docs/foxglove.md)", err=True)
+    if not is_loopback(host):
+        typer.echo(f"openral run: warning: {host} is not loopback; anyone who can reach "
+                   f"port {port} there can watch this run (no authentication, no TLS)",
+                   err=True)
 
 
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
                    duration: float, seed: int, recall: str | None, record: Path | None,
-                   record_topics: list[str] | None, output_format: RunFormat) -> Any:
+                   record_topics: list[str] | None, output_format: RunFormat,
+                   live: tuple[str, int] | None = None) -> Any:
     from openral_cfg.runtime.run import RunSettings, run_plan
 
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
-                           record=record, record_topics=tuple(record_topics or ()))
+                           record=record, record_topics=tuple(record_topics or ()),
+                           foxglove=live)
+    if live is not None:
+        _announce(*live)
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
     try:
@@ -211,6 +248,8 @@ def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: P
     finally:
         if progress is not None:
             progress.done()
+    if outcome.live_summary is not None:
+        typer.echo(f"openral run: {outcome.live_summary}", err=True)
     return outcome
 
 

@@ -45,6 +45,7 @@ import shutil
 import tempfile
 import threading
 from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -125,6 +126,95 @@ def select_topics(plan: RuntimePlan, patterns: tuple[str, ...] = ()) -> tuple[st
     return tuple(n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns))
 
 
+class RosStream:
+    """Bus messages -> the ROS 2 messages of a bag or a live view: each selected plan
+    topic in its declared type (``wire.encode``), plus ``/clock`` and the derived topics
+    (CameraInfo, the voxel, object and detection markers). The one conversion both the
+    recorder (``BagSink``) and ``openral run --foxglove`` (``live/foxglove.py``) use.
+
+    ``convert`` yields (topic, ROS 2 type, rosbags message, QoS profile); ``wanted(topic)``
+    lets a consumer skip building what nobody reads (a live view with no subscriber)."""
+
+    def __init__(self, plan: RuntimePlan, topics: tuple[str, ...]) -> None:
+        self.plan = plan
+        self._wire = wire.wire_context(plan)
+        self._types = {t.name: t.msg_type for t in plan.topics}
+        self._qos = {t.name: t.qos for t in plan.topics}
+        self._selected = frozenset(topics)
+        self._tf = TfBuffer(history_s=30.0)  # for the map-frame voxel markers
+        self._next_voxel_markers = 0.0
+
+    def outputs(self) -> dict[str, tuple[str, str]]:
+        """Every topic ``convert`` can yield: topic -> (ROS 2 type, QoS profile)."""
+        out = {t: (self._types[t], self._qos[t]) for t in sorted(self._selected)}
+        out[CLOCK] = (msgs.CLOCK, "reliable")
+        for t in sorted(self._selected):
+            msg_type = self._types[t]
+            if msg_type == msgs.IMAGE:
+                out[f"{t.rsplit('/', 1)[0]}/camera_info"] = (msgs.CAMERA_INFO, "sensor_data")
+            elif msg_type == msgs.VOXEL_GRID:
+                out[VIZ_VOXELS] = (msgs.MARKER_ARRAY, "reliable")
+            elif msg_type == msgs.WORLD_OBJECTS:
+                out[VIZ_OBJECTS] = (msgs.MARKER_ARRAY, "reliable")
+            elif msg_type == msgs.DETECTION2D_ARRAY:
+                out[VIZ_DETECTIONS] = (IMAGE_MARKER_ARRAY, "reliable")
+        return out
+
+    def derived(self, topic: str) -> tuple[str, ...]:
+        """The derived topics a message on ``topic`` may add to (besides ``topic``)."""
+        msg_type = self._types.get(topic)
+        if msg_type == msgs.IMAGE:
+            return (f"{topic.rsplit('/', 1)[0]}/camera_info",)
+        return {msgs.VOXEL_GRID: (VIZ_VOXELS,), msgs.WORLD_OBJECTS: (VIZ_OBJECTS,),
+                msgs.DETECTION2D_ARRAY: (VIZ_DETECTIONS,)}.get(msg_type or "", ())
+
+    def convert(self, topic: str, msg: Any, now: float,
+                wanted: Callable[[str], bool] = lambda _: True,
+                ) -> Iterator[tuple[str, str, Any, str]]:
+        if topic == CLOCK:
+            if wanted(CLOCK):
+                yield CLOCK, msgs.CLOCK, msgs.message_class(msgs.CLOCK)(
+                    clock=cv.to_time(now)), "reliable"
+            return
+        if topic in ("/tf", "/tf_static"):
+            for ts in msg.transforms:
+                self._tf.set_transform(ts, static=topic == "/tf_static")
+        if topic not in self._selected:
+            return
+        if wanted(topic):
+            msg_type, ros = wire.encode(msg, self._wire.of(topic))
+            yield topic, msg_type, ros, self._qos[topic]
+        if isinstance(msg, m.Image | m.DepthImage):
+            info = f"{topic.rsplit('/', 1)[0]}/camera_info"
+            if wanted(info):
+                h, w = msg.data.shape[:2]
+                yield info, msgs.CAMERA_INFO, cv.camera_info_msg(
+                    msg.stamp, msg.frame_id, w, h, msg.fx, msg.fy, msg.cx, msg.cy), "sensor_data"
+        elif isinstance(msg, m.VoxelGrid) and now >= self._next_voxel_markers \
+                and wanted(VIZ_VOXELS):
+            markers = self._voxel_markers(msg)
+            if markers is not None:
+                self._next_voxel_markers = now + 1.0 / VOXEL_MARKER_HZ
+                yield VIZ_VOXELS, msgs.MARKER_ARRAY, markers, "reliable"
+        elif isinstance(msg, m.WorldObjects) and wanted(VIZ_OBJECTS):
+            yield VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), "reliable"
+        elif isinstance(msg, m.Detections) and wanted(VIZ_DETECTIONS):
+            cam = self._wire.of(topic).camera
+            frame = cam.frame_id if cam is not None else ""
+            yield VIZ_DETECTIONS, IMAGE_MARKER_ARRAY, box_markers(msg, frame), "reliable"
+
+    def _voxel_markers(self, grid: m.VoxelGrid) -> Any | None:
+        map_frame = self.plan.robot.map_frame
+        try:
+            t_map = self._tf.lookup(map_frame, grid.frame_id, grid.stamp)
+        except TfError:
+            return None
+        cells = np.argwhere(grid.occupancy > 0) if grid.status == "ok" else np.zeros((0, 3))
+        centres = np.asarray(grid.origin) + (cells + 0.5) * grid.resolution
+        pts = centres @ t_map[:3, :3].T + t_map[:3, 3] if cells.size else np.zeros((0, 3))
+        return voxel_markers(pts, grid.resolution, grid.stamp, map_frame)
+
+
 class BagSink:
     """Encodes, serialises and writes; runs in the recorder's own process."""
 
@@ -133,18 +223,16 @@ class BagSink:
         self.plan = plan
         self.path = path
         self._tmp = tmp
-        self._wire = wire.wire_context(plan)
+        self._stream = RosStream(plan, topics)
         self._types = {t.name: t.msg_type for t in plan.topics}
         self._qos = {t.name: t.qos for t in plan.topics}
         self._selected = frozenset(topics)
-        self._tf = TfBuffer(history_s=30.0)  # for the map-frame voxel markers
         self.counts: Counter[str] = Counter()
         self._bag_dir = tmp / path.name  # rosbag2 names the .mcap after its folder
         self._writer = Writer(self._bag_dir, version=BAG_VERSION,
                               storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._conns: dict[str, Any] = {}
-        self._next_voxel_markers = 0.0
 
     def _conn(self, topic: str, msg_type: str, profile: str) -> Any:
         conn = self._conns.get(topic)
@@ -170,46 +258,8 @@ class BagSink:
         return {self._types[t] for t in self._selected}
 
     def process(self, topic: str, msg: Any, now: float) -> None:
-        if topic == CLOCK:
-            clock = msgs.message_class(msgs.CLOCK)(clock=cv.to_time(now))
-            self._write(CLOCK, msgs.CLOCK, clock, now, "reliable")
-            return
-        if topic in ("/tf", "/tf_static"):
-            for ts in msg.transforms:
-                self._tf.set_transform(ts, static=topic == "/tf_static")
-        if topic not in self._selected:
-            return
-        msg_type, ros = wire.encode(msg, self._wire.of(topic))
-        self._write(topic, msg_type, ros, now, self._qos[topic])
-        if isinstance(msg, m.Image | m.DepthImage):
-            base = topic.rsplit("/", 1)[0]
-            h, w = msg.data.shape[:2]
-            self._write(f"{base}/camera_info", msgs.CAMERA_INFO,
-                        cv.camera_info_msg(msg.stamp, msg.frame_id, w, h, msg.fx, msg.fy,
-                                           msg.cx, msg.cy), now, "sensor_data")
-        elif isinstance(msg, m.VoxelGrid) and now >= self._next_voxel_markers:
-            markers = self._voxel_markers(msg)
-            if markers is not None:
-                self._next_voxel_markers = now + 1.0 / VOXEL_MARKER_HZ
-                self._write(VIZ_VOXELS, msgs.MARKER_ARRAY, markers, now, "reliable")
-        elif isinstance(msg, m.WorldObjects):
-            self._write(VIZ_OBJECTS, msgs.MARKER_ARRAY, object_markers(msg), now, "reliable")
-        elif isinstance(msg, m.Detections):
-            cam = self._wire.of(topic).camera
-            frame = cam.frame_id if cam is not None else ""
-            self._write(VIZ_DETECTIONS, IMAGE_MARKER_ARRAY, box_markers(msg, frame), now,
-                        "reliable")
-
-    def _voxel_markers(self, grid: m.VoxelGrid) -> Any | None:
-        map_frame = self.plan.robot.map_frame
-        try:
-            t_map = self._tf.lookup(map_frame, grid.frame_id, grid.stamp)
-        except TfError:
-            return None
-        cells = np.argwhere(grid.occupancy > 0) if grid.status == "ok" else np.zeros((0, 3))
-        centres = np.asarray(grid.origin) + (cells + 0.5) * grid.resolution
-        pts = centres @ t_map[:3, :3].T + t_map[:3, 3] if cells.size else np.zeros((0, 3))
-        return voxel_markers(pts, grid.resolution, grid.stamp, map_frame)
+        for out_topic, msg_type, ros, profile in self._stream.convert(topic, msg, now):
+            self._write(out_topic, msg_type, ros, now, profile)
 
     def finish(self) -> Recording:
         """Close the bag and move it to PATH (a rename within PATH's parent)."""

@@ -75,6 +75,7 @@ class RunSettings:
     recall: str | None = None
     record: Path | None = None  # write a rosbag2 bag (MCAP) here
     record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
+    foxglove: tuple[str, int] | None = None  # (host, port): live view (live/foxglove.py)
 
 
 @dataclass
@@ -87,6 +88,7 @@ class RunOutcome:
     detections: Any = None  # runtime.messages.Detections | None
     image_from_map: np.ndarray | None = None  # T_optical_from_map at the image stamp
     grab_image: np.ndarray | None = None  # --grab: the object and hand at the end (MuJoCo)
+    live_summary: str | None = None  # --foxglove: what the live view sent (not the report)
 
 
 # -- verification (before anything is built) ----------------------------------------------
@@ -240,6 +242,14 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
                 "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
                 hint="give --record a new folder (rosbag2 writes metadata.yaml and one .mcap)")])
         bus.add_tap(recorder)
+    # After the recorder: its process is forked before the live view starts threads.
+    live = _start_live(plan, settings, lambda: clock[0](), shown)
+    if isinstance(live, Diagnostic):
+        if recorder is not None:
+            recorder.abort()
+        return RunOutcome(exit_code=1, diagnostics=[live])
+    if live is not None:
+        bus.add_tap(live)
     ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
                          scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
                          verification=token)
@@ -251,6 +261,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     except executor_mod.BuildError as exc:
         if recorder is not None:
             recorder.abort()
+        if live is not None:
+            live.close()
         code = exc.code or ("OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504")
         # A port violation is the plan's wiring refused (1); anything else a fault (3).
         return RunOutcome(exit_code=1 if exc.code else 3,
@@ -263,11 +275,11 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         build_s = time.perf_counter() - t_build
         monitor, watched = _grab_watch(plan, ctx, ex, on_tick)
         ticked = watched
-        if recorder is not None:
-            rec = recorder
-
+        hooks = [h.tick for h in (recorder, live) if h is not None]
+        if hooks:
             def ticked(t: float) -> bool | None:
-                rec.tick(t)
+                for hook in hooks:
+                    hook(t)
                 return watched(t) if watched is not None else None
 
         t0 = time.perf_counter()
@@ -279,6 +291,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         except BaseException:
             if recorder is not None:
                 recorder.abort()
+            if live is not None:
+                live.close()
             raise
         wall = time.perf_counter() - t0
         outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
@@ -286,6 +300,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
             outcome.report = outcome.report.model_copy(
                 update={"grab": _grab_report(plan, ex, monitor)})
             outcome.grab_image = monitor.snapshot()
+    if live is not None:
+        outcome.live_summary = live.close().summary()
     if recorder is not None and outcome.report is not None:
         # A bag of a run that faulted is kept (it is complete up to the fault).
         try:
@@ -313,6 +329,21 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
     return outcome
+
+
+def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], float],
+                shown: str) -> Any:
+    """--foxglove: the live view's bus tap, None without it, or OR511 if it cannot serve."""
+    if settings.foxglove is None:
+        return None
+    # Imported only for a live view: the Foxglove SDK loads here.
+    from openral_cfg.live.foxglove import LiveView, LiveViewError
+
+    try:
+        return LiveView(plan, *settings.foxglove, clock=clock)
+    except LiveViewError as exc:
+        return diag("OR511", str(exc), path=shown, hint="give --foxglove a free port (e.g. "
+                    "--foxglove 8766), or HOST:PORT with an address of this host")
 
 
 ABORT_LINGER_S = 1.0  # after an abort, keep running this long (the robot is seen to stay)
