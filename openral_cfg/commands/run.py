@@ -108,9 +108,9 @@ def run_command(
         "(default: a free one)", show_default=False)] = None,
     # --- live view (issue 21): the server is live/foxglove.py -------------------------
     foxglove: Annotated[str | None, typer.Option(
-        "--foxglove", metavar="[HOST:]PORT", help="stream the run live to Foxglove (Open "
-        "connection > Foxglove WebSocket > ws://127.0.0.1:PORT); HOST defaults to "
-        "127.0.0.1; see docs/foxglove.md", show_default=False)] = None,
+        "--foxglove", metavar="[HOST:]PORT", help="stream the run live to Foxglove on this "
+        "WebSocket address (HOST defaults to 127.0.0.1; docs/foxglove.md)",
+        show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.

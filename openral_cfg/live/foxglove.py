@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import time
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -48,10 +49,14 @@ from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.msgs import convert as cv
 from openral_cfg.runtime import messages as m
 from openral_cfg.runtime import wire
+from openral_cfg.runtime.bus import LATCH_DEPTH
 from openral_cfg.runtime.record import CLOCK, RosStream, select_topics
 
 INBOX_MAX = 512  # queued bus messages; beyond this the oldest is dropped (never blocks)
 FLUSH_S = 2.0  # at the end, how long the worker may take to send what is still queued
+# Per client, data messages the SDK buffers before dropping the oldest (its default 1024
+# would be ~250 MB of camera frames for a stalled viewer).
+CLIENT_BACKLOG = 256
 _REPLAY_STATIC = "__replay_tf_static__"
 _TF = ("/tf", "/tf_static")
 
@@ -68,7 +73,12 @@ class LiveStats:
     sent: Counter[str] = field(default_factory=Counter)
     dropped: int = 0
     subscriptions: int = 0  # subscriptions made over the whole run
-    errors: list[str] = field(default_factory=list)
+    errors: int = 0
+    first_error: str = ""
+
+    def error(self, text: str) -> None:
+        self.errors += 1
+        self.first_error = self.first_error or text
 
     def summary(self) -> str:
         total = sum(self.sent.values())
@@ -78,7 +88,7 @@ class LiveStats:
         if self.dropped:
             line += f", {self.dropped} queued message(s) dropped (the viewer fell behind)"
         if self.errors:
-            line += f"; {len(self.errors)} conversion error(s), first: {self.errors[0]}"
+            line += f"; {self.errors} conversion error(s), first: {self.first_error}"
         return line
 
 
@@ -111,7 +121,7 @@ class LiveView:
             self._server = foxglove.start_server(
                 name=f"openral run: {plan.robot.name}", host=host, port=port,
                 capabilities=[Capability.Time], server_listener=_Listener(self),
-                context=self._ctx)
+                message_backlog_size=CLIENT_BACKLOG, context=self._ctx)
         except RuntimeError as exc:  # FoxgloveError: bind failed, unknown host
             raise LiveViewError(f"cannot serve {self.stats.url}: {exc}") from None
         self._channels: dict[str, Channel] = {}
@@ -119,10 +129,12 @@ class LiveView:
         # filled by the worker once the channels exist; until then the tap skips.
         self._feeds: dict[str, tuple[Channel, ...]] = {}
         self._active = 0  # current subscriptions, all channels
-        self._static: list[Any] = []  # /tf_static so far, for late subscribers
+        self._lock = threading.Lock()  # for _active (the SDK calls back on its threads)
+        self._static: deque[Any] = deque(maxlen=LATCH_DEPTH)  # for late subscribers
         self._inbox: deque[tuple[str, Any, float]] = deque(maxlen=INBOX_MAX)
         self._wake = threading.Event()
         self._closing = False
+        self._flush_until = 0.0
         self._estop_shown = False
         self._worker = threading.Thread(target=self._work, name="openral-foxglove",
                                         daemon=True)
@@ -156,9 +168,10 @@ class LiveView:
     def close(self) -> LiveStats:
         """Send what is queued (at most FLUSH_S), then stop the server."""
         if not self._closing:
+            self._flush_until = time.monotonic() + FLUSH_S
             self._closing = True
             self._wake.set()
-            self._worker.join(timeout=FLUSH_S)
+            self._worker.join(timeout=FLUSH_S + 1.0)
             self._server.stop()
             for ch in self._channels.values():
                 ch.close()
@@ -166,22 +179,26 @@ class LiveView:
 
     # -- the SDK's threads ------------------------------------------------------------
     def _subscribed(self, topic: str, delta: int) -> None:
-        self._active = max(self._active + delta, 0)
-        if delta > 0:
-            self.stats.subscriptions += 1
-            if topic == "/tf_static":
-                self._push((_REPLAY_STATIC, None, 0.0))
+        with self._lock:
+            self._active = max(self._active + delta, 0)
+            if delta > 0:
+                self.stats.subscriptions += 1
+        if delta > 0 and topic == "/tf_static":
+            self._push((_REPLAY_STATIC, None, 0.0))
 
     # -- the worker thread ------------------------------------------------------------
     def _work(self) -> None:
         try:
             self._advertise()
         except Exception as exc:  # a schema the SDK refused: the run goes on without us
-            self.stats.errors.append(f"{type(exc).__name__}: {exc}")
+            self.stats.error(f"{type(exc).__name__}: {exc}")
             return
         while True:
             self._wake.clear()
             while self._inbox:
+                if self._closing and time.monotonic() > self._flush_until:
+                    self.stats.dropped += len(self._inbox)  # the run is over: stop here
+                    return
                 self._handle(*self._inbox.popleft())
             if self._closing:
                 return
@@ -217,7 +234,7 @@ class LiveView:
             if isinstance(msg, m.KernelStatus):
                 self._kernel_status(msg)
         except Exception as exc:  # never into the run: count it, say it at the end
-            self.stats.errors.append(f"{topic}: {type(exc).__name__}: {exc}")
+            self.stats.error(f"{topic}: {type(exc).__name__}: {exc}")
 
     def _send(self, outputs: Any, now: float) -> None:
         for out_topic, msg_type, ros, _qos in outputs:

@@ -220,7 +220,7 @@ def test_joint_states_decode_with_the_plan_joint_names(plan: Any, live: Any) -> 
         assert t_ns == stamp  # log time = the publishing tick's sim time = the stamp
         stamps.append(stamp)
     assert stamps == sorted(set(stamps))  # each tick once, in order
-    assert 0 <= stamps[0] and stamps[-1] <= int(DURATION * 1e9)
+    assert stamps[0] >= 0 and stamps[-1] <= int(DURATION * 1e9)
 
 
 def test_detection_image_decodes_with_the_plan_intrinsics(plan: Any, live: Any) -> None:
