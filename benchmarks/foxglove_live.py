@@ -11,14 +11,16 @@ Three ways, in alternation (load drift on a shared machine hits all alike), each
   docs/foxglove/openral-run.json shows (its panels' topics, /tf and /tf_static);
 - live + everything: the same client subscribed to every channel advertised (the octree
   and voxel grid too, which Foxglove cannot draw: the most a viewer can cost).
-Figures per way, medians: the process's wall time (what a user waits) and the report's
-`timing.wall_s` (stepping only), and for the client the messages it received.
+Figures per way, medians: the process's wall time (what a user waits), its CPU time
+(user + system: less sensitive than wall time to what else a shared machine runs), the
+report's `timing.wall_s` (stepping only), and for the client the messages it received.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -49,19 +51,12 @@ def layout_topics() -> tuple[str, ...]:
     return tuple(sorted(topics))
 
 
-class AllTopics(Client):
-    """Subscribes to whatever is advertised."""
-
-    def __init__(self, port: int) -> None:
-        super().__init__(port, ())
-
-    async def _text(self, ws, msg):  # type: ignore[no-untyped-def]
-        if msg["op"] == "advertise":
-            self.topics = (*self.topics, *(c["topic"] for c in msg["channels"]))
-        await super()._text(ws, msg)
+def _cpu() -> float:
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
 
 
-def once(way: str) -> tuple[float, float, int]:
+def once(way: str) -> tuple[float, float, float, int]:
     args, client = list(COMMAND), None
     if way != "plain":
         port = free_port()
@@ -69,23 +64,23 @@ def once(way: str) -> tuple[float, float, int]:
         if way == "live + layout":
             client = Client(port, layout_topics())
         elif way == "live + everything":
-            client = AllTopics(port)
+            client = Client(port, None)  # every channel
         if client is not None:
             client.start()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     done = subprocess.run(args, capture_output=True, text=True, check=True, cwd=ROOT)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
     received = 0
     if client is not None:
         client.join(timeout=30)
         received = len(client.data)
-    return wall, json.loads(done.stdout)["timing"]["wall_s"], received
+    return wall, cpu, json.loads(done.stdout)["timing"]["wall_s"], received
 
 
 def main() -> None:
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     ways = ("plain", "live, no client", "live + layout", "live + everything")
-    runs: dict[str, list[tuple[float, float, int]]] = {w: [] for w in ways}
+    runs: dict[str, list[tuple[float, float, float, int]]] = {w: [] for w in ways}
     for i in range(repeats + 1):
         for way in ways:
             result = once(way)
@@ -93,13 +88,12 @@ def main() -> None:
                 runs[way].append(result)
     print(f"{' '.join(COMMAND)} [--foxglove PORT]; medians of {repeats} runs each; "
           f"{os.cpu_count()} cpus, load {os.getloadavg()}")
-    base = statistics.median(r[0] for r in runs["plain"])
+    base_wall, base_cpu = (statistics.median(r[i] for r in runs["plain"]) for i in (0, 1))
     for way in ways:
-        wall = statistics.median(r[0] for r in runs[way])
-        step = statistics.median(r[1] for r in runs[way])
-        got = statistics.median(r[2] for r in runs[way])
-        print(f"{way:17s} process {wall:6.2f} s ({wall / base - 1:+6.1%})  stepping "
-              f"{step:5.2f} s" + (f"  client received {got:.0f} messages" if got else ""))
+        wall, cpu, step, got = (statistics.median(r[i] for r in runs[way]) for i in range(4))
+        print(f"{way:17s} wall {wall:6.2f} s ({wall / base_wall - 1:+6.1%})  cpu {cpu:5.2f} s "
+              f"({cpu / base_cpu - 1:+6.1%})  stepping {step:5.2f} s"
+              + (f"  client received {got:.0f} messages" if got else ""))
 
 
 if __name__ == "__main__":

@@ -51,17 +51,16 @@ def free_port() -> int:
 
 
 class Client(threading.Thread):
-    """Connects (retrying until ``connect_s``), subscribes to ``topics`` as soon as they
-    are advertised, and keeps every frame until the server closes or ``total_s`` ends."""
+    """Connects (retrying until ``connect_s``), subscribes to ``topics`` (None: every
+    channel) as soon as they are advertised, and keeps every frame until the server
+    closes or ``total_s`` ends."""
 
-    def __init__(self, port: int, topics: tuple[str, ...], connect_s: float = 30.0,
+    def __init__(self, port: int, topics: tuple[str, ...] | None, connect_s: float = 30.0,
                  total_s: float = 120.0) -> None:
         super().__init__(daemon=True)
         self.url = f"ws://127.0.0.1:{port}"
         self.topics = topics
         self.connect_s, self.total_s = connect_s, total_s
-        self.connected = threading.Event()
-        self.subscribed = threading.Event()
         self.subprotocol: str | None = None
         self.server_info: dict[str, Any] = {}
         self.channels: dict[int, dict[str, Any]] = {}  # channel id -> advertised channel
@@ -91,7 +90,6 @@ class Client(threading.Thread):
     async def _main(self) -> None:
         ws = await self._connect()
         self.subprotocol = ws.subprotocol
-        self.connected.set()
         end = time.monotonic() + self.total_s
         try:
             while (left := end - time.monotonic()) > 0:
@@ -117,14 +115,12 @@ class Client(threading.Thread):
             new = []
             for ch in msg["channels"]:
                 self.channels[ch["id"]] = ch
-                if ch["topic"] in self.topics:
+                if self.topics is None or ch["topic"] in self.topics:
                     sub_id = len(self.subs) + 1
                     self.subs[sub_id] = ch["id"]
                     new.append({"id": sub_id, "channelId": ch["id"]})
             if new:
                 await ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
-            if {self.channels[c]["topic"] for c in self.subs.values()} >= set(self.topics):
-                self.subscribed.set()
 
     def decoded(self, topic: str) -> list[tuple[int, Any]]:
         ch = next(c for c in self.channels.values() if c["topic"] == topic)
@@ -149,10 +145,10 @@ def _settings(**kw: Any) -> RunSettings:
 @pytest.fixture(scope="module")
 def live(plan: Any) -> tuple[Client, RunOutcome]:
     """A short run with our client attached from the first tick: it connects while the
-    run builds (the run does not wait for it) and subscribes as channels appear."""
-    image_topic = plan.detection_camera.image_topic
+    run builds (the run does not wait for it) and subscribes to every channel as it
+    appears (the octree too, whose live tree the view snapshots in the run's thread)."""
     port = free_port()
-    client = Client(port, (JOINTS, image_topic, "/openral/kernel/status"))
+    client = Client(port, None)
     client.start()
     outcome = run_plan(plan, _settings(foxglove=("127.0.0.1", port)))
     client.join(timeout=30)
@@ -176,7 +172,11 @@ def test_a_connected_viewer_does_not_change_the_run(plan: Any, live: Any) -> Non
     """Same seed with and without --foxglove (and a client reading it): the same report,
     apart from wall-clock fields; component call counts and sim time included."""
     client, outcome = live
-    assert client.data, "the client received nothing: the comparison would prove nothing"
+    received = {tp for tp, _, _ in client.data}
+    # What the run publishes reached the viewer, so the comparison covers every path.
+    assert {JOINTS, plan.detection_camera.image_topic, "/openral/octomap/octree",
+            "/openral/world_voxels", "/openral/viz/voxels", "/openral/viz/objects",
+            "/openral/viz/detections", "/tf", "/tf_static", "/clock"} <= received
     plain = run_plan(plan, _settings())
     a, b = _comparable(plain), _comparable(outcome)
     assert a == b
@@ -245,14 +245,17 @@ def test_sim_time_goes_out_as_time_messages(live: Any) -> None:
     assert len(client.times) >= 10
     assert client.times == sorted(client.times)
     assert client.times[-1] <= int(DURATION * 1e9)
-    # Only what was subscribed was sent: the kernel status, decoded, is the kernel's.
+    # /clock carries the same clock; the kernel status, decoded, is the kernel's.
+    clocks = [cv.time_ns(cv.from_time(c.clock)) for _, c in client.decoded("/clock")]
+    assert clocks and set(clocks) <= set(client.times)
     status = client.decoded("/openral/kernel/status")
     assert status and status[-1][1].status[0].name == "safety_kernel"
-    assert {tp for tp, _, _ in client.data} <= set(client.topics)
+    assert status[-1][1].status[0].level == 0  # ok: the voxel check is off, no E-stop
 
 
 def test_a_late_viewer_gets_the_static_transforms(plan: Any) -> None:
-    """/tf_static is published once; a client subscribing afterwards still gets it."""
+    """/tf_static is published once; a client subscribing afterwards still gets it. And
+    nothing is converted for a topic nobody subscribed to."""
     from openral_cfg.live.foxglove import LiveView
 
     port = free_port()
@@ -267,14 +270,21 @@ def test_a_late_viewer_gets_the_static_transforms(plan: Any) -> None:
         deadline = time.monotonic() + 10
         while not client.data and time.monotonic() < deadline:
             time.sleep(0.02)
+        view(JOINTS, m.JointState(stamp=0.5, names=("a",), positions=np.zeros(1),
+                                  velocities=np.zeros(1)))
+        view.tick(0.5)  # a subscription exists: the time goes out
+        while not client.times and time.monotonic() < deadline:
+            time.sleep(0.02)
     finally:
-        view.close()
+        stats = view.close()
     client.join(timeout=10)
     assert client.error is None, client.error
     (_, tf), *_ = client.decoded("/tf_static")
     (ts,) = tf.transforms
     assert (ts.header.frame_id, ts.child_frame_id) == ("base_link", "cam_optical")
     assert (ts.transform.translation.x, ts.transform.translation.z) == (0.1, 0.3)
+    assert set(stats.sent) == {"/tf_static"}  # no joint state built, no /clock
+    assert client.times == [500_000_000]
 
 
 def test_a_taken_port_is_or511_before_anything_runs(plan: Any) -> None:
