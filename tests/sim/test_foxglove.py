@@ -181,6 +181,9 @@ def test_a_connected_viewer_does_not_change_the_run(plan: Any, live: Any) -> Non
     a, b = _comparable(plain), _comparable(outcome)
     assert a == b
     assert a["detected_objects"], "the run found no objects: a weak comparison"
+    # What --out draws into detection.png: the last detections and image, identical too.
+    assert plain.detections == outcome.detections and plain.detections.detections
+    assert np.array_equal(plain.detection_image.data, outcome.detection_image.data)
     assert outcome.live_summary is not None and "message" in outcome.live_summary
     assert plain.live_summary is None
 
