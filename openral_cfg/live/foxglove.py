@@ -58,6 +58,7 @@ FLUSH_S = 2.0  # at the end, how long the worker may take to send what is still 
 # would be ~250 MB of camera frames for a stalled viewer).
 CLIENT_BACKLOG = 256
 _REPLAY_STATIC = "__replay_tf_static__"
+_REPLAY_STATUS = "__replay_status__"
 _TF = ("/tf", "/tf_static")
 
 
@@ -94,16 +95,17 @@ class LiveStats:
 
 class _Listener:
     """Server callbacks (run on the SDK's threads): count subscriptions, and ask the
-    worker to resend the static transforms to a new /tf_static subscriber."""
+    worker to resend what is not latched otherwise (the static transforms, an E-stop's
+    status) to a new subscriber."""
 
     def __init__(self, view: LiveView) -> None:
         self._view = view
 
     def on_subscribe(self, client: Any, channel: Any) -> None:
-        self._view._subscribed(channel.topic, +1)
+        self._view._subscribed(channel.topic, +1, client.id)
 
     def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        self._view._subscribed(channel.topic, -1)
+        self._view._subscribed(channel.topic, -1, client.id)
 
 
 class LiveView:
@@ -135,7 +137,9 @@ class LiveView:
         self._wake = threading.Event()
         self._closing = False
         self._flush_until = 0.0
-        self._estop_shown = False
+        self._estop_seen = False  # the tap queued the first E-stop status
+        self._estop_text: str | None = None  # what the server status says (worker)
+        self._clients: set[int] = set()
         self._worker = threading.Thread(target=self._work, name="openral-foxglove",
                                         daemon=True)
         self._worker.start()
@@ -148,11 +152,18 @@ class LiveView:
         elif topic == "/tf":
             if not self._active:
                 return
+        elif self._first_estop(msg):
+            self._estop_seen = True  # queued even with no viewer: a later one is told
         elif not any(ch.has_sinks() for ch in self._feeds.get(topic, ())):
             return
         if isinstance(msg, m.OctreeHandle):  # the tree is live: snapshot it now
             msg = replace(msg, tree=wire.octree_snapshot(msg.tree))
         self._push((topic, msg, float(self._clock())))
+
+    def _first_estop(self, msg: Any) -> bool:
+        # The E-stop goes to Foxglove's problems list even if no panel shows the status.
+        return isinstance(msg, m.KernelStatus) and msg.state in ("estop", "refused") \
+            and not self._estop_seen
 
     def tick(self, t: float) -> None:
         """After each base tick: the sim clock (Time message and /clock)."""
@@ -178,11 +189,15 @@ class LiveView:
         return self.stats
 
     # -- the SDK's threads ------------------------------------------------------------
-    def _subscribed(self, topic: str, delta: int) -> None:
+    def _subscribed(self, topic: str, delta: int, client: int) -> None:
         with self._lock:
             self._active = max(self._active + delta, 0)
+            first = delta > 0 and client not in self._clients
             if delta > 0:
                 self.stats.subscriptions += 1
+                self._clients.add(client)
+        if first:
+            self._push((_REPLAY_STATUS, None, 0.0))
         if delta > 0 and topic == "/tf_static":
             self._push((_REPLAY_STATIC, None, 0.0))
 
@@ -228,6 +243,9 @@ class LiveView:
                     self._send(self._stream.convert("/tf_static", static, static.stamp,
                                                     self._wanted), static.stamp)
                 return
+            if topic == _REPLAY_STATUS:
+                self._publish_status()
+                return
             if topic == CLOCK:
                 self._server.broadcast_time(cv.time_ns(now))
             self._send(self._stream.convert(topic, msg, now, self._wanted), now)
@@ -244,11 +262,15 @@ class LiveView:
 
     def _kernel_status(self, status: m.KernelStatus) -> None:
         """An E-stop or refusal also shows in Foxglove's problems list (the protocol's
-        status message), once, with the kernel's own words."""
-        if status.state in ("estop", "refused") and not self._estop_shown:
-            self._estop_shown = True
+        status message) with the kernel's own words: at once, and to each client that
+        connects later (the protocol does not latch it)."""
+        if status.state in ("estop", "refused") and self._estop_text is None:
+            self._estop_text = (f"safety kernel {status.state} at step {status.step} "
+                                f"(t = {status.stamp:.2f} s): {status.kind}; {status.detail}")
+            self._publish_status()
+
+    def _publish_status(self) -> None:
+        if self._estop_text is not None:
             with contextlib.suppress(Exception):
-                self._server.publish_status(
-                    f"safety kernel {status.state} at step {status.step} "
-                    f"(t = {status.stamp:.2f} s): {status.kind}; {status.detail}",
-                    StatusLevel.Error, id="openral-kernel")
+                self._server.publish_status(self._estop_text, StatusLevel.Error,
+                                            id="openral-kernel")

@@ -67,6 +67,7 @@ class Client(threading.Thread):
         self.subs: dict[int, int] = {}  # subscription id -> channel id
         self.data: list[tuple[str, int, bytes]] = []  # (topic, receive time ns, payload)
         self.times: list[int] = []
+        self.statuses: list[dict[str, Any]] = []
         self.error: BaseException | None = None
 
     def run(self) -> None:
@@ -111,6 +112,8 @@ class Client(threading.Thread):
     async def _text(self, ws: Any, msg: dict[str, Any]) -> None:
         if msg["op"] == "serverInfo":
             self.server_info = msg
+        elif msg["op"] == "status":
+            self.statuses.append(msg)
         elif msg["op"] == "advertise":
             new = []
             for ch in msg["channels"]:
@@ -138,8 +141,8 @@ def plan() -> Any:
 
 
 def _settings(**kw: Any) -> RunSettings:
-    return RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=DURATION, seed=3,
-                       recall="mug", **kw)
+    return RunSettings(**{"robots_dir": ROBOTS, "scenes_dir": SCENES, "duration_s": DURATION,
+                          "seed": 3, "recall": "mug", **kw})
 
 
 @pytest.fixture(scope="module")
@@ -254,6 +257,32 @@ def test_sim_time_goes_out_as_time_messages(live: Any) -> None:
     status = client.decoded("/openral/kernel/status")
     assert status and status[-1][1].status[0].name == "safety_kernel"
     assert status[-1][1].status[0].level == 0  # ok: the voxel check is off, no E-stop
+
+
+def test_an_estop_reaches_the_viewer_as_an_error_status() -> None:
+    """With the voxel check on the kernel E-stops at step 1 in the kitchen (README); the
+    viewer gets it as the protocol's status message (level 2, error) and in the kernel
+    status topic (DiagnosticStatus level 2), with the kernel's figures."""
+    options = LaunchOptions(enable_octomap=True, enable_object_detector=True)
+    compiled = compile_robot("panda_mobile", ROBOTS, options)
+    assert compiled.plan is not None
+    port = free_port()
+    client = Client(port, ("/openral/kernel/status",))
+    client.start()
+    outcome = run_plan(compiled.plan, _settings(foxglove=("127.0.0.1", port), duration_s=0.5))
+    client.join(timeout=30)
+    assert client.error is None, client.error
+    assert outcome.report is not None and outcome.report.kernel.estop.triggered
+    estop = outcome.report.kernel.estop
+    # Sent when it happened, and again to each client that subscribes later (a client
+    # subscribing just as it happens may get both): always the same words.
+    assert client.statuses and all(st == client.statuses[0] for st in client.statuses)
+    status = client.statuses[0]
+    assert status["level"] == 2 and status["id"] == "openral-kernel"
+    assert status["message"].startswith(f"safety kernel estop at step {estop.step} ")
+    assert "world" in status["message"]
+    levels = [s.status[0].level for _, s in client.decoded("/openral/kernel/status")]
+    assert levels and levels[-1] == 2
 
 
 def test_a_late_viewer_gets_the_static_transforms(plan: Any) -> None:
