@@ -9,21 +9,24 @@ CameraInfo, the voxel / object / detection markers), so a layout made for the ba
 ``time`` capability (the protocol's Time message, once per base tick), and every message's
 log time is the sim time of the tick that published it, as in the bag.
 
-The run never waits for a viewer:
-- the tap, inside ``Bus.publish``, only checks whether any client subscribed to the topic
-  (or to a marker made from it) and queues a reference; bus messages are immutable once
-  published (the octree's live tree is snapshotted first, as the recorder does);
-- a worker thread converts, serialises and hands the bytes to the SDK, whose own threads
-  send them; the queue is bounded and drops its oldest entry when full, and the SDK drops
-  a slow client's oldest data (``message_backlog_size``), never blocking a caller;
-- nothing is converted for a topic nobody subscribed to, so with no client the run does
-  almost nothing more than without ``--foxglove``.
-Because the worker only reads, the in-process run's results are those of a run without
+Two processes, as for ``--record``: the run's, with the tap (``LiveView``), and a viewer
+process (``_Viewer``, forked before any component is built, at nice 5) that holds the
+server, converts, serialises and sends. The run never waits for a viewer:
+- the tap, inside ``Bus.publish``, reads one shared byte per topic that the viewer
+  process sets while a client subscribes to it (or to a marker made from it), and only
+  then queues a reference; bus messages are immutable once published (the octree's live
+  tree is snapshotted first, as the recorder does). With no client nothing is queued;
+- a sender thread pickles the queued messages down a pipe; the queue is bounded and drops
+  its oldest entry when full, so a slow viewer process only loses messages;
+- the conversion runs in the viewer process, not under the run's GIL, and the SDK drops
+  a slow client's oldest data (``message_backlog_size``), never blocking a caller.
+Because the viewer only reads, the in-process run's results are those of a run without
 ``--foxglove`` (``tests/sim/test_foxglove.py`` compares the reports).
 
 ``/tf_static`` is transient local on the bus; the WebSocket has no latching, so each new
 subscription to it gets the static transforms sent so far again (a viewer that connects
-mid-run still sees the camera frames).
+mid-run still sees the camera frames). An E-stop is also told to each client that
+connects later.
 
 The server listens on 127.0.0.1 unless the user names another interface; it has no
 authentication, so anyone who can reach the port can watch the run (not steer it: the
@@ -33,6 +36,10 @@ server advertises no client-publish, parameter or service capability).
 from __future__ import annotations
 
 import contextlib
+import multiprocessing as mp
+import os
+import pickle
+import socket
 import threading
 import time
 from collections import Counter, deque
@@ -40,8 +47,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+# Imported here, in the run's process, before the fork: importing starts no thread (the
+# server's runtime starts in the viewer process), and the child then imports nothing.
 import foxglove
-from foxglove import Channel, Schema, StatusLevel
 from foxglove.websocket import Capability
 
 from openral_cfg import msgs
@@ -53,13 +61,14 @@ from openral_cfg.runtime.bus import LATCH_DEPTH
 from openral_cfg.runtime.record import CLOCK, RosStream, select_topics
 
 INBOX_MAX = 512  # queued bus messages; beyond this the oldest is dropped (never blocks)
-FLUSH_S = 2.0  # at the end, how long the worker may take to send what is still queued
+FLUSH_S = 2.0  # at the end, how long the viewer may take to send what is still queued
+START_S = 30.0  # the viewer process binds its port within this, or OR511
 # Per client, data messages the SDK buffers before dropping the oldest (its default 1024
 # would be ~250 MB of camera frames for a stalled viewer).
 CLIENT_BACKLOG = 256
 _REPLAY_STATIC = "__replay_tf_static__"
 _REPLAY_STATUS = "__replay_status__"
-_TF = ("/tf", "/tf_static")
+_END = "__end__"
 
 
 class LiveViewError(RuntimeError):
@@ -89,109 +98,239 @@ class LiveStats:
         if self.dropped:
             line += f", {self.dropped} queued message(s) dropped (the viewer fell behind)"
         if self.errors:
-            line += f"; {self.errors} conversion error(s), first: {self.first_error}"
+            line += f"; {self.errors} error(s), first: {self.first_error}"
         return line
 
 
-class _Listener:
-    """Server callbacks (run on the SDK's threads): count subscriptions, and ask the
-    worker to resend what is not latched otherwise (the static transforms, an E-stop's
-    status) to a new subscriber."""
+def _outputs(plan: RuntimePlan) -> tuple[RosStream, list[str]]:
+    stream = RosStream(plan, select_topics(plan))
+    return stream, sorted(stream.outputs())
 
-    def __init__(self, view: LiveView) -> None:
-        self._view = view
 
-    def on_subscribe(self, client: Any, channel: Any) -> None:
-        self._view._subscribed(channel.topic, +1, client.id)
-
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        self._view._subscribed(channel.topic, -1, client.id)
-
+# -- the run's process ------------------------------------------------------------------
 
 class LiveView:
-    """The bus tap of ``--foxglove``; ``tick(t)`` after each base tick, ``close()`` once."""
+    """The bus tap of ``--foxglove``; ``tick(t)`` after each base tick, ``close()`` once.
+    Raises LiveViewError when the viewer process cannot serve HOST:PORT."""
 
     def __init__(self, plan: RuntimePlan, host: str, port: int,
                  clock: Callable[[], float]) -> None:
         from openral_cfg.live.address import url
 
         self._clock = clock  # () -> sim time of the tick being run
-        self._stream = RosStream(plan, select_topics(plan))
+        stream, names = _outputs(plan)
+        index = {t: i for i, t in enumerate(names)}
+        # Per bus topic, the output channels a message on it feeds (its own, its markers').
+        self._feeds = {t: tuple(index[o] for o in (t, *stream.derived(t)) if o in index)
+                       for t in names}
         self.stats = LiveStats(url=url(host, port))
-        self._ctx = foxglove.Context()
-        try:
-            self._server = foxglove.start_server(
-                name=f"openral run: {plan.robot.name}", host=host, port=port,
-                capabilities=[Capability.Time], server_listener=_Listener(self),
-                message_backlog_size=CLIENT_BACKLOG, context=self._ctx)
-        except RuntimeError as exc:  # FoxgloveError: bind failed, unknown host
-            raise LiveViewError(f"cannot serve {self.stats.url}: {exc}") from None
-        self._channels: dict[str, Channel] = {}
-        # Per bus topic, the channels a message on it feeds (its own and its markers'),
-        # filled by the worker once the channels exist; until then the tap skips.
-        self._feeds: dict[str, tuple[Channel, ...]] = {}
-        self._active = 0  # current subscriptions, all channels
-        self._lock = threading.Lock()  # for _active (the SDK calls back on its threads)
-        self._static: deque[Any] = deque(maxlen=LATCH_DEPTH)  # for late subscribers
-        self._inbox: deque[tuple[str, Any, float]] = deque(maxlen=INBOX_MAX)
+        # fork where there is one: made before any component (no GL context, no MuJoCo
+        # state), and the child needs no second import of numpy, pydantic and rosbags.
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        # One byte per output topic (1 while a client subscribes) and a last one for "any
+        # subscription at all": written by the viewer process, read by the tap.
+        self._flags = ctx.Array("b", len(names) + 1, lock=False)
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_viewer_main, name="openral-foxglove", daemon=True,
+                                 args=(child, plan.model_dump_json(), host, port, names,
+                                       self._flags, self.stats.url))
+        self._proc.start()
+        child.close()
+        status, detail = self._reply(START_S)
+        if status != "ready":
+            self._stop_process()
+            raise LiveViewError(f"cannot serve {self.stats.url}: {detail}")
+        self._static_seen = False
+        self._estop_seen = False
+        self._closed = False
+        self._outbox: deque[Any] = deque(maxlen=INBOX_MAX)
         self._wake = threading.Event()
-        self._closing = False
-        self._flush_until = 0.0
-        self._estop_seen = False  # the tap queued the first E-stop status
-        self._estop_text: str | None = None  # what the server status says (worker)
-        self._clients: set[int] = set()
-        self._worker = threading.Thread(target=self._work, name="openral-foxglove",
+        self._sender = threading.Thread(target=self._pump, name="openral-foxglove-send",
                                         daemon=True)
-        self._worker.start()
+        self._sender.start()
 
-    # -- the run's thread -------------------------------------------------------------
     def __call__(self, topic: str, msg: Any) -> None:
         """Bus tap: runs synchronously inside ``publish``; only hands the message on."""
+        flags = self._flags
         if topic == "/tf_static":
-            self._static.append(msg)  # kept even with no viewer (a later one needs it)
+            pass  # always: the viewer keeps them for clients that come later
         elif topic == "/tf":
-            if not self._active:
+            if not flags[-1]:
                 return
-        elif self._first_estop(msg):
-            self._estop_seen = True  # queued even with no viewer: a later one is told
-        elif not any(ch.has_sinks() for ch in self._feeds.get(topic, ())):
+        elif isinstance(msg, m.KernelStatus) and msg.state in ("estop", "refused") \
+                and not self._estop_seen:
+            self._estop_seen = True  # the first E-stop always: a later client is told
+        elif not any(flags[i] for i in self._feeds.get(topic, ())):
             return
         if isinstance(msg, m.OctreeHandle):  # the tree is live: snapshot it now
             msg = replace(msg, tree=wire.octree_snapshot(msg.tree))
         self._push((topic, msg, float(self._clock())))
 
-    def _first_estop(self, msg: Any) -> bool:
-        # The E-stop goes to Foxglove's problems list even if no panel shows the status.
-        return isinstance(msg, m.KernelStatus) and msg.state in ("estop", "refused") \
-            and not self._estop_seen
-
     def tick(self, t: float) -> None:
         """After each base tick: the sim clock (Time message and /clock)."""
-        if self._active:
+        if self._flags[-1]:
             self._push((CLOCK, None, t))
 
-    def _push(self, item: tuple[str, Any, float]) -> None:
-        if len(self._inbox) == INBOX_MAX:
+    def _push(self, item: Any) -> None:
+        if len(self._outbox) == INBOX_MAX:
             self.stats.dropped += 1
-        self._inbox.append(item)
+        self._outbox.append(item)
         self._wake.set()
 
+    def _pump(self) -> None:
+        # Pickling here, not in the tap: the run's thread only queues a reference, and
+        # this thread works while the run is in MuJoCo or numpy with the GIL released.
+        while True:
+            self._wake.clear()
+            while self._outbox:
+                item = self._outbox.popleft()
+                try:
+                    self._conn.send_bytes(pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL))
+                except (OSError, ValueError):  # the viewer process is gone; close() says so
+                    return
+                if item == _END:
+                    return
+            self._wake.wait(0.1)
+
+    def _reply(self, timeout: float) -> tuple[str, Any]:
+        try:
+            if self._conn.poll(timeout):
+                return self._conn.recv()
+            return "error", f"the viewer process did not answer within {timeout:.0f} s"
+        except (EOFError, OSError):
+            return "error", "the viewer process ended unexpectedly"
+
+    def _stop_process(self) -> None:
+        self._proc.join(timeout=2.0)
+        if self._proc.is_alive():
+            self._proc.kill()  # our own child, by its handle
+            self._proc.join(timeout=2.0)
+        self._conn.close()
+
     def close(self) -> LiveStats:
-        """Send what is queued (at most FLUSH_S), then stop the server."""
-        if not self._closing:
-            self._flush_until = time.monotonic() + FLUSH_S
-            self._closing = True
-            self._wake.set()
-            self._worker.join(timeout=FLUSH_S + 1.0)
-            self._server.stop()
-            for ch in self._channels.values():
-                ch.close()
+        """Let the viewer send what is queued (at most FLUSH_S), then stop its server."""
+        if self._closed:
+            return self.stats
+        self._closed = True
+        self._push(_END)
+        self._sender.join(timeout=FLUSH_S + 5.0)
+        status, detail = self._reply(FLUSH_S + 5.0)
+        if status == "ok":
+            detail.dropped += self.stats.dropped
+            self.stats = detail
+        else:
+            self.stats.error(str(detail))
+        self._stop_process()
         return self.stats
 
-    # -- the SDK's threads ------------------------------------------------------------
+
+# -- the viewer process -----------------------------------------------------------------
+
+def _viewer_main(conn: Any, plan_json: str, host: str, port: int, names: list[str],
+                 flags: Any, shown: str) -> None:
+    """Serve HOST:PORT; answer ("ready", None) or ("error", text), then convert what the
+    run sends until _END, and answer ("ok", LiveStats)."""
+    # Lower priority than the run: on a busy machine the view lags, not the simulation.
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(5)
+    try:
+        _check_bind(host, port)
+    except OSError as exc:
+        conn.send(("error", exc.strerror or str(exc)))
+        return
+    # Ready once the address is known to be ours: the schemas and channels (rosbags'
+    # typestore, ~0.1-0.5 s) are built while the run builds, not before it.
+    conn.send(("ready", None))
+    try:
+        viewer = _Viewer(RuntimePlan.model_validate_json(plan_json), host, port, names,
+                         flags, shown)
+    except BaseException as exc:  # said at the end of the run; the run goes on
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    reader = threading.Thread(target=viewer.read, args=(conn,), daemon=True)
+    reader.start()
+    viewer.work()
+    with contextlib.suppress(OSError):
+        conn.send(("ok", viewer.stats))
+
+
+def _check_bind(host: str, port: int) -> None:
+    """Raise OSError unless HOST:PORT can be listened on (as the SDK's server binds:
+    the first address of HOST that binds, with SO_REUSEADDR)."""
+    error: OSError | None = None
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise OSError(f"{host!r} does not resolve ({exc.strerror})") from None
+    for family, kind, proto, _, address in infos:
+        with socket.socket(family, kind, proto) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                s.bind(address)
+                return
+            except OSError as exc:
+                error = exc
+    raise error or OSError(f"{host!r} has no address")
+
+
+class _Viewer:
+    """The server and the conversion, in the viewer process."""
+
+    def __init__(self, plan: RuntimePlan, host: str, port: int, names: list[str],
+                 flags: Any, shown: str) -> None:
+        self._names = names
+        self._index = {t: i for i, t in enumerate(names)}
+        self._flags = flags
+        self._counts = [0] * len(names)
+        self._lock = threading.Lock()  # the SDK calls back on its own threads
+        self._clients: set[int] = set()
+        self.stats = LiveStats(url=shown)
+        self._ctx = foxglove.Context()
+        self._stream, _ = _outputs(plan)
+        self._channels: dict[str, Any] = {}
+        self._static: deque[Any] = deque(maxlen=LATCH_DEPTH)  # for late subscribers
+        self._inbox: deque[Any] = deque()  # bounded by the run's outbox and the pipe
+        self._wake = threading.Event()
+        self._flush_until = 0.0  # set when the run says it ended
+        self._estop_text: str | None = None
+        # Every channel before the server starts: with SDK 0.30 a channel created while
+        # a client is connected, by a thread that keeps the GIL, can miss that client's
+        # subscription ("attempted to subscribe to unknown channel").
+        self._advertise()
+        try:
+            self._server = foxglove.start_server(
+                name=f"openral run: {plan.robot.name}", host=host, port=port,
+                capabilities=[Capability.Time], server_listener=self,
+                message_backlog_size=CLIENT_BACKLOG, context=self._ctx)
+        except RuntimeError as exc:  # FoxgloveError: taken since the check
+            raise LiveViewError(str(exc)) from None
+
+    def _advertise(self) -> None:
+        """One channel per output topic, with its full ``ros2msg`` schema (the text
+        rosbag2 writes into MCAP); rosbags' typestore is built here, while the run builds."""
+        outputs = self._stream.outputs()
+        for topic in self._names:
+            msg_type = outputs[topic][0]
+            self._channels[topic] = foxglove.Channel(
+                topic, schema=foxglove.Schema(name=msg_type, encoding="ros2msg",
+                                              data=msgs.msgdef(msg_type).encode()),
+                message_encoding="cdr", context=self._ctx)
+
+    # -- server listener (the SDK's threads) ------------------------------------------
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        self._subscribed(channel.topic, +1, client.id)
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        self._subscribed(channel.topic, -1, client.id)
+
     def _subscribed(self, topic: str, delta: int, client: int) -> None:
+        i = self._index.get(topic)
+        if i is None:
+            return
         with self._lock:
-            self._active = max(self._active + delta, 0)
+            self._counts[i] = max(self._counts[i] + delta, 0)
+            self._flags[i] = 1 if self._counts[i] else 0
+            self._flags[len(self._names)] = 1 if any(self._counts) else 0
             first = delta > 0 and client not in self._clients
             if delta > 0:
                 self.stats.subscriptions += 1
@@ -201,34 +340,42 @@ class LiveView:
         if delta > 0 and topic == "/tf_static":
             self._push((_REPLAY_STATIC, None, 0.0))
 
-    # -- the worker thread ------------------------------------------------------------
-    def _work(self) -> None:
-        try:
-            self._advertise()
-        except Exception as exc:  # a schema the SDK refused: the run goes on without us
-            self.stats.error(f"{type(exc).__name__}: {exc}")
-            return
+    # -- reading and working ----------------------------------------------------------
+    def _push(self, item: Any) -> None:
+        self._inbox.append(item)
+        self._wake.set()
+
+    def read(self, conn: Any) -> None:
+        """The reader thread: the pipe into the inbox, until _END (or the run is gone)."""
+        while True:
+            try:
+                item = pickle.loads(conn.recv_bytes())
+            except (EOFError, OSError):
+                item = _END
+            if item == _END:  # what is still queued gets FLUSH_S more, then is dropped
+                self._flush_until = time.monotonic() + FLUSH_S
+            self._push(item)
+            if item == _END:
+                return
+
+    def work(self) -> None:
         while True:
             self._wake.clear()
             while self._inbox:
-                if self._closing and time.monotonic() > self._flush_until:
-                    self.stats.dropped += len(self._inbox)  # the run is over: stop here
+                item = self._inbox.popleft()
+                if item == _END:
+                    self._finish()
                     return
-                self._handle(*self._inbox.popleft())
-            if self._closing:
-                return
+                if self._flush_until and time.monotonic() > self._flush_until:
+                    self.stats.dropped += 1
+                    continue
+                self._handle(*item)
             self._wake.wait(0.1)
 
-    def _advertise(self) -> None:
-        """One channel per output topic, with its full ``ros2msg`` schema (the text
-        rosbag2 writes into MCAP). Built here, while the run builds, not in its thread."""
-        for topic, (msg_type, _qos) in self._stream.outputs().items():
-            self._channels[topic] = Channel(
-                topic, schema=Schema(name=msg_type, encoding="ros2msg",
-                                     data=msgs.msgdef(msg_type).encode()),
-                message_encoding="cdr", context=self._ctx)
-        self._feeds = {t: tuple(self._channels[o] for o in (t, *self._stream.derived(t))
-                                if o in self._channels) for t in self._channels}
+    def _finish(self) -> None:
+        self._server.stop()
+        for ch in self._channels.values():
+            ch.close()
 
     def _wanted(self, topic: str) -> bool:
         ch = self._channels.get(topic)
@@ -246,6 +393,8 @@ class LiveView:
             if topic == _REPLAY_STATUS:
                 self._publish_status()
                 return
+            if topic == "/tf_static":
+                self._static.append(msg)
             if topic == CLOCK:
                 self._server.broadcast_time(cv.time_ns(now))
             self._send(self._stream.convert(topic, msg, now, self._wanted), now)
@@ -272,5 +421,5 @@ class LiveView:
     def _publish_status(self) -> None:
         if self._estop_text is not None:
             with contextlib.suppress(Exception):
-                self._server.publish_status(self._estop_text, StatusLevel.Error,
+                self._server.publish_status(self._estop_text, foxglove.StatusLevel.Error,
                                             id="openral-kernel")
