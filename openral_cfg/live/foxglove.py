@@ -140,7 +140,6 @@ class LiveView:
         if status != "ready":
             self._stop_process()
             raise LiveViewError(f"cannot serve {self.stats.url}: {detail}")
-        self._static_seen = False
         self._estop_seen = False
         self._closed = False
         self._outbox: deque[Any] = deque(maxlen=INBOX_MAX)
