@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 import websockets
 from conftest import ROBOTS, SCENES
+from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from openral_cfg import msgs
@@ -283,6 +284,41 @@ def test_an_estop_reaches_the_viewer_as_an_error_status() -> None:
     assert "world" in status["message"]
     levels = [s.status[0].level for _, s in client.decoded("/openral/kernel/status")]
     assert levels and levels[-1] == 2
+
+
+def test_the_live_view_sends_the_bytes_the_bag_holds(plan: Any, tmp_path: Path) -> None:
+    """One conversion for both: with --record and --foxglove together, every message the
+    viewer got is, byte for byte, the one the bag holds for that topic at that time."""
+    port = free_port()
+    client = Client(port, None)
+    client.start()
+    bag = tmp_path / "run"
+    outcome = run_plan(plan, _settings(foxglove=("127.0.0.1", port), record=bag))
+    client.join(timeout=30)
+    assert client.error is None, client.error
+    assert outcome.exit_code == 0 and outcome.report is not None, outcome.diagnostics
+    recorded: dict[tuple[str, int], list[bytes]] = {}
+    with (bag / "run.mcap").open("rb") as fh:
+        for _, ch, msg in make_reader(fh).iter_messages(log_time_order=False):
+            recorded.setdefault((ch.topic, msg.log_time), []).append(bytes(msg.data))
+    live: dict[tuple[str, int], list[bytes]] = {}
+    for topic, t_ns, payload in client.data:
+        live.setdefault((topic, t_ns), []).append(payload)
+    # Every message the viewer got is one the bag holds, to the byte (a repeat of
+    # /tf_static to a new subscriber is the same bytes again).
+    for key, payloads in live.items():
+        assert key in recorded, key
+        assert all(p in recorded[key] for p in payloads), key
+    # And from the tick the client was subscribed on (it subscribes to every channel
+    # at once, while the run builds), the viewer got everything the bag has, except
+    # voxel markers: drawn once per sim second from the first grid each one saw.
+    t0 = min(t for (topic, t) in live if topic == JOINTS)
+    missing = [k for k in recorded if k[1] >= t0 + 20_000_000 and k not in live
+               and k[0] != "/openral/viz/voxels"]
+    assert not missing, missing[:5]
+    assert {t for t, _ in live} >= {JOINTS, plan.detection_camera.image_topic, "/tf",
+                                    "/openral/viz/detections", "/openral/octomap/octree",
+                                    "/openral/viz/voxels", "/clock"}
 
 
 def test_a_late_viewer_gets_the_static_transforms(plan: Any) -> None:
