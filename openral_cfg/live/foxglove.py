@@ -25,8 +25,8 @@ Because the viewer only reads, the in-process run's results are those of a run w
 
 ``/tf_static`` is transient local on the bus; the WebSocket has no latching, so each new
 subscription to it gets the static transforms sent so far again (a viewer that connects
-mid-run still sees the camera frames). An E-stop is also told to each client that
-connects later.
+mid-run still sees the camera frames); so do the kernel's last status (published when it
+changes) and an E-stop's status message.
 
 The server listens on 127.0.0.1 unless the user names another interface; it has no
 authentication, so anyone who can reach the port can watch the run (not steer it: the
@@ -68,6 +68,7 @@ START_S = 30.0  # the viewer process binds its port within this, or OR511
 CLIENT_BACKLOG = 256
 _REPLAY_STATIC = "__replay_tf_static__"
 _REPLAY_STATUS = "__replay_status__"
+_REPLAY_LAST = "__replay_last__"
 _END = "__end__"
 
 
@@ -140,7 +141,6 @@ class LiveView:
         if status != "ready":
             self._stop_process()
             raise LiveViewError(f"cannot serve {self.stats.url}: {detail}")
-        self._estop_seen = False
         self._closed = False
         self._outbox: deque[Any] = deque(maxlen=INBOX_MAX)
         self._wake = threading.Event()
@@ -156,9 +156,8 @@ class LiveView:
         elif topic == "/tf":
             if not flags[-1]:
                 return
-        elif isinstance(msg, m.KernelStatus) and msg.state in ("estop", "refused") \
-                and not self._estop_seen:
-            self._estop_seen = True  # the first E-stop always: a later client is told
+        elif isinstance(msg, m.KernelStatus):
+            pass  # always (the kernel publishes it when it changes): a later client sees it
         elif not any(flags[i] for i in self._feeds.get(topic, ())):
             return
         if isinstance(msg, m.OctreeHandle):  # the tree is live: snapshot it now
@@ -288,6 +287,8 @@ class _Viewer:
         self._stream, _ = _outputs(plan)
         self._channels: dict[str, Any] = {}
         self._static: deque[Any] = deque(maxlen=LATCH_DEPTH)  # for late subscribers
+        # The kernel status is published when it changes: the last one, for the same.
+        self._last: dict[str, tuple[Any, float]] = {}
         self._inbox: deque[Any] = deque()  # bounded by the run's outbox and the pipe
         self._wake = threading.Event()
         self._flush_until = 0.0  # set when the run says it ended
@@ -338,6 +339,8 @@ class _Viewer:
             self._push((_REPLAY_STATUS, None, 0.0))
         if delta > 0 and topic == "/tf_static":
             self._push((_REPLAY_STATIC, None, 0.0))
+        elif delta > 0:
+            self._push((_REPLAY_LAST, topic, 0.0))
 
     # -- reading and working ----------------------------------------------------------
     def _push(self, item: Any) -> None:
@@ -392,12 +395,18 @@ class _Viewer:
             if topic == _REPLAY_STATUS:
                 self._publish_status()
                 return
+            if topic == _REPLAY_LAST:  # msg is the topic a client just subscribed to
+                if msg in self._last:
+                    last, at = self._last[msg]
+                    self._send(self._stream.convert(msg, last, at, self._wanted), at)
+                return
             if topic == "/tf_static":
                 self._static.append(msg)
             if topic == CLOCK:
                 self._server.broadcast_time(cv.time_ns(now))
             self._send(self._stream.convert(topic, msg, now, self._wanted), now)
             if isinstance(msg, m.KernelStatus):
+                self._last[topic] = (msg, now)
                 self._kernel_status(msg)
         except Exception as exc:  # never into the run: count it, say it at the end
             self.stats.error(f"{topic}: {type(exc).__name__}: {exc}")
