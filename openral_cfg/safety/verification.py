@@ -31,7 +31,7 @@ class PlanVerification:
 
 
 def issue(plan_hash: str) -> PlanVerification:
-    """For ``runtime.run.verify`` only: the plan with this hash passed every check."""
+    """For ``compiler.verify.verify`` only: the plan with this hash passed every check."""
     return PlanVerification(plan_hash, _SEAL)
 
 

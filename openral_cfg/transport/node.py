@@ -2,7 +2,7 @@
 sensor bridge, which renders the simulator's MjData and so lives in its process).
 
 Order, as in-process and for the same reason: the plan is verified by the very function
-`openral run` uses (``runtime.run.verify``: hash, posture, wiring, topic table) before
+`openral run` uses (``compiler.verify.verify``: hash, posture, wiring, topic table) before
 anything is built; the kernel starts only with the token that verification issued.
 The components are built by the same registry with the same ports; only the bus under
 the ports is DDS (``transport/dds_bus.py``). Pacing is ``runtime/lockstep.py``.
