@@ -1,9 +1,11 @@
 """`openral run [PLAN_FILE] --robot NAME ...`: run a plan's components on MuJoCo.
 
-Either a plan file (validated OR503, hash OR501, posture OR502; nothing starts on
-failure) or ``--robot`` (compiled exactly as `openral plan` does:
+Either a plan file (validated OR503, hash OR501, its robot description's hash OR531 or
+signature OR533/OR534, posture OR502, re-derived from the description OR530: trust.py;
+nothing starts on failure) or ``--robot`` (compiled exactly as `openral plan` does:
 compose.compile_robot). Exit 0 the run completed (an E-stop is an outcome), 1 rejected, 2 usage,
-3 runtime fault. ``--format json`` puts the report, and nothing else, on stdout.
+3 runtime fault, 143 terminated by SIGTERM (a clean abnormal end: nothing left behind).
+``--format json`` puts the report, and nothing else, on stdout.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from openral_cfg.commands.flags import (
     KernelCheckOpt,
     LaunchFlags,
     OctomapOpt,
+    RequireSignatureOpt,
     RobotsDirOpt,
     SceneOpt,
     ScenesDirOpt,
@@ -30,6 +33,7 @@ from openral_cfg.commands.flags import (
     complete_robot,
 )
 from openral_cfg.commands.reporting import ReportFormat, fail, note
+from openral_cfg.runner.terminate import EXIT_TERMINATED, Terminated, sigterm_raises
 
 # The run's own output formats are the reporter table's.
 RunFormat = ReportFormat
@@ -90,7 +94,8 @@ def run_command(
     grab: GrabOpt = None,
     start: StartOpt = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="write plan.json, report.json and detection.png here", metavar="DIR",
+        "--out", help="write plan.json, report.json and detection.png here (an earlier "
+        "run's are removed first)", metavar="DIR",
         show_default=False)] = None,
     output_format: Annotated[RunFormat, typer.Option(
         "--format", help="text for people; json: the report, and nothing else, on stdout")
@@ -110,12 +115,18 @@ def run_command(
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, metavar="N", help="DDS domain of a --transport dds run "
         "(default: a free one)", show_default=False)] = None,
+    require_signature: RequireSignatureOpt = None,
+    # --- live view (issue 21): the server is live/foxglove.py -------------------------
+    foxglove: Annotated[str | None, typer.Option(
+        "--foxglove", metavar="[HOST:]PORT", help="stream the run live to Foxglove on this "
+        "WebSocket address (HOST defaults to 127.0.0.1; docs/foxglove.md)",
+        show_default=False)] = None,
 ) -> None:
     """Run a plan's component graph in-process on MuJoCo and report what happened."""
     # Imported here: MuJoCo and the components load only when something runs.
     from openral_cfg.compiler.verify import load_plan_file
     from openral_cfg.compose import compile_robot, recall_problems, scene_problem
-    from openral_cfg.diagnostics import Diagnostic
+    from openral_cfg.diagnostics import Diagnostic, diag
     from openral_cfg.resources import BUNDLED_NOTE, robots_dir_for_plan
     from openral_cfg.resources import scenes_dir as default_scenes_dir
 
@@ -127,8 +138,16 @@ def run_command(
         raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start) only "
                                  "apply with "
                                  "--robot; a plan file is run as compiled")
-    if out is not None and out.exists() and not out.is_dir():
-        raise typer.BadParameter(f"{out} exists and is not a folder", param_hint="--out")
+    live = _live_address(foxglove, transport)
+    if out is not None:
+        from openral_cfg.runner.outputs import out_problem
+
+        # Before anything is compiled or run: found after the run, the run would be lost.
+        problem = out_problem(out)
+        if problem is not None:
+            raise fail([diag("OR525", problem, path=str(out),
+                             hint="give --out a folder you can write (it is made if new)")],
+                       output_format)
 
     check_names(grab=grab, start=start)
     if robot is not None:
@@ -184,11 +203,19 @@ def run_command(
         from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
         from openral_cfg.runner.inprocess import RunOutcome
 
+        _fresh_out(out, output_format)
         try:
-            dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
-                                               scenes_dir=resolved_scenes, duration_s=duration,
-                                               seed=seed, recall=recall, domain_id=domain_id),
-                          shown=shown)
+            with sigterm_raises():
+                dds = run_dds(plan, DdsRunSettings(robots_dir=resolved_dir,
+                                                   scenes_dir=resolved_scenes,
+                                                   duration_s=duration, seed=seed,
+                                                   recall=recall, domain_id=domain_id,
+                                                   require_signature=require_signature),
+                              shown=shown)
+        except Terminated:
+            typer.echo("openral run: terminated (SIGTERM); every process of the run was "
+                       "stopped", err=True)
+            raise typer.Exit(EXIT_TERMINATED) from None
         except KeyboardInterrupt:
             # run_dds has stopped every process it started (by pid) before this point.
             typer.echo("openral run: interrupted; every process of the run was stopped",
@@ -200,19 +227,74 @@ def run_command(
         if domain_id is not None:
             raise typer.BadParameter("--domain-id applies to --transport dds only",
                                      param_hint="--domain-id")
-        outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration, seed,
-                                 recall, record, record_topics, output_format)
+        _fresh_out(out, output_format)
+        try:
+            with sigterm_raises():
+                outcome = _run_inprocess(plan, shown, resolved_dir, resolved_scenes, duration,
+                                         seed, recall, record, record_topics, output_format,
+                                         require_signature, live)
+        except Terminated:
+            # run_plan's cleanup has run on the way out: the recorder aborted (its partial
+            # bag removed, its process ended) and the executor closed.
+            typer.echo("openral run: terminated (SIGTERM); the run was stopped"
+                       + ("; its partial bag was removed" if record is not None else ""),
+                       err=True)
+            raise typer.Exit(EXIT_TERMINATED) from None
     _finish(outcome, plan, out, output_format)
+
+
+def _fresh_out(out: Path | None, output_format: RunFormat) -> None:
+    """--out holds one run's set: the earlier run's files go before this run starts."""
+    if out is None:
+        return
+    from openral_cfg.runner.outputs import clear_outputs
+
+    removed = clear_outputs(out) if out.is_dir() else []
+    if removed and output_format is RunFormat.text:
+        typer.echo(f"openral run: removed {', '.join(removed)} of an earlier run from {out} "
+                   "(--out holds this run's files only)", err=True)
+
+
+def _live_address(value: str | None, transport: Transport) -> tuple[str, int] | None:
+    """--foxglove [HOST:]PORT, checked before anything is compiled (usage error, 2)."""
+    if value is None:
+        return None
+    from openral_cfg.live.address import AddressError, parse_address
+
+    if transport is Transport.dds:
+        raise typer.BadParameter("--foxglove streams in-process runs; with --transport dds "
+                                 "run foxglove_bridge on the run's domain", param_hint="--foxglove")
+    try:
+        host, port = parse_address(value)
+    except AddressError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--foxglove") from None
+    return host, port
+
+
+def _announce(host: str, port: int) -> None:
+    from openral_cfg.live.address import is_loopback, url
+
+    typer.echo(f"openral run: live view on {url(host, port)} (Foxglove: Open connection > "
+               "Foxglove WebSocket; docs/foxglove.md)", err=True)
+    if not is_loopback(host):
+        typer.echo(f"openral run: warning: {host} is not loopback; anyone who can reach "
+                   f"port {port} there can watch this run (no authentication, no TLS)",
+                   err=True)
 
 
 def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: Path,
                    duration: float, seed: int, recall: str | None, record: Path | None,
-                   record_topics: list[str] | None, output_format: RunFormat) -> Any:
+                   record_topics: list[str] | None, output_format: RunFormat,
+                   require_signature: Path | None = None,
+                   live: tuple[str, int] | None = None) -> Any:
     from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     settings = RunSettings(robots_dir=resolved_dir, scenes_dir=resolved_scenes,
                            duration_s=duration, seed=seed, recall=recall,
-                           record=record, record_topics=tuple(record_topics or ()))
+                           record=record, record_topics=tuple(record_topics or ()),
+                           require_signature=require_signature, foxglove=live)
+    if live is not None:
+        _announce(*live)
     progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
                 else None)
     try:
@@ -220,6 +302,8 @@ def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: P
     finally:
         if progress is not None:
             progress.done()
+    if outcome.live_summary is not None:
+        typer.echo(f"openral run: {outcome.live_summary}", err=True)
     return outcome
 
 

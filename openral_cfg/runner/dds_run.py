@@ -38,6 +38,9 @@ from openral_cfg.contracts.report import (
     RunReport,
 )
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import world_state as world_state_kind
 from openral_cfg.runner.report import (
     ground_truth_report,
     kernel_report,
@@ -63,6 +66,7 @@ class DdsRunSettings:
     # (process, sim time, wall seconds): SIGSTOP it then, SIGCONT after (fault injection)
     stall_at: tuple[str, float, float] | None = None
     log_dir: Path | None = None  # keep each process's log and result file here
+    require_signature: Path | None = None  # --require-signature PUBKEY (trust.py)
 
 
 @dataclass
@@ -83,17 +87,20 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
             "--match-timeout", repr(settings.match_timeout_s),
             # as in-process: every component is the project's own, whatever the plan's
             # `implementation` says for a launch file
-            "--project-implementations"]
+            "--project-implementations",
+            *(["--require-signature", str(settings.require_signature)]
+              if settings.require_signature is not None else [])]
 
 
 def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             on_started: Any = None) -> DdsRunOutcome:
-    from openral_cfg.compiler.verify import simulator_missing, verify
+    from openral_cfg.compiler.verify import simulator_missing
     from openral_cfg.safety.verification import PlanVerification
     from openral_cfg.transport.dds import DdsTransport, lease_domain_id
     from openral_cfg.transport.processes import ProcessGroup
+    from openral_cfg.trust import verify_for_run
 
-    token = verify(plan, shown)
+    token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
     if not isinstance(token, PlanVerification):
         return DdsRunOutcome(1, diagnostics=token)
     no_sim = simulator_missing(plan, shown)
@@ -212,16 +219,17 @@ def _assemble(plan: RuntimePlan, settings: DdsRunSettings, domain_id: int,
     from openral_cfg.transport.dds import default_typestore
     from openral_cfg.wire import convert as wire
 
-    kernel_name = next(n for n, nodes in procs if any(c.kind == "safety_kernel" for c in nodes))
+    kernel_name = next(n for n, nodes in procs
+                       if any(c.kind == kernel_kind.KIND.name for c in nodes))
     k = results.get(kernel_name, {}).get("kernel") or {}
     estop = k.get("estop")
     if not k:  # the kernel left no result (killed): count what the simulator got from it
-        out_topic = plan.component("safety_kernel").params["command_out_topic"]  # type: ignore[union-attr]
-        k = {"accepted": int((results.get("mujoco_sim", {}).get("received") or {})
+        out_topic = plan.component(kernel_kind.KIND.name).params["command_out_topic"]  # type: ignore[union-attr]
+        k = {"accepted": int((results.get(sim_kind.KIND.name, {}).get("received") or {})
                              .get(out_topic, 0))}
     kernel = kernel_report(plan, {**k, "estop": estop})
     objects: tuple[Any, ...] = ()
-    ws = plan.component("world_state")
+    ws = plan.component(world_state_kind.KIND.name)
     if ws is not None:
         topic = ws.params["objects_topic"]
         for r in results.values():
@@ -376,11 +384,11 @@ def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kerne
                     dead: tuple[str, int, float] | None, stalled: str | None = None,
                     foreign: list[ForeignWriterReport] | None = None) -> str:
     """What the kernel (and the simulator it feeds) did, in words, from their results."""
-    kp = plan.component("safety_kernel")
-    sim = plan.component("mujoco_sim")
+    kp = plan.component(kernel_kind.KIND.name)
+    sim = plan.component(sim_kind.KIND.name)
     out_topic = kp.params["command_out_topic"] if kp else ""
     k = results.get(kernel, {})
-    sim_r = results.get("mujoco_sim", {})
+    sim_r = results.get(sim_kind.KIND.name, {})
     last_fwd = (k.get("last_published_t") or {}).get(out_topic)
     last_cmd = (sim_r.get("last_received_t") or {}).get(out_topic) if sim else None
     parts = []
@@ -414,7 +422,7 @@ def kernel_reaction(plan: RuntimePlan, results: dict[str, dict[str, Any]], kerne
         parts.append("kernel forwarded no command")
     if sim is not None:
         if sim_r.get("end") in (None, "no result") or (dead is not None
-                                                       and dead[0] == "mujoco_sim"):
+                                                       and dead[0] == sim_kind.KIND.name):
             parts.append("the simulator is gone: nothing moves")
         else:
             held = "never received a command" if last_cmd is None else \

@@ -1,8 +1,10 @@
 """The run stage: RuntimePlan -> RunReport (+ the artefacts written by ``--out``).
 
 Order matters and is the safety argument: the plan is verified (content hash, OR501;
-kernel posture and wiring against the baseline, OR502) before any component is
-constructed, so a tampered or weakened plan starts nothing. Only then are the components
+its robot description's hash, OR531, or its signature, OR533/OR534; kernel posture and
+wiring against the baseline, OR502; the plan re-derived from the description, OR530:
+trust.py) before any component is constructed, so a tampered or weakened plan starts
+nothing. Only then are the components
 built (executor.build) and stepped; the safety kernel re-checks its posture in start().
 
 Exit codes carried in ``RunOutcome.exit_code``: 0 the run completed (an E-stop is an
@@ -21,10 +23,15 @@ from typing import Any
 import numpy as np
 
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.compiler.verify import simulator_missing, verify
+from openral_cfg.compiler.verify import simulator_missing
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
 from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
 from openral_cfg.diagnostics import Diagnostic, diag
+from openral_cfg.kinds import mujoco_sim as sim_kind
+from openral_cfg.kinds import object_detector as detector_kind
+from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import task_controller as controller_kind
+from openral_cfg.kinds import world_state as world_state_kind
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
@@ -34,6 +41,7 @@ from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
 from openral_cfg.runtime.ports import PortError
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
+from openral_cfg.trust import verify_for_run
 
 MAX_PLAN_BYTES = 8 * 1024 * 1024
 OnTick = Callable[[float], bool | None]
@@ -48,6 +56,9 @@ class RunSettings:
     recall: str | None = None
     record: Path | None = None  # write a rosbag2 bag (MCAP) here
     record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
+    # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
+    require_signature: Path | None = None
+    foxglove: tuple[str, int] | None = None  # (host, port): live view (live/foxglove.py)
 
 
 @dataclass
@@ -60,6 +71,7 @@ class RunOutcome:
     detections: Any = None  # runtime.messages.Detections | None
     image_from_map: np.ndarray | None = None  # T_optical_from_map at the image stamp
     grab_image: np.ndarray | None = None  # --grab: the object and hand at the end (MuJoCo)
+    live_summary: str | None = None  # --foxglove: what the live view sent (not the report)
 
 
 # -- verification (before anything is built) ----------------------------------------------
@@ -68,7 +80,9 @@ class RunOutcome:
 
 def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = None,
              shown: str = "<plan>") -> RunOutcome:
-    token = verify(plan, shown)
+    # The kernel's model is re-derived from the robot description found in robots_dir
+    # (or the plan's signature checked): trust.py, compiler/verify.py.
+    token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
     if not isinstance(token, PlanVerification):
         return RunOutcome(exit_code=1, diagnostics=token)
     no_sim = simulator_missing(plan, shown)
@@ -90,6 +104,36 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
                 "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
                 hint="give --record a new folder (rosbag2 writes metadata.yaml and one .mcap)")])
         bus.add_tap(recorder)
+    # After the recorder: its process is forked before the live view starts threads.
+    live = _start_live(plan, settings, lambda: clock[0](), shown)
+    if isinstance(live, Diagnostic):
+        if recorder is not None:
+            recorder.abort()
+        return RunOutcome(exit_code=1, diagnostics=[live])
+    if live is not None:
+        bus.add_tap(live)
+    try:
+        outcome = _run_verified(plan, settings, on_tick, shown, token, bus, recorder, clock,
+                                live)
+    finally:
+        # Whatever ended the run (an exception, Ctrl-C, SIGTERM made an exception by
+        # `openral run`): a bag not closed by now is partial and goes (a no-op once closed).
+        if recorder is not None:
+            recorder.abort()
+        if live is not None:  # idempotent: a closed view stays closed
+            live.close()
+    if recorder is not None:
+        outcome.diagnostics[:0] = [diag(
+            "OR526", f"removed {folder}, a partial bag a killed run left beside "
+            f"{settings.record}", path=str(folder)) for folder in recorder.leftovers_removed]
+    return outcome
+
+
+def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None,
+                  shown: str, token: PlanVerification, bus: Bus, recorder: Any,
+                  clock: list[Any], live: Any = None) -> RunOutcome:
+    """run_plan once the plan is verified and the recorder and live view (if any)
+    started."""
     ctx = RuntimeContext(bus=bus, seed=settings.seed, robots_dir=settings.robots_dir,
                          scenes_dir=settings.scenes_dir, plan_hash=plan.plan_hash,
                          verification=token)
@@ -101,6 +145,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     except executor_mod.BuildError as exc:
         if recorder is not None:
             recorder.abort()
+        if live is not None:
+            live.close()
         code = exc.code or ("OR505" if "MuJoCo" in str(exc) or "MJCF" in str(exc) else "OR504")
         # A port violation is the plan's wiring refused (1); anything else a fault (3).
         return RunOutcome(exit_code=1 if exc.code else 3,
@@ -113,11 +159,11 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         build_s = time.perf_counter() - t_build
         monitor, watched = _grab_watch(plan, ctx, ex, on_tick)
         ticked = watched
-        if recorder is not None:
-            rec = recorder
-
+        hooks = [h.tick for h in (recorder, live) if h is not None]
+        if hooks:
             def ticked(t: float) -> bool | None:
-                rec.tick(t)
+                for hook in hooks:
+                    hook(t)
                 return watched(t) if watched is not None else None
 
         t0 = time.perf_counter()
@@ -129,6 +175,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
         except BaseException:
             if recorder is not None:
                 recorder.abort()
+            if live is not None:
+                live.close()
             raise
         wall = time.perf_counter() - t0
         outcome = _collect(plan, settings, ctx, ex, result, wall, build_s, taps)
@@ -136,6 +184,8 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
             outcome.report = outcome.report.model_copy(
                 update={"grab": _grab_report(plan, ex, monitor)})
             outcome.grab_image = monitor.snapshot()
+    if live is not None:
+        outcome.live_summary = live.close().summary()
     if recorder is not None and outcome.report is not None:
         # A bag of a run that faulted is kept (it is complete up to the fault).
         try:
@@ -165,6 +215,21 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     return outcome
 
 
+def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], float],
+                shown: str) -> Any:
+    """--foxglove: the live view's bus tap, None without it, or OR511 if it cannot serve."""
+    if settings.foxglove is None:
+        return None
+    # Imported only for a live view: the Foxglove SDK loads here.
+    from openral_cfg.live.foxglove import LiveView, LiveViewError
+
+    try:
+        return LiveView(plan, *settings.foxglove, clock=clock)
+    except LiveViewError as exc:
+        return diag("OR511", str(exc), path=shown, hint="give --foxglove a free port (e.g. "
+                    "--foxglove 8766), or HOST:PORT with an address of this host")
+
+
 ABORT_LINGER_S = 1.0  # after an abort, keep running this long (the robot is seen to stay)
 
 
@@ -173,8 +238,8 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
     """With --grab: a MuJoCo referee ticking after every step, and a stop once the task
     has finished (done, or aborted and lingered). Without: on_tick unchanged."""
     world = ctx.sim.world
-    sim = plan.component("mujoco_sim")
-    ctl_node = plan.component("task_controller")
+    sim = plan.component(sim_kind.KIND.name)
+    ctl_node = plan.component(controller_kind.KIND.name)
     if plan.options.grab is None or world is None or sim is None or ctl_node is None:
         return None, on_tick
     from openral_cfg.sim.grab_monitor import GrabMonitor
@@ -200,7 +265,8 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
     from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase
 
-    ctl_node, kernel_node = plan.component("task_controller"), plan.component("safety_kernel")
+    ctl_node = plan.component(controller_kind.KIND.name)
+    kernel_node = plan.component(kernel_kind.KIND.name)
     assert ctl_node is not None and kernel_node is not None
     task = getattr(_component(ex, ctl_node.name), "task", None)
     kernel = _component(ex, kernel_node.name)
@@ -224,7 +290,7 @@ class _TopicWatch:
     def __init__(self, plan: RuntimePlan) -> None:
         cam = plan.detection_camera
         self.image_topic = cam.image_topic if cam else None
-        detector = plan.component("object_detector")
+        detector = plan.component(detector_kind.KIND.name)
         self.detections_topic = detector.params.get("detections_topic") if detector else None
         self.image: Image | None = None
         self.detections: Any = None
@@ -238,7 +304,7 @@ class _TopicWatch:
 
 def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: Any,
              result: Any, wall: float, build_s: float, watch: _TopicWatch) -> RunOutcome:
-    kernel_node = plan.component("safety_kernel")
+    kernel_node = plan.component(kernel_kind.KIND.name)
     assert kernel_node is not None  # verify_plan guarantees it
     kernel = _component(ex, kernel_node.name)
     status: KernelStatus | None = getattr(kernel, "estop", None)
@@ -288,7 +354,7 @@ def _component(ex: Any, name: str) -> Any:
 
 
 def _world_objects(plan: RuntimePlan, bus: Bus) -> tuple[DetectedObject, ...]:
-    node = plan.component("world_state")
+    node = plan.component(world_state_kind.KIND.name)
     if node is None:
         return ()
     latest = bus.latest(node.typed(WorldStateParams).objects_topic)
@@ -302,7 +368,7 @@ def task_script_plan(plan: RuntimePlan, script: list[dict[str, Any]]) -> Runtime
 
     comps = []
     for c in plan.components:
-        if c.kind == "task_controller":
+        if c.kind == controller_kind.KIND.name:
             params = TaskControllerParams.model_validate({**c.params, "script": script})
             c = c.model_copy(update={"params": params.model_dump(mode="json")})
         comps.append(c)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -11,11 +12,12 @@ from typer.testing import CliRunner
 
 from openral_cfg.cli import app
 from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
-from openral_cfg.compiler.verify import kernel_wiring_problems, verify_plan
+from openral_cfg.compiler.verify import Basis, kernel_wiring_problems, verify_plan
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runtime import component as component_mod
 from openral_cfg.runtime import executor as executor_mod
+from openral_cfg.trust import find_basis
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
@@ -97,8 +99,21 @@ def test_kernel_bypass_is_or502(plan: RuntimePlan) -> None:
                                                 "command_topic": "/openral/task/joint_command"}})
         comps.append(c)
     bypass = seal(plan.model_copy(update={"components": tuple(comps)}))
-    assert any("does not read" in p for p in kernel_wiring_problems(bypass))
-    assert {d.code for d in verify_plan(bypass)} == {"OR502"}
+    assert any("does not read" in p for p in kernel_wiring_problems(bypass, _described(bypass)))
+    assert {d.code for d in verify_plan(bypass, _basis(bypass))} == {"OR502"}
+
+
+def _basis(plan: RuntimePlan) -> Basis:
+    """What `openral run` checks the plan against: its description in ROBOTS."""
+    basis = find_basis(plan, ROBOTS, None, "<plan>")
+    assert not isinstance(basis, list), basis
+    return basis
+
+
+def _described(plan: RuntimePlan) -> Any:
+    described = _basis(plan).description
+    assert described is not None
+    return described.description
 
 
 def _edited(plan: RuntimePlan, kind: str, params: dict[str, Any] | None = None,
@@ -136,8 +151,8 @@ KERNEL_OUT = "/openral/kernel/joint_command"
 def test_resealed_bypasses_are_or502(plan: RuntimePlan, kind: str, params: dict[str, Any],
                                      node: dict[str, Any]) -> None:
     edited = _edited(plan, kind, params, **node)
-    assert kernel_wiring_problems(edited)
-    assert {d.code for d in verify_plan(edited)} == {"OR502"}
+    assert kernel_wiring_problems(edited, _described(edited))
+    assert {d.code for d in verify_plan(edited, _basis(edited))} == {"OR502"}
 
 
 def test_world_voxel_dropped_against_the_options_is_or502(plan: RuntimePlan) -> None:
@@ -153,13 +168,13 @@ def test_world_voxel_dropped_against_the_options_is_or502(plan: RuntimePlan) -> 
         for c in plan.components
     )
     edited = seal(plan.model_copy(update={"kernel": weaker, "components": comps}))
-    problems = kernel_wiring_problems(edited)
+    problems = kernel_wiring_problems(edited, _described(edited))
     assert any("options decide" in p for p in problems), problems
-    assert {d.code for d in verify_plan(edited)} == {"OR502"}
+    assert {d.code for d in verify_plan(edited, _basis(edited))} == {"OR502"}
 
 
 def test_compiled_plan_verifies(plan: RuntimePlan) -> None:
-    assert verify_plan(plan) == []
+    assert verify_plan(plan, _basis(plan)) == []
 
 
 @pytest.mark.parametrize("content", ["{not json", "[]", '{"plan_version": 1}', ""])
@@ -224,3 +239,65 @@ def test_a_missing_scene_is_or415_before_anything_runs(tmp_path: Path,
                                  "--scenes-dir", str(tmp_path)])
     assert result.exit_code == 1 and "OR415" in result.output
     assert nothing_built == []
+
+
+# -- --out is checked before anything runs (issue 18): OR525, exit 1 --------------------
+
+def _read_only(folder: Path) -> bool:
+    """Make FOLDER unwritable for this process, really: mode bits do not stop root, so
+    as root it is also made immutable (chattr +i). False if neither holds."""
+    import subprocess
+    import tempfile
+
+    folder.chmod(0o555)
+    if os.geteuid() == 0:
+        subprocess.run(["chattr", "+i", str(folder)], capture_output=True, check=False)
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder)
+    except OSError:
+        return True
+    os.close(fd)
+    os.unlink(probe)
+    return False
+
+
+def _writable_again(folder: Path) -> None:
+    import subprocess
+
+    if os.geteuid() == 0:
+        subprocess.run(["chattr", "-i", str(folder)], capture_output=True, check=False)
+    folder.chmod(0o755)
+
+
+def test_an_unwritable_out_is_or525_before_anything_runs(tmp_path: Path,
+                                                         nothing_built: list[str]) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    try:
+        if not _read_only(locked):
+            pytest.skip("no way to make a folder read-only for this user here")
+        result = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out",
+                      str(locked))
+        also_new = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out",
+                        str(locked / "new" / "deeper"))
+    finally:
+        _writable_again(locked)
+    assert result.exit_code == 1, result.output
+    assert f"{locked}: OR525 error: cannot write in {locked}" in result.output
+    assert also_new.exit_code == 1 and f"OR525 error: cannot write in {locked}" in \
+        also_new.output
+    assert nothing_built == []
+
+
+@pytest.mark.parametrize("where", ["file", "under_file"])
+def test_an_out_that_is_no_folder_is_or525(tmp_path: Path, where: str,
+                                           nothing_built: list[str]) -> None:
+    a_file = tmp_path / "report.txt"
+    a_file.write_text("x")
+    out = a_file if where == "file" else a_file / "out"
+    result = _run("--robot", "panda_mobile", "--robots-dir", str(ROBOTS), "--out", str(out))
+    assert result.exit_code == 1, result.output
+    expected = (f"{out} exists and is not a folder" if where == "file"
+                else f"{a_file} is not a folder, so {out} cannot be made")
+    assert f"{out}: OR525 error: {expected}" in result.output
+    assert a_file.read_text() == "x" and nothing_built == []
