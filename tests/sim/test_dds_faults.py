@@ -55,8 +55,8 @@ def _gone(pid: int) -> bool:
 def _run_with_attacker(role: str, tmp_path: Path, duration: float, start: float,
                        period: float):
     """One DDS run with ``peer.py ROLE`` writing on the kernel's command topic from sim
-    time ``start``; returns (outcome, what the attacker printed at its end, final joint
-    positions the simulator reported)."""
+    time ``start``; returns (outcome, the simulator's result file, what the attacker
+    printed after "ready")."""
     plan = _plan()
     lease = lease_domain_id()
     attacker = subprocess.Popen(
@@ -78,12 +78,13 @@ def _run_with_attacker(role: str, tmp_path: Path, duration: float, start: float,
             attacker.wait(timeout=10)
         lease.release()
     sim = json.loads((tmp_path / "mujoco_sim.result.json").read_text())
-    return outcome, sim
+    printed = attacker.stdout.read().decode()
+    return outcome, sim, printed
 
 
 def test_a_hit_and_run_writer_on_the_command_topic_never_moves_a_joint(tmp_path: Path) -> None:
     t0 = time.monotonic()
-    outcome, sim = _run_with_attacker("hit", tmp_path, duration=1.5, start=0.3, period=0.05)
+    outcome, sim, _ = _run_with_attacker("hit", tmp_path, duration=1.5, start=0.3, period=0.05)
     report = outcome.report
     assert report is not None and report.dds is not None
     foreign = [fw for fw in report.dds.foreign_writers if fw.topic == T.KERNEL_COMMAND]
@@ -110,7 +111,7 @@ def test_a_hit_and_run_writer_on_the_command_topic_never_moves_a_joint(tmp_path:
 
 
 def test_a_persistent_second_writer_is_named_in_the_report(tmp_path: Path) -> None:
-    outcome, sim = _run_with_attacker("persist", tmp_path, duration=1.5, start=0.3,
+    outcome, sim, printed = _run_with_attacker("persist", tmp_path, duration=1.5, start=0.3,
                                       period=0.05)
     report = outcome.report
     assert report is not None and report.dds is not None
@@ -122,7 +123,7 @@ def test_a_persistent_second_writer_is_named_in_the_report(tmp_path: Path) -> No
     assert fw.topic == T.KERNEL_COMMAND and fw.seen_by == ("mujoco_sim",)
     assert fw.samples_dropped >= 3
     assert 0.3 <= fw.first_seen_sim_time <= 1.5
-    assert len(fw.guid) == 36  # a GUID, as uuid text
+    assert fw.guid == json.loads(printed.splitlines()[0])["guid"]  # the attacker's writer
     assert abs(sim["final_joint_positions"][YAW] - 3.0) > 2.0
     # The run itself carried on (the simulator completed its ticks, holding): a fault
     # reported, not a run stopped in the middle.
@@ -134,7 +135,7 @@ def test_a_writer_already_there_when_the_run_starts_holds_the_topic_from_tick_0(
         tmp_path: Path) -> None:
     """Two writers matched at the start: which is the kernel's cannot be told, so the
     simulator applies no command at all (the pin is sealed with the topic held), exit 3."""
-    outcome, sim = _run_with_attacker("persist", tmp_path, duration=1.0, start=0.0,
+    outcome, sim, _ = _run_with_attacker("persist", tmp_path, duration=1.0, start=0.0,
                                       period=0.05)
     report = outcome.report
     assert report is not None and report.dds is not None
