@@ -36,6 +36,7 @@ kernel forwards nothing.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -187,6 +188,10 @@ class Lockstep:
                 continue
             if now - max(p.changed, since) > timeout_s:
                 p.dead_at_tick = tick
+                # said at once in the process's log (a launched stack has no run report)
+                print(f"openral node {self.me}: {p.name} silent for {timeout_s:g} s at tick "
+                      f"{tick}: no longer waited for (a fault: OR544)", file=sys.stderr,
+                      flush=True)
                 continue
             done = False
         return done
