@@ -35,6 +35,10 @@ from openral_cfg.commands.flags import (
 from openral_cfg.commands.reporting import ReportFormat, fail, note
 from openral_cfg.runner.terminate import EXIT_TERMINATED, Terminated, sigterm_raises
 
+# Completed but not done: the run ended normally, and what it was asked to do did not
+# happen (E-stop, failed grab, nothing recalled). README and docs/report.md list the codes.
+EXIT_NOT_DONE = 4
+
 # The run's own output formats are the reporter table's.
 RunFormat = ReportFormat
 
@@ -311,6 +315,7 @@ def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat)
     from openral_cfg.contracts.report import render_text as report_text
     from openral_cfg.diagnostics import render_text
     from openral_cfg.runner.outputs import report_to_json, write_outputs
+    from openral_cfg.runner.report import unmet_goal
 
     if outcome.report is None:
         raise fail(outcome.diagnostics, output_format, outcome.exit_code)
@@ -328,6 +333,12 @@ def _finish(outcome: Any, plan: Any, out: Path | None, output_format: RunFormat)
             raise typer.Exit(outcome.exit_code or 1) from None
     if outcome.exit_code:
         raise typer.Exit(outcome.exit_code)
+    # Completed but not done (the kernel E-stopped, the grab failed, the recall found
+    # nothing): one sentence of cause, once, and exit 4. 0 only when every goal was met.
+    cause = unmet_goal(outcome.report)
+    if cause is not None:
+        typer.echo(f"openral run: not done: {cause}", err=True)
+        raise typer.Exit(EXIT_NOT_DONE)
 
 
 def register(app: typer.Typer) -> None:

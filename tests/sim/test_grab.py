@@ -35,7 +35,10 @@ runner = CliRunner()
 pytestmark = pytest.mark.sim
 
 
-def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None) -> dict[str, Any]:
+def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None,
+          exit_code: int = 0) -> dict[str, Any]:
+    """A grab run's JSON report; ``exit_code`` 0 for a grab that must succeed, 4 (completed
+    but not done) for one that must not."""
     args = ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS), *flags,
             "--format", "json"]
     if scenes is not None:
@@ -43,7 +46,7 @@ def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None) -> d
     if out is not None:
         args += ["--out", str(out)]
     result = runner.invoke(app, args, catch_exceptions=False)
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == exit_code, result.output
     return json.loads(result.stdout)
 
 
@@ -121,7 +124,7 @@ def _bag(bag: Path) -> list[tuple[str, float, Any]]:
 
 def test_default_start_with_the_check_on_is_still_the_seed_repro() -> None:
     report = _grab("--enable-octomap", "--enable-object-detector", "--grab", "mug",
-                   "--duration", "1")
+                   "--duration", "1", exit_code=4)
     estop = report["kernel"]["estop"]
     assert estop["triggered"] and estop["step"] == 1 and estop["kind"] == "world"
     assert not report["grab"]["success"]
