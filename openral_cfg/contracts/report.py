@@ -53,11 +53,15 @@ class KernelReport(ReportModel):
 class DetectedObjectReport(ReportModel):
     label: str
     xyz: Vec3
+    # Along the object's principal horizontal axis, across it, height (metres): the
+    # depth geometry's oriented box; yaw_deg is that axis in the map frame.
     extent: Vec3
     confidence: float
     frame_id: str
     track_id: int = 0
     observations: int = 0
+    yaw_deg: float = 0.0
+    held: bool = False  # the task controller declared it grasped
 
 
 class RecallMatch(ReportModel):

@@ -46,7 +46,6 @@ import numpy as np
 
 from openral_cfg.geometry import Pinhole
 
-
 AXIS_CELL_M = 0.0075  # footprint grid for the principal axis: under a depth pixel
 
 

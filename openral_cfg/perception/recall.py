@@ -29,6 +29,8 @@ class RecallMatch:
     track_id: int = 0
     frame_id: str = "map"
     observations: int = 0
+    yaw: float = 0.0  # the extent's principal axis about map z (DetectedObject.yaw)
+    held: bool = False
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,7 @@ def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
         if kind is None:
             continue
         m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,
-                        obj.track_id, obj.frame_id, obj.observations)
+                        obj.track_id, obj.frame_id, obj.observations, obj.yaw, obj.held)
         ranked.append((0 if kind == "exact" else 1, -obj.confidence, -obj.last_seen,
                        obj.track_id, m))
     if not ranked:

@@ -86,6 +86,8 @@ def detection(stamp: float, outline_map: np.ndarray, sensor: str = "cam",
 
 
 def world_state(tf: TfScript, bus: Bus | None = None, **overrides) -> WorldState:
+    # The lift tests judge one observation; the ghost tests below set their own.
+    overrides.setdefault("min_observations", 1)
     k = Intrinsics(width=CAM.width, height=CAM.height, fx=CAM.fx, fy=CAM.fy, cx=CAM.cx,
                    cy=CAM.cy)
     params = WorldStateParams(map_frame="map", base_frame="base_link",
