@@ -16,7 +16,10 @@ Which grasp:
   from above.
 The pad centre (TCP) goes as far below the estimated top as the hand's underside allows
 (it stays ``hand_clearance_m`` above the top), but never so low that the fingertips reach
-the estimated support surface.
+the estimated support surface. The depth top is the highest point seen (a flat top to the
+sample, a round one within a few mm below its crown), so 5 mm of clearance is kept; the
+voxel boxes it replaces read tops 0.5-2 cm low, which the former 2 cm cushion absorbed,
+and a sphere must be held at its equator or below, which 2 cm above a true top misses.
 """
 
 from __future__ import annotations
@@ -73,7 +76,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
                   yaw: float = 0.0,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
-                  lift_m: float = 0.10, hand_clearance_m: float = 0.02,
+                  lift_m: float = 0.10, hand_clearance_m: float = 0.005,
                   fingertip_clearance_m: float = 0.012,
                   min_grip_m: float = 0.02,
                   side_pitches_rad: tuple[float, ...] = (0.0,)) -> list[GraspChoice] | GraspRefusal:

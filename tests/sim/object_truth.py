@@ -29,19 +29,23 @@ def _support(model, data, g: int, d: np.ndarray) -> float:
     return float(c @ d + h)
 
 
-def object_box(model, data, body: int) -> tuple[np.ndarray, float]:
-    """(size along the body's x, across (body y), height), and the body x axis's yaw:
-    the extremes of all the body's geoms along its own axes (the kitchen objects stand
-    upright, so body z is map z)."""
+def object_box(model, data, body: int, yaw: float | None = None) -> tuple[np.ndarray, float]:
+    """(size along a horizontal axis, across it, height) and that axis's yaw: the
+    extremes of all the body's geoms along the axis, the horizontal normal to it and
+    world z. The axis is ``yaw``, else the body's x axis (the kitchen objects stand
+    upright, so their x axis is horizontal: a mug's handle, a banana's length)."""
     gids = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) == body]
-    rot = data.xmat[body].reshape(3, 3)
+    if yaw is None:
+        rot = data.xmat[body].reshape(3, 3)
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+    axes = np.array([[math.cos(yaw), math.sin(yaw), 0.0], [-math.sin(yaw), math.cos(yaw), 0.0],
+                     [0.0, 0.0, 1.0]])
     size = []
-    for axis in range(3):
-        u = rot[:, axis]
+    for u in axes:
         hi = max(_support(model, data, g, u) for g in gids)
         lo = -max(_support(model, data, g, -u) for g in gids)
         size.append(hi - lo)
-    return np.array(size), math.atan2(rot[1, 0], rot[0, 0])
+    return np.array(size), yaw
 
 
 def axis_error_deg(yaw: float, truth: float) -> float:
