@@ -19,8 +19,9 @@ exponential average (weight 0.2, so a moved object follows within a few frames);
 confidence is the max seen; observations counts merges. Eviction: a track that should be
 in view of the camera (its centre in front of the camera and inside the image) but has no
 same-label box around its projection in that camera's message counts a miss; after
-``evict_after_ticks`` consecutive misses it is dropped (no occlusion reasoning: an object
-hidden behind another for that long is forgotten, and re-found when seen again).
+``evict_after_ticks`` consecutive misses it is dropped (without a depth box, no
+occlusion reasoning: an object hidden behind another for that long is forgotten, and
+re-found when seen again).
 
 Geometry (issue 17, perception/object_geometry.py): with a ``cloud_topic``, each lifted
 box also gets the depth camera's points inside its frustum (cloud put in map with TF at
@@ -33,6 +34,8 @@ and map-axis-aligned extent (yaw 0). Association still uses the lifted centre an
 
 Tracks that stay true: a track is reported once observed ``min_observations`` times,
 and dropped at its first miss until then (a one-frame false detection never shows);
+once reported, a track with a depth box counts a miss only when the depth cloud shows
+its spot empty (the arm hiding it from the detection camera is not the object gone);
 after every message, two tracks of one label whose lifted centres are within
 ``merge_distance_m`` or whose boxes overlap merge into the older one; the track the
 task controller declares grasped (``grasp_topic``) is reported ``held``, is never
@@ -91,6 +94,8 @@ SKIP_HISTORY = 256
 CLOUD_HISTORY = 4  # clouds kept to pair with detections (5 Hz depth, 5 Hz detector)
 MOVED_M = 0.03  # a view's box centre this far from the track's: the object moved
 HELD_GATE_M = 0.3  # a held object moves with the hand
+SPOT_MIN_POINTS = 4  # depth points in a box's inner footprint to judge it empty or not
+SPOT_ABOVE_M = 0.01  # higher than this above the support: the object, not the support
 
 
 @dataclass(frozen=True)
@@ -280,7 +285,7 @@ class WorldState(Component[WorldStateParams]):
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
                                               res.detail))
-        self._age_tracks(dets, camera, t_cam_from_map)
+        self._age_tracks(dets, camera, t_cam_from_map, cloud)
         self._merge_tracks()
         return skips
 
@@ -378,9 +383,13 @@ class WorldState(Component[WorldStateParams]):
         self._merged_into[gone.track_id] = keep.track_id
 
     def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
-                    t_cam_from_map: np.ndarray) -> None:
+                    t_cam_from_map: np.ndarray,
+                    cloud: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Count a miss for every track this camera should see but no same-label box
-        covers; evict after evict_after_ticks consecutive misses."""
+        covers; evict after evict_after_ticks consecutive misses. A reported track with
+        a depth box counts a miss only when the depth cloud shows its spot empty (the
+        support seen where it stood): the arm hiding it from the detection camera is no
+        evidence it is gone (the robot's pixels are not in the cloud)."""
         if not self.tracks:
             return
         ids = sorted(self.tracks)
@@ -405,11 +414,31 @@ class WorldState(Component[WorldStateParams]):
             if seen:
                 tr.misses = 0
                 continue
+            confirmed = tr.observations >= self.params.min_observations
+            if confirmed and cloud is not None and tr.geometry is not None \
+                    and _spot_empty(tr.geometry, cloud[0]) is not True:
+                continue  # still there, or hidden from the depth camera too
             tr.misses += 1
             # Below min_observations a track is a candidate: its first miss ends it.
             if tr.misses >= self.params.evict_after_ticks \
                     or tr.observations < self.params.min_observations:
                 del self.tracks[tid]
+
+
+def _spot_empty(g: ObjectGeometry, points_map: np.ndarray) -> bool | None:
+    """Whether the depth cloud shows the box's inner footprint empty: True when the
+    points there lie on the support, False when most are above it (the object), None
+    when the depth camera sees nothing there (hidden, or out of its view)."""
+    d = points_map[:, :2] - g.centre[:2]
+    c, s = np.cos(g.yaw), np.sin(g.yaw)
+    a = d[:, 0] * c + d[:, 1] * s
+    b = -d[:, 0] * s + d[:, 1] * c
+    inner = (np.abs(a) < 0.35 * g.size[0]) & (np.abs(b) < 0.35 * g.size[1]) \
+        & (points_map[:, 2] < g.support_z + g.size[2] + 0.05)
+    z = points_map[inner, 2]
+    if z.size < SPOT_MIN_POINTS:
+        return None
+    return bool(np.mean(z > g.support_z + SPOT_ABOVE_M) < 0.2)
 
 
 def _boxes_overlap(a: Track, b: Track) -> bool:
