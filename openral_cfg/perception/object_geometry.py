@@ -15,10 +15,11 @@ the two cameras' occlusions differ (a pixel test against a mask of the other cam
 would keep the counter hidden behind the object):
 
 1. Gate: points within ``gate_m`` (horizontally) of the lifted centre.
-2. Support: the densest 5 mm height bin below the lifted centre is the support surface
-   (the counter around the object fills the box's corners); its points' median height
-   is the support height. Points more than ``support_band_m`` above it are the object
-   or something else.
+2. Support: the 5 mm height bin below the lifted centre that covers the most ground
+   (distinct 1 cm cells: the counter around and behind the object, not the object's
+   side, which fills bins with points but covers only an arc) is the support surface;
+   its points' median height is the support height. Points more than
+   ``support_band_m`` above it are the object or something else.
 3. Segmentation: those points on a 1 cm horizontal grid, 8-connected (one empty cell
    bridged); the component nearest the lifted centre is the object. Background behind
    it and neighbours beside it are other components.
@@ -102,8 +103,17 @@ def select_object(points_map: np.ndarray, hint: np.ndarray, cfg: GeometryConfig
     below = z[z <= hint[2]]
     if below.size < cfg.min_points:
         return None
+    # The support is the height bin covering the most ground: distinct 1 cm cells, not
+    # points, since an object's side seen from low down piles many points into each
+    # bin of its height while covering only an arc of cells.
+    low = near[z <= hint[2]]
     bins = np.floor((below - below.min()) / cfg.height_bin_m).astype(np.int64)
-    peak = int(np.argmax(np.bincount(bins)))
+    cells = np.floor(low[:, :2] / cfg.cell_m).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = int(cells[:, 1].max()) + 1
+    keys = np.unique((bins * (int(cells[:, 0].max()) + 1) + cells[:, 0]) * span + cells[:, 1])
+    per_bin = keys // ((int(cells[:, 0].max()) + 1) * span)
+    peak = int(np.argmax(np.bincount(per_bin)))
     lo = below.min() + peak * cfg.height_bin_m
     surface = below[(below >= lo - cfg.height_bin_m) & (below < lo + 2 * cfg.height_bin_m)]
     support = float(np.median(surface))

@@ -3,6 +3,7 @@ merging and eviction. The voxel grid is built by hand in the base frame."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -266,6 +267,40 @@ def test_the_declared_track_is_held_not_lost():
         stamp = 1.3 + 0.02 * k
         feed(ws, stamp, grid_at(1.3, points),
              [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
+    assert ws.detected_objects == ()
+
+
+def test_a_reported_track_hidden_from_the_detector_is_kept_until_depth_shows_it_gone():
+    """The detector stops seeing the mug (the arm in front of its camera): while the
+    depth cloud still shows the mug's top over its spot, no miss is counted; once the
+    cloud shows only the counter there, it is evicted after evict_after_ticks."""
+    from openral_cfg.contracts.messages import PointCloud
+
+    points, outline = scene_map()
+    counter_only = points[points[:, 2] < 0.9]
+    bus = Bus()
+    ws = world_state(make_tf(), bus, evict_after_ticks=3, min_observations=1,
+                     cloud_topic="/cloud")
+
+    def frame(t: float, cloud: np.ndarray, dets: list[Detection2D]) -> None:
+        bus.publish("/cloud", PointCloud(t, "depth", "map", cloud.astype(np.float32)))
+        feed(ws, t, grid_at(t, points), dets)
+
+    frame(1.0, points, [detection(1.0, outline)])
+    (mug,) = ws.detected_objects
+    truth = centre_of(OBJ_MAP)
+    assert mug.extent[2] == pytest.approx(0.115, abs=0.01)  # counter 0.89 to top 1.005
+    # Only the half of its side facing the sensor is in the cloud (no top: the sensor
+    # is below it), so the footprint is the near half, its centre up to r/2 short.
+    assert np.linalg.norm(np.array(mug.xyz[:2]) - truth[:2]) < 0.025
+    corner = Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", 0.0, 320, 240)
+    for k in range(6):
+        t = 1.1 + 0.02 * k
+        frame(t, points, [replace(corner, stamp=t)])
+        assert [o.track_id for o in ws.detected_objects] == [mug.track_id]
+    for k in range(3):
+        t = 1.3 + 0.02 * k
+        frame(t, counter_only, [replace(corner, stamp=t)])
     assert ws.detected_objects == ()
 
 
