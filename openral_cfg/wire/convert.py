@@ -228,6 +228,7 @@ def _world_objects(msg: m.WorldObjects) -> Any:
     return _ros(T.WORLD_OBJECTS_MSG)(
         header=cv.header(msg.stamp, frame), objects=objects,
         observations=np.array([o.observations for o in msg.objects], dtype=np.uint32),
+        yaw=np.array([o.yaw for o in msg.objects], dtype=np.float64),
         held=np.array([o.held for o in msg.objects], dtype=np.bool_),
         skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
                       reason=s.reason, detail=s.detail) for s in msg.skipped])
@@ -238,12 +239,6 @@ def _yaw_pose(xyz: tuple[float, float, float], yaw: float) -> Any:
     pose = cv.pose_msg(xyz)
     pose.orientation.z, pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
     return pose
-
-
-def _yaw_of(q: Any) -> float:
-    """The yaw of a rotation about z, wrapped to an axis in (-pi/2, pi/2]."""
-    y = math.remainder(2.0 * math.atan2(q.z, q.w), math.pi)
-    return math.pi / 2 if y <= -math.pi / 2 else y
 
 
 def _grasp(msg: m.GraspDeclaration) -> Any:
@@ -383,9 +378,9 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                 extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
                 confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
                 observations=int(n), last_seen=cv.from_time(d.header.stamp),
-                yaw=_yaw_of(d.bbox.center.orientation), held=bool(held))
-            for d, n, held in zip(ros.objects.detections, ros.observations, ros.held,
-                                  strict=True))
+                yaw=float(yaw), held=bool(held))
+            for d, n, yaw, held in zip(ros.objects.detections, ros.observations, ros.yaw,
+                                       ros.held, strict=True))
         skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,
