@@ -82,7 +82,9 @@ from openral_cfg.perception.object_geometry import (
     fit_box,
     in_box,
     pixel_footprint,
+    project,
     select_object,
+    thin,
 )
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
@@ -143,7 +145,7 @@ class Track:
             self.points, self.support_z, self.pixel_m = view.points, view.support_z, view.pixel_m
             self.geometry = single
             return
-        self.points = np.concatenate([self.points, view.points])[-cap:]
+        self.points = thin(np.concatenate([self.points, view.points]))[-cap:]
         self.support_z = 0.8 * self.support_z + 0.2 * view.support_z
         self.pixel_m = min(self.pixel_m, view.pixel_m)  # the finest view's pixel
         self.geometry = fit_box(self.points, self.support_z, self.pixel_m)
@@ -275,11 +277,12 @@ class WorldState(Component[WorldStateParams]):
                              self.cfg)
         t_cam_from_map = t_cam_from_base @ invert_transform(t_map_from_base)
         cloud = self._cloud_near(stamp)
+        # The cloud in this camera's pixels, once for all boxes of the message.
+        seen = None if cloud is None else (*cloud, project(cloud[0], t_cam_from_map, camera))
         skips: list[SkippedDetection] = []
         for det, res in zip(dets, results, strict=True):
             if isinstance(res, LiftResult):
-                view = None if cloud is None else self._view(
-                    cloud, det, res, camera, t_cam_from_map)
+                view = None if seen is None else self._view(seen, det, res, camera)
                 self._merge(det, res, stamp, view)
                 self.lifted += 1
             else:
@@ -309,12 +312,14 @@ class WorldState(Component[WorldStateParams]):
                 del self._cloud_map[old]
         return self._cloud_map[key]
 
-    def _view(self, cloud: tuple[np.ndarray, np.ndarray], det: Detection2D, res: LiftResult,
-              camera: Pinhole, t_cam_from_map: np.ndarray) -> ViewPoints | None:
-        points, origin = cloud
+    def _view(self, cloud: tuple[np.ndarray, np.ndarray, np.ndarray], det: Detection2D,
+              res: LiftResult, camera: Pinhole) -> ViewPoints | None:
+        """This box's object points from the cloud (map points, the depth camera's
+        origin in map, their pixels in the detection camera)."""
+        points, origin, uv = cloud
         box = scale_box(BoxQuery(det.label, det.bbox_xyxy, (det.image_width,
                                                            det.image_height)), camera)
-        inside = points[in_box(points, t_cam_from_map, camera, box)]
+        inside = points[in_box(uv, box)]
         found = select_object(inside, res.center_map, self.geometry_cfg)
         if found is None:
             return None
@@ -368,6 +373,8 @@ class WorldState(Component[WorldStateParams]):
                     self._join(ta, tb)
 
     def _join(self, keep: Track, gone: Track) -> None:
+        if gone.held and not keep.held:
+            keep, gone = gone, keep  # the declared track keeps its id (kernel, task)
         n = keep.observations + gone.observations
         keep.xyz = (keep.observations * keep.xyz + gone.observations * gone.xyz) / n
         keep.extent = np.maximum(keep.extent, gone.extent)

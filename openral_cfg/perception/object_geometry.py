@@ -77,18 +77,29 @@ def cloud_to_map(points_optical: np.ndarray, t_map_from_cam: np.ndarray) -> np.n
     return p @ t_map_from_cam[:3, :3].T + t_map_from_cam[:3, 3]
 
 
-def in_box(points_map: np.ndarray, t_cam_from_map: np.ndarray, camera: Pinhole,
-           box_px: np.ndarray, near: float = 0.05) -> np.ndarray:
-    """Mask of the map points that project inside ``box_px`` = [x0, y0, x1, y1) of the
-    detection camera (its pixels, continuous coordinates)."""
+def project(points_map: np.ndarray, t_cam_from_map: np.ndarray, camera: Pinhole,
+            near: float = 0.05) -> np.ndarray:
+    """(n, 2) pixel coordinates of map points in the detection camera (continuous
+    coordinates); NaN for points not in front of it. Once per message, for all boxes."""
     cam = points_map @ t_cam_from_map[:3, :3].T + t_cam_from_map[:3, 3]
     z = cam[:, 2]
-    ahead = z > near
-    zs = np.where(ahead, z, 1.0)
-    u = camera.fx * cam[:, 0] / zs + camera.cx
-    v = camera.fy * cam[:, 1] / zs + camera.cy
+    zs = np.where(z > near, z, np.nan)
+    return np.stack([camera.fx * cam[:, 0] / zs + camera.cx,
+                     camera.fy * cam[:, 1] / zs + camera.cy], axis=1)
+
+
+def in_box(uv: np.ndarray, box_px: np.ndarray) -> np.ndarray:
+    """Mask of the projected points inside ``box_px`` = [x0, y0, x1, y1) (NaN never is)."""
     x0, y0, x1, y1 = (float(b) for b in box_px)
-    return ahead & (u >= x0) & (u < x1) & (v >= y0) & (v < y1)
+    u, v = uv[:, 0], uv[:, 1]
+    return (u >= x0) & (u < x1) & (v >= y0) & (v < y1)
+
+
+def thin(points: np.ndarray, cell_m: float = 0.002) -> np.ndarray:
+    """One point per ``cell_m`` cube (the last one given wins: the newest view)."""
+    keys = np.floor(points / cell_m).astype(np.int64)
+    _, first = np.unique(keys[::-1], axis=0, return_index=True)
+    return points[np.sort(len(points) - 1 - first)]  # in the order given
 
 
 def select_object(points_map: np.ndarray, hint: np.ndarray, cfg: GeometryConfig
@@ -224,7 +235,11 @@ def fit_box(points: np.ndarray, support_z: float, pixel_m: float) -> ObjectGeome
     xy = points[:, :2]
     axis = principal_axis(xy, AXIS_CELL_M)
     if axis is None:
-        centre_xy, length, width, yaw = min_area_rectangle(xy)
+        # The angle from one point per 3 mm cell (a few hundred), the sides from all.
+        _, _, _, yaw = min_area_rectangle(thin(points, 0.003)[:, :2])
+        centre_xy, length, width = box_along(xy, yaw)
+        if width > length:
+            length, width, yaw = width, length, wrap_axis(yaw + math.pi / 2)
     else:
         centre_xy, length, width = box_along(xy, axis)
         yaw = axis

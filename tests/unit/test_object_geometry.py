@@ -68,3 +68,10 @@ def test_the_oriented_box_covers_its_axis_aligned_bounds() -> None:
         [0.16 * c + 0.04 * s, 0.16 * s + 0.04 * c, 0.03])
     assert oriented_box_aabb((0.16, 0.04, 0.03), math.pi / 2) == pytest.approx(
         [0.04, 0.16, 0.03])
+
+
+def test_thin_keeps_one_point_per_cell_the_newest_in_order() -> None:
+    from openral_cfg.perception.object_geometry import thin
+
+    pts = np.array([[0.0001, 0, 0], [0.01, 0, 0], [0.0009, 0.0001, 0], [0.02, 0, 0]])
+    assert thin(pts).tolist() == [[0.01, 0, 0], [0.0009, 0.0001, 0], [0.02, 0, 0]]
