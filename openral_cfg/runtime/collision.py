@@ -172,8 +172,9 @@ def exclude_object_cells(
     half = np.asarray(extent_map, dtype=float) / 2 + pad_cells * resolution
     lo_m = np.asarray(centre_map, dtype=float) - half
     hi_m = np.asarray(centre_map, dtype=float) + half
-    if not (np.all(np.isfinite(lo_m)) and np.all(np.isfinite(hi_m))):
-        return out  # a box that is not finite excludes nothing
+    if not (np.all(np.isfinite(lo_m)) and np.all(np.isfinite(hi_m))
+            and np.all(np.isfinite(map_from_grid))):
+        return out  # a box (or a placement) that is not finite excludes nothing
     # The box's corners in the grid frame bound the cells to visit.
     grid_from_map = np.linalg.inv(map_from_grid)
     corners = np.array([[x, y, z] for x in (lo_m[0], hi_m[0]) for y in (lo_m[1], hi_m[1])

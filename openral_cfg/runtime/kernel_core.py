@@ -379,7 +379,10 @@ class _Decision:
         cols = self.m.columns(tuple(s.names))
         if cols is None:
             return Reason.UNKNOWN_JOINT, "joint state names a joint the kernel does not know"
-        if s.positions.shape != (len(s.names),) or not np.all(np.isfinite(s.positions)):
+        # Velocities are not used, but a NaN among them is a broken driver all the same.
+        if (s.positions.shape != (len(s.names),) or not np.all(np.isfinite(s.positions))
+                or np.shape(s.velocities) != (len(s.names),)
+                or not np.all(np.isfinite(s.velocities))):
             return Reason.NON_FINITE, "joint state has a NaN/inf or a length mismatch"
         self.q_now[:] = 0.0
         self.q_now[cols] = s.positions
@@ -404,7 +407,8 @@ class _Decision:
                          f"does not know: {unknown}")
             return
         pos = np.asarray(cmd.positions, dtype=float)
-        if pos.shape != (len(names),) or not np.all(np.isfinite(pos)):
+        if (pos.shape != (len(names),) or not np.all(np.isfinite(pos))
+                or not math.isfinite(cmd.stamp)):
             self._reject(Reason.NON_FINITE,
                          "command has a NaN/inf or a length that mismatches its names")
             return
@@ -505,8 +509,8 @@ class _Decision:
         if not self._grid_sound(grid):
             return True
         t_grid = self.x.grid_from_base
-        if t_grid is None:
-            return True
+        if t_grid is None or not _finite_transform(t_grid):
+            return True  # nothing to place the grid with (NaN would read as clear)
         start = start @ t_grid[:3, :3].T + t_grid[:3, 3]
         end = end @ t_grid[:3, :3].T + t_grid[:3, 3]
         margin = self.m.params.posture.world_voxel_margin_m
@@ -558,7 +562,9 @@ class _Decision:
                          f"{grid.occupancy.size} cells): {grid.detail}")
             return False
         age = self.t - grid.stamp
-        if not age <= posture.world_voxel_deadline_s:  # NaN stamps fail too
+        # NaN and infinite stamps fail too; so does one from the future beyond a period
+        # (the clock's granularity across processes): it would never go stale.
+        if not -1.0 / self.m.params.rate_hz <= age <= posture.world_voxel_deadline_s:
             self._reject(Reason.STALE, f"voxel grid is {age:.3f} s old "
                          f"(deadline {posture.world_voxel_deadline_s} s)")
             return False
@@ -569,6 +575,10 @@ class _Decision:
         if self.x.grid_from_base is None:
             self._reject(Reason.TF_MISSING,
                          f"no transform {self.m.params.base_frame} -> {grid.frame_id}")
+            return False
+        if not _finite_transform(self.x.grid_from_base):
+            self._reject(Reason.NON_FINITE, f"transform {self.m.params.base_frame} -> "
+                         f"{grid.frame_id} is not finite")
             return False
         return True
 
@@ -593,6 +603,10 @@ class _Decision:
         self.estop = Finding("estop", reason, detail, links=links, cell=cell,
                              min_distance_m=min_distance)
         self.findings.append(self.estop)
+
+
+def _finite_transform(t: np.ndarray) -> bool:
+    return np.shape(t) == (4, 4) and bool(np.all(np.isfinite(t)))
 
 
 def with_source(cmd: JointCommand, source: str) -> JointCommand:
