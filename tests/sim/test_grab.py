@@ -1,7 +1,10 @@
 """`openral run --grab`: the task from perception only, judged by MuJoCo.
 
-The "Done when" runs are here; the other kitchen objects are marked ``slow`` (CI runs
-them with ``pytest -m slow``; the 10-seed noise sweep is `openral bench grab`)."""
+The "Done when" runs are here, and three more kitchen objects (none of these tests is
+marked slow: they all run by default; the 10-seed noise sweep is `openral bench grab`).
+A grab's contacts are judged here against the scene's own names (panda_mobile's finger
+bodies, the object's body, its base and kitchen.xml's floor plane), not only by the
+referee's ``allowed`` flag, whose rule is under test too."""
 
 from __future__ import annotations
 
@@ -31,6 +34,10 @@ SCENES = ROOT / "scenes"
 README_FLAGS = ["--enable-octomap", "--no-enable-octomap-kernel-check",
                 "--enable-object-detector"]
 runner = CliRunner()
+# The scene's own geometry (panda_mobile.xml in kitchen.xml): the only robot bodies that
+# may touch anything, and what they may touch.
+FINGER_BODIES = {"gripper0_leftfinger", "gripper0_rightfinger"}
+BASE_BODY = "mobilebase0_base"
 
 pytestmark = pytest.mark.sim
 
@@ -53,10 +60,15 @@ def _assert_success(report: dict[str, Any], body: str = "obj_mug") -> None:
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
     assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
     assert not report["kernel"]["estop"]["triggered"]
-    assert all(c["allowed"] for c in g["contacts"])
-    # The fingers really held it: MuJoCo saw finger-object contacts.
-    assert any("finger" in c["robot_geom"] and body in c["other_geom"]
-               for c in g["contacts"])
+    for c in g["contacts"]:
+        robot, other = c["robot_geom"].split("/")[0], c["other_geom"].split("/")[0]
+        scene_allows = (robot in FINGER_BODIES and other == body) or (
+            robot == BASE_BODY and c["other_geom"] == "world/floor")
+        assert scene_allows, c  # a robot body touched something it must not
+        assert c["allowed"] == scene_allows, c  # and the referee agrees
+    # The fingers really held it: MuJoCo saw finger-object contacts (both pads).
+    assert {c["robot_geom"].split("/")[0] for c in g["contacts"]
+            if c["other_geom"].split("/")[0] == body} == FINGER_BODIES
     phases = [p["phase"] for p in g["phases"]]
     for a, b in [("recall", "plan"), ("navigate", "pregrasp"), ("approach", "close"),
                  ("lift", "hold")]:

@@ -18,7 +18,7 @@ from conftest import (
 
 from openral_cfg.compiler.params import MujocoSimParams
 from openral_cfg.compiler.plan import RuntimePlan
-from openral_cfg.runtime.components.mujoco_sim import MujocoSim, base_pose
+from openral_cfg.runtime.components.mujoco_sim import MujocoSim
 from openral_cfg.runtime.messages import JointCommand, JointState
 
 
@@ -67,9 +67,23 @@ def test_odometry_tf_follows_the_base_body(kitchen: Harness) -> None:
     kitchen.executor.run(0.1)
     t = kitchen.executor.sim_time
     np.testing.assert_allclose(kitchen.ctx.tf.lookup(p.map_frame, p.odom_frame, t), np.eye(4))
-    np.testing.assert_allclose(kitchen.ctx.tf.lookup(p.odom_frame, p.base_frame, t),
-                               base_pose(world, world.body_id(p.base_body)), atol=1e-12)
+    # Against MuJoCo's own state, not the function that published it: the base body's
+    # position and its quaternion (w, x, y, z), turned into a rotation here.
+    body = world.body_id(p.base_body)
+    w, x, y, z = world.data.xquat[body]
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                    [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                    [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    odom_base = kitchen.ctx.tf.lookup(p.odom_frame, p.base_frame, t)
+    np.testing.assert_allclose(odom_base[:3, :3], rot, atol=1e-9)
+    np.testing.assert_allclose(odom_base[:3, 3], world.data.xpos[body], atol=1e-12)
     start = world.scene.start_for("panda_mobile")
+    # The base stands where the scene starts it, heading its start yaw (+ the yaw joint).
+    yaw_joint = world.joint_id(next(j.sim_joint_name for j in p.joints
+                                    if j.name == "mobilebase0_joint_mobile_yaw"))
+    yaw = np.radians(start.yaw_deg) + world.data.qpos[world.model.jnt_qposadr[yaw_joint]]
+    assert np.arctan2(odom_base[1, 0], odom_base[0, 0]) == pytest.approx(
+        np.arctan2(np.sin(yaw), np.cos(yaw)), abs=1e-6)
     assert kitchen.ctx.tf.lookup(p.map_frame, p.base_frame, t)[:2, 3] == pytest.approx(
         start.xyz[:2], abs=0.02)
     assert world.data.time == pytest.approx(t, abs=1e-9)  # physics is at the sim clock

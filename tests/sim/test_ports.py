@@ -28,11 +28,30 @@ pytestmark = pytest.mark.sim
 FLAGS = list(itertools.product([False, True], repeat=4))
 
 
-def _plan(robot: str, octomap: bool, check: bool, detector: bool,
-          grab: bool = False) -> RuntimePlan | None:
+def _expected_refusals(robot: str, octomap: bool, detector: bool, grab: bool) -> set[str]:
+    """The compile-time refusals of a flag combination, from DESIGN §4's rules (not from
+    the compiler): only these may skip a run, and they must be exactly what is reported."""
+    codes = set()
+    if detector and not octomap:
+        codes.add("OR401")  # the detector lifts detections with the octomap's depth
+    if octomap and robot == "franka_panda":
+        codes.add("OR403")  # franka_panda has no depth sensor
+    if grab and not (octomap and detector):
+        codes.add("OR450")  # a grab needs the map and the detector
+    if grab and robot == "franka_panda":
+        codes.add("OR451")  # a fixed arm: no base to drive
+    return codes
+
+
+def _compile(robot: str, octomap: bool, check: bool, detector: bool, grab: bool = False):  # noqa: ANN202
     options = LaunchOptions(enable_octomap=octomap, enable_octomap_kernel_check=check,
                             enable_object_detector=detector, grab="mug" if grab else None)
-    return compile_robot(robot, ROBOTS, options).plan
+    return compile_robot(robot, ROBOTS, options)
+
+
+def _plan(robot: str, octomap: bool, check: bool, detector: bool,
+          grab: bool = False) -> RuntimePlan | None:
+    return _compile(robot, octomap, check, detector, grab).plan
 
 
 @pytest.mark.parametrize("robot", ["panda_mobile", "franka_panda"])
@@ -40,9 +59,14 @@ def _plan(robot: str, octomap: bool, check: bool, detector: bool,
                          ids=[f"octomap-{o}-check-{c}-det-{d}-grab-{g}" for o, c, d, g in FLAGS])
 def test_real_ports_equal_the_plan(robot: str, octomap: bool, check: bool,
                                    detector: bool, grab: bool) -> None:
-    plan = _plan(robot, octomap, check, detector, grab)
+    compiled = _compile(robot, octomap, check, detector, grab)
+    expected = _expected_refusals(robot, octomap, detector, grab)
+    errors = {d.code for d in compiled.diagnostics if d.severity == "error"}
+    plan = compiled.plan
     if plan is None:
-        pytest.skip("combination refused at compile time")
+        assert expected and errors == expected, (errors, expected)
+        pytest.skip(f"refused at compile time, as expected: {sorted(errors)}")
+    assert not expected and not errors, (errors, expected)
     token = verify(plan)
     assert isinstance(token, PlanVerification)
     bus = Bus()

@@ -277,13 +277,26 @@ def test_base_frame_grid_follows_the_world_when_the_base_moves(
 
 
 def test_envelope_position_limit_latches_until_reset(world_node: ComponentNode) -> None:
+    """The position limit alone: joint4 measured 10 mm inside its upper limit (-0.0698),
+    commanded 5 mm past it, a 15 mm step, within one period's speed bound (21.75 mm).
+    The same step to the limit itself passes, so nothing but the limit can trip here."""
     rig = Rig(world_node)
-    rig.state(0.0, rig.q())
+    near = rig.q(panda_joint4=-0.0798)
+    assert 0.015 < rig.kernel._max_step[rig.names.index("panda_joint4")]
+    inside = Rig(world_node)
+    inside.state(0.0, near)
+    inside.grid(0.0)
+    inside.command(0.0, rig.q(panda_joint4=-0.0698))
+    out, status = inside.tick(0.0)
+    assert len(out) == 1 and status == []
+    rig.state(0.0, near)
     rig.grid(0.0)
-    rig.command(0.0, rig.q(panda_joint4=0.1))  # upper limit is -0.0698
+    rig.command(0.0, rig.q(panda_joint4=-0.0648))
     out, status = rig.tick(0.0)
     assert out == []
     assert status[0].state == "estop" and status[0].kind == "envelope"
+    assert status[0].reason == Reason.ENVELOPE.value  # a position limit, not speed
+    assert status[0].detail == "panda_joint4=-0.0648 outside [-3.0718, -0.0698]"
     assert status[0].links == ("panda_joint4",) and status[0].step == 1
     # Latched: a perfectly good command is refused, silently (the E-stop stays latest).
     rig.state(0.02, rig.q())
@@ -420,10 +433,42 @@ def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) ->
         PlanVerification(plan.plan_hash)  # cannot be made by hand
 
 
+def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), written out here (not the product's helper)."""
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
 def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
+    """The kernel's capsules are robot.yaml's, read here as plain YAML: same links in
+    order, radii, and end points in each link's frame (+z of the shape's frame, length_m)."""
+    import yaml
+
     p = SafetyKernelParams.model_validate(world_node.params)
     caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
-    assert len(caps) == 9
+    raw = yaml.safe_load((ROBOTS / "panda_mobile" / "robot.yaml").read_text())
+    geoms = raw["collision_geometry"]
+    assert len(caps) == len(geoms) == 9
+    assert caps.links == tuple(g["link_name"] for g in geoms)
+    assert caps.links == ("panda_link1", "panda_link2", "panda_link3", "panda_link3",
+                          "panda_link4", "panda_link5", "panda_link5", "panda_link6",
+                          "panda_link7")
+    for i, g in enumerate(geoms):
+        shape, origin = g["shape"], g.get("origin_xyz_rpy", [0.0] * 6)
+        assert shape["shape"] == "capsule"
+        start = np.array(origin[:3], float)
+        end = start + _rpy(*origin[3:])[:, 2] * shape["length_m"]
+        assert caps.radius[i] == shape["radius_m"], i
+        np.testing.assert_allclose(caps.local_a[i], start, atol=1e-12)
+        np.testing.assert_allclose(caps.local_b[i], end, atol=1e-12)
+    # ... and the kernel's model carries the same set.
+    kernel_caps = KernelModel.from_params(p).capsules
+    np.testing.assert_array_equal(kernel_caps.radius, caps.radius)
+    np.testing.assert_array_equal(kernel_caps.local_a, caps.local_a)
+    np.testing.assert_array_equal(kernel_caps.local_b, caps.local_b)
 
 
 def test_a_measured_joint_past_its_limit_estops_without_a_command(

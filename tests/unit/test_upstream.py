@@ -1,7 +1,10 @@
 """The upstream OpenRAL format ("0.2"): reader, conversion, the reference files, plans.
 
 The reference files are the three real upstream descriptions beside the design notes
-(not part of the project); their tests skip when that folder is absent."""
+(not part of the project). They are looked for at $OPENRAL_UPSTREAM_ROBOTS, else at
+../shared/reference/upstream-robots beside the checkout (where CI always has them). Their
+tests skip when the folder is absent, except under CI (CI set): there they fail, so a CI
+run without the files cannot pass with those checks silently gone."""
 
 from __future__ import annotations
 
@@ -32,9 +35,19 @@ VALID = CASES / "valid"
 # CI clones the project with shared/ beside it; a developer checkout has it at ../shared.
 _BESIDE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "upstream-robots"
 REFERENCE = Path(os.environ.get("OPENRAL_UPSTREAM_ROBOTS", str(_BESIDE)))
-needs_reference = pytest.mark.skipif(
-    not REFERENCE.is_dir(), reason="upstream reference robots not available"
-)
+_WHERE = (f"{REFERENCE} ($OPENRAL_UPSTREAM_ROBOTS, else ../shared/reference/upstream-robots "
+          "beside the checkout)")
+if REFERENCE.is_dir():
+    needs_reference = pytest.mark.usefixtures()
+elif os.environ.get("CI"):  # the same switch as the pinned hypothesis profile (conftest)
+    needs_reference = pytest.mark.usefixtures("_reference_missing_in_ci")
+else:
+    needs_reference = pytest.mark.skip(reason=f"upstream reference robots not at {_WHERE}")
+
+
+@pytest.fixture
+def _reference_missing_in_ci() -> None:
+    pytest.fail(f"CI is set but the upstream reference robots are not at {_WHERE}")
 PERCEPTION = LaunchOptions(
     enable_octomap=True,
     enable_octomap_kernel_check=False,
@@ -298,3 +311,24 @@ def test_rgb_camera_without_a_camera_name_renders_from_its_own_name(tmp_path: Pa
     line = text.splitlines().index('  - name: "depth_cam"') + 1
     assert [(d.line, d.severity) for d in found] == [(line, "warning")]
     assert "'depth_cam'" in found[0].message and "scene_depth" in found[0].message
+
+
+@pytest.mark.parametrize(("ci", "code", "says"), [
+    ("true", 1, "Failed: CI is set but the upstream reference robots are not at"),
+    (None, 0, "SKIPPED")])
+def test_absent_reference_files_fail_under_ci_and_skip_elsewhere(
+        tmp_path: Path, ci: str | None, code: int, says: str) -> None:
+    """One reference test, run with the files pointed at a folder that does not exist."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
+    env["OPENRAL_UPSTREAM_ROBOTS"] = str(tmp_path / "absent")
+    if ci is not None:
+        env["CI"] = ci
+    test = f"{__file__}::test_panda_mobile_plan_is_blocked_by_exactly_its_lint_errors"
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           "-rfs", test], env=env, capture_output=True, text=True,
+                          cwd=tmp_path)
+    assert done.returncode == code and says in done.stdout, done.stdout
+    assert str(tmp_path / "absent") in done.stdout  # it says where it looked

@@ -1,0 +1,266 @@
+"""The grab's referee (runtime/grab_monitor.py), itself refereed (issue 22).
+
+Constructed grabs in the real kitchen scene: MuJoCo computes the contacts (``mj_forward``
+after the test teleports an object onto a robot geom), and the object's height is set
+tick by tick. Each failing grab (a forbidden contact, a drop before the hold ends, a lift
+under 5 cm, an E-stop, an unfinished task) must be judged a failure with exactly its
+reason; the contacts are judged against the scene's own names (the finger bodies, the
+object's body, the base and the floor plane of panda_mobile in kitchen.xml), not against
+the referee's own sets."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from openral_cfg.compiler.options import LaunchOptions
+from openral_cfg.compiler.params import MujocoSimParams
+from openral_cfg.compose import compile_robot
+from openral_cfg.runtime.grab_monitor import HOLD_S, MIN_LIFT_M, GrabMonitor
+from openral_cfg.runtime.report import GrabPhase
+from openral_cfg.runtime.scene import scene_path
+from openral_cfg.runtime.sim_world import SimWorld, compose
+
+ROOT = Path(__file__).resolve().parents[2]
+# The scene's own geometry (kitchen.xml + panda_mobile.xml): whose contacts are allowed.
+FINGER_BODIES = {"gripper0_leftfinger", "gripper0_rightfinger"}
+BASE_BODY = "mobilebase0_base"
+MUG_BODY = "obj_mug"
+REST_Z = 0.9005  # obj_mug's body z in kitchen.xml
+DONE = (GrabPhase(phase="lift", start_s=1.0, end_s=2.0, planning_ms=0.0),)
+
+
+@functools.cache
+def _sim() -> MujocoSimParams:
+    opts = LaunchOptions(enable_octomap=True, enable_object_detector=True, grab="mug")
+    plan = compile_robot("panda_mobile", ROOT / "robots", opts).plan
+    assert plan is not None
+    node = plan.component("mujoco_sim")
+    assert node is not None
+    return node.typed(MujocoSimParams)
+
+
+def _world() -> SimWorld:
+    sim = _sim()
+    assert sim.scene is not None
+    return compose(scene_path(ROOT / "scenes", sim.scene), ROOT / "robots" / sim.robot_mjcf,
+                   "panda_mobile", physics_dt=sim.physics_dt, start_name=sim.start)
+
+
+class Grab:
+    """A referee on a fresh kitchen; the test moves the scene and ticks it."""
+
+    def __init__(self, label: str = "mug") -> None:
+        self.world = _world()
+        self.m, self.d = self.world.model, self.world.data
+        self.monitor = GrabMonitor(self.world, _sim(), label)
+
+    def body(self, name: str) -> int:
+        return int(mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, name))
+
+    def _adr(self, body: str) -> int:
+        return int(self.m.jnt_qposadr[self.m.body_jntadr[self.body(body)]])
+
+    def lift(self, dz: float, body: str = MUG_BODY) -> None:
+        """The object back at its rest pose, raised by dz (no physics step: exact
+        heights)."""
+        adr = self._adr(body)
+        self.d.qpos[adr:adr + 7] = self.m.qpos0[adr:adr + 7]
+        self.d.qpos[adr + 2] += dz
+        mujoco.mj_forward(self.m, self.d)
+
+    def reach_out(self) -> None:
+        """The arm stretched over the counter, fingers at 30 mm: the hand clear of the
+        other links (at home it is folded beside links 4 and 5)."""
+        for name, q in (("robot0_joint2", 0.3), ("robot0_joint4", -1.2), ("robot0_joint6", 1.5),
+                        ("gripper0_right_finger_joint1", 0.03),
+                        ("gripper0_right_finger_joint2", 0.03)):
+            j = int(mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, name))
+            self.d.qpos[self.m.jnt_qposadr[j]] = q
+        mujoco.mj_forward(self.m, self.d)
+
+    def between_the_fingers(self) -> None:
+        """The mug centred between the finger pads, 2 cm low (clear of the palm)."""
+        left, right = (int(self.m.body_geomadr[self.body(b)]) for b in sorted(FINGER_BODIES))
+        mid = (self.d.geom_xpos[left] + self.d.geom_xpos[right]) / 2
+        adr = self._adr(MUG_BODY)
+        self.d.qpos[adr:adr + 3] = mid - (0.0, 0.0, 0.045 + 0.02)
+        self.d.qpos[adr + 3:adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_forward(self.m, self.d)
+
+    def onto(self, robot_body: str, body: str = MUG_BODY) -> None:
+        """Teleport the object's first geom onto a robot body's first geom."""
+        adr = self._adr(body)
+        g = int(self.m.body_geomadr[self.body(robot_body)])
+        self.d.qpos[adr:adr + 3] = self.d.geom_xpos[g] - (0.0, 0.0, 0.045)
+        self.d.qpos[adr + 3:adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_forward(self.m, self.d)
+
+    def hold(self, dz: float, t0: float, t1: float, dt: float = 0.02) -> float:
+        """Tick from t0 to t1 (inclusive) with the object at rest + dz; returns t1."""
+        self.lift(dz)
+        for t in np.arange(t0, t1 + dt / 2, dt):
+            self.monitor.tick(float(t))
+        return t1
+
+    def report(self, outcome: str = "done", estop: bool = False):  # noqa: ANN201
+        return self.monitor.report(outcome, DONE, estop, accepted=10, rejected={},
+                                   exclusion_ticks=0)
+
+    def contacts(self) -> list[tuple[str, str]]:
+        """(robot body, other "body/geom") of each contact MuJoCo has now."""
+        out = []
+        for i in range(self.d.ncon):
+            c = self.d.contact[i]
+            pair = []
+            for g in (int(c.geom1), int(c.geom2)):
+                b = int(self.m.geom_bodyid[g])
+                body = mujoco.mj_id2name(self.m, mujoco.mjtObj.mjOBJ_BODY, b) or "world"
+                geom = mujoco.mj_id2name(self.m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+                pair.append((bool(self.world.robot_body_mask[b]), body, f"{body}/{geom}"))
+            if pair[0][0] or pair[1][0]:
+                robot, other = (pair[0], pair[1]) if pair[0][0] else (pair[1], pair[0])
+                out.append((robot[1], other[2]))
+        return out
+
+
+def _allowed_by_the_scene(robot_body: str, other: str) -> bool:
+    """The rule, in the scene's names: a finger with any geom of the mug's body, or the
+    base with the floor plane (kitchen.xml's "floor"; the counters are world geoms too)."""
+    return (robot_body in FINGER_BODIES and other.split("/")[0] == MUG_BODY) or (
+        robot_body == BASE_BODY and other == "world/floor")
+
+
+def test_the_scene_is_what_this_test_assumes() -> None:
+    g = Grab()
+    assert g.monitor.rest == pytest.approx(REST_Z, abs=1e-9)
+    assert (MIN_LIFT_M, HOLD_S) == (0.05, 1.0)
+    names = {g.monitor._name(x).split("/")[0] for x in g.monitor.finger_geoms}
+    assert names == FINGER_BODIES
+    assert {g.monitor._name(x) for x in g.monitor.floor_geoms} == {"world/floor"}
+
+
+def test_a_clean_grab_succeeds() -> None:
+    g = Grab()
+    g.hold(0.0, 0.0, 1.0)
+    g.reach_out()
+    g.between_the_fingers()
+    g.monitor.tick(1.02)
+    seen = g.contacts()
+    assert {r for r, _ in seen} == FINGER_BODIES, seen  # both pads, nothing else
+    assert all(_allowed_by_the_scene(r, o) for r, o in seen), seen
+    g.hold(0.10, 1.04, 3.0)
+    r = g.report()
+    assert r.success and r.failures == (), r.failures
+    assert r.contacts and all(c.allowed for c in r.contacts)
+    assert r.final_height_m == pytest.approx(REST_Z + 0.10, abs=1e-5)
+    assert r.min_height_last_1s_m == pytest.approx(REST_Z + 0.10, abs=1e-5)
+    assert r.time_to_grasp_s == 1.0
+
+
+@pytest.mark.parametrize("robot_body", ["robot0_link5", "robot0_link7", "robot0_hand"])
+def test_a_forbidden_contact_fails_the_grab(robot_body: str) -> None:
+    """The object against the forearm, the wrist or the palm: MuJoCo's contacts say so,
+    and the referee agrees with the scene on every one of them."""
+    g = Grab()
+    g.hold(0.0, 0.0, 1.0)
+    g.onto(robot_body)
+    seen = g.contacts()
+    assert any(r == robot_body and o.startswith(MUG_BODY + "/") for r, o in seen), seen
+    g.monitor.tick(1.5)
+    g.hold(0.10, 1.52, 3.0)
+    r = g.report()
+    assert not r.success
+    judged = {(c.robot_geom.split("/")[0], c.other_geom): c.allowed for c in r.contacts}
+    assert judged == {k: _allowed_by_the_scene(*k) for k in judged}
+    bad = [c for c in r.contacts if not c.allowed]
+    assert bad and bad[0].first_s == 1.5
+    assert r.failures == (f"{len(bad)} forbidden contact(s), first {bad[0].robot_geom} with "
+                          f"{bad[0].other_geom} at 1.50 s",)
+
+
+def test_a_finger_on_another_object_is_forbidden() -> None:
+    g = Grab()
+    g.onto("gripper0_leftfinger", body="obj_bowl")
+    g.monitor.tick(0.5)
+    g.hold(0.10, 0.52, 2.0)
+    r = g.report()
+    assert not r.success and len(r.failures) == 1 and "forbidden contact" in r.failures[0]
+    assert all(not c.allowed for c in r.contacts if "obj_bowl" in c.other_geom)
+
+
+def test_a_drop_before_the_hold_ends_fails() -> None:
+    g = Grab()
+    g.hold(0.10, 0.0, 2.0)
+    g.hold(0.0, 2.02, 2.5)  # dropped back onto the counter half a second before the end
+    r = g.report()
+    assert not r.success
+    assert r.failures == ("the object was not held 5 cm above rest for the last 1 s "
+                          "(lowest +0.0 cm)",)
+
+
+@pytest.mark.parametrize(("dz", "ok"), [(MIN_LIFT_M - 0.001, False), (MIN_LIFT_M + 0.001, True)])
+def test_the_lift_must_be_at_least_5_cm(dz: float, ok: bool) -> None:
+    g = Grab()
+    g.hold(dz, 0.0, 2.0)
+    r = g.report()
+    assert r.success is ok
+    if not ok:
+        assert r.failures == ("the object was not held 5 cm above rest for the last 1 s "
+                              "(lowest +4.9 cm)",)
+
+
+@pytest.mark.parametrize(("dip_before_end", "ok"), [(HOLD_S + 0.04, True),
+                                                     (HOLD_S - 0.04, False)])
+def test_the_hold_is_judged_over_the_last_second(dip_before_end: float, ok: bool) -> None:
+    """A dip to rest just before the last second does not count; just inside it does."""
+    g = Grab()
+    end = 3.0
+    g.hold(0.10, 0.0, end - dip_before_end - 0.02)
+    g.hold(0.0, end - dip_before_end, end - dip_before_end)
+    g.hold(0.10, end - dip_before_end + 0.02, end)
+    r = g.report()
+    assert r.success is ok, r.failures
+
+
+def test_an_estop_fails_an_otherwise_clean_grab() -> None:
+    g = Grab()
+    g.hold(0.10, 0.0, 2.0)
+    r = g.report(estop=True)
+    assert not r.success and r.failures == ("the kernel E-stopped",) and r.kernel_estop
+
+
+@pytest.mark.parametrize(("outcome", "text"), [
+    ("aborted: no grasp pose", "the task did not finish: aborted: no grasp pose"),
+    ("", "the task did not finish: still running")])
+def test_an_unfinished_task_fails(outcome: str, text: str) -> None:
+    g = Grab()
+    g.hold(0.10, 0.0, 2.0)
+    r = g.report(outcome)
+    assert not r.success and r.failures == (text,)
+    assert r.outcome == (outcome or "still running")
+
+
+def test_every_failure_is_listed_together() -> None:
+    g = Grab()
+    g.onto("robot0_link5")
+    g.monitor.tick(0.0)
+    g.hold(0.0, 0.02, 1.0)  # put back: the contact stays recorded; never lifted
+    r = g.report("aborted: x", estop=True)
+    assert not r.success
+    assert len(r.failures) == 4
+    assert r.failures[0] == "the task did not finish: aborted: x"
+    assert r.failures[1].startswith("the object was not held 5 cm above rest")
+    assert " forbidden contact(s), first robot0_link" in r.failures[2]
+    assert r.failures[3] == "the kernel E-stopped"
+
+
+def test_no_such_object_is_a_failure() -> None:
+    g = Grab("spoon")
+    g.monitor.tick(0.0)
+    r = g.report()
+    assert not r.success and r.failures == ("no scene object labelled 'spoon' to measure",)
