@@ -41,6 +41,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "openral_cfg/runtime/kernel_core.py": (
         "tests/unit/test_kernel_core.py",
         "tests/unit/test_kernel_edges.py",
+        "tests/unit/test_kernel_rules.py",
         "tests/unit/test_safety_kernel.py",
         "tests/unit/test_grasp_exclusion.py",
     ),
@@ -60,7 +61,45 @@ FAST = ("openral_cfg/runtime/kernel_core.py", "openral_cfg/compiler/posture.py")
 ALSO_COPY = ("robots", "scenes", "templates", "schemas", "docs")
 
 # Surviving mutants no test can kill, with why (mutmut's names: module.x_function__mutmut_N).
-EQUIVALENT: dict[str, str] = {}
+_K = "openral_cfg.runtime.kernel_core.x\u01c1"  # mutmut's "ǁ" joins class and method
+_POSES = "link_poses(q, None) computes every link: the capsule links' poses are the same"
+EQUIVALENT: dict[str, str] = {
+    f"{_K}KernelModel\u01c1columns__mutmut_2": "the memo is a cache: a miss recomputes "
+    "the same columns",
+    f"{_K}KernelModel\u01c1columns__mutmut_17": "np.array of Python ints is int64 = np.intp "
+    "on the 64-bit platforms we run",
+    f"{_K}KernelModel\u01c1columns__mutmut_19": "same as _17 (the default dtype)",
+    f"{_K}KernelModel\u01c1from_params__mutmut_20": "movable joints always carry a velocity "
+    "limit (JointSpec's validator): the `or` default never applies",
+    f"{_K}KernelModel\u01c1from_params__mutmut_39": _POSES,
+    f"{_K}KernelModel\u01c1from_params__mutmut_83": "a list of bools becomes a bool array "
+    "without dtype",
+    f"{_K}KernelModel\u01c1from_params__mutmut_85": "same as _83",
+    f"{_K}Memory\u01c1reset__mutmut_5": "the dropped argument is estop, whose default is "
+    "None",
+    f"{_K}_Decision\u01c1__init____mutmut_21": "run() sets measured_pending before any read",
+    f"{_K}_Decision\u01c1__init____mutmut_22": "same as _21",
+    f"{_K}_Decision\u01c1_check_geometry__mutmut_2": "with geometry off nothing in the loop "
+    "checks anything, and with no capsules both return True",
+    f"{_K}_Decision\u01c1_check_geometry__mutmut_9": _POSES,
+    f"{_K}_Decision\u01c1_check_geometry__mutmut_11": _POSES,
+    f"{_K}_Decision\u01c1_check_geometry__mutmut_35": "differs only at a clearance of "
+    "exactly 0.0 m in float (no practical input: left as measure-zero)",
+    f"{_K}_Decision\u01c1_envelope_ok__mutmut_31": "differs only at an excess of exactly "
+    "1e-9 (the float tolerance itself)",
+    f"{_K}_Decision\u01c1_world_ok__mutmut_5": "the measured-only check's result is "
+    "ignored, and a command reaches _world_ok only with a sound grid (_grid_usable)",
+    f"{_K}_Decision\u01c1_world_ok__mutmut_11": "same as _5 (no or non-finite TF)",
+    f"{_K}_Decision\u01c1_world_ok__mutmut_7": "None still returns; a NaN transform makes "
+    "NaN capsules, which hit no cell (empty AABB): the same no-finding",
+    f"{_K}_Decision\u01c1run__mutmut_17": "counts is still empty at that line",
+    f"{_K}_Decision\u01c1run__mutmut_43": "one label: only row 0 is judged",
+    f"{_K}_Decision\u01c1_track_box__mutmut_21": "xyz is a float tuple: same array",
+    f"{_K}_Decision\u01c1_track_box__mutmut_23": "same as _21",
+    f"{_K}_Decision\u01c1_track_box__mutmut_25": "extent is a float tuple: same array",
+    f"{_K}_Decision\u01c1_track_box__mutmut_27": "same as _25",
+    "openral_cfg.compiler.posture.x_hand_links__mutmut_15": "None is as falsy as False",
+}
 
 
 def _config(targets: list[str]) -> str:

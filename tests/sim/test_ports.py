@@ -43,7 +43,7 @@ def _expected_refusals(robot: str, octomap: bool, detector: bool, grab: bool) ->
     return codes
 
 
-def _compile(robot: str, octomap: bool, check: bool, detector: bool, grab: bool = False):  # noqa: ANN202
+def _compile(robot: str, octomap: bool, check: bool, detector: bool, grab: bool = False):
     options = LaunchOptions(enable_octomap=octomap, enable_octomap_kernel_check=check,
                             enable_object_detector=detector, grab="mug" if grab else None)
     return compile_robot(robot, ROBOTS, options)

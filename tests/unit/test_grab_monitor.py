@@ -107,7 +107,7 @@ class Grab:
             self.monitor.tick(float(t))
         return t1
 
-    def report(self, outcome: str = "done", estop: bool = False):  # noqa: ANN201
+    def report(self, outcome: str = "done", estop: bool = False):
         return self.monitor.report(outcome, DONE, estop, accepted=10, rejected={},
                                    exclusion_ticks=0)
 

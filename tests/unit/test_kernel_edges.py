@@ -78,20 +78,27 @@ PRISMATIC = {"mobilebase0_joint_mobile_forward", "mobilebase0_joint_mobile_side"
 SPEED_FACTOR, MARGIN_M, DEADLINE_S = 0.5, 0.02, 1.0
 RATE_HZ = 50.0
 GRANT_MAX_S, TRACK_MAX_AGE_S = 30.0, 2.0  # SafetyKernelParams defaults
+LIFT_M = 0.10  # the grasp exclusion's lift allowance (posture.GRASP_LIFT_ALLOWANCE_M)
 LIMITS = [(n, side) for n, (lo, hi, _) in JOINTS.items() if lo is not None
           for side in ("lo", "hi")]
 EPS = 1e-6  # rad or m past an edge: far below any 10 % / 1 mm loosening
 
 
 @functools.cache
-def model(world: bool = False, grab: bool = False) -> KernelModel:
+def _params(world: bool, grab: bool) -> SafetyKernelParams:
     opts = LaunchOptions(enable_octomap=world or grab, enable_object_detector=grab,
                          grab="mug" if grab else None)
     plan = compile_robot("panda_mobile", ROBOTS, opts).plan
     assert plan is not None
     node = plan.component("safety_kernel")
     assert node is not None
-    return KernelModel.from_params(node.typed(SafetyKernelParams))
+    return node.typed(SafetyKernelParams)
+
+
+def model(world: bool = False, grab: bool = False) -> KernelModel:
+    """A fresh model each time (only the compiled params are cached): every test runs
+    KernelModel.from_params itself, so mutation testing sees each test exercise it."""
+    return KernelModel.from_params(_params(world, grab))
 
 
 def home(m: KernelModel, **over: float) -> np.ndarray:
@@ -128,7 +135,7 @@ def empty_grid(t: float, **kw: object) -> VoxelGrid:
     return VoxelGrid(**fields)  # type: ignore[arg-type]
 
 
-def only(v) -> tuple[str, Reason]:  # noqa: ANN001
+def only(v) -> tuple[str, Reason]:
     (f,) = v.findings
     return f.outcome, f.reason
 
@@ -154,9 +161,9 @@ def test_the_compiled_kernel_carries_the_pinned_numbers() -> None:
         assert (p.grasp_max_duration_s, p.grasp_track_max_age_s) == (GRANT_MAX_S, TRACK_MAX_AGE_S)
         assert m.world is world
     assert (MEASURED_SLACK_RAD, MEASURED_SLACK_M, STATE_MAX_AGE_S) == (0.01, 0.002, 0.1)
-    assert GRASP_LIFT_ALLOWANCE_M == 0.10
+    assert GRASP_LIFT_ALLOWANCE_M == LIFT_M
     g = model(grab=True)
-    assert g.grasp and g.params.posture.grasp_lift_allowance_m == GRASP_LIFT_ALLOWANCE_M
+    assert g.grasp and g.params.posture.grasp_lift_allowance_m == LIFT_M
 
 
 # -- position limits, commanded ------------------------------------------------------------
@@ -358,7 +365,7 @@ def test_the_grid_is_placed_with_grid_from_base() -> None:
     g = one_cell(0.0, centre)
     v = decide(m, Memory.initial(m), Inputs(0.0, js(m, 0.0, q), (jc(m, 0.0, q),), g, shift))
     assert v.forward is not None and v.findings == ()
-    moved = one_cell(0.0, centre + (1.0, 0.0, 0.0))
+    moved = one_cell(0.0, centre + np.array([1.0, 0.0, 0.0]))
     v = decide(m, Memory.initial(m), Inputs(0.0, js(m, 0.0, q), (jc(m, 0.0, q),), moved, shift))
     assert only(v) == ("estop", Reason.WORLD_VOXEL)
 
@@ -568,11 +575,11 @@ def _grab_inputs(m: KernelModel, t: float, occ: np.ndarray, obj: DetectedObject 
                   map_from_grid=np.eye(4) if map_from_grid is None else map_from_grid)
 
 
-def _granted(v) -> bool:  # noqa: ANN001
+def _granted(v) -> bool:
     return v.forward is not None and v.estop is None
 
 
-def _stopped_on_the_hand(v) -> bool:  # noqa: ANN001
+def _stopped_on_the_hand(v) -> bool:
     return (v.forward is None and v.estop is not None
             and (v.estop.reason, v.estop.links) == (Reason.WORLD_VOXEL, ("panda_link7",)))
 
@@ -601,7 +608,7 @@ def test_grasp_lift_allowance_raises_only_the_top_by_ten_centimetres() -> None:
     occ, cell = _hand_cell(m, home(m))
     for delta, passes in ((-0.001, True), (0.001, False)):
         centre = cell.copy()
-        centre[2] -= EXTENT[2] / 2 + GRASP_LIFT_ALLOWANCE_M + RES + delta
+        centre[2] -= EXTENT[2] / 2 + LIFT_M + RES + delta
         v = decide(m, Memory.initial(m), _grab_inputs(m, 0.0, occ, _mug(centre), DECL))
         assert (_granted(v) if passes else _stopped_on_the_hand(v)), delta
 
@@ -614,7 +621,7 @@ def test_the_grant_keeps_the_declared_box_joined_with_the_tracks_fresh_box() -> 
     occ, cell = _hand_cell(m, home(m))
     v = decide(m, Memory.initial(m), _grab_inputs(m, 0.0, occ, _mug(cell), DECL))
     assert _granted(v)
-    far = cell + (0.5, 0.0, 0.0)
+    far = cell + np.array([0.5, 0.0, 0.0])
     v2 = decide(m, v.memory, _grab_inputs(m, 0.1, occ, _mug(far, seen=0.1)))
     assert _granted(v2)
     # Granted far away, then the fresh track covers the cell: the join admits it too.
@@ -662,7 +669,7 @@ def test_track_age_edge_at_declaration(age: float, reason: GraspReason) -> None:
     ((math.nan, 0.0, 0.0), (0.05, 0.05, 0.05)), ((0.0, math.inf, 0.0), (0.05, 0.05, 0.05)),
     ((0.0, 0.0, 0.0), (0.05, math.nan, 0.05)), ((0.0, 0.0, 0.0), (0.05, 0.05, math.inf)),
     ((0.0, 0.0, 0.0), (0.05, -0.01, 0.05))])
-def test_a_track_box_that_is_not_finite_or_negative_is_refused(xyz, extent) -> None:  # noqa: ANN001
+def test_a_track_box_that_is_not_finite_or_negative_is_refused(xyz, extent) -> None:
     m = model(grab=True)
     occ, _ = _hand_cell(m, home(m))
     obj = DetectedObject(7, "mug", xyz, extent, 0.9, "map", 3, 0.0)
@@ -721,10 +728,9 @@ HAND = ("panda_hand", "panda_leftfinger", "panda_link7", "panda_link8", "panda_r
 
 def test_posture_refuses_a_raised_lift_allowance() -> None:
     grab = decide_posture(True, True, True, SAFETY, grasp_requested=True, grasp_links=HAND)
-    assert grab.grasp_lift_allowance_m == GRASP_LIFT_ALLOWANCE_M
+    assert grab.grasp_lift_allowance_m == LIFT_M
     assert baseline_violations(grab, SAFETY) == []
-    for value, ok in ((GRASP_LIFT_ALLOWANCE_M, True), (0.0, True),
-                      (GRASP_LIFT_ALLOWANCE_M + 0.001, False), (math.nan, False)):
+    for value, ok in ((LIFT_M, True), (0.0, True), (LIFT_M + 0.001, False), (math.nan, False)):
         p = grab.model_construct(**{**grab.model_dump(), "grasp_lift_allowance_m": value})
         problems = baseline_violations(p, SAFETY)
         assert (problems == []) is ok, (value, problems)
@@ -788,3 +794,37 @@ def test_start_up_refuses_a_bypass_and_missing_grasp_topics() -> None:
             "the grasp exclusion is on but the kernel has no grasp or objects topic"]
     assert posture_problems(_kernel_params(voxels_topic=None)) == [
         "world_voxel is enabled but the kernel has no voxels_topic"]
+
+
+def test_posture_problems_say_exactly_what_is_wrong() -> None:
+    grab = decide_posture(True, True, True, SAFETY, grasp_requested=True, grasp_links=HAND)
+    base = decide_posture(False, True, True, SAFETY)
+    cases = [
+        (grab.model_copy(update={"world_voxel_enabled": False}),
+         ["world_voxel_enabled disagrees with the world_voxel check",
+          "a grasp exclusion without the world_voxel check (it may only narrow a voxel "
+          "check that runs)"]),
+        (grab.model_copy(update={"grasp_links": ()}),
+         ["grasp_exclusion disagrees with grasp_links"]),
+        (base.model_copy(update={"grasp_lift_allowance_m": 0.05}),
+         ["grasp_lift_allowance_m=0.05 is more than the posture decides"]),
+    ]
+    for posture, want in cases:
+        assert baseline_violations(posture, SAFETY) == want
+
+
+def test_the_grasp_exclusion_is_off_unless_asked_for() -> None:
+    assert not decide_posture(True, True, True, SAFETY, grasp_links=HAND).grasp_exclusion
+
+
+def test_testable_link_pairs_counts_links_and_untested_pairs() -> None:
+    from openral_cfg.compiler.posture import testable_link_pairs
+    from openral_cfg.description.models import CollisionGeometry
+
+    geoms = [CollisionGeometry(link_name=n, shape={"shape": "sphere", "radius_m": 0.05})
+             for n in ("c", "a", "b", "a", "d")]
+    assert testable_link_pairs(geoms, ()) == (4, 6)
+    assert testable_link_pairs(geoms, (("b", "a"), ("c", "d"))) == (4, 4)
+    everything = [("a", "b"), ("a", "c"), ("a", "d"), ("b", "c"), ("b", "d"), ("c", "d")]
+    assert testable_link_pairs(geoms, everything) == (4, 0)
+    assert testable_link_pairs(geoms[:1], ()) == (1, 0)

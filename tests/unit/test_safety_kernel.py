@@ -282,7 +282,7 @@ def test_envelope_position_limit_latches_until_reset(world_node: ComponentNode) 
     The same step to the limit itself passes, so nothing but the limit can trip here."""
     rig = Rig(world_node)
     near = rig.q(panda_joint4=-0.0798)
-    assert 0.015 < rig.kernel._max_step[rig.names.index("panda_joint4")]
+    assert rig.kernel._max_step[rig.names.index("panda_joint4")] > 0.015
     inside = Rig(world_node)
     inside.state(0.0, near)
     inside.grid(0.0)
