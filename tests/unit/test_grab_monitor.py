@@ -264,3 +264,68 @@ def test_no_such_object_is_a_failure() -> None:
     g.monitor.tick(0.0)
     r = g.report()
     assert not r.success and r.failures == ("no scene object labelled 'spoon' to measure",)
+
+
+def test_the_base_touching_the_mug_is_forbidden() -> None:
+    """Only the floor plane is the base's to touch."""
+    g = Grab()
+    g.onto(BASE_BODY)
+    assert any(r == BASE_BODY and o.startswith(MUG_BODY + "/") for r, o in g.contacts())
+    g.monitor.tick(0.0)
+    g.hold(0.10, 0.02, 2.0)
+    r = g.report()
+    assert not r.success and "forbidden contact" in r.failures[0]
+    assert all(not c.allowed for c in r.contacts)
+
+
+def test_the_first_forbidden_contact_is_named_with_its_time() -> None:
+    g = Grab()
+    g.onto("robot0_link5")
+    g.monitor.tick(1.23456)  # recorded to 0.1 ms
+    g.reach_out()
+    g.onto("robot0_hand")
+    g.monitor.tick(2.0)
+    g.hold(0.10, 2.02, 4.0)
+    r = g.report()
+    first = r.contacts[0]
+    assert first.first_s == 1.2346 and first.robot_geom.startswith("robot0_link")
+    assert r.contacts[-1].first_s == 2.0
+    assert r.failures[0].endswith(f"first {first.robot_geom} with {first.other_geom} at 1.23 s")
+
+
+def test_exactly_5_cm_is_enough_and_a_fall_is_reported_below_rest() -> None:
+    g = Grab()
+    g.hold(MIN_LIFT_M, 0.0, 2.0)
+    assert g.report().success
+    g = Grab()
+    g.hold(-0.10, 0.0, 2.0)  # knocked off the counter
+    assert g.report().failures == ("the object was not held 5 cm above rest for the last 1 s "
+                                   "(lowest -10.0 cm)",)
+
+
+def test_never_ticked_is_a_failure_and_no_lift_phase_is_none() -> None:
+    g = Grab()
+    r = g.monitor.report("done", (), False, accepted=0, rejected={}, exclusion_ticks=0)
+    assert not r.success and r.failures == ("no scene object labelled 'mug' to measure",)
+    assert r.time_to_grasp_s is None and r.min_height_last_1s_m is None
+
+
+def test_the_report_carries_every_figure_as_given() -> None:
+    from openral_cfg.runtime.report import GrabGraspEvent
+
+    g = Grab()
+    g.lift(0.0000013)  # a rest height with a 6th decimal, before the referee starts
+    monitor = GrabMonitor(g.world, _sim(), "mug")
+    g.lift(0.123456)
+    for t in (0.0, 0.5, 1.0):
+        monitor.tick(t)
+    events = (GrabGraspEvent(t_s=0.5, reason="grasp_accepted", track_id=3),)
+    r = monitor.report("done", DONE, False, accepted=41, rejected={"envelope": 2},
+                       exclusion_ticks=17, grasp_events=events)
+    assert r.success and r.phases == DONE and r.time_to_grasp_s == 1.0
+    assert r.rest_height_m == round(REST_Z + 0.0000013, 5) == 0.9005
+    assert r.final_height_m == round(REST_Z + 0.123456, 5) == 1.02396
+    assert r.min_height_last_1s_m == 1.02396
+    assert (r.kernel_accepted, r.kernel_rejected, r.grasp_exclusion_ticks, r.grasp_events) == (
+        41, {"envelope": 2}, 17, events)
+    assert r.label == "mug" and r.outcome == "done" and not r.kernel_estop

@@ -55,9 +55,9 @@ def _details(m, inputs, memory=None):
 def test_every_finding_says_exactly_what_happened() -> None:
     m, w = model(), model(world=True)
     q = home(m)
-    j1, j4 = col(m, "panda_joint1"), col(m, "panda_joint4")
+    j4 = col(m, "panda_joint4")
     fast = q.copy()
-    fast[j1] += 0.03
+    fast[col(m, "panda_joint2")] += 0.03  # from -0.785 (a non-zero reference)
     past = q.copy()
     past[j4] = 0.0
     bad_tf = np.eye(4)
@@ -101,7 +101,7 @@ def test_every_finding_says_exactly_what_happened() -> None:
                    bad_tf),
          ("rejected", Reason.NON_FINITE, "transform base_link -> cam is not finite")),
         (m, Inputs(1.0, js(m, 1.0, q), (jc(m, 1.0, fast),)),
-         ("estop", Reason.SPEED, "panda_joint1 would move at 1.500/s > 1.087/s")),
+         ("estop", Reason.SPEED, "panda_joint2 would move at 1.500/s > 1.087/s")),
         (m, Inputs(1.0, js(m, 1.0, q), (jc(m, 1.0, past),)),
          ("estop", Reason.ENVELOPE, "panda_joint4=0.0000 outside [-3.0718, -0.0698]")),
         (m, Inputs(1.0, js(m, 1.0, past)),
@@ -116,6 +116,10 @@ def test_every_finding_says_exactly_what_happened() -> None:
     reach = 0.08 + MARGIN_M + math.sqrt(3) / 2 * 0.05
     g = one_cell(0.0, _beyond(w, q, "panda_link7", True, reach - 0.0005))
     assert _details(w, Inputs(0.0, js(m, 0.0, q), (), g, np.eye(4))) == [
+        ("estop", Reason.WORLD_VOXEL, "panda_link7 within 0.02 m of occupied cell (0, 0, 0) "
+         "at the measured configuration")]
+    # With a command in the same tick (both configurations in one batch): still measured.
+    assert _details(w, Inputs(0.0, js(m, 0.0, q), (jc(m, 0.0, q),), g, np.eye(4))) == [
         ("estop", Reason.WORLD_VOXEL, "panda_link7 within 0.02 m of occupied cell (0, 0, 0) "
          "at the measured configuration")]
     back = q.copy()
