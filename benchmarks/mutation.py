@@ -187,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="openral-mutation-"))
     if args.keep and work.exists():
+        if any(work.iterdir()) and not (work / "mutants").is_dir():
+            print(f"{work} exists and is not an earlier mutation run: not touching it")
+            return 2
         shutil.rmtree(work)
     work.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
