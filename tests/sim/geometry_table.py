@@ -2,7 +2,7 @@
 
     MUJOCO_GL=egl python tests/sim/geometry_table.py [seconds]
 
-The same runs as test_object_geometry.py: the kitchen, and a copy with the bottle lying
+The same runs as test_object_sizes.py: the kitchen, and a copy with the bottle lying
 at 60 degrees, each for ``seconds`` of sim time (default 3) from the start pose."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE), str(HERE.parent)]
 
 from conftest import start_harness  # noqa: E402
-from test_object_geometry import LYING_YAW, lying_bottle_scenes, table  # noqa: E402
+from test_object_sizes import LYING_YAW, lying_bottle_scenes, table  # noqa: E402
 from test_perception import ROBOTS, SCENES, lift_plan  # noqa: E402
 
 
