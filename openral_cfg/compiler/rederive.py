@@ -8,8 +8,10 @@ description, as loaded from disk, is compiled again with the plan's own options
 the kernel's posture first, then the kernel's params (joint limits, capsules, allowed
 pairs, margins, speed factor, hand links), then everything else. The first field that
 differs is named (OR530). Only the plan's findings (``diagnostics``: a scene clearance
-prediction needs the scene, which is not the compiler's input), its hash and its
-signature are left out of the comparison.
+prediction needs the scene, which is not the compiler's input), its hash, its signature
+and the task controller's ``script`` are left out of the comparison. A script is the task's
+input, not the kernel's model: a list of targets that reach the robot only as commands the
+kernel judges like any other (``runner.inprocess.task_script_plan``, for tests and demos).
 
 Pure: the caller loads the description (lint/pipeline.lint_file) and passes it in.
 """
@@ -24,7 +26,7 @@ from openral_cfg.compiler.compile import compile_plan
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.description.models import MjcfFacts, RobotDescription, SourceFormat
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import safety_kernel
+from openral_cfg.kinds import safety_kernel, task_controller
 
 NOT_COMPARED = frozenset({"diagnostics", "plan_hash", "signature"})
 _SHOWN_CHARS = 60
@@ -102,10 +104,18 @@ def _kernel_node(data: dict[str, Any]) -> tuple[int, dict[str, Any]] | None:
     return None
 
 
+def _without_script(data: dict[str, Any]) -> dict[str, Any]:
+    for node in data.get("components", []):
+        if isinstance(node, dict) and node.get("kind") == task_controller.KIND.name \
+                and isinstance(node.get("params"), dict):
+            node["params"].pop("script", None)
+    return data
+
+
 def plan_difference(plan: RuntimePlan, derived: RuntimePlan) -> str | None:
     """The kernel's safety inputs first (posture, then the kernel node), then the rest."""
-    ours = plan.model_dump(mode="json", exclude=set(NOT_COMPARED))
-    theirs = derived.model_dump(mode="json", exclude=set(NOT_COMPARED))
+    ours = _without_script(plan.model_dump(mode="json", exclude=set(NOT_COMPARED)))
+    theirs = _without_script(derived.model_dump(mode="json", exclude=set(NOT_COMPARED)))
     found = first_difference(ours.get("kernel"), theirs.get("kernel"), "kernel")
     if found is not None:
         return found

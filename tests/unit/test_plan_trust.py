@@ -376,3 +376,22 @@ def test_require_signature_on_the_command_line(tmp_path: Path, own_robots: Path,
                str(public), "--duration", "0.1", "--format", "json")
     assert ran.exit_code == 0, ran.output
     assert json.loads(ran.stdout)["completed"] is True
+
+
+def test_a_scripted_task_is_input_but_a_tampered_kernel_beside_it_is_still_or530(
+        plan: RuntimePlan) -> None:
+    """The task controller's script is the only field left out of the re-derivation (its
+    targets reach the robot only as commands the kernel judges); a script does not cover
+    a kernel changed in the same plan."""
+    from openral_cfg.runner.inprocess import task_script_plan
+    from openral_cfg.safety.params import SafetyKernelParams
+
+    kernel = plan.component(KERNEL)
+    assert kernel is not None
+    joint = next(j.name for j in kernel.typed(SafetyKernelParams).joints if j.movable)
+    scripted = task_script_plan(plan, [{"t": 0.1, "positions": {joint: 0.0}}])
+    assert verify_for_run(scripted, ROBOTS).__class__ is PlanVerification
+    refused = verify_for_run(task_script_plan(widened(plan), [{"t": 0.1, "positions":
+                                                              {joint: 0.0}}]), ROBOTS)
+    assert isinstance(refused, list) and [d.code for d in refused] == ["OR530"]
+    assert "position_limits" in refused[0].message
