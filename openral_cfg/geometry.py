@@ -150,11 +150,3 @@ class Pinhole:
     def as_array(self) -> np.ndarray:
         """[fx, fy, cx, cy, width, height], the layout of the lift dataset's npz."""
         return np.array([self.fx, self.fy, self.cx, self.cy, self.width, self.height], float)
-
-
-def oriented_box_aabb(size: Any, yaw: float) -> np.ndarray:
-    """The axis-aligned size of a box of ``size`` = (along its yaw axis, across it,
-    height), turned by ``yaw`` about z: what an axis-aligned consumer must cover."""
-    s = np.asarray(size, dtype=float)
-    c, n = abs(float(np.cos(yaw))), abs(float(np.sin(yaw)))
-    return np.array([c * s[0] + n * s[1], n * s[0] + c * s[1], s[2]])

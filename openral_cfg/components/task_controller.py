@@ -131,8 +131,7 @@ class TaskController(Component[TaskControllerParams]):
         self._objects_sub = self.ports.subscribe(spec.objects_topic)
         self._voxels_sub = self.ports.subscribe(spec.voxels_topic)
         self._tf = self.ports.tf_listener()
-        # The declaration: world_state reports the track as held; a kernel with the
-        # grasp exclusion leaves the object's cells to the hand.
+        # The declaration port exists only when the kernel has the grasp exclusion.
         self._grasp_out = (self.ports.publisher(spec.grasp_topic)
                            if spec.grasp_topic is not None else None)
         self._objects: WorldObjects | None = None

@@ -19,28 +19,8 @@ exponential average (weight 0.2, so a moved object follows within a few frames);
 confidence is the max seen; observations counts merges. Eviction: a track that should be
 in view of the camera (its centre in front of the camera and inside the image) but has no
 same-label box around its projection in that camera's message counts a miss; after
-``evict_after_ticks`` consecutive misses it is dropped (without a depth box, no
-occlusion reasoning: an object hidden behind another for that long is forgotten, and
-re-found when seen again).
-
-Geometry (issue 17, perception/object_geometry.py): with a ``cloud_topic``, each lifted
-box also gets the depth camera's points inside its frustum (cloud put in map with TF at
-the cloud's stamp, projected through the detection camera at the detection's stamp),
-segmented in 3-D and fitted with a tight oriented box on the support surface. A track
-keeps its object points (union over views) and refits, so the box improves with views;
-the points are reset when the object has moved. A reported track's xyz, extent (along
-its axis, across, height) and yaw are that box; without geometry, the lifter's centre
-and map-axis-aligned extent (yaw 0). Association still uses the lifted centre and box.
-
-Tracks that stay true: a track is reported once observed ``min_observations`` times,
-and dropped at its first miss until then (a one-frame false detection never shows);
-once reported, a track with a depth box counts a miss only when the depth cloud shows
-its spot empty (the arm hiding it from the detection camera is not the object gone);
-after every message, two tracks of one label whose lifted centres are within
-``merge_distance_m`` or whose boxes overlap merge into the older one; the track the
-task controller declares grasped (``grasp_topic``) is reported ``held``, is never
-evicted while held and keeps its last geometry (the hand is in its box), and a
-same-label lift within ``HELD_GATE_M`` of it is the held object moving with the hand.
+``evict_after_ticks`` consecutive misses it is dropped (no occlusion reasoning: an object
+hidden behind another for that long is forgotten, and re-found when seen again).
 
 Publishes WorldObjects on ``objects_topic`` every tick (the bus keeps the latest), and
 exposes ``detected_objects`` and ``skipped`` (recent skips, newest last).
@@ -58,13 +38,11 @@ from openral_cfg.contracts.messages import (
     DetectedObject,
     Detection2D,
     Detections,
-    GraspDeclaration,
-    PointCloud,
     SkippedDetection,
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.geometry import Pinhole, invert_transform, oriented_box_aabb
+from openral_cfg.geometry import Pinhole, invert_transform
 from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
 from openral_cfg.perception.lifter import (
     BoxQuery,
@@ -75,17 +53,6 @@ from openral_cfg.perception.lifter import (
     voxel_set_from_grid,
     voxel_set_from_points,
 )
-from openral_cfg.perception.object_geometry import (
-    GeometryConfig,
-    ObjectGeometry,
-    cloud_to_map,
-    fit_box,
-    in_box,
-    pixel_footprint,
-    project,
-    select_object,
-    thin,
-)
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
 
@@ -93,37 +60,18 @@ SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_
 EMA_AFTER = 5
 EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
-CLOUD_HISTORY = 4  # clouds kept to pair with detections (5 Hz depth, 5 Hz detector)
-MOVED_M = 0.03  # a view's box centre this far from the track's: the object moved
-HELD_GATE_M = 0.3  # a held object moves with the hand
-SPOT_MIN_POINTS = 4  # depth points in a box's inner footprint to judge it empty or not
-SPOT_ABOVE_M = 0.01  # higher than this above the support: the object, not the support
-
-
-@dataclass(frozen=True)
-class ViewPoints:
-    """One view's segmented object points (map) and what fitting them needs."""
-
-    points: np.ndarray  # (k, 3)
-    support_z: float
-    pixel_m: float  # one depth pixel's footprint at the object
 
 
 @dataclass
 class Track:
     track_id: int
     label: str
-    xyz: np.ndarray  # lifted centre (association)
-    extent: np.ndarray  # lifted map-axis-aligned box (association)
+    xyz: np.ndarray
+    extent: np.ndarray
     confidence: float
     observations: int
     last_seen: float
     misses: int = 0
-    held: bool = False
-    points: np.ndarray | None = None  # (k, 3) object points of every view so far
-    support_z: float = 0.0
-    pixel_m: float = 0.0
-    geometry: ObjectGeometry | None = None
 
     def absorb(self, xyz: np.ndarray, extent: np.ndarray, conf: float, stamp: float) -> None:
         self.observations += 1
@@ -134,33 +82,13 @@ class Track:
         self.last_seen = max(self.last_seen, stamp)
         self.misses = 0
 
-    def absorb_view(self, view: ViewPoints, cap: int) -> None:
-        """Add one view's object points and refit; start over if the object moved."""
-        if self.held:
-            return  # the hand is in the object's box: its points are not the object's
-        single = fit_box(view.points, view.support_z, view.pixel_m)
-        g = self.geometry
-        if self.points is None or g is None or \
-                float(np.linalg.norm(single.centre[:2] - g.centre[:2])) > MOVED_M:
-            self.points, self.support_z, self.pixel_m = view.points, view.support_z, view.pixel_m
-            self.geometry = single
-            return
-        self.points = thin(np.concatenate([self.points, view.points]))[-cap:]
-        self.support_z = 0.8 * self.support_z + 0.2 * view.support_z
-        self.pixel_m = min(self.pixel_m, view.pixel_m)  # the finest view's pixel
-        self.geometry = fit_box(self.points, self.support_z, self.pixel_m)
-
     def frozen(self, frame_id: str) -> DetectedObject:
-        g = self.geometry
-        xyz, extent, yaw = (self.xyz, self.extent, 0.0) if g is None else \
-            (g.centre, g.size, g.yaw)
         return DetectedObject(
             track_id=self.track_id, label=self.label,
-            xyz=(float(xyz[0]), float(xyz[1]), float(xyz[2])),
-            extent=(float(extent[0]), float(extent[1]), float(extent[2])),
+            xyz=(float(self.xyz[0]), float(self.xyz[1]), float(self.xyz[2])),
+            extent=(float(self.extent[0]), float(self.extent[1]), float(self.extent[2])),
             confidence=float(self.confidence), frame_id=frame_id,
-            observations=self.observations, last_seen=float(self.last_seen),
-            yaw=float(yaw), held=self.held)
+            observations=self.observations, last_seen=float(self.last_seen))
 
 
 def pinhole(cam: LiftCamera) -> Pinhole:
@@ -197,12 +125,6 @@ class WorldState(Component[WorldStateParams]):
         self._out = self.ports.publisher(p.objects_topic)
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
-        self.geometry_cfg = GeometryConfig()
-        self._clouds = self.ports.subscribe(p.cloud_topic) if p.cloud_topic else None
-        self._grasps = self.ports.subscribe(p.grasp_topic) if p.grasp_topic else None
-        self.cloud_history: deque[PointCloud] = deque(maxlen=CLOUD_HISTORY)
-        self._cloud_map: dict[float, tuple[np.ndarray, np.ndarray] | None] = {}
-        self._merged_into: dict[int, int] = {}
         self.cache = _GridCache()
         self.tracks: dict[int, Track] = {}
         self._next_id = 1
@@ -211,20 +133,11 @@ class WorldState(Component[WorldStateParams]):
 
     @property
     def detected_objects(self) -> tuple[DetectedObject, ...]:
-        """The reported tracks: observed min_observations times, or held."""
-        n = self.params.min_observations
-        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks)
-                     if self.tracks[k].observations >= n or self.tracks[k].held)
+        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks))
 
     def step(self, t: float) -> None:
         for grid in self._voxels.drain():
             self.cache.update(grid)
-        if self._clouds is not None:
-            for cloud in self._clouds.drain():
-                self.cloud_history.append(cloud)
-        if self._grasps is not None:
-            for decl in self._grasps.drain():
-                self._declare(decl)
         tick_skips: list[SkippedDetection] = []
         for msg in self._dets.drain():
             tick_skips.extend(self.process(msg))
@@ -275,70 +188,19 @@ class WorldState(Component[WorldStateParams]):
         results = lift_boxes(self.cache.voxels, grid.resolution, camera,
                              t_cam_from_base @ t_base_from_grid, t_map_from_grid, queries,
                              self.cfg)
-        t_cam_from_map = t_cam_from_base @ invert_transform(t_map_from_base)
-        cloud = self._cloud_near(stamp)
-        # The cloud in this camera's pixels, once for all boxes of the message.
-        seen = None if cloud is None else (*cloud, project(cloud[0], t_cam_from_map, camera))
         skips: list[SkippedDetection] = []
         for det, res in zip(dets, results, strict=True):
             if isinstance(res, LiftResult):
-                view = None if seen is None else self._view(seen, det, res, camera)
-                self._merge(det, res, stamp, view)
+                self._merge(det, res, stamp)
                 self.lifted += 1
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
                                               res.detail))
-        self._age_tracks(dets, camera, t_cam_from_map, cloud)
-        self._merge_tracks()
+        self._age_tracks(dets, camera, t_cam_from_base @ invert_transform(t_map_from_base))
         return skips
 
-    # -- geometry ------------------------------------------------------------------
-    def _cloud_near(self, stamp: float) -> tuple[np.ndarray, np.ndarray] | None:
-        """(map points, camera origin in map) of the cloud nearest ``stamp`` within
-        voxel_staleness_s, TF at the cloud's own stamp; cached per cloud."""
-        if not self.cloud_history:
-            return None
-        cloud = min(self.cloud_history, key=lambda c: abs(c.stamp - stamp))
-        if abs(cloud.stamp - stamp) > self.params.voxel_staleness_s:
-            return None
-        key = float(cloud.stamp)
-        if key not in self._cloud_map:
-            try:
-                t = self._tf.lookup(self.params.map_frame, cloud.frame_id, cloud.stamp)
-                self._cloud_map[key] = (cloud_to_map(cloud.points, t), t[:3, 3].copy())
-            except TfError:
-                self._cloud_map[key] = None
-            for old in sorted(self._cloud_map)[:-CLOUD_HISTORY]:
-                del self._cloud_map[old]
-        return self._cloud_map[key]
-
-    def _view(self, cloud: tuple[np.ndarray, np.ndarray, np.ndarray], det: Detection2D,
-              res: LiftResult, camera: Pinhole) -> ViewPoints | None:
-        """This box's object points from the cloud (map points, the depth camera's
-        origin in map, their pixels in the detection camera)."""
-        points, origin, uv = cloud
-        box = scale_box(BoxQuery(det.label, det.bbox_xyxy, (det.image_width,
-                                                           det.image_height)), camera)
-        inside = points[in_box(uv, box)]
-        found = select_object(inside, res.center_map, self.geometry_cfg)
-        if found is None:
-            return None
-        obj, support = found
-        k = self.params.cloud_intrinsics
-        f = min(k.fx, k.fy) if k is not None else camera.fx
-        return ViewPoints(obj, support, pixel_footprint(obj, origin, f))
-
-    def _declare(self, decl: GraspDeclaration) -> None:
-        tid = self._merged_into.get(decl.track_id, decl.track_id)
-        for tr in self.tracks.values():
-            if decl.active and tr.track_id == tid and tr.label == decl.label:
-                tr.held = True
-            elif not decl.active and tr.track_id == tid:
-                tr.held = False
-
     # -- memory ------------------------------------------------------------------
-    def _merge(self, det: Detection2D, res: LiftResult, stamp: float,
-               view: ViewPoints | None = None) -> None:
+    def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> None:
         best, best_d = None, np.inf
         for tr in self.tracks.values():
             if tr.label != det.label:
@@ -346,57 +208,19 @@ class WorldState(Component[WorldStateParams]):
             d = float(np.linalg.norm(tr.xyz - res.center_map))
             overlap = bool(np.all(np.abs(tr.xyz - res.center_map)
                                   < (tr.extent + res.extent) / 2.0))
-            if (d < self.params.merge_distance_m or overlap or (tr.held and d < HELD_GATE_M)) \
-                    and d < best_d:
+            if (d < self.params.merge_distance_m or overlap) and d < best_d:
                 best, best_d = tr, d
-        if best is None:
-            best = Track(self._next_id, det.label, res.center_map.copy(), res.extent.copy(),
-                         det.confidence, 1, stamp)
-            self.tracks[self._next_id] = best
-            self._next_id += 1
-        else:
+        if best is not None:
             best.absorb(res.center_map, res.extent, det.confidence, stamp)
-        if view is not None:
-            best.absorb_view(view, self.geometry_cfg.max_track_points)
-
-    def _merge_tracks(self) -> None:
-        """Two tracks of one label whose lifted centres are within merge_distance_m, or
-        whose boxes overlap, are one object: the younger joins the older."""
-        ids = sorted(self.tracks)
-        for i, a in enumerate(ids):
-            for b in ids[i + 1:]:
-                ta, tb = self.tracks.get(a), self.tracks.get(b)
-                if ta is None or tb is None or ta.label != tb.label:
-                    continue
-                d = float(np.linalg.norm(ta.xyz - tb.xyz))
-                if d < self.params.merge_distance_m or _boxes_overlap(ta, tb):
-                    self._join(ta, tb)
-
-    def _join(self, keep: Track, gone: Track) -> None:
-        if gone.held and not keep.held:
-            keep, gone = gone, keep  # the declared track keeps its id (kernel, task)
-        n = keep.observations + gone.observations
-        keep.xyz = (keep.observations * keep.xyz + gone.observations * gone.xyz) / n
-        keep.extent = np.maximum(keep.extent, gone.extent)
-        keep.observations = n
-        keep.confidence = max(keep.confidence, gone.confidence)
-        keep.last_seen = max(keep.last_seen, gone.last_seen)
-        keep.misses = min(keep.misses, gone.misses)
-        keep.held = keep.held or gone.held
-        if keep.geometry is None and gone.geometry is not None:
-            keep.points, keep.support_z, keep.pixel_m = gone.points, gone.support_z, gone.pixel_m
-            keep.geometry = gone.geometry
-        del self.tracks[gone.track_id]
-        self._merged_into[gone.track_id] = keep.track_id
+            return
+        self.tracks[self._next_id] = Track(self._next_id, det.label, res.center_map.copy(),
+                                           res.extent.copy(), det.confidence, 1, stamp)
+        self._next_id += 1
 
     def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
-                    t_cam_from_map: np.ndarray,
-                    cloud: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                    t_cam_from_map: np.ndarray) -> None:
         """Count a miss for every track this camera should see but no same-label box
-        covers; evict after evict_after_ticks consecutive misses. A reported track with
-        a depth box counts a miss only when the depth cloud shows its spot empty (the
-        support seen where it stood): the arm hiding it from the detection camera is no
-        evidence it is gone (the robot's pixels are not in the cloud)."""
+        covers; evict after evict_after_ticks consecutive misses."""
         if not self.tracks:
             return
         ids = sorted(self.tracks)
@@ -414,44 +238,11 @@ class WorldState(Component[WorldStateParams]):
             if not in_view[n]:
                 continue
             tr = self.tracks[tid]
-            if tr.held:
-                continue  # in the hand: hidden by it or carried, not lost
             seen = any(lab == tr.label and b[0] <= u[n] < b[2] and b[1] <= v[n] < b[3]
                        for lab, b in boxes)
             if seen:
                 tr.misses = 0
                 continue
-            confirmed = tr.observations >= self.params.min_observations
-            if confirmed and cloud is not None and tr.geometry is not None \
-                    and _spot_empty(tr.geometry, cloud[0]) is not True:
-                continue  # still there, or hidden from the depth camera too
             tr.misses += 1
-            # Below min_observations a track is a candidate: its first miss ends it.
-            if tr.misses >= self.params.evict_after_ticks \
-                    or tr.observations < self.params.min_observations:
+            if tr.misses >= self.params.evict_after_ticks:
                 del self.tracks[tid]
-
-
-def _spot_empty(g: ObjectGeometry, points_map: np.ndarray) -> bool | None:
-    """Whether the depth cloud shows the box's inner footprint empty: True when the
-    points there lie on the support, False when most are above it (the object), None
-    when the depth camera sees nothing there (hidden, or out of its view)."""
-    d = points_map[:, :2] - g.centre[:2]
-    c, s = np.cos(g.yaw), np.sin(g.yaw)
-    a = d[:, 0] * c + d[:, 1] * s
-    b = -d[:, 0] * s + d[:, 1] * c
-    inner = (np.abs(a) < 0.35 * g.size[0]) & (np.abs(b) < 0.35 * g.size[1]) \
-        & (points_map[:, 2] < g.support_z + g.size[2] + 0.05)
-    z = points_map[inner, 2]
-    if z.size < SPOT_MIN_POINTS:
-        return None
-    return bool(np.mean(z > g.support_z + SPOT_ABOVE_M) < 0.2)
-
-
-def _boxes_overlap(a: Track, b: Track) -> bool:
-    """Whether two tracks' depth boxes (their map-axis-aligned bounds) intersect."""
-    if a.geometry is None or b.geometry is None:
-        return False
-    ea = oriented_box_aabb(a.geometry.size, a.geometry.yaw)
-    eb = oriented_box_aabb(b.geometry.size, b.geometry.yaw)
-    return bool(np.all(np.abs(a.geometry.centre - b.geometry.centre) < (ea + eb) / 2.0))

@@ -140,16 +140,11 @@ class DetectedObject:
     track_id: int
     label: str
     xyz: tuple[float, float, float]  # centre, map frame
-    # The object's box: (along its principal horizontal axis, across it, height), the
-    # axis at ``yaw`` radians about map z, in (-pi/2, pi/2]. From depth geometry when
-    # world_state has it; else the lifted voxel box, map-axis-aligned (yaw 0).
     extent: tuple[float, float, float]
     confidence: float
     frame_id: str
     observations: int
     last_seen: float
-    yaw: float = 0.0
-    held: bool = False  # the task controller declared it grasped (not lost from view)
 
 
 @dataclass(frozen=True)

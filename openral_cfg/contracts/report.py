@@ -53,15 +53,11 @@ class KernelReport(ReportModel):
 class DetectedObjectReport(ReportModel):
     label: str
     xyz: Vec3
-    # Along the object's principal horizontal axis, across it, height (metres): the
-    # depth geometry's oriented box; yaw_deg is that axis in the map frame.
     extent: Vec3
     confidence: float
     frame_id: str
     track_id: int = 0
     observations: int = 0
-    yaw_deg: float = 0.0
-    held: bool = False  # the task controller declared it grasped
 
 
 class RecallMatch(ReportModel):
@@ -284,11 +280,8 @@ def render_text(report: RunReport) -> str:
             err = truth.get(o.label)
             tail = (f"  (lift error {err.lift_error_m * 100:.1f} cm)"
                     if err is not None and err.lift_error_m is not None else "")
-            size = " x ".join(f"{v * 100:.1f}" for v in o.extent)
-            held = ", held" if o.held else ""
             lines.append(f"  {o.label:<12} ({o.xyz[0]:+.3f}, {o.xyz[1]:+.3f}, {o.xyz[2]:+.3f}) "
-                         f"{o.frame_id} {size} cm, axis {o.yaw_deg:+.0f} deg, "
-                         f"conf {o.confidence:.2f}{held}{tail}")
+                         f"{o.frame_id} conf {o.confidence:.2f}{tail}")
     else:
         lines.append("detected objects: none")
     if report.recall is not None:

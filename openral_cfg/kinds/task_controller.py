@@ -44,7 +44,7 @@ class GrabSpec(Params):
     grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
     objects_topic: Topic
     voxels_topic: Topic
-    grasp_topic: Topic | None = None  # read by world_state (held) and the kernel (HZ-012)
+    grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
 
 class TaskControllerParams(Params):
     rate_hz: Rate = 50.0
@@ -99,9 +99,8 @@ def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         grasp_lift_allowance_m=posture.grasp_lift_allowance_m,
         objects_topic=T.WORLD_OBJECTS,
         voxels_topic=T.WORLD_VOXELS,
-        # The declaration is read by the world state (the declared track is reported
-        # as held) and, with the grasp exclusion, by the kernel.
-        grasp_topic=T.GRASP,
+        # The declaration exists only for a kernel that reads it (the grasp exclusion).
+        grasp_topic=T.GRASP if posture.grasp_exclusion else None,
     )
 
 

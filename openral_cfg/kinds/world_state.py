@@ -33,14 +33,6 @@ class WorldStateParams(Params):
     voxel_staleness_s: Annotated[float, Field(gt=0, le=10)] = 1.0
     merge_distance_m: Annotated[float, Field(gt=0, le=1)] = 0.08
     evict_after_ticks: Annotated[int, Field(ge=1)] = 25
-    # A track is reported once it has been observed this often (a one-frame false
-    # detection never is); a track below it is dropped at its first miss.
-    min_observations: Annotated[int, Field(ge=1)] = 3
-    # The depth camera's cloud (per pixel, robot pixels dropped): the objects' geometry.
-    cloud_topic: Topic | None = None
-    cloud_intrinsics: Intrinsics | None = None  # the depth camera's (a pixel's footprint)
-    # The task controller's grasp declaration: the declared track is reported as held.
-    grasp_topic: Topic | None = None
 
 
 if TYPE_CHECKING:
@@ -57,23 +49,13 @@ def build(inputs: NodeInputs) -> WorldStateParams:
             for s in inputs.cameras.liftable
             if s.intrinsics is not None
         ),
-        cloud_topic=(T.points_topic(inputs.cloud_source.name)
-                     if inputs.cloud_source is not None else None),
-        cloud_intrinsics=(inputs.cloud_source.intrinsics
-                          if inputs.cloud_source is not None else None),
-        grasp_topic=T.GRASP if inputs.options.grab else None,
     )
 
 
 def ports(p: WorldStateParams) -> Ports:
-    extra: tuple[T.Port, ...] = ()
-    if p.cloud_topic is not None:
-        extra += ((p.cloud_topic, T.POINT_CLOUD2_MSG),)
-    if p.grasp_topic is not None:
-        extra += ((p.grasp_topic, T.GRASP_DECLARATION_MSG),)
     return ((p.objects_topic, T.WORLD_OBJECTS_MSG),), (
         (p.detections_topic, T.DETECTION2D_ARRAY_MSG), (p.voxels_topic, T.VOXEL_GRID_MSG),
-        *T.TF_IN, *extra)
+        *T.TF_IN)
 
 
 KIND = KindSpec(

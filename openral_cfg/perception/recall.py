@@ -29,8 +29,6 @@ class RecallMatch:
     track_id: int = 0
     frame_id: str = "map"
     observations: int = 0
-    yaw: float = 0.0  # the extent's principal axis about map z (DetectedObject.yaw)
-    held: bool = False
 
 
 @dataclass(frozen=True)
@@ -62,7 +60,7 @@ def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
         if kind is None:
             continue
         m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,
-                        obj.track_id, obj.frame_id, obj.observations, obj.yaw, obj.held)
+                        obj.track_id, obj.frame_id, obj.observations)
         ranked.append((0 if kind == "exact" else 1, -obj.confidence, -obj.last_seen,
                        obj.track_id, m))
     if not ranked:

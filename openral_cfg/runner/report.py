@@ -9,7 +9,6 @@ transports cannot describe the same run differently.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -70,8 +69,7 @@ def detected_report(objects: Iterable[DetectedObject]) -> tuple[DetectedObjectRe
     return tuple(
         DetectedObjectReport(label=o.label, xyz=vec3(o.xyz), extent=vec3(o.extent),
                              confidence=float(o.confidence), frame_id=o.frame_id,
-                             track_id=o.track_id, observations=o.observations,
-                             yaw_deg=round(math.degrees(o.yaw), 3), held=o.held)
+                             track_id=o.track_id, observations=o.observations)
         for o in objects)
 
 

@@ -40,7 +40,6 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.geometry import oriented_box_aabb
 from openral_cfg.model.collision import (
     VoxelHit,
     capsule_pair_clearance,
@@ -343,11 +342,8 @@ class _Decision:
                 f"track {track_id} last seen {age:.3f} s ago (max {p.grasp_track_max_age_s} s)"
         c, e = np.asarray(obj.xyz, dtype=float), np.asarray(obj.extent, dtype=float)
         if not (c.shape == e.shape == (3,) and np.all(np.isfinite(c))
-                and np.all(np.isfinite(e)) and np.all(e >= 0) and math.isfinite(obj.yaw)):
+                and np.all(np.isfinite(e)) and np.all(e >= 0)):
             return None, GraspReason.TRACK_INVALID, f"track {track_id} has no finite box"
-        # The track's box is oriented (extent along and across its yaw axis); the
-        # exclusion is axis-aligned, so it takes the box's map-axis-aligned bounds.
-        e = oriented_box_aabb(e, obj.yaw)
         return (c - e / 2, c + e / 2), GraspReason.ACCEPTED, \
             f"grasp of track {track_id} ({label}) granted"
 

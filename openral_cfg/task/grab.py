@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from openral_cfg.geometry import oriented_box_aabb
 from openral_cfg.model.collision import capsules_vs_grid, exclude_object_cells
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import RecallMatch
@@ -363,7 +362,7 @@ class GrabTask:
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
         overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
-                                    vox.resolution, m.yaw)
+                                    vox.resolution)
         reasons: list[str] = []
         attempts = 0
         for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
@@ -376,7 +375,7 @@ class GrabTask:
                 reasons.append("no free base path")
                 continue
             options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
-                                    cfg.gripper, overhead_free=overhead, yaw=m.yaw,
+                                    cfg.gripper, overhead_free=overhead,
                                     tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
                                     side_pitches_rad=cfg.side_pitches_rad,
                                     lift_m=cfg.lift_m)
@@ -549,8 +548,7 @@ class GrabTask:
             masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
                                           vox.map_from_grid,
                                           np.array(grasped.xyz) + np.array([0, 0, a / 2]),
-                                          oriented_box_aabb(grasped.extent, grasped.yaw)
-                                          + np.array([0, 0, a]))
+                                          np.array(grasped.extent) + np.array([0, 0, a]))
             groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
         best = math.inf
         for sel, occ in groups:

@@ -1,11 +1,9 @@
 """Grasp choice from a recalled object's centre and extent (map frame), no ground truth.
 
-The extent is world_state's depth geometry (issue 17): a tight box on the support
-surface, (along its principal horizontal axis, across it, height), the axis at ``yaw``
-about map z. It is the object's size to about a centimetre (the voxels, 5 cm, are only
-what clearance is checked against), so it is taken as is: the fingers close across the
-principal axis of an elongated object, across the approach otherwise, and an object
-wider than the open gripper along every closing direction is refused.
+The lifted extent is the bounding box of the object's occupied voxels, so each side is
+about one voxel larger than the object (a 6.6 cm can reads ~17 cm at 5 cm cells). The
+size estimate is therefore ``extent - resolution``, and it is only trusted to refuse an
+object that is clearly wider than the open gripper.
 
 Which grasp:
 - **top_down** (hand pointing down, fingers closing horizontally across the direction
@@ -16,10 +14,7 @@ Which grasp:
   from above.
 The pad centre (TCP) goes as far below the estimated top as the hand's underside allows
 (it stays ``hand_clearance_m`` above the top), but never so low that the fingertips reach
-the estimated support surface. The depth top is the highest point seen (a flat top to the
-sample, a round one within a few mm below its crown), so 5 mm of clearance is kept; the
-voxel boxes it replaces read tops 0.5-2 cm low, which the former 2 cm cushion absorbed,
-and a sphere must be held at its equator or below, which 2 cm above a true top misses.
+the estimated support surface.
 """
 
 from __future__ import annotations
@@ -28,8 +23,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-
-from openral_cfg.geometry import oriented_box_aabb
 
 GraspKind = Literal["top_down", "side"]
 
@@ -59,24 +52,14 @@ class GraspRefusal:
     reason: str
 
 
-# Longer than wide by this much: the object has a principal axis to close across (a
-# mug's handle makes it ~3 cm longer than its body is wide).
-ELONGATED_M = 0.02
-
-
-def width_along(extent: np.ndarray, yaw: float, direction: np.ndarray) -> float:
-    """The oriented box's width along a horizontal unit ``direction``."""
-    e = np.asarray(extent, dtype=float)
-    axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    cross = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-    return float(e[0] * abs(direction @ axis) + e[1] * abs(direction @ cross))
+def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
+    return np.maximum(np.asarray(extent, dtype=float) - resolution, 0.5 * resolution)
 
 
 def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
-                  yaw: float = 0.0,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
-                  lift_m: float = 0.10, hand_clearance_m: float = 0.005,
+                  lift_m: float = 0.10, hand_clearance_m: float = 0.02,
                   fingertip_clearance_m: float = 0.012,
                   min_grip_m: float = 0.02,
                   side_pitches_rad: tuple[float, ...] = (0.0,)) -> list[GraspChoice] | GraspRefusal:
@@ -85,24 +68,21 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     above is free, then from the side at a few heights. The planner takes the first one
     the arm can reach without coming near other voxels."""
     centre = np.asarray(centre, dtype=float)
-    size = np.asarray(extent, dtype=float)
+    size = estimate_size(extent, resolution)
+    if min(size[0], size[1]) > gripper.max_opening_m + resolution:
+        return GraspRefusal(f"estimated width {min(size[:2]):.3f} m is wider than the "
+                            f"gripper opens ({gripper.max_opening_m:.3f} m)")
     to_obj = centre[:2] - np.asarray(base_xy, dtype=float)
     dist = float(np.linalg.norm(to_obj))
     if dist < 1e-6:
         return GraspRefusal("the object is at the base's own position")
     forward = np.array([to_obj[0] / dist, to_obj[1] / dist, 0.0])
     across = np.array([-forward[1], forward[0], 0.0])
-    # An elongated object is closed across its principal axis; otherwise across the
-    # approach, so the arm's wrist stays unrolled. Either way the fingers must span the
-    # box's width along the closing direction; the other direction is the fallback.
-    short = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-    order = [short, across] if size[0] - size[1] > ELONGATED_M else [across, short]
-    widths = [width_along(size, yaw, c) for c in order]
-    fits = [c for c, w in zip(order, widths, strict=True) if w <= gripper.max_opening_m]
-    if not fits:
-        return GraspRefusal(f"estimated width {min(widths):.3f} m is wider than the "
-                            f"gripper opens ({gripper.max_opening_m:.3f} m)")
-    closing = fits[0]
+    # An elongated object (xy sizes differing by more than a voxel) is closed across its
+    # short axis; otherwise across the approach, so the arm's wrist stays unrolled.
+    closing = across
+    if abs(size[0] - size[1]) > resolution:
+        closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
     lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
@@ -132,8 +112,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # on the object first (the wrist stays clear of the support). Horizontal first, then
     # pitched down about the closing axis, which raises the wrist and forearm behind the
     # hand (over a counter's edge) while the pads still close on the object's side.
-    side_fits = width_along(size, yaw, across) <= gripper.max_opening_m
-    for f in (0.9, 0.7, 0.5) if side_fits else ():
+    for f in (0.9, 0.7, 0.5):
         z = max(bottom + f * size[2], lowest)
         if z > top - 0.01:
             continue
@@ -149,12 +128,12 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
 
 
 def overhead_is_free(points_map: np.ndarray, centre: np.ndarray, extent: np.ndarray,
-                     clearance_m: float, resolution: float, yaw: float = 0.0) -> bool:
+                     clearance_m: float, resolution: float) -> bool:
     """No occupied voxel centre (map frame, (k, 3)) above the object's estimated top
     within ``clearance_m``, over the object's footprint grown by one voxel."""
     if len(points_map) == 0:
         return True
-    size = oriented_box_aabb(extent, yaw)
+    size = estimate_size(extent, resolution)
     half = size[:2] / 2 + resolution
     top = centre[2] + size[2] / 2 + resolution
     above = ((np.abs(points_map[:, 0] - centre[0]) <= half[0])

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -221,24 +220,15 @@ def _world_objects(msg: m.WorldObjects) -> Any:
     objects = _ros(T.DETECTION3D_ARRAY_MSG)(header=cv.header(msg.stamp, frame), detections=[
         d3(header=cv.header(o.last_seen, o.frame_id), id=str(o.track_id),
            results=[_hypothesis(o.label, o.confidence)],
-           bbox=box(center=_yaw_pose(o.xyz, o.yaw), size=vec(x=o.extent[0], y=o.extent[1],
-                                                             z=o.extent[2])))
+           bbox=box(center=cv.pose_msg(o.xyz), size=vec(x=o.extent[0], y=o.extent[1],
+                                                        z=o.extent[2])))
         for o in msg.objects])
     skip = _ros("openral_msgs/msg/SkippedDetection")
     return _ros(T.WORLD_OBJECTS_MSG)(
         header=cv.header(msg.stamp, frame), objects=objects,
         observations=np.array([o.observations for o in msg.objects], dtype=np.uint32),
-        yaw=np.array([o.yaw for o in msg.objects], dtype=np.float64),
-        held=np.array([o.held for o in msg.objects], dtype=np.bool_),
         skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
                       reason=s.reason, detail=s.detail) for s in msg.skipped])
-
-
-def _yaw_pose(xyz: tuple[float, float, float], yaw: float) -> Any:
-    """A box centre turned by ``yaw`` about z (the object's principal axis)."""
-    pose = cv.pose_msg(xyz)
-    pose.orientation.z, pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
-    return pose
 
 
 def _grasp(msg: m.GraspDeclaration) -> Any:
@@ -377,10 +367,8 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                      d.bbox.center.position.z),
                 extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
                 confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
-                observations=int(n), last_seen=cv.from_time(d.header.stamp),
-                yaw=float(yaw), held=bool(held))
-            for d, n, yaw, held in zip(ros.objects.detections, ros.observations, ros.yaw,
-                                       ros.held, strict=True))
+                observations=int(n), last_seen=cv.from_time(d.header.stamp))
+            for d, n in zip(ros.objects.detections, ros.observations, strict=True))
         skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,

@@ -12,8 +12,7 @@ does not publish):
 - ``/openral/viz/voxels`` (visualization_msgs/MarkerArray): the occupied cells of the
   world voxel grid as one CUBE_LIST in ``map`` (moved with the TF at the grid's stamp),
   at most once per sim second (``VOXEL_MARKER_HZ``);
-- ``/openral/viz/objects`` (MarkerArray): each tracked object as a CUBE of its extent,
-  turned to its yaw
+- ``/openral/viz/objects`` (MarkerArray): each tracked object as a CUBE of its extent
   and a text label, in ``map``, whenever the world state publishes;
 - ``/openral/viz/detections`` (foxglove_msgs/ImageMarkerArray): each 2-D detection as a
   box outline over the detection camera's image, stamped with the image's stamp
@@ -52,7 +51,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import fnmatch
-import math
 import os
 import pickle
 import queue
@@ -629,9 +627,8 @@ def object_markers(world: m.WorldObjects) -> Any:
     out = [_marker(header=cv.header(world.stamp, ""), ns="objects", action=DELETEALL)]
     for o in world.objects:
         h = cv.header(world.stamp, o.frame_id)
-        pose = cv.pose_msg(o.xyz)  # turned to the object's principal axis
-        pose.orientation.z, pose.orientation.w = math.sin(o.yaw / 2), math.cos(o.yaw / 2)
-        out.append(_marker(header=h, ns="objects", id=o.track_id, type=CUBE, pose=pose,
+        out.append(_marker(header=h, ns="objects", id=o.track_id, type=CUBE,
+                           pose=cv.pose_msg(o.xyz),
                            scale=vec(x=max(o.extent[0], 1e-3), y=max(o.extent[1], 1e-3),
                                      z=max(o.extent[2], 1e-3)),
                            color=_color(1.0, 0.2, 0.8, 0.5)))

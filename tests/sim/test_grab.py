@@ -88,11 +88,6 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
     assert report["grab"]["grasp_events"] == []  # ... and reads no declaration
     assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
                                                     "detection.png", "grab.png"}
-    # Tracks that stay true (issue 17): after the grab the final list holds each kitchen
-    # object once, no ghost, and the mug in the hand is held, not lost.
-    labels = sorted(o["label"] for o in report["detected_objects"])
-    assert labels == ["apple", "banana", "bottle", "bowl", "can", "mug"], labels
-    assert [o["held"] for o in report["detected_objects"] if o["label"] == "mug"] == [True]
 
 
 def test_grab_mug_with_the_voxel_check_on_from_the_clear_start(tmp_path: Path) -> None:

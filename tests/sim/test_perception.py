@@ -186,11 +186,10 @@ def test_detection_stamped_with_the_depth_sensor_is_refused_or_wrong(main_run: H
     wrong_cams = (*p.cameras, LiftCamera(sensor_id="front_depth",
                                          frame_id="front_depth_optical_frame", intrinsics=k))
     ws.cameras = {c.sensor_id: c for c in wrong_cams}
-    before = set(ws.tracks)
+    before = {o.track_id for o in ws.detected_objects}
     skips = ws.process(Detections(stamp, "front_depth", bad))
-    # Candidate tracks too (one observation is not reported, min_observations).
-    new = [tr for tid, tr in ws.tracks.items() if tid not in before]
-    errors = [float(np.linalg.norm(tr.xyz - truth[tr.label])) for tr in new]
+    new = [o for o in ws.detected_objects if o.track_id not in before]
+    errors = [float(np.linalg.norm(np.array(o.xyz) - truth[o.label])) for o in new]
     assert len(skips) + len(new) >= 1
     assert all(e > 0.05 for e in errors), errors
     assert WorldStateParams.model_fields["cameras"]  # the plan's field this relies on

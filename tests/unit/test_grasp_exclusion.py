@@ -123,12 +123,7 @@ def test_baseline_posture_plan_has_no_exclusion_and_no_grasp_wiring() -> None:
     kernel = plan.component("safety_kernel")
     ctl = plan.component("task_controller")
     assert kernel is not None and ctl is not None
-    assert "/openral/task/grasp" not in kernel.subscribes
-    # The controller still declares its grasp, for the world state only (a held track
-    # is reported held); the baseline kernel never reads it.
-    ws = plan.component("world_state")
-    assert ws is not None and "/openral/task/grasp" in ws.subscribes
-    assert "/openral/task/grasp" in ctl.publishes
+    assert "/openral/task/grasp" not in kernel.subscribes + ctl.publishes
     assert ctl.typed(TaskControllerParams).grab is not None  # the task still runs
 
 
@@ -432,8 +427,8 @@ def test_core_ignores_grasp_inputs_without_the_exclusion() -> None:
                          list(itertools.product([False, True], repeat=3)))
 def test_every_grab_plan_keeps_the_invariant(octomap: bool, check: bool, detector: bool) -> None:
     """Over every flag combination with --grab: the plan is refused (OR450) without the
-    map and the detector; otherwise the exclusion exists iff world_voxel does, the kernel
-    reads the grasp topic iff the exclusion exists, and with the check off the posture is exactly
+    map and the detector; otherwise the exclusion exists iff world_voxel does, the grasp
+    topic is wired iff the exclusion exists, and with the check off the posture is exactly
     the --no-enable-octomap baseline."""
     opts = LaunchOptions(enable_octomap=octomap, enable_octomap_kernel_check=check,
                          enable_object_detector=detector, grab="mug")
@@ -449,7 +444,7 @@ def test_every_grab_plan_keeps_the_invariant(octomap: bool, check: bool, detecto
     kernel, ctl = plan.component("safety_kernel"), plan.component("task_controller")
     assert kernel is not None and ctl is not None
     assert ("/openral/task/grasp" in kernel.subscribes) == k.grasp_exclusion
-    assert "/openral/task/grasp" in ctl.publishes  # world_state reads it either way
+    assert ("/openral/task/grasp" in ctl.publishes) == k.grasp_exclusion
     assert baseline_violations(k, SafetySpec()) == []
     if not check:
         baseline = compile_robot("panda_mobile", ROBOTS, LaunchOptions()).plan

@@ -66,26 +66,3 @@ def test_transform_round_trip() -> None:
 
     m = make_transform(rpy_to_matrix((0.3, -1.2, 2.5)), (1.0, -2.0, 0.5))
     np.testing.assert_allclose(cv.transform_matrix(cv.transform_msg(m)), m, atol=1e-12)
-
-
-def test_world_objects_keep_yaw_and_held_through_cdr() -> None:
-    """The depth box's axis travels exactly in its own array and, for any ROS consumer,
-    as the bbox centre's rotation about z; held in its own array (issue 17)."""
-    import math
-
-    from openral_cfg.contracts.messages import DetectedObject, WorldObjects
-    from openral_cfg.wire.convert import TopicContext, decode, encode
-
-    objs = (DetectedObject(3, "banana", (1.8, 0.4, 0.92), (0.183, 0.066, 0.036), 0.9, "map",
-                           16, 2.5, yaw=math.radians(30.4), held=False),
-            DetectedObject(5, "mug", (1.6, 0.3, 0.95), (0.115, 0.085, 0.091), 0.8, "map", 9,
-                           2.6, yaw=math.radians(80.0), held=True))
-    msg_type, ros = encode(WorldObjects(2.6, objs))
-    back = decode(msg_type, msgs.deserialize(msgs.serialize(ros, msg_type), msg_type),
-                  TopicContext(T.WORLD_OBJECTS))
-    banana, mug = back.objects
-    assert banana.yaw == math.radians(30.4) and not banana.held
-    assert mug.yaw == math.radians(80.0) and mug.held  # exact, as world_state has it
-    assert mug.extent == pytest.approx((0.115, 0.085, 0.091))
-    q = ros.objects.detections[1].bbox.center.orientation
-    assert 2 * math.atan2(q.z, q.w) == pytest.approx(math.radians(80.0), abs=1e-12)

@@ -3,7 +3,6 @@ merging and eviction. The voxel grid is built by hand in the base frame."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -87,8 +86,6 @@ def detection(stamp: float, outline_map: np.ndarray, sensor: str = "cam",
 
 
 def world_state(tf: TfScript, bus: Bus | None = None, **overrides) -> WorldState:
-    # The lift tests judge one observation; the ghost tests below set their own.
-    overrides.setdefault("min_observations", 1)
     k = Intrinsics(width=CAM.width, height=CAM.height, fx=CAM.fx, fy=CAM.fy, cx=CAM.cx,
                    cy=CAM.cy)
     params = WorldStateParams(map_frame="map", base_frame="base_link",
@@ -201,106 +198,6 @@ def test_track_in_view_but_not_seen_is_evicted():
         assert len(ws.detected_objects) == 1
         feed(ws, stamp, grid_at(1.1, points),
              [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
-    assert ws.detected_objects == ()
-
-
-# -- tracks that stay true (issue 17 part 4) ---------------------------------------------
-
-def test_a_one_frame_false_detection_is_never_reported():
-    """A 'bowl' box over the mug for one frame lifts (it covers real voxels) and opens a
-    candidate track; it is never reported, and its first miss ends it. The mug is
-    reported from its min_observations-th observation on."""
-    points, outline = scene_map()
-    bus = Bus()
-    ws = world_state(make_tf(), bus, min_observations=3)
-    stamps = (1.0, 1.1, 1.2, 1.3, 1.4)
-    for i, t in enumerate(stamps):
-        dets = [detection(t, outline)]
-        if i == 0:
-            dets.append(detection(t, outline, label="bowl"))
-        feed(ws, t, grid_at(t, points), dets)
-        reported = bus.latest(ws.params.objects_topic).objects
-        assert "bowl" not in {o.label for o in reported}
-        assert [o.label for o in reported] == (["mug"] if i >= 2 else [])
-        if i == 0:
-            assert {tr.label for tr in ws.tracks.values()} == {"mug", "bowl"}
-    assert {tr.label for tr in ws.tracks.values()} == {"mug"}  # the ghost is gone
-    (mug,) = ws.detected_objects
-    assert mug.observations == len(stamps) and mug.held is False
-
-
-def test_two_tracks_of_one_object_merge_into_the_older():
-    from openral_cfg.components.world_state import Track
-
-    ws = world_state(make_tf(), min_observations=3)
-    a = Track(4, "mug", np.array([2.50, 0.10, 0.05]), np.full(3, 0.15), 0.9, 6, 1.0)
-    b = Track(9, "mug", np.array([2.55, 0.11, 0.05]), np.full(3, 0.15), 0.7, 1, 1.2)
-    c = Track(11, "bowl", np.array([2.52, 0.10, 0.05]), np.full(3, 0.15), 0.8, 4, 1.2)
-    ws.tracks = {4: a, 9: b, 11: c}
-    ws._merge_tracks()
-    assert sorted(ws.tracks) == [4, 11]  # another label never merges
-    kept = ws.tracks[4]
-    assert kept.observations == 7 and kept.last_seen == 1.2 and kept.confidence == 0.9
-    assert kept.xyz[0] == pytest.approx((6 * 2.50 + 2.55) / 7)
-
-
-def test_the_declared_track_is_held_not_lost():
-    """While the controller declares the mug grasped it is reported held and never
-    evicted, though the camera no longer sees it; withdrawn, it ages out as before."""
-    from openral_cfg.contracts.messages import GraspDeclaration
-
-    points, outline = scene_map()
-    bus = Bus()
-    ws = world_state(make_tf(), bus, evict_after_ticks=3, min_observations=1,
-                     grasp_topic="/openral/task/grasp")
-    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
-    (mug,) = ws.detected_objects
-    bus.publish("/openral/task/grasp", GraspDeclaration(1.05, mug.track_id, "mug", True, "tc"))
-    for k in range(6):  # frames that show a bowl in a corner and no mug
-        stamp = 1.1 + 0.02 * k
-        feed(ws, stamp, grid_at(1.1, points),
-             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
-        (held,) = bus.latest(ws.params.objects_topic).objects
-        assert held.track_id == mug.track_id and held.held
-    bus.publish("/openral/task/grasp", GraspDeclaration(1.3, mug.track_id, "mug", False, "tc"))
-    for k in range(3):
-        stamp = 1.3 + 0.02 * k
-        feed(ws, stamp, grid_at(1.3, points),
-             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
-    assert ws.detected_objects == ()
-
-
-def test_a_reported_track_hidden_from_the_detector_is_kept_until_depth_shows_it_gone():
-    """The detector stops seeing the mug (the arm in front of its camera): while the
-    depth cloud still shows the mug's top over its spot, no miss is counted; once the
-    cloud shows only the counter there, it is evicted after evict_after_ticks."""
-    from openral_cfg.contracts.messages import PointCloud
-
-    points, outline = scene_map()
-    counter_only = points[points[:, 2] < 0.9]
-    bus = Bus()
-    ws = world_state(make_tf(), bus, evict_after_ticks=3, min_observations=1,
-                     cloud_topic="/cloud")
-
-    def frame(t: float, cloud: np.ndarray, dets: list[Detection2D]) -> None:
-        bus.publish("/cloud", PointCloud(t, "depth", "map", cloud.astype(np.float32)))
-        feed(ws, t, grid_at(t, points), dets)
-
-    frame(1.0, points, [detection(1.0, outline)])
-    (mug,) = ws.detected_objects
-    truth = centre_of(OBJ_MAP)
-    assert mug.extent[2] == pytest.approx(0.115, abs=0.01)  # counter 0.89 to top 1.005
-    # Only the half of its side facing the sensor is in the cloud (no top: the sensor
-    # is below it), so the footprint is the near half, its centre up to r/2 short.
-    assert np.linalg.norm(np.array(mug.xyz[:2]) - truth[:2]) < 0.025
-    corner = Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", 0.0, 320, 240)
-    for k in range(6):
-        t = 1.1 + 0.02 * k
-        frame(t, points, [replace(corner, stamp=t)])
-        assert [o.track_id for o in ws.detected_objects] == [mug.track_id]
-    for k in range(3):
-        t = 1.3 + 0.02 * k
-        frame(t, counter_only, [replace(corner, stamp=t)])
     assert ws.detected_objects == ()
 
 
