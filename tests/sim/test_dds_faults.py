@@ -29,6 +29,8 @@ from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
 from openral_cfg.transport.dds import lease_domain_id, loopback_config
 
+pytestmark = pytest.mark.scenario
+
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
 PEER = ROOT / "tests" / "fixtures" / "dds" / "peer.py"

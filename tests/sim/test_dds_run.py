@@ -110,6 +110,7 @@ KILLS = ["mujoco_sim", "safety_kernel", "task_controller", "octomap_server", "vo
          "object_detector", "world_state"]
 
 
+@pytest.mark.scenario
 @pytest.mark.parametrize("victim", KILLS)
 def test_killing_a_process_fails_closed(victim: str) -> None:
     plan = _plan()
@@ -150,6 +151,7 @@ def test_killing_a_process_fails_closed(victim: str) -> None:
         assert report.kernel.accepted_commands <= round((kill_t + 2 * period) * 50) + 1
 
 
+@pytest.mark.scenario
 def test_a_run_over_its_wall_budget_is_stopped_and_reported() -> None:
     """The wall budget ends a run that takes too long: every process stopped by pid,
     exit 3, OR545 (here the budget is shorter than start-up itself)."""
@@ -212,6 +214,7 @@ def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
         lease.release()
 
 
+@pytest.mark.scenario
 def test_processes_end_by_themselves_when_the_run_itself_is_killed() -> None:
     """The run's own process dies (SIGKILL: no cleanup at all). Its children are in their
     own sessions, so nothing signals them: each notices it was orphaned and ends."""
@@ -312,6 +315,7 @@ def test_a_process_that_fails_at_start_ends_the_run_at_once(tmp_path: Path) -> N
     assert all(_gone(p.pid) for p in report.dds.processes)
 
 
+@pytest.mark.scenario
 def test_a_killed_voxel_bridge_with_the_voxel_check_on_stops_commands_at_the_deadline() -> None:
     """The voxel map goes stale over DDS: from the clear start (the voxel check allows it),
     the kernel forwards commands until world_voxel_deadline_s after the last grid, then none."""
