@@ -89,9 +89,18 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     lift = np.array([0.0, 0.0, lift_m])
     out: list[GraspChoice] = []
     down = np.array([0.0, 0.0, -1.0])
-    if overhead_free:
-        for tilt in tilts_rad:
-            if tilt and abs(float(closing @ forward)) > 0.5:
+    # Top-down with ``closing``, upright and tilted; then with the fingers a quarter turn
+    # round, upright only (a tilt about an axis along forward would be a roll), if the
+    # object may fit that way too (the width test above, on that axis): the hand's length
+    # and the fingers then lie clear of what is beside the object along the first axis
+    # (a voxel left where it stood before it was moved).
+    quarter = np.array([-closing[1], closing[0], 0.0])
+    axes = [(closing, tilts_rad, "")]
+    if float(np.abs(quarter) @ size) <= gripper.max_opening_m + resolution:
+        axes.append((quarter, (0.0,), ", fingers turned a quarter"))
+    for axis, tilts, turned in (axes if overhead_free else []):
+        for tilt in tilts:
+            if tilt and abs(float(axis @ forward)) > 0.5:
                 continue  # the tilt is about the closing axis; along forward it is a roll
             # As deep as the hand's underside allows: it stays hand_clearance_m above the
             # top, and a tilted hand's lower edge hangs lower by its half thickness.
@@ -105,9 +114,9 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             # same pads-across grasp, reached from a little closer.
             approach = down * np.cos(tilt) + forward * np.sin(tilt)
             out.append(GraspChoice(
-                "top_down", tcp, approach, closing, tcp - approach * pregrasp_m, tcp + lift,
+                "top_down", tcp, approach, axis, tcp - approach * pregrasp_m, tcp + lift,
                 size, "top-down: free space above the object"
-                + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "")))
+                + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "") + turned))
     # From the side: pointing from the base at the object, fingers closing across; high
     # on the object first (the wrist stays clear of the support). Horizontal first, then
     # pitched down about the closing axis, which raises the wrist and forearm behind the

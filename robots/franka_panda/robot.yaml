@@ -152,18 +152,33 @@ collision_geometry:
   - link_name: panda_link3
     shape: {shape: capsule, radius_m: 0.075, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.17, 0.0, 0.0, 0.0]
+  - link_name: panda_link3  # the elbow between joint 3 and joint 4
+    shape: {shape: capsule, radius_m: 0.065, length_m: 0.0825}
+    origin_xyz_rpy: [0.0, 0.0, 0.0, 0.0, 1.5707963268, 0.0]
   - link_name: panda_link4
     shape: {shape: capsule, radius_m: 0.075, length_m: 0.1456236588}
     origin_xyz_rpy: [0.0, 0.0, 0.0, 0.0, 1.5707963268, 2.1730836729]
   - link_name: panda_link5
     shape: {shape: capsule, radius_m: 0.07, length_m: 0.25}
     origin_xyz_rpy: [0.0, 0.02, -0.27, 0.0, 0.0, 0.0]
+  - link_name: panda_link5  # the forearm's lower housing, offset 7 cm from its axis
+    shape: {shape: capsule, radius_m: 0.05, length_m: 0.13}
+    origin_xyz_rpy: [0.0, 0.07, -0.23, 0.0, 0.0, 0.0]
   - link_name: panda_link6
     shape: {shape: capsule, radius_m: 0.07, length_m: 0.088}
     origin_xyz_rpy: [0.0, 0.0, -0.02, 0.0, 1.5707963268, 0.0]
   - link_name: panda_link7
     shape: {shape: capsule, radius_m: 0.08, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.04, 0.0, 0.0, 0.0]
+  - link_name: panda_hand  # the hand's box (5 x 19 x 6 cm), along the fingers' travel
+    shape: {shape: capsule, radius_m: 0.041, length_m: 0.17}
+    origin_xyz_rpy: [0.0, -0.085, 0.03, -1.5707963268, 0.0, 0.0]
+  - link_name: panda_leftfinger  # the finger's box; it slides with the finger joint
+    shape: {shape: capsule, radius_m: 0.016, length_m: 0.044}
+    origin_xyz_rpy: [0.0, 0.01, 0.005, 0.0, 0.0, 0.0]
+  - link_name: panda_rightfinger
+    shape: {shape: capsule, radius_m: 0.016, length_m: 0.044}
+    origin_xyz_rpy: [0.0, -0.01, 0.005, 0.0, 0.0, 0.0]
 allowed_collision_pairs:
   - [panda_link1, panda_link2]
   - [panda_link2, panda_link3]
@@ -175,6 +190,18 @@ allowed_collision_pairs:
   - [panda_link2, panda_link4]
   - [panda_link3, panda_link5]
   - [panda_link5, panda_link7]
+  # The hand is one rigid body with link7 (fixed joints through link8): its capsule and
+  # link7's always overlap. Each finger slides along the hand's y axis only, so its pose
+  # against that rigid body is set by its own joint (bounded by the envelope) and its
+  # capsule overlaps the hand's and link7's at every stroke. The two fingers travel
+  # toward each other on that one axis: closing on nothing brings their pads together
+  # by design. Every other pair with the hand or a finger stays checked (link1-link6).
+  - [panda_link7, panda_hand]
+  - [panda_hand, panda_leftfinger]
+  - [panda_hand, panda_rightfinger]
+  - [panda_link7, panda_leftfinger]
+  - [panda_link7, panda_rightfinger]
+  - [panda_leftfinger, panda_rightfinger]
 safety:
   max_joint_speed_factor: 0.5
   world_voxel_margin_m: 0.02

@@ -235,9 +235,15 @@ collision_geometry:
   - link_name: panda_link7
     shape: {shape: capsule, radius_m: 0.08, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.04, 0.0, 0.0, 0.0]
-  # The hand and the fingers have no capsule of their own: link7's covers the hand's
-  # middle but not its box's ends (2.5 cm out), and the fingers not at all. A known gap,
-  # measured by tests/unit/test_collision_model.py; docs/grab.md says why it is not closed.
+  - link_name: panda_hand  # the hand's box (5 x 19 x 6 cm), along the fingers' travel
+    shape: {shape: capsule, radius_m: 0.041, length_m: 0.17}
+    origin_xyz_rpy: [0.0, -0.085, 0.03, -1.5707963268, 0.0, 0.0]
+  - link_name: panda_leftfinger  # the finger's box; it slides with the finger joint
+    shape: {shape: capsule, radius_m: 0.016, length_m: 0.044}
+    origin_xyz_rpy: [0.0, 0.01, 0.005, 0.0, 0.0, 0.0]
+  - link_name: panda_rightfinger
+    shape: {shape: capsule, radius_m: 0.016, length_m: 0.044}
+    origin_xyz_rpy: [0.0, -0.01, 0.005, 0.0, 0.0, 0.0]
 allowed_collision_pairs:
   - [panda_link1, panda_link2]
   - [panda_link2, panda_link3]
@@ -249,6 +255,18 @@ allowed_collision_pairs:
   - [panda_link2, panda_link4]
   - [panda_link3, panda_link5]
   - [panda_link5, panda_link7]
+  # The hand is one rigid body with link7 (fixed joints through link8): its capsule and
+  # link7's always overlap. Each finger slides along the hand's y axis only, so its pose
+  # against that rigid body is set by its own joint (bounded by the envelope) and its
+  # capsule overlaps the hand's and link7's at every stroke. The two fingers travel
+  # toward each other on that one axis: closing on nothing brings their pads together
+  # by design. Every other pair with the hand or a finger stays checked (link1-link6).
+  - [panda_link7, panda_hand]
+  - [panda_hand, panda_leftfinger]
+  - [panda_hand, panda_rightfinger]
+  - [panda_link7, panda_leftfinger]
+  - [panda_link7, panda_rightfinger]
+  - [panda_leftfinger, panda_rightfinger]
 safety:
   max_joint_speed_factor: 0.5
   world_voxel_margin_m: 0.02
