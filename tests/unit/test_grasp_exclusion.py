@@ -420,6 +420,49 @@ def test_core_without_a_grid_placement_excludes_nothing() -> None:
     assert v.estop is not None and v.estop.links == ("panda_link7",)
 
 
+def test_core_lets_the_fingers_into_the_objects_cells_and_nothing_else() -> None:
+    """Fingers open (5 cm each) round a declared, verified object: the object's own cell
+    between the fingertips is left to the hand, but a cell 3 cm out and 4 cm below the
+    left finger's capsule, outside the object's box + 1 voxel, still stops that finger."""
+    m = _model(True)
+    names = m.tree.movable_names
+    q = np.array([{**HOME, "panda_finger_joint1": 0.05, "panda_finger_joint2": 0.05}.get(n, 0.0)
+                  for n in names])
+    poses = m.tree.link_poses(q)
+    hand = poses[0, m.tree.link_index["panda_hand"]]
+    _start, end = m.capsules.segments(poses)
+    tips = [end[0, m.capsules.links.index(f)] for f in ("panda_leftfinger", "panda_rightfinger")]
+    centre = (tips[0] + tips[1]) / 2
+    beside = tips[0] + 0.03 * hand[:3, 1] + 0.04 * hand[:3, 2]
+    side_idx = (10, 10, 10)
+    origin = beside - (np.array(side_idx) + 0.5) * RES  # the cell beside is centred there
+    obj_idx = tuple(int(c) for c in np.floor((centre - origin) / RES))
+    obj = DetectedObject(track_id=7, label="mug", xyz=tuple(centre), extent=(0.05, 0.05, 0.05),
+                         confidence=0.9, frame_id="map", observations=10, last_seen=0.0)
+
+    def run(*cells: tuple[int, int, int]):
+        occ = np.zeros(SHAPE, np.uint8)
+        for c in cells:
+            occ[c] = 1
+        grid = VoxelGrid(stamp=0.0, frame_id="base_link", origin=origin, resolution=RES,
+                         size=SHAPE, occupancy=occ)
+        return occ, decide(m, Memory.initial(m), Inputs(
+            now=0.0, state=JointState(0.0, names, q, 0 * q),
+            commands=(JointCommand(0.0, names, q, "test"),), grid=grid,
+            grid_from_base=np.eye(4), declarations=(DECL,),
+            tracks=WorldObjects(0.0, (obj,)), map_from_grid=IDENTITY))
+
+    occ, v = run(obj_idx, side_idx)
+    # The exclusion clears the object's cell and keeps the one beside the finger.
+    kept = exclude_object_cells(occ, origin, RES, IDENTITY, centre, np.full(3, 0.05))
+    assert not kept[obj_idx] and kept[side_idx]
+    assert v.memory.grasp is not None and v.exclusion_checks >= 1
+    assert v.estop is not None and v.estop.reason == Reason.WORLD_VOXEL
+    assert v.estop.links == ("panda_leftfinger",) and v.estop.cell == side_idx
+    _occ, v = run(obj_idx)
+    assert v.estop is None and v.forward is not None  # the object's own cell: the hand's
+
+
 def test_core_ignores_grasp_inputs_without_the_exclusion() -> None:
     """The baseline kernel (--no-enable-octomap-kernel-check) has no world check to narrow:
     declarations change nothing and leave no trace."""

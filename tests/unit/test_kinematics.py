@@ -79,7 +79,8 @@ def test_batched_equals_single(robot: RobotDescription) -> None:
 def test_capsule_segments_follow_links(robot: RobotDescription) -> None:
     tree = KinematicTree(robot.joints, robot.base_frame)
     caps = CapsuleSet(robot.collision_geometry, tree)
-    assert len(caps) == 9  # links 1-7, plus the elbow (link3) and forearm housing (link5)
+    # Links 1-7, the elbow (link3), the forearm housing (link5), the hand, two fingers.
+    assert len(caps) == 12
     poses = tree.link_poses(np.zeros(len(tree.movable_names)))
     start, end = caps.segments(poses)
     lengths = np.linalg.norm(end[0] - start[0], axis=1)
@@ -88,6 +89,24 @@ def test_capsule_segments_follow_links(robot: RobotDescription) -> None:
     # panda_link1's capsule starts 0.2 m below the link origin along its +z.
     l1 = poses[0, tree.link_index["panda_link1"]]
     np.testing.assert_allclose(start[0, 0], l1[:3, 3] - 0.2 * l1[:3, 2], atol=1e-12)
+
+
+def test_finger_capsules_slide_with_the_finger_joints(robot: RobotDescription) -> None:
+    """Each finger's capsule moves by its joint's stroke along the hand's y axis (the left
+    finger out along +y, the right along -y); no other capsule moves."""
+    tree = KinematicTree(robot.joints, robot.base_frame)
+    caps = CapsuleSet(robot.collision_geometry, tree)
+    q = np.zeros((2, len(tree.movable_names)))
+    q[:, tree.column("panda_joint4")] = -1.5
+    q[1, [tree.column("panda_finger_joint1"), tree.column("panda_finger_joint2")]] = (0.05, 0.03)
+    poses = tree.link_poses(q)
+    start, end = caps.segments(poses)
+    hand_y = poses[0, tree.link_index["panda_hand"], :3, 1]
+    moved = {"panda_leftfinger": 0.05 * hand_y, "panda_rightfinger": -0.03 * hand_y}
+    for i, link in enumerate(caps.links):
+        shift = moved.get(link, np.zeros(3))
+        np.testing.assert_allclose(start[1, i] - start[0, i], shift, atol=1e-12, err_msg=link)
+        np.testing.assert_allclose(end[1, i] - end[0, i], shift, atol=1e-12, err_msg=link)
 
 
 def test_unreachable_capsule_link_is_an_error(robot: RobotDescription) -> None:

@@ -137,7 +137,9 @@ def test_robot_yaml_validates_and_names_its_schema(robot):
     desc = _desc(robot)
     assert desc.name == robot
     assert desc.has_capsules
-    assert {g.link_name for g in desc.collision_geometry} == {f"panda_link{i}" for i in range(1, 8)}
+    assert {g.link_name for g in desc.collision_geometry} == {
+        *(f"panda_link{i}" for i in range(1, 8)), "panda_hand", "panda_leftfinger",
+        "panda_rightfinger"}
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

@@ -423,7 +423,35 @@ def test_no_verification_token_refuses_to_start(baseline_node: ComponentNode) ->
 def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
     p = SafetyKernelParams.model_validate(world_node.params)
     caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
-    assert len(caps) == 9
+    assert len(caps) == 12  # the nine arm capsules, the hand's and one per finger
+
+
+@pytest.mark.parametrize(("stroke", "stopped"), [(0.05, True), (0.0, False)])
+def test_a_finger_capsule_is_where_the_measured_finger_is(world_node: ComponentNode,
+                                                          stroke: float, stopped: bool) -> None:
+    """One occupied cell 3 cm out and 4 cm below the open left finger's capsule segment:
+    with the finger measured (and commanded) open the kernel stops on that finger; with
+    it closed, 5 cm further in, the same cell is out of every capsule's reach."""
+    rig = Rig(world_node)
+    open_q = rig.q(panda_finger_joint1=0.05, panda_finger_joint2=0.05)
+    poses = rig.kernel.tree.link_poses(open_q)
+    hand = poses[0, rig.kernel.tree.link_index["panda_hand"]]
+    _start, end = rig.kernel.capsules.segments(poses)
+    tip = end[0, rig.kernel.capsules.links.index("panda_leftfinger")]
+    cell_centre = tip + 0.03 * hand[:3, 1] + 0.04 * hand[:3, 2]  # out along y, down along z
+    idx = (10, 10, 10)
+    occ = np.zeros(SHAPE, np.uint8)
+    occ[idx] = 1
+    q = rig.q(panda_finger_joint1=stroke, panda_finger_joint2=stroke)
+    rig.state(0.0, q)
+    rig.grid(0.0, occ, origin=cell_centre - (np.array(idx) + 0.5) * RES)
+    rig.command(0.0, q)
+    out, status = rig.tick(0.0)
+    if stopped:
+        assert out == [] and status[0].state == "estop" and status[0].kind == "world"
+        assert status[0].links == ("panda_leftfinger",) and status[0].cell == idx
+    else:
+        assert len(out) == 1 and status == []
 
 
 def test_a_measured_joint_past_its_limit_estops_without_a_command(

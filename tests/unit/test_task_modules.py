@@ -131,6 +131,28 @@ def test_grasp_options_top_down_first_then_side() -> None:
         upright.tcp[2] + 0.10)
 
 
+def test_top_down_also_offered_with_the_fingers_a_quarter_turn_round() -> None:
+    """After the upright and tilted grasps closing across the approach, one upright
+    top-down grasp closing along it (the pads toward and away from the base), before any
+    side grasp; not offered for an object too long that way for the open gripper."""
+    centre = np.array([1.6, 0.3, 0.95])
+    opts = grasp_options(centre, np.array([0.15, 0.15, 0.15]), 0.05, np.array([1.0, 0.3]),
+                         GRIPPER, overhead_free=True, tilts_rad=(0.0, 0.3), min_grip_m=0.02)
+    assert not isinstance(opts, GraspRefusal)
+    kinds = [(o.kind, tuple(np.round(o.closing, 9)), "quarter" in o.reason) for o in opts]
+    assert kinds[:3] == [("top_down", (0, 1, 0), False), ("top_down", (0, 1, 0), False),
+                         ("top_down", (-1, 0, 0), True)]
+    assert {k[0] for k in kinds[3:]} == {"side"}
+    quarter = opts[2]
+    np.testing.assert_allclose(quarter.approach, [0, 0, -1])
+    np.testing.assert_allclose(quarter.tcp, opts[0].tcp)  # the same pads' centre
+    # 22 cm along the approach (17 cm estimated): wider than the 10 cm opening + a voxel.
+    long_way = grasp_options(centre, np.array([0.22, 0.12, 0.15]), 0.05, np.array([1.0, 0.3]),
+                             GRIPPER, overhead_free=True, tilts_rad=(0.0,))
+    assert not isinstance(long_way, GraspRefusal)
+    assert not any("quarter" in o.reason for o in long_way)
+
+
 def test_grasp_options_only_side_under_a_shelf() -> None:
     pts = np.array([[1.6, 0.3, 1.2]])  # a voxel 20 cm above the object's top
     centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
