@@ -429,9 +429,10 @@ def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
 @pytest.mark.parametrize(("stroke", "stopped"), [(0.05, True), (0.0, False)])
 def test_a_finger_capsule_is_where_the_measured_finger_is(world_node: ComponentNode,
                                                           stroke: float, stopped: bool) -> None:
-    """One occupied cell 3 cm out and 4 cm below the open left finger's capsule segment:
-    with the finger measured (and commanded) open the kernel stops on that finger; with
-    it closed, 5 cm further in, the same cell is out of every capsule's reach."""
+    """One occupied cell 3 cm out and 4 cm below the open left finger's capsule segment,
+    and no command at all: with the finger measured open (joint states only) the kernel
+    stops on that finger; measured closed, 5 cm further in, the same cell is out of every
+    capsule's reach."""
     rig = Rig(world_node)
     open_q = rig.q(panda_finger_joint1=0.05, panda_finger_joint2=0.05)
     poses = rig.kernel.tree.link_poses(open_q)
@@ -445,13 +446,14 @@ def test_a_finger_capsule_is_where_the_measured_finger_is(world_node: ComponentN
     q = rig.q(panda_finger_joint1=stroke, panda_finger_joint2=stroke)
     rig.state(0.0, q)
     rig.grid(0.0, occ, origin=cell_centre - (np.array(idx) + 0.5) * RES)
-    rig.command(0.0, q)
     out, status = rig.tick(0.0)
+    assert out == []
     if stopped:
-        assert out == [] and status[0].state == "estop" and status[0].kind == "world"
+        assert status[0].state == "estop" and status[0].kind == "world"
         assert status[0].links == ("panda_leftfinger",) and status[0].cell == idx
+        assert "measured" in status[0].detail
     else:
-        assert len(out) == 1 and status == []
+        assert status == [] and rig.kernel.estop is None
 
 
 def test_a_measured_joint_past_its_limit_estops_without_a_command(
