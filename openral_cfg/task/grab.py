@@ -369,33 +369,43 @@ class GrabTask:
         overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
                                     vox.resolution)
         reasons: list[str] = []
-        attempts = 0
-        for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
-                                        cfg.standoff_distances, base_yaw=base_now[2]):
-            if not omap.contains(cand[0], cand[1]) or not footprint.free(omap, *cand):
-                continue
-            # The base path first: it is cheap, and without one no arm plan matters.
-            path = plan_base_path(omap, footprint, base_now, cand)
-            if path is None:
-                reasons.append("no free base path")
-                continue
-            options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
-                                    cfg.gripper, overhead_free=overhead,
-                                    tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
-                                    side_pitches_rad=cfg.side_pitches_rad,
-                                    lift_m=cfg.lift_m)
-            if isinstance(options, GraspRefusal):
-                return options.reason
-            for grasp in options:
-                if attempts >= cfg.max_arm_attempts:
-                    break
-                if not self._within_reach(cand, grasp):
-                    reasons.append("beyond the arm's reach")
+        paths: dict[tuple[float, float, float], list[tuple[float, float, float]] | None] = {}
+        # Every standoff with the grasps closing across the approach first; the ones with
+        # the fingers a quarter turn round only if none of those gives a plan (they put a
+        # finger toward the base, where a handle may be that a voxel box does not show).
+        for turned in (False, True):
+            attempts = 0
+            for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
+                                            cfg.standoff_distances, base_yaw=base_now[2]):
+                if not omap.contains(cand[0], cand[1]) or not footprint.free(omap, *cand):
                     continue
-                attempts += 1
-                plan = self._arm_plan(obs, cand, path, grasp, vox, m, reasons)
-                if plan is not None:
-                    return plan
+                # The base path first: it is cheap, and without one no arm plan matters.
+                if cand not in paths:
+                    paths[cand] = plan_base_path(omap, footprint, base_now, cand)
+                    if paths[cand] is None:
+                        reasons.append("no free base path")
+                path = paths[cand]
+                if path is None:
+                    continue
+                options = grasp_options(centre, extent, vox.resolution, np.array(cand[:2]),
+                                        cfg.gripper, overhead_free=overhead,
+                                        tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
+                                        side_pitches_rad=cfg.side_pitches_rad,
+                                        lift_m=cfg.lift_m)
+                if isinstance(options, GraspRefusal):
+                    return options.reason
+                for grasp in options:
+                    if grasp.turned != turned:
+                        continue
+                    if attempts >= cfg.max_arm_attempts:
+                        break
+                    if not self._within_reach(cand, grasp):
+                        reasons.append("beyond the arm's reach")
+                        continue
+                    attempts += 1
+                    plan = self._arm_plan(obs, cand, path, grasp, vox, m, reasons)
+                    if plan is not None:
+                        return plan
         detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
         return ("no standoff pose with a free footprint, a base path and a reachable, "
                 f"collision-free arm ({detail or 'every footprint collides'})")

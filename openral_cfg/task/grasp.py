@@ -45,6 +45,7 @@ class GraspChoice:
     lift: np.ndarray  # (3,) tcp raised by the lift height
     est_size: np.ndarray  # (3,) estimated object size
     reason: str
+    turned: bool = False  # top-down with the fingers a quarter turn round (a fallback)
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # round, upright only (a tilt about an axis along forward would be a roll), if the
     # object may fit that way too (the width test above, on that axis): the hand's length
     # and the fingers then lie clear of what is beside the object along the first axis
-    # (a voxel left where it stood before it was moved).
+    # (a voxel left where it stood before it was moved). Those are marked ``turned``: the
+    # planner tries them only after every other grasp from every standoff.
     quarter = np.array([-closing[1], closing[0], 0.0])
     axes = [(closing, tilts_rad, "")]
     if float(np.abs(quarter) @ size) <= gripper.max_opening_m + resolution:
@@ -116,7 +118,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             out.append(GraspChoice(
                 "top_down", tcp, approach, axis, tcp - approach * pregrasp_m, tcp + lift,
                 size, "top-down: free space above the object"
-                + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "") + turned))
+                + (f", tilted {np.degrees(tilt):.0f} deg" if tilt else "") + turned,
+                bool(turned)))
     # From the side: pointing from the base at the object, fingers closing across; high
     # on the object first (the wrist stays clear of the support). Horizontal first, then
     # pitched down about the closing axis, which raises the wrist and forearm behind the

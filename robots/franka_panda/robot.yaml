@@ -171,8 +171,8 @@ collision_geometry:
     shape: {shape: capsule, radius_m: 0.08, length_m: 0.17}
     origin_xyz_rpy: [0.0, 0.0, -0.04, 0.0, 0.0, 0.0]
   - link_name: panda_hand  # the hand's box (5 x 19 x 6 cm), along the fingers' travel
-    shape: {shape: capsule, radius_m: 0.041, length_m: 0.17}
-    origin_xyz_rpy: [0.0, -0.085, 0.03, -1.5707963268, 0.0, 0.0]
+    shape: {shape: capsule, radius_m: 0.0445, length_m: 0.15}
+    origin_xyz_rpy: [0.0, -0.075, 0.03, -1.5707963268, 0.0, 0.0]
   - link_name: panda_leftfinger  # the finger's box; it slides with the finger joint
     shape: {shape: capsule, radius_m: 0.016, length_m: 0.044}
     origin_xyz_rpy: [0.0, 0.01, 0.005, 0.0, 0.0, 0.0]
