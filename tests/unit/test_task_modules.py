@@ -133,8 +133,9 @@ def test_grasp_options_top_down_first_then_side() -> None:
 
 def test_top_down_also_offered_with_the_fingers_a_quarter_turn_round() -> None:
     """After the upright and tilted grasps closing across the approach, one upright
-    top-down grasp closing along it (the pads toward and away from the base), before any
-    side grasp; not offered for an object too long that way for the open gripper."""
+    top-down grasp closing along it (the pads toward and away from the base), marked
+    ``turned`` (the planner tries it only after every other grasp from every standoff);
+    not offered for an object too long that way for the open gripper."""
     centre = np.array([1.6, 0.3, 0.95])
     opts = grasp_options(centre, np.array([0.15, 0.15, 0.15]), 0.05, np.array([1.0, 0.3]),
                          GRIPPER, overhead_free=True, tilts_rad=(0.0, 0.3), min_grip_m=0.02)
@@ -144,6 +145,7 @@ def test_top_down_also_offered_with_the_fingers_a_quarter_turn_round() -> None:
                          ("top_down", (-1, 0, 0), True)]
     assert {k[0] for k in kinds[3:]} == {"side"}
     quarter = opts[2]
+    assert [o.turned for o in opts] == [False, False, True] + [False] * (len(opts) - 3)
     np.testing.assert_allclose(quarter.approach, [0, 0, -1])
     np.testing.assert_allclose(quarter.tcp, opts[0].tcp)  # the same pads' centre
     # 22 cm along the approach (17 cm estimated): wider than the 10 cm opening + a voxel.
