@@ -193,8 +193,8 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
     the new position. It then either lifts the mug, or (when the track's new position is
     off by more than the pads' ~1 cm of slack and a finger lands on the rim, or, with the
     fingers a quarter turn round because the cells where the mug stood are still in the
-    map, on its handle) aborts at the approach without closing. The kernel may stop a finger that the rim forced past
-    its limit (as it must); nothing else may trip it."""
+    map, on its handle) aborts at the approach without closing. The kernel may stop a
+    finger that the rim forced past its limit (as it must); nothing else may trip it."""
     from openral_cfg.runtime import executor as executor_mod
     from openral_cfg.runtime.bus import Bus
     from openral_cfg.runtime.component import RuntimeContext
