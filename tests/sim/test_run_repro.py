@@ -77,9 +77,16 @@ def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
     assert estop.links and estop.cell is not None
     assert estop.min_distance_m is not None and estop.min_distance_m < 0.02
     assert outcome.report.kernel.accepted_commands == 0  # nothing ever reached the robot
-    # The compiler predicted it (OR455), naming the link the kernel tripped on.
+    # The compiler predicted it (OR455), naming the link the kernel tripped on: one of the
+    # open fingers, both 1.0 cm over the counter (equal to ~1e-12 m, so either may be
+    # named first, and either may be the one the kernel meets).
     (predicted,) = [d for d in plan.diagnostics if d.code == "OR455"]
-    assert f", {estop.links[0]} is 3.0 cm from counter_back_top;" in predicted.message
+    fingers = ["panda_leftfinger", "panda_rightfinger"]
+    assert estop.links[0] in fingers
+    fingers.remove(estop.links[0])
+    named = [f", {a} is 1.0 cm from counter_back_top (also {b} 1.0 cm, panda_link7 3.0 cm,"
+             for a, b in ((estop.links[0], fingers[0]), (fingers[0], estop.links[0]))]
+    assert any(n in predicted.message for n in named), predicted.message
     # And the text report says it in words, in the kernel's terms.
     half = 0.05 * math.sqrt(3) / 2
     assert estop.margin_m == 0.02 and estop.voxel_half_diagonal_m == pytest.approx(half)

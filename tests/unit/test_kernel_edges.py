@@ -169,6 +169,20 @@ def test_the_compiled_kernel_carries_the_pinned_numbers() -> None:
 
 # -- position limits, commanded ------------------------------------------------------------
 
+# At joint6's lower limit (-1 deg) the wrist folds the hand back onto the forearm: the hand's
+# capsule overlaps link5's by 2.9 cm at home's joint7 (by more at any other joint7), and
+# MuJoCo's own hand and link5 geoms touch there too (-2 mm at joint6 = 0). That edge is
+# checked with the self check on (exactly that overlap, no envelope finding) and then
+# with the envelope alone (the limit itself passes); just past it, the envelope trips first.
+FOLDS_ONTO_ITSELF = {("panda_joint6", "lo")}
+
+
+def _only_the_fold(v) -> bool:
+    (f,) = v.findings
+    return (f.outcome, f.reason, f.links) == ("estop", Reason.SELF_COLLISION,
+                                              ("panda_link5", "panda_hand"))
+
+
 @pytest.mark.parametrize(("name", "side"), LIMITS)
 def test_a_command_at_each_position_limit_passes_and_just_past_it_estops(name: str,
                                                                          side: str) -> None:
@@ -183,6 +197,11 @@ def test_a_command_at_each_position_limit_passes_and_just_past_it_estops(name: s
     at = measured.copy()
     at[i] = limit
     v = decide(m, Memory.initial(m), Inputs(0.0, js(m, 0.0, measured), (jc(m, 0.0, at),)))
+    if (name, side) in FOLDS_ONTO_ITSELF:
+        # The envelope lets the limit through; what stops it is the hand on the forearm.
+        assert v.forward is None and _only_the_fold(v)
+        v = decide(replace(m, checks=frozenset({"envelope"})), Memory.initial(m),
+                   Inputs(0.0, js(m, 0.0, measured), (jc(m, 0.0, at),)))
     assert v.forward is not None and v.findings == ()
     past = measured.copy()
     past[i] = limit - inward * EPS
@@ -282,6 +301,10 @@ def test_a_measured_joint_within_its_slack_is_tolerated_past_it_estops(name: str
     q = home(m)
     q[i] = limit + outward * 0.95 * slack
     v = decide(m, Memory.initial(m), Inputs(0.0, js(m, 0.0, q)))
+    if (name, side) in FOLDS_ONTO_ITSELF:
+        assert _only_the_fold(v)  # tolerated by the envelope; the self check stops it
+        v = decide(replace(m, checks=frozenset({"envelope"})), Memory.initial(m),
+                   Inputs(0.0, js(m, 0.0, q)))
     assert v.findings == () and v.estop is None
     q[i] = limit + outward * 1.05 * slack
     v = decide(m, Memory.initial(m), Inputs(0.0, js(m, 0.0, q)))
@@ -312,7 +335,9 @@ def _beyond(m: KernelModel, q: np.ndarray, link: str, end: bool, d: float) -> np
 
 
 @pytest.mark.parametrize("res", [0.02, 0.05, 0.1])
-@pytest.mark.parametrize(("link", "end"), [("panda_link7", True), ("panda_link1", False)])
+# The hand's end (its box's side, along the fingers' travel): beyond link7's end, the cell
+# now sits nearer a finger than link7.
+@pytest.mark.parametrize(("link", "end"), [("panda_hand", True), ("panda_link1", False)])
 def test_world_voxel_trips_just_inside_margin_plus_half_diagonal(res: float, link: str,
                                                                  end: bool) -> None:
     """A cell counts as touching a capsule when its centre is closer than radius + margin

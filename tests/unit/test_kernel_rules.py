@@ -106,20 +106,23 @@ def test_every_finding_says_exactly_what_happened() -> None:
     ]
     for mm, inputs, want in cases:
         assert _details(mm, inputs) == [want]
-    # The world voxel hit, measured and commanded.
-    reach = 0.08 + MARGIN_M + math.sqrt(3) / 2 * 0.05
-    g = one_cell(0.0, _beyond(w, q, "panda_link7", True, reach - 0.0005))
+    # The world voxel hit, measured and commanded: a cell beyond the end of the hand's
+    # capsule (radius 4.45 cm; beyond link7's end the cell would now be nearest a finger).
+    reach = 0.0445 + MARGIN_M + math.sqrt(3) / 2 * 0.05
+    g = one_cell(0.0, _beyond(w, q, "panda_hand", True, reach - 0.0005))
     assert _details(w, Inputs(0.0, js(m, 0.0, q), (), g, np.eye(4))) == [
-        ("estop", Reason.WORLD_VOXEL, "panda_link7 within 0.02 m of occupied cell (0, 0, 0) "
+        ("estop", Reason.WORLD_VOXEL, "panda_hand within 0.02 m of occupied cell (0, 0, 0) "
          "at the measured configuration")]
     # With a command in the same tick (both configurations in one batch): still measured.
     assert _details(w, Inputs(0.0, js(m, 0.0, q), (jc(m, 0.0, q),), g, np.eye(4))) == [
-        ("estop", Reason.WORLD_VOXEL, "panda_link7 within 0.02 m of occupied cell (0, 0, 0) "
+        ("estop", Reason.WORLD_VOXEL, "panda_hand within 0.02 m of occupied cell (0, 0, 0) "
          "at the measured configuration")]
     back = q.copy()
-    back[j4] += 0.02
+    # Joint1 swings the hand's end off the cell (joint4 moves it across the hand's axis,
+    # where 0.02 rad changes its distance by less than 0.1 mm).
+    back[col(m, "panda_joint1")] += 0.02
     assert _details(w, Inputs(0.0, js(m, 0.0, back), (jc(m, 0.0, q),), g, np.eye(4))) == [
-        ("estop", Reason.WORLD_VOXEL, "panda_link7 within 0.02 m of occupied cell (0, 0, 0) "
+        ("estop", Reason.WORLD_VOXEL, "panda_hand within 0.02 m of occupied cell (0, 0, 0) "
          "at the commanded configuration")]
 
 
@@ -242,7 +245,7 @@ def test_the_model_checks_voxels_only_when_enabled_and_listed() -> None:
     on = _with_posture(w, grasp_exclusion=True, grasp_links=hand)
     assert on.grasp and on.hand.dtype == bool
     assert [link for link, h in zip(on.capsules.links, on.hand, strict=True) if h] == [
-        "panda_link7"]
+        "panda_link7", "panda_hand"]
 
 
 def test_memory_starts_with_nothing_commanded_and_reset_clears_the_latch() -> None:
@@ -323,8 +326,10 @@ def test_a_bad_state_is_not_checked_against_the_world_either() -> None:
     assert decide(w, Memory.initial(w), Inputs(0.0, js(w, 0.0, bad), (), g,
                                                np.eye(4))).findings == ()
     # The same grid with a good zero state: the measured check trips (the cell is real;
-    # the envelope check is left out here since joint4's range excludes 0).
-    noenv = replace(w, checks=frozenset({"self_collision", "world_voxel"}))
+    # the envelope check is left out here since joint4's range excludes 0, and the self
+    # check since at joint6 = 0 the hand's capsule overlaps link5's, which it would report
+    # first).
+    noenv = replace(w, checks=frozenset({"world_voxel"}))
     assert only(decide(noenv, Memory.initial(w), Inputs(0.0, js(w, 0.0, zero), (), g,
                                                         np.eye(4)))) == ("estop",
                                                                          Reason.WORLD_VOXEL)

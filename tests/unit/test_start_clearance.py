@@ -18,6 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from panda_mobile_model import LINK_TO_BODY
 
 from openral_cfg import facts_cache
 from openral_cfg.compiler.start_check import SceneClearance
@@ -127,10 +128,17 @@ def _ground_truth(start: str | None, home: dict[str, float] | None = None
     mujoco.mj_forward(world.model, world.data)
     segments, links = [], []
     for g in description.collision_geometry:
-        # The MJCF body of a link is the one its parent joint's sim joint moves (OR313).
+        # The MJCF body of a link is the one its parent joint's sim joint moves (OR313);
+        # the hand hangs off fixed joints, so its body is named (robot.yaml's header: link
+        # frames equal the MJCF body frames), not found through a joint.
         joint = next(j for j in description.joints if j.child_link == g.link_name)
-        assert joint.sim_joint_name is not None
-        body = world.model.jnt_bodyid[world.joint_id(joint.sim_joint_name)]
+        if joint.joint_type == "fixed":
+            body = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_BODY,
+                                     LINK_TO_BODY[g.link_name])
+            assert body >= 0, g.link_name
+        else:
+            assert joint.sim_joint_name is not None
+            body = world.model.jnt_bodyid[world.joint_id(joint.sim_joint_name)]
         rot, pos = world.data.xmat[body].reshape(3, 3), world.data.xpos[body]
         xyz = np.array(g.origin_xyz_rpy[:3])
         axis = rpy_to_matrix(g.origin_xyz_rpy[3:])[:, 2]
@@ -188,17 +196,25 @@ def test_home_values_of_base_joints_move_the_base(cache: Path) -> None:
 
 def test_default_start_is_inside_the_reach_and_clear_is_not(cache: Path) -> None:
     """The seed's repro, in numbers: at the default start the wrist capsule is 3.0 cm
-    above the counter top, inside 2 cm + half a 5 cm voxel diagonal (6.33 cm); 28 cm
-    back every capsule is outside it."""
+    above the counter top and the open fingers 1.0 cm, the hand's box 5.9 cm, all inside
+    2 cm + half a 5 cm voxel diagonal (6.33 cm); 28 cm back every capsule is outside it."""
     reach = 0.02 + 0.05 * math.sqrt(3) / 2
     found = _measured()
     default, clear = found.at(None), found.at("clear")
     assert default is not None and clear is not None
+    by_link = {c.link: c for c in default.capsules}
+    expected = {"panda_link7": 0.0303, "panda_hand": 0.0588, "panda_leftfinger": 0.0099,
+                "panda_rightfinger": 0.0099}
+    for link, clearance in expected.items():
+        assert by_link[link].nearest == "counter_back_top", link
+        assert by_link[link].clearance_m == pytest.approx(clearance, abs=5e-4), link
+    # The two fingers hang symmetrically over the counter (equal to ~1e-12 m): the nearest
+    # is one of them, whichever rounding favours.
     nearest = default.nearest()
-    assert nearest is not None and nearest.link == "panda_link7"
+    assert nearest is not None and nearest.link in ("panda_leftfinger", "panda_rightfinger")
     assert nearest.nearest == "counter_back_top"
-    assert nearest.clearance_m == pytest.approx(0.0303, abs=5e-4)
-    assert [c.link for c in default.capsules if c.clearance_m < reach] == ["panda_link7"]
+    assert nearest.clearance_m == pytest.approx(0.0099, abs=5e-4)
+    assert [c.link for c in default.capsules if c.clearance_m < reach] == list(expected)
     assert min(c.clearance_m for c in clear.capsules) > reach + 0.07
     assert default.pose.xyz == (1.08, 0.0, 0.0) and clear.pose.xyz == (0.80, 0.0, 0.0)
 
