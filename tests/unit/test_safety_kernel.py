@@ -451,11 +451,12 @@ def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
     caps = CapsuleSet(p.collision_geometry, KinematicTree(p.joints, p.base_frame))
     raw = yaml.safe_load((ROBOTS / "panda_mobile" / "robot.yaml").read_text())
     geoms = raw["collision_geometry"]
-    assert len(caps) == len(geoms) == 9
+    assert len(caps) == len(geoms) == 12  # nine arm capsules, the hand's, one per finger
     assert caps.links == tuple(g["link_name"] for g in geoms)
     assert caps.links == ("panda_link1", "panda_link2", "panda_link3", "panda_link3",
                           "panda_link4", "panda_link5", "panda_link5", "panda_link6",
-                          "panda_link7")
+                          "panda_link7", "panda_hand", "panda_leftfinger",
+                          "panda_rightfinger")
     for i, g in enumerate(geoms):
         shape, origin = g["shape"], g.get("origin_xyz_rpy", [0.0] * 6)
         assert shape["shape"] == "capsule"
@@ -469,6 +470,36 @@ def test_capsule_set_in_kernel_matches_robot(world_node: ComponentNode) -> None:
     np.testing.assert_array_equal(kernel_caps.radius, caps.radius)
     np.testing.assert_array_equal(kernel_caps.local_a, caps.local_a)
     np.testing.assert_array_equal(kernel_caps.local_b, caps.local_b)
+
+
+@pytest.mark.parametrize(("stroke", "stopped"), [(0.05, True), (0.0, False)])
+def test_a_finger_capsule_is_where_the_measured_finger_is(world_node: ComponentNode,
+                                                          stroke: float, stopped: bool) -> None:
+    """One occupied cell 3 cm out and 4 cm below the open left finger's capsule segment,
+    and no command at all: with the finger measured open (joint states only) the kernel
+    stops on that finger; measured closed, 5 cm further in, the same cell is out of every
+    capsule's reach."""
+    rig = Rig(world_node)
+    open_q = rig.q(panda_finger_joint1=0.05, panda_finger_joint2=0.05)
+    poses = rig.kernel.tree.link_poses(open_q)
+    hand = poses[0, rig.kernel.tree.link_index["panda_hand"]]
+    _start, end = rig.kernel.capsules.segments(poses)
+    tip = end[0, rig.kernel.capsules.links.index("panda_leftfinger")]
+    cell_centre = tip + 0.03 * hand[:3, 1] + 0.04 * hand[:3, 2]  # out along y, down along z
+    idx = (10, 10, 10)
+    occ = np.zeros(SHAPE, np.uint8)
+    occ[idx] = 1
+    q = rig.q(panda_finger_joint1=stroke, panda_finger_joint2=stroke)
+    rig.state(0.0, q)
+    rig.grid(0.0, occ, origin=cell_centre - (np.array(idx) + 0.5) * RES)
+    out, status = rig.tick(0.0)
+    assert out == []
+    if stopped:
+        assert status[0].state == "estop" and status[0].kind == "world"
+        assert status[0].links == ("panda_leftfinger",) and status[0].cell == idx
+        assert "measured" in status[0].detail
+    else:
+        assert status == [] and rig.kernel.estop is None
 
 
 def test_a_measured_joint_past_its_limit_estops_without_a_command(
