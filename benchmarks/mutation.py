@@ -49,6 +49,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     ),
     "openral_cfg/safety/posture.py": (
         "tests/unit/test_posture.py",
+        "tests/unit/test_safety_kernel.py",  # posture_problems, since issue 19 moved it here
         "tests/unit/test_kernel_edges.py",
         "tests/unit/test_grasp_exclusion.py",
     ),

@@ -360,6 +360,10 @@ def test_world_voxel_trips_just_inside_margin_plus_half_diagonal(res: float, lin
         assert f is not None and f.links == (link,) and f.cell == (0, 0, 0)
         assert f.kind == "world" and "measured" in f.detail
         assert f.min_distance_m == pytest.approx(MARGIN_M + delta, abs=1e-9)
+        # The numbers the E-stop sentence prints (issue 21): the check's own margin and half
+        # a voxel diagonal at this grid's resolution, exactly.
+        assert f.margin_m == MARGIN_M
+        assert f.voxel_half_diagonal_m == pytest.approx(math.sqrt(3) / 2 * res, abs=1e-12)
 
 
 def test_world_voxel_measured_without_a_command_and_commanded_alone() -> None:
