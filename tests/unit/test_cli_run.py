@@ -15,8 +15,6 @@ from openral_cfg.compiler.plan import RuntimePlan, plan_to_json, seal
 from openral_cfg.compiler.verify import Basis, kernel_wiring_problems, verify_plan
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
-from openral_cfg.runtime import component as component_mod
-from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.trust import find_basis
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -29,24 +27,6 @@ def plan() -> RuntimePlan:
     compiled = compile_robot("panda_mobile", ROBOTS, LaunchOptions(enable_octomap=True))
     assert compiled.plan is not None, compiled.diagnostics
     return compiled.plan
-
-
-@pytest.fixture
-def nothing_built(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    """Record any attempt to build or construct a component (there must be none)."""
-    calls: list[str] = []
-
-    def no_build(*args: Any, **kwargs: Any) -> Any:
-        calls.append("build")
-        raise AssertionError("executor.build called for a rejected plan")
-
-    def no_init(self: Any, node: Any, ctx: Any) -> None:
-        calls.append(node.name)
-        raise AssertionError("component constructed for a rejected plan")
-
-    monkeypatch.setattr(executor_mod, "build", no_build)
-    monkeypatch.setattr(component_mod.Component, "__init__", no_init)
-    return calls
 
 
 def _weaken(plan: RuntimePlan) -> RuntimePlan:

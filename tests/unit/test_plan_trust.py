@@ -27,8 +27,6 @@ from openral_cfg.compiler.signing import (
 from openral_cfg.compiler.verify import kernel_wiring_problems
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
-from openral_cfg.runtime import component as component_mod
-from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.safety.verification import PlanVerification
 from openral_cfg.trust import find_basis, verify_for_run
 
@@ -45,23 +43,6 @@ def plan() -> RuntimePlan:
     assert compiled.plan is not None, compiled.diagnostics
     assert compiled.plan.kernel.world_voxel_enabled
     return compiled.plan
-
-
-@pytest.fixture
-def nothing_built(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    calls: list[str] = []
-
-    def no_build(*args: Any, **kwargs: Any) -> Any:
-        calls.append("build")
-        raise AssertionError("executor.build called for a refused plan")
-
-    def no_init(self: Any, node: Any, ctx: Any) -> None:
-        calls.append(node.name)
-        raise AssertionError("component constructed for a refused plan")
-
-    monkeypatch.setattr(executor_mod, "build", no_build)
-    monkeypatch.setattr(component_mod.Component, "__init__", no_init)
-    return calls
 
 
 def _with_kernel(plan: RuntimePlan, params: dict[str, Any], subscribes: Any = None,
