@@ -39,7 +39,10 @@ def test_an_estop_exits_4_with_the_estop_in_one_sentence() -> None:
     assert len(lines) == 1, err
     assert re.fullmatch(
         r"openral run: not done: the kernel E-stopped the robot: E-stop at step 1 "
-        r"\(t=0\.000 s\): panda_link7 is \d\.\d cm from a voxel \(cell \d+, \d+, \d+\); "
+        # The open fingers are nearest the counter (issue 18's finger capsules); the two
+        # tie to 1e-12 m, so either may be the one the kernel names.
+        r"\(t=0\.000 s\): panda_(left|right)finger is \d\.\d cm from a voxel "
+        r"\(cell \d+, \d+, \d+\); "
         r"the margin is 6\.3 cm \(2\.0 cm plus half a 5\.0 cm voxel's diagonal\)", lines[0])
 
 
