@@ -198,6 +198,9 @@ def test_wrong_camera_stamp_makes_the_grab_refuse(monkeypatch: pytest.MonkeyPatc
     assert not outcome.report.recall.found  # type: ignore[union-attr]
 
 
+# A grab scenario each (the apple's plan search with the hand in the kernel's model takes
+# over a minute): run by `.ci/run` after the suite, with `pytest -m scenario`.
+@pytest.mark.scenario
 @pytest.mark.parametrize(("label", "body", "kind"), [
     ("apple", "obj_apple", "top_down"), ("can", "obj_can", "top_down"),
     ("bottle", "obj_bottle", "side")])
