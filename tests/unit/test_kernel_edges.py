@@ -858,3 +858,15 @@ def test_testable_link_pairs_counts_links_and_untested_pairs() -> None:
     everything = [("a", "b"), ("a", "c"), ("a", "d"), ("b", "c"), ("b", "d"), ("c", "d")]
     assert testable_link_pairs(geoms, everything) == (4, 0)
     assert testable_link_pairs(geoms[:1], ()) == (1, 0)
+
+
+def test_a_dropped_baseline_check_is_named_once() -> None:
+    """A kernel without a baseline check (a plan edited by hand): the start-up check names
+    it exactly once, with the baseline's reason, whichever check it is."""
+    p = _kernel_params()
+    for dropped in ("envelope", "self_collision"):
+        checks = tuple(c for c in p.posture.checks if c != dropped)
+        posture = p.posture.model_copy(update={"checks": checks})
+        assert posture_problems(p.model_copy(update={"posture": posture})) == [
+            f"the {dropped} check is missing (it is part of the baseline and cannot be "
+            "dropped)"]
