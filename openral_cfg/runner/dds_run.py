@@ -47,6 +47,7 @@ from openral_cfg.runner.report import (
     plan_topics,
     run_report,
 )
+from openral_cfg.runner.terminate import last_resort
 from openral_cfg.transport.node import EXIT_CLOCK_LOST, EXIT_OK, processes
 
 
@@ -132,7 +133,7 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
         sim_tick = -1
         dead: tuple[str, int, float] | None = None  # (process, returncode, sim time)
         timed_out = False
-        with ProcessGroup(grace_s=5.0, log_dir=work) as group:
+        with ProcessGroup(grace_s=5.0, log_dir=work) as group, last_resort(group.kill_all):
             for name, _ in procs:
                 group.start(name, node_argv(name, plan_path, plan, domain_id, settings,
                                             work / f"{name}.result.json"), env=env)

@@ -14,6 +14,7 @@ or the world could not be built).
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
 from openral_cfg.runner.report import ground_truth_report, kernel_report, plan_topics, run_report
+from openral_cfg.runner.terminate import last_resort
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
@@ -113,8 +115,10 @@ def run_plan(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | None = 
     if live is not None:
         bus.add_tap(live)
     try:
-        outcome = _run_verified(plan, settings, on_tick, shown, token, bus, recorder, clock,
-                                live)
+        with (last_resort(recorder.kill_now) if recorder is not None
+              else contextlib.nullcontext()):
+            outcome = _run_verified(plan, settings, on_tick, shown, token, bus, recorder,
+                                    clock, live)
     finally:
         # Whatever ended the run (an exception, Ctrl-C, SIGTERM made an exception by
         # `openral run`): a bag not closed by now is partial and goes (a no-op once closed).

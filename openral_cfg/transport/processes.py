@@ -89,6 +89,14 @@ class ProcessGroup:
         if proc.poll() is None:
             _signal(proc, sig)
 
+    def kill_all(self) -> None:
+        """SIGKILL every process not yet reaped, without waiting: the last resort of a
+        TERMed run whose orderly stop is stuck (runner/terminate.py), from another
+        thread."""
+        for p in list(self._procs.values()):
+            if p.returncode is None:
+                _signal(p, signal.SIGKILL)
+
     def stop_all(self) -> None:
         """SIGTERM every running process, wait at most ``grace_s`` in all, SIGKILL the
         rest, and reap them all. Only pids this group started are ever signalled."""

@@ -560,6 +560,17 @@ class Recorder:
         self._conn.close()
         self._release()
 
+    def kill_now(self) -> None:
+        """The last resort of a TERMed run whose cleanup is stuck (runner/terminate.py),
+        from another thread: SIGKILL our child by its pid and remove the partial bag.
+        Nothing here waits or takes a lock."""
+        popen = getattr(self._proc, "_popen", None)
+        # Not reaped yet (no returncode), so the pid is still our child's.
+        if popen is not None and popen.returncode is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self._proc.pid, signal.SIGKILL)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
     def _release(self) -> None:
         # The folder goes before its lock: no other run ever sees it unlocked.
         shutil.rmtree(self._tmp, ignore_errors=True)

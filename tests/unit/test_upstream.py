@@ -38,7 +38,7 @@ REFERENCE = Path(os.environ.get("OPENRAL_UPSTREAM_ROBOTS", str(_BESIDE)))
 _WHERE = (f"{REFERENCE} ($OPENRAL_UPSTREAM_ROBOTS, else ../shared/reference/upstream-robots "
           "beside the checkout)")
 if REFERENCE.is_dir():
-    needs_reference = pytest.mark.usefixtures()
+    needs_reference = pytest.mark.upstream_reference  # a plain label: nothing to add
 elif os.environ.get("CI"):  # the same switch as the pinned hypothesis profile (conftest)
     needs_reference = pytest.mark.usefixtures("_reference_missing_in_ci")
 else:
