@@ -127,7 +127,11 @@ def unmet_goal(report: RunReport) -> str | None:
     if report.kernel.estop.triggered:
         return f"the kernel E-stopped the robot: {estop_sentence(report.kernel.estop)}"
     if report.grab is not None and not report.grab.success:
-        return f"the grab of '{report.grab.label}' failed: {report.grab.outcome}"
+        g = report.grab
+        # "done" is the task's own view (every phase ran); the referee's first failure
+        # then says what went wrong (the object slipped, a forbidden contact).
+        cause = g.failures[0] if g.outcome == "done" and g.failures else g.outcome
+        return f"the grab of '{g.label}' failed: {cause}"
     if report.recall is not None and not report.recall.found:
         reason = f": {report.recall.reason}" if report.recall.reason else ""
         return f"recall_object('{report.recall.label}') found nothing{reason}"

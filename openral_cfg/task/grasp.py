@@ -27,6 +27,12 @@ import numpy as np
 GraspKind = Literal["top_down", "side"]
 
 
+# The hand's underside over the object's estimated top. 2 cm held an 8 cm apple by the
+# fingertips' edge above its widest part (3 of 10 noisy seeds slipped, issue 18); 8 mm puts
+# the pads across it. The referee counts any hand contact with the object as forbidden.
+HAND_CLEARANCE_M = 0.008
+
+
 @dataclass(frozen=True)
 class GripperModel:
     max_opening_m: float  # between the finger pads, fully open
@@ -60,7 +66,7 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
 def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
-                  lift_m: float = 0.10, hand_clearance_m: float = 0.02,
+                  lift_m: float = 0.10, hand_clearance_m: float = HAND_CLEARANCE_M,
                   fingertip_clearance_m: float = 0.012,
                   min_grip_m: float = 0.02,
                   side_pitches_rad: tuple[float, ...] = (0.0,)) -> list[GraspChoice] | GraspRefusal:

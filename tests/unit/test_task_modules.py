@@ -124,8 +124,8 @@ def test_grasp_options_top_down_first_then_side() -> None:
     assert [o.kind for o in opts][:2] == ["top_down", "top_down"]
     assert "side" in [o.kind for o in opts]
     upright = opts[0]
-    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 2 cm above it.
-    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.02, abs=1e-9)
+    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 8 mm above it.
+    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.008, abs=1e-9)
     assert np.allclose(upright.approach, [0, 0, -1]) and np.allclose(upright.closing, [0, 1, 0])
     assert upright.pregrasp[2] > upright.tcp[2] and upright.lift[2] == pytest.approx(
         upright.tcp[2] + 0.10)
