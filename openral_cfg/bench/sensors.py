@@ -8,6 +8,13 @@ bridge's wall time per tick (mean, p95, max; a tick includes the TF broadcast an
 ticks, renders), and per camera the frames rendered, ms per frame and the frame rate one
 core could sustain for it alone (1000 / ms per frame). Run with and without shadows
 unless one is picked.
+
+The render floor (issue 20): per camera, a bare ``mujoco.Renderer`` in the same process
+renders the same camera at the same size, on the same model and state, ``FLOOR_FRAMES``
+times: the primary image of its modality alone (colour; depth for a depth camera), and
+the same outputs as the bridge's (plus the segmentation it renders). The bridge's ms per
+frame over the first is all the bridge adds (its segmentation, point cloud, copies and
+publishing); over the second, what its way of rendering costs or saves.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from openral_cfg.runtime.executor import build
 from openral_cfg.runtime.tf import TfBuffer
 
 SIM_KINDS = (mujoco_sim.KIND.name, sim_sensor_bridge.KIND.name)
+FLOOR_FRAMES = 30  # bare renders per camera for the floor (after two warm-up renders)
 
 
 def sensor_plan(robots_dir: Path, robot: str, shadows: bool, scene: str) -> RuntimePlan:
@@ -97,6 +105,7 @@ def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: f
             raise RuntimeError(str(result.fault))
         frames = {k: v - frames0[k] for k, v in bridge.frame_counts().items()}
         render_ms = {k: v - render0[k] for k, v in bridge.render_ms().items()}
+        floor = render_floor(bridge)
     arr = np.asarray(ticks)
     cams = {}
     for cam in params.cameras:
@@ -108,6 +117,10 @@ def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: f
             "modality": cam.modality, "size": f"{w}x{h}", "rate_hz": cam.rate_hz,
             "frames": n, "ms_per_frame": round(per, 3),
             "fps_capacity": round(1000.0 / per, 1) if per > 0 else None,
+            "floor_ms_per_frame": round(floor[cam.sensor][0], 3),
+            "over_floor": round(per / floor[cam.sensor][0], 3) if per > 0 else None,
+            "floor_same_outputs_ms": round(floor[cam.sensor][1], 3),
+            "over_same_outputs": round(per / floor[cam.sensor][1], 3) if per > 0 else None,
         }
     return {
         "shadows": params.shadows, "ticks": int(arr.size), "sim_s": round(result.sim_time, 6),
@@ -121,6 +134,53 @@ def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: f
     }
 
 
+def _bare_ms(world: Any, cam: Any, mode: str, frames: int) -> float:
+    """ms per frame of a bare ``mujoco.Renderer``: ``mode`` is rgb, depth or segmentation.
+    Made and warmed up outside the timing, as the bridge's renderers are."""
+    import mujoco
+
+    renderer = mujoco.Renderer(world.model, height=cam.k.height, width=cam.k.width)
+    try:
+        if mode == "depth":
+            renderer.enable_depth_rendering()
+        elif mode == "segmentation":
+            renderer.enable_segmentation_rendering()
+        for _ in range(2):  # shader compile, texture upload
+            renderer.update_scene(world.data, camera=cam.cam_id)
+            renderer.render()
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            renderer.update_scene(world.data, camera=cam.cam_id)
+            renderer.render()
+        return (time.perf_counter() - t0) * 1e3 / frames
+    finally:
+        renderer.close()
+
+
+def render_floor(bridge: SimSensorBridge, frames: int = FLOOR_FRAMES,
+                 ) -> dict[str, tuple[float, float]]:
+    """Per camera of the bridge, two floors in ms per frame, from a bare
+    ``mujoco.Renderer`` on the same MJCF camera, render size, model and data:
+    - the primary image of its modality alone (colour; depth for a depth camera);
+    - the same outputs as the bridge's: a depth camera's depth plus the segmentation it
+      needs (its own pixels and the background are dropped by geom), a colour camera's
+      colour plus its segmentation on the share of frames that carry one."""
+    out: dict[str, tuple[float, float]] = {}
+    for cam in bridge.cameras:
+        spec = cam.spec
+        primary = _bare_ms(bridge.world, cam, "depth" if spec.modality == "depth" else "rgb",
+                           frames)
+        if spec.modality == "depth":
+            share = 1.0
+        elif spec.segmentation_topic:
+            share = min(1.0, (spec.segmentation_rate_hz or spec.rate_hz) / spec.rate_hz)
+        else:
+            share = 0.0
+        seg = _bare_ms(bridge.world, cam, "segmentation", frames) if share else 0.0
+        out[spec.sensor] = (primary, primary + share * seg)
+    return out
+
+
 def _text(robot: str, scene: str, runs: list[dict[str, Any]]) -> str:
     lines = [f"bench sensors: {robot} in {scene}, bridge tick cost and per-camera rendering"]
     for r in runs:
@@ -132,11 +192,15 @@ def _text(robot: str, scene: str, runs: list[dict[str, Any]]) -> str:
             f"mujoco_sim {r['mujoco_sim_ms_mean']:.2f} ms/tick"
         )
         lines.append(f"  {'camera':<18}{'modality':<10}{'size':<10}{'rate_hz':>8}{'frames':>8}"
-                     f"{'ms/frame':>10}{'fps':>8}")
+                     f"{'ms/frame':>10}{'fps':>8}{'floor ms':>10}{'x floor':>9}"
+                     f"{'same-out ms':>13}{'x same':>8}")
         for name, c in r["cameras"].items():
             fps = f"{c['fps_capacity']:.1f}" if c["fps_capacity"] else "-"
+            over = f"{c['over_floor']:.2f}" if c["over_floor"] else "-"
             lines.append(f"  {name:<18}{c['modality']:<10}{c['size']:<10}{c['rate_hz']:>8g}"
-                         f"{c['frames']:>8}{c['ms_per_frame']:>10.2f}{fps:>8}")
+                         f"{c['frames']:>8}{c['ms_per_frame']:>10.2f}{fps:>8}"
+                         f"{c['floor_ms_per_frame']:>10.2f}{over:>9}"
+                         f"{c['floor_same_outputs_ms']:>13.2f}{c['over_same_outputs'] or 0:>8.2f}")
     return "\n".join(lines)
 
 

@@ -75,8 +75,10 @@ def start_pose_findings(clearance: SceneClearance | None, posture: KernelPosture
     if here is None:  # an unknown --start is OR452's to report
         return []
     reach = voxel_reach_m(posture, resolution)
+    # Ties to the micrometre (the two open fingers, 1e-12 m apart in float noise) go by
+    # link name, so the message is the same on every machine.
     inside = sorted((c for c in here.capsules if c.clearance_m < reach),
-                    key=lambda c: c.clearance_m)
+                    key=lambda c: (round(c.clearance_m, 6), c.link))
     if not inside:
         return []
     worst, others = inside[0], inside[1:]

@@ -101,20 +101,23 @@ class KinematicTree:
     def column(self, name: str) -> int | None:
         return self._movable_col.get(name)
 
-    def joint_transforms(self, q: np.ndarray) -> np.ndarray:
-        """(B, J, 4, 4) ``T_parent_from_child`` of every joint at configurations ``q``."""
+    def joint_transforms(self, q: np.ndarray, joints: np.ndarray | None = None) -> np.ndarray:
+        """(B, J, 4, 4) ``T_parent_from_child`` of every joint at configurations ``q``; with
+        ``joints`` (indices into ``self.joints``), of those joints only, in that order."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         b = q.shape[0]
+        sel = slice(None) if joints is None else joints
         padded = np.concatenate([q, np.zeros((b, 1))], axis=1)
-        theta = padded[:, self._col]  # (B, J)
-        s = (np.sin(theta) * self._rotary)[..., None, None]
-        c1 = ((1.0 - np.cos(theta)) * self._rotary)[..., None, None]
-        motion = np.zeros((b, len(self.joints), 4, 4))
+        theta = padded[:, self._col[sel]]  # (B, J)
+        rotary, prismatic = self._rotary[sel], self._prismatic[sel]
+        s = (np.sin(theta) * rotary)[..., None, None]
+        c1 = ((1.0 - np.cos(theta)) * rotary)[..., None, None]
+        motion = np.zeros((b, theta.shape[1], 4, 4))
         # Rodrigues, all joints at once; non-rotary joints get s = c1 = 0, i.e. identity.
-        motion[..., :3, :3] = np.eye(3) + s * self._k + c1 * self._k2
-        motion[..., :3, 3] = (theta * self._prismatic)[..., None] * self._axis
+        motion[..., :3, :3] = np.eye(3) + s * self._k[sel] + c1 * self._k2[sel]
+        motion[..., :3, 3] = (theta * prismatic)[..., None] * self._axis[sel]
         motion[..., 3, 3] = 1.0
-        return self._origin @ motion
+        return self._origin[sel] @ motion
 
     def link_poses(self, q: np.ndarray, edges: tuple[_Edge, ...] | None = None) -> np.ndarray:
         """(B, L, 4, 4) ``T_root_from_link`` for a (B, n) or (n,) batch of configurations.

@@ -32,6 +32,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -161,6 +162,7 @@ class GrabTask:
     _refined: bool = False
     _next_plan_t: float = 0.0
     _settled: bool = False
+    _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
 
     @property
     def tracked_id(self) -> int | None:
@@ -545,7 +547,10 @@ class GrabTask:
         cfg = self.cfg
         if len(cfg.capsules) == 0:
             return math.inf
-        poses = cfg.arm.tree.link_poses(q[None])
+        # Only the capsules' links are posed (the walk to them; the rest stay NaN, unread).
+        if self._capsule_edges is None:
+            self._capsule_edges = cfg.arm.tree.edges_to(sorted(set(cfg.capsules.links)))
+        poses = cfg.arm.tree.link_poses(q[None], self._capsule_edges)
         start, end = cfg.capsules.segments(poses)
         grid_from_base = np.linalg.inv(vox.map_from_grid) @ _pose_matrix(pose)
         s = start[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]

@@ -27,10 +27,12 @@ import numpy as np
 GraspKind = Literal["top_down", "side"]
 
 
-# The hand's underside over the object's estimated top. 2 cm held an 8 cm apple by the
-# fingertips' edge above its widest part (3 of 10 noisy seeds slipped, issue 18); 8 mm puts
-# the pads across it. The referee counts any hand contact with the object as forbidden.
-HAND_CLEARANCE_M = 0.008
+# The hand's underside over the object's estimated top. The top is a 5 cm voxel box's
+# (its true height anywhere in the top cell), so this is a compromise (issue 18): 8 mm
+# held the apple across its widest part but put the hand on the can's lid in 8 of 10
+# noisy seeds; 2 cm holds the can and the mug 10/10 and the apple by its upper half.
+# Geometry from depth (issue 17) is what removes the trade-off.
+HAND_CLEARANCE_M = 0.02
 
 
 @dataclass(frozen=True)

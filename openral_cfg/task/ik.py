@@ -2,8 +2,11 @@
 
 Why not MuJoCo's Jacobians or ``pin``: the task must plan on exactly the model the safety
 kernel checks (``kinematics.KinematicTree`` built from the plan's JointSpecs), and must not
-touch the simulator. The tree's FK is batched, so a central-difference Jacobian of the
-arm's n joints is one FK call on 2n configurations, cheap at 7 joints.
+touch the simulator. The Jacobian is the geometric one, from a single FK call: a revolute joint
+turns the TCP about its axis through its origin, a prismatic one moves it along its axis
+(both in the root frame, from the joint's child-link pose). A central-difference Jacobian
+(one FK call on 2n + 1 configurations) is kept as the reference it is tested against, and
+for a chain walked backwards, where the child frame is not the moving one.
 
 Damped least squares on the 6-D pose error, joints clamped inside their limits every
 iteration, several seeds; a solution is accepted only within ``pos_tol_m``/``rot_tol_rad``.
@@ -19,6 +22,7 @@ from openral_cfg.description.models import JointSpec
 from openral_cfg.model.kinematics import KinematicTree
 
 LIMIT_INSET_RAD = 0.02  # stay off the hard limits: the kernel trips AT the limit
+STALL_ITERATIONS = 20  # iterations without progress before a seed is given up
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,25 @@ class ArmModel:
             if passed:
                 total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
         self.reach_m = total + float(np.linalg.norm(self.tcp_offset))
+        # The geometric Jacobian's constants: each arm joint's child link, its axis in that
+        # link's frame, and its type; valid when every arm joint lies on the root -> TCP
+        # path walked parent -> child.
+        index = {j.name: i for i, j in enumerate(self.tree.joints)}
+        on_path = {e.joint: e for e in chain}
+        arm_joints = [index[n] for n in self.arm_names]
+        self._analytic = all(j in on_path and not on_path[j].reverse for j in arm_joints)
+        self._arm_child = np.array([self.tree.link_index[self.tree.joints[j].child_link]
+                                    for j in arm_joints], dtype=np.intp)
+        axes = np.array([self.tree.joints[j].axis_xyz for j in arm_joints], dtype=float)
+        self._arm_axis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+        self._arm_revolute = np.array([self.tree.joints[j].joint_type != "prismatic"
+                                       for j in arm_joints])
+        # The root -> TCP path as a plain chain of joints (edges_to gives it parent first):
+        # one configuration's FK is then a product of its transforms, no tree walk.
+        self._chain_joints = np.array([e.joint for e in chain], dtype=np.intp)
+        self._chain_ends_at_tcp = bool(chain) and chain[-1].to_link == self._tcp_idx
+        self._arm_in_chain = np.array([[e.joint for e in chain].index(j) if j in on_path
+                                       else -1 for j in arm_joints], dtype=np.intp)
 
     def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """(B, 4, 4) T_root_from_tcp for a (B, n) batch."""
@@ -70,6 +93,51 @@ class ArmModel:
         out = link.copy()
         out[:, :3, 3] = link[:, :3, 3] + link[:, :3, :3] @ self.tcp_offset
         return out
+
+
+    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """T_root_from_tcp (4, 4) at configuration ``q`` (n,), and the (6, n_arm) Jacobian
+        of the TCP's position (rows 0-2) and rotation (rows 3-5, the angular velocity in
+        the root frame) with respect to the arm's joints."""
+        if not (self._analytic and self._chain_ends_at_tcp):
+            return self._numeric_pose_and_jacobian(q)
+        local = self.tree.joint_transforms(q[None], self._chain_joints)[0]
+        chain = np.empty_like(local)  # T_root_from_child of each joint on the path
+        pose = np.eye(4)
+        for i in range(len(local)):
+            pose = chain[i] = pose @ local[i]
+        tcp = pose.copy()
+        tcp[:3, 3] = pose[:3, 3] + pose[:3, :3] @ self.tcp_offset
+        child = chain[self._arm_in_chain]  # (n_arm, 4, 4): the joint frames after their motion
+        axis = np.einsum("kij,kj->ki", child[:, :3, :3], self._arm_axis)  # (n_arm, 3)
+        lever = tcp[:3, 3] - child[:, :3, 3]
+        # axis x lever, written out: np.cross costs more than the product at this size.
+        ax, ay, az = axis.T
+        lx, ly, lz = lever.T
+        jac = np.empty((6, len(axis)))
+        jac[0], jac[1], jac[2] = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx
+        jac[3:] = axis.T
+        prismatic = ~self._arm_revolute
+        if prismatic.any():
+            jac[:3, prismatic] = axis[prismatic].T
+            jac[3:, prismatic] = 0.0
+        return tcp, jac
+
+    def _numeric_pose_and_jacobian(self, q: np.ndarray, eps: float = 1e-5,
+                                   ) -> tuple[np.ndarray, np.ndarray]:
+        """The same by central differences: one FK call on 2n + 1 configurations."""
+        cols = self.arm_cols
+        n = len(cols)
+        batch = np.repeat(np.asarray(q, dtype=float)[None], 2 * n + 1, axis=0)
+        batch[np.arange(n), cols] += eps
+        batch[n + np.arange(n), cols] -= eps
+        poses = self.tcp_poses(batch)
+        jp = (poses[:n, :3, 3] - poses[n:2 * n, :3, 3]).T / (2 * eps)  # (3, n)
+        # The small rotation each joint produces: the skew part of R+ R-^T.
+        d = poses[:n, :3, :3] @ np.swapaxes(poses[n:2 * n, :3, :3], -1, -2)
+        jr = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0],
+                       d[:, 1, 0] - d[:, 0, 1]]) / (4 * eps)
+        return poses[-1], np.vstack([jp, jr])
 
 
 def rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -113,35 +181,28 @@ def solve_ik(model: ArmModel, target: np.ndarray, q_seed: np.ndarray, *,
 def _dls(model: ArmModel, target: np.ndarray, q_full: np.ndarray, q_arm: np.ndarray,
          max_iter: int, pos_tol: float, rot_tol: float) -> IkResult:
     cols = model.arm_cols
-    n = len(cols)
-    eps = 1e-5
     q = q_full.copy()
     q[cols] = q_arm
-    lam = 0.05
+    damping = 0.05 ** 2 * np.eye(6)
     pe = re = np.inf
+    best, best_it = np.inf, 0
     for it in range(max_iter):
-        batch = np.repeat(q[None], 2 * n + 1, axis=0)
-        batch[np.arange(n), cols] += eps
-        batch[n + np.arange(n), cols] -= eps
-        poses = model.tcp_poses(batch)
-        now = poses[-1]
+        now, jac = model.pose_and_jacobian(q)
         e_pos = target[:3, 3] - now[:3, 3]
         e_rot = rotation_error(target[:3, :3], now[:3, :3])
         pe, re = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
         if pe < pos_tol and re < rot_tol:
             return IkResult(True, q, pe, re, it)
-        jp = (poses[:n, :3, 3] - poses[n:2 * n, :3, 3]).T / (2 * eps)  # (3, n)
-        # Rotation columns: the small rotation each joint produces, from the difference of
-        # the +/- eps orientations (skew part of R+ R-^T).
-        jr = np.empty((3, n))
-        for k in range(n):
-            d = poses[k, :3, :3] @ poses[n + k, :3, :3].T
-            jr[:, k] = np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]]) / (
-                4 * eps)
-        jac = np.vstack([jp, jr])
+        # A target out of reach (or behind a joint limit) leaves the error where it is:
+        # STALL_ITERATIONS without a 0.1 % gain end this seed, not max_iter of them.
+        score = pe + 0.1 * re
+        if score < best * (1.0 - 1e-3):
+            best, best_it = score, it
+        elif it - best_it >= STALL_ITERATIONS:
+            return IkResult(False, q, pe, re, it)
         err = np.concatenate([e_pos, 0.5 * e_rot])  # weight: 1 rad ~ 0.5 m
         jac[3:] *= 0.5
-        step = jac.T @ np.linalg.solve(jac @ jac.T + lam * lam * np.eye(6), err)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + damping, err)
         norm = np.linalg.norm(step)
         if norm > 0.3:  # trust region: the model is linear only near q
             step *= 0.3 / norm

@@ -65,8 +65,10 @@ def test_real_ports_equal_the_plan(robot: str, octomap: bool, check: bool,
     errors = {d.code for d in compiled.diagnostics if d.severity == "error"}
     plan = compiled.plan
     if plan is None:
+        # Refused at compile time with exactly the expected codes: that is this case's
+        # test (it passes; nothing to run).
         assert expected and errors == expected, (errors, expected)
-        pytest.skip(f"refused at compile time, as expected: {sorted(errors)}")
+        return
     assert not expected and not errors, (errors, expected)
     token = verify_for_run(plan, ROBOTS)
     assert isinstance(token, PlanVerification)

@@ -279,3 +279,11 @@ def test_bench_sensors_reports_every_camera() -> None:
     assert out["ticks"] == 10 and out["bridge_tick_ms"]["p95"] >= out["bridge_tick_ms"]["mean"] > 0
     assert {name: c["frames"] for name, c in out["cameras"].items()} == {
         "north": 2, "south": 2, "tool": 2, "scanner": 2}
+    # The render floor: a bare mujoco.Renderer on each camera, and the bridge's ratio to it.
+    for name, c in out["cameras"].items():
+        assert c["floor_ms_per_frame"] > 0, name
+        assert c["over_floor"] == pytest.approx(c["ms_per_frame"] / c["floor_ms_per_frame"],
+                                                rel=1e-2), name
+        assert c["floor_same_outputs_ms"] >= c["floor_ms_per_frame"], name
+        if c["modality"] == "depth":  # plus the segmentation its pixels are dropped by
+            assert c["floor_same_outputs_ms"] > c["floor_ms_per_frame"], name

@@ -31,15 +31,14 @@ def test_check_on_at_the_default_start_warns_in_the_summary_and_on_stderr() -> N
     code, out, err = plan()
     assert code == 0
     (shown,) = warnings_section(out)
-    # The open fingers hang symmetrically over the counter (equal to ~1e-12 m), so either
-    # may be named first; everything else is fixed.
-    fingers = ("panda_leftfinger", "panda_rightfinger")
-    assert any(shown.startswith(
+    # The open fingers hang symmetrically over the counter (equal to ~1e-12 m): a tie to
+    # the micrometre goes by link name, so the left finger is named first on any machine.
+    assert shown.startswith(
         "OR455 at the kitchen scene's default start pose (x 1.08 m, y 0.00 m, yaw 0 deg) in "
-        f"its home configuration, {first} is 1.0 cm from counter_back_top (also {second} "
-        "1.0 cm, panda_link7 3.0 cm, panda_hand 5.9 cm); the kernel's voxel check stops "
-        "within 6.3 cm (margin 2.0 cm + half a 5.0 cm voxel's diagonal)")
-        for first, second in (fingers, fingers[::-1])), shown
+        "its home configuration, panda_leftfinger is 1.0 cm from counter_back_top (also "
+        "panda_rightfinger 1.0 cm, panda_link7 3.0 cm, panda_hand 5.9 cm); the kernel's "
+        "voxel check stops within 6.3 cm (margin 2.0 cm + half a 5.0 cm voxel's "
+        "diagonal)"), shown
     assert "panda_mobile/robot.yaml: OR455 warning:" in err
     assert "hint: start where the arm is clear: `--start clear`; or keep the map without " \
            "the kernel's voxel check: `--enable-octomap --no-enable-octomap-kernel-check`" in err

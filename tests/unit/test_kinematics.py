@@ -123,3 +123,13 @@ def test_restricted_walk_matches_full(robot: RobotDescription) -> None:
     part = tree.link_poses(q, tree.edges_to(caps.links))
     np.testing.assert_allclose(part[:, caps.link_idx], full[:, caps.link_idx])
     assert np.isnan(part[:, tree.link_index["mobilebase0_origin"]]).all()
+
+
+def test_selected_joint_transforms_equal_the_full_ones(robot: RobotDescription) -> None:
+    """joint_transforms(q, joints): the same transforms as the full call, bit for bit,
+    in the order asked (the IK's one-chain FK reads them)."""
+    tree = KinematicTree(robot.joints, robot.base_frame)
+    q = np.random.default_rng(5).uniform(-1, 1, (3, len(tree.movable_names)))
+    full = tree.joint_transforms(q)
+    picked = np.array([len(tree.joints) - 1, 0, 3], dtype=np.intp)
+    np.testing.assert_array_equal(tree.joint_transforms(q, picked), full[:, picked])

@@ -48,6 +48,25 @@ def test_ik_reaches_top_down_poses_within_limits(arm: ArmModel, xyz: tuple[float
     assert np.all(arm_q >= arm.lo - 1e-12) and np.all(arm_q <= arm.hi + 1e-12)
 
 
+def test_the_geometric_jacobian_equals_central_differences(arm: ArmModel) -> None:
+    """The IK's Jacobian (one FK call) against the central-difference one (2n + 1 FK
+    calls) at the home pose and random configurations within the limits."""
+    assert arm._analytic  # the arm chain is walked parent -> child
+    rng = np.random.default_rng(7)
+    configs = [_home(arm)]
+    for _ in range(20):
+        q = _home(arm)
+        q[arm.arm_cols] = rng.uniform(arm.lo, arm.hi)
+        configs.append(q)
+    for q in configs:
+        pose, jac = arm.pose_and_jacobian(q)
+        ref_pose, ref = arm._numeric_pose_and_jacobian(q)
+        np.testing.assert_allclose(pose, ref_pose, atol=1e-12)
+        np.testing.assert_allclose(pose, arm.tcp_poses(q)[0], atol=1e-12)
+        assert jac.shape == (6, len(arm.arm_cols))
+        np.testing.assert_allclose(jac, ref, atol=1e-7)
+
+
 def test_ik_says_so_when_out_of_reach(arm: ArmModel) -> None:
     target = np.eye(4)
     target[:3, 3] = (1.6, 0.0, 0.9)
@@ -124,8 +143,8 @@ def test_grasp_options_top_down_first_then_side() -> None:
     assert [o.kind for o in opts][:2] == ["top_down", "top_down"]
     assert "side" in [o.kind for o in opts]
     upright = opts[0]
-    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 8 mm above it.
-    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.008, abs=1e-9)
+    # Estimated top 0.95 + 0.05 = 1.0; the hand's underside stays 2 cm above it.
+    assert upright.tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.02, abs=1e-9)
     assert np.allclose(upright.approach, [0, 0, -1]) and np.allclose(upright.closing, [0, 1, 0])
     assert upright.pregrasp[2] > upright.tcp[2] and upright.lift[2] == pytest.approx(
         upright.tcp[2] + 0.10)
