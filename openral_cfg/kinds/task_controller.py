@@ -19,6 +19,12 @@ from openral_cfg.description.models import (
 from openral_cfg.kinds.spec import KindSpec, Ports, always
 from openral_cfg.safety.posture import hand_links
 
+# What a grab plan keeps beyond the kernel's voxel margin (the kernel's margin itself is
+# unchanged). 1 cm left a finger no room beside the 8 cm apple on the counter, whose top
+# surface lies in a layer of cells just outside the apple's box + 1 voxel (issue 18: 3 of
+# 10 noisy seeds); with 5 mm the mug is still lifted 10/10 with the kernel's check on.
+PLAN_CUSHION_M = 0.005
+
 
 class ScriptedTarget(Params):
     t: Annotated[float, Field(ge=0)]
@@ -38,7 +44,8 @@ class GrabSpec(Params):
     gripper_max_opening_m: PositiveFinite
     # The kernel's speed factor times a safety fraction: the task is slower by construction.
     speed_fraction: Annotated[float, Field(gt=0, le=1)]
-    # The kernel's voxel margin plus a cushion: the task plans clear of what the kernel stops.
+    # The kernel's voxel margin plus PLAN_CUSHION_M: the task plans clear of what the kernel
+    # stops.
     voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
     kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
     grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
@@ -94,7 +101,7 @@ def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         tcp_offset_xyz=(0.0, 0.0, round(depth + 0.027, 6)),
         gripper_max_opening_m=sum((j.position_limits or (0.0, 0.0))[1] for j in grip),
         speed_fraction=round(0.8 * posture.max_joint_speed_factor, 6),
-        voxel_clearance_m=round(posture.world_voxel_margin_m + 0.01, 6),
+        voxel_clearance_m=round(posture.world_voxel_margin_m + PLAN_CUSHION_M, 6),
         kernel_margin_m=posture.world_voxel_margin_m,
         grasp_lift_allowance_m=posture.grasp_lift_allowance_m,
         objects_topic=T.WORLD_OBJECTS,
