@@ -57,9 +57,13 @@ def waypoint_table(params: TaskControllerParams) -> tuple[tuple[str, ...], np.nd
 
 
 def sample(times: np.ndarray, rows: np.ndarray, t: float) -> np.ndarray:
-    """Positions at time ``t``: linear between waypoints, the last row past the end.
-    ``side="right"`` makes a repeated time select its last waypoint (a step)."""
+    """Positions at time ``t``: linear between waypoints, the first row before the start
+    (a DDS node can be stepped at a negative time before the clock's first tick), the
+    last row past the end. ``side="right"`` makes a repeated time select its last
+    waypoint (a step)."""
     k = int(np.searchsorted(times, t, side="right"))
+    if k == 0:  # before the first waypoint: rows[-1] and 0/0 would be read below
+        return rows[0]
     if k >= len(times):
         return rows[-1]
     t0, t1 = times[k - 1], times[k]

@@ -36,6 +36,9 @@ from openral_cfg.trust import verify_for_run
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS = ROOT / "robots"
 SCENES = ROOT / "scenes"
+# The README's main run, as the DDS tests run it.
+MAIN_RUN = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
+                         enable_object_detector=True)
 FIXTURE = ROOT / "tests" / "fixtures" / "two_cam_sim"
 FIXTURE_ROBOTS = FIXTURE / "robots"
 FIXTURE_SCENES = FIXTURE / "scenes"
@@ -213,3 +216,20 @@ def kitchen_plan() -> RuntimePlan:
 def kitchen_sim_plan() -> RuntimePlan:
     """The simulator alone (no rendering): for tests of physics, state and odometry."""
     return compile_robot(ROBOTS, "panda_mobile", "kitchen", kinds=("mujoco_sim",))
+
+
+def main_plan(options: LaunchOptions = MAIN_RUN) -> RuntimePlan:
+    """panda_mobile's plan in the kitchen with ``options`` (the DDS tests' plan)."""
+    compiled = compose.compile_robot("panda_mobile", ROBOTS, options, scene_given=False,
+                                     scenes_dir=SCENES, require_scene=True)
+    assert compiled.plan is not None, compiled.diagnostics
+    return compiled.plan
+
+
+def pid_gone(pid: int) -> bool:
+    """No process of that pid. A zombie is not gone: ProcessGroup reaps every child."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False

@@ -22,10 +22,9 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import main_plan, pid_gone
 
 from openral_cfg import topics as T
-from openral_cfg.compose import compile_robot
-from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
 from openral_cfg.transport.dds import lease_domain_id, loopback_config
 
@@ -34,24 +33,7 @@ pytestmark = pytest.mark.scenario
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
 PEER = ROOT / "tests" / "fixtures" / "dds" / "peer.py"
-MAIN = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
-                     enable_object_detector=True)
 YAW = "mobilebase0_joint_mobile_yaw"  # the attacker's target: 3.0 rad (peer.py ATTACK)
-
-
-def _plan(options: LaunchOptions = MAIN):
-    compiled = compile_robot("panda_mobile", ROBOTS, options, scene_given=False,
-                             scenes_dir=SCENES, require_scene=True)
-    assert compiled.plan is not None, compiled.diagnostics
-    return compiled.plan
-
-
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
 
 
 def _run_with_attacker(role: str, tmp_path: Path, duration: float, start: float,
@@ -59,7 +41,7 @@ def _run_with_attacker(role: str, tmp_path: Path, duration: float, start: float,
     """One DDS run with ``peer.py ROLE`` writing on the kernel's command topic from sim
     time ``start``; returns (outcome, the simulator's result file, what the attacker
     printed after "ready")."""
-    plan = _plan()
+    plan = main_plan()
     lease = lease_domain_id()
     attacker = subprocess.Popen(
         [sys.executable, str(PEER), role, str(lease.domain_id), "240", str(period), str(start)],
@@ -109,7 +91,7 @@ def test_a_hit_and_run_writer_on_the_command_topic_never_moves_a_joint(tmp_path:
     last_cmd = sim["last_received_t"][T.KERNEL_COMMAND]
     assert last_cmd <= first + 1e-9  # held from the first foreign sample on
     assert "held" in report.dds.kernel_reaction
-    assert all(_gone(p.pid) for p in report.dds.processes)
+    assert all(pid_gone(p.pid) for p in report.dds.processes)
 
 
 def test_a_persistent_second_writer_is_named_in_the_report(tmp_path: Path) -> None:
@@ -160,7 +142,7 @@ def test_a_stalled_process_is_a_fault(victim: str, tmp_path: Path) -> None:
     ProcessGroup): the lockstep drops it after its 3 s acknowledgement timeout (or, for
     the simulator, every other process sees the clock stand still that long); the run
     ends with exit 3, OR544 naming it, even though it came back and ran to the end."""
-    plan = _plan()
+    plan = main_plan()
     settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
                               recall="mug", stall_at=(victim, 0.5, 5.0), wall_budget_s=300,
                               log_dir=tmp_path)
@@ -183,4 +165,4 @@ def test_a_stalled_process_is_a_fault(victim: str, tmp_path: Path) -> None:
     else:
         assert f"{victim} stalled" in reaction
         assert "dropped from the lockstep by mujoco_sim" in report.fault.message
-    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"

@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import main_plan, pid_gone
 
-from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
 from openral_cfg.runner.inprocess import RunSettings, run_plan
@@ -27,29 +27,11 @@ from openral_cfg.transport.node import processes
 ROOT = Path(__file__).resolve().parents[2]
 ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
 LISTENER = ROOT / "tests" / "fixtures" / "dds" / "outside_listener.py"
-MAIN = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
-                     enable_object_detector=True)
-
-
-def _plan(options: LaunchOptions = MAIN):
-    compiled = compile_robot("panda_mobile", ROBOTS, options, scene_given=False,
-                             scenes_dir=SCENES, require_scene=True)
-    assert compiled.plan is not None, compiled.diagnostics
-    return compiled.plan
-
-
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    # A zombie is gone for our purpose only once reaped; ProcessGroup reaps every child.
-    return False
 
 
 def test_main_scenario_over_dds_matches_in_process_and_an_outside_subscriber_listens(
         tmp_path: Path) -> None:
-    plan = _plan()
+    plan = main_plan()
     inproc = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=4.0,
                                         recall="mug"))
     assert inproc.exit_code == 0 and inproc.report is not None
@@ -93,7 +75,7 @@ def test_main_scenario_over_dds_matches_in_process_and_an_outside_subscriber_lis
     dds = report["dds"]
     assert [p["name"] for p in dds["processes"]] == [n for n, _ in processes(plan)]
     assert all(p["end"] == "completed" for p in dds["processes"])
-    assert all(_gone(p["pid"]) for p in dds["processes"]), "a process outlived the run"
+    assert all(pid_gone(p["pid"]) for p in dds["processes"]), "a process outlived the run"
     # The outside subscriber, with its own types, got the joint states; rosbags decodes
     # the bytes it received to the same values.
     got = json.loads(out.read_text())
@@ -113,7 +95,7 @@ KILLS = ["mujoco_sim", "safety_kernel", "task_controller", "octomap_server", "vo
 @pytest.mark.scenario
 @pytest.mark.parametrize("victim", KILLS)
 def test_killing_a_process_fails_closed(victim: str) -> None:
-    plan = _plan()
+    plan = main_plan()
     kill_t = 0.5
     settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
                               recall="mug", kill_at=(victim, kill_t), wall_budget_s=300)
@@ -125,7 +107,7 @@ def test_killing_a_process_fails_closed(victim: str) -> None:
     assert report.fault is not None and report.fault.component == victim
     assert [d.code for d in outcome.diagnostics or []] == ["OR544"]
     assert "killed by SIGKILL" in report.fault.message
-    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
     ends = {p.name: p.end for p in report.dds.processes}
     assert ends[victim] == "no result"
     reaction = report.dds.kernel_reaction
@@ -155,7 +137,7 @@ def test_killing_a_process_fails_closed(victim: str) -> None:
 def test_a_run_over_its_wall_budget_is_stopped_and_reported() -> None:
     """The wall budget ends a run that takes too long: every process stopped by pid,
     exit 3, OR545 (here the budget is shorter than start-up itself)."""
-    plan = _plan()
+    plan = main_plan()
     settings = DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=2.0,
                               wall_budget_s=1.0)
     outcome = run_dds(plan, settings)
@@ -164,7 +146,7 @@ def test_a_run_over_its_wall_budget_is_stopped_and_reported() -> None:
     report = outcome.report
     assert report is not None and report.dds is not None
     assert report.fault is not None and report.fault.phase == "timeout"
-    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
 
 
 def _node_pids(domain_id: int) -> list[int]:
@@ -229,7 +211,7 @@ def test_processes_end_by_themselves_when_the_run_itself_is_killed() -> None:
              "--robots-dir", str(ROBOTS), "--scenes-dir", str(SCENES), "--duration", "600",
              "--transport", "dds", "--domain-id", str(lease.domain_id)],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        plan_processes = len(processes(_plan(LaunchOptions())))
+        plan_processes = len(processes(main_plan(LaunchOptions())))
         deadline = time.monotonic() + 60
         while len(_node_pids(lease.domain_id)) < plan_processes and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -263,7 +245,7 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
     from openral_cfg.transport.lockstep import _CLOCK_READER_QOS
     from openral_cfg.transport.processes import ProcessGroup
 
-    plan = _plan()
+    plan = main_plan()
     plan_path = tmp_path / "plan.json"
     plan_path.write_text(plan_to_json(plan), encoding="utf-8")
     tree = ast.parse(render(plan, "launch"))
@@ -292,7 +274,7 @@ def test_the_launch_files_commands_run_the_plan_on_ros_domain_id(tmp_path: Path)
                 (seen and max(seen) >= 1.0)), 120), "the launched nodes never reached 1 s"
             assert group.exited() == [], "a launched node ended on its own"
             pids = list(group.pids.values())
-        assert all(_gone(p) for p in pids)
+        assert all(pid_gone(p) for p in pids)
     finally:
         lease.release()
 
@@ -302,7 +284,7 @@ def test_a_process_that_fails_at_start_ends_the_run_at_once(tmp_path: Path) -> N
     wait for timeouts, reports the first one, stops the rest by pid."""
     import time
 
-    plan = _plan()
+    plan = main_plan()
     t0 = time.monotonic()
     outcome = run_dds(plan, DdsRunSettings(robots_dir=ROBOTS, scenes_dir=tmp_path,
                                            duration_s=2.0, wall_budget_s=120))
@@ -312,7 +294,7 @@ def test_a_process_that_fails_at_start_ends_the_run_at_once(tmp_path: Path) -> N
     report = outcome.report
     assert report is not None and report.dds is not None and report.dds.died is not None
     assert "exited with 1" in report.fault.message  # type: ignore[union-attr]
-    assert all(_gone(p.pid) for p in report.dds.processes)
+    assert all(pid_gone(p.pid) for p in report.dds.processes)
 
 
 @pytest.mark.scenario
@@ -321,7 +303,7 @@ def test_a_killed_voxel_bridge_with_the_voxel_check_on_stops_commands_at_the_dea
     the kernel forwards commands until world_voxel_deadline_s after the last grid, then none."""
     options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=True,
                             enable_object_detector=True, start="clear")
-    plan = _plan(options)
+    plan = main_plan(options)
     kernel_node = plan.component("safety_kernel")
     assert kernel_node is not None
     kill_t, duration = 0.5, 2.5
@@ -332,7 +314,7 @@ def test_a_killed_voxel_bridge_with_the_voxel_check_on_stops_commands_at_the_dea
     report = outcome.report
     assert report is not None and report.dds is not None
     assert report.dds.died == "voxel_bridge"
-    assert all(_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
     kernel = report.kernel
     assert kernel.world_voxel_enabled and not kernel.estop.triggered
     deadline = kernel_node.params["posture"]["world_voxel_deadline_s"]

@@ -217,3 +217,20 @@ def test_trajectory_never_exceeds_its_speed_fraction() -> None:
     speed = np.abs(np.diff(q, axis=0)) / 0.02
     assert np.all(speed <= limits.vmax * 0.4 + 1e-9)
     assert q[:, 0].max() <= 1.0  # the waypoint past the limit was clamped
+
+
+def test_the_script_is_sampled_at_its_first_row_before_it_starts() -> None:
+    """A node stepped before the clock's first tick (t < 0) holds the first row: no
+    extrapolation from the last row, no 0/0 with one waypoint (the NaN commands a DDS
+    task controller once sent)."""
+    from openral_cfg.components.task_controller import sample
+
+    times, rows = np.array([0.0, 1.0]), np.array([[0.0, 1.0], [2.0, 3.0]])
+    np.testing.assert_array_equal(sample(times, rows, -0.02), rows[0])
+    np.testing.assert_array_equal(sample(times, rows, 0.5), [1.0, 2.0])
+    np.testing.assert_array_equal(sample(times, rows, 5.0), rows[1])
+    one_t, one_row = np.array([0.0]), np.array([[0.3, -0.1]])
+    for t in (-0.02, 0.0, 4.0):
+        got = sample(one_t, one_row, t)
+        assert np.isfinite(got).all()
+        np.testing.assert_array_equal(got, one_row[0])
