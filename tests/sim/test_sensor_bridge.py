@@ -282,8 +282,9 @@ def test_bench_sensors_reports_every_camera() -> None:
     # The render floor: a bare mujoco.Renderer on each camera, and the bridge's ratio to it.
     for name, c in out["cameras"].items():
         assert c["floor_ms_per_frame"] > 0, name
+        # Each figure is rounded to 3 decimals; the fixture's frames take tens of µs.
         assert c["over_floor"] == pytest.approx(c["ms_per_frame"] / c["floor_ms_per_frame"],
-                                                rel=1e-2), name
+                                                rel=0.05, abs=2e-3), name
         assert c["floor_same_outputs_ms"] >= c["floor_ms_per_frame"], name
         if c["modality"] == "depth":  # plus the segmentation its pixels are dropped by
             assert c["floor_same_outputs_ms"] > c["floor_ms_per_frame"], name
