@@ -62,6 +62,7 @@ class Reason(StrEnum):
     STALE = "stale"  # joint state too old (or from the future), or the grid past deadline
     NON_FINITE = "non_finite"  # NaN/inf (or a length mismatch) in a state, command or grid
     UNKNOWN_JOINT = "unknown_joint"  # a state or command names a joint the kernel lacks
+    INCOMPLETE = "incomplete_state"  # a state leaves out a joint that moves a capsule
     NO_GRID = "no_grid"  # world_voxel on and no grid yet, or an empty one
     OVER_CAPACITY = "over_capacity"  # grid status not ok or over the cell budget
     TF_MISSING = "tf_missing"  # no transform between the grid and the base
@@ -110,7 +111,7 @@ class GraspGrant:
 # The status `kind` and counter names the report and the earlier kernel used.
 LEGACY_KIND: dict[Reason, str] = {
     Reason.MISSING: "nan", Reason.STALE: "nan", Reason.NON_FINITE: "nan",
-    Reason.UNKNOWN_JOINT: "envelope", Reason.NO_GRID: "no_grid",
+    Reason.UNKNOWN_JOINT: "envelope", Reason.INCOMPLETE: "nan", Reason.NO_GRID: "no_grid",
     Reason.OVER_CAPACITY: "over_capacity", Reason.TF_MISSING: "tf",
     Reason.ENVELOPE: "envelope", Reason.SPEED: "envelope", Reason.SELF_COLLISION: "self",
     Reason.WORLD_VOXEL: "world", Reason.ESTOPPED: "estopped",
@@ -158,6 +159,7 @@ class KernelModel:
     world: bool
     grasp: bool  # the grasp exclusion: only ever with world (decide_posture, re-checked)
     hand: np.ndarray  # per capsule: a grasp link (all False without the exclusion)
+    posed: np.ndarray  # per column: the joint moves a capsule, so every state must name it
     _cols: dict[tuple[str, ...], np.ndarray | None] = field(default_factory=dict)
 
     @classmethod
@@ -172,8 +174,17 @@ class KernelModel:
         # No voxel check, no exclusion from it: nothing here can narrow a check that is off.
         grasp = world and p.posture.grasp_exclusion and bool(p.posture.grasp_links)
         hand_links = set(p.posture.grasp_links) if grasp else set()
+        edges = tree.edges_to(capsules.links)
+        # A joint a state leaves out would read as 0.0: the arm posed where it is not. The
+        # base joints move no capsule (they only move frames above base_link) and may be
+        # left out.
+        posed = np.zeros(len(tree.movable_names), dtype=bool)
+        for e in edges:
+            col = tree.column(tree.joints[e.joint].name)
+            if col is not None:
+                posed[col] = True
         return cls(
-            params=p, tree=tree, capsules=capsules, edges=tree.edges_to(capsules.links),
+            params=p, tree=tree, capsules=capsules, edges=edges,
             pair_i=pi, pair_j=pj,
             lo=np.array([j.position_limits[0] if j.position_limits else -np.inf
                          for j in movable]),
@@ -185,6 +196,7 @@ class KernelModel:
             max_step=vmax * p.posture.max_joint_speed_factor / p.rate_hz,
             checks=checks, world=world, grasp=grasp,
             hand=np.array([link in hand_links for link in capsules.links], dtype=bool),
+            posed=posed,
         )
 
     @property
@@ -374,7 +386,8 @@ class _Decision:
     # -- inputs ------------------------------------------------------------------------
     def _load_state(self) -> tuple[Reason, str] | None:
         """Load the latest joint state into ``q_now``; the reason it is unusable (none
-        yet, older than STATE_MAX_AGE_S or from the future, unknown joints, NaN) or None.
+        yet, older than STATE_MAX_AGE_S or from the future, unknown joints, a joint that
+        moves a capsule left out, NaN) or None.
         A simulator or driver that stopped publishing must not freeze the kernel's view."""
         s = self.x.state
         if s is None:
@@ -385,6 +398,12 @@ class _Decision:
         cols = self.m.columns(tuple(s.names))
         if cols is None:
             return Reason.UNKNOWN_JOINT, "joint state names a joint the kernel does not know"
+        named = np.zeros(self.m.n, dtype=bool)
+        named[cols] = True
+        left_out = np.flatnonzero(self.m.posed & ~named)
+        if left_out.size:
+            which = ", ".join(self.m.tree.movable_names[i] for i in left_out)
+            return Reason.INCOMPLETE, f"joint state leaves out {which}"
         # Velocities are not used, but a NaN among them is a broken driver all the same.
         if (s.positions.shape != (len(s.names),) or not np.all(np.isfinite(s.positions))
                 or np.shape(s.velocities) != (len(s.names),)
@@ -402,8 +421,8 @@ class _Decision:
         if state_problem is not None:
             reason, why = state_problem
             self._reject(reason, f"no usable joint state (none yet, older than "
-                         f"{STATE_MAX_AGE_S} s, NaN, or unknown joints): the configuration "
-                         f"is unknown ({why})")
+                         f"{STATE_MAX_AGE_S} s, NaN, unknown or missing joints): the "
+                         f"configuration is unknown ({why})")
             return
         names = tuple(cmd.names)
         cols = m.columns(names) if names else None
