@@ -62,7 +62,7 @@ class Reason(StrEnum):
     STALE = "stale"  # joint state too old (or from the future), or the grid past deadline
     NON_FINITE = "non_finite"  # NaN/inf (or a length mismatch) in a state, command or grid
     UNKNOWN_JOINT = "unknown_joint"  # a state or command names a joint the kernel lacks
-    INCOMPLETE = "incomplete_state"  # a state leaves out a joint that moves a capsule
+    INCOMPLETE = "incomplete_state"  # a state leaves out one of the kernel's joints
     NO_GRID = "no_grid"  # world_voxel on and no grid yet, or an empty one
     OVER_CAPACITY = "over_capacity"  # grid status not ok or over the cell budget
     TF_MISSING = "tf_missing"  # no transform between the grid and the base
@@ -159,7 +159,6 @@ class KernelModel:
     world: bool
     grasp: bool  # the grasp exclusion: only ever with world (decide_posture, re-checked)
     hand: np.ndarray  # per capsule: a grasp link (all False without the exclusion)
-    posed: np.ndarray  # per column: the joint moves a capsule, so every state must name it
     _cols: dict[tuple[str, ...], np.ndarray | None] = field(default_factory=dict)
 
     @classmethod
@@ -174,17 +173,8 @@ class KernelModel:
         # No voxel check, no exclusion from it: nothing here can narrow a check that is off.
         grasp = world and p.posture.grasp_exclusion and bool(p.posture.grasp_links)
         hand_links = set(p.posture.grasp_links) if grasp else set()
-        edges = tree.edges_to(capsules.links)
-        # A joint a state leaves out would read as 0.0: the arm posed where it is not. The
-        # base joints move no capsule (they only move frames above base_link) and may be
-        # left out.
-        posed = np.zeros(len(tree.movable_names), dtype=bool)
-        for e in edges:
-            col = tree.column(tree.joints[e.joint].name)
-            if col is not None:
-                posed[col] = True
         return cls(
-            params=p, tree=tree, capsules=capsules, edges=edges,
+            params=p, tree=tree, capsules=capsules, edges=tree.edges_to(capsules.links),
             pair_i=pi, pair_j=pj,
             lo=np.array([j.position_limits[0] if j.position_limits else -np.inf
                          for j in movable]),
@@ -196,7 +186,6 @@ class KernelModel:
             max_step=vmax * p.posture.max_joint_speed_factor / p.rate_hz,
             checks=checks, world=world, grasp=grasp,
             hand=np.array([link in hand_links for link in capsules.links], dtype=bool),
-            posed=posed,
         )
 
     @property
@@ -386,8 +375,8 @@ class _Decision:
     # -- inputs ------------------------------------------------------------------------
     def _load_state(self) -> tuple[Reason, str] | None:
         """Load the latest joint state into ``q_now``; the reason it is unusable (none
-        yet, older than STATE_MAX_AGE_S or from the future, unknown joints, a joint that
-        moves a capsule left out, NaN) or None.
+        yet, older than STATE_MAX_AGE_S or from the future, unknown joints, a joint left
+        out, NaN) or None.
         A simulator or driver that stopped publishing must not freeze the kernel's view."""
         s = self.x.state
         if s is None:
@@ -398,19 +387,20 @@ class _Decision:
         cols = self.m.columns(tuple(s.names))
         if cols is None:
             return Reason.UNKNOWN_JOINT, "joint state names a joint the kernel does not know"
+        # Every joint, the base's too: one left out has no measured position, and reading
+        # it as 0.0 would check the arm where it is not, and bound a base command's step
+        # from a made-up origin.
         named = np.zeros(self.m.n, dtype=bool)
         named[cols] = True
-        left_out = np.flatnonzero(self.m.posed & ~named)
-        if left_out.size:
-            which = ", ".join(self.m.tree.movable_names[i] for i in left_out)
+        if not named.all():
+            which = ", ".join(self.m.tree.movable_names[i] for i in np.flatnonzero(~named))
             return Reason.INCOMPLETE, f"joint state leaves out {which}"
         # Velocities are not used, but a NaN among them is a broken driver all the same.
         if (s.positions.shape != (len(s.names),) or not np.all(np.isfinite(s.positions))
                 or np.shape(s.velocities) != (len(s.names),)
                 or not np.all(np.isfinite(s.velocities))):
             return Reason.NON_FINITE, "joint state has a NaN/inf or a length mismatch"
-        self.q_now[:] = 0.0
-        self.q_now[cols] = s.positions
+        self.q_now[cols] = s.positions  # every column: the state names every joint
         return None
 
     def _handle(self, cmd: JointCommand, state_problem: tuple[Reason, str] | None) -> None:

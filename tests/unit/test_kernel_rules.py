@@ -277,34 +277,31 @@ def test_the_forwarded_command_is_a_float_copy_without_a_source() -> None:
     assert v.forward.positions.dtype == np.float64
 
 
-def test_a_state_that_leaves_out_a_joint_that_moves_a_capsule_is_unusable() -> None:
-    """A joint a state does not name would read as 0.0: the arm posed where it is not,
-    and checked there. Such a state is unusable: every command is refused with the joint
-    named, nothing is checked at the made-up configuration (panda_joint4 at 0.0 is past
-    its limit: no E-stop for it), and a state naming every capsule-moving joint but not
-    the base joints is used."""
+def test_a_state_that_leaves_out_a_joint_is_unusable() -> None:
+    """A joint a state does not name has no measured position: read as 0.0 it would pose
+    the arm where it is not, and bound a base command's step from a made-up origin. Such
+    a state is unusable: every command is refused with the joints named, and nothing is
+    checked at a made-up configuration (panda_joint4 at 0.0 is past its limit: no E-stop
+    for it). The base joints are no exception."""
     m = model()
     q = home(m)
     names = m.tree.movable_names
-    for left_out in ("panda_joint4", "panda_finger_joint2"):
+    for left_out in ("panda_joint4", "panda_finger_joint2", "mobilebase0_joint_mobile_forward"):
         keep = [i for i, n in enumerate(names) if n != left_out]
         s = JointState(0.0, tuple(names[i] for i in keep), q[keep], np.zeros(len(keep)))
-        v = decide(m, Memory.initial(m), Inputs(0.0, s, (jc(m, 0.0, q),)))
-        assert _details(m, Inputs(0.0, s, (jc(m, 0.0, q),))) == [
-            ("rejected", Reason.INCOMPLETE,
-             WRAP.format(f"joint state leaves out {left_out}"))]
+        inputs = Inputs(0.0, s, (jc(m, 0.0, q),))
+        assert _details(m, inputs) == [
+            ("rejected", Reason.INCOMPLETE, WRAP.format(f"joint state leaves out {left_out}"))]
+        v = decide(m, Memory.initial(m), inputs)
         assert v.forward is None and v.estop is None
     arm = [i for i, n in enumerate(names) if not n.startswith("mobilebase0")]
-    assert len(arm) == 9  # seven arm joints and two fingers
-    two = [i for i, n in enumerate(names) if n in ("panda_joint1", "panda_joint7")]
-    s = JointState(0.0, tuple(names[i] for i in two), q[two], np.zeros(2))
-    assert _details(m, Inputs(0.0, s, (jc(m, 0.0, q),))) == [
-        ("rejected", Reason.INCOMPLETE, WRAP.format(
-            "joint state leaves out panda_joint2, panda_joint3, panda_joint4, panda_joint5, "
-            "panda_joint6, panda_finger_joint1, panda_finger_joint2"))]
     s = JointState(0.0, tuple(names[i] for i in arm), q[arm], np.zeros(len(arm)))
-    c = JointCommand(0.0, ("mobilebase0_joint_mobile_forward",), np.array([0.005]), "t")
-    assert decide(m, Memory.initial(m), Inputs(0.0, s, (c,))).forward is not None
+    far = JointCommand(0.0, ("mobilebase0_joint_mobile_forward",), np.array([1.0]), "t")
+    assert _details(m, Inputs(0.0, s, (far,))) == [("rejected", Reason.INCOMPLETE, WRAP.format(
+        "joint state leaves out mobilebase0_joint_mobile_forward, mobilebase0_joint_mobile_side,"
+        " mobilebase0_joint_mobile_yaw"))]
+    whole = JointState(0.0, names, q, np.zeros(len(names)))
+    assert decide(m, Memory.initial(m), Inputs(0.0, whole, (jc(m, 0.0, q),))).forward is not None
 
 
 # -- how many checks a tick runs, and which commands of a tick count -----------------------
