@@ -77,3 +77,17 @@ def test_readme_links_every_doc_page() -> None:
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     linked = {t for t in relative_links(readme) if t.startswith("docs/") and t.endswith(".md")}
     assert {"docs/editor.md", "docs/ARCHITECTURE.md", "docs/diagnostics.md"} <= linked
+
+
+def test_the_readme_set_up_has_exactly_the_two_commands_a_newcomer_copies() -> None:
+    """One runs the main job, one runs the tests (the README command `.ci/run` ends with);
+    every other command in the section is inline text, not a block to copy."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Set up", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
+    assert len(blocks) == 2 and section.count("```") == 4, blocks
+    main_job, tests = blocks
+    assert "pip install -e ." in main_job and "openral run --robot panda_mobile" in main_job
+    assert tests.endswith("pip install -e '.[test]' && MUJOCO_GL=egl pytest")
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
+    assert "pip install -q -e '.[test]'" in ci and "\npytest\n" in ci
