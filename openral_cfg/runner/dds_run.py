@@ -333,13 +333,22 @@ def stalled_process(procs: list[tuple[str, Any]], results: dict[str, dict[str, A
     A process waits only for the ones before it in plan order (and the simulator for all),
     so when one stalls, the ones after it stall behind it and may be dropped at the same
     tick: the culprit is the earliest dropped, in tick and then plan order. A clock that
-    stood still while nobody was dropped is the simulator's own stall."""
+    stood still while nobody was dropped is the simulator's own stall.
+
+    A peer dropped at a tick whose clock it never had is not a culprit either: it saw the
+    clock stand still before that tick (its own ``clock_stall``), so it was waiting for the
+    simulator. A simulator stopped while sending a /clock sample reaches some readers and
+    not others; a reader that got the tick then drops one that did not."""
     order = [n for n, _ in procs]
     dropped = []
     for by, r in results.items():
         for peer, tick in (r.get("dead_peers") or {}).items():
-            if peer in order and tick is not None:
-                dropped.append((int(tick), order.index(peer), peer, by))
+            if peer not in order or tick is None:
+                continue
+            waited = (results.get(peer) or {}).get("clock_stall")
+            if waited and int(waited[0]) < int(tick):
+                continue  # it had only ticks before this one: the clock stood still for it
+            dropped.append((int(tick), order.index(peer), peer, by))
     if dropped:
         tick, _, peer, by = min(dropped)
         return peer, max(tick, 0) / float(base_hz), f"dropped from the lockstep by {by}"

@@ -206,6 +206,8 @@ class Lockstep:
                 since = now  # this process was stopped itself: peers get a fresh window
             last = now
             self._take()
+            if time.monotonic() - now > SELF_STALL_S:
+                since = time.monotonic()  # stopped while taking samples: the same
             if self._peers_at(tick, limit, since):
                 return
             self._waitset.wait(duration(milliseconds=50))
@@ -222,6 +224,8 @@ class Lockstep:
                 self._clock_changed = since = now
             last = now
             self._take()
+            if time.monotonic() - now > SELF_STALL_S:  # stopped while taking samples
+                self._clock_changed = since = time.monotonic()
             if self.clock_tick is not None and self.clock_tick > after:
                 gap = time.monotonic() - since
                 # The clock stood still longer than a peer may stay silent: the simulator
