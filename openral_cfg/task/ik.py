@@ -67,25 +67,24 @@ class ArmModel:
             if passed:
                 total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
         self.reach_m = total + float(np.linalg.norm(self.tcp_offset))
-        # The geometric Jacobian's constants: each arm joint's child link, its axis in that
-        # link's frame, and its type; valid when every arm joint lies on the root -> TCP
-        # path walked parent -> child.
+        # The geometric Jacobian's constants. The root -> TCP path as a plain chain of
+        # joints (edges_to gives it parent first): one configuration's FK is a product of
+        # their transforms, no tree walk. Each arm joint's place on it, its axis in its
+        # child link's frame, and its type. Valid when every arm joint lies on the path,
+        # walked parent -> child, and the path ends at the TCP's link.
         index = {j.name: i for i, j in enumerate(self.tree.joints)}
-        on_path = {e.joint: e for e in chain}
+        path = [e.joint for e in chain]
         arm_joints = [index[n] for n in self.arm_names]
-        self._analytic = all(j in on_path and not on_path[j].reverse for j in arm_joints)
-        self._arm_child = np.array([self.tree.link_index[self.tree.joints[j].child_link]
-                                    for j in arm_joints], dtype=np.intp)
+        self._analytic = (bool(chain) and chain[-1].to_link == self._tcp_idx
+                          and all(j in path and not chain[path.index(j)].reverse
+                                  for j in arm_joints))
+        self._chain_joints = np.array(path, dtype=np.intp)
+        self._arm_in_chain = np.array([path.index(j) if j in path else -1
+                                       for j in arm_joints], dtype=np.intp)
         axes = np.array([self.tree.joints[j].axis_xyz for j in arm_joints], dtype=float)
         self._arm_axis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
         self._arm_revolute = np.array([self.tree.joints[j].joint_type != "prismatic"
                                        for j in arm_joints])
-        # The root -> TCP path as a plain chain of joints (edges_to gives it parent first):
-        # one configuration's FK is then a product of its transforms, no tree walk.
-        self._chain_joints = np.array([e.joint for e in chain], dtype=np.intp)
-        self._chain_ends_at_tcp = bool(chain) and chain[-1].to_link == self._tcp_idx
-        self._arm_in_chain = np.array([[e.joint for e in chain].index(j) if j in on_path
-                                       else -1 for j in arm_joints], dtype=np.intp)
 
     def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """(B, 4, 4) T_root_from_tcp for a (B, n) batch."""
@@ -99,7 +98,7 @@ class ArmModel:
         """T_root_from_tcp (4, 4) at configuration ``q`` (n,), and the (6, n_arm) Jacobian
         of the TCP's position (rows 0-2) and rotation (rows 3-5, the angular velocity in
         the root frame) with respect to the arm's joints."""
-        if not (self._analytic and self._chain_ends_at_tcp):
+        if not self._analytic:
             return self._numeric_pose_and_jacobian(q)
         local = self.tree.joint_transforms(q[None], self._chain_joints)[0]
         chain = np.empty_like(local)  # T_root_from_child of each joint on the path

@@ -233,3 +233,19 @@ def pid_gone(pid: int) -> bool:
     except ProcessLookupError:
         return True
     return False
+
+
+def kitchen_copy(tmp_path: Path, pattern: str, replacement: str) -> Path:
+    """A copy of the scenes folder whose kitchen.xml has ``pattern`` (a regex) replaced
+    once; fails if nothing matched, so a moved object is never silently left in place."""
+    import re
+    import shutil
+
+    scenes = tmp_path / "scenes"
+    shutil.copytree(SCENES, scenes)
+    xml = scenes / "kitchen.xml"
+    text = xml.read_text()
+    moved = re.sub(pattern, replacement, text, count=1)
+    assert moved != text, pattern
+    xml.write_text(moved)
+    return scenes

@@ -4,10 +4,10 @@ completed but did not do what it was asked, with one sentence of cause on stderr
 from __future__ import annotations
 
 import re
-import shutil
 from pathlib import Path
 
 import pytest
+from conftest import kitchen_copy
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
@@ -49,14 +49,8 @@ def test_an_estop_exits_4_with_the_estop_in_one_sentence() -> None:
 def test_a_recall_that_finds_nothing_exits_4_and_says_why(tmp_path: Path) -> None:
     # The mug is moved behind the robot, where no camera looks: its label is a scene
     # label (so the compiler accepts it), but the detector never sees it.
-    scenes = tmp_path / "scenes"
-    shutil.copytree(SCENES, scenes)
-    xml = scenes / "kitchen.xml"
-    text = xml.read_text()
-    moved = re.sub(r'<body name="obj_mug" pos="[^"]*"', '<body name="obj_mug" pos="-1.2 0 0.05"',
-                   text, count=1)
-    assert moved != text
-    xml.write_text(moved)
+    scenes = kitchen_copy(tmp_path, r'<body name="obj_mug" pos="[^"]*"',
+                          '<body name="obj_mug" pos="-1.2 0 0.05"')
     code, out, err = _run(*MAP_ONLY, "--recall", "mug", "--duration", "0.6",
                           "--scenes-dir", str(scenes))
     assert code == 4, err

@@ -13,12 +13,11 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import json
-import re
-import shutil
 from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import kitchen_copy
 from typer.testing import CliRunner
 
 from openral_cfg.cli import app
@@ -143,14 +142,8 @@ def test_default_start_with_the_check_on_is_still_the_seed_repro() -> None:
 
 
 def test_grab_still_succeeds_with_the_mug_moved_10_cm(tmp_path: Path) -> None:
-    scenes = tmp_path / "scenes"
-    shutil.copytree(SCENES, scenes)
-    xml = scenes / "kitchen.xml"
-    text = xml.read_text()
-    moved = re.sub(r'<body name="obj_mug" pos="1\.63 0\.3 ', '<body name="obj_mug" pos="1.63 0.2 ',
-                   text)
-    assert moved != text
-    xml.write_text(moved)
+    scenes = kitchen_copy(tmp_path, r'<body name="obj_mug" pos="1\.63 0\.3 ',
+                          '<body name="obj_mug" pos="1.63 0.2 ')
     report = _grab(*README_FLAGS, "--grab", "mug", scenes=scenes)
     _assert_success(report)
     truth = next(g for g in report["ground_truth"] if g["label"] == "mug")
