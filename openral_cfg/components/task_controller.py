@@ -29,7 +29,7 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.kinds.task_controller import GrabSpec, TaskControllerParams
+from openral_cfg.kinds.task_controller import RECHECK_SLACK_M, GrabSpec, TaskControllerParams
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.runtime.component import Component
@@ -105,7 +105,8 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         obstacle_band=(0.06, 1.55),
         standoff_distances=(0.52, 0.56, 0.6, 0.62, 0.64, 0.67, 0.7, 0.74, 0.78, 0.82, 0.86, 0.9),
         voxel_clearance_m=spec.voxel_clearance_m,
-        recheck_clearance_m=spec.kernel_margin_m + 0.003,
+        recheck_clearance_m=spec.kernel_margin_m + RECHECK_SLACK_M,
+        keep_clearance_m=spec.keep_clearance_m,
         grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
     )

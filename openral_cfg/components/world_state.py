@@ -13,7 +13,10 @@ Per Detections message (one camera, one stamp):
 - one lifter call for all boxes of the message (projection shared), lifter.lift_boxes.
 
 Memory: a lifted object merges into the track with the same label whose centre is within
-``merge_distance_m`` or whose box overlaps it (nearest wins), else opens a track.
+``merge_distance_m`` or whose box overlaps it (nearest wins), else opens a track; a
+track that the merge brings within reach of another of its label absorbs it (two tracks
+of one object become one, the older id kept). Only tracks seen at least
+``report_after_observations`` times are published: a ghost seen once is never an object.
 Position and extent are a running mean over the first 5 observations and then an
 exponential average (weight 0.2, so a moved object follows within a few frames);
 confidence is the max seen; observations counts merges. Eviction: a track that should be
@@ -133,7 +136,10 @@ class WorldState(Component[WorldStateParams]):
 
     @property
     def detected_objects(self) -> tuple[DetectedObject, ...]:
-        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks))
+        """The confirmed tracks (seen report_after_observations times), by id."""
+        n = self.params.report_after_observations
+        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks)
+                     if self.tracks[k].observations >= n)
 
     def step(self, t: float) -> None:
         for grid in self._voxels.drain():
@@ -200,22 +206,50 @@ class WorldState(Component[WorldStateParams]):
         return skips
 
     # -- memory ------------------------------------------------------------------
+    def _near(self, xyz: np.ndarray, extent: np.ndarray, tr: Track) -> float | None:
+        """Distance to ``tr``'s centre if a box at xyz/extent belongs to it (within
+        merge_distance_m, or the boxes overlap), else None."""
+        d = float(np.linalg.norm(tr.xyz - xyz))
+        overlap = bool(np.all(np.abs(tr.xyz - xyz) < (tr.extent + extent) / 2.0))
+        return d if d < self.params.merge_distance_m or overlap else None
+
     def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> None:
         best, best_d = None, np.inf
         for tr in self.tracks.values():
             if tr.label != det.label:
                 continue
-            d = float(np.linalg.norm(tr.xyz - res.center_map))
-            overlap = bool(np.all(np.abs(tr.xyz - res.center_map)
-                                  < (tr.extent + res.extent) / 2.0))
-            if (d < self.params.merge_distance_m or overlap) and d < best_d:
+            d = self._near(res.center_map, res.extent, tr)
+            if d is not None and d < best_d:
                 best, best_d = tr, d
         if best is not None:
             best.absorb(res.center_map, res.extent, det.confidence, stamp)
+            self._fold_into_one(best)
             return
         self.tracks[self._next_id] = Track(self._next_id, det.label, res.center_map.copy(),
                                            res.extent.copy(), det.confidence, 1, stamp)
         self._next_id += 1
+
+    def _fold_into_one(self, moved: Track) -> None:
+        """Tracks of ``moved``'s label now within reach of it are the same object, first
+        lifted apart (a box lifted onto its neighbour's cells, then corrected): one track,
+        the older id, each track's mean weighted by its observations."""
+        same = sorted(tid for tid, tr in self.tracks.items() if tr is not moved
+                      and tr.label == moved.label
+                      and self._near(moved.xyz, moved.extent, tr) is not None)
+        if not same:
+            return
+        group = [moved, *(self.tracks[tid] for tid in same)]
+        keep = min(group, key=lambda tr: tr.track_id)
+        n = np.array([tr.observations for tr in group], dtype=float)
+        keep.xyz = (n[:, None] * np.array([tr.xyz for tr in group])).sum(axis=0) / n.sum()
+        keep.extent = (n[:, None] * np.array([tr.extent for tr in group])).sum(axis=0) / n.sum()
+        keep.observations = int(n.sum())
+        keep.confidence = max(tr.confidence for tr in group)
+        keep.last_seen = max(tr.last_seen for tr in group)
+        keep.misses = 0
+        for tr in group:
+            if tr is not keep:
+                del self.tracks[tr.track_id]
 
     def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
                     t_cam_from_map: np.ndarray) -> None:

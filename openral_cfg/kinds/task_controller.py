@@ -17,6 +17,7 @@ from openral_cfg.description.models import (
     RosName,
 )
 from openral_cfg.kinds.spec import KindSpec, Ports, always
+from openral_cfg.safety.params import KernelPosture
 from openral_cfg.safety.posture import hand_links
 
 # What a grab plan keeps beyond the kernel's voxel margin (the kernel's margin itself is
@@ -24,6 +25,8 @@ from openral_cfg.safety.posture import hand_links
 # surface lies in a layer of cells just outside the apple's box + 1 voxel (issue 18: 3 of
 # 10 noisy seeds); with 5 mm the mug is still lifted 10/10 with the kernel's check on.
 PLAN_CUSHION_M = 0.005
+# What the task's last check before the pre-grasp asks beyond the kernel's margin.
+RECHECK_SLACK_M = 0.003
 
 
 class ScriptedTarget(Params):
@@ -48,6 +51,9 @@ class GrabSpec(Params):
     # stops.
     voxel_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
     kernel_margin_m: Annotated[float, Field(ge=0, le=0.5)]  # the kernel's world_voxel margin
+    # A grasp under way whose recheck failed and found no better plan goes on iff it
+    # still clears this (keep_clearance below).
+    keep_clearance_m: Annotated[float, Field(ge=0, le=0.5)]
     grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
     objects_topic: Topic
     voxels_topic: Topic
@@ -103,12 +109,25 @@ def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         speed_fraction=round(0.8 * posture.max_joint_speed_factor, 6),
         voxel_clearance_m=round(posture.world_voxel_margin_m + PLAN_CUSHION_M, 6),
         kernel_margin_m=posture.world_voxel_margin_m,
+        keep_clearance_m=keep_clearance(posture),
         grasp_lift_allowance_m=posture.grasp_lift_allowance_m,
         objects_topic=T.WORLD_OBJECTS,
         voxels_topic=T.WORLD_VOXELS,
         # The declaration exists only for a kernel that reads it (the grasp exclusion).
         grasp_topic=T.GRASP if posture.grasp_exclusion else None,
     )
+
+
+def keep_clearance(posture: KernelPosture) -> float:
+    """What a grasp already under way must still clear to go on when the re-plan its
+    recheck asked for finds nothing better. With the kernel's voxel check on: the recheck's
+    own figure (the kernel must accept the rest of the motion). With it off, nothing stops
+    on voxels and what is left to guard is contact: 0, no capsule inside an occupied
+    cell's bounding sphere (the cell holds whatever made it occupied). Issue 18: the
+    apple, seed 2, whose refined box left a counter cell 7 mm outside the exclusion and
+    every re-plan short of 2.3 cm from it."""
+    return round(posture.world_voxel_margin_m + RECHECK_SLACK_M, 6) \
+        if posture.world_voxel_enabled else 0.0
 
 
 def build(inputs: NodeInputs) -> TaskControllerParams:

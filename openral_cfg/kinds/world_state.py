@@ -33,6 +33,10 @@ class WorldStateParams(Params):
     voxel_staleness_s: Annotated[float, Field(gt=0, le=10)] = 1.0
     merge_distance_m: Annotated[float, Field(gt=0, le=1)] = 0.08
     evict_after_ticks: Annotated[int, Field(ge=1)] = 25
+    # A track is an object only once it has been seen this often: one frame's false
+    # detection (a ghost) stays in memory, where a second sighting can confirm it, and is
+    # never reported, recalled or grabbed.
+    report_after_observations: Annotated[int, Field(ge=1, le=100)] = 2
 
 
 if TYPE_CHECKING:

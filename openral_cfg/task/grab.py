@@ -99,6 +99,9 @@ class GrabConfig:
     standoff_distances: tuple[float, ...]
     voxel_clearance_m: float  # what a plan keeps from every voxel it must not touch
     recheck_clearance_m: float  # what it must still keep at the declaration (kernel + 3 mm)
+    # What the plan under way must keep to go on when that recheck's re-plan finds
+    # nothing (kinds/task_controller.keep_clearance); None: abort as before.
+    keep_clearance_m: float | None = None
     grasp_lift_allowance_m: float = 0.0  # the kernel's (0 without the exclusion)
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
@@ -163,6 +166,8 @@ class GrabTask:
     _next_plan_t: float = 0.0
     _settled: bool = False
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
+    _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
+    _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
 
     @property
     def tracked_id(self) -> int | None:
@@ -217,9 +222,13 @@ class GrabTask:
                 # to clear where it was. Hold and try again.
                 self._next_plan_t = obs.t + self.cfg.replan_every_s
                 return
+            if self._keep_under_way(obs, result):
+                return
             self._abort(obs.t, f"no grasp plan: {result}")
             return
         self._plan = result
+        self._under_way = None
+        self._recheck_floor = None
         self._enter("carry", obs.t, f"{result.grasp.kind} grasp ({result.grasp.reason}) "
                     f"from base pose ({result.standoff[0]:.2f}, {result.standoff[1]:.2f}, "
                     f"{math.degrees(result.standoff[2]):.0f} deg)")
@@ -286,16 +295,41 @@ class GrabTask:
         # hand will do next must still be clear with the object's box as world_state
         # has it NOW, the same box the kernel takes when it accepts the declaration.
         m = obs.target
-        if m is not None and obs.voxels is not None and any(
-                self._clearance(row, p.standoff, obs.voxels, m) < self.cfg.recheck_clearance_m
-                for row in (*p.pregrasp, *p.approach, *p.lift)):
+        floor = self.cfg.recheck_clearance_m if self._recheck_floor is None \
+            else self._recheck_floor
+        if m is not None and obs.voxels is not None and \
+                self._least_clearance(p, obs.voxels, m) < floor:
             self._replan(obs.t, "the grasp is no longer clear of the voxel map")
+            self._under_way = p if self.phase == "plan" else None
             return
         # From the pre-grasp on, the hand works next to the object: declared, so the
         # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
         self._declared = p.target.track_id
         self._enter("pregrasp", obs.t)
         self._traj = self._timed(obs.t, [self._hold, *p.pregrasp])
+
+    def _least_clearance(self, p: _Plan, vox: VoxelView, m: RecallMatch) -> float:
+        """The least clearance of what the hand does from the pre-grasp on, with the
+        object's box as world_state has it now (the box the kernel's exclusion takes)."""
+        return min(self._clearance(row, p.standoff, vox, m)
+                   for row in (*p.pregrasp, *p.approach, *p.lift))
+
+    def _keep_under_way(self, obs: Observation, why: str) -> bool:
+        """After a failed recheck and a re-plan that found nothing: go on with the plan
+        under way iff it still clears keep_clearance_m on the map as it is now (with the
+        kernel's voxel check off, contact; with it on, the kernel's margin + 3 mm, which it
+        just failed, so never). True iff it goes on."""
+        p, floor = self._under_way, self.cfg.keep_clearance_m
+        if p is None or floor is None or obs.target is None or obs.voxels is None:
+            return False
+        least = self._least_clearance(p, obs.voxels, obs.target)
+        if least < floor:
+            return False
+        self._plan, self._under_way, self._recheck_floor = p, None, floor
+        self._enter("navigate", obs.t, f"keep the plan under way: {least * 100:.1f} cm clear "
+                    f"(no better plan: {why[:80]})")
+        self._traj = self._timed(obs.t, [self._hold, self._hold])
+        return True
 
     def _pregrasp(self, obs: Observation) -> None:
         if not self._follow(obs) or not self._object_still_there(obs):

@@ -186,9 +186,11 @@ def test_detection_stamped_with_the_depth_sensor_is_refused_or_wrong(main_run: H
     wrong_cams = (*p.cameras, LiftCamera(sensor_id="front_depth",
                                          frame_id="front_depth_optical_frame", intrinsics=k))
     ws.cameras = {c.sensor_id: c for c in wrong_cams}
-    before = {o.track_id for o in ws.detected_objects}
+    # Every track, reported or not: a wrong lift opens a track seen once, which the
+    # world state keeps but does not report yet (report_after_observations).
+    before = set(ws.tracks)
     skips = ws.process(Detections(stamp, "front_depth", bad))
-    new = [o for o in ws.detected_objects if o.track_id not in before]
+    new = [tr for tid, tr in ws.tracks.items() if tid not in before]
     errors = [float(np.linalg.norm(np.array(o.xyz) - truth[o.label])) for o in new]
     assert len(skips) + len(new) >= 1
     assert all(e > 0.05 for e in errors), errors

@@ -117,7 +117,7 @@ def truth_map() -> np.ndarray:
 def test_lift_uses_tf_at_the_detection_stamp_while_the_base_moves():
     tf = make_tf()
     points, outline = scene_map()
-    ws = world_state(tf)
+    ws = world_state(tf, report_after_observations=1)  # one lift, reported as it is
     stamp = 1.0
     # The grid is 0.2 s older than the detection: the base moved 10 cm in between.
     feed(ws, 1.2, grid_at(0.8, points), [detection(stamp, outline)])
@@ -180,6 +180,9 @@ def test_repeated_detections_merge_into_one_track_and_publish_each_tick():
         feed(ws, t, grid_at(t, points), [detection(t, outline)])
         msg = bus.latest(ws.params.objects_topic)
         assert isinstance(msg, WorldObjects) and msg.stamp == t
+        if i == 0:  # seen once: not an object yet (report_after_observations = 2)
+            assert msg.objects == () and len(ws.tracks) == 1
+            continue
         assert len(msg.objects) == 1 and msg.objects[0].observations == i + 1
     ws.step(1.6)  # no new detection: still published, memory kept
     assert bus.latest(ws.params.objects_topic).stamp == 1.6
@@ -190,7 +193,7 @@ def test_repeated_detections_merge_into_one_track_and_publish_each_tick():
 
 def test_track_in_view_but_not_seen_is_evicted():
     points, outline = scene_map()
-    ws = world_state(make_tf(), evict_after_ticks=3)
+    ws = world_state(make_tf(), evict_after_ticks=3, report_after_observations=1)
     feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
     assert len(ws.detected_objects) == 1
     for k in range(3):  # frames that show a bowl in a corner and no mug
@@ -199,6 +202,45 @@ def test_track_in_view_but_not_seen_is_evicted():
         feed(ws, stamp, grid_at(1.1, points),
              [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
     assert ws.detected_objects == ()
+
+
+def test_a_ghost_seen_once_is_never_an_object_and_a_second_sighting_confirms_it():
+    points, outline = scene_map()
+    ws = world_state(make_tf())
+    # One frame in which the detector calls the mug a bowl (a false detection), then
+    # frames of the mug only.
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline, label="bowl")])
+    assert ws.detected_objects == () and [t.label for t in ws.tracks.values()] == ["bowl"]
+    for t in (1.1, 1.2, 1.3):
+        feed(ws, t, grid_at(t, points), [detection(t, outline)])
+    assert [(o.label, o.observations) for o in ws.detected_objects] == [("mug", 3)]
+    assert not recall_object(ws.detected_objects, "bowl").found
+    # The ghost is one sighting short of an object: with the threshold at 1 it would be.
+    assert "bowl" in {t.label for t in ws.tracks.values()}
+    assert ws.params.report_after_observations == 2
+
+
+def test_two_tracks_of_one_object_become_one_with_the_older_id():
+    from openral_cfg.components.world_state import Track
+
+    points, outline = scene_map()
+    ws = world_state(make_tf())
+    truth = truth_map()
+    tiny = np.full(3, 0.01)
+    # Two tracks 9 cm apart: beyond merge_distance_m (8 cm) and not overlapping, as two
+    # first lifts of one object on either side of it leave them.
+    ws.tracks = {
+        4: Track(4, "mug", truth + np.array([0.045, 0, 0]), tiny.copy(), 0.5, 1, 0.9),
+        7: Track(7, "mug", truth - np.array([0.045, 0, 0]), tiny.copy(), 0.6, 2, 0.9),
+    }
+    ws._next_id = 8
+    assert ws._near(ws.tracks[4].xyz, tiny, ws.tracks[7]) is None
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    # The lift joins one track and pulls it within 8 cm of the other: one object.
+    (obj,) = ws.detected_objects
+    assert obj.track_id == 4 and obj.observations == 4 and obj.confidence == 0.9
+    assert list(ws.tracks) == [4]
+    assert np.linalg.norm(np.array(obj.xyz) - truth) < 0.03
 
 
 # -- the (sim) detector that feeds it ---------------------------------------------------

@@ -1,0 +1,107 @@
+"""The plan under way after a failed recheck (issue 18): when the re-plan finds nothing,
+the grasp goes on iff it still clears the compiler's keep_clearance on the map as it is:
+contact with the kernel's voxel check off, the kernel's margin + 3 mm with it on."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from openral_cfg.components.task_controller import grab_config
+from openral_cfg.compose import compile_robot
+from openral_cfg.contracts.options import LaunchOptions
+from openral_cfg.kinds.task_controller import TaskControllerParams
+from openral_cfg.perception.recall import RecallMatch
+from openral_cfg.task.grab import GrabTask, Observation, VoxelView, _Plan
+
+ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+RES = 0.05
+HALF_DIAG = 0.5 * np.sqrt(3.0) * RES
+
+
+def task_params(check_on: bool) -> TaskControllerParams:
+    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check_on,
+                            enable_object_detector=True, grab="mug")
+    plan = compile_robot("panda_mobile", ROBOTS, options).plan
+    assert plan is not None
+    return plan.component("task_controller").typed(TaskControllerParams)  # type: ignore[union-attr]
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["check-off", "check-on"])
+def params(request: pytest.FixtureRequest) -> TaskControllerParams:
+    return task_params(request.param)
+
+
+def test_the_compiler_keeps_contact_with_the_check_off_and_the_kernel_margin_with_it_on():
+    off, on = task_params(False).grab, task_params(True).grab
+    assert off is not None and on is not None
+    assert off.keep_clearance_m == 0.0
+    assert on.keep_clearance_m == pytest.approx(on.kernel_margin_m + 0.003, abs=1e-9)
+    assert on.kernel_margin_m == pytest.approx(0.02, abs=1e-9)
+
+
+def _scene(params: TaskControllerParams, clearance_m: float):
+    """A task holding the home pose with a one-row plan under way, and a grid with one
+    occupied cell ``clearance_m`` (kernel measure) below the right finger's capsule."""
+    assert params.grab is not None
+    cfg = grab_config(params.grab, params)
+    task = GrabTask(cfg)
+    q = np.array([params.home_joint_positions.get(n, 0.0) for n in cfg.arm.tree.movable_names])
+    poses = cfg.arm.tree.link_poses(q[None])
+    start, end = cfg.capsules.segments(poses)
+    g = cfg.capsules.links.index("panda_rightfinger")
+    low = start[0, g] if start[0, g, 2] < end[0, g, 2] else end[0, g]
+    cell_centre = low - np.array([0.0, 0.0, cfg.capsules.radius[g] + HALF_DIAG + clearance_m])
+    origin = cell_centre - 2.5 * RES  # the cell is (2, 2, 2) of a 5^3 grid
+    occ = np.zeros((5, 5, 5), dtype=np.uint8)
+    occ[2, 2, 2] = 1
+    vox = VoxelView(occ, origin, RES, np.eye(4))
+    far = RecallMatch("mug", (5.0, 5.0, 1.0), (0.08, 0.08, 0.1), 0.9, 0.0, "exact", 3)
+    plan = _Plan(far, None, (0.0, 0.0, 0.0), [q], [q.copy()], [(0.0, 0.0, 0.0)],  # type: ignore[arg-type]
+                 [q.copy()], [q.copy()])
+    task._hold = q.copy()
+    task._under_way = plan
+    task.phase = "plan"
+    obs = Observation(4.0, q, np.eye(4), far, "", vox)
+    return task, obs, plan
+
+
+@pytest.mark.parametrize("clear_cm", [0.4, 1.5])
+def test_a_plan_clear_of_contact_goes_on_only_with_the_check_off(params, clear_cm):
+    task, obs, plan = _scene(params, clear_cm / 100)
+    assert task._least_clearance(plan, obs.voxels, obs.target) == pytest.approx(
+        clear_cm / 100, abs=2e-4)
+    kept = task._keep_under_way(obs, "no standoff pose")
+    assert params.grab is not None
+    if params.grab.keep_clearance_m == 0.0:  # check off: contact is what is guarded
+        assert kept and task.phase == "navigate" and task._plan is plan
+        assert task._recheck_floor == 0.0 and task._under_way is None
+        assert f"{clear_cm:.1f} cm clear" in task.records[-1].detail
+    else:  # check on: below the kernel's margin + 3 mm, the task never goes on
+        assert not kept and task.phase == "plan" and task._plan is None
+
+
+def test_a_plan_in_contact_with_the_map_never_goes_on(params):
+    task, obs, plan = _scene(params, -0.002)
+    assert task._least_clearance(plan, obs.voxels, obs.target) < 0
+    assert not task._keep_under_way(obs, "no standoff pose")
+    assert task._plan is None and task.phase == "plan"
+
+
+def test_with_the_check_on_a_plan_that_clears_the_kernel_margin_again_goes_on():
+    params = task_params(True)
+    task, obs, plan = _scene(params, 0.0235)
+    assert task._keep_under_way(obs, "no standoff pose") and task._plan is plan
+    assert task._recheck_floor == pytest.approx(0.023, abs=1e-9)
+    # Without a plan under way (the object moved: that re-plan starts from scratch),
+    # nothing is kept.
+    task2, obs2, _ = _scene(params, 0.0235)
+    task2._under_way = None
+    assert not task2._keep_under_way(obs2, "no standoff pose")
+    cfg = dataclasses.replace(task2.cfg, keep_clearance_m=None)
+    task3, obs3, _ = _scene(params, 0.0235)
+    task3.cfg = cfg
+    assert not task3._keep_under_way(obs3, "no standoff pose")
