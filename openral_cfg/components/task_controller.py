@@ -109,6 +109,8 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         keep_clearance_m=spec.keep_clearance_m,
         grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
+        search=params.search, look_after_s=params.look_after_s,
+        view_dwell_s=params.view_dwell_s,
     )
 
 

@@ -156,6 +156,16 @@ class GrabPhase(ReportModel):
     detail: str = ""
 
 
+class GrabView(ReportModel):
+    """One view of the search (the label was not in the world state at the start)."""
+
+    t_s: float  # sim time the view began (its motion started)
+    base_xy_yaw: tuple[float, float, float]  # map frame, yaw in degrees
+    arm: str  # "carry" (clear of the detection camera's view) or "as it was"
+    seen: bool  # the label was in the world state during the view
+    detail: str = ""
+
+
 class GrabContact(ReportModel):
     robot_geom: str  # "body/geom" of the robot side
     other_geom: str
@@ -180,6 +190,7 @@ class GrabReport(ReportModel):
     outcome: str  # "done", or why the task aborted / what failed
     failures: tuple[str, ...] = ()
     phases: tuple[GrabPhase, ...] = ()
+    views: tuple[GrabView, ...] = ()  # the search's views, in order (none: found at once)
     time_to_grasp_s: float | None = None  # sim time at which the lift phase began
     rest_height_m: float | None = None  # object's z at start (MuJoCo body position)
     final_height_m: float | None = None
@@ -295,6 +306,11 @@ def render_text(report: RunReport) -> str:
         lines.append(f"grab {g.label!r}: {'SUCCESS' if g.success else 'FAILED'} ({g.outcome})"
                      + (f"; {'; '.join(g.failures)}" if g.failures else ""))
         lines.append("  phases: " + ", ".join(f"{p.phase}@{p.start_s:.2f}s" for p in g.phases))
+        if g.views:
+            lines.append(f"  search: {len(g.views)} views: " + "; ".join(
+                f"{v.t_s:.1f}s base ({v.base_xy_yaw[0]:.2f}, {v.base_xy_yaw[1]:.2f}, "
+                f"{v.base_xy_yaw[2]:.0f} deg) arm {v.arm}" + (" seen" if v.seen else "")
+                + (f" [{v.detail}]" if v.detail else "") for v in g.views))
         if g.rest_height_m is not None and g.final_height_m is not None:
             rise = (g.final_height_m - g.rest_height_m) * 100
             lines.append(f"  object height: rest {g.rest_height_m:.3f} m, final "

@@ -77,6 +77,11 @@ class TaskControllerParams(Params):
     # rectangle cannot touch the footprint itself.
     footprint_margin_m: Annotated[float, Field(ge=0.0354, le=0.5)] = 0.0354
     recall_timeout_s: Annotated[float, Field(gt=0, le=120)] = 12.0
+    # Not in the world state after look_after_s: look for it with the arm clear of the
+    # detection camera's view (task/grab.py). Off: wait recall_timeout_s, then abort.
+    search: bool = True
+    look_after_s: Annotated[float, Field(gt=0, le=60)] = 2.0
+    view_dwell_s: Annotated[float, Field(gt=0, le=30)] = 4.0
     hold_s: Annotated[float, Field(gt=0, le=60)] = 1.5
     lift_m: Annotated[float, Field(gt=0, le=0.3)] = 0.10
 

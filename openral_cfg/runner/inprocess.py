@@ -15,6 +15,7 @@ or the world could not be built).
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -267,7 +268,7 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 
 
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
-    from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase
+    from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase, GrabView
 
     ctl_node = plan.component(controller_kind.KIND.name)
     kernel_node = plan.component(kernel_kind.KIND.name)
@@ -280,12 +281,19 @@ def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
                    for r in (task.records if task is not None else ()))
     outcome = (task.outcome if task is not None and task.phase in ("done", "aborted")
                else f"still in phase {task.phase if task is not None else '?'}")
-    return monitor.report(outcome, phases, getattr(kernel, "estop", None) is not None,
-                          getattr(kernel, "accepted", 0), dict(getattr(kernel, "rejected", {})),
-                          getattr(kernel, "grasp_verified_ticks", 0),
-                          tuple(GrabGraspEvent(t_s=round(t, 4), reason=e.reason.value,
-                                               track_id=e.track_id)
-                                for t, e in getattr(kernel, "grasp_events", ())))
+    report = monitor.report(outcome, phases, getattr(kernel, "estop", None) is not None,
+                            getattr(kernel, "accepted", 0),
+                            dict(getattr(kernel, "rejected", {})),
+                            getattr(kernel, "grasp_verified_ticks", 0),
+                            tuple(GrabGraspEvent(t_s=round(t, 4), reason=e.reason.value,
+                                                 track_id=e.track_id)
+                                  for t, e in getattr(kernel, "grasp_events", ())))
+    views = tuple(GrabView(t_s=round(v.t, 4), base_xy_yaw=(round(v.base[0], 4),
+                                                           round(v.base[1], 4),
+                                                           round(math.degrees(v.base[2]), 2)),
+                           arm=v.arm, seen=v.seen, detail=v.detail)
+                  for v in (task.views if task is not None else ()))
+    return report.model_copy(update={"views": views}) if views else report
 
 
 class _TopicWatch:

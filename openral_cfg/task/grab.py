@@ -8,7 +8,16 @@ sees the simulator; the component shell only feeds it what arrives on its topics
 Phases and what ends them:
 
 - ``recall``: wait for world_state to hold the label (at least ``min_observations``);
-  none within ``recall_timeout_s`` -> ``aborted`` (nothing moved).
+  none within ``look_after_s`` -> ``search`` (or, with no search views configured, none
+  within ``recall_timeout_s`` -> ``aborted``, nothing moved).
+- ``search``: a view the task chooses, its motion through the kernel like any other: the
+  arm to the carry posture (high and close to the base, clear of the detection camera's
+  view; the home pose hides part of the counter) where the base stands. It waits
+  ``view_dwell_s`` there for the label (the arm's motion is finished first: stopped half
+  way it would still hide part of the view). Found -> ``plan``; not -> ``aborted`` ("not found after
+  1 view"). The base is not turned: a turn sweeps space behind the base that no sensor
+  of this robot has seen, and the voxel map holds occupied cells only, so it cannot
+  tell seen-free from unseen (issue 17, part 2).
 - ``plan`` (one tick): grasp choice, standoff candidates nearest first; the first whose
   footprint is free, whose base path exists, whose pre-grasp/grasp/lift configurations
   solve, and whose every planned configuration clears the voxels -> the trajectories.
@@ -51,8 +60,8 @@ from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_i
 from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 
-PHASES = ("recall", "plan", "carry", "navigate", "pregrasp", "approach", "close", "lift", "hold",
-          "done", "aborted")
+PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "close",
+          "lift", "hold", "done", "aborted")
 
 
 @dataclass(frozen=True)
@@ -106,6 +115,9 @@ class GrabConfig:
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
     recall_timeout_s: float = 12.0
+    search: bool = True  # not in the world state after look_after_s: look (the arm view)
+    look_after_s: float = 2.0  # recall this long where the robot starts, then search
+    view_dwell_s: float = 4.0  # each search view waits this long for the label
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
     max_replans: int = 2
@@ -133,6 +145,17 @@ class PhaseRecord:
     start: float
     end: float | None = None
     planning_ms: float = 0.0
+    detail: str = ""
+
+
+@dataclass
+class SearchView:
+    """One view the search took: where the base stood, the arm, when, and what it saw."""
+
+    t: float
+    base: tuple[float, float, float]  # map frame x, y, yaw
+    arm: str  # "as it was" or "carry"
+    seen: bool = False  # the label was in the world state during this view
     detail: str = ""
 
 
@@ -166,6 +189,8 @@ class GrabTask:
     _next_plan_t: float = 0.0
     _settled: bool = False
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
+    views: list[SearchView] = field(default_factory=list)  # the search's views, in order
+    _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
     _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
 
@@ -188,7 +213,8 @@ class GrabTask:
 
     # -- phases --------------------------------------------------------------------------
     def _dispatch(self) -> dict[str, Callable[[Observation], None]]:
-        return {"recall": self._recall, "plan": self._plan_phase, "carry": self._carry,
+        return {"recall": self._recall, "search": self._search, "plan": self._plan_phase,
+                "carry": self._carry,
                 "pregrasp": self._pregrasp,
                 "navigate": self._navigate, "approach": self._approach, "close": self._close,
                 "lift": self._lift, "hold": self._hold_phase, "done": self._idle,
@@ -197,11 +223,62 @@ class GrabTask:
     def _recall(self, obs: Observation) -> None:
         m = obs.target
         if m is not None and self._observations_ok(m):
-            self._enter("plan", obs.t, f"track {m.track_id} at "
-                        f"({m.xyz[0]:.3f}, {m.xyz[1]:.3f}, {m.xyz[2]:.3f})")
+            self._found(obs.t, m)
+        elif self.cfg.search and m is None \
+                and obs.t - self._phase_t0 > self.cfg.look_after_s:
+            self._start_search(obs)
         elif obs.t - self._phase_t0 > self.cfg.recall_timeout_s:
             self._abort(obs.t, f"recall_object({self.cfg.label!r}) found nothing within "
                         f"{self.cfg.recall_timeout_s} s: {obs.target_reason}")
+
+    def _found(self, t: float, m: RecallMatch) -> None:
+        self._enter("plan", t, f"track {m.track_id} at "
+                    f"({m.xyz[0]:.3f}, {m.xyz[1]:.3f}, {m.xyz[2]:.3f})")
+
+    # -- search --------------------------------------------------------------------------
+    def _start_search(self, obs: Observation) -> None:
+        """The first view: the arm to the carry posture where the base stands (the home
+        pose hides part of the counter from a camera on the base)."""
+        assert obs.map_from_base is not None
+        here = _pose_of(obs.map_from_base)
+        carry = self._carry_posture()
+        rows = None if carry is None or obs.voxels is None else \
+            self._carry_rows(carry, here, obs.voxels)
+        self._enter("search", obs.t, "the arm clear of the detection camera's view")
+        if rows is None:
+            self.views.append(SearchView(obs.t, here, "as it was",
+                                         detail="no carry posture clear of the map"))
+            self._traj = self._timed(obs.t, [self._hold, self._hold])
+        else:
+            self.views.append(SearchView(obs.t, here, "carry"))
+            self._traj = self._timed(obs.t, [self._hold, *rows])
+        self._view_t0 = None
+
+    def _search(self, obs: Observation) -> None:
+        m, view = obs.target, self.views[-1]
+        if m is not None:
+            view.seen = True
+            if self._observations_ok(m):
+                self._found(obs.t, m)
+                return
+        if self._view_t0 is None:
+            if not self._follow(obs):
+                return
+            self._view_t0 = obs.t  # arrived (or stopped): wait for the label
+        if obs.t - self._view_t0 < self.cfg.view_dwell_s:
+            return
+        self._next_view(obs)
+
+    def _next_view(self, obs: Observation) -> None:
+        """Every view taken and the label not held: aborted, with what was seen."""
+        n = len(self.views)
+        views = f"{n} view{'s' if n != 1 else ''}"
+        if any(v.seen for v in self.views):
+            why = (f"the {self.cfg.label} was seen but not {self.cfg.min_observations} "
+                   f"times")
+        else:
+            why = f"the label {self.cfg.label!r} was never detected"
+        self._abort(obs.t, f"not found after {views}: {why} ({obs.target_reason})")
 
     def _plan_phase(self, obs: Observation) -> None:
         if obs.t < self._next_plan_t:

@@ -157,7 +157,10 @@ def _wrong_camera_plan() -> RuntimePlan:
     opts = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=False,
                          enable_object_detector=True, grab="mug",
                          overrides=(Override(component="task_controller",
-                                             param="recall_timeout_s", value="3"),))
+                                             param="recall_timeout_s", value="3"),
+                                    # No search: the point is the refusal, not the views.
+                                    Override(component="task_controller",
+                                             param="search", value="false")))
     plan = compile_robot("panda_mobile", ROBOTS, opts).plan
     assert plan is not None
     comps = []

@@ -1,0 +1,81 @@
+"""The grab's search (issue 17, part 1): the label not in the world state after
+look_after_s, the task moves the arm clear of the detection camera's view and looks again.
+Scene copies move the mug (kitchen_copy); the sim is MuJoCo, success MuJoCo's."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import kitchen_copy
+from typer.testing import CliRunner
+
+from openral_cfg.cli import app
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS = ROOT / "robots"
+README_FLAGS = ["--enable-octomap", "--no-enable-octomap-kernel-check",
+                "--enable-object-detector"]
+MUG = r'<body name="obj_mug" pos="1.63 0.3 0.9005"'
+runner = CliRunner()
+
+pytestmark = pytest.mark.sim
+
+
+def _run(scenes: Path, *flags: str) -> tuple[int, dict[str, Any], str]:
+    result = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir", str(ROBOTS),
+                                 "--scenes-dir", str(scenes), *README_FLAGS, "--grab", "mug",
+                                 *flags, "--format", "json"], catch_exceptions=False)
+    return result.exit_code, json.loads(result.stdout), result.stderr
+
+
+def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view(tmp_path: Path) -> None:
+    """The mug at (1.55, -0.15) on the back counter, which the arm's home pose hides from
+    the detection camera: with the search off it is not found in 12 s; with it, the arm
+    goes to the carry posture at 2 s and the mug is in the world state a second later, at
+    its true place. (Lifting it there is not yet reliable: the lift is 2 cm off across
+    the fingers, the pads' slack is 1 cm; issue 17, part 3.)"""
+    scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="1.55 -0.15 0.9005"')
+    code, report, _ = _run(scenes, "--duration", "5")
+    g = report["grab"]
+    assert code == 4  # the run ends (5 s) before the grab does
+    phases = [p["phase"] for p in g["phases"]]
+    assert phases[:3] == ["recall", "search", "plan"], phases
+    search = next(p for p in g["phases"] if p["phase"] == "search")
+    assert search["start_s"] == pytest.approx(2.0, abs=0.1)  # look_after_s
+    assert search["end_s"] < 5.0
+    (view,) = g["views"]
+    assert view["arm"] == "carry" and view["seen"] and view["base_xy_yaw"][:2] == \
+        pytest.approx([1.08, 0.0], abs=0.01)
+    found = next(p for p in g["phases"] if p["phase"] == "plan")["detail"]
+    xyz = np.array([float(v) for v in found.split("(")[1].split(")")[0].split(",")])
+    assert np.linalg.norm(xyz[:2] - [1.55, -0.15]) < 0.04, found
+
+    code, report, _ = _run(scenes, "--duration", "13", "--set", "task_controller.search=false")
+    assert code == 4
+    g = report["grab"]
+    assert [p["phase"] for p in g["phases"]] == ["recall", "aborted"]
+    assert "found nothing within 12.0 s" in g["outcome"] and g["views"] == []
+
+
+def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) -> None:
+    """The mug on the side counter (+y wall), which no view from the start pose shows:
+    the search takes its one view and the run says so in one sentence, exit 4. Turning
+    the base is not built: a turn sweeps space behind the base no sensor has seen."""
+    scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="0.5 1.6 0.9005"')
+    code, report, err = _run(scenes)
+    assert code == 4
+    g = report["grab"]
+    assert [p["phase"] for p in g["phases"]] == ["recall", "search", "aborted"]
+    assert g["outcome"].startswith(
+        "not found after 1 view: the label 'mug' was never detected"), g["outcome"]
+    assert err.count("not found after 1 view") == 1, err
+    assert len(g["views"]) == 1 and not g["views"][0]["seen"]
+    assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
