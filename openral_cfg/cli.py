@@ -19,7 +19,7 @@ from typing import Annotated
 
 import typer
 
-from openral_cfg.commands import bench, examples, keys, lint, node, plan, run, schema
+from openral_cfg.commands import bench, examples, keys, lint, node, plan, record, run, schema
 
 app = typer.Typer(
     name="openral",
@@ -52,7 +52,7 @@ def _root(
     """Lint robot descriptions, compile them into safety-checked plans, render and run them."""
 
 
-for _module in (lint, schema, plan, run, node, bench, examples, keys):
+for _module in (lint, schema, plan, run, node, record, bench, examples, keys):
     _module.register(app)
 
 

@@ -361,6 +361,11 @@ _TABLE: tuple[CodeInfo, ...] = (
              "no free DDS domain id for a run (every automatic one is leased)"),
     CodeInfo("OR547", "dds-foreign-writer", "error",
              "a writer outside the plan wrote on a single-publisher topic of a DDS run"),
+    CodeInfo("OR548", "record-incomplete", "warning",
+             "the bag of a DDS run holds fewer samples of a topic than the run published"),
+    CodeInfo("OR549", "record-type-unknown", "info",
+             "`openral record` found a topic whose message type it does not know, and "
+             "does not record it"),
     # --- scene files -----------------------------------------------------------------
     CodeInfo(
         "OR601", "scene-object-missing", "error", "scene.yaml names a body not in the scene MJCF"

@@ -104,7 +104,8 @@ def run_command(
     output_format: Annotated[RunFormat, typer.Option(
         "--format", help="text for people; json: the report, and nothing else, on stdout")
     ] = RunFormat.text,
-    # --- recording (issue 11): options only; the recorder is runtime/record.py -------
+    # --- recording (issue 11; DDS: issue 20): options only; the recorders are
+    # wire/record.py (in-process) and transport/dds_record.py (--transport dds) ---------
     record: Annotated[Path | None, typer.Option(
         "--record", help="write a rosbag2 bag (MCAP) of the run to this new folder",
         metavar="DIR",
@@ -200,10 +201,6 @@ def run_command(
             raise typer.BadParameter("--grab runs in-process only (its success is measured "
                                      "from the simulator the run holds)",
                                      param_hint="--transport")
-        if record is not None:
-            raise typer.BadParameter("--record records in-process runs; with --transport "
-                                     "dds use `ros2 bag record` on the run's domain",
-                                     param_hint="--record")
         from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
         from openral_cfg.runner.inprocess import RunOutcome
 
@@ -214,15 +211,20 @@ def run_command(
                                                    scenes_dir=resolved_scenes,
                                                    duration_s=duration, seed=seed,
                                                    recall=recall, domain_id=domain_id,
-                                                   require_signature=require_signature),
+                                                   require_signature=require_signature,
+                                                   record=record,
+                                                   record_topics=tuple(record_topics or ())),
                               shown=shown)
         except Terminated:
             typer.echo("openral run: terminated (SIGTERM); every process of the run was "
-                       "stopped", err=True)
+                       "stopped" + ("; its partial bag was removed" if record is not None
+                                    else ""), err=True)
             raise typer.Exit(EXIT_TERMINATED) from None
         except KeyboardInterrupt:
-            # run_dds has stopped every process it started (by pid) before this point.
-            typer.echo("openral run: interrupted; every process of the run was stopped",
+            # run_dds has stopped every process it started (by pid) before this point,
+            # the recorder's too (its partial bag removed).
+            typer.echo("openral run: interrupted; every process of the run was stopped"
+                       + ("; its partial bag was removed" if record is not None else ""),
                        err=True)
             raise typer.Exit(130) from None
         outcome = RunOutcome(exit_code=dds.exit_code, report=dds.report,

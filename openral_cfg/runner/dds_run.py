@@ -16,6 +16,7 @@ one DDS domain, watched, stopped, and one RunReport assembled from what they wro
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import signal
@@ -68,6 +69,9 @@ class DdsRunSettings:
     stall_at: tuple[str, float, float] | None = None
     log_dir: Path | None = None  # keep each process's log and result file here
     require_signature: Path | None = None  # --require-signature PUBKEY (trust.py)
+    record: Path | None = None  # --record PATH: a rosbag2 bag (MCAP), transport/dds_record.py
+    record_topics: tuple[str, ...] = ()  # globs over the plan's topics; () = all
+    record_ready_timeout_s: float = 60.0
 
 
 @dataclass
@@ -97,8 +101,7 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
             on_started: Any = None) -> DdsRunOutcome:
     from openral_cfg.compiler.verify import simulator_missing
     from openral_cfg.safety.verification import PlanVerification
-    from openral_cfg.transport.dds import DdsTransport, lease_domain_id
-    from openral_cfg.transport.processes import ProcessGroup
+    from openral_cfg.transport.dds import lease_domain_id
     from openral_cfg.trust import verify_for_run
 
     token = verify_for_run(plan, settings.robots_dir, settings.require_signature, shown)
@@ -113,6 +116,46 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
         return DdsRunOutcome(1, diagnostics=[diag("OR546", str(exc), path=shown,
                                                   hint="pass --domain-id N")])
     domain_id = lease.domain_id if lease is not None else int(settings.domain_id or 0)
+    recorder = None
+    try:
+        if settings.record is not None:
+            # Forked before this process joins DDS (no Cyclone threads to inherit), and
+            # ready (its readers on the domain) before any node starts: every writer of the
+            # run then finds the recorder already known when it is created.
+            from openral_cfg.transport.dds_record import DdsRecorder
+            from openral_cfg.wire.record import RecordError, select_topics
+
+            try:
+                recorder = DdsRecorder(plan, settings.record,
+                                       select_topics(plan, settings.record_topics), domain_id)
+                recorder.wait_ready(settings.record_ready_timeout_s)
+            except (RecordError, OSError) as exc:
+                return DdsRunOutcome(1, diagnostics=[diag(
+                    "OR509", f"cannot record to {settings.record}: {exc}", path=shown,
+                    hint="give --record a new folder (rosbag2 writes metadata.yaml and one "
+                    ".mcap)")])
+        with (last_resort(recorder.kill_now) if recorder is not None
+              else contextlib.nullcontext()):
+            outcome = _run_started(plan, settings, shown, domain_id, recorder, on_started)
+    finally:
+        # However the run ended: a bag not closed by now is partial and goes.
+        if recorder is not None:
+            recorder.abort()
+        if lease is not None:
+            lease.release()
+    if recorder is not None:
+        leftovers = [diag("OR526", f"removed {folder}, a partial bag a killed run left beside "
+                          f"{settings.record}", path=str(folder))
+                     for folder in recorder.leftovers_removed]
+        outcome.diagnostics = leftovers + list(outcome.diagnostics or [])
+    return outcome
+
+
+def _run_started(plan: RuntimePlan, settings: DdsRunSettings, shown: str, domain_id: int,
+                 recorder: Any, on_started: Any) -> DdsRunOutcome:
+    from openral_cfg.transport.dds import DdsTransport
+    from openral_cfg.transport.processes import ProcessGroup
+
     tmp = tempfile.TemporaryDirectory(prefix="openral-dds-")
     work = settings.log_dir or Path(tmp.name)
     work.mkdir(parents=True, exist_ok=True)
@@ -186,12 +229,58 @@ def run_dds(plan: RuntimePlan, settings: DdsRunSettings, shown: str = "<plan>",
         stepping = (last_clock - first_clock) if first_clock and last_clock else 0.0
         startup = (first_clock - t_start) if first_clock else None
         results = {name: _read_json(work / f"{name}.result.json") for name, _ in procs}
-        return _assemble(plan, settings, domain_id, procs, results, dead, timed_out,
-                         stepping, startup, shown, group_pids=group.pids)
+        outcome = _assemble(plan, settings, domain_id, procs, results, dead, timed_out,
+                            stepping, startup, shown, group_pids=group.pids)
+        if recorder is not None and outcome.report is not None:
+            _finish_recording(recorder, outcome, results, procs[0][0], shown)
+        return outcome
     finally:
-        if lease is not None:
-            lease.release()
         tmp.cleanup()
+
+
+def published_counts(results: dict[str, dict[str, Any]], clock_process: str
+                     ) -> dict[str, int]:
+    """Samples each topic carried in the run, by the processes' own counts (/tf from
+    several processes summed), and /clock: one per tick the simulator stepped."""
+    counts: dict[str, int] = {}
+    for r in results.values():
+        for topic, n in (r.get("published") or {}).items():
+            counts[topic] = counts.get(topic, 0) + int(n)
+    sim = results.get(clock_process)
+    if sim:
+        counts[T.CLOCK] = int(sim.get("ticks", 0))
+    return counts
+
+
+def _finish_recording(recorder: Any, outcome: DdsRunOutcome, results: dict[str, dict[str, Any]],
+                      clock_process: str, shown: str) -> None:
+    """Close the bag (a run that faulted keeps its bag: complete up to the fault) and put
+    it in the report; a bag holding fewer samples than were published says so (OR548)."""
+    from openral_cfg.contracts.report import RecordingReport
+
+    expected = published_counts(results, clock_process)
+    recorder.expect(expected)
+    found = list(outcome.diagnostics or [])
+    try:
+        recording = recorder.close()
+    except (OSError, RuntimeError) as exc:  # RecordError is a RuntimeError
+        recorder.abort()
+        outcome.exit_code = outcome.exit_code or 1
+        found.append(diag("OR509", f"cannot finish the bag: {exc}", path=shown))
+        outcome.diagnostics = found
+        return
+    missing = {t: n - recording.counts.get(t, 0) for t, n in sorted(expected.items())
+               if t in recording.counts and recording.counts.get(t, 0) < n}
+    if missing:
+        found.append(diag("OR548", "the bag misses samples the run published: " + ", ".join(
+            f"{t} {n}" for t, n in missing.items()), path=str(recording.path),
+            hint="the recorder's process lost them (CPU starvation with best-effort "
+            "sensor topics); the counts in report.recording are what the bag holds"))
+    assert outcome.report is not None
+    outcome.report = outcome.report.model_copy(update={"recording": RecordingReport(
+        path=str(recording.path), size_bytes=recording.size_bytes,
+        messages=recording.counts, types=recording.types)})
+    outcome.diagnostics = found
 
 
 def _read_json(path: Path) -> dict[str, Any]:

@@ -72,6 +72,24 @@ def dds_topic_name(topic: str) -> str:
     return "rt" + topic
 
 
+def ros_topic_name(dds_topic: str) -> str | None:
+    """``rt/openral/joint_states`` -> ``/openral/joint_states``; None for a DDS topic that
+    is no ROS topic (no ``rt/`` prefix: ``ros_discovery_info``, services)."""
+    if not dds_topic.startswith("rt/"):
+        return None
+    topic = dds_topic[2:]
+    return topic if TOPIC.match(topic) else None
+
+
+def ros_type_name(dds_type: str) -> str | None:
+    """``sensor_msgs::msg::dds_::JointState_`` -> ``sensor_msgs/msg/JointState``."""
+    parts = dds_type.split("::")
+    if len(parts) != 4 or parts[1] != "msg" or parts[2] != "dds_" or not parts[3].endswith("_"):
+        return None
+    msgtype = f"{parts[0]}/msg/{parts[3][:-1]}"
+    return msgtype if MSGTYPE.match(msgtype) else None
+
+
 def dds_type_name(msgtype: str) -> str:
     """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_``."""
     if not MSGTYPE.match(msgtype):
@@ -287,6 +305,21 @@ RELIABLE = TopicQos(
 _PROFILES = {"sensor_data": SENSOR_DATA, "transient_local": TF_STATIC, "reliable": RELIABLE}
 
 
+# A recorder's readers say what they are in their user data, so a writer can tell a
+# recorder (which observes) from a consumer (which makes the sensor bridge render).
+RECORDER_USERDATA = b"openral-recorder"
+
+
+def recorder_qos(topic: str, msg_type: str) -> Qos:
+    """What a recorder requests on one topic: what the plan's writer offers there
+    (``topics.topic_qos``; reliable where it is reliable, even on topics whose own readers
+    take best effort), history keep-all (nothing is overwritten before the recorder takes
+    it), marked as a recorder."""
+    offered = _PROFILES[T.topic_qos(topic, msg_type)].writer
+    policies = [p for p in offered if not isinstance(p, Policy.History.KeepLast)]
+    return Qos(*policies, Policy.History.KeepAll, Policy.Userdata(data=RECORDER_USERDATA))
+
+
 def qos_for(topic: str, msg_type: str) -> TopicQos:
     """The QoS of one ROS topic on the wire: the writer offers the plan's profile
     (``topics.topic_qos``, the one rule the plan, the bag and the wire share); readers of
@@ -369,15 +402,39 @@ class DdsPublisher:
         self.topic, self.msgtype = topic, msgtype
         self._types = transport.types
         dds_topic = transport.topic(topic, msgtype)
+        self._recorders: dict[int, bool] = {}  # matched reader handle -> is a recorder
         self.writer = DataWriter(transport.participant, dds_topic,
                                  qos=qos if qos is not None else qos_for(topic, msgtype).writer)
         transport.writer_gids.append(self.writer.guid.bytes)
 
-    def publish(self, msg: Any) -> None:
-        self.writer.write(self._types.to_idl(msg, self.msgtype))
+    def publish(self, msg: Any, stamp_ns: int | None = None) -> None:
+        """Write ``msg``; ``stamp_ns``: its source timestamp (an openral node gives the
+        sim time of the tick that published it, which a recorder takes as log time)."""
+        self.writer.write(self._types.to_idl(msg, self.msgtype), timestamp=stamp_ns)
 
     def matched(self) -> int:
         return len(self.writer.get_matched_subscriptions())
+
+    def consumers(self) -> int:
+        """Matched readers that are not recorders (``RECORDER_USERDATA``): a recorder
+        observes, as an in-process tap does, and never makes a publisher render."""
+        count = 0
+        for handle in self.writer.get_matched_subscriptions():
+            tap = self._recorders.get(handle)
+            if tap is None:
+                try:
+                    data = self.writer.get_matched_subscription_data(handle)
+                except Exception:  # unmatched meanwhile: not counted
+                    continue
+                if data is None:
+                    continue
+                qos = data.qos
+                user = qos[Policy.Userdata] if qos is not None and Policy.Userdata in qos \
+                    else None
+                tap = self._recorders[handle] = (
+                    user is not None and bytes(user.data) == RECORDER_USERDATA)
+            count += not tap
+        return count
 
 
 _HANDLE = (1 << 64) - 1  # instance handles are uint64 in SampleInfo, int64 in statuses

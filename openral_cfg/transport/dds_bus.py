@@ -10,8 +10,12 @@ it unchanged.
   loop pumps once before each tick). Delivery is through DDS even between two components
   of one process (Cyclone hands a participant's own samples to its readers), so there is
   no second, in-process path to keep consistent.
-- ``has_subscribers``: a DDS writer with a matched reader (the sensor bridge renders only
-  what someone reads, as in-process).
+- ``has_subscribers``: a DDS writer with a matched reader that is not a recorder (the
+  sensor bridge renders only what someone reads, as in-process; a recorder observes like
+  an in-process tap, ``dds.RECORDER_USERDATA``).
+- source timestamps: with ``clock`` set (``openral node`` sets the sim time of the tick
+  being stepped), every sample is written with that time as its DDS source timestamp: a
+  recorder's log time is then the in-process recorder's, whatever the wire's delays.
 
 Single writer: every plan topic except /tf and /tf_static has exactly one publisher
 (the compiler's OR409/OR410). Its reader pins the first writer that matched it and checks
@@ -30,6 +34,7 @@ from typing import Any
 
 from openral_cfg import topics as T
 from openral_cfg.compiler.plan import RuntimePlan
+from openral_cfg.msgs.convert import time_ns
 from openral_cfg.runtime.bus import PublishedLog, Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
 from openral_cfg.transport.pinning import WriterPins
@@ -48,6 +53,7 @@ class DdsBus(PublishedLog):
         self._received: dict[str, int] = {}
         self.pins = WriterPins()
         self._static: dict[str, Any] = {}  # child frame -> its /tf_static transform
+        self.clock: Callable[[], float] | None = None  # sim time of the tick, for stamps
 
     def _type(self, topic: str) -> str:
         try:
@@ -81,14 +87,14 @@ class DdsBus(PublishedLog):
         msg_type, ros = wire.encode(sent, self._wire.of(topic))
         if msg_type != writer.msgtype:
             raise TypeError(f"{topic} carries {writer.msgtype}, not {msg_type}")
-        writer.publish(ros)
+        writer.publish(ros, None if self.clock is None else time_ns(self.clock()))
         self._published(topic, msg)
 
     def has_subscribers(self, topic: str) -> bool:
         writer = self._writers.get(topic)
         if writer is None:  # opened lazily: make it now so it can match readers
             writer = self._writers[topic] = self.transport.publisher(topic, self._type(topic))
-        return writer.matched() > 0
+        return writer.consumers() > 0
 
     # -- DDS side ---------------------------------------------------------------------
     def open_writer(self, topic: str) -> None:

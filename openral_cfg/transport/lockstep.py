@@ -152,7 +152,9 @@ class Lockstep:
 
     def publish(self, tick: int) -> None:
         sec, ns = tick_time(tick, self.base_hz)
-        self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)))
+        # stamped (source timestamp) with the tick's own time, as every sample of a node
+        self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)),
+                          sec * 1_000_000_000 + ns if tick >= 0 else None)
 
     def seal(self) -> None:
         """Pin every lockstep reader to the writer matched now (``WriterPins.seal``)."""

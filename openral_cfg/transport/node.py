@@ -196,6 +196,7 @@ class _Node:
         s = self.settings
         transport = DdsTransport.on_loopback_unless_configured(s.domain_id)
         bus = DdsBus(transport, self.plan)
+        bus.clock = lambda: self._t  # each sample's source timestamp: its tick's sim time
         bus.add_tap(self._published)
         ctx = RuntimeContext(bus=bus, seed=s.seed, robots_dir=s.robots_dir,
                              scenes_dir=s.scenes_dir, plan_hash=self.plan.plan_hash,

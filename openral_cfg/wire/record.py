@@ -190,6 +190,34 @@ def _lock(folder: Path) -> int:
     return fd
 
 
+class BagFolder:
+    """Where a bag of PATH is written until it is whole: a new folder beside PATH
+    (``.NAME.xxxxxxxx/``), locked for as long as this process (and a forked child) lives.
+    Made only after PATH was checked (OR509) and the partial bags of killed runs beside it
+    were removed (``leftovers_removed``, OR526)."""
+
+    def __init__(self, path: Path) -> None:
+        check_target(path)
+        parent = path.parent if str(path.parent) else Path(".")
+        parent.mkdir(parents=True, exist_ok=True)
+        self.leftovers_removed = remove_leftovers(path)
+        self.tmp = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), dir=parent))
+        self._lock_fd: int | None = None
+        try:
+            self._lock_fd = _lock(self.tmp)
+        except BaseException:
+            self.release()
+            raise
+
+    def release(self) -> None:
+        """Remove the folder (nothing once the bag was moved to PATH), then drop the lock:
+        the folder goes first, so no other run ever sees it unlocked."""
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
@@ -255,6 +283,10 @@ class RosStream:
                 out[T.VIZ_DETECTIONS] = (T.IMAGE_MARKER_ARRAY_MSG, "reliable")
         return out
 
+    def decode(self, topic: str, ros: Any) -> Any:
+        """A ROS 2 message of ``topic`` (received, e.g. over DDS) as the runtime's own."""
+        return wire.decode(self._types[topic], ros, self._wire.of(topic))
+
     def derived(self, topic: str) -> tuple[str, ...]:
         """The derived topics a message on ``topic`` may add to (besides ``topic``)."""
         msg_type = self._types.get(topic)
@@ -310,18 +342,14 @@ class RosStream:
         return voxel_markers(pts, grid.resolution, grid.stamp, map_frame)
 
 
-class BagSink:
-    """Encodes, serialises and writes; runs in the recorder's own process."""
+class BagFile:
+    """One rosbag2 bag (MCAP) written into ``tmp`` and moved to ``path`` when finished:
+    the one bag writer of the project (``BagSink`` in a run, the DDS recorders of
+    ``transport/dds_record.py``)."""
 
-    def __init__(self, plan: RuntimePlan, tmp: Path, path: Path,
-                 topics: tuple[str, ...]) -> None:
-        self.plan = plan
+    def __init__(self, tmp: Path, path: Path) -> None:
         self.path = path
         self._tmp = tmp
-        self._stream = RosStream(plan, topics)
-        self._types = {t.name: t.msg_type for t in plan.topics}
-        self._qos = {t.name: t.qos for t in plan.topics}
-        self._selected = frozenset(topics)
         self.counts: Counter[str] = Counter()
         self._bag_dir = tmp / path.name  # rosbag2 names the .mcap after its folder
         self._writer = Writer(self._bag_dir, version=BAG_VERSION,
@@ -329,7 +357,8 @@ class BagSink:
         self._writer.open()
         self._conns: dict[str, Any] = {}
 
-    def _conn(self, topic: str, msg_type: str, profile: str) -> Any:
+    def conn(self, topic: str, msg_type: str, profile: str) -> Any:
+        """The channel of ``topic`` (declared on first use, with its offered QoS)."""
         conn = self._conns.get(topic)
         if conn is None:
             conn = self._writer.add_connection(
@@ -338,23 +367,14 @@ class BagSink:
             self._conns[topic] = conn
         return conn
 
-    def _write(self, topic: str, msg_type: str, ros: Any, t: float, profile: str) -> None:
-        data = msgs.serialize(ros, msg_type)
-        self._writer.write(self._conn(topic, msg_type, profile), cv.time_ns(t), data)
+    def write_cdr(self, topic: str, msg_type: str, profile: str, data: bytes,
+                  log_ns: int) -> None:
+        """One message already in CDR (with its encapsulation header, as on the wire)."""
+        self._writer.write(self.conn(topic, msg_type, profile), log_ns, data)
         self.counts[topic] += 1
 
-    def declare_all(self) -> None:
-        """Every selected topic gets its channel, even one that stays silent (the report
-        and ``ros2 bag info`` then show it with 0 messages)."""
-        for topic in sorted(self._selected):
-            self._conn(topic, self._types[topic], self._qos[topic])
-
-    def declared_types(self) -> set[str]:
-        return {self._types[t] for t in self._selected}
-
-    def process(self, topic: str, msg: Any, now: float) -> None:
-        for out_topic, msg_type, ros, profile in self._stream.convert(topic, msg, now):
-            self._write(out_topic, msg_type, ros, now, profile)
+    def write(self, topic: str, msg_type: str, ros: Any, t: float, profile: str) -> None:
+        self.write_cdr(topic, msg_type, profile, msgs.serialize(ros, msg_type), cv.time_ns(t))
 
     def finish(self) -> Recording:
         """Close the bag and move it to PATH (a rename within PATH's parent)."""
@@ -369,11 +389,66 @@ class BagSink:
         return Recording(path=self.path, counts=counts, types=types, size_bytes=size)
 
 
-def _sink_main(conn: Any, parent_end: Any, parent_pid: int, plan_json: str, tmp: str,
-               path: str, topics: tuple[str, ...]) -> None:
-    """The recorder process: messages in, a bag out. Replies ("ok", Recording) or
-    ("error", text) once the parent sends None (finish) or "abort". Whatever ends it
-    (EOF, SIGTERM, an error), the temporary folder goes with it."""
+class BagSink:
+    """Encodes, serialises and writes; runs in the recorder's own process."""
+
+    def __init__(self, plan: RuntimePlan, tmp: Path, path: Path,
+                 topics: tuple[str, ...]) -> None:
+        self.plan = plan
+        self.path = path
+        self._stream = RosStream(plan, topics)
+        self._types = {t.name: t.msg_type for t in plan.topics}
+        self._qos = {t.name: t.qos for t in plan.topics}
+        self._selected = frozenset(topics)
+        self._bag = BagFile(tmp, path)
+        self.counts = self._bag.counts
+
+    def _write(self, topic: str, msg_type: str, ros: Any, t: float, profile: str) -> None:
+        self._bag.write(topic, msg_type, ros, t, profile)
+
+    def declare_all(self) -> None:
+        """Every selected topic gets its channel, even one that stays silent (the report
+        and ``ros2 bag info`` then show it with 0 messages)."""
+        for topic in sorted(self._selected):
+            self._bag.conn(topic, self._types[topic], self._qos[topic])
+
+    def declared_types(self) -> set[str]:
+        return {self._types[t] for t in self._selected}
+
+    def process(self, topic: str, msg: Any, now: float) -> None:
+        for out_topic, msg_type, ros, profile in self._stream.convert(topic, msg, now):
+            self._write(out_topic, msg_type, ros, now, profile)
+
+    def process_cdr(self, topic: str, data: bytes, log_ns: int) -> None:
+        """One sample as it came off the DDS wire (CDR, the plan topic's declared type),
+        logged at ``log_ns``: written as it is (no second encoding), and decoded only
+        where the derived topics need the message (camera info, markers) or the TF
+        buffer does; the result is the bag ``process`` writes for the same message."""
+        now = log_ns / 1e9
+        if topic == T.CLOCK:
+            self.process(T.CLOCK, None, now)
+            return
+        msg_type = self._types.get(topic)
+        if msg_type is None:
+            return
+        if topic in self._selected:
+            self._bag.write_cdr(topic, msg_type, self._qos[topic], data, log_ns)
+        if topic in (T.TF, T.TF_STATIC) or (topic in self._selected
+                                             and self._stream.derived(topic)):
+            msg = self._stream.decode(topic, msgs.deserialize(data, msg_type))
+            for out_topic, out_type, ros, profile in self._stream.convert(
+                    topic, msg, now, wanted=lambda t: t != topic):
+                self._bag.write(out_topic, out_type, ros, now, profile)
+
+    def finish(self) -> Recording:
+        return self._bag.finish()
+
+
+def child_main(conn: Any, parent_end: Any, parent_pid: int, tmp: str,
+               loop: Callable[..., None], args: tuple[Any, ...]) -> None:
+    """A recorder process: ``loop(conn, *args)`` writes the bag; it replies ("ok",
+    Recording) or ("error", text) once the parent sends the end or "abort". Whatever
+    ends it (EOF, SIGTERM, an error), the temporary folder goes with it."""
     # First: our own SIGTERM (a fork inherits the run's), Ctrl-C left to the run (which
     # then aborts us), and no copy of the parent's pipe end, so its death is our EOF.
     signal.signal(signal.SIGTERM, _on_term)
@@ -382,7 +457,7 @@ def _sink_main(conn: Any, parent_end: Any, parent_pid: int, plan_json: str, tmp:
         parent_end.close()
     try:
         die_with_parent(parent_pid)
-        _sink_loop(conn, plan_json, tmp, path, topics)
+        loop(conn, *args)
     finally:
         # Not to be cut short by a SIGTERM (the parent's death) arriving meanwhile.
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
@@ -416,7 +491,7 @@ def _sink_loop(conn: Any, plan_json: str, tmp: str, path: str,
         except EOFError:  # the run's process is gone: leave no half-written bag
             shutil.rmtree(tmp, ignore_errors=True)
             return
-        if item == _END or item == "abort":
+        if item == END or item == "abort":
             break
         if error is None:
             try:
@@ -434,7 +509,7 @@ def _sink_loop(conn: Any, plan_json: str, tmp: str, path: str,
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
 
-_END = ("__end__", None, 0.0)  # tells the recorder process the run is over
+END = ("__end__", None, 0.0)  # tells the recorder process the run is over
 
 
 class Recorder:
@@ -442,18 +517,14 @@ class Recorder:
 
     def __init__(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...],
                  clock: Any, start_method: str | None = None) -> None:
-        check_target(path)
         self.path = path
         self._clock = clock  # () -> sim time of the tick being run
         self._wire = wire.wire_context(plan)
         self._wanted = frozenset(topics) | {T.TF, T.TF_STATIC}
-        parent = path.parent if str(path.parent) else Path(".")
-        parent.mkdir(parents=True, exist_ok=True)
-        self.leftovers_removed = remove_leftovers(path)
-        self._tmp = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), dir=parent))
-        self._lock_fd: int | None = None
+        self._folder = BagFolder(path)
+        self.leftovers_removed = self._folder.leftovers_removed
+        self._tmp = self._folder.tmp
         try:  # a failure (or SIGTERM) while starting leaves no folder either
-            self._lock_fd = _lock(self._tmp)
             self._start(plan, path, topics, start_method)
         except BaseException:
             proc = getattr(self, "_proc", None)
@@ -483,12 +554,17 @@ class Recorder:
         self._conn, child = ctx.Pipe()
         # A forked child inherits our end of the pipe too; it closes that copy (a spawned
         # one never has it), else our death would not reach it as EOF.
-        self._proc = ctx.Process(target=_sink_main, name="openral-recorder", daemon=True,
+        loop, args = self._child(plan, path, topics)
+        self._proc = ctx.Process(target=child_main, name="openral-recorder", daemon=True,
                                  args=(child, self._conn if start_method == "fork" else None,
-                                       os.getpid(), plan.model_dump_json(), str(self._tmp),
-                                       str(path), tuple(topics)))
+                                       os.getpid(), str(self._tmp), loop, args))
         self._proc.start()
         child.close()  # ours: the child's death is then our EOF
+
+    def _child(self, plan: RuntimePlan, path: Path, topics: tuple[str, ...]
+               ) -> tuple[Callable[..., None], tuple[Any, ...]]:
+        """What the recorder process runs: here, bus messages in through the pipe."""
+        return _sink_loop, (plan.model_dump_json(), str(self._tmp), str(path), tuple(topics))
 
     def _pump(self) -> None:
         # Pickling here, not in the tap: the run's thread only queues a reference (bus
@@ -510,7 +586,7 @@ class Recorder:
         self._outbox.put(item)
 
     def _flush(self) -> None:
-        self._outbox.put(_END)
+        self._outbox.put(END)
         self._outbox.put(None)
         self._sender.join()
 
@@ -549,7 +625,7 @@ class Recorder:
         self._closed = True
         # Not queued behind the backlog (the child would encode every pending image
         # first): our own child is told at once, by its pid, and removes its folder on the
-        # way out (_sink_main). The sender then stops, on the queue's end or a broken pipe.
+        # way out (child_main). The sender then stops, on the queue's end or a broken pipe.
         self._outbox.put(None)
         self._proc.terminate()
         self._proc.join(timeout=30)
@@ -572,11 +648,7 @@ class Recorder:
         shutil.rmtree(self._tmp, ignore_errors=True)
 
     def _release(self) -> None:
-        # The folder goes before its lock: no other run ever sees it unlocked.
-        shutil.rmtree(self._tmp, ignore_errors=True)
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)
-            self._lock_fd = None
+        self._folder.release()
 
 
 # -- markers --------------------------------------------------------------------------------
