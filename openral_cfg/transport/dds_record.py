@@ -15,8 +15,14 @@ Two recorders, one bag writer (``wire.record.BagFile``), one way of reading the 
   (the built-in DCPSPublication topic: every writer's ``rt/`` topic and type name),
   because only discovery sees what a running graph actually publishes, whoever started
   it (the camera topics depend on the robot, a launch file may remap, a ROS 2 peer may
-  add topics; a list from ``topics.py`` would miss those and wait for topics nobody
-  writes). It writes the samples as they are (no derived topics: those need the plan).
+  add topics; a list from ``topics.py`` would miss those). Discovery alone has one gap: a
+  sample written within milliseconds of its writer's creation (the kernel's status in its
+  start()) can precede the two discovery hops (the writer announced to the recorder, the
+  recorder's new reader announced back). So the project's fixed names (``FIXED``, from
+  ``topics.py``) get their readers at once, before any node starts, and a writer created
+  later matches them on creation; a fixed topic enters the bag only once a writer of it
+  is discovered or a sample arrives. It writes the samples as they are (no derived
+  topics: those need the plan).
 
 Every reader (``dds.recorder_qos``) requests what the plan's writer offers (reliable
 where it is reliable), keeps all samples until taken (keep-all history: the C receive
@@ -201,6 +207,17 @@ def selected(topic: str, patterns: tuple[str, ...]) -> bool:
     return any(fnmatch.fnmatchcase(topic, p) for p in patterns)
 
 
+# The graph's topics whose name and type no plan changes (topics.py): read from the start.
+FIXED: dict[str, str] = {
+    T.CLOCK: T.CLOCK_MSG, T.TF: T.TF_MSG, T.TF_STATIC: T.TF_MSG,
+    T.JOINT_STATES: T.JOINT_STATE_MSG, T.TASK_COMMAND: T.JOINT_TRAJECTORY_MSG,
+    T.KERNEL_COMMAND: T.JOINT_TRAJECTORY_MSG, T.KERNEL_STATUS: T.DIAGNOSTIC_ARRAY_MSG,
+    T.OCTREE: T.OCTOMAP_MSG, T.WORLD_VOXELS: T.VOXEL_GRID_MSG,
+    T.DETECTIONS: T.DETECTION2D_ARRAY_MSG, T.WORLD_OBJECTS: T.WORLD_OBJECTS_MSG,
+    T.GRASP: T.GRASP_DECLARATION_MSG,
+}
+
+
 class _Topic:
     def __init__(self, topic: str, msg_type: str, reader: Any) -> None:
         self.topic, self.msg_type, self.reader = topic, msg_type, reader
@@ -230,24 +247,37 @@ def record_graph(domain_id: int, path: Path, patterns: tuple[str, ...],
         store = msgs.typestore()
         topics: dict[str, _Topic] = {}
         skipped: set[str] = set()
+
+        def subscribe(topic: str, msg_type: str) -> _Topic:
+            entry = topics[topic] = _Topic(topic, msg_type, transport.subscriber(
+                topic, msg_type, recorder_qos(topic, msg_type)).reader)
+            waitset.attach(ReadCondition(entry.reader, _ANY))
+            return entry
+
+        for topic, msg_type in FIXED.items():
+            if selected(topic, patterns):
+                subscribe(topic, msg_type)
         on_ready(folder)
         while True:
             stopping = stop()
             for endpoint in found.take(N=64):
                 topic = ros_topic_name(getattr(endpoint, "topic_name", "") or "")
                 msg_type = ros_type_name(getattr(endpoint, "type_name", "") or "")
-                if topic is None or topic in topics or topic in skipped \
-                        or not selected(topic, patterns):
+                if topic is None or topic in skipped or not selected(topic, patterns):
                     continue
-                if msg_type is None or msg_type not in store.fielddefs:
+                known = topics.get(topic)
+                if known is None and (msg_type is None or msg_type not in store.fielddefs):
                     skipped.add(topic)
                     note(f"{topic}: its type {endpoint.type_name} is not a message type the "
                          "recorder knows; not recorded")
                     continue
-                topics[topic] = _Topic(topic, msg_type, transport.subscriber(
-                    topic, msg_type, recorder_qos(topic, msg_type)).reader)
-                bag.conn(topic, msg_type, topics[topic].profile)  # a channel from now on
-                waitset.attach(ReadCondition(topics[topic].reader, _ANY))
+                if known is not None and msg_type != known.msg_type:
+                    skipped.add(topic)
+                    note(f"{topic}: a writer of type {endpoint.type_name} (the recorder reads "
+                         f"{known.msg_type} there); its samples are not recorded")
+                    continue
+                entry = known or subscribe(topic, msg_type)  # type: ignore[arg-type]
+                bag.conn(topic, entry.msg_type, entry.profile)  # a channel from now on
             batch = [(ns, i, t, data) for i, t in enumerate(topics.values())
                      for ns, data in _take(t.reader)]
             batch.sort(key=lambda b: (b[0], b[1]))
