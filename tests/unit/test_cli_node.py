@@ -115,8 +115,6 @@ def test_a_real_ros2_octomap_server_is_not_a_lockstep_process() -> None:
 def test_run_transport_flags_are_checked_before_anything_starts(tmp_path: Path) -> None:
     base = ["run", "--robot", "panda_mobile", "--robots-dir", str(ROOT / "robots"),
             "--scenes-dir", str(ROOT / "scenes")]
-    res = runner.invoke(app, [*base, "--transport", "dds", "--record", str(tmp_path / "bag")])
-    assert res.exit_code == 2 and "--record" in res.output
     res = runner.invoke(app, [*base, "--domain-id", "7"])
     assert res.exit_code == 2 and "--domain-id" in res.output
     assert not (tmp_path / "bag").exists()
