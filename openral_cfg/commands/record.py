@@ -33,7 +33,7 @@ def _default_domain() -> int:
 
 def record_command(
     path: Annotated[Path, typer.Argument(
-        help="the bag: a new folder (rosbag2 writes metadata.yaml and PATH-NAME.mcap)",
+        help="the bag: a new folder (rosbag2 writes metadata.yaml and NAME.mcap in it)",
         metavar="PATH", show_default=False)],
     domain_id: Annotated[int | None, typer.Option(
         "--domain-id", min=0, max=232, metavar="N",

@@ -95,7 +95,7 @@ def test_completion_offers_commands_flags_robots_and_scenes(tmp_path: Path) -> N
 
 # --- help at 80 columns ---------------------------------------------------------------
 
-HELP_OF = [[], ["lint"], ["schema"], ["plan"], ["run"], ["node"], ["examples"],
+HELP_OF = [[], ["lint"], ["schema"], ["plan"], ["run"], ["node"], ["record"], ["examples"],
            ["examples", "copy"]]
 
 

@@ -118,3 +118,17 @@ def test_run_transport_flags_are_checked_before_anything_starts(tmp_path: Path) 
     res = runner.invoke(app, [*base, "--domain-id", "7"])
     assert res.exit_code == 2 and "--domain-id" in res.output
     assert not (tmp_path / "bag").exists()
+
+
+def test_a_dds_run_with_a_bag_it_cannot_write_is_refused_before_any_process_starts(
+        tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("an earlier bag\n")
+    res = runner.invoke(app, ["run", "--robot", "panda_mobile", "--robots-dir",
+                              str(ROOT / "robots"), "--scenes-dir", str(ROOT / "scenes"),
+                              "--transport", "dds", "--record", str(bag)])
+    assert res.exit_code == 1, res.output
+    assert "OR509" in res.output and "already exists" in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]  # no partial folder
+    assert (bag / "metadata.yaml").read_text() == "an earlier bag\n"
