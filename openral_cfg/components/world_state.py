@@ -41,12 +41,14 @@ from openral_cfg.contracts.messages import (
     DetectedObject,
     Detection2D,
     Detections,
+    PointCloud,
     SkippedDetection,
     VoxelGrid,
     WorldObjects,
 )
 from openral_cfg.geometry import Pinhole, invert_transform
 from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
+from openral_cfg.perception.geometry import ObjectGeometry, box_of, object_points, thin
 from openral_cfg.perception.lifter import (
     BoxQuery,
     LiftConfig,
@@ -63,6 +65,8 @@ SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_
 EMA_AFTER = 5
 EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
+MAX_TRACK_POINTS = 4000  # a track's kept cloud points (5 mm cells): about 20 views' worth
+RESET_MOVED_M = 0.05  # a lift this far from the measured box: the object moved, start over
 
 
 @dataclass
@@ -75,6 +79,10 @@ class Track:
     observations: int
     last_seen: float
     misses: int = 0
+    # The object's own points across views (map frame) and the box measured from them.
+    points: np.ndarray | None = None
+    supports: list[float] | None = None
+    geometry: ObjectGeometry | None = None
 
     def absorb(self, xyz: np.ndarray, extent: np.ndarray, conf: float, stamp: float) -> None:
         self.observations += 1
@@ -91,7 +99,16 @@ class Track:
             xyz=(float(self.xyz[0]), float(self.xyz[1]), float(self.xyz[2])),
             extent=(float(self.extent[0]), float(self.extent[1]), float(self.extent[2])),
             confidence=float(self.confidence), frame_id=frame_id,
-            observations=self.observations, last_seen=float(self.last_seen))
+            observations=self.observations, last_seen=float(self.last_seen),
+            **_geometry_fields(self.geometry))
+
+
+def _geometry_fields(g: ObjectGeometry | None) -> dict[str, object]:
+    if g is None:
+        return {}
+    return {"geometry_centre": (float(g.centre[0]), float(g.centre[1]), float(g.centre[2])),
+            "geometry_size": (float(g.size[0]), float(g.size[1]), float(g.size[2])),
+            "geometry_yaw": float(g.yaw)}
 
 
 def pinhole(cam: LiftCamera) -> Pinhole:
@@ -125,6 +142,9 @@ class WorldState(Component[WorldStateParams]):
         self._dets = self.ports.subscribe(p.detections_topic)
         self._voxels = self.ports.subscribe(p.voxels_topic)
         self._tf = self.ports.tf_listener()
+        self._clouds = (self.ports.subscribe(p.cloud_topic)
+                        if p.cloud_topic is not None else None)
+        self._cloud: tuple[float, np.ndarray, np.ndarray] | None = None  # stamp, map pts, cam
         self._out = self.ports.publisher(p.objects_topic)
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
@@ -144,6 +164,9 @@ class WorldState(Component[WorldStateParams]):
     def step(self, t: float) -> None:
         for grid in self._voxels.drain():
             self.cache.update(grid)
+        if self._clouds is not None:
+            for cloud in self._clouds.drain():
+                self._take_cloud(cloud)
         tick_skips: list[SkippedDetection] = []
         for msg in self._dets.drain():
             tick_skips.extend(self.process(msg))
@@ -197,7 +220,8 @@ class WorldState(Component[WorldStateParams]):
         skips: list[SkippedDetection] = []
         for det, res in zip(dets, results, strict=True):
             if isinstance(res, LiftResult):
-                self._merge(det, res, stamp)
+                track = self._merge(det, res, stamp)
+                self._measure(track, stamp, grid.resolution)
                 self.lifted += 1
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
@@ -213,7 +237,7 @@ class WorldState(Component[WorldStateParams]):
         overlap = bool(np.all(np.abs(tr.xyz - xyz) < (tr.extent + extent) / 2.0))
         return d if d < self.params.merge_distance_m or overlap else None
 
-    def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> None:
+    def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> Track:
         best, best_d = None, np.inf
         for tr in self.tracks.values():
             if tr.label != det.label:
@@ -223,13 +247,52 @@ class WorldState(Component[WorldStateParams]):
                 best, best_d = tr, d
         if best is not None:
             best.absorb(res.center_map, res.extent, det.confidence, stamp)
-            self._fold_into_one(best)
-            return
-        self.tracks[self._next_id] = Track(self._next_id, det.label, res.center_map.copy(),
-                                           res.extent.copy(), det.confidence, 1, stamp)
+            return self._fold_into_one(best)
+        track = Track(self._next_id, det.label, res.center_map.copy(), res.extent.copy(),
+                      det.confidence, 1, stamp)
+        self.tracks[self._next_id] = track
         self._next_id += 1
+        return track
 
-    def _fold_into_one(self, moved: Track) -> None:
+    # -- geometry ----------------------------------------------------------------
+    def _take_cloud(self, cloud: PointCloud) -> None:
+        """Keep the newest cloud in the map frame (TF at its own stamp) with the camera's
+        position; a cloud TF cannot place is dropped."""
+        try:
+            t_map_from_cam = self._tf.lookup(self.params.map_frame, cloud.frame_id, cloud.stamp)
+        except TfError:
+            return
+        pts = np.asarray(cloud.points, dtype=float)
+        pts = pts @ t_map_from_cam[:3, :3].T + t_map_from_cam[:3, 3]
+        self._cloud = (float(cloud.stamp), pts, t_map_from_cam[:3, 3].copy())
+
+    def _measure(self, track: Track, stamp: float, resolution: float) -> None:
+        """Add what the newest cloud shows of ``track`` (inside its voxel box + 1 voxel)
+        to its points and measure its box again. The cloud must be within the voxel
+        staleness of the detection; a lift that lands away from the measured box means the
+        object moved: its points start over."""
+        p = self.params
+        if self._cloud is None or p.cloud_pixel_rad is None:
+            return
+        cloud_stamp, pts, cam = self._cloud
+        if abs(cloud_stamp - stamp) > p.voxel_staleness_s:
+            return
+        g = track.geometry
+        if g is not None and float(np.linalg.norm(g.centre[:2] - track.xyz[:2])) > \
+                max(RESET_MOVED_M, float(np.max(g.size[:2])) / 2):
+            track.points, track.supports, track.geometry = None, None, None
+        found = object_points(pts, track.xyz, track.extent, resolution)
+        if found is None:
+            return
+        obj, support = found
+        kept = obj if track.points is None else np.concatenate([track.points, obj])
+        track.points = thin(kept)[-MAX_TRACK_POINTS:]
+        track.supports = [*(track.supports or [])[-19:], support]
+        rng = float(np.median(np.linalg.norm(obj - cam, axis=1)))
+        track.geometry = box_of(track.points, float(np.median(track.supports)),
+                                rng * p.cloud_pixel_rad)
+
+    def _fold_into_one(self, moved: Track) -> Track:
         """Tracks of ``moved``'s label now within reach of it are the same object, first
         lifted apart (a box lifted onto its neighbour's cells, then corrected): one track,
         the older id, each track's mean weighted by its observations."""
@@ -237,7 +300,7 @@ class WorldState(Component[WorldStateParams]):
                       and tr.label == moved.label
                       and self._near(moved.xyz, moved.extent, tr) is not None)
         if not same:
-            return
+            return moved
         group = [moved, *(self.tracks[tid] for tid in same)]
         keep = min(group, key=lambda tr: tr.track_id)
         n = np.array([tr.observations for tr in group], dtype=float)
@@ -250,6 +313,11 @@ class WorldState(Component[WorldStateParams]):
         for tr in group:
             if tr is not keep:
                 del self.tracks[tr.track_id]
+        # Their measured points are of one object: kept together, measured again below.
+        clouds = [tr.points for tr in group if tr.points is not None]
+        keep.points = thin(np.concatenate(clouds))[-MAX_TRACK_POINTS:] if clouds else None
+        keep.supports = [z for tr in group for z in (tr.supports or [])][-20:] or None
+        return keep
 
     def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
                     t_cam_from_map: np.ndarray) -> None:

@@ -145,6 +145,12 @@ class DetectedObject:
     frame_id: str
     observations: int
     last_seen: float
+    # The object's own box from the depth cloud (perception/geometry.py), None until
+    # measured: centre, (along its axis, across, height), the axis's yaw. ``extent`` above
+    # stays the voxel box the kernel's grasp exclusion and the planner's clearance take.
+    geometry_centre: tuple[float, float, float] | None = None
+    geometry_size: tuple[float, float, float] | None = None
+    geometry_yaw: float | None = None
 
 
 @dataclass(frozen=True)

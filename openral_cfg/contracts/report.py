@@ -58,6 +58,11 @@ class DetectedObjectReport(ReportModel):
     frame_id: str
     track_id: int = 0
     observations: int = 0
+    # The object's own box from the depth cloud (none until measured): centre, (along its
+    # axis, across it, height) and the axis's heading in degrees, in (-90, 90].
+    geometry_centre: Vec3 | None = None
+    geometry_size: Vec3 | None = None
+    geometry_yaw_deg: float | None = None
 
 
 class RecallMatch(ReportModel):

@@ -37,6 +37,10 @@ class WorldStateParams(Params):
     # detection (a ghost) stays in memory, where a second sighting can confirm it, and is
     # never reported, recalled or grabbed.
     report_after_observations: Annotated[int, Field(ge=1, le=100)] = 2
+    # The depth camera's cloud, for each object's own geometry (perception/geometry.py),
+    # and the angle one of its pixels spans (1 / fx): a pixel's footprint at a range.
+    cloud_topic: Topic | None = None
+    cloud_pixel_rad: Annotated[float, Field(gt=0, le=0.1)] | None = None
 
 
 if TYPE_CHECKING:
@@ -45,7 +49,12 @@ if TYPE_CHECKING:
 
 def build(inputs: NodeInputs) -> WorldStateParams:
     d = inputs.description
+    cloud = inputs.cloud_source
+    geometry = cloud is not None and cloud.intrinsics is not None
     return WorldStateParams(
+        cloud_topic=T.points_topic(cloud.name) if geometry and cloud else None,
+        cloud_pixel_rad=round(1.0 / cloud.intrinsics.fx, 9)
+        if geometry and cloud and cloud.intrinsics else None,
         map_frame=d.map_frame,
         base_frame=d.base_frame,
         cameras=tuple(
@@ -57,9 +66,11 @@ def build(inputs: NodeInputs) -> WorldStateParams:
 
 
 def ports(p: WorldStateParams) -> Ports:
+    cloud: tuple[T.Port, ...] = (
+        ((p.cloud_topic, T.POINT_CLOUD2_MSG),) if p.cloud_topic is not None else ())
     return ((p.objects_topic, T.WORLD_OBJECTS_MSG),), (
         (p.detections_topic, T.DETECTION2D_ARRAY_MSG), (p.voxels_topic, T.VOXEL_GRID_MSG),
-        *T.TF_IN)
+        *cloud, *T.TF_IN)
 
 
 KIND = KindSpec(

@@ -29,6 +29,10 @@ class RecallMatch:
     track_id: int = 0
     frame_id: str = "map"
     observations: int = 0
+    # The object's own box from the depth cloud, if world_state has measured it.
+    geometry_centre: tuple[float, float, float] | None = None
+    geometry_size: tuple[float, float, float] | None = None
+    geometry_yaw: float | None = None
 
 
 @dataclass(frozen=True)
@@ -60,7 +64,8 @@ def recall_object(objects: Iterable[DetectedObject] | WorldObjects | None,
         if kind is None:
             continue
         m = RecallMatch(obj.label, obj.xyz, obj.extent, obj.confidence, obj.last_seen, kind,
-                        obj.track_id, obj.frame_id, obj.observations)
+                        obj.track_id, obj.frame_id, obj.observations, obj.geometry_centre,
+                        obj.geometry_size, obj.geometry_yaw)
         ranked.append((0 if kind == "exact" else 1, -obj.confidence, -obj.last_seen,
                        obj.track_id, m))
     if not ranked:

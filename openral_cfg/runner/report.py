@@ -9,6 +9,7 @@ transports cannot describe the same run differently.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -67,9 +68,14 @@ def kernel_report(plan: RuntimePlan, counters: Mapping[str, Any]) -> KernelRepor
 
 def detected_report(objects: Iterable[DetectedObject]) -> tuple[DetectedObjectReport, ...]:
     return tuple(
-        DetectedObjectReport(label=o.label, xyz=vec3(o.xyz), extent=vec3(o.extent),
-                             confidence=float(o.confidence), frame_id=o.frame_id,
-                             track_id=o.track_id, observations=o.observations)
+        DetectedObjectReport(
+            label=o.label, xyz=vec3(o.xyz), extent=vec3(o.extent),
+            confidence=float(o.confidence), frame_id=o.frame_id, track_id=o.track_id,
+            observations=o.observations,
+            geometry_centre=None if o.geometry_centre is None else vec3(o.geometry_centre),
+            geometry_size=None if o.geometry_size is None else vec3(o.geometry_size),
+            geometry_yaw_deg=None if o.geometry_yaw is None
+            else round(math.degrees(o.geometry_yaw), 3))
         for o in objects)
 
 

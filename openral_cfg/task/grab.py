@@ -52,6 +52,7 @@ from openral_cfg.task.grasp import (
     GraspChoice,
     GraspRefusal,
     GripperModel,
+    MeasuredBox,
     grasp_options,
     overhead_is_free,
     standoff_candidates,
@@ -189,6 +190,7 @@ class GrabTask:
     _next_plan_t: float = 0.0
     _settled: bool = False
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
+    _short_m: float = math.inf  # this plan's least pre-grasp IK position error
     views: list[SearchView] = field(default_factory=list)  # the search's views, in order
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
@@ -474,9 +476,17 @@ class GrabTask:
         footprint = for_planning(cfg.footprint, vox.resolution)
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
+        # The object's own box, when world_state has measured it from the depth cloud:
+        # the grasp's centre, top, width and axis come from it. The voxel box (extent)
+        # stays what the overhead test and every clearance check take.
+        measured = None if m.geometry_size is None or m.geometry_centre is None \
+            or m.geometry_yaw is None else MeasuredBox(np.array(m.geometry_centre),
+                                                       np.array(m.geometry_size),
+                                                       float(m.geometry_yaw))
         overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
                                     vox.resolution)
         reasons: list[str] = []
+        self._short_m = math.inf
         paths: dict[tuple[float, float, float], list[tuple[float, float, float]] | None] = {}
         # Every standoff with the grasps closing across the approach first; the ones with
         # the fingers a quarter turn round only if none of those gives a plan (they put a
@@ -499,9 +509,9 @@ class GrabTask:
                                         cfg.gripper, overhead_free=overhead,
                                         tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
                                         side_pitches_rad=cfg.side_pitches_rad,
-                                        lift_m=cfg.lift_m)
+                                        lift_m=cfg.lift_m, measured=measured)
                 if isinstance(options, GraspRefusal):
-                    return options.reason
+                    return f"the {cfg.label} {options.reason}"
                 for grasp in options:
                     if grasp.turned != turned:
                         continue
@@ -515,6 +525,13 @@ class GrabTask:
                     if plan is not None:
                         return plan
         detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
+        reach = {"pre-grasp out of reach", "beyond the arm's reach"}
+        if reasons and set(reasons) <= reach | {"no free base path"} \
+                and math.isfinite(self._short_m):
+            # Nothing failed but the reach: say by how much (the best pre-grasp IK's
+            # remaining position error, over every free standoff with a base path).
+            return (f"the {cfg.label} is {self._short_m * 100:.1f} cm beyond the arm's reach "
+                    f"from every free base pose with a path ({detail})")
         return ("no standoff pose with a free footprint, a base path and a reachable, "
                 f"collision-free arm ({detail or 'every footprint collides'})")
 
@@ -553,6 +570,7 @@ class GrabTask:
         pre = solve_ik(cfg.arm, target(grasp.pregrasp), seed, extra_seeds=3)
         if not pre.ok:
             reasons.append("pre-grasp out of reach")
+            self._short_m = min(self._short_m, pre.pos_err_m)
             return None
         carry = self._carry_posture()
         if carry is None:

@@ -65,32 +65,80 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
     return np.maximum(np.asarray(extent, dtype=float) - resolution, 0.5 * resolution)
 
 
+@dataclass(frozen=True)
+class MeasuredBox:
+    """The object's own box from the depth cloud (perception/geometry.py), map frame:
+    its centre, (along its axis, across it, height) and the axis's heading."""
+
+    centre: np.ndarray
+    size: np.ndarray
+    yaw: float
+
+    def width_along(self, u: np.ndarray) -> float:
+        """The box's extent along the horizontal unit vector ``u``."""
+        a = np.array([np.cos(self.yaw), np.sin(self.yaw)])
+        b = np.array([-a[1], a[0]])
+        return float(abs(u[:2] @ a) * self.size[0] + abs(u[:2] @ b) * self.size[1])
+
+
+# A measured footprint longer than wide by this much has an axis worth closing across.
+ELONGATED_BY_M = 0.02
+
+
 def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   base_xy: np.ndarray, gripper: GripperModel, *, overhead_free: bool,
                   tilts_rad: tuple[float, ...] = (0.0,), pregrasp_m: float = 0.10,
                   lift_m: float = 0.10, hand_clearance_m: float = HAND_CLEARANCE_M,
                   fingertip_clearance_m: float = 0.012,
                   min_grip_m: float = 0.02,
-                  side_pitches_rad: tuple[float, ...] = (0.0,)) -> list[GraspChoice] | GraspRefusal:
+                  side_pitches_rad: tuple[float, ...] = (0.0,),
+                  measured: MeasuredBox | None = None) -> list[GraspChoice] | GraspRefusal:
     """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
     (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
     above is free, then from the side at a few heights. The planner takes the first one
-    the arm can reach without coming near other voxels."""
-    centre = np.asarray(centre, dtype=float)
-    size = estimate_size(extent, resolution)
-    if min(size[0], size[1]) > gripper.max_opening_m + resolution:
-        return GraspRefusal(f"estimated width {min(size[:2]):.3f} m is wider than the "
-                            f"gripper opens ({gripper.max_opening_m:.3f} m)")
+    the arm can reach without coming near other voxels.
+
+    With ``measured`` (the object's own box), the grasp's centre, top, bottom, width and
+    closing axis come from it; without, from the voxel box (``estimate_size``), whose
+    width is only trusted to refuse an object clearly wider than the gripper."""
+    voxel_size = estimate_size(extent, resolution)
+    if measured is not None:
+        # Where and how wide from the measured box; how high from the voxel box, as the
+        # clearance checks see the object (a measured top puts the fingers deeper, into
+        # the clearance of the support's top cells: the apple found no plan in 9 of 10
+        # seeds with the measured top and 1 cm over it).
+        centre = np.array([measured.centre[0], measured.centre[1], float(centre[2])])
+        size = np.array([measured.size[0], measured.size[1], voxel_size[2]])
+        narrowest = float(min(size[0], size[1]))
+        if narrowest > gripper.max_opening_m:
+            return GraspRefusal(f"is {narrowest * 100:.1f} cm across at its narrowest; the "
+                                f"gripper opens {gripper.max_opening_m * 100:.1f} cm")
+
+        def width(u: np.ndarray) -> float:
+            return measured.width_along(u)
+    else:
+        centre = np.asarray(centre, dtype=float)
+        size = voxel_size
+        if min(size[0], size[1]) > gripper.max_opening_m + resolution:
+            return GraspRefusal(f"has an estimated width of {min(size[:2]):.3f} m, wider "
+                                f"than the gripper opens ({gripper.max_opening_m:.3f} m)")
+
+        def width(u: np.ndarray) -> float:
+            return float(np.abs(u) @ size)
     to_obj = centre[:2] - np.asarray(base_xy, dtype=float)
     dist = float(np.linalg.norm(to_obj))
     if dist < 1e-6:
-        return GraspRefusal("the object is at the base's own position")
+        return GraspRefusal("is at the base's own position")
     forward = np.array([to_obj[0] / dist, to_obj[1] / dist, 0.0])
     across = np.array([-forward[1], forward[0], 0.0])
-    # An elongated object (xy sizes differing by more than a voxel) is closed across its
-    # short axis; otherwise across the approach, so the arm's wrist stays unrolled.
+    # An elongated object is closed across its short axis; otherwise across the approach,
+    # so the arm's wrist stays unrolled. Measured: across the box's axis when it is longer
+    # than wide by ELONGATED_BY_M. From voxels: map axes, xy sizes a voxel apart.
     closing = across
-    if abs(size[0] - size[1]) > resolution:
+    if measured is not None:
+        if size[0] - size[1] > ELONGATED_BY_M:
+            closing = np.array([-np.sin(measured.yaw), np.cos(measured.yaw), 0.0])
+    elif abs(size[0] - size[1]) > resolution:
         closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
@@ -106,7 +154,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # planner tries them only after every other grasp from every standoff.
     quarter = np.array([-closing[1], closing[0], 0.0])
     axes = [(closing, tilts_rad, "")]
-    if float(np.abs(quarter) @ size) <= gripper.max_opening_m + resolution:
+    if width(quarter) <= gripper.max_opening_m + (0.0 if measured is not None else resolution):
         axes.append((quarter, (0.0,), ", fingers turned a quarter"))
     for axis, tilts, turned in (axes if overhead_free else []):
         for tilt in tilts:

@@ -224,11 +224,31 @@ def _world_objects(msg: m.WorldObjects) -> Any:
                                                         z=o.extent[2])))
         for o in msg.objects])
     skip = _ros("openral_msgs/msg/SkippedDetection")
+    pose, point, quat = (_ros("geometry_msgs/msg/Pose"), _ros("geometry_msgs/msg/Point"),
+                         _ros("geometry_msgs/msg/Quaternion"))
+
+    def geometry(o: m.DetectedObject) -> Any:
+        c, z, yaw = o.geometry_centre, o.geometry_size, o.geometry_yaw
+        if c is None or z is None or yaw is None:
+            return box(center=cv.pose_msg((0.0, 0.0, 0.0)), size=vec(x=0.0, y=0.0, z=0.0))
+        return box(center=pose(position=point(x=c[0], y=c[1], z=c[2]),
+                               orientation=quat(x=0.0, y=0.0, z=float(np.sin(yaw / 2)),
+                                                w=float(np.cos(yaw / 2)))),
+                   size=vec(x=z[0], y=z[1], z=z[2]))
+
     return _ros(T.WORLD_OBJECTS_MSG)(
         header=cv.header(msg.stamp, frame), objects=objects,
         observations=np.array([o.observations for o in msg.objects], dtype=np.uint32),
         skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
-                      reason=s.reason, detail=s.detail) for s in msg.skipped])
+                      reason=s.reason, detail=s.detail) for s in msg.skipped],
+        has_geometry=np.array([o.geometry_size is not None for o in msg.objects], dtype=bool),
+        geometry=[geometry(o) for o in msg.objects])
+
+
+def _geometry_of(g: Any) -> dict[str, Any]:
+    c, q, z = g.center.position, g.center.orientation, g.size
+    return {"geometry_centre": (c.x, c.y, c.z), "geometry_size": (z.x, z.y, z.z),
+            "geometry_yaw": float(2.0 * np.arctan2(q.z, q.w))}
 
 
 def _grasp(msg: m.GraspDeclaration) -> Any:
@@ -367,8 +387,10 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                      d.bbox.center.position.z),
                 extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
                 confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
-                observations=int(n), last_seen=cv.from_time(d.header.stamp))
-            for d, n in zip(ros.objects.detections, ros.observations, strict=True))
+                observations=int(n), last_seen=cv.from_time(d.header.stamp),
+                **_geometry_of(g) if has else {})
+            for d, n, has, g in zip(ros.objects.detections, ros.observations,
+                                    ros.has_geometry, ros.geometry, strict=True))
         skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,

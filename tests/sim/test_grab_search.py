@@ -36,27 +36,30 @@ def _run(scenes: Path, *flags: str) -> tuple[int, dict[str, Any], str]:
     return result.exit_code, json.loads(result.stdout), result.stderr
 
 
-def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view(tmp_path: Path) -> None:
+def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view_and_lifted(tmp_path: Path) -> None:
     """The mug at (1.55, -0.15) on the back counter, which the arm's home pose hides from
     the detection camera: with the search off it is not found in 12 s; with it, the arm
-    goes to the carry posture at 2 s and the mug is in the world state a second later, at
-    its true place. (Lifting it there is not yet reliable: the lift is 2 cm off across
-    the fingers, the pads' slack is 1 cm; issue 17, part 3.)"""
+    goes to the carry posture at 2 s, the mug is in the world state within 2 s more, at
+    its true place, and it is lifted (its measured box puts the fingers either side of
+    it; the voxel box alone was 2 cm off across them)."""
     scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="1.55 -0.15 0.9005"')
-    code, report, _ = _run(scenes, "--duration", "5")
+    code, report, _ = _run(scenes)
     g = report["grab"]
-    assert code == 4  # the run ends (5 s) before the grab does
+    assert code == 0, g["failures"]
     phases = [p["phase"] for p in g["phases"]]
     assert phases[:3] == ["recall", "search", "plan"], phases
     search = next(p for p in g["phases"] if p["phase"] == "search")
     assert search["start_s"] == pytest.approx(2.0, abs=0.1)  # look_after_s
-    assert search["end_s"] < 5.0
+    assert search["end_s"] < 4.0
     (view,) = g["views"]
     assert view["arm"] == "carry" and view["seen"] and view["base_xy_yaw"][:2] == \
         pytest.approx([1.08, 0.0], abs=0.01)
     found = next(p for p in g["phases"] if p["phase"] == "plan")["detail"]
     xyz = np.array([float(v) for v in found.split("(")[1].split(")")[0].split(",")])
     assert np.linalg.norm(xyz[:2] - [1.55, -0.15]) < 0.04, found
+    assert g["success"] and g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
+    assert not report["kernel"]["estop"]["triggered"]
+    assert all(c["allowed"] for c in g["contacts"]), g["contacts"]
 
     code, report, _ = _run(scenes, "--duration", "13", "--set", "task_controller.search=false")
     assert code == 4
