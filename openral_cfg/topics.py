@@ -34,6 +34,11 @@ def lockstep_ack_topic(process: str) -> str:
     return f"{LOCKSTEP_PREFIX}/{process}"
 
 
+# The simulator's notice that the run ends after a tick (a process asked it to: the grab
+# task finished); every other process reads it (transport/lockstep.py).
+LOCKSTEP_END = f"{LOCKSTEP_PREFIX}/end"
+
+
 def image_topic(sensor: str) -> str:
     return f"{CAMERA_TOPIC_PREFIX}/{sensor}/image"
 

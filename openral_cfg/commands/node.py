@@ -81,6 +81,10 @@ def node_command(
     match_timeout: Annotated[float, typer.Option(
         "--match-timeout", min=0.1, max=600.0, metavar="SECONDS",
         help="wall seconds to wait for every subscription to match")] = 60.0,
+    end_with_task: Annotated[bool, typer.Option(
+        "--end-with-task",
+        help="the task controller ends the run once its grab task is done or aborted, as "
+        "`openral run --grab` does (default: the stack runs on)")] = False,
 ) -> None:
     """Run one component of a plan as its own process over Cyclone DDS."""
     from openral_cfg.compiler.verify import load_plan_file
@@ -110,7 +114,8 @@ def node_command(
                             project_implementations=project_implementations,
                             match_timeout_s=match_timeout, ack_timeout_s=ack_timeout,
                             clock_timeout_s=clock_timeout,
-                            require_signature=require_signature)
+                            require_signature=require_signature,
+                            end_with_task=end_with_task)
     code, found = run_node(loaded, kind, settings, shown)
     if found:
         typer.echo(render_text(found), err=True)

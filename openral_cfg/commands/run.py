@@ -195,12 +195,9 @@ def run_command(
         duration = GRAB_MAX_DURATION_S if plan.options.grab is not None else 4.0
 
     if transport is Transport.dds:
-        if plan.options.grab is not None:
-            # The grab's report is measured from the in-process simulator (MuJoCo contacts,
-            # heights); over DDS nothing would measure it, so a grab runs in-process only.
-            raise typer.BadParameter("--grab runs in-process only (its success is measured "
-                                     "from the simulator the run holds)",
-                                     param_hint="--transport")
+        # --grab over DDS: the task controller is its own process; the referee runs in
+        # the simulator's process, on its MuJoCo, and the run ends when the task has
+        # (runner/dds_run.py, transport/node.py).
         from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
         from openral_cfg.runner.inprocess import RunOutcome
 
@@ -228,7 +225,8 @@ def run_command(
                        err=True)
             raise typer.Exit(130) from None
         outcome = RunOutcome(exit_code=dds.exit_code, report=dds.report,
-                             diagnostics=list(dds.diagnostics or []))
+                             diagnostics=list(dds.diagnostics or []),
+                             grab_image=dds.grab_image)
     else:
         if domain_id is not None:
             raise typer.BadParameter("--domain-id applies to --transport dds only",

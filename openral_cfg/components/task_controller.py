@@ -18,6 +18,7 @@ grasp exclusion, the grasp declaration. It never reads the simulator.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,7 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
+from openral_cfg.contracts.report import GrabPhase, GrabView
 from openral_cfg.kinds.task_controller import RECHECK_SLACK_M, GrabSpec, TaskControllerParams
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import recall_object
@@ -72,6 +74,9 @@ def sample(times: np.ndarray, rows: np.ndarray, t: float) -> np.ndarray:
 
 
 GRIPPER_OPEN_INSET_M = 0.002  # open just short of the limit, where the kernel trips
+# After the grab task aborted, a run goes on this long (the robot is seen to stay) before
+# it ends; after ``done`` it ends at once. One rule for both transports (run_may_end).
+ABORT_LINGER_S = 1.0
 
 
 def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
@@ -148,6 +153,34 @@ class TaskController(Component[TaskControllerParams]):
     @property
     def finished(self) -> bool:
         return self.task is not None and self.task.phase in ("done", "aborted")
+
+    def run_may_end(self, t: float) -> bool:
+        """Whether a ``--grab`` run may end after the tick at sim time ``t``: the task is
+        done, or aborted at least ABORT_LINGER_S ago (never for a scripted controller)."""
+        task = self.task
+        if task is None or not self.finished or not task.records:
+            return False
+        return task.phase == "done" or t - task.records[-1].start >= ABORT_LINGER_S
+
+    def grab_state(self) -> dict[str, Any] | None:
+        """The task's own account, as JSON (None without a grab): its phase, outcome,
+        phase records and search views, in the report's form (contracts/report.py). The
+        in-process run reads it off this component, a DDS run off its result file."""
+        task = self.task
+        if task is None:
+            return None
+        phases = [GrabPhase(phase=r.phase, start_s=round(r.start, 4),
+                            end_s=None if r.end is None else round(r.end, 4),
+                            planning_ms=round(r.planning_ms, 2), detail=r.detail)
+                  for r in task.records]
+        views = [GrabView(t_s=round(v.t, 4), base_xy_yaw=(round(v.base[0], 4),
+                                                          round(v.base[1], 4),
+                                                          round(math.degrees(v.base[2]), 2)),
+                          arm=v.arm, seen=v.seen, detail=v.detail)
+                 for v in task.views]
+        return {"phase": task.phase, "outcome": task.outcome,
+                "phases": [p.model_dump(mode="json") for p in phases],
+                "views": [v.model_dump(mode="json") for v in views]}
 
     def step(self, t: float) -> None:
         for msg in self._states.drain():

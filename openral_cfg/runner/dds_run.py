@@ -79,6 +79,7 @@ class DdsRunOutcome:
     exit_code: int
     report: RunReport | None = None
     diagnostics: list[Diagnostic] | None = None
+    grab_image: Any = None  # --grab: the object and hand at the end (the simulator's MuJoCo)
 
 
 def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
@@ -93,6 +94,9 @@ def node_argv(kind: str, plan_path: Path, plan: RuntimePlan, domain_id: int,
             # as in-process: every component is the project's own, whatever the plan's
             # `implementation` says for a launch file
             "--project-implementations",
+            # --grab: the run ends when the task has (done, or aborted and lingered), as
+            # in-process; the task controller's process asks it (transport/lockstep.py)
+            *(["--end-with-task"] if plan.options.grab is not None else []),
             *(["--require-signature", str(settings.require_signature)]
               if settings.require_signature is not None else [])]
 
@@ -231,11 +235,40 @@ def _run_started(plan: RuntimePlan, settings: DdsRunSettings, shown: str, domain
         results = {name: _read_json(work / f"{name}.result.json") for name, _ in procs}
         outcome = _assemble(plan, settings, domain_id, procs, results, dead, timed_out,
                             stepping, startup, shown, group_pids=group.pids)
+        if plan.options.grab is not None and outcome.report is not None:
+            _add_grab(plan, outcome, procs, results, work)
         if recorder is not None and outcome.report is not None:
             _finish_recording(recorder, outcome, results, procs[0][0], shown)
         return outcome
     finally:
         tmp.cleanup()
+
+
+def _add_grab(plan: RuntimePlan, outcome: DdsRunOutcome, procs: list[tuple[str, Any]],
+              results: dict[str, dict[str, Any]], work: Path) -> None:
+    """``report.grab``, as in-process: the referee's measurement from the simulator's
+    process (its MuJoCo, after every tick), judged with the task's account from the task
+    controller's process and the kernel's from the kernel's (runner/report.grab_report).
+    A process that left no result leaves its part empty: a grab nobody measured fails."""
+    from openral_cfg.kinds import task_controller as controller_kind
+    from openral_cfg.runner.report import grab_report
+    from openral_cfg.sim.grab_monitor import MeasuredGrab
+    from openral_cfg.transport.node import grab_image_file
+
+    assert outcome.report is not None and plan.options.grab is not None
+    host = {c.kind: name for name, nodes in procs for c in nodes}
+    sim = results.get(host.get(sim_kind.KIND.name, ""), {})
+    task = results.get(host.get(controller_kind.KIND.name, ""), {}).get("grab_task")
+    kernel = results.get(host.get(kernel_kind.KIND.name, ""), {}).get("kernel") or {}
+    measured = sim.get("grab_monitor") or {"label": plan.options.grab}
+    grab = grab_report(MeasuredGrab(measured), task, kernel)
+    outcome.report = outcome.report.model_copy(update={"grab": grab})
+    image = grab_image_file(work / f"{host.get(sim_kind.KIND.name, '')}.result.json")
+    if image.is_file():
+        import numpy as np
+
+        with contextlib.suppress(OSError, ValueError):
+            outcome.grab_image = np.load(image, allow_pickle=False)
 
 
 def published_counts(results: dict[str, dict[str, Any]], clock_process: str

@@ -15,7 +15,6 @@ or the world could not be built).
 from __future__ import annotations
 
 import contextlib
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,7 +36,14 @@ from openral_cfg.kinds import world_state as world_state_kind
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.kinds.world_state import WorldStateParams
-from openral_cfg.runner.report import ground_truth_report, kernel_report, plan_topics, run_report
+from openral_cfg.runner.report import (
+    grab_report,
+    ground_truth_report,
+    kernel_grab_state,
+    kernel_report,
+    plan_topics,
+    run_report,
+)
 from openral_cfg.runner.terminate import last_resort
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
@@ -235,13 +241,11 @@ def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], fl
                     "--foxglove 8766), or HOST:PORT with an address of this host")
 
 
-ABORT_LINGER_S = 1.0  # after an abort, keep running this long (the robot is seen to stay)
-
-
 def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
                 on_tick: OnTick | None) -> tuple[Any, OnTick | None]:
     """With --grab: a MuJoCo referee ticking after every step, and a stop once the task
-    has finished (done, or aborted and lingered). Without: on_tick unchanged."""
+    has finished (done, or aborted and lingered: TaskController.run_may_end, the rule a
+    DDS run ends by too). Without: on_tick unchanged."""
     world = ctx.sim.world
     sim = plan.component(sim_kind.KIND.name)
     ctl_node = plan.component(controller_kind.KIND.name)
@@ -251,49 +255,24 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 
     monitor = GrabMonitor(world, sim.typed(MujocoSimParams), plan.options.grab)
     controller = _component(ex, ctl_node.name)
-    aborted_at: list[float] = []
 
     def tick(t: float) -> bool | None:
         monitor.tick(t)
         stop = bool(on_tick(t)) if on_tick is not None else False
-        task = getattr(controller, "task", None)
-        if task is not None and task.phase == "done":
-            return True
-        if task is not None and task.phase == "aborted":
-            aborted_at.append(t)
-            return stop or t - aborted_at[0] >= ABORT_LINGER_S
-        return stop
+        ends = getattr(controller, "run_may_end", None)
+        return stop or (ends is not None and ends(t))
 
     return monitor, tick
 
 
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:
-    from openral_cfg.contracts.report import GrabGraspEvent, GrabPhase, GrabView
-
     ctl_node = plan.component(controller_kind.KIND.name)
     kernel_node = plan.component(kernel_kind.KIND.name)
     assert ctl_node is not None and kernel_node is not None
-    task = getattr(_component(ex, ctl_node.name), "task", None)
-    kernel = _component(ex, kernel_node.name)
-    phases = tuple(GrabPhase(phase=r.phase, start_s=round(r.start, 4),
-                             end_s=None if r.end is None else round(r.end, 4),
-                             planning_ms=round(r.planning_ms, 2), detail=r.detail)
-                   for r in (task.records if task is not None else ()))
-    outcome = (task.outcome if task is not None and task.phase in ("done", "aborted")
-               else f"still in phase {task.phase if task is not None else '?'}")
-    report = monitor.report(outcome, phases, getattr(kernel, "estop", None) is not None,
-                            getattr(kernel, "accepted", 0),
-                            dict(getattr(kernel, "rejected", {})),
-                            getattr(kernel, "grasp_verified_ticks", 0),
-                            tuple(GrabGraspEvent(t_s=round(t, 4), reason=e.reason.value,
-                                                 track_id=e.track_id)
-                                  for t, e in getattr(kernel, "grasp_events", ())))
-    views = tuple(GrabView(t_s=round(v.t, 4), base_xy_yaw=(round(v.base[0], 4),
-                                                           round(v.base[1], 4),
-                                                           round(math.degrees(v.base[2]), 2)),
-                           arm=v.arm, seen=v.seen, detail=v.detail)
-                  for v in (task.views if task is not None else ()))
-    return report.model_copy(update={"views": views}) if views else report
+    controller = _component(ex, ctl_node.name)
+    state = getattr(controller, "grab_state", None)
+    return grab_report(monitor, state() if state is not None else None,
+                       kernel_grab_state(_component(ex, kernel_node.name)))
 
 
 class _TopicWatch:

@@ -22,6 +22,10 @@ from openral_cfg.contracts.report import (
     DetectedObjectReport,
     EStop,
     FaultReport,
+    GrabGraspEvent,
+    GrabPhase,
+    GrabReport,
+    GrabView,
     GroundTruthObject,
     KernelReport,
     RecallMatch,
@@ -136,3 +140,36 @@ def unmet_goal(report: RunReport) -> str | None:
         reason = f": {report.recall.reason}" if report.recall.reason else ""
         return f"recall_object('{report.recall.label}') found nothing{reason}"
     return None
+
+
+def grab_report(monitor: Any, task: Mapping[str, Any] | None,
+                kernel: Mapping[str, Any]) -> GrabReport:
+    """``report.grab``: the referee's measurement (``monitor``: a GrabMonitor, or a
+    MeasuredGrab rebuilt from the simulator process's result) judged with the task's own
+    account (``TaskController.grab_state``: phase, outcome, phases, views; None if it left
+    none) and the kernel's (``estop``, ``accepted``, ``rejected``, ``grasp_verified_ticks``,
+    ``grasp_events`` as (t, reason, track id)). Both runners build it here."""
+    phase = task.get("phase") if task else None
+    outcome = (str(task.get("outcome", "")) if task and phase in ("done", "aborted")
+               else f"still in phase {phase if phase is not None else '?'}")
+    phases = tuple(GrabPhase.model_validate(p) for p in (task or {}).get("phases") or ())
+    report = monitor.report(outcome, phases, kernel.get("estop") is not None,
+                            int(kernel.get("accepted", 0)),
+                            {str(k): int(v) for k, v in (kernel.get("rejected") or {}).items()},
+                            int(kernel.get("grasp_verified_ticks", 0)),
+                            tuple(GrabGraspEvent(t_s=round(float(t), 4), reason=str(reason),
+                                                 track_id=int(track))
+                                  for t, reason, track in kernel.get("grasp_events") or ()))
+    views = tuple(GrabView.model_validate(v) for v in (task or {}).get("views") or ())
+    return report.model_copy(update={"views": views}) if views else report
+
+
+def kernel_grab_state(kernel: Any) -> dict[str, Any]:
+    """What ``grab_report`` reads of a live kernel component (in-process), in the shape a
+    DDS kernel process writes in its result file (transport/node.py ``_kernel_state``)."""
+    return {"estop": getattr(kernel, "estop", None),
+            "accepted": getattr(kernel, "accepted", 0),
+            "rejected": dict(getattr(kernel, "rejected", {})),
+            "grasp_verified_ticks": getattr(kernel, "grasp_verified_ticks", 0),
+            "grasp_events": [(t, e.reason.value, e.track_id)
+                             for t, e in getattr(kernel, "grasp_events", ())]}

@@ -5,11 +5,16 @@ in. A contact is allowed iff it is a finger (the body of a gripper joint) with t
 object, or the base body with a plane of the world (the floor); anything else fails the
 grab. Success: the task ended ``done``, the object ends at least ``min_lift_m`` above its
 rest height and stayed so over the last ``hold_s``, no forbidden contact, no E-stop.
+
+In a DDS run the referee ticks in the simulator's process (the one holding MjData), and
+``measured()`` carries what it measured to the run in that process's result file, where
+``MeasuredGrab`` makes the same report by the same ``report`` rule.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -89,6 +94,12 @@ class GrabMonitor:
         finally:
             renderer.close()
 
+    def measured(self) -> dict[str, Any]:
+        """Everything ``report`` reads, as JSON (floats round-trip exactly)."""
+        return {"label": self.label, "rest": self.rest, "final": self.height(),
+                "recent": [[t, z] for t, z in self.recent],
+                "contacts": [c.model_dump(mode="json") for c in self.contacts.values()]}
+
     def _name(self, g: int) -> str:
         m = self.world.model
         body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or "world"
@@ -124,3 +135,26 @@ class GrabMonitor:
             contacts=tuple(sorted(self.contacts.values(), key=lambda c: c.first_s)),
             kernel_estop=estop, kernel_accepted=accepted, kernel_rejected=dict(rejected),
             grasp_exclusion_ticks=exclusion_ticks, grasp_events=grasp_events)
+
+
+class MeasuredGrab(GrabMonitor):
+    """A GrabMonitor's measurement (``GrabMonitor.measured``) away from its world: the same
+    ``report``, by the same rule, for a run whose simulator ran in another process."""
+
+    def __init__(self, measured: dict[str, Any]) -> None:  # no world: nothing to measure
+        self.label = str(measured["label"])
+        rest, final = measured.get("rest"), measured.get("final")
+        self.rest = None if rest is None else float(rest)
+        self._final = None if final is None else float(final)
+        self.recent = deque((float(t), float(z)) for t, z in measured.get("recent") or ())
+        self.contacts = {(i, 0): GrabContact.model_validate(c)
+                         for i, c in enumerate(measured.get("contacts") or ())}
+
+    def height(self) -> float | None:
+        return self._final
+
+    def tick(self, t: float) -> None:
+        raise RuntimeError("a measured grab has no world to measure")
+
+    def snapshot(self, width: int = 640, height: int = 480) -> np.ndarray:
+        raise RuntimeError("a measured grab has no world to render")

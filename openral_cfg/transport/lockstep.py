@@ -24,6 +24,15 @@ The protocol (all topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 
   nine ticks in ten it has nothing to do (it still takes its input every tick).
 - Before tick 0 each process acknowledges "ready" (sec = -1) once its subscriptions
   matched, and the simulator starts only when every process is ready (bounded).
+- Ending before the duration (the grab task finished, ``openral node --end-with-task``):
+  a process's *final* acknowledgement of tick k asks the run to end after tick k. It is
+  the acknowledgement itself, mirrored below -1 s (sec = -2 - s_k, nanosec = ns_k), so it
+  travels in the one reliable stream the simulator already waits on, and the simulator
+  knows it before it would step tick k+1: the end tick is the same however the wire is
+  timed. The simulator then steps nothing more and publishes ``/openral/lockstep/end`` =
+  t_k (reliable, latched); every other process reads it and ends once it has stepped
+  tick k. A final acknowledgement of a tick the process has nothing due on up to (the
+  next tick it would step is later) is truthful: it acknowledges every tick up to k.
 
 Fail closed: a process whose acknowledgement has not advanced for ``ack_timeout_s``
 (wall) is declared dead by whoever waits for it and no longer waited for; the run goes
@@ -50,6 +59,7 @@ from openral_cfg.transport.dds import DdsTransport, xcdr1_qos
 from openral_cfg.transport.pinning import WriterPins
 
 READY = -1  # the acknowledgement a process sends once it is ready for tick 0
+FINAL_BELOW = -2  # a final acknowledgement's sec is FINAL_BELOW - (its tick's sec)
 # One pass of a wait loop takes about its 50 ms wait; a pass much longer than that means
 # this process itself was not running (stopped, starved): time it did not watch is not
 # held against a peer or the clock, and what arrived meanwhile is taken first. Without
@@ -77,6 +87,21 @@ def tick_of(sec: int, nanosec: int, base_hz: Fraction) -> int:
     return round(Fraction(sec * 1_000_000_000 + nanosec, 1_000_000_000) * base_hz)
 
 
+def final_time(tick: int, base_hz: Fraction) -> tuple[int, int]:
+    """(sec, nanosec) of the final acknowledgement of ``tick`` (>= 0): the run ends after it."""
+    if tick < 0:
+        raise ValueError("a run ends after a tick it stepped, not before tick 0")
+    sec, ns = tick_time(tick, base_hz)
+    return (FINAL_BELOW - sec, ns)
+
+
+def ack_of(sec: int, nanosec: int, base_hz: Fraction) -> tuple[int, bool]:
+    """(the tick an acknowledgement covers, whether it is final: the run ends after it)."""
+    if sec <= FINAL_BELOW:
+        return tick_of(FINAL_BELOW - sec, nanosec, base_hz), True
+    return tick_of(sec, nanosec, base_hz), False
+
+
 def due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> bool:
     """Whether a process with components at ``rates`` steps at ``tick`` (the executor's
     rule: a component steps when its period counter advances, and always at tick 0)."""
@@ -98,6 +123,7 @@ class Peer:
     tick: int | None = None  # last acknowledged tick (None: nothing yet)
     changed: float = field(default_factory=time.monotonic)
     dead_at_tick: int | None = None
+    final: int | None = None  # it asked the run to end after this tick
 
     @property
     def alive(self) -> bool:
@@ -136,25 +162,49 @@ class Lockstep:
             self._waitset.attach(ReadCondition(p.reader.reader, cond))
         if is_clock:
             self._out = transport.publisher(T.CLOCK, T.CLOCK_MSG)
-            self._clock_reader = None
+            self._end_out = transport.publisher(T.LOCKSTEP_END, T.CLOCK_MSG, _ACK_QOS)
+            self._clock_reader = self._end_reader = None
         else:
             self._out = transport.publisher(T.lockstep_ack_topic(me), T.CLOCK_MSG, _ACK_QOS)
             self._clock_reader = transport.subscriber(T.CLOCK, T.CLOCK_MSG, _CLOCK_READER_QOS,
                                                       track_writers=True)
+            self._end_reader = transport.subscriber(T.LOCKSTEP_END, T.CLOCK_MSG, _ACK_QOS,
+                                                    track_writers=True)
             self._waitset.attach(ReadCondition(self._clock_reader.reader, cond))
+            self._waitset.attach(ReadCondition(self._end_reader.reader, cond))
         self.clock_tick: int | None = None
+        self.end_tick: int | None = None  # the run ends after this tick (announced or asked)
         self._clock_changed = time.monotonic()
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
 
     def endpoints(self) -> list[Any]:
         readers = [p.reader for p in self.peers]
-        return readers + ([self._clock_reader] if self._clock_reader is not None else [])
+        return readers + [r for r in (self._clock_reader, self._end_reader) if r is not None]
 
-    def publish(self, tick: int) -> None:
+    def publish(self, tick: int, final: bool = False) -> None:
+        """Acknowledge ``tick`` (the simulator: publish /clock = t_tick); ``final``: and
+        ask the run to end after it (module docstring)."""
         sec, ns = tick_time(tick, self.base_hz)
+        stamp = sec * 1_000_000_000 + ns if tick >= 0 else None
+        if final:
+            if self.is_clock:
+                raise ValueError("the simulator ends the run with announce_end")
+            sec, ns = final_time(tick, self.base_hz)
+            self.end_tick = tick if self.end_tick is None else min(self.end_tick, tick)
         # stamped (source timestamp) with the tick's own time, as every sample of a node
-        self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)),
-                          sec * 1_000_000_000 + ns if tick >= 0 else None)
+        self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)), stamp)
+
+    def announce_end(self, tick: int) -> None:
+        """The simulator: the run ends after ``tick`` (every other process reads it)."""
+        sec, ns = tick_time(tick, self.base_hz)
+        self.end_tick = tick
+        self._end_out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)),
+                              sec * 1_000_000_000 + ns)
+
+    def end_asked(self) -> int | None:
+        """The earliest tick after which a peer asked the run to end (None: none did)."""
+        asked = [p.final for p in self.peers if p.final is not None]
+        return min(asked) if asked else None
 
     def seal(self) -> None:
         """Pin every lockstep reader to the writer matched now (``WriterPins.seal``)."""
@@ -170,14 +220,21 @@ class Lockstep:
         now = time.monotonic()
         for p in self.peers:
             for msg in self._admitted(p.reader):
-                tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
+                tick, final = ack_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
                 if p.tick is None or tick > p.tick:
                     p.tick, p.changed = tick, now
+                if final and (p.final is None or tick < p.final):
+                    p.final = tick
         if self._clock_reader is not None:
             for msg in self._admitted(self._clock_reader):
                 tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
                 if self.clock_tick is None or tick > self.clock_tick:
                     self.clock_tick, self._clock_changed = tick, now
+        if self._end_reader is not None:
+            for msg in self._admitted(self._end_reader):
+                tick = tick_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
+                if tick >= 0 and (self.end_tick is None or tick < self.end_tick):
+                    self.end_tick = tick
 
     def _peers_at(self, tick: int, timeout_s: float, since: float) -> bool:
         """Whether every live peer acknowledged ``tick``; a peer silent for longer than
@@ -216,8 +273,9 @@ class Lockstep:
 
     def wait_clock(self, after: int, timeout_s: float | None = None) -> int | None:
         """The newest clock tick > ``after`` (blocking, bounded); None when the clock
-        stopped for ``clock_timeout_s``. The caller waits for its peers (``wait_peers``)
-        on the ticks it steps on."""
+        stopped for ``clock_timeout_s``, or when the run ended at or before ``after``
+        (``end_tick``: the caller tells the two apart). The caller waits for its peers
+        (``wait_peers``) on the ticks it steps on."""
         limit = self.clock_timeout_s if timeout_s is None else timeout_s
         self._clock_changed = since = last = time.monotonic()
         while True:
@@ -228,6 +286,8 @@ class Lockstep:
             self._take()
             if time.monotonic() - now > SELF_STALL_S:  # stopped while taking samples
                 self._clock_changed = since = time.monotonic()
+            if self.end_tick is not None and after >= self.end_tick:
+                return None  # the run ended after a tick this process has done
             if self.clock_tick is not None and self.clock_tick > after:
                 gap = time.monotonic() - since
                 # The clock stood still longer than a peer may stay silent: the simulator

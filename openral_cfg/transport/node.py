@@ -10,6 +10,13 @@ the ports is DDS (``transport/dds_bus.py``). Pacing is ``runtime/lockstep.py``.
 The process ends by itself: after the last tick (0), when its clock stops (4), when a
 component faults (3), or on SIGTERM (the run stopping it; 143). In every case it writes
 its result file (what the run's report is assembled from) before it exits.
+
+``--grab`` (issue 20): the simulator's process runs the grab's referee
+(``sim.grab_monitor.GrabMonitor``) on its own MjData after every tick, exactly as the
+in-process run does after every tick, and writes what it measured to its result file;
+the task controller's process writes the task's phases, outcome and views to its own,
+and, with ``--end-with-task``, ends the run when the task has finished (lockstep.py: a
+final acknowledgement): after ``done``, or ABORT_LINGER_S after ``aborted``.
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import HOSTED_BY
 from openral_cfg.kinds import mujoco_sim as sim_kind
 from openral_cfg.kinds import safety_kernel as kernel_kind
+from openral_cfg.kinds import task_controller as controller_kind
 from openral_cfg.kinds import world_state as world_state_kind
 
 SIM_KIND = sim_kind.KIND.name
@@ -56,6 +64,9 @@ class NodeSettings:
     clock_timeout_s: float = 6.0
     # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
     require_signature: Path | None = None
+    # --end-with-task: a grab task that finished ends the run (`openral run --grab`, as
+    # in-process: TaskController.run_may_end); a launched stack runs on (the default).
+    end_with_task: bool = False
 
 
 def external_components(plan: RuntimePlan) -> frozenset[str]:
@@ -163,6 +174,7 @@ class _Node:
             "dead_peers": {}, "unmatched": [], "fault": None,
         }
         self._t = 0.0
+        self._monitor: Any = None  # --grab, the simulator's process: the referee
         self._last_pub: dict[str, float] = {}
         self._last_recv: dict[str, float] = {}
 
@@ -239,6 +251,8 @@ class _Node:
         bus.seal()  # every reader matched, everyone ready: pin the writers matched now
         lock.seal()
         fault = ex.start()
+        if fault is None:
+            self._monitor = self._grab_monitor(ctx)
         if fault is None and not self.is_clock:
             lock.publish(-1)
         self.result["end"] = "running"
@@ -277,11 +291,25 @@ class _Node:
                 tick += 1
                 if tick > 0:
                     lock.wait_peers(tick - 1)
+                    asked = lock.end_asked()
+                    if asked is not None and asked <= tick - 1:
+                        # a process asked the run to end after the tick everyone just did
+                        # (its final acknowledgement): step nothing more, and say so
+                        lock.announce_end(tick - 1)
+                        self.last = tick - 1
+                        self.result["ended_early_at"] = float((tick - 1) / self.base_hz)
+                        break
             else:
                 # The first tick waits as long as start-up may take (the simulator starts
                 # only when every process is ready); later ones the clock timeout.
                 got = lock.wait_clock(tick, self.settings.match_timeout_s if tick < 0
                                       else None)
+                if lock.end_tick is not None:  # the run ends after that tick
+                    self.last = (lock.end_tick if self.last is None
+                                 else min(self.last, lock.end_tick))
+                if got is None and lock.end_tick is not None and tick >= lock.end_tick:
+                    self.result["ended_early_at"] = float(lock.end_tick / self.base_hz)
+                    return None
                 if got is None:
                     self.result["end"] = "clock_lost"
                     return None
@@ -296,13 +324,55 @@ class _Node:
             ex.step_at(tick, self.base_hz)
             if ex.fault is not None:
                 return ex.fault
-            lock.publish(tick)
+            if self._monitor is not None:  # the grab's referee: after every tick, as in-process
+                self._monitor.tick(self._t)
+            end = self._task_end(ex, tick)
+            if end is not None:
+                self.last = end if self.last is None else min(self.last, end)
+                self.result["ended_early_at"] = float(end / self.base_hz)
+            lock.publish(tick, final=end is not None)
             self.result["ticks"] += 1
             self.result["last_tick"] = tick
             self.result["sim_time"] = self._t
         if self.is_clock and self.last is not None:
             lock.wait_peers(self.last)  # everyone finished the last tick (bounded)
         return None
+
+    def _task_end(self, ex: Any, tick: int) -> int | None:
+        """With --end-with-task: the tick after which the run ends, asked now (None: not
+        now). The in-process rule (TaskController.run_may_end) at every base tick from
+        this one up to the next one this process steps on: the earliest where it holds.
+        Asked at a tick this process steps on, so its final acknowledgement covers it."""
+        if not self.settings.end_with_task:
+            return None
+        from openral_cfg.components.task_controller import TaskController
+        from openral_cfg.transport.lockstep import due
+
+        controllers = [c for c in ex.components if isinstance(c, TaskController)]
+        if not any(c.finished for c in controllers):
+            return None
+        k = tick
+        while self.last is None or k <= self.last:
+            t = float(k / self.base_hz)
+            if any(c.run_may_end(t) for c in controllers):
+                return k
+            k += 1
+            if due(self.rates, self.base_hz, k):
+                return None  # asked then, at the tick it steps on
+        return None
+
+    def _grab_monitor(self, ctx: Any) -> Any:
+        """--grab: the referee, in the process that holds MjData (the simulator's), made
+        after start() as in-process (the object's rest height is read then)."""
+        sim = self.plan.component(SIM_KIND)
+        label = self.plan.options.grab
+        if (not self.is_clock or label is None or sim is None or ctx.sim.world is None
+                or self.plan.component(controller_kind.KIND.name) is None):
+            return None
+        from openral_cfg.kinds.mujoco_sim import MujocoSimParams
+        from openral_cfg.sim.grab_monitor import GrabMonitor
+
+        return GrabMonitor(ctx.sim.world, sim.typed(MujocoSimParams), label)
 
     def _pump(self, bus: Any) -> None:
         before = bus.received
@@ -357,6 +427,18 @@ class _Node:
             for c in ex.components:
                 if c.node.kind == kernel_kind.KIND.name:
                     r["kernel"] = _kernel_state(c)
+                if c.node.kind == controller_kind.KIND.name:
+                    with _suppress():
+                        state = c.grab_state()  # type: ignore[attr-defined]
+                        if state is not None:
+                            r["grab_task"] = state
+            if self._monitor is not None:
+                with _suppress():
+                    r["grab_monitor"] = self._monitor.measured()
+                if r.get("end") == "completed" and self.settings.result_file is not None:
+                    with _suppress():  # the picture of the end (--out grab.png)
+                        _save_array(grab_image_file(self.settings.result_file),
+                                    self._monitor.snapshot())
             world = getattr(getattr(self, "ctx", None), "sim", None)
             if world is not None and world.world is not None:
                 with _suppress():
@@ -388,7 +470,25 @@ def _kernel_state(k: Any) -> dict[str, Any]:
         "accepted": k.accepted, "rejected": dict(k.rejected),
         "check_ms_total": k.check_ms_total, "check_ms_max": k.check_ms_max,
         "checks_run": k.checks_run,
+        # for report.grab (runner/report.kernel_grab_state: the same shape in-process)
+        "grasp_verified_ticks": k.grasp_verified_ticks,
+        "grasp_events": [[t, e.reason.value, e.track_id] for t, e in k.grasp_events],
     }
+
+
+def grab_image_file(result_file: Path) -> Path:
+    """Where the simulator's process of a --grab run leaves its end picture (.npy)."""
+    return result_file.with_name(result_file.name.removesuffix(".json") + ".grab.npy")
+
+
+def _save_array(path: Path, image: Any) -> None:
+    import io
+
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(image), allow_pickle=False)
+    write_bytes_atomically(path, buf.getvalue())
 
 
 def _suppress() -> contextlib.suppress:
