@@ -260,8 +260,12 @@ def _add_grab(plan: RuntimePlan, outcome: DdsRunOutcome, procs: list[tuple[str, 
     sim = results.get(host.get(sim_kind.KIND.name, ""), {})
     task = results.get(host.get(controller_kind.KIND.name, ""), {}).get("grab_task")
     kernel = results.get(host.get(kernel_kind.KIND.name, ""), {}).get("kernel") or {}
-    measured = sim.get("grab_monitor") or {"label": plan.options.grab}
-    grab = grab_report(MeasuredGrab(measured), task, kernel)
+    measured = sim.get("grab_monitor")
+    grab = grab_report(MeasuredGrab(measured or {"label": plan.options.grab}), task, kernel)
+    if measured is None:  # the referee's process left nothing: say that, not "no object"
+        grab = grab.model_copy(update={"success": False, "failures": tuple(
+            "the simulator's process left no measurement (it ended before the run did)"
+            if f.startswith("no scene object") else f for f in grab.failures)})
     outcome.report = outcome.report.model_copy(update={"grab": grab})
     image = grab_image_file(work / f"{host.get(sim_kind.KIND.name, '')}.result.json")
     if image.is_file():

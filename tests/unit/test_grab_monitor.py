@@ -329,3 +329,36 @@ def test_the_report_carries_every_figure_as_given() -> None:
     assert (r.kernel_accepted, r.kernel_rejected, r.grasp_exclusion_ticks, r.grasp_events) == (
         41, {"envelope": 2}, 17, events)
     assert r.label == "mug" and r.outcome == "done" and not r.kernel_estop
+
+
+@pytest.mark.parametrize("scene", ["clean", "forbidden_and_dropped", "never_ticked"])
+def test_a_measurement_carried_as_json_is_judged_the_same(scene: str) -> None:
+    """A DDS run's referee ticks in the simulator's process and its result file carries
+    ``measured()``: the report made from that JSON (MeasuredGrab) is the monitor's own,
+    for a clean grab, a failing one (a forbidden contact, then a drop) and one never
+    ticked."""
+    import json
+
+    from openral_cfg.sim.grab_monitor import MeasuredGrab
+
+    g = Grab()
+    if scene == "clean":
+        g.reach_out()
+        g.between_the_fingers()
+        for t in np.arange(0.0, 1.0, 0.02):
+            g.monitor.tick(float(t))
+        g.hold(0.08, 1.0, 3.0)
+    elif scene == "forbidden_and_dropped":
+        g.onto("mobilebase0_base")
+        g.monitor.tick(0.5)
+        g.hold(0.08, 0.52, 2.0)
+        g.hold(0.01, 2.02, 2.5)
+    measured = MeasuredGrab(json.loads(json.dumps(g.monitor.measured())))
+    for outcome, estop in (("done", False), ("done", True), ("still running", False)):
+        expected = g.monitor.report(outcome, DONE, estop, accepted=7, rejected={"stale": 1},
+                                    exclusion_ticks=3)
+        assert measured.report(outcome, DONE, estop, accepted=7, rejected={"stale": 1},
+                               exclusion_ticks=3) == expected
+    assert (scene == "clean") == g.report().success
+    with pytest.raises(RuntimeError):
+        measured.tick(0.0)
