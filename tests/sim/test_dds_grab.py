@@ -30,8 +30,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import ROBOTS, SCENES, kitchen_copy, main_plan, pid_gone
+from conftest import ROBOTS, SCENES, kitchen_copy, pid_gone
 
+from openral_cfg import compose
+from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.contracts.report import RunReport
 from openral_cfg.kinds.task_controller import TaskControllerParams
@@ -55,17 +57,15 @@ ENV = {**os.environ, "CYCLONEDDS_URI": loopback_config(), "MUJOCO_GL": "egl"}
 
 
 def _in_process(scenes: Path) -> RunReport:
-    plan = main_plan(GRAB) if scenes == SCENES else _plan(scenes)
-    got = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=scenes,
+    got = run_plan(_plan(scenes), RunSettings(robots_dir=ROBOTS, scenes_dir=scenes,
                                      duration_s=GRAB_MAX_DURATION_S, recall="mug"))
     assert got.exit_code == 0 and got.report is not None, got.diagnostics
     assert got.report.grab is not None
     return got.report
 
 
-def _plan(scenes: Path) -> Any:
-    from openral_cfg import compose
-
+def _plan(scenes: Path) -> RuntimePlan:
+    """What `openral run` compiles from README_FLAGS + --grab mug with these scenes."""
     compiled = compose.compile_robot("panda_mobile", ROBOTS, GRAB, scene_given=False,
                                      scenes_dir=scenes, require_scene=True)
     assert compiled.plan is not None, compiled.diagnostics
@@ -100,9 +100,8 @@ def _processes_ended(report: dict[str, Any]) -> None:
     assert all(pid_gone(p["pid"]) for p in procs), "a process outlived the run"
 
 
-def _controller_period(report: RunReport) -> float:
-    plan = main_plan(GRAB)
-    node = plan.component("task_controller")
+def _controller_period() -> float:
+    node = _plan(SCENES).component("task_controller")
     assert node is not None
     return 1.0 / node.typed(TaskControllerParams).rate_hz
 
@@ -122,7 +121,7 @@ def test_a_dds_grab_of_the_mug_succeeds_with_the_in_process_phases(tmp_path: Pat
     assert inproc.grab is not None and inproc.grab.success  # the reference itself
     code, report, err = _dds(SCENES, tmp_path / "out")
     assert code == 0, err[-3000:]
-    assert report["plan_hash"] == main_plan(GRAB).plan_hash  # the same plan as in-process
+    assert report["plan_hash"] == inproc.plan_hash  # the same plan as in-process
     assert report["completed"] is True and report["fault"] is None
     _processes_ended(report)
     g = report["grab"]
@@ -143,7 +142,7 @@ def test_a_dds_grab_of_the_mug_succeeds_with_the_in_process_phases(tmp_path: Pat
     # The kernel's counts came from the kernel's process: every command it forwarded.
     assert g["kernel_accepted"] == report["kernel"]["accepted_commands"] > 0
     # The task's account, from the task controller's process: the in-process phases.
-    period = _controller_period(inproc)
+    period = _controller_period()
     _same_phases(report, inproc, period)
     assert g["phases"][-1]["phase"] == "done"
     assert abs(g["time_to_grasp_s"] - inproc.grab.time_to_grasp_s) <= period + 1e-9
@@ -173,7 +172,7 @@ def test_a_dds_grab_that_finds_nothing_aborts_exit_4_one_second_later(tmp_path: 
     g = report["grab"]
     assert not g["success"] and g["outcome"] == inproc.grab.outcome
     assert [p["phase"] for p in g["phases"]] == ["recall", "search", "aborted"]
-    _same_phases(report, inproc, _controller_period(inproc))
+    _same_phases(report, inproc, _controller_period())
     assert [(v["arm"], v["seen"]) for v in g["views"]] == [
         (v.arm, v.seen) for v in inproc.grab.views] == [("carry", False)]
     aborted_at = g["phases"][-1]["start_s"]
@@ -181,3 +180,32 @@ def test_a_dds_grab_that_finds_nothing_aborts_exit_4_one_second_later(tmp_path: 
     assert inproc.timing.sim_s == pytest.approx(inproc.grab.phases[-1].start_s + 1.0,
                                                 abs=1e-9)
     assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
+
+
+def test_a_dds_grab_whose_simulator_is_killed_is_a_fault_exit_3() -> None:
+    """The simulator's process SIGKILLed mid-grab (it holds the referee): exit 3 (OR544),
+    and the grab block says that nothing measured it, rather than judging a missing
+    object; the task's phases so far still come from the task controller's process."""
+    from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
+
+    lease = lease_domain_id()
+    try:
+        outcome = run_dds(_plan(SCENES), DdsRunSettings(
+            robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=GRAB_MAX_DURATION_S,
+            recall="mug", domain_id=lease.domain_id, kill_at=("mujoco_sim", 3.0),
+            wall_budget_s=300))
+    finally:
+        lease.release()
+    assert outcome.exit_code == 3
+    assert [d.code for d in outcome.diagnostics or []] == ["OR544"]
+    report = outcome.report
+    assert report is not None and report.dds is not None and report.grab is not None
+    assert report.dds.died == "mujoco_sim"
+    assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
+    g = report.grab
+    assert not g.success and g.outcome.startswith("still in phase ")
+    assert "the simulator's process left no measurement (it ended before the run did)" \
+        in g.failures
+    assert not any(f.startswith("no scene object") for f in g.failures)
+    assert [p.phase for p in g.phases][:3] == ["recall", "plan", "carry"]
+    assert outcome.grab_image is None
