@@ -51,19 +51,41 @@ class Transport(StrEnum):
 
 
 class _Progress:
-    """A one-line progress bar on stderr, only when stderr is a terminal."""
+    """A one-line progress display on stderr, only when stderr is a terminal: a bar over
+    the run's duration, or, for a grab (whose duration is only a bound), the sim time and
+    what the task is doing (``status``, called by the runner when that changes)."""
 
-    def __init__(self, duration_s: float) -> None:
+    WIDTH = 79
+
+    def __init__(self, duration_s: float, grab: bool = False) -> None:
         self.duration = max(duration_s, 1e-9)
+        self.grab = grab
         self.last = -1
+        self.words = ""
+        self.t = 0.0
 
     def __call__(self, t: float) -> None:
+        self.t = t
+        if self.grab:
+            tenth = int(t * 10)
+            if tenth != self.last:
+                self.last = tenth
+                self._line(f"{t:6.1f} s sim  {self.words}")
+            return
         filled = int(30 * min(t / self.duration, 1.0))
         if filled != self.last:
             self.last = filled
-            sys.stderr.write(f"\r[{'#' * filled}{' ' * (30 - filled)}] "
-                             f"{t:5.2f}/{self.duration:.2f} s sim")
-            sys.stderr.flush()
+            self._line(f"[{'#' * filled}{' ' * (30 - filled)}] "
+                       f"{t:5.2f}/{self.duration:.2f} s sim")
+
+    def status(self, words: str) -> None:
+        self.words = words
+        self._line(f"{self.t:6.1f} s sim  {words}")
+
+    def _line(self, text: str) -> None:
+        text = text if len(text) <= self.WIDTH else text[:self.WIDTH - 1] + "…"
+        sys.stderr.write(f"\r{text:<{self.WIDTH}}")
+        sys.stderr.flush()
 
     def done(self) -> None:
         sys.stderr.write("\n")
@@ -299,8 +321,8 @@ def _run_inprocess(plan: Any, shown: str, resolved_dir: Path, resolved_scenes: P
                            require_signature=require_signature, foxglove=live)
     if live is not None:
         _announce(*live)
-    progress = (_Progress(duration) if output_format is RunFormat.text and sys.stderr.isatty()
-                else None)
+    progress = (_Progress(duration, grab=plan.options.grab is not None)
+                if output_format is RunFormat.text and sys.stderr.isatty() else None)
     try:
         outcome = run_plan(plan, settings, progress, shown=shown)
     finally:

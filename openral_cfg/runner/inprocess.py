@@ -255,14 +255,36 @@ def _grab_watch(plan: RuntimePlan, ctx: RuntimeContext, ex: Any,
 
     monitor = GrabMonitor(world, sim.typed(MujocoSimParams), plan.options.grab)
     controller = _component(ex, ctl_node.name)
+    # A progress reporter that takes words (commands/run._Progress.status) is told what
+    # the task is doing whenever that changes: before a plan is made, not after.
+    status = getattr(on_tick, "status", None)
+    said: list[str] = [""]
 
     def tick(t: float) -> bool | None:
         monitor.tick(t)
+        task = getattr(controller, "task", None)
+        if status is not None and task is not None and task.records:
+            now = task_status(task)
+            if now != said[0]:
+                said[0] = now
+                status(now)
         stop = bool(on_tick(t)) if on_tick is not None else False
         ends = getattr(controller, "run_may_end", None)
         return stop or (ends is not None and ends(t))
 
     return monitor, tick
+
+
+def task_status(task: Any) -> str:
+    """What the grab task is doing, in a few words: its phase and the phase's detail;
+    planning is said before it starts (the plan is made on the next tick)."""
+    r = task.records[-1]
+    words = {"recall": "looking for the object", "search": "searching",
+             "plan": "planning the grasp", "carry": "arm to the carry posture",
+             "navigate": "driving to the standoff", "pregrasp": "to the pre-grasp",
+             "approach": "approaching", "close": "closing the gripper", "lift": "lifting",
+             "hold": "holding", "done": "done", "aborted": "aborted"}.get(r.phase, r.phase)
+    return f"{words}: {r.detail}" if r.detail else words
 
 
 def _grab_report(plan: RuntimePlan, ex: Any, monitor: Any) -> Any:

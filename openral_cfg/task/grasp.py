@@ -65,6 +65,10 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
     return np.maximum(np.asarray(extent, dtype=float) - resolution, 0.5 * resolution)
 
 
+# A measured footprint longer than wide by this much has an axis worth closing across.
+ELONGATED_BY_M = 0.02
+
+
 @dataclass(frozen=True)
 class MeasuredBox:
     """The object's own box from the depth cloud (perception/geometry.py), map frame:
@@ -75,14 +79,15 @@ class MeasuredBox:
     yaw: float
 
     def width_along(self, u: np.ndarray) -> float:
-        """The box's extent along the horizontal unit vector ``u``."""
+        """The object's extent along the horizontal unit vector ``u``: the box's projection
+        for an elongated object; for a round one (sides within ELONGATED_BY_M) its longer
+        side whatever ``u``, since a rotated box's projection would overstate a round
+        object's width by up to 41 % (the box's heading is arbitrary there)."""
+        if self.size[0] - self.size[1] <= ELONGATED_BY_M:
+            return float(max(self.size[0], self.size[1]))
         a = np.array([np.cos(self.yaw), np.sin(self.yaw)])
         b = np.array([-a[1], a[0]])
         return float(abs(u[:2] @ a) * self.size[0] + abs(u[:2] @ b) * self.size[1])
-
-
-# A measured footprint longer than wide by this much has an axis worth closing across.
-ELONGATED_BY_M = 0.02
 
 
 def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
@@ -103,11 +108,12 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     width is only trusted to refuse an object clearly wider than the gripper."""
     voxel_size = estimate_size(extent, resolution)
     if measured is not None:
-        # Where and how wide from the measured box; how high from the voxel box, as the
-        # clearance checks see the object (a measured top puts the fingers deeper, into
-        # the clearance of the support's top cells: the apple found no plan in 9 of 10
-        # seeds with the measured top and 1 cm over it).
-        centre = np.array([measured.centre[0], measured.centre[1], float(centre[2])])
+        # How wide from the measured box; how high from the voxel box, as the clearance
+        # checks see the object (a measured top puts the fingers deeper, into the
+        # clearance of the support's top cells: the apple found no plan in 9 of 10 seeds
+        # with the measured top and 1 cm over it). The centre is moved to the measured
+        # one along the closing axis only (below), where the pads' 1 cm of slack is.
+        centre = np.asarray(centre, dtype=float)
         size = np.array([measured.size[0], measured.size[1], voxel_size[2]])
         narrowest = float(min(size[0], size[1]))
         if narrowest > gripper.max_opening_m:
@@ -140,6 +146,22 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             closing = np.array([-np.sin(measured.yaw), np.cos(measured.yaw), 0.0])
     elif abs(size[0] - size[1]) > resolution:
         closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
+    lifted_xy = centre[:2].copy()
+
+    def pads_xy(axis: np.ndarray) -> np.ndarray:
+        """Where the pads centre for fingers closing along ``axis``: the lifted centre, on
+        which the voxel box (the exclusion every clearance check takes) is centred, moved
+        across the pads only as far as the measured centre is beyond the pads' slack
+        (half the opening left beside the measured width, less 3 mm): a lift off by more
+        than that puts a finger on the rim. Any further move costs clearance: around the
+        8 cm apple on the counter, 1 cm of it left 5 of 10 noisy seeds without a plan."""
+        if measured is None:
+            return lifted_xy
+        off = float((np.asarray(measured.centre[:2], dtype=float) - lifted_xy) @ axis[:2])
+        slack = max((gripper.max_opening_m - measured.width_along(axis)) / 2 - 0.003, 0.0)
+        excess = float(np.sign(off)) * max(abs(off) - slack, 0.0)
+        return lifted_xy + excess * axis[:2]
+
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
     lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
@@ -167,7 +189,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             z = max(top - (under - hand_clearance_m), lowest)
             if top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
                 continue  # the pads would hold less than min_grip_m of the object
-            tcp = np.array([centre[0], centre[1], z])
+            tcp = np.array([*pads_xy(axis), z])
             # Tilted about the closing axis, the wrist leans back toward the base: the
             # same pads-across grasp, reached from a little closer.
             approach = down * np.cos(tilt) + forward * np.sin(tilt)
@@ -184,7 +206,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
         z = max(bottom + f * size[2], lowest)
         if z > top - 0.01:
             continue
-        tcp = np.array([centre[0], centre[1], z])
+        tcp = np.array([*pads_xy(across), z])
         for pitch in side_pitches_rad:
             approach = forward * np.cos(pitch) + down * np.sin(pitch)
             out.append(GraspChoice(

@@ -12,7 +12,13 @@ import pytest
 from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.safety.params import SafetyKernelParams
-from openral_cfg.task.grasp import GraspRefusal, GripperModel, grasp_options, overhead_is_free
+from openral_cfg.task.grasp import (
+    GraspRefusal,
+    GripperModel,
+    MeasuredBox,
+    grasp_options,
+    overhead_is_free,
+)
 from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
 from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
 from openral_cfg.task.trajectory import Limits, timed
@@ -206,6 +212,58 @@ def test_grasp_refused_when_clearly_wider_than_the_gripper() -> None:
     opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.3, 0.3, 0.1]), 0.05,
                          np.array([1.0, 0.3]), GRIPPER, overhead_free=True)
     assert isinstance(opts, GraspRefusal) and "wider" in opts.reason
+
+
+def _measured(xy: tuple[float, float], size: tuple[float, float, float], yaw_deg: float
+              ) -> MeasuredBox:
+    return MeasuredBox(np.array([*xy, 0.9 + size[2] / 2]), np.array(size), np.radians(yaw_deg))
+
+
+def test_a_measured_box_wider_than_the_opening_is_refused_with_its_number() -> None:
+    bowl = _measured((1.6, 0.3), (0.150, 0.139, 0.05), 16.0)
+    opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.17, 0.19, 0.12]), 0.05,
+                         np.array([1.0, 0.3]), GRIPPER, overhead_free=True, measured=bowl)
+    assert isinstance(opts, GraspRefusal)
+    assert opts.reason == "is 13.9 cm across at its narrowest; the gripper opens 10.0 cm"
+    # 9.9 cm fits the 10 cm opening when measured (the voxel box needs a voxel of doubt).
+    fits = _measured((1.6, 0.3), (0.099, 0.099, 0.05), 0.0)
+    assert not isinstance(grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.2, 0.2, 0.1]),
+                                        0.05, np.array([1.0, 0.3]), GRIPPER,
+                                        overhead_free=True, measured=fits), GraspRefusal)
+
+
+def test_an_elongated_measured_box_is_closed_across_its_axis() -> None:
+    banana = _measured((1.6, 0.3), (0.19, 0.06, 0.036), 30.0)
+    opts = grasp_options(np.array([1.6, 0.3, 0.93]), np.array([0.16, 0.18, 0.11]), 0.05,
+                         np.array([1.0, 0.3]), GRIPPER, overhead_free=True, measured=banana)
+    assert not isinstance(opts, GraspRefusal)
+    first = opts[0]
+    np.testing.assert_allclose(first.closing, [-np.sin(np.radians(30)), np.cos(np.radians(30)),
+                                               0.0], atol=1e-12)
+    # 1.5 cm short of the 2 cm: round, closed across the approach as from voxels.
+    nearly = _measured((1.6, 0.3), (0.08, 0.065, 0.08), 30.0)
+    opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.14, 0.13, 0.11]), 0.05,
+                         np.array([1.0, 0.3]), GRIPPER, overhead_free=True, measured=nearly)
+    assert not isinstance(opts, GraspRefusal)
+    np.testing.assert_allclose(opts[0].closing, [0.0, 1.0, 0.0], atol=1e-12)
+
+
+def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
+    """A lift 2 cm off across the pads (the mug the arm's home pose hid) is moved to
+    within the pads' slack of the measured centre; along the approach it stays, and a
+    lift within the slack is not moved at all."""
+    lifted = np.array([1.6, 0.30, 0.95])
+    mug = _measured((1.6, 0.28), (0.088, 0.080, 0.09), 0.0)  # round: 8.8 cm whatever way
+    opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05, np.array([1.0, 0.30]),
+                         GRIPPER, overhead_free=True, measured=mug)
+    assert not isinstance(opts, GraspRefusal)
+    slack = (GRIPPER.max_opening_m - 0.088) / 2 - 0.003  # 3 mm
+    np.testing.assert_allclose(opts[0].tcp[:2], [1.6, 0.28 + slack], atol=1e-12)
+    near = _measured((1.61, 0.298), (0.088, 0.080, 0.09), 0.0)  # 2 mm across, 1 cm along
+    opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05, np.array([1.0, 0.30]),
+                         GRIPPER, overhead_free=True, measured=near)
+    assert not isinstance(opts, GraspRefusal)
+    np.testing.assert_allclose(opts[0].tcp[:2], lifted[:2], atol=1e-12)
 
 
 def test_trajectory_never_exceeds_its_speed_fraction() -> None:
