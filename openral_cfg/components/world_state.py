@@ -15,7 +15,8 @@ Per Detections message (one camera, one stamp):
 Memory: a lifted object merges into the track with the same label whose centre is within
 ``merge_distance_m`` or whose box overlaps it (nearest wins), else opens a track; a
 track that the merge brings within reach of another of its label absorbs it (two tracks
-of one object become one, the older id kept). Only tracks seen at least
+of one object become one, the older id kept, at the place of the track the lift joined).
+Only tracks seen at least
 ``report_after_observations`` times are published: a ghost seen once is never an object.
 Position and extent are a running mean over the first 5 observations and then an
 exponential average (weight 0.2, so a moved object follows within a few frames);
@@ -66,7 +67,7 @@ EMA_AFTER = 5
 EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
 MAX_TRACK_POINTS = 4000  # a track's kept cloud points (5 mm cells): about 20 views' worth
-RESET_MOVED_M = 0.05  # a lift this far from the measured box: the object moved, start over
+RESET_MOVED_M = 0.05  # a view's box this far from the kept one: the object moved, start over
 
 
 @dataclass
@@ -269,33 +270,35 @@ class WorldState(Component[WorldStateParams]):
     def _measure(self, track: Track, stamp: float, resolution: float) -> None:
         """Add what the newest cloud shows of ``track`` (inside its voxel box + 1 voxel)
         to its points and measure its box again. The cloud must be within the voxel
-        staleness of the detection; a lift that lands away from the measured box means the
-        object moved: its points start over."""
+        staleness of the detection; a view whose own box lies away from the kept one
+        means the object moved: its points start over."""
         p = self.params
         if self._cloud is None or p.cloud_pixel_rad is None:
             return
         cloud_stamp, pts, cam = self._cloud
         if abs(cloud_stamp - stamp) > p.voxel_staleness_s:
             return
-        g = track.geometry
-        if g is not None and float(np.linalg.norm(g.centre[:2] - track.xyz[:2])) > \
-                max(RESET_MOVED_M, float(np.max(g.size[:2])) / 2):
-            track.points, track.supports, track.geometry = None, None, None
         found = object_points(pts, track.xyz, track.extent, resolution)
         if found is None:
             return
         obj, support = found
+        pixel_m = float(np.median(np.linalg.norm(obj - cam, axis=1))) * p.cloud_pixel_rad
+        g = track.geometry
+        if g is not None and float(np.linalg.norm(
+                box_of(obj, support, pixel_m).centre[:2] - g.centre[:2])) > RESET_MOVED_M:
+            # This view's box is elsewhere than the kept one: the object moved. Its old
+            # points would make one box of both places (a moved mug read 19.5 cm wide).
+            track.points, track.supports = None, None
         kept = obj if track.points is None else np.concatenate([track.points, obj])
         track.points = thin(kept)[-MAX_TRACK_POINTS:]
         track.supports = [*(track.supports or [])[-19:], support]
-        rng = float(np.median(np.linalg.norm(obj - cam, axis=1)))
-        track.geometry = box_of(track.points, float(np.median(track.supports)),
-                                rng * p.cloud_pixel_rad)
+        track.geometry = box_of(track.points, float(np.median(track.supports)), pixel_m)
 
     def _fold_into_one(self, moved: Track) -> Track:
         """Tracks of ``moved``'s label now within reach of it are the same object, first
-        lifted apart (a box lifted onto its neighbour's cells, then corrected): one track,
-        the older id, each track's mean weighted by its observations."""
+        lifted apart (a box lifted onto its neighbour's cells, then corrected, or an
+        object moved): one track, the older id, observations summed, at ``moved``'s
+        place (the latest lift's)."""
         same = sorted(tid for tid, tr in self.tracks.items() if tr is not moved
                       and tr.label == moved.label
                       and self._near(moved.xyz, moved.extent, tr) is not None)
@@ -303,10 +306,11 @@ class WorldState(Component[WorldStateParams]):
             return moved
         group = [moved, *(self.tracks[tid] for tid in same)]
         keep = min(group, key=lambda tr: tr.track_id)
-        n = np.array([tr.observations for tr in group], dtype=float)
-        keep.xyz = (n[:, None] * np.array([tr.xyz for tr in group])).sum(axis=0) / n.sum()
-        keep.extent = (n[:, None] * np.array([tr.extent for tr in group])).sum(axis=0) / n.sum()
-        keep.observations = int(n.sum())
+        # Where the object is now: the track the latest lift joined. An observation-
+        # weighted mean would pull a moved object's track back to where it stood (the
+        # old track holds most of the observations).
+        keep.xyz, keep.extent = moved.xyz.copy(), moved.extent.copy()
+        keep.observations = sum(tr.observations for tr in group)
         keep.confidence = max(tr.confidence for tr in group)
         keep.last_seen = max(tr.last_seen for tr in group)
         keep.misses = 0

@@ -180,7 +180,11 @@ def _run_started(plan: RuntimePlan, settings: DdsRunSettings, shown: str, domain
         sim_tick = -1
         dead: tuple[str, int, float] | None = None  # (process, returncode, sim time)
         timed_out = False
-        with ProcessGroup(grace_s=5.0, log_dir=work) as group, last_resort(group.kill_all):
+        # The last resort is entered first so that it is left last: it must still be
+        # registered while the group's own orderly stop (up to grace_s) runs, or a
+        # watchdog firing then would end the run with the nodes still alive.
+        group = ProcessGroup(grace_s=5.0, log_dir=work)
+        with last_resort(group.kill_all), group:
             for name, _ in procs:
                 group.start(name, node_argv(name, plan_path, plan, domain_id, settings,
                                             work / f"{name}.result.json"), env=env)

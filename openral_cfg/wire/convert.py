@@ -242,13 +242,15 @@ def _world_objects(msg: m.WorldObjects) -> Any:
         skipped=[skip(label=s.label, sensor_id=s.sensor_id, stamp=cv.to_time(s.stamp),
                       reason=s.reason, detail=s.detail) for s in msg.skipped],
         has_geometry=np.array([o.geometry_size is not None for o in msg.objects], dtype=bool),
-        geometry=[geometry(o) for o in msg.objects])
+        geometry=[geometry(o) for o in msg.objects],
+        geometry_yaw=np.array([o.geometry_yaw if o.geometry_yaw is not None else 0.0
+                               for o in msg.objects], dtype=np.float64))
 
 
-def _geometry_of(g: Any) -> dict[str, Any]:
-    c, q, z = g.center.position, g.center.orientation, g.size
+def _geometry_of(g: Any, yaw: float) -> dict[str, Any]:
+    c, z = g.center.position, g.size
     return {"geometry_centre": (c.x, c.y, c.z), "geometry_size": (z.x, z.y, z.z),
-            "geometry_yaw": float(2.0 * np.arctan2(q.z, q.w))}
+            "geometry_yaw": float(yaw)}
 
 
 def _grasp(msg: m.GraspDeclaration) -> Any:
@@ -388,9 +390,10 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                 extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
                 confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
                 observations=int(n), last_seen=cv.from_time(d.header.stamp),
-                **_geometry_of(g) if has else {})
-            for d, n, has, g in zip(ros.objects.detections, ros.observations,
-                                    ros.has_geometry, ros.geometry, strict=True))
+                **_geometry_of(g, yaw) if has else {})
+            for d, n, has, g, yaw in zip(ros.objects.detections, ros.observations,
+                                         ros.has_geometry, ros.geometry, ros.geometry_yaw,
+                                         strict=True))
         skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,

@@ -253,11 +253,15 @@ def test_a_termed_recorded_dds_run_leaves_no_process_and_no_partial_bag(
         os.kill(run.pid, signal.SIGTERM)
         since = time.monotonic()
         _, err = run.communicate(timeout=30)
-        assert run.returncode == 143, err.decode()[-2000:]
-        assert b"its partial bag was removed" in err
         while not all(pid_gone(p) for p in pids) and time.monotonic() - since < 5.0:
             time.sleep(0.1)
         assert all(pid_gone(p) for p in pids), "a process outlived the run by 5 s"
+        assert run.returncode == 143, err.decode()[-2000:]
+        # The orderly stop, or (a node slow to stop, as on a cold CI venv) the watchdog's
+        # last resorts after 3 s (runner/terminate.py): either way every pid is gone
+        # (above) and no bag or partial folder is left (below).
+        assert (b"its partial bag was removed" in err
+                or b"the cleanup took longer than 3 s" in err), err.decode()[-2000:]
     finally:
         if run is not None:
             _stop(run)
