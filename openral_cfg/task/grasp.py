@@ -103,16 +103,18 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     above is free, then from the side at a few heights. The planner takes the first one
     the arm can reach without coming near other voxels.
 
-    With ``measured`` (the object's own box), the grasp's centre, top, bottom, width and
-    closing axis come from it; without, from the voxel box (``estimate_size``), whose
-    width is only trusted to refuse an object clearly wider than the gripper."""
+    With ``measured`` (the object's own box), the width (and a refusal with its number),
+    the closing axis of an elongated object and the pads' place across their closing
+    axis come from it; the heights and the place along the approach stay the voxel
+    box's. Without, everything is the voxel box's (``estimate_size``), whose width is
+    only trusted to refuse an object clearly wider than the gripper."""
     voxel_size = estimate_size(extent, resolution)
     if measured is not None:
         # How wide from the measured box; how high from the voxel box, as the clearance
         # checks see the object (a measured top puts the fingers deeper, into the
         # clearance of the support's top cells: the apple found no plan in 9 of 10 seeds
-        # with the measured top and 1 cm over it). The centre is moved to the measured
-        # one along the closing axis only (below), where the pads' 1 cm of slack is.
+        # with the measured top and 1 cm over it). The pads move toward the measured
+        # centre only beyond their slack (pads_xy, below).
         centre = np.asarray(centre, dtype=float)
         size = np.array([measured.size[0], measured.size[1], voxel_size[2]])
         narrowest = float(min(size[0], size[1]))
@@ -153,8 +155,9 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
         which the voxel box (the exclusion every clearance check takes) is centred, moved
         across the pads only as far as the measured centre is beyond the pads' slack
         (half the opening left beside the measured width, less 3 mm): a lift off by more
-        than that puts a finger on the rim. Any further move costs clearance: around the
-        8 cm apple on the counter, 1 cm of it left 5 of 10 noisy seeds without a plan."""
+        than that puts a finger on the rim. It is the least move that lands both pads
+        clear of the object, so the grasp stays as near as it can to the lifted centre
+        the clearance checks and the exclusion box are centred on."""
         if measured is None:
             return lifted_xy
         off = float((np.asarray(measured.centre[:2], dtype=float) - lifted_xy) @ axis[:2])
