@@ -8,8 +8,8 @@ sees the simulator; the component shell only feeds it what arrives on its topics
 Phases and what ends them:
 
 - ``recall``: wait for world_state to hold the label (at least ``min_observations``);
-  none within ``look_after_s`` -> ``search`` (or, with no search views configured, none
-  within ``recall_timeout_s`` -> ``aborted``, nothing moved).
+  none within ``look_after_s`` -> ``search`` (with ``search`` off: none within
+  ``recall_timeout_s`` -> ``aborted``, nothing moved).
 - ``search``: a view the task chooses, its motion through the kernel like any other: the
   arm to the carry posture (high and close to the base, clear of the detection camera's
   view; the home pose hides part of the counter) where the base stands. It waits
@@ -269,9 +269,9 @@ class GrabTask:
             self._view_t0 = obs.t  # arrived (or stopped): wait for the label
         if obs.t - self._view_t0 < self.cfg.view_dwell_s:
             return
-        self._next_view(obs)
+        self._search_failed(obs)
 
-    def _next_view(self, obs: Observation) -> None:
+    def _search_failed(self, obs: Observation) -> None:
         """Every view taken and the label not held: aborted, with what was seen."""
         n = len(self.views)
         views = f"{n} view{'s' if n != 1 else ''}"
@@ -477,8 +477,9 @@ class GrabTask:
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
         # The object's own box, when world_state has measured it from the depth cloud:
-        # the grasp's centre, top, width and axis come from it. The voxel box (extent)
-        # stays what the overhead test and every clearance check take.
+        # the grasp's width, axis and the pads' place across it come from it
+        # (grasp_options). The voxel box (extent) stays what the overhead test and every
+        # clearance check take.
         measured = None if m.geometry_size is None or m.geometry_centre is None \
             or m.geometry_yaw is None else MeasuredBox(np.array(m.geometry_centre),
                                                        np.array(m.geometry_size),

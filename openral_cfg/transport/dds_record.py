@@ -66,6 +66,7 @@ from openral_cfg.wire.record import (
     Recorder,
     RecordError,
     Recording,
+    send_result,
 )
 
 EXPECT = "__expect__"  # the run tells its recorder how many samples each topic carried
@@ -155,15 +156,7 @@ def _dds_loop(conn: Any, plan_json: str, tmp: str, path: str, topics: tuple[str,
                 break
         if not batch:
             waitset.wait(duration(milliseconds=20))
-    if error is not None:
-        shutil.rmtree(tmp, ignore_errors=True)
-        conn.send(("error", error))
-        return
-    try:
-        conn.send(("ok", sink.finish()))
-    except Exception as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    send_result(conn, sink, tmp, error)
 
 
 class DdsRecorder(Recorder):

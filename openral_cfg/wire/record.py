@@ -498,9 +498,15 @@ def _sink_loop(conn: Any, plan_json: str, tmp: str, path: str,
                 sink.process(*item)
             except Exception as exc:  # reported at finish as OR509
                 error = f"{type(exc).__name__}: {exc}"
-    if item == "abort" or error is not None:
+    send_result(conn, sink, tmp, error or ("aborted" if item == "abort" else None))
+
+
+def send_result(conn: Any, sink: BagSink, tmp: Path | str, error: str | None) -> None:
+    """A recorder process's last word to its parent: the closed bag's summary, or why there
+    is none (``error``, or the close failing), with the partial folder removed."""
+    if error is not None:
         shutil.rmtree(tmp, ignore_errors=True)
-        conn.send(("error", error or "aborted"))
+        conn.send(("error", error))
         return
     try:
         conn.send(("ok", sink.finish()))

@@ -143,15 +143,25 @@ def _rosbags_counts(bag: Path) -> tuple[dict[str, int], list[int]]:
     return counts, clock
 
 
+def _start_recorder(domain_id: int, bag: Path) -> subprocess.Popen[bytes]:
+    """`openral record` on the domain, in its own session, once it says it records."""
+    recorder = subprocess.Popen([*OPENRAL, "record", "--domain-id", str(domain_id), str(bag)],
+                                env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                start_new_session=True)
+    try:
+        _read_until(recorder, b"openral record: recording DDS domain", 120)
+    except BaseException:
+        _stop(recorder)  # never left running, whatever went wrong before it said so
+        raise
+    return recorder
+
+
 def test_openral_record_records_a_running_dds_graph_until_sigint(tmp_path: Path) -> None:
     bag = tmp_path / "graph"
     lease = lease_domain_id()
     recorder = None
     try:
-        recorder = subprocess.Popen([*OPENRAL, "record", "--domain-id", str(lease.domain_id),
-                                     str(bag)], env=ENV, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.PIPE, start_new_session=True)
-        _read_until(recorder, b"openral record: recording DDS domain", 120)
+        recorder = _start_recorder(lease.domain_id, bag)
         run = subprocess.run([*OPENRAL, "run", *MAIN_FLAGS, "--duration", str(DURATION),
                               "--transport", "dds", "--domain-id", str(lease.domain_id),
                               "--format", "json"], env=ENV, capture_output=True,
@@ -202,10 +212,7 @@ def test_openral_record_on_an_empty_domain_ends_on_sigterm_with_a_whole_empty_ba
     lease = lease_domain_id()
     recorder = None
     try:
-        recorder = subprocess.Popen([*OPENRAL, "record", "--domain-id", str(lease.domain_id),
-                                     str(bag)], env=ENV, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.PIPE, start_new_session=True)
-        _read_until(recorder, b"openral record: recording DDS domain", 120)
+        recorder = _start_recorder(lease.domain_id, bag)
         time.sleep(1.0)
         os.kill(recorder.pid, signal.SIGTERM)
         _, err = recorder.communicate(timeout=60)

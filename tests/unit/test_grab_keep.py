@@ -105,3 +105,34 @@ def test_with_the_check_on_a_plan_that_clears_the_kernel_margin_again_goes_on():
     task3, obs3, _ = _scene(params, 0.0235)
     task3.cfg = cfg
     assert not task3._keep_under_way(obs3, "no standoff pose")
+
+
+def test_a_grasp_only_the_reach_rules_out_says_by_how_much():
+    """Part of issue 17's part 5: when every standoff fails on the arm's reach alone, the
+    outcome is one sentence with the number (the best pre-grasp IK's remaining position
+    error); a failure of any other kind keeps the list of causes."""
+    import re
+
+    params = task_params(False)
+    assert params.grab is not None
+    cfg = dataclasses.replace(grab_config(params.grab, params), standoff_distances=(0.6,),
+                              max_arm_attempts=4)
+    q = np.array([params.home_joint_positions.get(n, 0.0) for n in cfg.arm.tree.movable_names])
+    empty = VoxelView(np.zeros((60, 60, 10), dtype=np.uint8), np.array([-1.5, -1.5, -0.1]),
+                      RES, np.eye(4))
+
+    def plan_for(z: float) -> object:
+        task = GrabTask(cfg)
+        task._hold = q.copy()
+        task._map_from_origin = task._base_from_origin(q)  # the base at the map's origin
+        m = RecallMatch("mug", (0.8, 0.0, z), (0.13, 0.13, 0.14), 0.9, 0.0, "exact", 3)
+        return task._make_plan(Observation(1.0, q, np.eye(4), m, "", empty))
+
+    high = plan_for(1.6)  # a mug 1.6 m up: within the cheap bound, beyond the IK
+    assert isinstance(high, str)
+    found = re.match(r"the mug is (\d+\.\d) cm beyond the arm's reach from every free base "
+                     r"pose with a path \(", high)
+    assert found, high
+    assert 0.5 < float(found.group(1)) < 20.0
+    # On the counter, in reach: a plan, no sentence.
+    assert not isinstance(plan_for(0.95), str)
