@@ -20,6 +20,9 @@ DETECTIONS = "/openral/perception/objects"
 WORLD_OBJECTS = "/openral/world_state/detected_objects"
 # The grab task's grasp declaration (only in a plan whose kernel has the grasp exclusion).
 GRASP = "/openral/task/grasp"
+# The grab task says which track it holds (every grab plan): from the lift on, until it
+# lets go. A GraspDeclaration, read by world_state only (never by the kernel).
+HELD = "/openral/task/held"
 CAMERA_TOPIC_PREFIX = "/openral/cameras"
 # Not ports of a component: sim time and the lockstep's acknowledgements (DDS runs), and
 # the recorder's Foxglove markers (bags).

@@ -146,8 +146,10 @@ class TaskController(Component[TaskControllerParams]):
         # The declaration port exists only when the kernel has the grasp exclusion.
         self._grasp_out = (self.ports.publisher(spec.grasp_topic)
                            if spec.grasp_topic is not None else None)
+        self._held_out = self.ports.publisher(spec.held_topic)
         self._objects: WorldObjects | None = None
         self._grid: VoxelGrid | None = None
+        self._held: int | None = None
         self._declared: int | None = None
 
     @property
@@ -203,6 +205,13 @@ class TaskController(Component[TaskControllerParams]):
                 stamp=t, track_id=track, label=self.spec.label,
                 active=cmd.grasp_track is not None, source=self.name))
         self._declared = cmd.grasp_track
+        if cmd.held_track != self._held:
+            track = cmd.held_track if cmd.held_track is not None else self._held
+            assert track is not None
+            self._held_out.publish(GraspDeclaration(
+                stamp=t, track_id=track, label=self.spec.label,
+                active=cmd.held_track is not None, source=self.name))
+            self._held = cmd.held_track
         if cmd.positions is not None:
             self._publish(t, cmd.positions)
 

@@ -13,7 +13,9 @@ Per Detections message (one camera, one stamp):
 - one lifter call for all boxes of the message (projection shared), lifter.lift_boxes.
 
 Memory: a lifted object merges into the track with the same label whose centre is within
-``merge_distance_m`` or whose box overlaps it (nearest wins), else opens a track; a
+``merge_distance_m`` or whose box overlaps it (nearest wins), else into the reported
+track of its label that its 2-D box alone shows (one box, one object: a box whose lift
+landed on cells in front of the object does not make a second one), else opens a track; a
 track that the merge brings within reach of another of its label absorbs it (two tracks
 of one object become one, the older id kept, at the place of the track the lift joined).
 Only tracks seen at least
@@ -24,7 +26,10 @@ confidence is the max seen; observations counts merges. Eviction: a track that s
 in view of the camera (its centre in front of the camera and inside the image) but has no
 same-label box around its projection in that camera's message counts a miss; after
 ``evict_after_ticks`` consecutive misses it is dropped (no occlusion reasoning: an object
-hidden behind another for that long is forgotten, and re-found when seen again).
+hidden behind another for that long is forgotten, and re-found when seen again). The track
+the grab task declares it holds (``held_topic``) is reported held and never counts a
+miss; its place still comes from its lifts, never from the hand's pose, so the kernel's
+grasp exclusion box (taken from these tracks) is never moved by what the task believes.
 
 Publishes WorldObjects on ``objects_topic`` every tick (the bus keeps the latest), and
 exposes ``detected_objects`` and ``skipped`` (recent skips, newest last).
@@ -94,13 +99,13 @@ class Track:
         self.last_seen = max(self.last_seen, stamp)
         self.misses = 0
 
-    def frozen(self, frame_id: str) -> DetectedObject:
+    def frozen(self, frame_id: str, held: bool = False) -> DetectedObject:
         return DetectedObject(
             track_id=self.track_id, label=self.label,
             xyz=(float(self.xyz[0]), float(self.xyz[1]), float(self.xyz[2])),
             extent=(float(self.extent[0]), float(self.extent[1]), float(self.extent[2])),
             confidence=float(self.confidence), frame_id=frame_id,
-            observations=self.observations, last_seen=float(self.last_seen),
+            observations=self.observations, last_seen=float(self.last_seen), held=held,
             **_geometry_fields(self.geometry))
 
 
@@ -147,6 +152,9 @@ class WorldState(Component[WorldStateParams]):
                         if p.cloud_topic is not None else None)
         self._cloud: tuple[float, np.ndarray, np.ndarray] | None = None  # stamp, map pts, cam
         self._out = self.ports.publisher(p.objects_topic)
+        self._held_sub = (self.ports.subscribe(p.held_topic)
+                          if p.held_topic is not None else None)
+        self.held: int | None = None  # the track the grab task says it holds
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
         self.cache = _GridCache()
@@ -159,10 +167,16 @@ class WorldState(Component[WorldStateParams]):
     def detected_objects(self) -> tuple[DetectedObject, ...]:
         """The confirmed tracks (seen report_after_observations times), by id."""
         n = self.params.report_after_observations
-        return tuple(self.tracks[k].frozen(self.params.map_frame) for k in sorted(self.tracks)
-                     if self.tracks[k].observations >= n)
+        return tuple(self.tracks[k].frozen(self.params.map_frame, held=k == self.held)
+                     for k in sorted(self.tracks) if self.tracks[k].observations >= n)
 
     def step(self, t: float) -> None:
+        if self._held_sub is not None:
+            for decl in self._held_sub.drain():
+                if decl.active:
+                    self.held = decl.track_id
+                elif decl.track_id == self.held:
+                    self.held = None
         for grid in self._voxels.drain():
             self.cache.update(grid)
         if self._clouds is not None:
@@ -218,16 +232,18 @@ class WorldState(Component[WorldStateParams]):
         results = lift_boxes(self.cache.voxels, grid.resolution, camera,
                              t_cam_from_base @ t_base_from_grid, t_map_from_grid, queries,
                              self.cfg)
+        t_cam_from_map = t_cam_from_base @ invert_transform(t_map_from_base)
+        shown = self._shown_in(dets, camera, t_cam_from_map)
         skips: list[SkippedDetection] = []
-        for det, res in zip(dets, results, strict=True):
+        for i, (det, res) in enumerate(zip(dets, results, strict=True)):
             if isinstance(res, LiftResult):
-                track = self._merge(det, res, stamp)
+                track = self._merge(det, res, stamp, shown.get(i))
                 self._measure(track, stamp, grid.resolution)
                 self.lifted += 1
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
                                               res.detail))
-        self._age_tracks(dets, camera, t_cam_from_base @ invert_transform(t_map_from_base))
+        self._age_tracks(dets, camera, t_cam_from_map)
         return skips
 
     # -- memory ------------------------------------------------------------------
@@ -238,7 +254,39 @@ class WorldState(Component[WorldStateParams]):
         overlap = bool(np.all(np.abs(tr.xyz - xyz) < (tr.extent + extent) / 2.0))
         return d if d < self.params.merge_distance_m or overlap else None
 
-    def _merge(self, det: Detection2D, res: LiftResult, stamp: float) -> Track:
+    def _shown_in(self, dets: list[Detection2D], camera: Pinhole,
+                  t_cam_from_map: np.ndarray) -> dict[int, int]:
+        """Box index -> the one reported track of its label whose centre projects inside
+        that box and inside no other box of the label in this message: the object the box
+        shows, whatever depth its lift lands at (a box's lift can land on cells in front
+        of the object, then on the object again: one box, one object, not two tracks)."""
+        n = self.params.report_after_observations
+        ids = sorted(k for k, tr in self.tracks.items() if tr.observations >= n)
+        if not ids:
+            return {}
+        xyz = np.array([self.tracks[k].xyz for k in ids])
+        cam = xyz @ t_cam_from_map[:3, :3].T + t_cam_from_map[:3, 3]
+        z = np.maximum(cam[:, 2], 1e-9)
+        u = camera.fx * cam[:, 0] / z + camera.cx
+        v = camera.fy * cam[:, 1] / z + camera.cy
+        boxes = [scale_box(BoxQuery(d.label, d.bbox_xyxy, (d.image_width, d.image_height)),
+                           camera) for d in dets]
+        inside: dict[int, list[int]] = {}  # track index -> boxes of its label around it
+        for b, (det, box) in enumerate(zip(dets, boxes, strict=True)):
+            for j, k in enumerate(ids):
+                if (cam[j, 2] > 0.05 and self.tracks[k].label == det.label
+                        and box[0] <= u[j] < box[2] and box[1] <= v[j] < box[3]):
+                    inside.setdefault(j, []).append(b)
+        shown: dict[int, list[int]] = {}
+        for j, bs in inside.items():
+            if len(bs) == 1:
+                shown.setdefault(bs[0], []).append(ids[j])
+        return {b: ks[0] for b, ks in shown.items() if len(ks) == 1}
+
+    def _merge(self, det: Detection2D, res: LiftResult, stamp: float,
+               shown: int | None = None) -> Track:
+        """Join the nearest same-label track in reach (``_near``), else the track this
+        box alone shows (``_shown_in``), else open a track."""
         best, best_d = None, np.inf
         for tr in self.tracks.values():
             if tr.label != det.label:
@@ -246,6 +294,8 @@ class WorldState(Component[WorldStateParams]):
             d = self._near(res.center_map, res.extent, tr)
             if d is not None and d < best_d:
                 best, best_d = tr, d
+        if best is None and shown is not None:
+            best = self.tracks[shown]
         if best is not None:
             best.absorb(res.center_map, res.extent, det.confidence, stamp)
             return self._fold_into_one(best)
@@ -349,6 +399,8 @@ class WorldState(Component[WorldStateParams]):
             if seen:
                 tr.misses = 0
                 continue
+            if tid == self.held:
+                continue  # the hand hides what it holds: not a miss
             tr.misses += 1
             if tr.misses >= self.params.evict_after_ticks:
                 del self.tracks[tid]

@@ -151,6 +151,8 @@ class DetectedObject:
     geometry_centre: tuple[float, float, float] | None = None
     geometry_size: tuple[float, float, float] | None = None
     geometry_yaw: float | None = None
+    # The grab task declared it holds this track (topics.HELD): in the hand, not lost.
+    held: bool = False
 
 
 @dataclass(frozen=True)

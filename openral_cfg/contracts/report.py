@@ -63,6 +63,7 @@ class DetectedObjectReport(ReportModel):
     geometry_centre: Vec3 | None = None
     geometry_size: Vec3 | None = None
     geometry_yaw_deg: float | None = None
+    held: bool = False  # in the grab task's hand at the end (topics.HELD)
 
 
 class RecallMatch(ReportModel):
@@ -296,8 +297,9 @@ def render_text(report: RunReport) -> str:
             err = truth.get(o.label)
             tail = (f"  (lift error {err.lift_error_m * 100:.1f} cm)"
                     if err is not None and err.lift_error_m is not None else "")
+            held = "  held" if o.held else ""
             lines.append(f"  {o.label:<12} ({o.xyz[0]:+.3f}, {o.xyz[1]:+.3f}, {o.xyz[2]:+.3f}) "
-                         f"{o.frame_id} conf {o.confidence:.2f}{tail}")
+                         f"{o.frame_id} conf {o.confidence:.2f}{held}{tail}")
     else:
         lines.append("detected objects: none")
     if report.recall is not None:

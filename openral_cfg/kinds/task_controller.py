@@ -58,6 +58,7 @@ class GrabSpec(Params):
     objects_topic: Topic
     voxels_topic: Topic
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
+    held_topic: Topic = T.HELD  # what the task holds, for world_state (never the kernel)
 
 class TaskControllerParams(Params):
     rate_hz: Rate = 50.0
@@ -152,6 +153,7 @@ def ports(p: TaskControllerParams) -> Ports:
         # voxel map and TF; never the simulator.
         if g.grasp_topic is not None:
             pubs += ((g.grasp_topic, T.GRASP_DECLARATION_MSG),)
+        pubs += ((g.held_topic, T.GRASP_DECLARATION_MSG),)
         subs += ((g.objects_topic, T.WORLD_OBJECTS_MSG), (g.voxels_topic, T.VOXEL_GRID_MSG),
                  *T.TF_IN)
     return pubs, subs

@@ -41,6 +41,9 @@ class WorldStateParams(Params):
     # and the angle one of its pixels spans (1 / fx): a pixel's footprint at a range.
     cloud_topic: Topic | None = None
     cloud_pixel_rad: Annotated[float, Field(gt=0, le=0.1)] | None = None
+    # The grab task's declaration of the track it holds (a --grab plan): that track is
+    # reported held and is not evicted while the hand hides it from the camera.
+    held_topic: Topic | None = None
 
 
 if TYPE_CHECKING:
@@ -55,6 +58,7 @@ def build(inputs: NodeInputs) -> WorldStateParams:
         cloud_topic=T.points_topic(cloud.name) if geometry and cloud else None,
         cloud_pixel_rad=round(1.0 / cloud.intrinsics.fx, 9)
         if geometry and cloud and cloud.intrinsics else None,
+        held_topic=T.HELD if inputs.options.grab is not None else None,
         map_frame=d.map_frame,
         base_frame=d.base_frame,
         cameras=tuple(
@@ -68,9 +72,11 @@ def build(inputs: NodeInputs) -> WorldStateParams:
 def ports(p: WorldStateParams) -> Ports:
     cloud: tuple[T.Port, ...] = (
         ((p.cloud_topic, T.POINT_CLOUD2_MSG),) if p.cloud_topic is not None else ())
+    held: tuple[T.Port, ...] = (
+        ((p.held_topic, T.GRASP_DECLARATION_MSG),) if p.held_topic is not None else ())
     return ((p.objects_topic, T.WORLD_OBJECTS_MSG),), (
         (p.detections_topic, T.DETECTION2D_ARRAY_MSG), (p.voxels_topic, T.VOXEL_GRID_MSG),
-        *cloud, *T.TF_IN)
+        *cloud, *held, *T.TF_IN)
 
 
 KIND = KindSpec(

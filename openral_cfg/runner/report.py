@@ -79,7 +79,7 @@ def detected_report(objects: Iterable[DetectedObject]) -> tuple[DetectedObjectRe
             geometry_centre=None if o.geometry_centre is None else vec3(o.geometry_centre),
             geometry_size=None if o.geometry_size is None else vec3(o.geometry_size),
             geometry_yaw_deg=None if o.geometry_yaw is None
-            else round(math.degrees(o.geometry_yaw), 3))
+            else round(math.degrees(o.geometry_yaw), 3), held=o.held)
         for o in objects)
 
 

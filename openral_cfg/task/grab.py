@@ -89,6 +89,9 @@ class Observation:
 class TaskCommand:
     positions: np.ndarray | None  # full target (tree.movable_names), None = send nothing
     grasp_track: int | None  # the track declared as being grasped
+    # The track the gripper closed on, from the lift on (the task has no release: it
+    # holds it to the end). world_state reports it held; the kernel never reads it.
+    held_track: int | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,7 @@ class GrabTask:
     _map_from_origin: np.ndarray | None = None
     _lost_since: float | None = None
     _declared: int | None = None
+    _held: int | None = None
     _phase_t0: float = 0.0
     _refined: bool = False
     _next_plan_t: float = 0.0
@@ -204,14 +208,14 @@ class GrabTask:
     # -- the tick ------------------------------------------------------------------------
     def update(self, obs: Observation) -> TaskCommand:
         if obs.q is None or obs.map_from_base is None:
-            return TaskCommand(self._hold, self._declared)  # blind: hold, never guess
+            return TaskCommand(self._hold, self._declared, self._held)  # blind: hold
         if self._hold is None:
             self._hold = obs.q.copy()  # start from where the robot is: no jump
             self._enter("recall", obs.t)
         if self._map_from_origin is None:
             self._map_from_origin = obs.map_from_base @ self._base_from_origin(obs.q)
         self._dispatch()[self.phase](obs)
-        return TaskCommand(self._hold.copy(), self._declared)
+        return TaskCommand(self._hold.copy(), self._declared, self._held)
 
     # -- phases --------------------------------------------------------------------------
     def _dispatch(self) -> dict[str, Callable[[Observation], None]]:
@@ -444,6 +448,7 @@ class GrabTask:
                     row[self.cfg.gripper_cols] = self.cfg.gripper_closed
                     rows.append(row)
                 self._enter("lift", obs.t)
+                self._held = p.target.track_id
                 # Slowly: world_state's track of the object follows it with a lag, and the
                 # kernel's exclusion box follows the track (HZ-012).
                 self._traj = self._timed(obs.t, rows, self.cfg.lift_m / self.cfg.lift_speed_mps)

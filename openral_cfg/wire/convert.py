@@ -244,7 +244,8 @@ def _world_objects(msg: m.WorldObjects) -> Any:
         has_geometry=np.array([o.geometry_size is not None for o in msg.objects], dtype=bool),
         geometry=[geometry(o) for o in msg.objects],
         geometry_yaw=np.array([o.geometry_yaw if o.geometry_yaw is not None else 0.0
-                               for o in msg.objects], dtype=np.float64))
+                               for o in msg.objects], dtype=np.float64),
+        held=np.array([o.held for o in msg.objects], dtype=bool))
 
 
 def _geometry_of(g: Any, yaw: float) -> dict[str, Any]:
@@ -390,10 +391,10 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                 extent=(d.bbox.size.x, d.bbox.size.y, d.bbox.size.z),
                 confidence=float(d.results[0].hypothesis.score), frame_id=d.header.frame_id,
                 observations=int(n), last_seen=cv.from_time(d.header.stamp),
-                **_geometry_of(g, yaw) if has else {})
-            for d, n, has, g, yaw in zip(ros.objects.detections, ros.observations,
-                                         ros.has_geometry, ros.geometry, ros.geometry_yaw,
-                                         strict=True))
+                held=bool(held), **_geometry_of(g, yaw) if has else {})
+            for d, n, has, g, yaw, held in zip(ros.objects.detections, ros.observations,
+                                               ros.has_geometry, ros.geometry,
+                                               ros.geometry_yaw, ros.held, strict=True))
         skipped = tuple(m.SkippedDetection(s.label, s.sensor_id, cv.from_time(s.stamp),
                                            s.reason, s.detail) for s in ros.skipped)
         return m.WorldObjects(stamp=cv.from_time(ros.header.stamp), objects=objs,

@@ -87,6 +87,13 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
     assert report["grab"]["grasp_events"] == []  # ... and reads no declaration
     assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
                                                     "detection.png", "grab.png"}
+    # Issue 17 part 4: the final list holds each kitchen object once (the banana was
+    # there twice, 16 cm apart), and the mug is the one the hand holds.
+    labels = [o["label"] for o in report["detected_objects"]]
+    assert sorted(labels) == sorted({"mug", "bowl", "apple", "bottle", "can", "banana"})
+    assert [o["label"] for o in report["detected_objects"] if o["held"]] == ["mug"]
+    truth = {g["label"]: g["lift_error_m"] for g in report["ground_truth"]}
+    assert truth["banana"] < 0.06  # the one banana track is the banana, not a drift
 
 
 def test_grab_mug_with_the_voxel_check_on_from_the_clear_start(tmp_path: Path) -> None:

@@ -243,6 +243,75 @@ def test_two_tracks_of_one_object_become_one_with_the_older_id():
     assert np.linalg.norm(np.array(obj.xyz) - truth) < 0.03
 
 
+
+def _camera_in_map(stamp: float) -> np.ndarray:
+    t_cam_from_map = camera_pose() @ make_transform(None, -base_xy(stamp))
+    return invert_transform(t_cam_from_map)[:3, 3]
+
+
+@pytest.mark.parametrize(("ahead_m", "aside_m", "tracks_after"), [
+    (0.30, 0.0, [4]),        # on the box's ray, 30 cm in front: the object the box shows
+    (0.30, 0.25, [4, 5]),    # 25 cm beside the ray: outside the box, another object
+])
+def test_a_lift_that_lands_away_from_the_object_its_box_shows_joins_that_track(
+        ahead_m: float, aside_m: float, tracks_after: list[int]):
+    """Issue 17 part 4: after a mug grab the banana was reported twice. Its box's lift
+    alternated between the banana and cells in front of it, the track drifted onto those,
+    and the next true lift, 16 cm from the drifted track, opened a second banana. One box
+    shows one object: a lift that joins no track in reach joins the reported track its
+    box alone shows."""
+    from openral_cfg.components.world_state import Track
+
+    points, outline = scene_map()
+    ws = world_state(make_tf())
+    truth = truth_map()
+    towards_camera = _camera_in_map(1.0) - truth
+    towards_camera /= np.linalg.norm(towards_camera)
+    beside = np.cross(towards_camera, [0.0, 0.0, 1.0])
+    beside /= np.linalg.norm(beside)
+    away = truth + ahead_m * towards_camera + aside_m * beside
+    tiny = np.full(3, 0.01)
+    ws.tracks = {4: Track(4, "mug", away, tiny.copy(), 0.5, 2, 0.9)}
+    ws._next_id = 5
+    assert ws._near(truth, tiny, ws.tracks[4]) is None  # beyond reach of the lift
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    assert sorted(ws.tracks) == tracks_after
+    if tracks_after == [4]:
+        assert ws.tracks[4].observations == 3
+        # It moves towards the lift (the running mean over the first observations).
+        assert np.linalg.norm(ws.tracks[4].xyz - truth) < 0.7 * ahead_m
+
+
+def test_a_held_track_is_reported_held_and_not_evicted_while_the_hand_hides_it():
+    from openral_cfg import topics as T
+    from openral_cfg.contracts.messages import GraspDeclaration
+
+    points, outline = scene_map()
+    ws = world_state(make_tf(), evict_after_ticks=3, report_after_observations=1,
+                     held_topic=T.HELD)
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    (obj,) = ws.detected_objects
+    assert not obj.held
+    ws.ctx.bus.publish(T.HELD, GraspDeclaration(1.05, obj.track_id, "mug", True, "task"))
+
+    def unseen(k: int) -> None:  # frames that show a bowl in a corner and no mug
+        stamp = 1.1 + 0.02 * k
+        feed(ws, stamp, grid_at(1.1, points),
+             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
+
+    for k in range(5):
+        unseen(k)
+    (obj,) = ws.detected_objects
+    assert obj.held and obj.track_id == ws.held
+    # Let go: the next 3 frames that miss it evict it, as any track.
+    ws.ctx.bus.publish(T.HELD, GraspDeclaration(1.3, obj.track_id, "mug", False, "task"))
+    for k in range(5, 7):
+        unseen(k)
+        assert [o.held for o in ws.detected_objects] == [False]
+    unseen(7)
+    assert ws.detected_objects == ()
+
+
 # -- the (sim) detector that feeds it ---------------------------------------------------
 
 def detector(seed: int = 0, **overrides):
