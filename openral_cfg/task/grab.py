@@ -199,6 +199,8 @@ class GrabTask:
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
     _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
+    # The carry posture's IK for the arm configuration it was solved from.
+    _carry_cache: tuple[bytes, np.ndarray | None] | None = None
 
     @property
     def tracked_id(self) -> int | None:
@@ -594,6 +596,20 @@ class GrabTask:
         if pre_path is None:
             reasons.append("pre-grasp line out of reach")
             return None
+        base_vals = self._base_joints(cand)
+        for row in pre_path:
+            row[list(cfg.base_cols)] = base_vals
+            row[cfg.gripper_cols] = cfg.gripper_open
+        # Every planned configuration must clear the voxels by voxel_clearance_m (below).
+        # The move to the pre-grasp is checked as soon as it is known: most standoffs that
+        # fail, fail there, and the approach and lift IK would be wasted on them (with
+        # the voxel check on, this halved the mug's planning time).
+        need = cfg.voxel_clearance_m
+        dense_pre = [a + u * (b - a) for a, b in itertools.pairwise([carry, *pre_path])
+                     for u in np.linspace(0, 1, 4)[1:]]
+        if any(self._clearance(row, cand, vox, m) < need for row in dense_pre):
+            reasons.append("the arm would come within the voxel clearance (pre-grasp)")
+            return None
         approach = self._ik_rows([target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp))
                                   for u in np.linspace(0.0, 1.0, 6)[1:]], pre_path[-1])
         if approach is None:
@@ -605,23 +621,18 @@ class GrabTask:
             reasons.append("lift line out of reach")
             return None
         base_now = _pose_of(obs.map_from_base)
-        base_vals = self._base_joints(cand)
-        for row in (*pre_path, *approach, *lift):
+        for row in (*approach, *lift):
             row[list(cfg.base_cols)] = base_vals
             row[cfg.gripper_cols] = cfg.gripper_open
-        # Every planned configuration must clear the voxels by voxel_clearance_m: the drive,
-        # and (outside the object's own cells, for the hand) approach and lift. The
-        # posture change at the start may not come closer than the start itself is (a
-        # robot parked within the clearance may leave it, never go deeper).
-        need = cfg.voxel_clearance_m
+        # The rest of the clearance: the drive, and (outside the object's own cells, for
+        # the hand) approach and lift. The posture change at the start may not come closer
+        # than the start itself is (a robot parked within the clearance may leave it,
+        # never go deeper).
         to_carry = self._carry_rows(carry, base_now, vox)
         if to_carry is None:
             reasons.append("the arm would come within the voxel clearance (carry)")
             return None
         stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
-        dense_pre = [a + u * (b - a) for a, b in itertools.pairwise([carry, *pre_path])
-                     for u in np.linspace(0, 1, 4)[1:]]
-        stage += [(row, cand, m, "pre-grasp") for row in dense_pre]
         stage += [(row, cand, m, "approach/lift") for row in (*approach, *lift)]
         for qc, pose, grasped, what in stage:
             if self._clearance(qc, pose, vox, grasped) < need:
@@ -726,15 +737,22 @@ class GrabTask:
         drives with (nothing hangs low over a counter or sweeps over objects)."""
         cfg = self.cfg
         assert self._hold is not None
+        # A function of where the arm is now only: every standoff of one planning pass
+        # asks it again (32 IK solves for the mug, with the voxel check on).
+        key = self._hold.tobytes()
+        if self._carry_cache is not None and self._carry_cache[0] == key:
+            q = self._carry_cache[1]
+            return None if q is None else q.copy()
         t = np.eye(4)
         t[:3, :3] = look_rotation(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]))
         t[:3, 3] = cfg.carry_tcp_base
         r = solve_ik(cfg.arm, t, self._hold)
-        if not r.ok:
-            return None
-        q = r.q.copy()
-        q[cfg.gripper_cols] = cfg.gripper_open
-        return q
+        q = None
+        if r.ok:
+            q = r.q.copy()
+            q[cfg.gripper_cols] = cfg.gripper_open
+        self._carry_cache = (key, q)
+        return None if q is None else q.copy()
 
     # -- helpers -------------------------------------------------------------------------
     def _observations_ok(self, m: RecallMatch) -> bool:

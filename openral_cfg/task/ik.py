@@ -122,6 +122,36 @@ class ArmModel:
             jac[3:, prismatic] = 0.0
         return tcp, jac
 
+    def pose_and_jacobian_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``pose_and_jacobian`` for a (B, n) batch: (B, 4, 4) and (B, 6, n_arm), each
+        slice equal to the single configuration's. One numpy call per step for B seeds:
+        at this size the cost is the call, not the arithmetic."""
+        if not self._analytic:
+            out = [self._numeric_pose_and_jacobian(row) for row in q]
+            return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
+        local = self.tree.joint_transforms(q, self._chain_joints)  # (B, J, 4, 4)
+        b = local.shape[0]
+        chain = np.empty_like(local)
+        pose = np.broadcast_to(np.eye(4), (b, 4, 4))
+        for i in range(local.shape[1]):
+            pose = chain[:, i] = pose @ local[:, i]
+        tcp = pose.copy()
+        tcp[:, :3, 3] = pose[:, :3, 3] + np.einsum("bij,j->bi", pose[:, :3, :3],
+                                                   self.tcp_offset)
+        child = chain[:, self._arm_in_chain]  # (B, n_arm, 4, 4)
+        axis = np.einsum("bkij,kj->bki", child[..., :3, :3], self._arm_axis)
+        lever = tcp[:, None, :3, 3] - child[..., :3, 3]
+        ax, ay, az = axis[..., 0], axis[..., 1], axis[..., 2]
+        lx, ly, lz = lever[..., 0], lever[..., 1], lever[..., 2]
+        jac = np.empty((b, 6, axis.shape[1]))
+        jac[:, 0], jac[:, 1], jac[:, 2] = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx
+        jac[:, 3:] = np.swapaxes(axis, 1, 2)
+        prismatic = ~self._arm_revolute
+        if prismatic.any():
+            jac[:, :3, prismatic] = np.swapaxes(axis[:, prismatic], 1, 2)
+            jac[:, 3:, prismatic] = 0.0
+        return tcp, jac
+
     def _numeric_pose_and_jacobian(self, q: np.ndarray, eps: float = 1e-5,
                                    ) -> tuple[np.ndarray, np.ndarray]:
         """The same by central differences: one FK call on 2n + 1 configurations."""
@@ -137,6 +167,20 @@ class ArmModel:
         jr = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0],
                        d[:, 1, 0] - d[:, 0, 1]]) / (4 * eps)
         return poses[-1], np.vstack([jp, jr])
+
+
+def _rotation_errors(r_target: np.ndarray, rs: np.ndarray) -> np.ndarray:
+    """``rotation_error`` for a (B, 3, 3) stack (the rare half-turn case one by one)."""
+    m = r_target @ np.swapaxes(rs, 1, 2)
+    cos = np.clip((np.trace(m, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    v = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]],
+                 axis=1)
+    s = np.sqrt(np.einsum("bi,bi->b", v, v))
+    out = v / np.maximum(s, 1e-300)[:, None] * angle[:, None]
+    for k in np.flatnonzero(s < 1e-9):
+        out[k] = rotation_error(r_target, rs[k])
+    return out
 
 
 def rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -165,9 +209,17 @@ def solve_ik(model: ArmModel, target: np.ndarray, q_seed: np.ndarray, *,
     q_seed = np.asarray(q_seed, dtype=float)
     seeds = [np.clip(q_seed[model.arm_cols], model.lo, model.hi)]
     seeds += [rng.uniform(model.lo, model.hi) for _ in range(extra_seeds)]
+    first = _dls(model, target, q_seed, seeds[0], max_iter, pos_tol_m, rot_tol_rad)
+    if first.ok or len(seeds) == 1:
+        return first
+    # The given seed failed: the random ones descend side by side (one batched step each
+    # iteration), and the answer is the one trying them in turn would give: the first
+    # that converges, else the best. A target out of reach fails every seed, and that is
+    # where planning spent its time (issue 17 part 8).
+    results = [first, *_dls_batch(model, target, q_seed, np.array(seeds[1:]), max_iter,
+                                  pos_tol_m, rot_tol_rad)]
     best: IkResult | None = None
-    for s in seeds:
-        res = _dls(model, target, q_seed, s, max_iter, pos_tol_m, rot_tol_rad)
+    for res in results:
         if best is None or (res.ok, -res.pos_err_m - 0.1 * res.rot_err_rad) > (
                 best.ok, -best.pos_err_m - 0.1 * best.rot_err_rad):
             best = res
@@ -175,6 +227,62 @@ def solve_ik(model: ArmModel, target: np.ndarray, q_seed: np.ndarray, *,
             break
     assert best is not None
     return best
+
+
+def _dls_batch(model: ArmModel, target: np.ndarray, q_full: np.ndarray, seeds: np.ndarray,
+               max_iter: int, pos_tol: float, rot_tol: float) -> list[IkResult]:
+    """``_dls`` from each of ``seeds`` (S, n_arm) at once, seed by seed the same rules
+    (convergence, the stall, the trust region). Stops once the first seed that converged
+    has every seed before it finished: the later seeds cannot change the answer. Seeds
+    not run to their end are returned as failures and are never read."""
+    cols = model.arm_cols
+    n = len(seeds)
+    q = np.repeat(q_full[None].astype(float), n, axis=0)
+    q[:, cols] = seeds
+    damping = 0.05 ** 2 * np.eye(6)
+    done: list[IkResult | None] = [None] * n
+    best = np.full(n, np.inf)
+    best_it = np.zeros(n, dtype=int)
+    pe = np.full(n, np.inf)
+    re = np.full(n, np.inf)
+    for it in range(max_iter):
+        live = [k for k in range(n) if done[k] is None]
+        now, jac = model.pose_and_jacobian_batch(q[live])
+        e_poss = target[:3, 3] - now[:, :3, 3]
+        e_rots = _rotation_errors(target[:3, :3], now[:, :3, :3])
+        pe[live] = np.sqrt(np.einsum("bi,bi->b", e_poss, e_poss))
+        re[live] = np.sqrt(np.einsum("bi,bi->b", e_rots, e_rots))
+        stepping = []
+        for j, k in enumerate(live):
+            e_pos, e_rot = e_poss[j], e_rots[j]
+            if pe[k] < pos_tol and re[k] < rot_tol:
+                done[k] = IkResult(True, q[k].copy(), pe[k], re[k], it)
+                continue
+            score = pe[k] + 0.1 * re[k]
+            if score < best[k] * (1.0 - 1e-3):
+                best[k], best_it[k] = score, it
+            elif it - best_it[k] >= STALL_ITERATIONS:
+                done[k] = IkResult(False, q[k].copy(), pe[k], re[k], it)
+                continue
+            stepping.append((j, k, np.concatenate([e_pos, 0.5 * e_rot])))
+        first_ok = next((k for k in range(n) if done[k] is not None and done[k].ok), None)
+        if first_ok is not None and all(done[k] is not None for k in range(first_ok)):
+            break
+        if not stepping:
+            break
+        rows = [j for j, _, _ in stepping]
+        jj = jac[rows]
+        jj[:, 3:] *= 0.5
+        err = np.stack([e for _, _, e in stepping])
+        step = np.einsum("bji,bj->bi", jj, np.linalg.solve(
+            jj @ np.swapaxes(jj, 1, 2) + damping, err[..., None])[..., 0])
+        norm = np.linalg.norm(step, axis=1)
+        scale = np.where(norm > 0.3, 0.3 / np.maximum(norm, 1e-300), 1.0)
+        for (_, k, _), st, sc in zip(stepping, step, scale, strict=True):
+            q[k, cols] = np.clip(q[k, cols] + st * sc, model.lo, model.hi)
+    return [r if r is not None else IkResult(False, q[k].copy(), float(pe[k]), float(re[k]),
+                                             max_iter)
+            for k, r in enumerate(done)]
 
 
 def _dls(model: ArmModel, target: np.ndarray, q_full: np.ndarray, q_arm: np.ndarray,

@@ -19,7 +19,7 @@ from openral_cfg.task.grasp import (
     grasp_options,
     overhead_is_free,
 )
-from openral_cfg.task.ik import ArmModel, look_rotation, solve_ik
+from openral_cfg.task.ik import ArmModel, IkResult, _dls, look_rotation, solve_ik
 from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
 from openral_cfg.task.trajectory import Limits, timed
 
@@ -72,6 +72,50 @@ def test_the_geometric_jacobian_equals_central_differences(arm: ArmModel) -> Non
         assert jac.shape == (6, len(arm.arm_cols))
         np.testing.assert_allclose(jac, ref, atol=1e-7)
 
+
+
+def _one_seed_at_a_time(arm: ArmModel, target: np.ndarray, q: np.ndarray,
+                        extra_seeds: int) -> IkResult:
+    """The reference: each seed run to its end in turn, the first that converges kept,
+    else the best (what solve_ik did before its random seeds were batched)."""
+    rng = np.random.default_rng(0)
+    seeds = [np.clip(q[arm.arm_cols], arm.lo, arm.hi)]
+    seeds += [rng.uniform(arm.lo, arm.hi) for _ in range(extra_seeds)]
+    best = None
+    for s in seeds:
+        r = _dls(arm, target, q, s, 150, 2e-3, 2e-2)
+        if best is None or (r.ok, -r.pos_err_m - 0.1 * r.rot_err_rad) > (
+                best.ok, -best.pos_err_m - 0.1 * best.rot_err_rad):
+            best = r
+        if r.ok:
+            break
+    assert best is not None
+    return best
+
+
+def test_batched_seeds_give_the_answer_of_trying_them_in_turn(arm: ArmModel) -> None:
+    """Issue 17 part 8: solve_ik's random seeds descend side by side. The answer must be
+    the one trying them in turn gives: the same seed kept (same iterations), the same
+    joints to float rounding, for targets in reach, beyond it, and where only a random
+    seed converges."""
+    rng = np.random.default_rng(3)
+    home = _home(arm)
+    kinds = {"first seed": 0, "a random seed": 0, "none": 0}
+    for i in range(60):
+        q = home.copy()
+        q[arm.arm_cols] = rng.uniform(arm.lo, arm.hi)
+        target = arm.tcp_poses(q)[0]
+        target[:3, 3] += rng.normal(0.0, (0.02, 0.3, 0.6)[i % 3], 3)
+        for extra in (3, 6):
+            want = _one_seed_at_a_time(arm, target, home, extra)
+            got = solve_ik(arm, target, home, extra_seeds=extra)
+            assert (got.ok, got.iterations) == (want.ok, want.iterations)
+            np.testing.assert_allclose(got.q, want.q, atol=1e-9)
+            assert got.pos_err_m == pytest.approx(want.pos_err_m, abs=1e-9)
+        first = _dls(arm, target, home, np.clip(home[arm.arm_cols], arm.lo, arm.hi), 150,
+                     2e-3, 2e-2)
+        kinds["first seed" if first.ok else "a random seed" if want.ok else "none"] += 1
+    assert min(kinds.values()) >= 3, kinds  # every case is exercised (24, 4, 32)
 
 def test_ik_says_so_when_out_of_reach(arm: ArmModel) -> None:
     target = np.eye(4)
