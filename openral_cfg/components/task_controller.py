@@ -179,6 +179,7 @@ class TaskController(Component[TaskControllerParams]):
                           arm=v.arm, seen=v.seen, detail=v.detail)
                  for v in task.views]
         return {"phase": task.phase, "outcome": task.outcome,
+                "outcome_kind": task.outcome_kind,
                 "phases": [p.model_dump(mode="json") for p in phases],
                 "views": [v.model_dump(mode="json") for v in views]}
 

@@ -186,6 +186,27 @@ class GrabGraspEvent(ReportModel):
     track_id: int
 
 
+# Why a grab failed, as one word (``GrabReport.cause_kind``; docs/grab.md). What the task
+# aborted on (task/grab.py sets it with its sentence, never parsed from it):
+GrabAbortKind = Literal[
+    "not_found",  # the label never reached the world state (after the search, if on)
+    "lost",  # the object left the world state after it was found
+    "too_wide",  # the grasp choice refused the object (wider than the gripper opens)
+    "out_of_reach",  # nothing failed but the arm's reach, from every free base pose
+    "no_base_pose",  # no standoff whose footprint is free with a base path to it
+    "no_arm_plan",  # base poses there were, but no arm plan from them (IK, clearance)
+    "no_map",  # no voxel map to plan on
+    "moved",  # the object kept moving: the re-plans are spent
+    "not_reached",  # the hand did not get to the grasp pose (a finger on a rim)
+]
+# ... and what the referee and the kernel say, first in this order when several apply:
+# "estop", "forbidden_contact", then the task's abort, "unfinished" (the task neither
+# done nor aborted at the end), "not_held" (done, but not held 5 cm up for the last
+# second), "no_object" (nothing labelled so to measure).
+GrabCauseKind = Literal[GrabAbortKind, "estop", "forbidden_contact", "unfinished", "not_held",
+                        "no_object"]
+
+
 class GrabReport(ReportModel):
     """`--grab`: what the task did (its own phases) and what MuJoCo says happened. The task
     never reads these; they are measured by the runner from the simulator."""
@@ -194,6 +215,7 @@ class GrabReport(ReportModel):
     success: bool
     outcome: str  # "done", or why the task aborted / what failed
     failures: tuple[str, ...] = ()
+    cause_kind: GrabCauseKind | None = None  # None iff success (or an old report)
     phases: tuple[GrabPhase, ...] = ()
     views: tuple[GrabView, ...] = ()  # the search's views, in order (none: found at once)
     time_to_grasp_s: float | None = None  # sim time at which the lift phase began

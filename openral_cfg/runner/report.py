@@ -10,6 +10,7 @@ transports cannot describe the same run differently.
 from __future__ import annotations
 
 import math
+import typing
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -23,6 +24,8 @@ from openral_cfg.contracts.report import (
     DetectedObjectReport,
     EStop,
     FaultReport,
+    GrabAbortKind,
+    GrabCauseKind,
     GrabGraspEvent,
     GrabPhase,
     GrabReport,
@@ -167,7 +170,32 @@ def grab_report(monitor: Any, task: Mapping[str, Any] | None,
                                                  track_id=int(track))
                                   for t, reason, track in kernel.get("grasp_events") or ()))
     views = tuple(GrabView.model_validate(v) for v in (task or {}).get("views") or ())
-    return report.model_copy(update={"views": views}) if views else report
+    kind = grab_cause_kind(report, phase, (task or {}).get("outcome_kind"))
+    return report.model_copy(update={"views": views, "cause_kind": kind})
+
+
+def grab_cause_kind(report: GrabReport, phase: str | None,
+                    abort_kind: str | None) -> GrabCauseKind | None:
+    """``grab.cause_kind``: None for a success; else the first that applies of the
+    kernel's E-stop, a forbidden contact, the task's own abort kind (task/grab.py sets it
+    with its sentence), the task unfinished, the object not held, no object to measure.
+    Taken from the structured fields, never from the sentences."""
+    if report.success:
+        return None
+    if report.kernel_estop:
+        return "estop"
+    if any(not c.allowed for c in report.contacts):
+        return "forbidden_contact"
+    if phase == "aborted":
+        kinds: tuple[str, ...] = typing.get_args(GrabAbortKind)
+        if abort_kind not in kinds:
+            raise ValueError(f"the grab task aborted with an unknown kind {abort_kind!r}")
+        return abort_kind  # type: ignore[return-value]
+    if phase != "done":
+        return "unfinished"
+    if report.rest_height_m is None or report.min_height_last_1s_m is None:
+        return "no_object"
+    return "not_held"
 
 
 def kernel_grab_state(kernel: Any) -> dict[str, Any]:

@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from openral_cfg.contracts.report import GrabAbortKind as AbortKind
 from openral_cfg.model.collision import capsules_vs_grid, exclude_object_cells
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import RecallMatch
@@ -178,6 +179,7 @@ class GrabTask:
     phase: str = "recall"
     records: list[PhaseRecord] = field(default_factory=list)
     outcome: str = ""
+    outcome_kind: AbortKind | None = None  # set with ``outcome`` when the task aborts
     replans: int = 0
     _plan: _Plan | None = None
     _traj: Trajectory | None = None
@@ -195,6 +197,7 @@ class GrabTask:
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
     _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
+    _no_plan_kind: AbortKind = "no_arm_plan"  # what the last failed _make_plan ran into
 
     @property
     def tracked_id(self) -> int | None:
@@ -231,7 +234,7 @@ class GrabTask:
             self._start_search(obs)
         elif obs.t - self._phase_t0 > self.cfg.recall_timeout_s:
             self._abort(obs.t, f"recall_object({self.cfg.label!r}) found nothing within "
-                        f"{self.cfg.recall_timeout_s} s: {obs.target_reason}")
+                        f"{self.cfg.recall_timeout_s} s: {obs.target_reason}", "not_found")
 
     def _found(self, t: float, m: RecallMatch) -> None:
         self._enter("plan", t, f"track {m.track_id} at "
@@ -280,7 +283,8 @@ class GrabTask:
                    f"times")
         else:
             why = f"the label {self.cfg.label!r} was never detected"
-        self._abort(obs.t, f"not found after {views}: {why} ({obs.target_reason})")
+        self._abort(obs.t, f"not found after {views}: {why} ({obs.target_reason})",
+                    "not_found")
 
     def _plan_phase(self, obs: Observation) -> None:
         if obs.t < self._next_plan_t:
@@ -303,7 +307,7 @@ class GrabTask:
                 return
             if self._keep_under_way(obs, result):
                 return
-            self._abort(obs.t, f"no grasp plan: {result}")
+            self._abort(obs.t, f"no grasp plan: {result}", self._no_plan_kind)
             return
         self._plan = result
         self._under_way = None
@@ -338,7 +342,7 @@ class GrabTask:
             if obs.t - self._lost_since > self.cfg.lost_timeout_s:
                 self._declared = None
                 self._abort(obs.t, f"the {self.cfg.label} disappeared from the world state "
-                            f"before the approach ({obs.target_reason}); holding")
+                            f"before the approach ({obs.target_reason}); holding", "lost")
             return False
         self._lost_since = None
         moved = float(np.linalg.norm(np.subtract(m.xyz, p.target.xyz)))
@@ -353,7 +357,7 @@ class GrabTask:
     def _replan(self, t: float, why: str) -> None:
         self._declared = None
         if self.replans >= self.cfg.max_replans:
-            self._abort(t, f"{why}, but {self.replans} re-plans are spent; holding")
+            self._abort(t, f"{why}, but {self.replans} re-plans are spent; holding", "moved")
             return
         self.replans += 1
         self._enter("plan", t, f"{why} ({self.replans})")
@@ -424,7 +428,8 @@ class GrabTask:
             # The hand did not get to the grasp pose (something is in the way, e.g. a
             # finger on the object's rim): do not close on it.
             self._declared = None
-            self._abort(obs.t, "the hand did not reach the grasp pose; holding")
+            self._abort(obs.t, "the hand did not reach the grasp pose; holding",
+                        "not_reached")
             return
         if self._traj is not None and obs.t >= self._traj.end and self._settled:
             closed = self._hold.copy()
@@ -466,8 +471,10 @@ class GrabTask:
     def _make_plan(self, obs: Observation) -> _Plan | str:
         cfg, m = self.cfg, obs.target
         if m is None:
+            self._no_plan_kind = "lost"
             return f"the {cfg.label} is no longer in the world state ({obs.target_reason})"
         if obs.voxels is None:
+            self._no_plan_kind = "no_map"
             return "no voxel map to plan the base path on"
         vox = obs.voxels
         base_now = _pose_of(obs.map_from_base)
@@ -512,6 +519,7 @@ class GrabTask:
                                         side_pitches_rad=cfg.side_pitches_rad,
                                         lift_m=cfg.lift_m, measured=measured)
                 if isinstance(options, GraspRefusal):
+                    self._no_plan_kind = options.kind
                     return f"the {cfg.label} {options.reason}"
                 for grasp in options:
                     if grasp.turned != turned:
@@ -531,8 +539,15 @@ class GrabTask:
                 and math.isfinite(self._short_m):
             # Nothing failed but the reach: say by how much (the best pre-grasp IK's
             # remaining position error, over every free standoff with a base path).
+            self._no_plan_kind = "out_of_reach"
             return (f"the {cfg.label} is {self._short_m * 100:.1f} cm beyond the arm's reach "
                     f"from every free base pose with a path ({detail})")
+        # Nothing but footprints and base paths in the way: no base pose to work from;
+        # nothing but those and the reach (the bound alone, no IK tried): out of reach;
+        # anything else (IK lines, the arm's clearance): no arm plan from the base poses.
+        self._no_plan_kind = "no_base_pose" if set(reasons) <= {"no free base path"} \
+            else "out_of_reach" if set(reasons) <= reach | {"no free base path"} \
+            else "no_arm_plan"
         return ("no standoff pose with a free footprint, a base path and a reachable, "
                 f"collision-free arm ({detail or 'every footprint collides'})")
 
@@ -769,9 +784,10 @@ class GrabTask:
         self._phase_t0 = t
         self.records.append(PhaseRecord(phase, t, None, 0.0, detail))
 
-    def _abort(self, t: float, why: str) -> None:
+    def _abort(self, t: float, why: str, kind: AbortKind) -> None:
         self._declared = None
         self.outcome = why
+        self.outcome_kind = kind
         self._enter("aborted", t, why)
 
 

@@ -59,6 +59,8 @@ class GraspChoice:
 @dataclass(frozen=True)
 class GraspRefusal:
     reason: str
+    # task/grab.AbortKind: "too_wide" (the width), "no_base_pose" (at the base's position)
+    kind: Literal["too_wide", "no_base_pose"] = "too_wide"
 
 
 def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
@@ -136,7 +138,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     to_obj = centre[:2] - np.asarray(base_xy, dtype=float)
     dist = float(np.linalg.norm(to_obj))
     if dist < 1e-6:
-        return GraspRefusal("is at the base's own position")
+        return GraspRefusal("is at the base's own position", "no_base_pose")
     forward = np.array([to_obj[0] / dist, to_obj[1] / dist, 0.0])
     across = np.array([-forward[1], forward[0], 0.0])
     # An elongated object is closed across its short axis; otherwise across the approach,
