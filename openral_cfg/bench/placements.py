@@ -58,6 +58,7 @@ import math
 import re
 import shutil
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -388,6 +389,13 @@ def ik_reaches(arm: ArmModel, q_home: np.ndarray, base: tuple[float, float, floa
     return True
 
 
+def _wrap(yaw: float) -> float:
+    """The same heading in (-pi, pi]. plan_base_path's last move is refused when the goal's
+    yaw differs from the turn's end by 2 pi (a start and goal a cell apart, the standoff's
+    yaw in [pi, 2 pi)): the candidates' headings are given to it wrapped."""
+    return math.atan2(math.sin(yaw), math.cos(yaw))
+
+
 def _pose_matrix(pose: tuple[float, float, float]) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     t = np.eye(4)
@@ -437,6 +445,7 @@ class Checker:
         the straight escape of a start inside the margin): plan_base_path turns in place
         first, so without that turn no goal at this heading has a path. Asked of
         plan_base_path itself, with the goal at the start (or its escape) turned."""
+        yaw = _wrap(yaw)
         key = round(yaw, 9)
         if key not in self._turns:
             r = self.reach
@@ -484,7 +493,9 @@ class Checker:
         counts: Counter[str] = Counter()
         for cand in standoff_candidates(centre[:2], np.array(r.start[:2]),
                                         r.standoff_distances, base_yaw=r.start[2]):
-            if not r.footprint.free(self.floor, *cand):
+            # The task's first two tests: inside the mapped box, the footprint free.
+            if not self.floor.contains(cand[0], cand[1]) \
+                    or not r.footprint.free(self.floor, *cand):
                 continue
             counts["free"] += 1
             if not self.turns_to(cand[2]):
@@ -506,7 +517,8 @@ class Checker:
                        for g in bound for k in (1.0, -1.0)):
                 continue
             counts["IK"] += 1
-            if plan_base_path(self.floor, r.footprint, r.start, cand) is None:
+            if plan_base_path(self.floor, r.footprint, r.start,
+                              (cand[0], cand[1], _wrap(cand[2]))) is None:
                 continue
             return cand, ""
         return None, (f"of the task's standoffs: {counts['free']} free, {counts['turn']} at "
@@ -528,13 +540,13 @@ class Checker:
 @dataclass(frozen=True)
 class Sampled:
     label: str
-    seed: int
+    seed: int | Sequence[int]
     kept: tuple[Placement, ...]
     rejected: dict[str, int]  # reason -> draws
     draws: int
 
 
-def sample(checker: Checker, label: str, n: int, seed: int,
+def sample(checker: Checker, label: str, n: int, seed: int | Sequence[int],
            max_draws: int | None = None) -> Sampled:
     """Up to ``n`` kept placements of ``label``, drawn with ``default_rng(seed)`` (see the
     module doc); the same seed gives the same placements."""

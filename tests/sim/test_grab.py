@@ -59,6 +59,7 @@ def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None,
 def _assert_success(report: dict[str, Any], body: str = "obj_mug") -> None:
     g = report["grab"]
     assert g["success"], g["failures"]
+    assert g["cause_kind"] is None
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
     assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
     assert not report["kernel"]["estop"]["triggered"]

@@ -66,6 +66,7 @@ def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view_and_lifted(tmp_pat
     g = report["grab"]
     assert [p["phase"] for p in g["phases"]] == ["recall", "aborted"]
     assert "found nothing within 12.0 s" in g["outcome"] and g["views"] == []
+    assert g["cause_kind"] == "not_found"
 
 
 def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) -> None:
@@ -80,5 +81,6 @@ def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) 
     assert g["outcome"].startswith(
         "not found after 1 view: the label 'mug' was never detected"), g["outcome"]
     assert err.count("not found after 1 view") == 1, err
+    assert g["cause_kind"] == "not_found"
     assert len(g["views"]) == 1 and not g["views"][0]["seen"]
     assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
