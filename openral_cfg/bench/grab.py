@@ -35,20 +35,11 @@ def grab_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: list[st
                start: str | None) -> dict[str, object]:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from openral_cfg.compose import compile_robot
-    from openral_cfg.contracts.options import LaunchOptions, Override
-    from openral_cfg.kinds import object_detector
     from openral_cfg.runner.inprocess import RunSettings, run_plan
 
     per_object: dict[str, dict[str, object]] = {}
     for label in labels:
-        detector = object_detector.KIND.name
-        overrides = [Override(component=detector, param="box_jitter_px", value=str(jitter_px))]
-        if drop > 0:
-            overrides.append(Override(component=detector, param="drop_probability",
-                                      value=str(drop)))
-        options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check_on,
-                                enable_object_detector=True, grab=label, start=start,
-                                overrides=tuple(overrides))
+        options = _options(label, jitter_px, drop, check_on, start)
         compiled = compile_robot("panda_mobile", robots_dir, options, scenes_dir=scenes_dir)
         if compiled.plan is None or compiled.scenes_dir is None:
             raise typer.BadParameter("; ".join(d.message for d in compiled.diagnostics))
@@ -241,8 +232,12 @@ def register(bench_app: typer.Typer) -> None:
         """Grab success over seeds with detector noise, per object (or at --placements)."""
         names = [s.strip() for s in labels.split(",") if s.strip()]
         if placements > 0:
+            def progress(label: str, row: dict[str, Any]) -> None:  # stderr: --json stays clean
+                typer.echo(f"{label} placement {row['placement']} on {row['support']}: "
+                           f"{'lifted' if row['success'] else row['cause_kind']}", err=True)
+
             out_p = placement_bench(robots_dir, scenes_dir, names, placements, seed,
-                                    jitter_px, drop, check_on, start)
+                                    jitter_px, drop, check_on, start, on_run=progress)
             if as_json:
                 typer.echo(json.dumps(out_p, indent=2, sort_keys=True))
             else:

@@ -194,7 +194,8 @@ GrabAbortKind = Literal[
     "too_wide",  # the grasp choice refused the object (wider than the gripper opens)
     "out_of_reach",  # nothing failed but the arm's reach, from every free base pose
     "no_base_pose",  # no standoff whose footprint is free with a base path to it
-    "no_arm_plan",  # base poses there were, but no arm plan from them (IK, clearance)
+    "no_arm_plan",  # base poses there were, but no arm plan from them (IK, clearance),
+    # or the plan stopped clearing the voxel map at its recheck and re-plans are spent
     "no_map",  # no voxel map to plan on
     "moved",  # the object kept moving: the re-plans are spent
     "not_reached",  # the hand did not get to the grasp pose (a finger on a rim)

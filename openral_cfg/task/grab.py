@@ -349,15 +349,16 @@ class GrabTask:
         if moved <= self.cfg.moved_tol_m:
             return True
         self._replan(obs.t, f"the {self.cfg.label} moved {moved:.3f} m: re-recall and "
-                     "re-plan")
+                     "re-plan", "moved")
         # world_state's track follows a moved object over a few frames: let it settle.
         self._next_plan_t = obs.t + self.cfg.settle_after_move_s
         return False
 
-    def _replan(self, t: float, why: str) -> None:
+    def _replan(self, t: float, why: str, kind: AbortKind) -> None:
+        """Back to planning, or, with the re-plans spent, aborted with ``kind``."""
         self._declared = None
         if self.replans >= self.cfg.max_replans:
-            self._abort(t, f"{why}, but {self.replans} re-plans are spent; holding", "moved")
+            self._abort(t, f"{why}, but {self.replans} re-plans are spent; holding", kind)
             return
         self.replans += 1
         self._enter("plan", t, f"{why} ({self.replans})")
@@ -382,7 +383,7 @@ class GrabTask:
             else self._recheck_floor
         if m is not None and obs.voxels is not None and \
                 self._least_clearance(p, obs.voxels, m) < floor:
-            self._replan(obs.t, "the grasp is no longer clear of the voxel map")
+            self._replan(obs.t, "the grasp is no longer clear of the voxel map", "no_arm_plan")
             self._under_way = p if self.phase == "plan" else None
             return
         # From the pre-grasp on, the hand works next to the object: declared, so the

@@ -30,7 +30,8 @@ def test_one_placement_of_the_mug_is_grabbed_where_the_sampler_put_it() -> None:
         str(ROOT / "scenes"), "--objects", "mug", "--placements", "1", "--seed", "0",
         "--json"])
     assert result.exit_code == 0, result.output
-    out = json.loads(result.output)
+    out = json.loads(result.stdout)  # the progress lines go to stderr
+    assert "mug placement 0 on counter_back_top: lifted" in result.stderr
     mug = out["objects"]["mug"]
     assert (mug["runs"], mug["estops"], mug["forbidden_contacts"]) == (1, 0, 0)
     (run,) = mug["runs_detail"]

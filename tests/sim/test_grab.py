@@ -282,4 +282,5 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
         assert e is None or (e.kind == "envelope" and "finger" in e.links[0]), e
         lifted = float(world.data.xpos[body][2]) - rest_z >= 0.05
         assert (task.phase == "done" and lifted) or (
-            task.phase == "aborted" and "did not reach the grasp pose" in task.outcome)
+            task.phase == "aborted" and "did not reach the grasp pose" in task.outcome
+            and task.outcome_kind == "not_reached")

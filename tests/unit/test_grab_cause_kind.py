@@ -159,3 +159,16 @@ def test_a_grasp_refusal_at_the_base_is_no_base_pose() -> None:
 def test_the_phases_of_a_report_are_kept() -> None:
     g = grab_report(_measured(0.10), _task("done", "done"), {})
     assert g.phases == (GrabPhase(phase="lift", start_s=9.0, end_s=12.0, planning_ms=0.0),)
+
+
+@pytest.mark.parametrize(("why", "kind"), [("the mug moved 0.100 m", "moved"),
+                                           ("the grasp is no longer clear", "no_arm_plan")])
+def test_re_plans_spent_abort_with_the_kind_of_what_sent_them(why: str, kind: str) -> None:
+    params = _params()
+    assert params.grab is not None
+    task = GrabTask(grab_config(params.grab, params))
+    task.update(Observation(0.0, _home(task.cfg), np.eye(4), None, "", None))
+    task.replans = task.cfg.max_replans
+    task._replan(1.0, why, kind)  # type: ignore[arg-type]
+    assert task.phase == "aborted" and task.outcome_kind == kind
+    assert task.outcome == f"{why}, but {task.replans} re-plans are spent; holding"
