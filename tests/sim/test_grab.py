@@ -59,6 +59,7 @@ def _grab(*flags: str, scenes: Path | None = None, out: Path | None = None,
 def _assert_success(report: dict[str, Any], body: str = "obj_mug") -> None:
     g = report["grab"]
     assert g["success"], g["failures"]
+    assert g["cause_kind"] is None
     assert g["final_height_m"] - g["rest_height_m"] >= 0.05
     assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
     assert not report["kernel"]["estop"]["triggered"]
@@ -288,4 +289,5 @@ def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:
         assert e is None or (e.kind == "envelope" and "finger" in e.links[0]), e
         lifted = float(world.data.xpos[body][2]) - rest_z >= 0.05
         assert (task.phase == "done" and lifted) or (
-            task.phase == "aborted" and "did not reach the grasp pose" in task.outcome)
+            task.phase == "aborted" and "did not reach the grasp pose" in task.outcome
+            and task.outcome_kind == "not_reached")
