@@ -116,9 +116,13 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
     sx, sy, syaw = start
     gx, gy, gyaw = goal
     yaw_step = fp.sweep / fp.corner_radius() if fp.sweep > 0 else 0.05
-    for yaw in _yaw_steps(syaw, gyaw, yaw_step):
+    turn = _yaw_steps(syaw, gyaw, yaw_step)
+    for yaw in turn:
         if not fp.free(omap, sx, sy, float(yaw)):
             return None
+    # The turn is the short way round, so it may end 2 pi from the goal's heading as given:
+    # the path goes on at the heading it turned to (the same pose, no spin).
+    gyaw = float(turn[-1])
     if not fp.free(omap, gx, gy, gyaw):
         return None
     res = omap.resolution
@@ -170,7 +174,7 @@ def plan_base_path(omap: ObstacleMap, fp: Footprint, start: tuple[float, float, 
         cells.append(c)
         c = came[c]
     cells.reverse()
-    path = [(sx, sy, float(y)) for y in _yaw_steps(syaw, gyaw, yaw_step)]
+    path = [(sx, sy, float(y)) for y in turn]
     # Interior cells only: the start and goal are exact poses, already checked.
     path += [(float(p[0]), float(p[1]), gyaw) for p in (omap.centre(*c) for c in cells[1:-1])]
     if not _segment_free(omap, fp, path[-1], (gx, gy, gyaw)):

@@ -4,6 +4,7 @@ choice, the speed-bounded trajectories."""
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -130,6 +131,22 @@ def _wall_grid() -> tuple[np.ndarray, np.ndarray]:
     occ[30:32, :40, 2:6] = 1
     return occ, np.array([0.0, 0.0, 0.0])
 
+
+
+def test_a_goal_heading_2_pi_from_the_short_turn_still_has_its_path() -> None:
+    """The turn is the short way round; a goal whose heading is given 2 pi away from where
+    that turn ends (a re-plan at the standoff, the heading in [pi, 2 pi)) had no path:
+    the last move's headings differed by 2 pi. It goes on at the heading it turned to."""
+    occ, origin = _wall_grid()
+    omap = obstacle_map(occ, origin, 0.05, np.eye(4), 0.06, 1.5)
+    fp = for_planning(Footprint(min_xy=(-0.3, -0.25), max_xy=(0.3, 0.25), margin=0.0354),
+                      0.05)
+    goal = (0.82, 0.5, 2 * math.pi - 0.1)
+    path = plan_base_path(omap, fp, (0.8, 0.5, 0.0), goal)
+    assert path is not None
+    x, y, yaw = path[-1]
+    assert (x, y) == goal[:2] and yaw == pytest.approx(-0.1, abs=1e-12)
+    assert all(abs(b[2] - a[2]) <= 0.1 + 1e-12 for a, b in itertools.pairwise(path))
 
 def test_base_path_goes_round_the_wall_and_never_touches_it() -> None:
     occ, origin = _wall_grid()
