@@ -320,6 +320,18 @@ def recorder_qos(topic: str, msg_type: str) -> Qos:
     return Qos(*policies, Policy.History.KeepAll, Policy.Userdata(data=RECORDER_USERDATA))
 
 
+def reader_depth(topic: str, msg_type: str) -> int | None:
+    """How many samples of ``topic`` our reader keeps (its KeepLast depth); None for
+    /tf_static, whose every sample carries the writer's whole set (nothing is lost when
+    one replaces another)."""
+    if topic == T.TF_STATIC:
+        return None
+    for policy in qos_for(topic, msg_type).reader:
+        if isinstance(policy, Policy.History.KeepLast):
+            return int(policy.depth)
+    return None
+
+
 def qos_for(topic: str, msg_type: str) -> TopicQos:
     """The QoS of one ROS topic on the wire: the writer offers the plan's profile
     (``topics.topic_qos``, the one rule the plan, the bag and the wire share); readers of
@@ -471,10 +483,15 @@ class DdsSubscriber:
         return [self._types.from_wire(s, self.msgtype) for s in self.reader.take(N=n)
                 if isinstance(s, WireSample)]
 
-    def take_with_writers(self, n: int = 64) -> list[tuple[WireSample, int]]:
+    def take_with_writers(self, n: int = 64, stamps: bool = False) -> list[Any]:
         """Every valid sample waiting (up to ``n``), oldest first, undecoded, each with
         the publication handle of the writer that wrote it (from its SampleInfo): the
-        caller judges the writer before it decodes a byte (``decode``)."""
+        caller judges the writer before it decodes a byte (``decode``). ``stamps``: each
+        as (sample, handle, source timestamp ns)."""
+        if stamps:
+            return [(s, s.sample_info.publication_handle & _HANDLE,
+                     int(s.sample_info.source_timestamp))
+                    for s in self.reader.take(N=n) if isinstance(s, WireSample)]
         return [(s, s.sample_info.publication_handle & _HANDLE)
                 for s in self.reader.take(N=n) if isinstance(s, WireSample)]
 

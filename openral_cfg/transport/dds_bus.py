@@ -28,6 +28,7 @@ once anyone else has written there (HZ-013).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -39,6 +40,10 @@ from openral_cfg.runtime.bus import PublishedLog, Subscription
 from openral_cfg.transport.dds import DdsPublisher, DdsSubscriber, DdsTransport
 from openral_cfg.transport.pinning import WriterPins
 from openral_cfg.wire import convert as wire
+
+# /tf and /tf_static may have any writer (tf2): what one stamps in the future is kept, but
+# not without bound.
+PENDING_MULTI = 4096
 
 
 class DdsBus(PublishedLog):
@@ -54,6 +59,14 @@ class DdsBus(PublishedLog):
         self.pins = WriterPins()
         self._static: dict[str, Any] = {}  # child frame -> its /tf_static transform
         self.clock: Callable[[], float] | None = None  # sim time of the tick, for stamps
+        # Taken from DDS, not yet delivered: (source timestamp ns, sample) per topic, oldest
+        # first. A writer may be ahead of this process (lockstep.py): its samples of later
+        # ticks wait here until this process steps those ticks.
+        self._pending: dict[str, deque[tuple[int, Any]]] = {}
+        # topic -> how many samples this process may write on it in one tick (the lockstep's
+        # bound: Schedule's edges); None: unchecked
+        self.per_tick: dict[str, int] | None = None
+        self._written: dict[str, int] = {}  # this tick's samples per topic
 
     def _type(self, topic: str) -> str:
         try:
@@ -87,8 +100,26 @@ class DdsBus(PublishedLog):
         msg_type, ros = wire.encode(sent, self._wire.of(topic))
         if msg_type != writer.msgtype:
             raise TypeError(f"{topic} carries {writer.msgtype}, not {msg_type}")
-        writer.publish(ros, None if self.clock is None else time_ns(self.clock()))
+        stamp = None if self.clock is None else time_ns(self.clock())
+        self._count_written(topic)
+        writer.publish(ros, stamp)
         self._published(topic, msg)
+
+    def new_tick(self) -> None:
+        """A tick begins: count what this process writes in it afresh (``per_tick``)."""
+        self._written = {}
+
+    def _count_written(self, topic: str) -> None:
+        """The lockstep's bound on what its readers hold assumes at most ``per_tick``
+        samples of a topic a tick from this process: more is refused (the component
+        faults) rather than overwriting a sample some reader has not taken."""
+        if self.per_tick is None or topic not in self.per_tick:
+            return
+        n = self._written[topic] = self._written.get(topic, 0) + 1
+        if n > self.per_tick[topic]:
+            raise RuntimeError(f"{topic}: sample {n} in one tick (the lockstep allows "
+                               f"{self.per_tick[topic]} from this process: "
+                               "transport/lockstep.py)")
 
     def has_subscribers(self, topic: str) -> bool:
         writer = self._writers.get(topic)
@@ -117,20 +148,52 @@ class DdsBus(PublishedLog):
     def readers(self) -> list[DdsSubscriber]:
         return list(self._readers.values())
 
-    def pump(self, t: float = 0.0) -> int:
-        """Deliver every sample waiting on every reader to the local subscriptions, oldest
-        first per topic; returns how many were delivered. ``t``: the sim time of this
-        pump, for the report of a foreign writer."""
-        delivered = 0
+    def take(self, t: float = 0.0) -> int:
+        """Move every sample waiting on every reader into this bus's own queue (nothing is
+        delivered; the DDS history is then free again); returns how many. Samples from a
+        writer other than a single-publisher topic's pinned one are dropped here.
+        ``t``: the sim time now, for the report of a foreign writer."""
+        taken = 0
         for topic, reader in self._readers.items():
-            taken = reader.take_with_writers(256)
-            if not taken:
+            got = []
+            while True:
+                more = reader.take_with_writers(256, stamps=True)
+                got += more
+                if len(more) < 256:
+                    break
+            if not got:
                 continue
             if topic not in T.MULTI_PUBLISHER_TOPICS:
-                taken = [(x, h) for x, h in taken
-                         if self.pins.admit(topic, h, reader.writers, reader.writer_guid, t)]
+                got = [(x, h, ts) for x, h, ts in got
+                       if self.pins.admit(topic, h, reader.writers, reader.writer_guid, t)]
+            queue = self._pending.setdefault(topic, deque(
+                maxlen=PENDING_MULTI if topic in T.MULTI_PUBLISHER_TOPICS else None))
+            queue.extend((ts, sample) for sample, _, ts in got)
+            taken += len(got)
+        return taken
+
+    def pump(self, t: float = 0.0, upto: float | None = None) -> int:
+        """Take (``take``), then deliver every sample stamped at or before sim time
+        ``upto`` (None: every sample) to the local subscriptions, oldest first per topic;
+        returns how many were delivered. Later ones stay queued for a later pump."""
+        self.take(t)
+        limit = None if upto is None else time_ns(upto)
+        delivered = 0
+        for topic, reader in self._readers.items():  # subscription order, as before
+            queue = self._pending.get(topic)
+            if not queue:
+                continue
             ctx = self._wire.of(topic)
-            for sample, _ in taken:
+            # in arrival order; one writer's stamps never go back, so for a single
+            # writer this is a prefix (on /tf, another writer's later samples stay too)
+            due = [x for x in queue if limit is None or x[0] <= limit]
+            if len(due) == len(queue):
+                queue.clear()
+            else:
+                later = [x for x in queue if x[0] > limit]  # type: ignore[operator]
+                queue.clear()
+                queue.extend(later)
+            for _, sample in due:
                 msg = wire.decode(reader.msgtype, reader.decode(sample), ctx)
                 self._latest[topic] = msg
                 self._received[topic] = self._received.get(topic, 0) + 1

@@ -45,8 +45,10 @@ kernel forwards nothing.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -115,12 +117,173 @@ def last_due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> int:
     return tick
 
 
+@dataclass(frozen=True)
+class Edge:
+    """``writer``'s process publishes ``topic``, which ``reader``'s process reads.
+
+    ``per_tick``: samples the writer's process publishes on it per tick it steps on (one
+    per component that publishes it; ``DdsBus`` refuses more). ``depth``: the history the
+    reader's DDS reader keeps (None: nothing is lost by overwriting, /tf_static, whose
+    every sample carries the whole set)."""
+
+    topic: str
+    writer: str
+    reader: str
+    per_tick: int
+    depth: int | None
+
+
+class Schedule:
+    """Which acknowledgements a process needs before it steps a tick (module docstring,
+    "The protocol"). Pure: every process computes the same from the plan.
+
+    ``order``: the processes in plan order, the simulator first; ``rates``: each one's
+    component rates; ``edges``: the plan's wiring between processes; ``enders``: the
+    processes that may end the run early (their final acknowledgement must reach the
+    simulator before it steps on); ``lead``: the most ticks the simulator may be ahead of
+    any live process's acknowledgement."""
+
+    def __init__(self, order: list[str], rates: dict[str, tuple[Fraction, ...]],
+                 base_hz: Fraction, edges: list[Edge], enders: tuple[str, ...] = (),
+                 lead: int | None = None) -> None:
+        self.order, self.rates, self.base_hz = list(order), dict(rates), base_hz
+        self.edges, self.enders = list(edges), tuple(enders)
+        self._index = {n: i for i, n in enumerate(self.order)}
+        for e in self.edges:
+            if e.depth is not None and e.depth < e.per_tick:
+                raise ValueError(f"{e.topic}: {e.writer} publishes {e.per_tick} samples a "
+                                 f"tick, {e.reader}'s reader keeps {e.depth}")
+        periods = [math.ceil(base_hz / min(r)) for r in self.rates.values() if r]
+        self.lead = lead if lead is not None else max([1, *periods])
+        if self.lead < 1:
+            raise ValueError("the lead is at least one tick")
+
+    @property
+    def clock(self) -> str:
+        return self.order[0]
+
+    def last_due(self, name: str, tick: int) -> int:
+        rates = self.rates.get(name, ())
+        return tick if tick < 0 or not rates else last_due(rates, self.base_hz, tick)
+
+    def due(self, name: str, tick: int) -> bool:
+        rates = self.rates.get(name, ())
+        return not rates or due(rates, self.base_hz, tick)
+
+    def next_due(self, name: str, after: int) -> int:
+        """The first tick > ``after`` that ``name`` steps on."""
+        tick = after + 1
+        while not self.due(name, tick):
+            tick += 1
+        return tick
+
+    def _before(self, a: str, b: str) -> bool:
+        return self._index[a] < self._index[b]
+
+    def producers(self, name: str) -> list[str]:
+        return sorted({e.writer for e in self.edges if e.reader == name and e.writer != name},
+                      key=self._index.__getitem__)
+
+    def peers_of(self, name: str) -> list[str]:
+        """Every process whose acknowledgements ``name`` may ever wait for."""
+        if name == self.clock:
+            return [n for n in self.order if n != name]
+        out = {e.writer for e in self.edges if e.reader == name}
+        out |= {e.reader for e in self.edges if e.writer == name}
+        out.discard(name)
+        out.discard(self.clock)  # its acknowledgement is /clock
+        return sorted(out, key=self._index.__getitem__)
+
+    def inputs(self, name: str, tick: int) -> dict[str, int]:
+        """What ``name`` must have seen acknowledged before it takes its input of ``tick``:
+        a producer before it in plan order must have done ``tick``, one after it
+        ``tick - 1`` (within a tick, plan order), each as the last tick <= that it steps
+        on. The simulator is the clock: /clock >= t_tick (not in the result)."""
+        out: dict[str, int] = {}
+        for q in self.producers(name):
+            if q == self.clock:
+                continue
+            t = tick if self._before(q, name) else tick - 1
+            if t >= 0:
+                _need(out, q, self.last_due(q, t))
+        if name == self.clock and tick > 0:
+            for q in self.enders:
+                if q != name:
+                    _need(out, q, self.last_due(q, tick - 1))
+        return out
+
+    def outputs(self, name: str, tick: int) -> dict[str, int]:
+        """What ``name`` must have seen acknowledged (as done) before it publishes at
+        ``tick``: a reader before it in plan order has done ``tick`` (within a tick it
+        steps first, so it must not find the sample of ``tick`` in its input); the
+        simulator is at most ``lead`` ticks ahead of anyone."""
+        out: dict[str, int] = {}
+        for e in self.edges:
+            if e.writer == name and e.reader != name and not self._before(name, e.reader):
+                _need(out, e.reader, self.last_due(e.reader, tick))
+        if name == self.clock:
+            for q in self.order[1:]:
+                if tick - self.lead >= 0:
+                    _need(out, q, tick - self.lead)
+        return out
+
+    def holds(self, name: str, tick: int) -> dict[str, int]:
+        """What ``name`` must have seen acknowledged as *taken* before it publishes at
+        ``tick`` (peer -> the least tick through which it took its input): no reader of
+        its topics may lose a sample to its DDS history depth (the bounded lead)."""
+        out: dict[str, int] = {}
+        for e in self.edges:
+            if e.writer != name or e.reader == name or e.depth is None:
+                continue
+            # A reader that took its input through tick a holds every sample of this
+            # writer up to tick a (a - 1 for a writer after it); the later ones wait in
+            # its DDS history. They are written at the writer's ticks, per_tick each: the
+            # reader must have taken all but depth of them.
+            keep = e.depth // e.per_tick
+            ticks = self._sample_ticks(name, tick, keep + 1)
+            if len(ticks) > keep:
+                _need(out, e.reader, ticks[keep] + (0 if self._before(name, e.reader) else 1))
+        if name != self.clock:
+            out.pop(self.clock, None)  # /clock >= t_tick: the simulator took through tick
+        return out
+
+    def needs(self, name: str, tick: int) -> dict[str, int]:
+        """Every acknowledgement ``name`` needs (as done) before it steps ``tick`` (peer ->
+        the least tick it must have done); READY for everyone before tick 0 of the
+        simulator. ``holds`` says what they must have taken."""
+        if name == self.clock and tick == 0:
+            return {q: READY for q in self.order[1:]}
+        out = self.inputs(name, tick)
+        for q, t in self.outputs(name, tick).items():
+            _need(out, q, t)
+        if name != self.clock:
+            # It steps only with /clock >= t_tick, which is all it could need of the
+            # simulator (every entry for it is <= tick).
+            out.pop(self.clock, None)
+        return out
+
+    def _sample_ticks(self, name: str, tick: int, n: int) -> list[int]:
+        """The latest ``n`` ticks <= ``tick`` at which ``name`` steps, newest first."""
+        out: list[int] = []
+        k = tick
+        while k >= 0 and len(out) < n:
+            if self.due(name, k):
+                out.append(k)
+            k -= 1
+        return out
+
+
+def _need(out: dict[str, int], peer: str, tick: int) -> None:
+    if tick > out.get(peer, READY - 1):
+        out[peer] = tick
+
+
 @dataclass
 class Peer:
     name: str
     reader: Any  # DdsSubscriber
-    rates: tuple[Fraction, ...] = ()
     tick: int | None = None  # last acknowledged tick (None: nothing yet)
+    taken: int | None = None  # it took its input through this tick (>= tick)
     changed: float = field(default_factory=time.monotonic)
     dead_at_tick: int | None = None
     final: int | None = None  # it asked the run to end after this tick
@@ -129,21 +292,16 @@ class Peer:
     def alive(self) -> bool:
         return self.dead_at_tick is None
 
-    def needed(self, tick: int, base_hz: Fraction) -> int:
-        """The acknowledgement that covers ``tick``: a process acknowledges only the
-        ticks it steps on, so nobody waits for it on the others."""
-        return tick if tick < 0 or not self.rates else last_due(self.rates, base_hz, tick)
-
 
 class Lockstep:
-    """One process's side of the protocol (``waits_for``: the processes whose
-    acknowledgements this one needs before it steps)."""
+    """One process's side of the protocol: it listens to the acknowledgements of the
+    processes ``schedule.peers_of(me)`` names, and waits for what ``schedule.needs``
+    asks of them before each tick it steps."""
 
-    def __init__(self, transport: DdsTransport, me: str, base_hz: Fraction,
-                 waits_for: list[tuple[str, tuple[Fraction, ...]]], is_clock: bool,
-                 ack_timeout_s: float,
-                 clock_timeout_s: float) -> None:
-        self.me, self.base_hz, self.is_clock = me, base_hz, is_clock
+    def __init__(self, transport: DdsTransport, me: str, schedule: Schedule,
+                 ack_timeout_s: float, clock_timeout_s: float) -> None:
+        self.me, self.schedule, self.base_hz = me, schedule, schedule.base_hz
+        self.is_clock = me == schedule.clock
         self.ack_timeout_s, self.clock_timeout_s = ack_timeout_s, clock_timeout_s
         store = transport.types.store.types
         self._clock_cls = store[T.CLOCK_MSG]
@@ -154,13 +312,13 @@ class Lockstep:
         # are (a foreign /clock or acknowledgement is dropped, and that stream held: the
         # process then sees its clock stop or its peer fall silent, both faults).
         self.pins = WriterPins()
-        self.peers = [
-            Peer(n, transport.subscriber(T.lockstep_ack_topic(n), T.CLOCK_MSG, _ACK_QOS,
-                                         track_writers=True), rates)
-            for n, rates in waits_for]
-        for p in self.peers:
+        self.peers = {
+            n: Peer(n, transport.subscriber(T.lockstep_ack_topic(n), T.CLOCK_MSG, _ACK_QOS,
+                                            track_writers=True))
+            for n in schedule.peers_of(me)}
+        for p in self.peers.values():
             self._waitset.attach(ReadCondition(p.reader.reader, cond))
-        if is_clock:
+        if self.is_clock:
             self._out = transport.publisher(T.CLOCK, T.CLOCK_MSG)
             self._end_out = transport.publisher(T.LOCKSTEP_END, T.CLOCK_MSG, _ACK_QOS)
             self._clock_reader = self._end_reader = None
@@ -174,25 +332,40 @@ class Lockstep:
             self._waitset.attach(ReadCondition(self._end_reader.reader, cond))
         self.clock_tick: int | None = None
         self.end_tick: int | None = None  # the run ends after this tick (announced or asked)
-        self._clock_changed = time.monotonic()
+        self.acked: int | None = None  # this process's last acknowledgement (not the clock)
+        self.taken: int | None = None  # it took its input through this tick (acknowledged)
+        self._final_sent = False
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
+        self.waited_s = 0.0  # wall time spent in the waits (the run's report: wait vs work)
+        self.blocked_by: dict[str, float] = {}  # peer -> wall s waited for it ("clock")
 
     def endpoints(self) -> list[Any]:
-        readers = [p.reader for p in self.peers]
+        readers = [p.reader for p in self.peers.values()]
         return readers + [r for r in (self._clock_reader, self._end_reader) if r is not None]
 
     def publish(self, tick: int, final: bool = False) -> None:
         """Acknowledge ``tick`` (the simulator: publish /clock = t_tick); ``final``: and
-        ask the run to end after it (module docstring)."""
-        sec, ns = tick_time(tick, self.base_hz)
+        ask the run to end after it (module docstring). Nothing is acknowledged after a
+        final acknowledgement: it is the last sample of the stream, so nobody misses it.
+        Its source timestamp is the time of the tick through which this process has taken
+        its input (``self.taken``, at least ``tick``)."""
+        if self._final_sent:
+            return
+        if tick >= 0:
+            self.taken = tick if self.taken is None else max(self.taken, tick)
+        at = self.taken if tick >= 0 and not self.is_clock else tick
+        sec, ns = tick_time(at, self.base_hz)  # type: ignore[arg-type]
         stamp = sec * 1_000_000_000 + ns if tick >= 0 else None
+        sec, ns = tick_time(tick, self.base_hz)
         if final:
             if self.is_clock:
                 raise ValueError("the simulator ends the run with announce_end")
             sec, ns = final_time(tick, self.base_hz)
             self.end_tick = tick if self.end_tick is None else min(self.end_tick, tick)
+            self._final_sent = True
         # stamped (source timestamp) with the tick's own time, as every sample of a node
         self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)), stamp)
+        self.acked = tick
 
     def announce_end(self, tick: int) -> None:
         """The simulator: the run ends after ``tick`` (every other process reads it)."""
@@ -203,7 +376,7 @@ class Lockstep:
 
     def end_asked(self) -> int | None:
         """The earliest tick after which a peer asked the run to end (None: none did)."""
-        asked = [p.final for p in self.peers if p.final is not None]
+        asked = [p.final for p in self.peers.values() if p.final is not None]
         return min(asked) if asked else None
 
     def seal(self) -> None:
@@ -211,18 +384,28 @@ class Lockstep:
         for r in self.endpoints():
             self.pins.seal(r.topic, r.matched_handles(), r.writer_guid)
 
-    def _admitted(self, reader: Any) -> list[Any]:
+    def _admitted(self, reader: Any, stamps: bool = False) -> list[Any]:
+        """The samples of ``reader``'s pinned writer, decoded (``stamps``: each with its
+        source timestamp, ns)."""
         t = float(max(self.clock_tick or 0, 0) / self.base_hz)
-        return [reader.decode(sample) for sample, h in reader.take_with_writers()
-                if self.pins.admit(reader.topic, h, reader.writers, reader.writer_guid, t)]
+        got = [(reader.decode(sample), ts) for sample, h, ts
+               in reader.take_with_writers(stamps=True)
+               if self.pins.admit(reader.topic, h, reader.writers, reader.writer_guid, t)]
+        return got if stamps else [msg for msg, _ in got]
 
     def _take(self) -> None:
         now = time.monotonic()
-        for p in self.peers:
-            for msg in self._admitted(p.reader):
+        for p in self.peers.values():
+            for msg, stamp in self._admitted(p.reader, stamps=True):
                 tick, final = ack_of(msg.clock.sec, msg.clock.nanosec, self.base_hz)
                 if p.tick is None or tick > p.tick:
                     p.tick, p.changed = tick, now
+                # the source timestamp: the tick through which it took its input (never
+                # less than the tick acknowledged; "ready" carries none)
+                taken = tick if tick < 0 else max(tick, tick_of(
+                    stamp // 1_000_000_000, stamp % 1_000_000_000, self.base_hz))
+                if p.taken is None or taken > p.taken:
+                    p.taken, p.changed = taken, now
                 if final and (p.final is None or tick < p.final):
                     p.final = tick
         if self._clock_reader is not None:
@@ -236,27 +419,56 @@ class Lockstep:
                 if tick >= 0 and (self.end_tick is None or tick < self.end_tick):
                     self.end_tick = tick
 
-    def _peers_at(self, tick: int, timeout_s: float, since: float) -> bool:
-        """Whether every live peer acknowledged ``tick``; a peer silent for longer than
-        ``timeout_s`` (counted from its last acknowledgement, or from ``since``, the
-        start of this wait, if later) is declared dead here."""
-        now = time.monotonic()
-        done = True
-        for p in self.peers:
-            if not p.alive or (p.tick is not None and p.tick >= p.needed(tick, self.base_hz)):
+    def _unmet(self, needs: dict[str, int], holds: dict[str, int] | None = None) -> list[str]:
+        """The live peers whose acknowledgement does not cover ``needs`` (done) or
+        ``holds`` (taken)."""
+        out = []
+        for name in {**needs, **(holds or {})}:
+            p = self.peers[name]
+            if not p.alive:
                 continue
+            done, taken = needs.get(name), (holds or {}).get(name)
+            if ((done is not None and (p.tick is None or p.tick < done))
+                    or (taken is not None and (p.taken is None or p.taken < taken))):
+                out.append(name)
+        return out
+
+    def _met(self, needs: dict[str, int], holds: dict[str, int] | None = None) -> bool:
+        return not self._unmet(needs, holds)
+
+    def _drop_silent(self, unmet: list[str], tick: int, timeout_s: float,
+                     since: float) -> None:
+        """Declare dead every peer in ``unmet`` that was silent for longer than
+        ``timeout_s`` (counted from its last acknowledgement, or from ``since``, the start
+        of this wait, if later)."""
+        now = time.monotonic()
+        for name in unmet:
+            p = self.peers[name]
             if now - max(p.changed, since) > timeout_s:
                 p.dead_at_tick = tick
                 # said at once in the process's log (a launched stack has no run report)
                 print(f"openral node {self.me}: {p.name} silent for {timeout_s:g} s at tick "
                       f"{tick}: no longer waited for (a fault: OR544)", file=sys.stderr,
                       flush=True)
-                continue
-            done = False
-        return done
 
-    def wait_peers(self, tick: int, timeout_s: float | None = None) -> None:
-        """Block until every live peer acknowledged ``tick`` (dead ones are dropped)."""
+    def _wait(self) -> None:
+        t0 = time.monotonic()
+        # Woken by any acknowledgement, /clock or the end: the 50 ms only bound a pass
+        # (the silence timeouts are checked once per pass).
+        self._waitset.wait(duration(milliseconds=50))
+        self.waited_s += time.monotonic() - t0
+
+    def wait_needs(self, tick: int, timeout_s: float | None = None,
+                   on_pass: Callable[[], None] | None = None,
+                   needs: dict[str, int] | None = None) -> None:
+        """Block until every live peer acknowledged what ``schedule.needs(me, tick)`` and
+        ``schedule.holds(me, tick)`` ask (or ``needs`` alone); a peer silent for
+        ``timeout_s`` (default ``ack_timeout_s``) is dropped. ``on_pass``: run after each
+        pass's take (the caller takes its input)."""
+        if needs is None:
+            want, hold = self.schedule.needs(self.me, tick), self.schedule.holds(self.me, tick)
+        else:
+            want, hold = needs, {}
         limit = self.ack_timeout_s if timeout_s is None else timeout_s
         since = last = time.monotonic()
         while True:
@@ -265,40 +477,85 @@ class Lockstep:
                 since = now  # this process was stopped itself: peers get a fresh window
             last = now
             self._take()
+            if on_pass is not None:
+                on_pass()
             if time.monotonic() - now > SELF_STALL_S:
                 since = time.monotonic()  # stopped while taking samples: the same
-            if self._peers_at(tick, limit, since):
+            unmet = self._unmet(want, hold)
+            if not unmet:
                 return
-            self._waitset.wait(duration(milliseconds=50))
+            self._drop_silent(unmet, tick, limit, since)
+            if self._met(want, hold):
+                return
+            t0 = self.waited_s
+            self._wait()
+            for name in self._unmet(want, hold):  # whom the time was spent waiting for
+                self.blocked_by[name] = self.blocked_by.get(name, 0.0) + self.waited_s - t0
 
-    def wait_clock(self, after: int, timeout_s: float | None = None) -> int | None:
-        """The newest clock tick > ``after`` (blocking, bounded); None when the clock
-        stopped for ``clock_timeout_s``, or when the run ended at or before ``after``
-        (``end_tick``: the caller tells the two apart). The caller waits for its peers
-        (``wait_peers``) on the ticks it steps on."""
+    def wait_peers(self, tick: int, timeout_s: float | None = None) -> None:
+        """Block until every live peer covers ``tick`` (its last tick <= ``tick`` it steps
+        on): the start (READY) and the end of a run."""
+        self.wait_needs(tick, timeout_s, needs={
+            n: self.schedule.last_due(n, tick) for n in self.peers})
+
+    def wait_clock(self, tick: int, timeout_s: float | None = None,
+                   on_pass: Callable[[], None] | None = None) -> bool:
+        """Block until /clock >= t_tick (True), or the clock stopped for
+        ``clock_timeout_s``, or the run ended before ``tick`` (False; ``end_tick`` tells
+        the two apart). ``on_pass`` as in ``wait_needs``."""
         limit = self.clock_timeout_s if timeout_s is None else timeout_s
-        self._clock_changed = since = last = time.monotonic()
+        self._clock_changed = changed = last = time.monotonic()
+        prev = self.clock_tick
         while True:
             now = time.monotonic()
             if now - last > SELF_STALL_S:  # stopped ourselves: not the clock's silence
-                self._clock_changed = since = now
+                self._clock_changed = changed = now
             last = now
             self._take()
+            if on_pass is not None:
+                on_pass()
             if time.monotonic() - now > SELF_STALL_S:  # stopped while taking samples
-                self._clock_changed = since = time.monotonic()
-            if self.end_tick is not None and after >= self.end_tick:
-                return None  # the run ended after a tick this process has done
-            if self.clock_tick is not None and self.clock_tick > after:
-                gap = time.monotonic() - since
+                self._clock_changed = changed = time.monotonic()
+            if self.clock_tick != prev:
+                gap = time.monotonic() - changed
                 # The clock stood still longer than a peer may stay silent: the simulator
                 # stalled (or waited that long for someone it then dropped; the run's
                 # report tells the two apart by the simulator's dropped peers).
-                if after >= 0 and gap > self.ack_timeout_s and self.clock_stall is None:
-                    self.clock_stall = (after, round(gap, 3))
-                return self.clock_tick
+                if (prev is not None and prev >= 0 and gap > self.ack_timeout_s
+                        and self.clock_stall is None):
+                    self.clock_stall = (prev, round(gap, 3))
+                prev, changed = self.clock_tick, time.monotonic()
+            if self.end_tick is not None and tick > self.end_tick:
+                return False  # the run ends before that tick
+            if self.clock_tick is not None and self.clock_tick >= tick:
+                return True
             if time.monotonic() - self._clock_changed > limit:
-                return None
-            self._waitset.wait(duration(milliseconds=50))
+                return False
+            t0 = self.waited_s
+            self._wait()
+            self.blocked_by["clock"] = self.blocked_by.get("clock", 0.0) + self.waited_s - t0
+
+    def progress(self, before: int) -> None:
+        """Acknowledge how far this process got while it waits for ``before`` (the next
+        tick it steps on): done through the latest tick < ``before``, and taken through
+        the latest tick, whose input it has taken: /clock has reached it and every
+        producer acknowledged it (``Schedule.inputs``). Call it right after taking input:
+        what it took was then in the readers before the acknowledgements it judged by."""
+        if self.is_clock or self._final_sent or self.clock_tick is None:
+            return
+        top = self.clock_tick if self.end_tick is None else min(self.clock_tick,
+                                                                self.end_tick)
+        low = READY if self.acked is None else self.acked
+        for tick in range(top, low, -1):
+            if self._met(self.schedule.inputs(self.me, tick)):
+                done = min(tick, before - 1)
+                if done < 0:
+                    return  # before tick 0 there is nothing to say but "ready"
+                if done > low or tick > (self.taken if self.taken is not None else READY):
+                    self.taken = tick if self.taken is None else max(self.taken, tick)
+                    self.publish(max(done, low))
+                return
 
     def dead_peers(self) -> dict[str, int]:
-        return {p.name: p.dead_at_tick for p in self.peers if p.dead_at_tick is not None}
+        return {p.name: p.dead_at_tick for p in self.peers.values()
+                if p.dead_at_tick is not None}

@@ -28,6 +28,7 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -93,6 +94,31 @@ def base_rate(plan: RuntimePlan) -> Fraction:
     from openral_cfg.runtime.executor import _fraction
 
     return max(_fraction(float(n.params["rate_hz"])) for n in plan.components)
+
+
+def schedule(plan: RuntimePlan, procs: list[tuple[str, tuple[ComponentNode, ...]]]) -> Any:
+    """The lockstep's schedule of these processes (``transport/lockstep.Schedule``): their
+    rates, and the wiring between them, from the plan: who publishes what another reads,
+    how many samples a tick, and how many the reader's DDS history keeps."""
+    from openral_cfg.runtime.executor import _fraction
+    from openral_cfg.transport.dds import reader_depth
+    from openral_cfg.transport.lockstep import Edge, Schedule
+
+    types = {t.name: t.msg_type for t in plan.topics}
+    edges: dict[tuple[str, str, str], Edge] = {}
+    for reader, nodes in procs:
+        for topic in sorted({t for n in nodes for t in n.subscribes}):
+            for writer, wnodes in procs:
+                per_tick = sum(topic in n.publishes for n in wnodes)
+                if writer != reader and per_tick:
+                    edges[(topic, writer, reader)] = Edge(
+                        topic, writer, reader, per_tick, reader_depth(topic, types[topic]))
+    rates = {n: tuple(_fraction(float(c.params["rate_hz"])) for c in nodes)
+             for n, nodes in procs}
+    enders = tuple(n for n, nodes in procs
+                   if any(c.kind == controller_kind.KIND.name for c in nodes))
+    return Schedule([n for n, _ in procs], rates, base_rate(plan), list(edges.values()),
+                    enders)
 
 
 def last_tick(duration_s: float, base_hz: Fraction) -> int:
@@ -162,9 +188,7 @@ class _Node:
         rates = {n: tuple(_fraction(float(c.params["rate_hz"])) for c in nodes)
                  for n, nodes in procs}
         self.rates = rates[kind]
-        self.others = [(n, rates[n]) for n in names if n != kind]
-        # the processes this one waits for within a tick
-        self.before = [(n, rates[n]) for n in names[1:self.index]]
+        self.schedule = schedule(plan, procs)
         self.last = (None if settings.duration_s is None
                      else last_tick(settings.duration_s, self.base_hz))
         self.is_clock = kind == SIM_KIND
@@ -226,9 +250,11 @@ class _Node:
         for node in self.nodes:  # writers exist before the run, so readers can match them
             for topic in node.publishes:
                 bus.open_writer(topic)
-        lock = Lockstep(transport, self.kind, self.base_hz,
-                        self.others if self.is_clock else self.before, self.is_clock,
-                        s.ack_timeout_s, s.clock_timeout_s)
+        lock = Lockstep(transport, self.kind, self.schedule, s.ack_timeout_s,
+                        s.clock_timeout_s)
+        # what the schedule's bound on every reader's history assumes of this process
+        bus.per_tick = {e.topic: e.per_tick for e in self.schedule.edges
+                        if e.writer == self.kind and e.depth is not None}
         self._lock = lock
         unmatched = wait_matched([*bus.readers(), *lock.endpoints()], s.match_timeout_s)
         transport.announce(self.kind)
@@ -257,6 +283,7 @@ class _Node:
             lock.publish(-1)
         self.result["end"] = "running"
         self.result["started_wall"] = time.time()
+        self.result["stepping_cpu_from"] = time.process_time()
         if fault is None:
             fault = self._loop(ex, bus, lock)
         self.result["dead_peers"] = lock.dead_peers()
@@ -277,8 +304,10 @@ class _Node:
         return EXIT_OK, [], ex, bus
 
     def _loop(self, ex: Any, bus: Any, lock: Any) -> Any:
-        from openral_cfg.transport.lockstep import due
+        return (self._clock_loop if self.is_clock else self._node_loop)(ex, bus, lock)
 
+    def _clock_loop(self, ex: Any, bus: Any, lock: Any) -> Any:
+        """The simulator: tick after tick, each once ``Schedule.needs`` is met."""
         tick = -1
         parent = os.getppid()
         while self.last is None or tick < self.last:
@@ -287,55 +316,93 @@ class _Node:
             if os.getppid() != parent:
                 self.result["end"] = "orphaned"
                 return None
-            if self.is_clock:
-                tick += 1
-                if tick > 0:
-                    lock.wait_peers(tick - 1)
-                    asked = lock.end_asked()
-                    if asked is not None and asked <= tick - 1:
-                        # a process asked the run to end after the tick everyone just did
-                        # (its final acknowledgement): step nothing more, and say so
-                        lock.announce_end(tick - 1)
-                        self.last = tick - 1
-                        self.result["ended_early_at"] = float((tick - 1) / self.base_hz)
-                        break
-            else:
-                # The first tick waits as long as start-up may take (the simulator starts
-                # only when every process is ready); later ones the clock timeout.
-                got = lock.wait_clock(tick, self.settings.match_timeout_s if tick < 0
-                                      else None)
-                if lock.end_tick is not None:  # the run ends after that tick
-                    self.last = (lock.end_tick if self.last is None
-                                 else min(self.last, lock.end_tick))
-                if got is None and lock.end_tick is not None and tick >= lock.end_tick:
-                    self.result["ended_early_at"] = float(lock.end_tick / self.base_hz)
-                    return None
-                if got is None:
-                    self.result["end"] = "clock_lost"
-                    return None
-                tick = got if self.last is None else min(got, self.last)
-                self._t = float(tick / self.base_hz)
-                if not due(self.rates, self.base_hz, tick):
-                    self._pump(bus)  # keep input queues short; nothing steps now
-                    continue
-                lock.wait_peers(tick)  # the processes before this one, this tick
-            self._t = float(tick / self.base_hz)
-            self._pump(bus)
-            ex.step_at(tick, self.base_hz)
-            if ex.fault is not None:
-                return ex.fault
-            if self._monitor is not None:  # the grab's referee: after every tick, as in-process
-                self._monitor.tick(self._t)
-            end = self._task_end(ex, tick)
-            if end is not None:
-                self.last = end if self.last is None else min(self.last, end)
-                self.result["ended_early_at"] = float(end / self.base_hz)
-            lock.publish(tick, final=end is not None)
-            self.result["ticks"] += 1
-            self.result["last_tick"] = tick
-            self.result["sim_time"] = self._t
-        if self.is_clock and self.last is not None:
+            tick += 1
+            if tick > 0:
+                lock.wait_needs(tick, on_pass=bus.take)
+                asked = lock.end_asked()
+                if asked is not None and asked <= tick - 1:
+                    # a process asked the run to end after a tick everyone needed has
+                    # done (its final acknowledgement): step nothing more, and say so
+                    lock.announce_end(tick - 1)
+                    self.last = tick - 1
+                    self.result["ended_early_at"] = float((tick - 1) / self.base_hz)
+                    break
+            fault = self._step(ex, bus, lock, tick)
+            if fault is not None:
+                return fault
+        if self.last is not None:
             lock.wait_peers(self.last)  # everyone finished the last tick (bounded)
+        return None
+
+    def _node_loop(self, ex: Any, bus: Any, lock: Any) -> Any:
+        """Any other process: from one tick it steps on to the next (lockstep.py), taking
+        its input and acknowledging its progress while it waits."""
+        sched = self.schedule
+        parent = os.getppid()
+
+        def on_pass(before: int) -> Callable[[], None]:
+            def take() -> None:
+                bus.take(self._t)
+                lock.progress(before)
+            return take
+
+        done = -1  # the last tick this process stepped on or acknowledged (READY first)
+        first = True
+        while True:
+            if os.getppid() != parent:  # as the simulator's loop
+                self.result["end"] = "orphaned"
+                return None
+            if lock.end_tick is not None:  # the run ends after that tick
+                self.last = lock.end_tick if self.last is None else min(self.last,
+                                                                        lock.end_tick)
+            done = max(done, lock.acked if lock.acked is not None else -1)
+            if self.last is not None and done >= self.last:
+                if lock.end_tick is not None and done >= lock.end_tick:
+                    self.result["ended_early_at"] = float(lock.end_tick / self.base_hz)
+                return None
+            tick = sched.next_due(self.kind, done)
+            steps = self.last is None or tick <= self.last
+            if not steps:
+                tick = self.last  # nothing due up to the last tick: acknowledge it
+            # The first tick waits as long as start-up may take (the simulator starts
+            # only when every process is ready); later ones the clock timeout.
+            got = lock.wait_clock(tick, self.settings.match_timeout_s if first else None,
+                                  on_pass(tick))
+            first = False
+            if not got:
+                if lock.end_tick is not None:
+                    continue  # the run ends before that tick: acknowledged up to its end
+                self.result["end"] = "clock_lost"
+                return None
+            needs = None if steps else sched.inputs(self.kind, tick)
+            lock.wait_needs(tick, on_pass=on_pass(tick), needs=needs)
+            if not steps:
+                lock.publish(tick)
+                continue
+            fault = self._step(ex, bus, lock, tick)
+            if fault is not None:
+                return fault
+
+    def _step(self, ex: Any, bus: Any, lock: Any, tick: int) -> Any:
+        """Step ``tick`` on the input stamped up to it, then acknowledge it."""
+        self._t = float(tick / self.base_hz)
+        self._pump(bus)
+        bus.new_tick()
+        t0 = time.monotonic()
+        ex.step_at(tick, self.base_hz)
+        self.result["work_s"] = self.result.get("work_s", 0.0) + time.monotonic() - t0
+        if ex.fault is not None:
+            return ex.fault
+        if self._monitor is not None:  # the grab's referee: after every tick, as in-process
+            self._monitor.tick(self._t)
+        end = self._task_end(ex, tick)
+        if end is not None:
+            self.last = end if self.last is None else min(self.last, end)
+            self.result["ended_early_at"] = float(end / self.base_hz)
+        lock.publish(tick, final=end is not None)
+        self.result["ticks"] += 1
+        self.result["last_tick"] = tick
+        self.result["sim_time"] = self._t
         return None
 
     def _task_end(self, ex: Any, tick: int) -> int | None:
@@ -377,7 +444,7 @@ class _Node:
     def _pump(self, bus: Any) -> None:
         before = bus.received
         known = len(bus.pins.foreign)
-        bus.pump(self._t)
+        bus.pump(self._t, upto=self._t)  # what was written up to this tick, no later
         if len(bus.pins.foreign) != known:  # said at once, in the process's log
             for fw in bus.foreign_writers[known:]:
                 print(f"openral node {self.kind}: foreign writer on {fw['topic']} "
@@ -398,6 +465,16 @@ class _Node:
         if lock is not None:  # however the process ends: whom it dropped, a stopped clock
             r["dead_peers"] = lock.dead_peers()
             r["clock_stall"] = lock.clock_stall
+            r["wait_s"] = round(lock.waited_s, 4)  # blocked in the lockstep's waits
+            r["waited_for_s"] = {n: round(v, 4) for n, v in sorted(lock.blocked_by.items())}
+        with _suppress():  # CPU of this process (all its threads: the renderer's too)
+            import resource
+
+            ru = resource.getrusage(resource.RUSAGE_SELF)
+            r["cpu_s"] = round(ru.ru_utime + ru.ru_stime, 3)
+            if "stepping_cpu_from" in r:  # of it, while stepping
+                r["stepping_cpu_s"] = round(time.process_time()
+                                            - r.pop("stepping_cpu_from"), 3)
         r["last_published_t"] = dict(sorted(self._last_pub.items()))
         r["last_received_t"] = dict(sorted(self._last_recv.items()))
         if bus is not None:
