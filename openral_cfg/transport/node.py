@@ -327,6 +327,11 @@ class _Node:
                     self.last = tick - 1
                     self.result["ended_early_at"] = float((tick - 1) / self.base_hz)
                     break
+            # how far ahead of each process the simulator steps (the report: run-ahead)
+            lead = self.result.setdefault("lead_max", {})
+            for p in lock.peers.values():
+                if p.alive and p.tick is not None and p.tick >= 0:
+                    lead[p.name] = max(lead.get(p.name, 0), tick - p.tick)
             fault = self._step(ex, bus, lock, tick)
             if fault is not None:
                 return fault
