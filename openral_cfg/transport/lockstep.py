@@ -1,45 +1,78 @@
-"""Pacing of a DDS run: lockstep on simulation time, with acknowledgements.
+"""Pacing of a DDS run: lockstep on simulation time, with acknowledgements, in which a
+process runs ahead as far as what it reads allows.
 
 Why lockstep and not a real-time pace: on a loaded 2-core machine the perception
 processes can be several times slower than real time for a while (an OctoMap insert, a
 render); a simulator paced by the wall clock would then run ahead of them and every
 consumer would see fewer, older messages than in-process, so what a run finds would
-depend on the machine's load. Lockstep makes a DDS run see the same message order as the
-in-process schedule (which stays the bit-deterministic reference) at the price of
-speed: no process ever runs more than one tick ahead of another.
+depend on the machine's load. Lockstep makes every process see exactly the messages it
+sees in the in-process schedule (which stays the bit-deterministic reference: within a
+tick, components step in plan order), however the wire and the machine are timed.
 
-The protocol (all topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 2 has it):
+Why it runs ahead: a process need not wait for processes whose output it does not read.
+The simulator steps on while the perception processes work on an older tick, as long as
+the loop that feeds its commands (task, kernel) has done the tick before; they catch up
+on messages that wait for them.
+
+The protocol (all its topics reliable; ``/clock`` is rosgraph_msgs/msg/Clock as ROS 2
+has it; ``Schedule`` is the rule, which every process computes from the plan):
 
 - Processes are ordered as their first component is in the plan (the simulator first).
-  Tick k is sim time k / base_hz, base_hz the plan's highest component rate.
-- The simulator steps tick k, then publishes ``/clock`` = t_k.
-- Every other process p steps tick k when it has seen ``/clock`` >= t_k and the
-  acknowledgement of tick k from every live process before it; it then publishes its
-  own acknowledgement on ``/openral/lockstep/<p>`` (a Clock, t_k). So, within a tick,
-  components step in plan order across processes, as they do in one process.
-- The simulator steps tick k+1 once every live process acknowledged tick k.
-- A process acknowledges only the ticks it steps on (the executor's schedule, which every
-  process computes from the plan), and "acknowledged tick k" means acknowledged the last
-  tick <= k it steps on: a 5 Hz process under a 50 Hz simulator holds nobody up on the
-  nine ticks in ten it has nothing to do (it still takes its input every tick).
-- Before tick 0 each process acknowledges "ready" (sec = -1) once its subscriptions
-  matched, and the simulator starts only when every process is ready (bounded).
+  Tick k is sim time k / base_hz, base_hz the plan's highest component rate. A process
+  steps on the ticks the executor steps one of its components (``due``); it "has done
+  tick k" when it has stepped every such tick <= k.
+- Every sample a process writes has its tick's sim time as DDS source timestamp. A process
+  delivers to its components, before it steps tick k, exactly the samples stamped <= t_k
+  (``DdsBus.pump``); later ones stay queued in the process for later ticks.
+- The simulator steps tick k, then publishes ``/clock`` = t_k (its own acknowledgement).
+- Every other process p acknowledges on ``/openral/lockstep/<p>`` (a Clock): the tick d it
+  has done, with, as the sample's source timestamp, the tick a >= d through which it has
+  *taken* its input (every sample of every producer stamped <= t_a is in the process, not
+  in a DDS history). It acknowledges while it waits too, whenever d or a advance, so "done"
+  covers the ticks it has nothing due on, and a process acknowledges a tick only once it
+  saw what ``Schedule.inputs`` asks for that tick and then took its input.
+- Its input of tick k: ``/clock`` >= t_k, and every *producer* (a process that publishes
+  a topic p subscribes to, from the plan's wiring) done with tick k if it comes before p
+  in plan order, with tick k - 1 if it comes after (within a tick, plan order). Nothing
+  else: a process waits for no peer whose output it does not read. Since a producer's
+  acknowledgement of k is written after its samples of k, and Cyclone delivers a
+  participant's samples to another over one loopback socket in the order written (the
+  design this relies on since the first lockstep), the samples are in p's readers once p
+  has the acknowledgement.
+- Before p steps tick k and writes its samples (``Schedule.outputs``, ``holds``): every
+  reader before p in plan order has done k (it steps first within the tick, so it must
+  not find p's sample of k in its input of k: a feedback edge); and every reader has
+  *taken* enough that no DDS history can overflow: a reader whose history keeps D samples
+  of a topic that p writes n of a tick must have taken p's ticks up to the
+  (D // n + 1)-th latest one p steps on at or before k (the bounded lead: a dropped sample
+  would make the run nondeterministic). ``DdsBus`` refuses a component that writes more
+  than its share in one tick. /tf_static is exempt: every sample carries the whole set.
+- The simulator steps tick k+1 once the processes it reads (the kernel's commands: so the
+  task before it too) and every process that may end the run (the task controller) have
+  done tick k, the readers of its topics have taken enough (above), and nobody is more
+  than ``lead`` ticks behind (the plan's longest period).
+- Before tick 0 each process acknowledges "ready" (sec = -1, no taken tick) once its
+  subscriptions matched, and the simulator starts only when every process is ready
+  (bounded).
 - Ending before the duration (the grab task finished, ``openral node --end-with-task``):
   a process's *final* acknowledgement of tick k asks the run to end after tick k. It is
-  the acknowledgement itself, mirrored below -1 s (sec = -2 - s_k, nanosec = ns_k), so it
-  travels in the one reliable stream the simulator already waits on, and the simulator
-  knows it before it would step tick k+1: the end tick is the same however the wire is
-  timed. The simulator then steps nothing more and publishes ``/openral/lockstep/end`` =
-  t_k (reliable, latched); every other process reads it and ends once it has stepped
-  tick k. A final acknowledgement of a tick the process has nothing due on up to (the
-  next tick it would step is later) is truthful: it acknowledges every tick up to k.
+  the acknowledgement itself, mirrored below -1 s (sec = -2 - s_k, nanosec = ns_k), and
+  its last one, so it travels in the one reliable stream the simulator already waits on,
+  and the simulator (which waits for every such process to have done k before k+1) knows
+  it before it would step tick k+1: the end tick is the same however the wire is timed.
+  The simulator then steps nothing more and publishes ``/openral/lockstep/end`` = t_k
+  (reliable, latched); every other process reads it and ends once it has done tick k. A
+  final acknowledgement of a tick the process has nothing due on up to (the next tick it
+  would step is later) is truthful: it has done every tick up to k.
 
 Fail closed: a process whose acknowledgement has not advanced for ``ack_timeout_s``
-(wall) is declared dead by whoever waits for it and no longer waited for; the run goes
-on without it (the kernel then judges its inputs stale by sim time), and the run's end is
-a fault (OR544, exit 3), even if the process comes back. A clock that stands still for
-longer than ``ack_timeout_s`` is recorded the same way (the simulator stalled). A process that sees
-no new ``/clock`` for ``clock_timeout_s`` ends: the simulator is gone, nothing steps, the
+(wall) while another waits for it (as done or as taken) is declared dead by that waiter
+and no longer waited for; the run goes on without it (the kernel then judges its inputs
+stale by sim time), and the run's end is a fault (OR544, exit 3), even if the process
+comes back. The simulator waits for every process at least every ``lead`` ticks, so a
+silent process is found wherever it sits. A clock that stands still for longer than
+``ack_timeout_s`` is recorded the same way (the simulator stalled). A process that sees no
+new ``/clock`` for ``clock_timeout_s`` ends: the simulator is gone, nothing steps, the
 kernel forwards nothing.
 """
 

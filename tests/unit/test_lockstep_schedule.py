@@ -6,16 +6,17 @@ to have a feedback edge, a depth-1 reader and a short lead. Pure: no DDS."""
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
-from conftest import ROBOTS_DIR as ROBOTS
-from conftest import SCENES_DIR as SCENES
 
 from openral_cfg.commands.flags import LaunchFlags
 from openral_cfg.compose import compile_robot
 from openral_cfg.transport.lockstep import READY, Edge, Schedule
 from openral_cfg.transport.node import processes, schedule
 
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS, SCENES = ROOT / "robots", ROOT / "scenes"
 SIM, OCT, VOX, DET, WS, TASK, KER = ("mujoco_sim", "octomap_server", "voxel_bridge",
                                      "object_detector", "world_state", "task_controller",
                                      "safety_kernel")
