@@ -371,6 +371,8 @@ class Lockstep:
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
         self.waited_s = 0.0  # wall time spent in the waits (the run's report: wait vs work)
         self.blocked_by: dict[str, float] = {}  # peer -> wall s waited for it ("clock")
+        self.passes = 0  # waits (wake-ups) so far
+        self.sent = 0  # acknowledgements sent so far
 
     def endpoints(self) -> list[Any]:
         readers = [p.reader for p in self.peers.values()]
@@ -399,6 +401,7 @@ class Lockstep:
         # stamped (source timestamp) with the tick's own time, as every sample of a node
         self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)), stamp)
         self.acked = tick
+        self.sent += 1
 
     def announce_end(self, tick: int) -> None:
         """The simulator: the run ends after ``tick`` (every other process reads it)."""
@@ -485,6 +488,7 @@ class Lockstep:
                       flush=True)
 
     def _wait(self) -> None:
+        self.passes += 1
         t0 = time.monotonic()
         # Woken by any acknowledgement, /clock or the end: the 50 ms only bound a pass
         # (the silence timeouts are checked once per pass).

@@ -201,6 +201,7 @@ class _Node:
         self._monitor: Any = None  # --grab, the simulator's process: the referee
         self._last_pub: dict[str, float] = {}
         self._last_recv: dict[str, float] = {}
+        self._foreign_said = 0
 
     def run(self) -> tuple[int, list[Diagnostic]]:
         code, found = EXIT_FAULT, []
@@ -318,7 +319,9 @@ class _Node:
                 return None
             tick += 1
             if tick > 0:
-                lock.wait_needs(tick, on_pass=bus.take)
+                # (its input is the kernel's, which cannot be ahead of it: taken at the
+                # step, as a foreign writer's first sample is judged then)
+                lock.wait_needs(tick)
                 asked = lock.end_asked()
                 if asked is not None and asked <= tick - 1:
                     # a process asked the run to end after a tick everyone needed has
@@ -348,6 +351,7 @@ class _Node:
         def on_pass(before: int) -> Callable[[], None]:
             def take() -> None:
                 bus.take(self._t)
+                self._said_foreign(bus)
                 lock.progress(before)
             return take
 
@@ -448,16 +452,22 @@ class _Node:
 
     def _pump(self, bus: Any) -> None:
         before = bus.received
-        known = len(bus.pins.foreign)
         bus.pump(self._t, upto=self._t)  # what was written up to this tick, no later
-        if len(bus.pins.foreign) != known:  # said at once, in the process's log
+        self._said_foreign(bus)
+        for topic, n in bus.received.items():
+            if n != before.get(topic, 0):
+                self._last_recv[topic] = self._t
+
+    def _said_foreign(self, bus: Any) -> None:
+        """Each foreign writer the bus found since the last call, said at once in the
+        process's log."""
+        known = self._foreign_said
+        if len(bus.pins.foreign) != known:
             for fw in bus.foreign_writers[known:]:
                 print(f"openral node {self.kind}: foreign writer on {fw['topic']} "
                       f"({fw['guid']}) at t={self._t:.3f} s: its samples dropped, the topic "
                       "held", file=sys.stderr, flush=True)
-        for topic, n in bus.received.items():
-            if n != before.get(topic, 0):
-                self._last_recv[topic] = self._t
+            self._foreign_said = len(bus.pins.foreign)
 
     def _published(self, topic: str, msg: Any) -> None:
         self._last_pub[topic] = self._t
@@ -472,6 +482,7 @@ class _Node:
             r["clock_stall"] = lock.clock_stall
             r["wait_s"] = round(lock.waited_s, 4)  # blocked in the lockstep's waits
             r["waited_for_s"] = {n: round(v, 4) for n, v in sorted(lock.blocked_by.items())}
+            r["lockstep_passes"], r["lockstep_sent"] = lock.passes, lock.sent
         with _suppress():  # CPU of this process (all its threads: the renderer's too)
             import resource
 

@@ -5,7 +5,9 @@
   same log times as the in-process run's bag of the same plan and seed. No difference is
   allowed: the lockstep runs the in-process schedule, every node stamps each sample with
   its tick's sim time, and the run waits for its recorder to have every sample the
-  processes counted (the last tick included) before it closes the bag.
+  processes counted (the last tick included) before it closes the bag. Also with world
+  state held back (SIGSTOP for 0.8 s): the simulator runs ahead of it as far as its
+  bound allows (at least 5 ticks, never more than 10), and the bag is still the same.
 - `openral record` started before `openral run --transport dds` on the same domain
   records the whole run, and its bag (stopped by SIGINT) reads back with rosbags: every
   topic with the run's own published count, /clock one per tick without a gap.
@@ -65,7 +67,14 @@ def _log(bag: Path) -> dict[str, list[int]]:
     return dict(out)
 
 
-def test_a_dds_runs_bag_equals_the_in_process_runs_bag(tmp_path: Path) -> None:
+# None: as it runs; else (process, sim time, wall s): SIGSTOP it then, SIGCONT after, so
+# the simulator runs ahead of it as far as its bound lets it (transport/lockstep.py).
+STALLS = [None, ("world_state", 1.0, 0.8)]
+
+
+@pytest.mark.parametrize("stall", STALLS, ids=["as-it-runs", "world-state-held-back"])
+def test_a_dds_runs_bag_equals_the_in_process_runs_bag(
+        tmp_path: Path, stall: tuple[str, float, float] | None) -> None:
     plan = main_plan()
     inproc_bag, dds_bag = tmp_path / "inproc", tmp_path / "dds"
     inproc = run_plan(plan, RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
@@ -76,10 +85,20 @@ def test_a_dds_runs_bag_equals_the_in_process_runs_bag(tmp_path: Path) -> None:
         dds = run_dds(plan, DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
                                            duration_s=DURATION, recall="mug",
                                            domain_id=lease.domain_id, wall_budget_s=300,
-                                           record=dds_bag))
+                                           record=dds_bag, stall_at=stall,
+                                           log_dir=tmp_path / "logs"))
     finally:
         lease.release()
     assert dds.exit_code == 0, dds.diagnostics
+    # The run-ahead: the simulator was never more than its lead (10 ticks, the longest
+    # period) past anyone's done tick; held back, world state was left behind by at
+    # least the 5 ticks its /tf history allows untaken (and that bag is the same too).
+    sim = json.loads((tmp_path / "logs" / "mujoco_sim.result.json").read_text())
+    lead = sim["lead_max"]
+    assert len(lead) == 6  # every other process
+    assert all(0 <= v <= 10 for v in lead.values()), lead
+    if stall is not None:
+        assert lead[stall[0]] >= 5, lead
     assert dds.diagnostics == [], dds.diagnostics  # no OR548: nothing missing
     assert dds.report is not None and dds.report.dds is not None
     assert all(pid_gone(p.pid) for p in dds.report.dds.processes)
