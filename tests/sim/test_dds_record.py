@@ -124,6 +124,43 @@ def test_a_dds_runs_bag_equals_the_in_process_runs_bag(
     assert dds.report.recording.messages == {t: len(v) for t, v in b.items()}
 
 
+def _messages(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """Each channel's (log time, CDR bytes), sorted."""
+    files = sorted(bag.glob("*.mcap"))
+    out: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
+    with files[0].open("rb") as fh:
+        for _, ch, msg in make_reader(fh).iter_messages(log_time_order=False):
+            out[ch.topic].append((msg.log_time, bytes(msg.data)))
+    return {t: sorted(v) for t, v in out.items()}
+
+
+def test_holding_processes_back_changes_no_byte_of_the_dds_runs_bag(tmp_path: Path) -> None:
+    """The run-ahead is deterministic in what each process sees: with the detector held
+    back (SIGSTOP 0.8 s; world state waits for it, the simulator runs ahead of both to its
+    bound), every message of every topic is the same, byte for byte, as in a run that
+    nobody held back."""
+    plan = main_plan()
+    bags = {}
+    for name, stall in (("free", None), ("held", ("object_detector", 1.0, 0.8))):
+        lease = lease_domain_id()
+        try:
+            out = run_dds(plan, DdsRunSettings(robots_dir=ROBOTS, scenes_dir=SCENES,
+                                               duration_s=DURATION, recall="mug",
+                                               domain_id=lease.domain_id, wall_budget_s=300,
+                                               record=tmp_path / name, stall_at=stall,
+                                               log_dir=tmp_path / f"{name}-logs"))
+        finally:
+            lease.release()
+        assert out.exit_code == 0 and out.diagnostics == [], out.diagnostics
+        bags[name] = _messages(tmp_path / name)
+    lead = json.loads((tmp_path / "held-logs" / "mujoco_sim.result.json").read_text())
+    assert lead["lead_max"]["object_detector"] >= 5, lead["lead_max"]
+    assert set(bags["free"]) == set(bags["held"])
+    for topic, got in bags["free"].items():
+        assert got == bags["held"][topic], topic
+    assert len(bags["held"]["/openral/world_state/detected_objects"]) > 5  # not vacuous
+
+
 def _read_until(proc: subprocess.Popen[bytes], needle: bytes, timeout_s: float) -> bytes:
     """stderr of ``proc`` up to the line holding ``needle`` (bounded)."""
     assert proc.stderr is not None

@@ -91,3 +91,46 @@ def test_tf_static_sample_carries_every_static_frame(plan: RuntimePlan,
     assert wait_until(lambda: bool(got.extend(late.take()) or
                                    (got and len(got[-1].transforms) == 2)), 10)
     assert sorted(t.child_frame_id for t in got[-1].transforms) == ["cam", "odom"]
+
+
+def test_a_sample_is_delivered_at_its_tick_not_before(plan: RuntimePlan,
+                                                      transport: DdsTransport) -> None:
+    """The run-ahead (transport/lockstep.py): a writer may be ahead of its reader, so the
+    reader's bus delivers before tick k exactly the samples stamped up to t_k; a later
+    one is taken off the DDS reader (its history free again) and kept for later."""
+    sim_bus = DdsBus(transport, plan)
+    sub = sim_bus.subscribe(CMD, "mujoco_sim")
+    kernel_type, _ = wire.encode(_command(0))
+    kernel = transport.publisher(CMD, kernel_type)
+    assert wait_until(lambda: kernel.matched() > 0, 10)
+    for i in (1, 2, 3):  # written at ticks 1, 2, 3 of 50 Hz
+        kernel.publish(wire.encode(_command(i))[1], round(0.02 * i * 1e9))
+    taken = [0]
+    assert wait_until(lambda: bool(taken.__setitem__(0, taken[0] + sim_bus.take()))
+                      or taken[0] >= 3, 10)
+    assert sim_bus.readers()[0].take_with_writers() == []  # nothing left in DDS
+    sim_bus.pump(upto=0.0)
+    assert sub.drain() == [] and sim_bus.received == {}
+    sim_bus.pump(upto=0.04)  # tick 2: the samples of ticks 1 and 2, in order
+    got = sub.drain()
+    assert [round(c.stamp, 3) for c in got] == [0.02, 0.04]
+    assert sim_bus.received == {CMD: 2} and sim_bus.latest(CMD).stamp == got[-1].stamp
+    sim_bus.pump(upto=0.06)
+    assert [round(c.stamp, 3) for c in sub.drain()] == [0.06]
+    sim_bus.pump()  # no bound: everything (nothing left)
+    assert sub.drain() == []
+
+
+def test_a_process_writing_more_than_its_share_in_a_tick_is_refused(
+        plan: RuntimePlan, transport: DdsTransport) -> None:
+    """The lockstep's bound on every reader's history assumes at most ``per_tick`` samples
+    of a topic from a process in one tick: the next one raises (the component faults)."""
+    bus = DdsBus(transport, plan)
+    bus.per_tick = {CMD: 1}
+    bus.new_tick()
+    bus.publish(CMD, _command(1))
+    with pytest.raises(RuntimeError, match="sample 2 in one tick"):
+        bus.publish(CMD, _command(2))
+    bus.new_tick()
+    bus.publish(CMD, _command(3))  # a new tick: its own share
+    assert bus.published == {CMD: 2}
