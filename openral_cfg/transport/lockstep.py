@@ -366,7 +366,8 @@ class Lockstep:
         self.clock_tick: int | None = None
         self.end_tick: int | None = None  # the run ends after this tick (announced or asked)
         self.acked: int | None = None  # this process's last acknowledgement (not the clock)
-        self.taken: int | None = None  # it took its input through this tick (acknowledged)
+        self.taken: int | None = None  # it took its input through this tick
+        self._taken_sent = READY  # the taken tick of its last acknowledgement
         self._final_sent = False
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
         self.waited_s = 0.0  # wall time spent in the waits (the run's report: wait vs work)
@@ -402,6 +403,8 @@ class Lockstep:
         self._out.publish(self._clock_cls(clock=self._time_cls(sec=sec, nanosec=ns)), stamp)
         self.acked = tick
         self.sent += 1
+        if tick >= 0 and not self.is_clock:
+            self._taken_sent = at  # type: ignore[assignment]
 
     def announce_end(self, tick: int) -> None:
         """The simulator: the run ends after ``tick`` (every other process reads it)."""
@@ -588,8 +591,11 @@ class Lockstep:
                 done = min(tick, before - 1)
                 if done < 0:
                     return  # before tick 0 there is nothing to say but "ready"
-                if done > low or tick > (self.taken if self.taken is not None else READY):
-                    self.taken = tick if self.taken is None else max(self.taken, tick)
+                self.taken = tick if self.taken is None else max(self.taken, tick)
+                # Said when it is news: a tick done, or input taken 2 past the tick done
+                # (a process that steps every tick would otherwise send two a tick, one
+                # nobody waits for: its taken is never what holds anyone up).
+                if done > low or (self.taken > self._taken_sent and self.taken - done >= 2):
                     self.publish(max(done, low))
                 return
 
