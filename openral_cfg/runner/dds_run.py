@@ -460,8 +460,9 @@ def stalled_process(procs: list[tuple[str, Any]], results: dict[str, dict[str, A
                     base_hz: Any) -> tuple[str, float, str] | None:
     """The process that stalled while alive, if one did: (name, sim time, how).
 
-    A process waits only for the ones before it in plan order (and the simulator for all),
-    so when one stalls, the ones after it stall behind it and may be dropped at the same
+    A process waits for the producers of what it reads (and the simulator for the loop
+    that feeds its commands, and within its lead for everyone: transport/lockstep.py), so
+    when one stalls, those that read it stall behind it and may be dropped at the same
     tick: the culprit is the earliest dropped, in tick and then plan order. A clock that
     stood still while nobody was dropped is the simulator's own stall.
 

@@ -5,7 +5,9 @@ Order, as in-process and for the same reason: the plan is verified by the very f
 `openral run` uses (``compiler.verify.verify``: hash, posture, wiring, topic table) before
 anything is built; the kernel starts only with the token that verification issued.
 The components are built by the same registry with the same ports; only the bus under
-the ports is DDS (``transport/dds_bus.py``). Pacing is ``runtime/lockstep.py``.
+the ports is DDS (``transport/dds_bus.py``). Pacing is ``transport/lockstep.py``: a
+process steps a tick once the producers of what it reads have, and runs ahead of the
+others.
 
 The process ends by itself: after the last tick (0), when its clock stops (4), when a
 component faults (3), or on SIGTERM (the run stopping it; 143). In every case it writes
