@@ -16,6 +16,9 @@ KERNEL_COMMAND = "/openral/kernel/joint_command"  # the only command the simulat
 KERNEL_STATUS = "/openral/kernel/status"
 OCTREE = "/openral/octomap/octree"
 WORLD_VOXELS = "/openral/world_voxels"
+# The octree projected to the floor, map frame: seen free / occupied / unknown cells (the
+# grab task plans its base on it; the real octomap_server publishes ``projected_map``).
+PROJECTED_MAP = "/openral/octomap/projected_map"
 DETECTIONS = "/openral/perception/objects"
 WORLD_OBJECTS = "/openral/world_state/detected_objects"
 # The grab task's grasp declaration (only in a plan whose kernel has the grasp exclusion).
@@ -71,6 +74,7 @@ POINT_CLOUD2_MSG = "sensor_msgs/msg/PointCloud2"
 SEGMENTATION_MSG = "openral_msgs/msg/LabelledSegmentation"
 OCTOMAP_MSG = "octomap_msgs/msg/Octomap"
 VOXEL_GRID_MSG = "openral_msgs/msg/VoxelGrid"
+OCCUPANCY_GRID_MSG = "nav_msgs/msg/OccupancyGrid"
 DETECTION2D_ARRAY_MSG = "vision_msgs/msg/Detection2DArray"
 WORLD_OBJECTS_MSG = "openral_msgs/msg/WorldObjects"
 DIAGNOSTIC_ARRAY_MSG = "diagnostic_msgs/msg/DiagnosticArray"

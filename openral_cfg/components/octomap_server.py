@@ -16,17 +16,24 @@ the cell is no longer occupied, but it is not declared free either, and real geo
 that keeps being hit reappears as soon as it has an occupied neighbour. Neighbour tests
 are vectorised over integer cell keys.
 
-Publishes an ``OctreeHandle`` on ``octree_topic`` after every tick that inserted a cloud.
+Publishes an ``OctreeHandle`` on ``octree_topic`` after every tick that inserted a cloud,
+and the octree projected to the floor (``OccupancyGrid``, perception/projected_map.py) on
+``projected_map_topic`` with the first update and then at most every
+``projected_period_s`` of the clouds' stamps (sim time: the run stays deterministic).
+Its extent is the octree's known extent (``getMetricMin/Max``), its z range the band.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pyoctomap
 
-from openral_cfg.contracts.messages import OctreeHandle, PointCloud
+from openral_cfg.contracts.messages import OccupancyGrid, OctreeHandle, PointCloud
 from openral_cfg.geometry import transform_points
 from openral_cfg.kinds.octomap_server import OctomapServerParams
+from openral_cfg.perception.projected_map import project_tree
 from openral_cfg.perception.voxels import expand_leaves, occupied_leaves
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
@@ -82,6 +89,10 @@ class OctomapServer(Component[OctomapServerParams]):
         self._clouds = self.ports.subscribe(self.params.cloud_topic)
         self._tf = self.ports.tf_listener()
         self._octree = self.ports.publisher(self.params.octree_topic)
+        self._projected = self.ports.publisher(self.params.projected_map_topic)
+        self._projected_at: float | None = None
+        self.projected_s = 0.0  # wall time spent projecting (the cost, not a decision)
+        self.projected_n = 0
         self.n_updates = 0
         self.dropped = 0
         self.speckles_removed = 0
@@ -134,3 +145,20 @@ class OctomapServer(Component[OctomapServerParams]):
                 stamp=self.last_stamp, frame_id=self.params.map_frame,
                 resolution=self.params.resolution, tree=self.tree,
                 occupied_centres=centres, occupied_sizes=sizes))
+            p = self.params
+            if self._projected_at is None \
+                    or self.last_stamp - self._projected_at >= p.projected_period_s - 1e-9:
+                self._projected_at = self.last_stamp
+                self._projected.publish(self.project())
+
+    def project(self) -> OccupancyGrid:
+        """The tree as it is now, projected to the floor (perception/projected_map.py)."""
+        p = self.params
+        started = time.perf_counter()
+        origin, cells = project_tree(self.tree, p.resolution, p.projected_z_min_m,
+                                     p.projected_z_max_m, p.projected_free_z_max_m)
+        self.projected_s += time.perf_counter() - started
+        self.projected_n += 1
+        assert self.last_stamp is not None
+        return OccupancyGrid(stamp=self.last_stamp, frame_id=p.map_frame, origin=origin,
+                             resolution=p.resolution, cells=cells)

@@ -118,6 +118,20 @@ class VoxelGrid:
 
 
 @dataclass(frozen=True)
+class OccupancyGrid:
+    """A map-frame 2-D grid (nav_msgs/OccupancyGrid): cell (i, j) spans
+    origin + (i, j)·resolution to origin + (i+1, j+1)·resolution; ``cells`` is int8 of
+    shape (nx, ny): -1 unknown, 0 free, 100 occupied (perception/projected_map.py). On
+    the wire ``data`` is row-major with x fastest (index i + j·width), width = nx."""
+
+    stamp: float
+    frame_id: str
+    origin: np.ndarray  # (2,) min corner (x, y); the grid is axis-aligned, z = 0
+    resolution: float
+    cells: np.ndarray  # (nx, ny) int8
+
+
+@dataclass(frozen=True)
 class Detection2D:
     label: str
     confidence: float
@@ -215,6 +229,7 @@ WIRE_TYPE: dict[type, str] = {
     Segmentation: T.SEGMENTATION_MSG,
     OctreeHandle: T.OCTOMAP_MSG,
     VoxelGrid: T.VOXEL_GRID_MSG,
+    OccupancyGrid: T.OCCUPANCY_GRID_MSG,
     Detections: T.DETECTION2D_ARRAY_MSG,
     WorldObjects: T.WORLD_OBJECTS_MSG,
     KernelStatus: T.DIAGNOSTIC_ARRAY_MSG,

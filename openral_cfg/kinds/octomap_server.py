@@ -35,6 +35,16 @@ class OctomapServerParams(Params):
     sensor_frame: RosName
     cloud_topic: Topic
     octree_topic: Topic = T.OCTREE
+    # The octree projected to the floor (perception/projected_map.py), map frame: occupied
+    # where an occupied leaf is in [projected_z_min_m, projected_z_max_m], free where free
+    # leaves cover [projected_z_min_m, projected_free_z_max_m] and nothing is occupied,
+    # unknown elsewhere. Published with the first update and then at most every
+    # projected_period_s of sim time (stamps, not the wall clock).
+    projected_map_topic: Topic = T.PROJECTED_MAP
+    projected_period_s: Annotated[float, Field(gt=0, le=60)] = 0.5
+    projected_z_min_m: Annotated[float, Field(ge=0, le=3)] = 0.06
+    projected_z_max_m: Annotated[float, Field(gt=0, le=3)] = 1.55
+    projected_free_z_max_m: Annotated[float, Field(gt=0, le=3)] = 0.30
 
 
 if TYPE_CHECKING:
@@ -61,7 +71,8 @@ def build(inputs: NodeInputs) -> OctomapServerParams:
 
 
 def ports(p: OctomapServerParams) -> Ports:
-    return ((p.octree_topic, T.OCTOMAP_MSG),), ((p.cloud_topic, T.POINT_CLOUD2_MSG), *T.TF_IN)
+    return (((p.octree_topic, T.OCTOMAP_MSG), (p.projected_map_topic, T.OCCUPANCY_GRID_MSG)),
+            ((p.cloud_topic, T.POINT_CLOUD2_MSG), *T.TF_IN))
 
 
 # The real ROS 2 node a plan's `implementation: ros2` octomap_server launches.

@@ -68,13 +68,18 @@ def _octomap_node(plan: RuntimePlan, c: ComponentNode) -> RosNode:
         "sensor_model.min": float(p["clamping_min"]),
         "sensor_model.max": float(p["clamping_max"]),
         "filter_speckles": bool(p["speckle_filter"]),
+        # projected_map's z range (the real node marks a cell free where any free leaf of
+        # the range projects, not only where the low slab is covered: docs/perception.md).
+        "occupancy_min_z": float(p["projected_z_min_m"]),
+        "occupancy_max_z": float(p["projected_z_max_m"]),
     }
     return RosNode(
         package=ROS2_PACKAGE,
         executable=ROS2_EXECUTABLE,
         name=c.name,
         parameters=parameters,
-        remappings=(("cloud_in", p["cloud_topic"]), ("octomap_binary", p["octree_topic"])),
+        remappings=(("cloud_in", p["cloud_topic"]), ("octomap_binary", p["octree_topic"]),
+                     ("projected_map", p["projected_map_topic"])),
     )
 
 

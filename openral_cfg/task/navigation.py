@@ -15,8 +15,10 @@ has never seen are free (OctoMap's view), but a path never leaves the mapped box
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -228,3 +230,304 @@ def _segment_free(omap: ObstacleMap, fp: Footprint, p: tuple[float, float, float
     k = max(math.ceil(d / (omap.resolution / 2)), 1)
     return all(fp.free(omap, p[0] + (q[0] - p[0]) * u, p[1] + (q[1] - p[1]) * u, p[2])
                for u in np.linspace(0.0, 1.0, k + 1))
+
+
+# -- SE(2) lattice planning on the map of seen space (issue 17, part 2) ---------------------
+
+def traversable_mask(cells: np.ndarray, own: np.ndarray | None = None) -> np.ndarray:
+    """Where the base may be: cells seen free (0 in an OccupancyGrid), and the cells the
+    robot itself covers or has covered (``own``: it stands or stood there), unless seen
+    occupied. Unknown (-1) and occupied (100) cells are blocked."""
+    ok = cells == 0
+    if own is not None:
+        ok |= own & (cells != 100)
+    return ok
+
+
+def _kernel(fp: Footprint, res: float, yaws: np.ndarray) -> np.ndarray:
+    """(k, 2) integer cell offsets whose centres, relative to the centre of the pose's
+    cell, lie inside the grown rectangle at any of ``yaws``."""
+    m = fp.margin + fp.sweep
+    reach = math.ceil(fp.corner_radius() / res) + 1
+    d = np.arange(-reach, reach + 1)
+    di, dj = np.meshgrid(d, d, indexing="ij")
+    pts = np.stack([di.ravel(), dj.ravel()], axis=1)
+    xy = pts * res
+    inside = np.zeros(len(pts), dtype=bool)
+    for yaw in yaws:
+        c, s = math.cos(float(yaw)), math.sin(float(yaw))
+        lx = xy[:, 0] * c + xy[:, 1] * s
+        ly = -xy[:, 0] * s + xy[:, 1] * c
+        inside |= ((lx >= fp.min_xy[0] - m) & (lx <= fp.max_xy[0] + m)
+                   & (ly >= fp.min_xy[1] - m) & (ly <= fp.max_xy[1] + m))
+    return pts[inside]
+
+
+def _dilate(blocked: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """out[i, j] = any blocked[i + di, j + dj] over the offsets; outside the grid counts
+    as blocked (a base pose may not reach past what is mapped)."""
+    nx, ny = blocked.shape
+    pad = int(np.abs(offsets).max()) if len(offsets) else 0
+    big = np.ones((nx + 2 * pad, ny + 2 * pad), dtype=bool)
+    big[pad:pad + nx, pad:pad + ny] = blocked
+    out = np.zeros((nx, ny), dtype=bool)
+    for di, dj in offsets:
+        out |= big[pad + di:pad + di + nx, pad + dj:pad + dj + ny]
+    return out
+
+
+Pose = tuple[float, float, float]
+
+
+class Lattice:
+    """x, y, yaw lattice A* (Dijkstra from the start, shared by every goal of one plan)
+    over a traversable mask in the map frame.
+
+    States are cell centres at ``n_headings`` headings. Moves: to any of the 8 neighbour
+    cells at the same heading (the base is holonomic: forward, back, sideways and the
+    diagonals), and one heading step either way in place. Why no pose between two
+    checked ones touches a blocked cell (the module doc's rule, restated): a state is free
+    iff no blocked cell centre lies inside the footprint grown by ``margin`` (at least half
+    a cell's diagonal, so a blocked cell outside it cannot touch the rectangle) and by
+    ``sweep``; a translation is at most a cell diagonal long, so every pose on it lies
+    within ``res·√½ <= sweep`` of one of its two checked ends; a heading step is checked
+    with the union of the footprints at yaws ``sweep / corner radius`` apart over the
+    step (a point at most the corner radius from the centre moves at most ``sweep``
+    between two of them). The exact start and goal join the lattice by a straight move
+    inside their cell and a turn at its centre, sampled the same way. Blocked = not
+    traversable: unknown and occupied cells (``traversable_mask``), and everything outside
+    the grid. Footprint tests are cached per heading as one dilation of the blocked cells.
+    """
+
+    def __init__(self, traversable: np.ndarray, origin_xy: np.ndarray, resolution: float,
+                 fp: Footprint, n_headings: int = 16, turn_cost_m_per_rad: float = 0.3):
+        self.ok = np.asarray(traversable, dtype=bool)
+        self.blocked = ~self.ok
+        self.origin = np.asarray(origin_xy, dtype=float)
+        self.res = float(resolution)
+        self.fp = fp
+        self.n = n_headings
+        self.dyaw = 2 * math.pi / n_headings
+        self.turn_cost = turn_cost_m_per_rad
+        self.yaw_step = fp.sweep / fp.corner_radius() if fp.sweep > 0 else 0.05
+        self._state: dict[int, np.ndarray] = {}
+        self._turn: dict[int, np.ndarray] = {}
+        idx = np.argwhere(self.blocked)
+        self.points = self.origin + (idx + 0.5) * self.res  # blocked cell centres
+        self._reach: tuple[tuple[int, int, int], dict, dict] | None = None
+
+    # -- tests ----------------------------------------------------------------------------
+    def state_blocked(self, h: int) -> np.ndarray:
+        h %= self.n
+        if h not in self._state:
+            self._state[h] = _dilate(self.blocked, _kernel(self.fp, self.res,
+                                                           np.array([h * self.dyaw])))
+        return self._state[h]
+
+    def turn_blocked(self, h: int) -> np.ndarray:
+        """Blocked for the heading step h -> h + 1 (and back) at a cell."""
+        h %= self.n
+        if h not in self._turn:
+            k = max(math.ceil(self.dyaw / self.yaw_step), 1)
+            yaws = h * self.dyaw + self.dyaw * np.linspace(0.0, 1.0, k + 1)
+            self._turn[h] = _dilate(self.blocked, _kernel(self.fp, self.res, yaws))
+        return self._turn[h]
+
+    def inside(self, x: float, y: float) -> bool:
+        """The grown rectangle at (x, y) lies inside the grid at every yaw."""
+        r = self.fp.corner_radius()
+        hi = self.origin + np.asarray(self.ok.shape) * self.res
+        return bool(self.origin[0] + r <= x <= hi[0] - r and self.origin[1] + r <= y <= hi[1] - r)
+
+    def hits(self, x: float, y: float, yaw: float) -> int:
+        """Blocked cell centres inside the grown rectangle at an exact pose, counting the
+        grid's outside as blocked."""
+        n = int(self.fp.hits(self.points, x, y, yaw).sum()) if len(self.points) else 0
+        return n if self.inside(x, y) else n + 1
+
+    def pose_free(self, x: float, y: float, yaw: float) -> bool:
+        return self.hits(x, y, yaw) == 0
+
+    def cell(self, x: float, y: float) -> tuple[int, int]:
+        i, j = np.floor((np.array([x, y]) - self.origin) / self.res).astype(int)
+        return int(i), int(j)
+
+    def centre(self, i: int, j: int) -> tuple[float, float]:
+        c = self.origin + (np.array([i, j]) + 0.5) * self.res
+        return float(c[0]), float(c[1])
+
+    def _samples(self, p: Pose, q: Pose) -> list[Pose]:
+        """Poses along a straight move (same yaw) or a turn in place, sampled as the
+        class doc says (every half cell; every yaw_step)."""
+        d = math.hypot(q[0] - p[0], q[1] - p[1])
+        k = max(math.ceil(d / (self.res / 2)), math.ceil(abs(q[2] - p[2]) / self.yaw_step), 1)
+        return [(p[0] + (q[0] - p[0]) * u, p[1] + (q[1] - p[1]) * u, p[2] + (q[2] - p[2]) * u)
+                for u in np.linspace(0.0, 1.0, k + 1)]
+
+    def segment_free(self, p: Pose, q: Pose, leaving: bool = False) -> bool:
+        """Every sampled pose free; ``leaving``: from a start that already covers blocked
+        cells, their count never grows and is 0 at the end (it may leave, never go
+        deeper)."""
+        if leaving:
+            prev = math.inf
+            for s in self._samples(p, q):
+                n = self.hits(*s)
+                if n > prev:
+                    return False
+                prev = n
+            return prev == 0
+        return all(self.pose_free(*s) for s in self._samples(p, q))
+
+    # -- search ---------------------------------------------------------------------------
+    def _free(self, i: int, j: int, h: int) -> bool:
+        nx, ny = self.ok.shape
+        return 0 <= i < nx and 0 <= j < ny and not self.state_blocked(h)[i, j]
+
+    def _join(self, pose: Pose, leaving: bool) -> list[tuple[tuple[int, int, int], list[Pose]]]:
+        """Lattice states an exact pose joins (its cell's centre, or a neighbour's, at the
+        two nearest headings) with the poses of the join: the move at its yaw, then the
+        turn. ``leaving``: the join may start inside blocked cells (the start)."""
+        x, y, yaw = pose
+        ci, cj = self.cell(x, y)
+        hf = yaw / self.dyaw
+        out = []
+        for h in sorted({math.floor(hf), math.ceil(hf)}, key=lambda v: abs(v - hf)):
+            for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1),
+                           (-1, -1)):
+                i, j = ci + di, cj + dj
+                if not self._free(i, j, h):
+                    continue
+                cx, cy = self.centre(i, j)
+                a, b = (x, y, yaw), (cx, cy, yaw)
+                c = (cx, cy, h * self.dyaw)
+                if self.segment_free(a, b, leaving) and self.segment_free(b, c):
+                    out.append(((i, j, h), [a, b, c]))
+                    break
+        return out
+
+    def reach(self, start: Pose) -> bool:
+        """Dijkstra over the lattice from the exact start (cached); False if the start
+        joins no free state."""
+        key = (round(start[0], 9), round(start[1], 9), round(start[2], 9))
+        if self._reach is not None and self._reach[0] == key:
+            return bool(self._reach[1])
+        cost: dict[tuple[int, int, int], float] = {}
+        came: dict[tuple[int, int, int], Any] = {}
+        heap: list[tuple[float, tuple[int, int, int]]] = []
+        for state, poses in self._join(start, leaving=True):
+            g = math.hypot(poses[1][0] - poses[0][0], poses[1][1] - poses[0][1]) \
+                + self.turn_cost * abs(poses[2][2] - poses[1][2])
+            if g < cost.get(state, math.inf):
+                cost[state], came[state] = g, ("start", poses)
+                heapq.heappush(heap, (g, state))
+        done: set[tuple[int, int, int]] = set()
+        steps = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+        while heap:
+            g, s = heapq.heappop(heap)
+            if s in done:
+                continue
+            done.add(s)
+            i, j, h = s
+            for di, dj in steps:
+                t = (i + di, j + dj, h)
+                if t in done or not self._free(*t):
+                    continue
+                gt = g + self.res * math.hypot(di, dj)
+                if gt < cost.get(t, math.inf):
+                    cost[t], came[t] = gt, s
+                    heapq.heappush(heap, (gt, t))
+            for dh in (-1, 1):
+                hn = (h + dh) % self.n
+                # The step h -> h+1 and h+1 -> h sweep the same yaws.
+                if self.turn_blocked(h if dh == 1 else hn)[i, j]:
+                    continue
+                t = (i, j, hn)
+                if t in done:
+                    continue
+                gt = g + self.turn_cost * self.dyaw
+                if gt < cost.get(t, math.inf):
+                    cost[t], came[t] = gt, s
+                    heapq.heappush(heap, (gt, t))
+        self._reach = (key, cost, came)
+        return bool(cost)
+
+    def path(self, start: Pose, goal: Pose) -> list[Pose] | None:
+        """Poses from the exact start to the exact goal, each consecutive pair a straight
+        move at one yaw or a turn in place (the base joints are interpolated linearly
+        between them, which is exactly what was checked); yaws are continuous (no 2 pi
+        jumps). None if the goal joins no reached state."""
+        if not self.reach(start):
+            return None
+        assert self._reach is not None
+        _, cost, came = self._reach
+        if not self.pose_free(*goal):
+            return None
+        best = None
+        for state, poses in self._join(goal, leaving=False):
+            if state in cost and (best is None or cost[state] < cost[best[0]]):
+                best = (state, poses)
+        if best is None:
+            return None
+        states = []
+        s: Any = best[0]
+        while not (isinstance(came[s], tuple) and len(came[s]) == 2 and came[s][0] == "start"):
+            states.append(s)
+            s = came[s]
+        states.append(s)
+        states.reverse()
+        head = came[states[0]][1]  # exact start, its cell centre, the first heading
+        poses: list[Pose] = list(head)
+        yaw = poses[-1][2]
+        for a, b in itertools.pairwise(states):
+            if a[2] != b[2]:
+                d = ((b[2] - a[2] + self.n // 2) % self.n) - self.n // 2
+                yaw += d * self.dyaw
+            x, y = self.centre(b[0], b[1])
+            poses.append((x, y, yaw))
+        # Into the goal: the goal's join read backwards (its cell centre at the lattice
+        # heading, the turn to the goal's yaw, the move to the goal).
+        tail = list(reversed(best[1]))  # centre at the lattice heading, at the goal's, goal
+        shift = yaw - tail[0][2]  # a multiple of 2 pi: the same heading
+        poses += [(p[0], p[1], p[2] + shift) for p in tail[1:]]
+        return _compress(self, poses)
+
+
+def _compress(lat: Lattice, poses: list[Pose]) -> list[Pose]:
+    """Drop repeated poses and collinear waypoints, then straight shortcuts at one yaw
+    (checked every half cell)."""
+    out: list[Pose] = []
+    for p in poses:
+        if out and abs(p[0] - out[-1][0]) < 1e-12 and abs(p[1] - out[-1][1]) < 1e-12 \
+                and abs(p[2] - out[-1][2]) < 1e-12:
+            continue
+        # A turn in place that goes on (the same spot before and after) is one turn.
+        if len(out) >= 2 and all(abs(p[a] - out[-1][a]) < 1e-12 and abs(p[a] - out[-2][a])
+                                 < 1e-12 for a in (0, 1)) \
+                and (p[2] - out[-1][2]) * (out[-1][2] - out[-2][2]) > 0:
+            out[-1] = p
+            continue
+        out.append(p)
+    if len(out) <= 2:
+        return out
+    res = [out[0]]
+    i = 0
+    while i < len(out) - 1:
+        j = i + 1
+        # The longest run of moves at out[i]'s yaw whose straight replacement is free.
+        while j + 1 < len(out) and abs(out[j + 1][2] - out[i][2]) < 1e-12 \
+                and abs(out[j][2] - out[i][2]) < 1e-12:
+            j += 1
+        k = j
+        while k > i + 1 and not (abs(out[k][2] - out[i][2]) < 1e-12
+                                 and lat.segment_free(out[i], out[k])):
+            k -= 1
+        res.append(out[k])
+        i = k
+    return res
+
+
+def plan_se2(cells: np.ndarray, origin_xy: np.ndarray, resolution: float, fp: Footprint,
+             start: Pose, goal: Pose, own: np.ndarray | None = None) -> list[Pose] | None:
+    """One path on an OccupancyGrid's cells (the Lattice, see its doc)."""
+    lat = Lattice(traversable_mask(cells, own), origin_xy, resolution, fp)
+    return lat.path(start, goal)

@@ -187,6 +187,17 @@ def _voxels(msg: m.VoxelGrid) -> Any:
         status=msg.status, detail=msg.detail)
 
 
+def _occupancy(msg: m.OccupancyGrid) -> Any:
+    cells = np.asarray(msg.cells, dtype=np.int8)
+    nx, ny = cells.shape
+    o = np.asarray(msg.origin, dtype=float)
+    info = _ros("nav_msgs/msg/MapMetaData")(
+        map_load_time=cv.header(msg.stamp, "").stamp, resolution=float(msg.resolution),
+        width=nx, height=ny, origin=cv.pose_msg((float(o[0]), float(o[1]), 0.0)))
+    return _ros(T.OCCUPANCY_GRID_MSG)(header=cv.header(msg.stamp, msg.frame_id), info=info,
+                                      data=np.ascontiguousarray(cells.T).ravel().copy())
+
+
 def _hypothesis(label: str, score: float) -> Any:
     pose = _ros("geometry_msgs/msg/PoseWithCovariance")(pose=cv.pose_msg((0.0, 0.0, 0.0)),
                                                         covariance=np.zeros(36))
@@ -290,6 +301,7 @@ ENCODERS: dict[type, tuple[str, Callable[[Any], Any]]] = {
     m.Segmentation: (T.SEGMENTATION_MSG, _segmentation),
     m.OctreeHandle: (T.OCTOMAP_MSG, _octree),
     m.VoxelGrid: (T.VOXEL_GRID_MSG, _voxels),
+    m.OccupancyGrid: (T.OCCUPANCY_GRID_MSG, _occupancy),
     m.Detections: (T.DETECTION2D_ARRAY_MSG, _detections),
     m.WorldObjects: (T.WORLD_OBJECTS_MSG, _world_objects),
     m.KernelStatus: (T.DIAGNOSTIC_ARRAY_MSG, _kernel_status),
@@ -369,6 +381,15 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
                            origin=np.array([ros.origin.x, ros.origin.y, ros.origin.z]),
                            resolution=float(ros.resolution), size=size,  # type: ignore[arg-type]
                            occupancy=occ.copy(), status=ros.status, detail=ros.detail)
+    if msg_type == T.OCCUPANCY_GRID_MSG:
+        nx, ny = int(ros.info.width), int(ros.info.height)
+        data = np.asarray(ros.data, dtype=np.int8)
+        cells = data.reshape(ny, nx).T if data.size == nx * ny \
+            else np.zeros((0, 0), dtype=np.int8)
+        p = ros.info.origin.position
+        return m.OccupancyGrid(stamp=cv.from_time(ros.header.stamp),
+                               frame_id=ros.header.frame_id, origin=np.array([p.x, p.y]),
+                               resolution=float(ros.info.resolution), cells=cells.copy())
     if msg_type == T.DETECTION2D_ARRAY_MSG:
         cam = _need_camera(ctx)
         dets = []
