@@ -27,6 +27,7 @@ from openral_cfg.contracts.messages import (
     GraspDeclaration,
     JointCommand,
     JointState,
+    OccupancyGrid,
     VoxelGrid,
     WorldObjects,
 )
@@ -35,7 +36,7 @@ from openral_cfg.kinds.task_controller import RECHECK_SLACK_M, GrabSpec, TaskCon
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.runtime.component import Component
-from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, VoxelView
+from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, SeenView, VoxelView
 from openral_cfg.task.grasp import GripperModel
 from openral_cfg.task.ik import ArmModel
 from openral_cfg.task.navigation import Footprint
@@ -115,7 +116,8 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
         search=params.search, look_after_s=params.look_after_s,
-        view_dwell_s=params.view_dwell_s,
+        view_dwell_s=params.view_dwell_s, seen_map=params.seen_map,
+        start_clear_m=params.start_clear_m,
     )
 
 
@@ -142,6 +144,8 @@ class TaskController(Component[TaskControllerParams]):
         # Only what the robot perceives: world_state's tracks, the voxel map and TF.
         self._objects_sub = self.ports.subscribe(spec.objects_topic)
         self._voxels_sub = self.ports.subscribe(spec.voxels_topic)
+        self._seen_sub = self.ports.subscribe(spec.projected_map_topic)
+        self._seen: OccupancyGrid | None = None
         self._tf = self.ports.tf_listener()
         # The declaration port exists only when the kernel has the grasp exclusion.
         self._grasp_out = (self.ports.publisher(spec.grasp_topic)
@@ -198,6 +202,8 @@ class TaskController(Component[TaskControllerParams]):
             self._objects = o
         for g in self._voxels_sub.drain():
             self._grid = g
+        for s in self._seen_sub.drain():
+            self._seen = s
         cmd = self.task.update(self._observe(t))
         if cmd.grasp_track != self._declared and self._grasp_out is not None:
             track = cmd.grasp_track if cmd.grasp_track is not None else self._declared
@@ -246,5 +252,8 @@ class TaskController(Component[TaskControllerParams]):
                                    self._tf.lookup(spec.map_frame, g.frame_id, g.stamp))
             except LookupError:
                 voxels = None
+        seen = None if self._seen is None or self._seen.frame_id != spec.map_frame else \
+            SeenView(np.asarray(self._seen.origin, dtype=float), float(self._seen.resolution),
+                     self._seen.cells)
         return Observation(t=t, q=q, map_from_base=map_from_base, target=target,
-                           target_reason=result.reason, voxels=voxels)
+                           target_reason=result.reason, voxels=voxels, seen=seen)

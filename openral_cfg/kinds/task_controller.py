@@ -57,6 +57,9 @@ class GrabSpec(Params):
     grasp_lift_allowance_m: Annotated[float, Field(ge=0, le=0.3)] = 0.0  # the kernel's, if any
     objects_topic: Topic
     voxels_topic: Topic
+    # The octree projected to the floor (octomap_server): the map of seen space the base
+    # plans on with ``seen_map`` (task/navigation.Lattice).
+    projected_map_topic: Topic = T.PROJECTED_MAP
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
     held_topic: Topic = T.HELD  # what the task holds, for world_state (never the kernel)
 
@@ -83,6 +86,16 @@ class TaskControllerParams(Params):
     search: bool = True
     look_after_s: Annotated[float, Field(gt=0, le=60)] = 2.0
     view_dwell_s: Annotated[float, Field(gt=0, le=30)] = 4.0
+    # Plan the base on the map of seen space (issue 17, part 2): unknown and occupied
+    # cells blocked, the cells under the robot's footprint where it stands or stood free,
+    # x-y-yaw lattice A*. Off: the voxel grid's occupied cells, unseen space free (as
+    # before). Off by default: with this robot's one forward depth camera the floor beside
+    # and behind the base is never seen, so from the kitchen's starts the base cannot
+    # move (docs/grab.md, "The map of seen space").
+    seen_map: bool = False
+    # The operator's declaration that the floor within this of the robot's footprint
+    # where it starts is clear (0: nothing declared; only what the camera saw is free).
+    start_clear_m: Annotated[float, Field(ge=0, le=2)] = 0.0
     hold_s: Annotated[float, Field(gt=0, le=60)] = 1.5
     lift_m: Annotated[float, Field(gt=0, le=0.3)] = 0.10
 
@@ -155,7 +168,7 @@ def ports(p: TaskControllerParams) -> Ports:
             pubs += ((g.grasp_topic, T.GRASP_DECLARATION_MSG),)
         pubs += ((g.held_topic, T.GRASP_DECLARATION_MSG),)
         subs += ((g.objects_topic, T.WORLD_OBJECTS_MSG), (g.voxels_topic, T.VOXEL_GRID_MSG),
-                 *T.TF_IN)
+                 (g.projected_map_topic, T.OCCUPANCY_GRID_MSG), *T.TF_IN)
     return pubs, subs
 
 

@@ -59,7 +59,14 @@ from openral_cfg.task.grasp import (
     standoff_candidates,
 )
 from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_ik
-from openral_cfg.task.navigation import Footprint, for_planning, obstacle_map, plan_base_path
+from openral_cfg.task.navigation import (
+    Footprint,
+    Lattice,
+    for_planning,
+    obstacle_map,
+    plan_base_path,
+    traversable_mask,
+)
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 
 PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "close",
@@ -77,6 +84,15 @@ class VoxelView:
 
 
 @dataclass(frozen=True)
+class SeenView:
+    """The latest map of seen space (map frame): an OccupancyGrid's cells."""
+
+    origin: np.ndarray  # (2,)
+    resolution: float
+    cells: np.ndarray  # (nx, ny) int8: -1 unknown, 0 free, 100 occupied
+
+
+@dataclass(frozen=True)
 class Observation:
     t: float
     q: np.ndarray | None  # measured, tree.movable_names order
@@ -84,6 +100,7 @@ class Observation:
     target: RecallMatch | None
     target_reason: str
     voxels: VoxelView | None
+    seen: SeenView | None = None
 
 
 @dataclass(frozen=True)
@@ -123,6 +140,8 @@ class GrabConfig:
     search: bool = True  # not in the world state after look_after_s: look (the arm view)
     look_after_s: float = 2.0  # recall this long where the robot starts, then search
     view_dwell_s: float = 4.0  # each search view waits this long for the label
+    seen_map: bool = False  # plan the base on the map of seen space (Lattice)
+    start_clear_m: float = 0.0  # declared clear floor around the start footprint
     moved_tol_m: float = 0.05
     lost_timeout_s: float = 2.0
     max_replans: int = 2
@@ -204,6 +223,10 @@ class GrabTask:
     # The carry posture's IK for the arm configuration it was solved from.
     _carry_cache: tuple[bytes, np.ndarray | None] | None = None
     _no_plan_kind: AbortKind = "no_arm_plan"  # what the last failed _make_plan ran into
+    # Where the robot has been: map cells (global lattice keys) under its grown footprint
+    # at every pose it was measured at (it stood there), and the declared start zone.
+    _own: set[tuple[int, int]] = field(default_factory=set)
+    _own_at: tuple[float, float, float] | None = None
 
     @property
     def tracked_id(self) -> int | None:
@@ -219,6 +242,8 @@ class GrabTask:
             self._enter("recall", obs.t)
         if self._map_from_origin is None:
             self._map_from_origin = obs.map_from_base @ self._base_from_origin(obs.q)
+        if self.cfg.seen_map and obs.seen is not None:
+            self._note_own(obs.map_from_base, obs.seen.resolution)
         self._dispatch()[self.phase](obs)
         return TaskCommand(self._hold.copy(), self._declared, self._held)
 
@@ -328,9 +353,13 @@ class GrabTask:
             p = self._plan
             assert p is not None
             rows = [self._hold]
+            yaw_col = self.cfg.base_cols[2]
             for pose in p.base_path[1:]:
                 row = self._hold.copy()
                 row[list(self.cfg.base_cols)] = self._base_joints(pose)
+                # The yaw joint turns the way the path was checked (no 2 pi jump).
+                prev = rows[-1][yaw_col]
+                row[yaw_col] = prev + math.remainder(row[yaw_col] - prev, 2 * math.pi)
                 rows.append(row)
             self._enter("navigate", obs.t, f"{len(p.base_path)} waypoints")
             self._traj = self._timed(obs.t, rows)
@@ -475,6 +504,58 @@ class GrabTask:
     def _idle(self, obs: Observation) -> None:
         pass  # done or aborted: hold the last target
 
+    # -- the map of seen space -------------------------------------------------------------
+    def _note_own(self, map_from_base: np.ndarray, res: float) -> None:
+        """Add the cells under the grown footprint at the measured pose (at the first pose
+        also the declared start zone), whenever the base has moved a centimetre or a
+        hundredth of a radian since the last."""
+        pose = _pose_of(map_from_base)
+        last = self._own_at
+        if last is not None and math.hypot(pose[0] - last[0], pose[1] - last[1]) < 0.01 \
+                and abs(math.remainder(pose[2] - last[2], 2 * math.pi)) < 0.01:
+            return
+        fp = for_planning(self.cfg.footprint, res)
+        if last is None and self.cfg.start_clear_m > 0:
+            g = self.cfg.start_clear_m
+            fp = Footprint((fp.min_xy[0] - g, fp.min_xy[1] - g),
+                           (fp.max_xy[0] + g, fp.max_xy[1] + g), fp.margin, fp.sweep)
+        r = fp.corner_radius()
+        k0 = np.floor((np.array(pose[:2]) - r) / res).astype(int)
+        k1 = np.floor((np.array(pose[:2]) + r) / res).astype(int)
+        ki, kj = np.meshgrid(np.arange(k0[0], k1[0] + 1), np.arange(k0[1], k1[1] + 1),
+                             indexing="ij")
+        keys = np.stack([ki.ravel(), kj.ravel()], axis=1)
+        inside = fp.hits((keys + 0.5) * res, *pose)
+        self._own.update((int(a), int(b)) for a, b in keys[inside])
+        self._own_at = pose
+
+    def _lattice(self, seen: SeenView, here: tuple[float, float, float]) -> Lattice:
+        """The lattice over the seen map grown to cover where the robot has been (and a
+        corner radius beyond it, unknown): a pose is never refused for lying off a grid
+        that only covers what the camera saw. Occupied cells whose centres lie under the
+        robot's bare footprint where it stands now are its own body (the arm over the
+        base, seen by its camera), not obstacles: free."""
+        res = seen.resolution
+        fp = for_planning(self.cfg.footprint, res)
+        base = np.rint(seen.origin / res).astype(int)
+        lo, hi = base.copy(), base + np.asarray(seen.cells.shape)
+        if self._own:
+            keys = np.array(sorted(self._own))
+            lo, hi = np.minimum(lo, keys.min(axis=0)), np.maximum(hi, keys.max(axis=0) + 1)
+        pad = int(math.ceil(fp.corner_radius() / res)) + 1
+        lo, hi = lo - pad, hi + pad
+        cells = np.full(tuple(int(v) for v in hi - lo), -1, dtype=np.int8)
+        i0, j0 = (base - lo).tolist()
+        cells[i0:i0 + seen.cells.shape[0], j0:j0 + seen.cells.shape[1]] = seen.cells
+        own = np.zeros(cells.shape, dtype=bool)
+        if self._own:
+            own[keys[:, 0] - lo[0], keys[:, 1] - lo[1]] = True
+        ok = traversable_mask(cells, own)
+        idx = np.argwhere(np.ones(cells.shape, dtype=bool))
+        body = Footprint(self.cfg.footprint.min_xy, self.cfg.footprint.max_xy, 0.0)
+        under = body.hits((lo + idx + 0.5) * res, *here).reshape(cells.shape)
+        return Lattice(ok | under, lo * res, res, fp)
+
     # -- planning ------------------------------------------------------------------------
     def _make_plan(self, obs: Observation) -> _Plan | str:
         cfg, m = self.cfg, obs.target
@@ -489,6 +570,12 @@ class GrabTask:
         omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
                             *cfg.obstacle_band)
         footprint = for_planning(cfg.footprint, vox.resolution)
+        lattice = None
+        if cfg.seen_map:
+            if obs.seen is None:
+                self._no_plan_kind = "no_map"
+                return "no map of seen space to plan the base path on"
+            lattice = self._lattice(obs.seen, base_now)
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
         # The object's own box, when world_state has measured it from the depth cloud:
@@ -511,11 +598,15 @@ class GrabTask:
             attempts = 0
             for cand in standoff_candidates(centre[:2], np.array(base_now[:2]),
                                             cfg.standoff_distances, base_yaw=base_now[2]):
-                if not omap.contains(cand[0], cand[1]) or not footprint.free(omap, *cand):
+                if lattice is not None:
+                    if not lattice.pose_free(*cand):
+                        continue
+                elif not omap.contains(cand[0], cand[1]) or not footprint.free(omap, *cand):
                     continue
                 # The base path first: it is cheap, and without one no arm plan matters.
                 if cand not in paths:
-                    paths[cand] = plan_base_path(omap, footprint, base_now, cand)
+                    paths[cand] = plan_base_path(omap, footprint, base_now, cand) \
+                        if lattice is None else lattice.path(base_now, cand)
                     if paths[cand] is None:
                         reasons.append("no free base path")
                 path = paths[cand]

@@ -391,9 +391,13 @@ class Lattice:
         ci, cj = self.cell(x, y)
         hf = yaw / self.dyaw
         out = []
+        # A start may leave straight toward a cell up to 3 cells away (a base parked within
+        # the margin of a counter backs out first); a goal joins its own cell or a neighbour.
+        r = 3 if leaving else 1
+        near = sorted(((di, dj) for di in range(-r, r + 1) for dj in range(-r, r + 1)),
+                      key=lambda d: (d[0] ** 2 + d[1] ** 2, d))
         for h in sorted({math.floor(hf), math.ceil(hf)}, key=lambda v: abs(v - hf)):
-            for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1),
-                           (-1, -1)):
+            for di, dj in near:
                 i, j = ci + di, cj + dj
                 if not self._free(i, j, h):
                     continue
@@ -503,7 +507,8 @@ def _compress(lat: Lattice, poses: list[Pose]) -> list[Pose]:
         # A turn in place that goes on (the same spot before and after) is one turn.
         if len(out) >= 2 and all(abs(p[a] - out[-1][a]) < 1e-12 and abs(p[a] - out[-2][a])
                                  < 1e-12 for a in (0, 1)) \
-                and (p[2] - out[-1][2]) * (out[-1][2] - out[-2][2]) > 0:
+                and (p[2] - out[-1][2]) * (out[-1][2] - out[-2][2]) > 0 \
+                and abs(p[2] - out[-2][2]) < 0.9 * math.pi:  # one turn stays the short way
             out[-1] = p
             continue
         out.append(p)

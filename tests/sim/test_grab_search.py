@@ -84,3 +84,42 @@ def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) 
     assert g["cause_kind"] == "not_found"
     assert len(g["views"]) == 1 and not g["views"][0]["seen"]
     assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
+
+
+SEEN = ["--set", "task_controller.seen_map=true"]
+
+
+def test_on_the_map_of_seen_space_the_base_moves_only_over_seen_or_declared_floor(
+        tmp_path: Path) -> None:
+    """The README mug with the base planned on the projected map (issue 17, part 2):
+    strictly (nothing declared) every standoff's footprint covers floor the forward
+    camera never saw, beside or behind the base: no base pose, nothing moves. With the
+    floor within 30 cm of the start footprint declared clear (true at the kitchen's
+    default start: the island is 42 cm behind it) the base backs out and slides to the
+    standoff it always took, and the mug is lifted."""
+    code, report, _ = _run(ROOT / "scenes", "--duration", "3", *SEEN)
+    g = report["grab"]
+    assert code == 4 and g["cause_kind"] == "no_base_pose", g["outcome"]
+    assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
+    code, report, _ = _run(ROOT / "scenes", *SEEN, "--set", "task_controller.start_clear_m=0.3")
+    g = report["grab"]
+    assert code == 0 and g["success"], g["failures"]
+    carry = next(p for p in g["phases"] if p["phase"] == "carry")
+    assert "base pose (0.99, 0.30, 0 deg)" in carry["detail"], carry["detail"]
+    assert all(c["allowed"] for c in g["contacts"]) and not report["kernel"]["estop"]["triggered"]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "not built: a search view that turns or drives the base. On the map of seen space no "
+    "turn is reachable from the kitchen's starts: the depth camera looks only ahead "
+    "(floor from 0.27 m, +-37 deg), so the floor beside and behind the base is unknown; "
+    "the grown footprint (0.75 x 1.06 m) needs 1.28 m at 45 deg, the back counter and the "
+    "island are 1.05 m apart, and where there is room (y > 0.4) was never seen"))
+@pytest.mark.parametrize("where", ["0.5 1.6", "-0.2 -0.8"], ids=["side_counter", "island"])
+def test_a_mug_on_the_side_counter_or_the_island_is_found_and_lifted(tmp_path: Path,
+                                                                     where: str) -> None:
+    scenes = kitchen_copy(tmp_path, MUG, f'<body name="obj_mug" pos="{where} 0.9005"')
+    code, report, _ = _run(scenes, *SEEN, "--set", "task_controller.start_clear_m=0.3")
+    g = report["grab"]
+    assert code == 0 and g["success"], g["outcome"]
+    assert all(c["allowed"] for c in g["contacts"]) and not report["kernel"]["estop"]["triggered"]
