@@ -16,8 +16,8 @@ Phases and what ends them:
   ``view_dwell_s`` there for the label (the arm's motion is finished first: stopped half
   way it would still hide part of the view). Found -> ``plan``; not -> ``aborted`` ("not found after
   1 view"). The base is not turned: a turn sweeps space behind the base that no sensor
-  of this robot has seen, and the voxel map holds occupied cells only, so it cannot
-  tell seen-free from unseen (issue 17, part 2).
+  of this robot has seen; on the map of seen space (``seen_map``) no turn is reachable
+  from the kitchen's starts (docs/grab.md).
 - ``plan`` (one tick): grasp choice, standoff candidates nearest first; the first whose
   footprint is free, whose base path exists, whose pre-grasp/grasp/lift configurations
   solve, and whose every planned configuration clears the voxels -> the trajectories.
@@ -542,7 +542,7 @@ class GrabTask:
         if self._own:
             keys = np.array(sorted(self._own))
             lo, hi = np.minimum(lo, keys.min(axis=0)), np.maximum(hi, keys.max(axis=0) + 1)
-        pad = int(math.ceil(fp.corner_radius() / res)) + 1
+        pad = math.ceil(fp.corner_radius() / res) + 1
         lo, hi = lo - pad, hi + pad
         cells = np.full(tuple(int(v) for v in hi - lo), -1, dtype=np.int8)
         i0, j0 = (base - lo).tolist()

@@ -8,8 +8,12 @@ whose centre is more than half its diagonal outside the rectangle cannot touch i
 margin), and every pose the base passes through lies within ``sweep`` of a checked pose
 (A* checks both ends of each cell-to-cell move, at most a diagonal long; straight
 shortcuts are sampled every cell; turns every ``sweep / corner radius`` radians), so
-growing the checked rectangle by ``sweep`` covers the poses in between. Cells the map
-has never seen are free (OctoMap's view), but a path never leaves the mapped box.
+growing the checked rectangle by ``sweep`` covers the poses in between. Cells the voxel
+map has never seen are free (OctoMap's view), but a path never leaves the mapped box.
+
+``Lattice`` (below) plans on the map of seen space instead (the octree projected to the
+floor, an OccupancyGrid): unknown cells are blocked like occupied ones, x-y-yaw lattice
+A* (back off, turn, drive), with the same margin and sweep rule, restated in its doc.
 """
 
 from __future__ import annotations
