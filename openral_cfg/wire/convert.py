@@ -21,6 +21,8 @@ Mapping notes (what is not one-to-one and why):
   ``name`` the kernel, ``message`` the detail) whose KeyValues hold state, kind, step and
   the E-stop's links, cell, min distance and extra figures (floats as ``repr``, exact).
 - grasp declaration: openral_msgs/GraspDeclaration; the sender is the topic's publisher.
+- projected map: nav_msgs/OccupancyGrid, data row-major x fastest; its resolution is a
+  float32 on the wire, decoded to the 7 significant digits it carries (0.05 stays 0.05).
 - octree: octomap_msgs/Octomap with OctoMap's own binary serialisation (binary = true,
   id "OcTree"), as octomap_server publishes ``octomap_binary``.
 """
@@ -389,7 +391,9 @@ def decode(msg_type: str, ros: Any, ctx: TopicContext) -> Any:
         p = ros.info.origin.position
         return m.OccupancyGrid(stamp=cv.from_time(ros.header.stamp),
                                frame_id=ros.header.frame_id, origin=np.array([p.x, p.y]),
-                               resolution=float(ros.info.resolution), cells=cells.copy())
+                               # float32 on the wire: back to the 7 digits it carries
+                               resolution=float(f"{float(ros.info.resolution):.7g}"),
+                               cells=cells.copy())
     if msg_type == T.DETECTION2D_ARRAY_MSG:
         cam = _need_camera(ctx)
         dets = []

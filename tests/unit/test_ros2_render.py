@@ -165,11 +165,13 @@ def test_real_octomap_server_gets_its_own_names() -> None:
     assert node["remappings"] == [
         ("cloud_in", "/openral/cameras/front_depth/points"),
         ("octomap_binary", "/openral/octomap/octree"),
+        ("projected_map", "/openral/octomap/projected_map"),
     ]
     assert node["parameters"] == [{
         "frame_id": "map", "base_frame_id": "base_link", "resolution": 0.05,
         "sensor_model.max_range": 4.0, "sensor_model.hit": 0.7, "sensor_model.miss": 0.4,
         "sensor_model.min": 0.12, "sensor_model.max": 0.97, "filter_speckles": True,
+        "occupancy_min_z": 0.06, "occupancy_max_z": 1.55,
     }]
     # the project's own map process is not started beside it
     assert "'octomap_server', '--plan'" not in text
