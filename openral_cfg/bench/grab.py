@@ -175,8 +175,9 @@ def placement_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: li
                                           if not r["success"]).items())),
             "by_support": {k: f"{v[0]}/{v[1]}" for k, v in sorted(by_support.items())},
             "time_to_grasp_s_median": _median([float(r["time_to_grasp_s"]) for r in ok], 2),
+            # Over the runs that planned: a run that never found its object has 0 ms.
             "planning_ms_median": _median([float(r["planning_ms"]) for r in runs
-                                           if r["planning_ms"] is not None], 1),
+                                           if r["planning_ms"]], 1),
             "estops": sum(bool(r.get("estop")) for r in runs),
             "forbidden_contacts": sum(int(r.get("forbidden_contacts", 0)) for r in runs),
             "runs_detail": runs,

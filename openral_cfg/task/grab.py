@@ -216,6 +216,8 @@ class GrabTask:
     _settled: bool = False
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
     _short_m: float = math.inf  # this plan's least pre-grasp IK position error
+    # The target the wrist bound missed least (excess, 4x4 base frame): _within_reach
+    _wrist_short: tuple[float, np.ndarray] | None = None
     views: list[SearchView] = field(default_factory=list)  # the search's views, in order
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
@@ -590,6 +592,7 @@ class GrabTask:
                                     vox.resolution)
         reasons: list[str] = []
         self._short_m = math.inf
+        self._wrist_short = None
         paths: dict[tuple[float, float, float], list[tuple[float, float, float]] | None] = {}
         # Every standoff with the grasps closing across the approach first; the ones with
         # the fingers a quarter turn round only if none of those gives a plan (they put a
@@ -634,6 +637,10 @@ class GrabTask:
                         return plan
         detail = "; ".join(f"{r} x{reasons.count(r)}" for r in sorted(set(reasons)))
         reach = {"pre-grasp out of reach", "beyond the arm's reach"}
+        if not math.isfinite(self._short_m) and self._wrist_short is not None:
+            assert self._hold is not None
+            self._short_m = solve_ik(cfg.arm, self._wrist_short[1], self._hold,
+                                     extra_seeds=3).pos_err_m
         if reasons and set(reasons) <= reach | {"no free base path"} \
                 and math.isfinite(self._short_m):
             # Nothing failed but the reach: say by how much (the best pre-grasp IK's
@@ -829,13 +836,26 @@ class GrabTask:
         return best
 
     def _within_reach(self, cand: tuple[float, float, float], grasp: GraspChoice) -> bool:
-        """Cheap necessary condition before any IK: every TCP target of the grasp lies
-        within the arm's reach bound of its shoulder (ArmModel.reach_m)."""
+        """Cheap necessary conditions before any IK: every TCP target of the grasp lies
+        within the arm's reach bound of its shoulder (ArmModel.reach_m), and, with the
+        hand turned as the grasp needs it, puts the wrist point within its own bound
+        (ArmModel.wrist_beyond_m: most standoffs out of reach fail here rather than after
+        four IK seeds each). Where no IK was tried at all, the reach sentence's figure
+        is the IK's remaining error at the target the wrist point missed least
+        (``_wrist_short``): the bound's own excess understates it."""
         base_from_map = np.linalg.inv(_pose_matrix(cand))
         arm = self.cfg.arm
+        rot = base_from_map[:3, :3] @ look_rotation(grasp.approach, grasp.closing)
         for p in (grasp.pregrasp, grasp.tcp, grasp.lift):
             local = base_from_map[:3, :3] @ p + base_from_map[:3, 3]
             if float(np.linalg.norm(local - arm.shoulder)) > arm.reach_m:
+                return False
+            target = np.eye(4)
+            target[:3, :3], target[:3, 3] = rot, local
+            beyond = arm.wrist_beyond_m(target)
+            if beyond > 0.0:
+                if self._wrist_short is None or beyond < self._wrist_short[0]:
+                    self._wrist_short = (beyond, target)
                 return False
         return True
 

@@ -14,7 +14,9 @@ iteration, several seeds; a solution is accepted only within ``pos_tol_m``/``rot
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +69,7 @@ class ArmModel:
             if passed:
                 total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
         self.reach_m = total + float(np.linalg.norm(self.tcp_offset))
+        self._wrist_bound(by_name, zero, chain, start)
         # The geometric Jacobian's constants. The root -> TCP path as a plain chain of
         # joints (edges_to gives it parent first): one configuration's FK is a product of
         # their transforms, no tree walk. Each arm joint's place on it, its axis in its
@@ -85,6 +88,48 @@ class ArmModel:
         self._arm_axis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
         self._arm_revolute = np.array([self.tree.joints[j].joint_type != "prismatic"
                                        for j in arm_joints])
+
+    def _wrist_bound(self, by_name: dict[str, JointSpec], zero: np.ndarray,
+                     chain: tuple[Any, ...], start: int) -> None:
+        """A tighter reach bound where the TCP lies on the last arm joint's axis (the
+        Panda's flange axis): the wrist point, that joint's own place, does not move with
+        it, and sits ``wrist_back_m`` behind the TCP along the axis, a fixed direction in
+        the TCP frame (``wrist_axis_tcp``). So a TCP target puts the wrist point at a known
+        place, and no configuration takes it farther from the shoulder than the sum of
+        the link offsets between them (``wrist_reach_m``). None when the TCP is off that
+        axis."""
+        self.wrist_back_m: float | None = None
+        self.wrist_axis_tcp = np.zeros(3)
+        self.wrist_reach_m = math.inf
+        last = by_name[self.arm_names[-1]]
+        child = zero[self.tree.link_index[last.child_link]]
+        tcp = self.tcp_poses(np.zeros(len(self.tree.movable_names)))[0]
+        axis = np.asarray(last.axis_xyz, dtype=float)
+        axis = axis / np.linalg.norm(axis)
+        local = (np.linalg.inv(child) @ np.append(tcp[:3, 3], 1.0))[:3]
+        along = float(local @ axis)
+        if float(np.linalg.norm(local - along * axis)) > 1e-9 or last.joint_type == "prismatic":
+            return
+        passed, total = False, 0.0
+        for e in chain:
+            if e.from_link == start:
+                passed = True
+            if passed:
+                total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
+            if e.to_link == self.tree.link_index[last.child_link]:
+                break
+        self.wrist_back_m = along
+        self.wrist_axis_tcp = tcp[:3, :3].T @ (child[:3, :3] @ axis)
+        self.wrist_reach_m = total
+
+    def wrist_beyond_m(self, target: np.ndarray) -> float:
+        """How far beyond its reach a TCP target (4x4, root frame) puts the wrist point
+        (0 or less: within it; -inf without the bound). Above 0 no configuration
+        reaches the target: a necessary condition, checked before any IK."""
+        if self.wrist_back_m is None:
+            return -math.inf
+        wrist = target[:3, 3] - self.wrist_back_m * (target[:3, :3] @ self.wrist_axis_tcp)
+        return float(np.linalg.norm(wrist - self.shoulder)) - self.wrist_reach_m
 
     def tcp_poses(self, q: np.ndarray) -> np.ndarray:
         """(B, 4, 4) T_root_from_tcp for a (B, n) batch."""

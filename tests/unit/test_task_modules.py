@@ -118,6 +118,32 @@ def test_batched_seeds_give_the_answer_of_trying_them_in_turn(arm: ArmModel) -> 
         kinds["first seed" if first.ok else "a random seed" if want.ok else "none"] += 1
     assert min(kinds.values()) >= 3, kinds  # every case is exercised (24, 4, 32)
 
+
+def test_the_wrist_bound_never_rules_out_a_reachable_pose_and_rules_out_more(
+        arm: ArmModel) -> None:
+    """The Panda's TCP lies on joint 7's axis, 19.24 cm past joint 7's place (the wrist
+    point), which no configuration takes farther than 87.9 cm from the shoulder. Over
+    5000 random configurations within the limits no reached pose is ruled out; a hand-down
+    target 0.9 m ahead at shoulder height is ruled out although the plain reach bound
+    (107 cm to the TCP) lets it through to IK."""
+    assert arm.wrist_back_m == pytest.approx(0.1924, abs=1e-6)
+    assert arm.wrist_reach_m == pytest.approx(0.8793, abs=1e-4)
+    rng = np.random.default_rng(11)
+    worst = -np.inf
+    for _ in range(5000):
+        q = _home(arm)
+        q[arm.arm_cols] = rng.uniform(arm.lo, arm.hi)
+        worst = max(worst, arm.wrist_beyond_m(arm.tcp_poses(q)[0]))
+    assert worst <= 0.0
+    target = np.eye(4)
+    target[:3, :3] = look_rotation(np.array([0, 0, -1.0]), np.array([0, 1.0, 0]))
+    target[:3, 3] = arm.shoulder + np.array([0.9, 0.0, 0.0])
+    assert np.linalg.norm(target[:3, 3] - arm.shoulder) < arm.reach_m
+    assert arm.wrist_beyond_m(target) == pytest.approx(
+        np.hypot(0.9, arm.wrist_back_m) - arm.wrist_reach_m, abs=1e-9)
+    assert arm.wrist_beyond_m(target) > 0.0
+    assert not solve_ik(arm, target, _home(arm)).ok  # and IK agrees
+
 def test_ik_says_so_when_out_of_reach(arm: ArmModel) -> None:
     target = np.eye(4)
     target[:3, 3] = (1.6, 0.0, 0.9)
