@@ -280,6 +280,16 @@ _TABLE: tuple[CodeInfo, ...] = (
         "OR455", "start-inside-voxel-margin", "warning",
         "a kernel capsule at the start pose is inside the voxel check's reach: E-stop at step 1",
     ),
+    CodeInfo(
+        "OR456", "pipeline-latency-not-whole-ticks", "error",
+        "--pipeline on with a perception latency that is not a whole number (>= 1) of base "
+        "ticks",
+    ),
+    CodeInfo(
+        "OR457", "pipeline-latency-past-kernel-deadline", "error",
+        "--pipeline on: the perception latency plus the voxel grid's period can exceed the "
+        "kernel's world_voxel_deadline_s",
+    ),
     # --- render to ROS 2 formats (issue 13) ---------------------------------------------
     CodeInfo(
         "OR460", "ros2-render-refused", "error",

@@ -13,6 +13,7 @@ launch flag (the plan is run as compiled) and the kernel check can tell an expli
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -80,6 +81,32 @@ GrabOpt = Annotated[str | None, typer.Option(
 StartOpt = Annotated[str | None, typer.Option(
     "--start", help="start at one of the scene's named start poses", metavar="NAME",
     show_default=False)]
+
+# -- the pipelined in-process run (issue 20): plan options that `plan` and `run` share --
+class PipelineMode(StrEnum):
+    on = "on"
+    off = "off"
+
+
+PipelineOpt = Annotated[PipelineMode | None, typer.Option(
+    "--pipeline", help="on: the in-process run steps perception in a worker process and "
+    "delivers its results --perception-latency later in sim time; off: the serial "
+    "reference [default: off]", show_default=False)]
+LatencyOpt = Annotated[float | None, typer.Option(
+    "--perception-latency", metavar="SECONDS", min=0.0, max=10.0,
+    help="declared latency of pipelined perception results, a whole number of base ticks "
+    "[default: one perception period]", show_default=False)]
+
+
+def pipeline_options(pipeline: PipelineMode | None, latency: float | None
+                     ) -> dict[str, object]:
+    """The LaunchOptions fields of --pipeline/--perception-latency (only those typed)."""
+    out: dict[str, object] = {}
+    if pipeline is not None:
+        out["pipeline"] = pipeline is PipelineMode.on
+    if latency is not None:
+        out["perception_latency_s"] = latency
+    return out
 
 
 def check_names(**flags: str | None) -> None:

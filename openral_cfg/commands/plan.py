@@ -18,8 +18,10 @@ from openral_cfg.commands.flags import (
     DetectorOpt,
     GrabOpt,
     KernelCheckOpt,
+    LatencyOpt,
     LaunchFlags,
     OctomapOpt,
+    PipelineOpt,
     RobotOpt,
     RobotsDirOpt,
     SceneOpt,
@@ -27,6 +29,7 @@ from openral_cfg.commands.flags import (
     SetOpt,
     StartOpt,
     check_names,
+    pipeline_options,
 )
 from openral_cfg.commands.reporting import fail, note
 
@@ -54,6 +57,8 @@ def plan_command(
     sets: SetOpt = None,
     grab: GrabOpt = None,
     start: StartOpt = None,
+    pipeline: PipelineOpt = None,
+    perception_latency: LatencyOpt = None,
     strict: Annotated[bool, typer.Option(
         "--strict", help="warnings fail too (exit 1, nothing written)")] = False,
     output_format: Annotated[
@@ -79,7 +84,8 @@ def plan_command(
     flags = LaunchFlags.of(enable_octomap, enable_octomap_kernel_check,
                            enable_object_detector, sets, scene)
     check_names(grab=grab, start=start)
-    options = flags.options(grab=grab, start=start)
+    options = flags.options(grab=grab, start=start,
+                                **pipeline_options(pipeline, perception_latency))
     if output is not None and not output.parent.is_dir():
         raise typer.BadParameter(f"folder {output.parent} does not exist", param_hint="-o")
     if sign is not None and output_format is not PlanFormat.json:

@@ -21,8 +21,10 @@ from openral_cfg.commands.flags import (
     DetectorOpt,
     GrabOpt,
     KernelCheckOpt,
+    LatencyOpt,
     LaunchFlags,
     OctomapOpt,
+    PipelineOpt,
     RequireSignatureOpt,
     RobotsDirOpt,
     SceneOpt,
@@ -31,6 +33,7 @@ from openral_cfg.commands.flags import (
     StartOpt,
     check_names,
     complete_robot,
+    pipeline_options,
 )
 from openral_cfg.commands.reporting import ReportFormat, fail, note
 from openral_cfg.runner.terminate import EXIT_TERMINATED, Terminated, sigterm_raises
@@ -119,6 +122,8 @@ def run_command(
     # -- the grab (issue 12): compiled into the plan like the other plan flags ----------
     grab: GrabOpt = None,
     start: StartOpt = None,
+    pipeline: PipelineOpt = None,
+    perception_latency: LatencyOpt = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="write plan.json, report.json and detection.png here (an earlier "
         "run's are removed first)", metavar="DIR",
@@ -161,8 +166,10 @@ def run_command(
                            enable_object_detector, sets, scene)
     if (plan_file is None) == (robot is None):
         raise typer.BadParameter("give either PLAN_FILE or --robot NAME (exactly one)")
-    if plan_file is not None and (flags.any_typed or grab is not None or start is not None):
-        raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start) only "
+    if plan_file is not None and (flags.any_typed or grab is not None or start is not None
+                                  or pipeline is not None or perception_latency is not None):
+        raise typer.BadParameter("plan flags (--enable-*, --set, --scene, --grab, --start, "
+                                 "--pipeline, --perception-latency) only "
                                  "apply with "
                                  "--robot; a plan file is run as compiled")
     live = _live_address(foxglove, transport)
@@ -178,7 +185,8 @@ def run_command(
 
     check_names(grab=grab, start=start)
     if robot is not None:
-        options = flags.options(grab=grab, start=start)
+        options = flags.options(grab=grab, start=start,
+                                **pipeline_options(pipeline, perception_latency))
         compiled = compile_robot(robot, robots_dir, options, scene_given=flags.scene_given,
                                  scenes_dir=scenes_dir, require_scene=True)
         plan, shown, resolved_dir = compiled.plan, robot, compiled.robots_dir

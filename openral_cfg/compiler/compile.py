@@ -14,6 +14,7 @@ from pydantic import ValidationError
 from openral_cfg import kinds
 from openral_cfg.compiler.graph import build_nodes, check_graph, external_topics, topic_table
 from openral_cfg.compiler.overrides import ParsedOverrides, parse_overrides
+from openral_cfg.compiler.pipeline import pipeline_plan
 from openral_cfg.compiler.plan import ComponentNode, RobotRef, RobotsDirOrigin, RuntimePlan, seal
 from openral_cfg.compiler.start_check import SceneClearance, start_pose_findings
 from openral_cfg.contracts.options import LaunchOptions
@@ -88,6 +89,8 @@ def compile_plan(
     found += check_graph(nodes, external, path)
     topics, type_found = topic_table(nodes, path) if not has_errors(found) else ((), [])
     found += type_found
+    pipeline, pipeline_found = pipeline_plan(nodes, options, posture, cloud, path)
+    found += pipeline_found
     if has_errors(found):
         return _rejected(found)
 
@@ -115,6 +118,7 @@ def compile_plan(
         external_topics=external,
         topics=topics,
         diagnostics=warnings,
+        pipeline=pipeline,
     )
     return CompileResult(plan=seal(plan), diagnostics=warnings)
 

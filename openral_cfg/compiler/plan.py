@@ -78,6 +78,21 @@ class ComponentNode(Artifact):
         return model.model_validate(self.params)
 
 
+class PipelinePlan(Artifact):
+    """``--pipeline on`` resolved (compiler/pipeline.py): the perception stage's
+    components (contiguous in plan order) run in a worker on the inputs of tick k, and
+    what they publish is delivered on the run's bus at tick k + latency_ticks, at the
+    stage's place in plan order. Stamps stay the sensors' stamps."""
+
+    components: tuple[RosName, ...]
+    latency_s: float
+    latency_ticks: int  # latency_s x base_hz, a whole number >= 1 (OR456)
+    base_hz: float
+    # The kernel's worst grid age with this latency, when its voxel check is on (None
+    # otherwise): latency + the grid's own period and lag, <= its deadline (OR457).
+    kernel_grid_age_max_s: float | None = None
+
+
 class PlanSignature(Artifact):
     """An ed25519 signature over the canonical JSON of the plan without this field
     (compiler/signing.py). Outside the plan hash too: signing leaves ``plan_hash`` (and
@@ -106,12 +121,17 @@ class RuntimePlan(Artifact):
     # Every topic of the graph with its message type, sorted by name.
     topics: tuple[TopicDecl, ...] = ()
     diagnostics: tuple[Diagnostic, ...] = ()
+    # Present iff --pipeline on and the plan has perception components to pipeline.
+    pipeline: PipelinePlan | None = None
     plan_hash: str = ""
     # Present only in a plan written by `openral plan --sign KEYFILE`.
     signature: PlanSignature | None = None
 
     def component(self, kind: str) -> ComponentNode | None:
         return next((c for c in self.components if c.kind == kind), None)
+
+    def component_named(self, name: str) -> ComponentNode | None:
+        return next((c for c in self.components if c.name == name), None)
 
     def topic(self, name: str) -> TopicDecl | None:
         return next((t for t in self.topics if t.name == name), None)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from openral_cfg.description.models import RosName
@@ -34,3 +36,12 @@ class LaunchOptions(BaseModel):
     grab: RosName | None = None
     # `run --start NAME`: one of the scene's named start poses (None: the scene default).
     start: RosName | None = None
+    # `--pipeline on|off`: the in-process run steps the perception components (the kinds
+    # declared ``pipelined``) in a worker process, on the previous frames, and delivers
+    # their results ``perception_latency_s`` later in sim time (docs/runtime.md,
+    # "Pipelined run"). Off: every component on the main loop, the serial reference.
+    pipeline: bool = False
+    # `--perception-latency SECONDS`: the declared latency of the pipelined perception
+    # results; None = one period of the perception stage. A whole number >= 1 of base
+    # ticks (OR456), and within the kernel's voxel deadline with the sensor period (OR457).
+    perception_latency_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] | None = None

@@ -98,7 +98,23 @@ class TimingReport(ReportModel):
     wall_s: float  # stepping only
     build_s: float = 0.0  # constructing and starting components (model, renderers)
     rtf: float  # sim seconds per wall second while stepping
+    # A pipelined run's components of the perception stage are timed in the worker.
     components: dict[str, ComponentTiming] = Field(default_factory=dict)
+    # A pipelined run: wall ms of the main loop at the stage's place (waiting for a
+    # result that is due, delivering it, handing over the next inputs).
+    pipeline_main_ms: float | None = None
+
+
+class PipelineReport(ReportModel):
+    """How the in-process run stepped its perception (docs/runtime.md, "Pipelined run")."""
+
+    mode: Literal["serial", "pipelined"]
+    # Pipelined: results of tick k delivered at tick k + latency_ticks (sim time).
+    latency_s: float = 0.0
+    latency_ticks: int = 0
+    components: tuple[str, ...] = ()  # stepped by the worker process
+    jobs: int = 0  # ticks whose inputs were handed to the worker
+    delivered: int = 0  # results delivered (a job in flight at the end never is)
 
 
 class FaultReport(ReportModel):
@@ -227,6 +243,7 @@ class RunReport(ReportModel):
     recording: RecordingReport | None = None
     dds: DdsReport | None = None  # set by `--transport dds` runs only
     grab: GrabReport | None = None
+    pipeline: PipelineReport | None = None  # set by in-process runs
 
 
 # What each refusal counter means, in words (KernelReport.rejected_commands keys).
@@ -282,6 +299,11 @@ def render_text(report: RunReport) -> str:
         f"kernel: {', '.join(k.checks)}; {k.accepted_commands} commands forwarded"
         + refused_words(k.rejected_commands),
     ]
+    pipe = report.pipeline
+    if pipe is not None and pipe.mode == "pipelined":
+        lines.append(f"perception pipelined in a worker process: results {pipe.latency_s:g} s "
+                     f"({pipe.latency_ticks} ticks) after their inputs, {pipe.delivered} of "
+                     f"{pipe.jobs} delivered")
     e = k.estop
     if e.triggered:
         lines.append(estop_sentence(e))

@@ -59,4 +59,5 @@ KIND = KindSpec(
     name="object_detector", params=ObjectDetectorParams, presence=presence, requires=requires,
     added_by="--enable-object-detector", build=build, ports=ports,
     runtime="openral_cfg.components.object_detector:ObjectDetector",
+    pipelined=True,
 )

@@ -79,4 +79,5 @@ KIND = KindSpec(
     name="octomap_server", params=OctomapServerParams, presence=presence, requires=requires,
     added_by="--enable-octomap", build=build, ports=ports,
     runtime="openral_cfg.components.octomap_server:OctomapServer",
+    pipelined=True,
 )

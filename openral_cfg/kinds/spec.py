@@ -12,7 +12,10 @@
 - ``runtime``: ``"module:Class"`` of its runtime implementation, imported only when a
   plan runs (the compiler never imports MuJoCo or a component);
 - ``added_by``: what brings it into a plan, the hint of a ``--set`` on it when absent;
-- ``hosted_by``: the kind whose process it runs in when components are processes.
+- ``hosted_by``: the kind whose process it runs in when components are processes;
+- ``pipelined``: it may run in the in-process run's perception worker (``--pipeline on``,
+  docs/runtime.md): it reaches the world through its topics only (no ``SimHost``), so its
+  inputs can be handed over as a snapshot and its outputs delivered later in sim time.
 
 The declaration modules import nothing heavy: the compiler, the plan model and the
 runtime all read them.
@@ -66,6 +69,7 @@ class KindSpec:
     requires: Callable[[NodeInputs], bool] | None = None
     added_by: str = "the robot"
     hosted_by: str | None = None
+    pipelined: bool = False
 
     def present(self, inputs: NodeInputs) -> bool:
         """Whether the plan being built has the component (and its builder its inputs)."""

@@ -52,4 +52,5 @@ KIND = KindSpec(
     requires=octomap_server.requires, added_by=octomap_server.KIND.added_by,
     build=build, ports=ports,
     runtime="openral_cfg.components.voxel_bridge:VoxelBridge",
+    pipelined=True,
 )

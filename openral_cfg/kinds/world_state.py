@@ -78,4 +78,5 @@ KIND = KindSpec(
     requires=object_detector.requires, added_by=object_detector.KIND.added_by,
     build=build, ports=ports,
     runtime="openral_cfg.components.world_state:WorldState",
+    pipelined=True,
 )

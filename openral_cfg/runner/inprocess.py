@@ -26,7 +26,13 @@ import numpy as np
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.verify import simulator_missing
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
-from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
+from openral_cfg.contracts.report import (
+    ComponentTiming,
+    FaultReport,
+    PipelineReport,
+    RecordingReport,
+    RunReport,
+)
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import mujoco_sim as sim_kind
 from openral_cfg.kinds import object_detector as detector_kind
@@ -48,6 +54,7 @@ from openral_cfg.runner.terminate import last_resort
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.pipeline import ProcessStage, process_stage
 from openral_cfg.runtime.ports import PortError
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
 from openral_cfg.trust import verify_for_run
@@ -68,6 +75,9 @@ class RunSettings:
     # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
     require_signature: Path | None = None
     foxglove: tuple[str, int] | None = None  # (host, port): live view (live/foxglove.py)
+    # Tests of a pipelined run (runtime/pipeline.py): (component, sim time, "raise" |
+    # "exit") makes that component raise in the worker, or the worker exit, from then on.
+    pipeline_fault_at: tuple[str, float, str] | None = None
 
 
 @dataclass
@@ -152,7 +162,7 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
     bus.add_tap(taps)
     t_build = time.perf_counter()
     try:
-        ex = executor_mod.build(plan, ctx)
+        ex = executor_mod.build(plan, ctx, stage=_stage_factory(plan, settings))
     except executor_mod.BuildError as exc:
         if recorder is not None:
             recorder.abort()
@@ -162,7 +172,9 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         # A port violation is the plan's wiring refused (1); anything else a fault (3).
         return RunOutcome(exit_code=1 if exc.code else 3,
                           diagnostics=[diag(code, str(exc), path=shown)])
-    with ex:
+    stage = ex.stage
+    with ex, (last_resort(stage.kill_now) if isinstance(stage, ProcessStage)
+              else contextlib.nullcontext()):
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
         clock[0] = lambda: ex.now
@@ -224,6 +236,26 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
     return outcome
+
+
+def _stage_factory(plan: RuntimePlan, settings: RunSettings) -> Any:
+    """The perception worker of a pipelined plan (None: the serial run)."""
+    if plan.pipeline is None:
+        return None
+    # Only a pipelined run loads the wire module (the octree snapshot its worker takes).
+    from openral_cfg.wire.convert import detached
+
+    return process_stage(prepare=detached, fault_at=settings.pipeline_fault_at)
+
+
+def pipeline_report(plan: RuntimePlan, ex: Any) -> PipelineReport:
+    stage = getattr(ex, "stage", None)
+    if plan.pipeline is None or not isinstance(stage, ProcessStage):
+        return PipelineReport(mode="serial")
+    return PipelineReport(mode="pipelined", latency_s=plan.pipeline.latency_s,
+                          latency_ticks=plan.pipeline.latency_ticks,
+                          components=plan.pipeline.components, jobs=stage.jobs,
+                          delivered=stage.delivered)
 
 
 def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], float],
@@ -347,7 +379,9 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         plan, seed=settings.seed, duration_s=settings.duration_s, recall=settings.recall,
         completed=result.fault is None, kernel=kernel_report(plan, counters), objects=objects,
         truth=truth, sim_s=result.sim_time, wall_s=wall, build_s=build_s, timings=timings,
-        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault)
+        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault,
+        pipeline=pipeline_report(plan, ex),
+        pipeline_main_ms=round(ex.stage_timing.total_ms, 3) if ex.stage is not None else None)
     outcome = RunOutcome(exit_code=0, report=report, detection_image=watch.image,
                          detections=watch.detections)
     if watch.image is not None:

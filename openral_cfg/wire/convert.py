@@ -432,7 +432,10 @@ class OctreeSnapshot:
 
 
 def octree_snapshot(tree: Any) -> OctreeSnapshot:
-    """The tree as it is now, through OctoMap's const ``write`` (~0.4 ms for 5k nodes)."""
+    """The tree as it is now, through OctoMap's const ``write`` (~0.4 ms for 5k nodes).
+    A snapshot is its own snapshot (a pipelined run's worker takes it at publish time)."""
+    if isinstance(tree, OctreeSnapshot):
+        return tree
     tmp = tempfile.mkdtemp(prefix="openral-octree-")
     path = os.path.join(tmp, "tree.ot")
     try:
@@ -447,6 +450,17 @@ def octree_snapshot(tree: Any) -> OctreeSnapshot:
             os.rmdir(tmp)
     return OctreeSnapshot(full, float(tree.getResolution()), float(tree.getOccupancyThres()),
                           float(tree.getClampingThresMin()), float(tree.getClampingThresMax()))
+
+
+def detached(msg: Any) -> Any:
+    """``msg`` without live state, for another process: an octree handle's tree becomes
+    its snapshot as of now (a pipelined run's worker, runtime/pipeline.py, hands its
+    outputs over this way; everything else is plain data already)."""
+    if isinstance(msg, m.OctreeHandle) and not isinstance(msg.tree, OctreeSnapshot):
+        from dataclasses import replace
+
+        return replace(msg, tree=octree_snapshot(msg.tree))
+    return msg
 
 
 def octree_binary(tree: Any) -> bytes:
