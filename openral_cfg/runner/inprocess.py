@@ -76,7 +76,8 @@ class RunSettings:
     require_signature: Path | None = None
     foxglove: tuple[str, int] | None = None  # (host, port): live view (live/foxglove.py)
     # Tests of a pipelined run (runtime/pipeline.py): (component, sim time, "raise" |
-    # "exit") makes that component raise in the worker, or the worker exit, from then on.
+    # "exit" | "skip") makes that component raise in the worker, or the worker exit, or
+    # the component go quiet, from then on.
     pipeline_fault_at: tuple[str, float, str] | None = None
 
 

@@ -82,8 +82,9 @@ class WorkerConfig:
     robots_dir: str
     scenes_dir: str
     prepare: Prepare | None = None
-    # Tests: (component, sim time, "raise" | "exit") makes that component's step raise, or
-    # the worker exit, at the first job at or after that time.
+    # Tests: (component, sim time, "raise" | "exit" | "skip"): from the first job at or
+    # after that time, that component's step raises, or the worker exits, or the
+    # component is no longer stepped (a perception stage that went quiet).
     fault_at: tuple[str, float, str] | None = None
 
 
@@ -163,7 +164,8 @@ class _Worker:
             self._mark(c.name)
             t0 = time.perf_counter()
             try:
-                self._injected(c.name, t)
+                if self._injected(c.name, t):
+                    continue
                 c.step(t)
             except Exception as exc:
                 return ("fault", c.name, _portable(exc), "step", t,
@@ -172,12 +174,16 @@ class _Worker:
         out, self.outputs = self.outputs, None
         return ("result", tick, out, timings)
 
-    def _injected(self, name: str, t: float) -> None:
+    def _injected(self, name: str, t: float) -> bool:
+        """The test hook (WorkerConfig.fault_at); True: skip this step."""
         fault = self.cfg.fault_at
-        if fault is not None and fault[0] == name and t >= fault[1] - 1e-9:
-            if fault[2] == "exit":
-                os._exit(70)
-            raise RuntimeError(f"injected pipeline fault in {name} at t={t:.3f} s")
+        if fault is None or fault[0] != name or t < fault[1] - 1e-9:
+            return False
+        if fault[2] == "skip":
+            return True
+        if fault[2] == "exit":
+            os._exit(70)
+        raise RuntimeError(f"injected pipeline fault in {name} at t={t:.3f} s")
 
     def close(self) -> None:
         for c in reversed(self.components):
@@ -394,8 +400,12 @@ class ProcessStage:
                         continue
                     return reply
             except (EOFError, OSError) as exc:
-                raise self._died(phase, t, f"its socket closed ({type(exc).__name__})"
-                                 ) from exc
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.process.wait(1.0)  # a closed socket is usually an exit: say which
+                code = self.process.poll()
+                how = (f"it exited with code {code}" if code is not None
+                       else f"its socket closed ({type(exc).__name__})")
+                raise self._died(phase, t, how) from exc
             code = self.process.poll()
             if code is not None:
                 raise self._died(phase, t, f"it exited with code {code}")

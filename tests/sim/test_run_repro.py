@@ -64,8 +64,9 @@ def baseline_run() -> RunOutcome:
     return _run(_plan(enable_octomap=False), duration=1.0)
 
 
-def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
-    plan = _plan(enable_octomap=True)
+@pytest.mark.parametrize("pipeline", [False, True], ids=["serial", "pipelined"])
+def test_kernel_check_on_estops_in_the_kitchen_without_motion(pipeline: bool) -> None:
+    plan = _plan(enable_octomap=True, pipeline=pipeline)
     assert "world_voxel" in plan.kernel.checks
     task = plan.component("task_controller")
     assert task is not None and task.params["script"] == []  # nothing but holding home
@@ -73,7 +74,12 @@ def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
     assert outcome.exit_code == 0 and outcome.report is not None
     estop = outcome.report.kernel.estop
     assert estop.triggered and estop.kind == "world"
-    assert estop.step is not None and estop.step <= 2
+    # Pipelined, the first grid reaches the kernel L ticks after its frame: until then
+    # every command is refused for want of a grid (fail-closed), then the same E-stop.
+    latency = plan.pipeline.latency_ticks if plan.pipeline is not None else 0
+    assert estop.step is not None and latency <= estop.step <= latency + 2
+    if pipeline:
+        assert outcome.report.kernel.rejected_commands.get("no_grid") == latency
     assert estop.links and estop.cell is not None
     assert estop.min_distance_m is not None and estop.min_distance_m < 0.02
     assert outcome.report.kernel.accepted_commands == 0  # nothing ever reached the robot
@@ -95,6 +101,44 @@ def test_kernel_check_on_estops_in_the_kitchen_without_motion() -> None:
             f"{(estop.min_distance_m + half) * 100:.1f} cm from a voxel (cell ") in text
     assert "; the margin is 6.3 cm (2.0 cm plus half a 5.0 cm voxel's diagonal)" in text
     assert "refused (" in text and "{" not in text
+
+
+@pytest.mark.parametrize("pipeline", [False, True], ids=["serial", "pipelined"])
+def test_a_quiet_voxel_bridge_goes_stale_at_the_kernel_deadline(
+        pipeline: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """From the clear start (the voxel check allows it) the voxel bridge stops at 0.5 s:
+    the kernel forwards the held commands until its last grid (stamp 0.4 s) is older
+    than world_voxel_deadline_s, then refuses every one as stale. Pipelined, that grid
+    arrived 0.2 s late, but its stamp is its frame's, so it goes stale on the same tick;
+    the first grid arriving L ticks late costs L commands refused for want of a grid."""
+    from openral_cfg.components.voxel_bridge import VoxelBridge
+
+    plan = _plan(enable_octomap=True, enable_object_detector=True, start="clear",
+                 pipeline=pipeline)
+    quiet_at, duration = 0.5, 2.5
+    if pipeline:
+        settings = RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=duration,
+                               pipeline_fault_at=("voxel_bridge", quiet_at, "skip"))
+    else:
+        step = VoxelBridge.step
+        monkeypatch.setattr(VoxelBridge, "step", lambda self, t: None
+                            if t >= quiet_at - 1e-9 else step(self, t))
+        settings = RunSettings(robots_dir=ROBOTS, scenes_dir=SCENES, duration_s=duration)
+    outcome = run_plan(plan, settings)
+    assert outcome.exit_code == 0 and outcome.report is not None
+    kernel = outcome.report.kernel
+    assert kernel.world_voxel_enabled and not kernel.estop.triggered
+    kernel_node = plan.component("safety_kernel")
+    assert kernel_node is not None
+    deadline = kernel_node.params["posture"]["world_voxel_deadline_s"]
+    ticks = [k / 50 for k in range(round(duration * 50) + 1)]
+    last_grid = 0.4  # the last 5 Hz grid before the bridge went quiet
+    stale = sum(1 for t in ticks if t - last_grid > deadline)
+    latency = plan.pipeline.latency_ticks if plan.pipeline is not None else 0
+    assert stale == 55
+    assert kernel.rejected_commands == ({"stale": stale, "no_grid": latency} if pipeline
+                                        else {"stale": stale})
+    assert kernel.accepted_commands == len(ticks) - stale - latency
 
 
 def test_main_run_lifts_and_recalls_the_mug(main_run: tuple[dict[str, Any], Path],
