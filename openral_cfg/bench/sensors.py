@@ -75,7 +75,9 @@ def _timed(step: Callable[[float], None], out: list[float]) -> Callable[[float],
 
 
 def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: float,
-            ) -> dict[str, Any]:
+            readers: frozenset[str] | None = None) -> dict[str, Any]:
+    """``readers``: the camera topics to subscribe (a plan's own readers, so the bridge
+    renders what that plan's run renders); None: every camera topic."""
     bus = Bus()
     ctx = RuntimeContext(bus=bus, tf=TfBuffer(), seed=0, robots_dir=robots_dir,
                          scenes_dir=scenes_dir, plan_hash=plan.plan_hash)
@@ -86,7 +88,7 @@ def measure(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path, duration_s: f
     for cam in params.cameras:  # a reader per topic, so every camera renders
         for topic in (cam.image_topic, cam.depth_topic, cam.points_topic,
                       cam.segmentation_topic):
-            if topic:
+            if topic and (readers is None or topic in readers):
                 bus.subscribe(topic, "bench")
     with ex:
         bridge = ex.component(bridge_node.name)
