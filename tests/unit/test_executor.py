@@ -160,3 +160,63 @@ def test_seeded_rng_per_component() -> None:
     np.testing.assert_array_equal(component_rng(3, "a").random(4), component_rng(3, "a").random(4))
     with pytest.raises(KeyError):
         ex.component("missing")
+
+
+class FakeStage:
+    """A Stage run in-process: what the executor hands it, tick by tick."""
+
+    def __init__(self, fail_at_tick: int | None = None) -> None:
+        self.calls: list[tuple[int, float, list[str]]] = []
+        self.started = self.closed = 0
+        self.fail_at_tick = fail_at_tick
+
+    def start(self) -> None:
+        self.started += 1
+
+    def at_tick(self, tick: int, t: float, due: list[str]) -> list[tuple[str, float]]:
+        from openral_cfg.runtime.executor import StageFault
+
+        if tick == self.fail_at_tick:
+            raise StageFault("b", ValueError("worker boom"), "step", 0.1, "tb")
+        self.calls.append((tick, t, due))
+        return [(name, 1.5) for name in due]
+
+    def close(self) -> None:
+        self.closed += 1
+
+
+def _staged_plan(*nodes: ComponentNode, stage: tuple[str, ...]) -> RuntimePlan:
+    from openral_cfg.compiler.plan import PipelinePlan
+
+    plan = _plan(*nodes)
+    return plan.model_copy(update={"pipeline": PipelinePlan(
+        components=stage, latency_s=0.1, latency_ticks=1, base_hz=20.0)})
+
+
+def test_a_stage_takes_its_components_place_every_tick() -> None:
+    fake = FakeStage()
+    plan = _staged_plan(_node("a", 20), _node("b", 10), _node("c", 5), _node("d", 20),
+                        stage=("b", "c"))
+    ex = build(plan, _ctx(), stage=lambda plan, ctx, nodes: fake)
+    result = ex.run(0.2)
+    assert result.ok and fake.started == 1
+    # Every tick, at the stage's place, with the stage's components due then.
+    assert [c[0] for c in fake.calls] == [0, 1, 2, 3, 4]
+    assert [c[2] for c in fake.calls] == [["b", "c"], [], ["b"], [], ["b", "c"]]
+    assert [e for e in Probe.log if e[0] in ("a", "d", "b", "c")][:3] == [
+        ("a", 0.0), ("d", 0.0), ("a", 0.05)]  # b and c never stepped here
+    assert ex.timings["b"].calls == 3 and ex.timings["b"].total_ms == 4.5
+    assert ex.stage_timing.calls == 5
+    ex.close()
+    assert fake.closed >= 1
+
+
+def test_a_stage_fault_is_a_component_fault_naming_its_component() -> None:
+    fake = FakeStage(fail_at_tick=2)
+    plan = _staged_plan(_node("a", 20), _node("b", 10), stage=("b",))
+    ex = build(plan, _ctx(), stage=lambda plan, ctx, nodes: fake)
+    result = ex.run(1.0)
+    assert result.fault is not None
+    assert result.fault.component_name == "b" and result.fault.phase == "step"
+    assert isinstance(result.fault.exception, ValueError)
+    assert result.ticks == 3 and fake.closed >= 1
