@@ -54,7 +54,7 @@ from openral_cfg.runner.terminate import last_resort
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
-from openral_cfg.runtime.pipeline import ProcessStage, process_stage
+from openral_cfg.runtime.pipeline import ProcessStage, drop_live_state, process_stage
 from openral_cfg.runtime.ports import PortError
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
 from openral_cfg.trust import verify_for_run
@@ -163,7 +163,8 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
     bus.add_tap(taps)
     t_build = time.perf_counter()
     try:
-        ex = executor_mod.build(plan, ctx, stage=_stage_factory(plan, settings))
+        ex = executor_mod.build(plan, ctx, stage=_stage_factory(
+            plan, settings, trees_read=recorder is not None or live is not None))
     except executor_mod.BuildError as exc:
         if recorder is not None:
             recorder.abort()
@@ -239,11 +240,14 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
     return outcome
 
 
-def _stage_factory(plan: RuntimePlan, settings: RunSettings) -> Any:
-    """The perception worker of a pipelined plan (None: the serial run)."""
+def _stage_factory(plan: RuntimePlan, settings: RunSettings, trees_read: bool) -> Any:
+    """The perception worker of a pipelined plan (None: the serial run). ``trees_read``:
+    a recorder or live view encodes the octree, so its worker snapshots each tree."""
     if plan.pipeline is None:
         return None
-    # Only a pipelined run loads the wire module (the octree snapshot its worker takes).
+    if not trees_read:
+        return process_stage(prepare=drop_live_state, fault_at=settings.pipeline_fault_at)
+    # Only a run that encodes octrees loads the wire module in its worker.
     from openral_cfg.wire.convert import detached
 
     return process_stage(prepare=detached, fault_at=settings.pipeline_fault_at)

@@ -26,8 +26,10 @@ results reach the rest of the plan are pure functions of the plan and seed:
   kernel's voxel deadline, the world state's staleness) sees results L older. A job
   still in flight when the run ends is never delivered.
 - Outputs for another process: ``prepare`` (passed by the runner, picklable) turns a
-  message holding live state into a copy at publish time (the octree handle's live tree
-  becomes its snapshot, as the recorder would take it then).
+  message holding live state into a copy at publish time: with a recorder or live view
+  the octree handle's live tree becomes its snapshot, as the recorder would take it then
+  (``wire.convert.detached``, ~2 ms a tree); without, the tree stays behind
+  (``drop_live_state``): no main-side consumer reads it.
 
 Faults: a component that raises in the worker comes back as a ``StageFault`` naming it,
 with the exception itself (exit 3 like a serial fault); a worker that dies or does not
@@ -51,12 +53,13 @@ import time
 import traceback
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
 from openral_cfg.compiler.plan import ComponentNode, RuntimePlan
+from openral_cfg.contracts.messages import OctreeHandle
 from openral_cfg.runtime.bus import Bus, MessageBus
 from openral_cfg.runtime.component import Component, RuntimeContext
 from openral_cfg.runtime.executor import StageFault
@@ -86,6 +89,15 @@ class WorkerConfig:
     # after that time, that component's step raises, or the worker exits, or the
     # component is no longer stepped (a perception stage that went quiet).
     fault_at: tuple[str, float, str] | None = None
+
+
+def drop_live_state(msg: Any) -> Any:
+    """The ``prepare`` of a run in which nothing reads an octree handle's tree on the
+    main side (no recorder, no live view): the tree stays in the worker, the handle's
+    occupied-leaf snapshot (what consumers read) travels."""
+    if isinstance(msg, OctreeHandle) and msg.tree is not None:
+        return replace(msg, tree=None)
+    return msg
 
 
 def _dumps(obj: Any) -> bytes:
