@@ -3,11 +3,12 @@ over DDS, in one bench run, and where the time goes.
 
 The run is `openral run --robot panda_mobile --enable-octomap
 --no-enable-octomap-kernel-check --enable-object-detector --recall mug`, stepped three
-ways, interleaved per repeat so the three share the machine's conditions:
+ways, interleaved per repeat so the three share the machine's conditions, each in-process
+run in a fresh interpreter as `openral run` would be:
 
 - serial: every component on the main loop (`--pipeline off`, the reference);
 - pipelined: perception in a worker process, results one perception period later in sim
-  time (`--pipeline on`, runtime/pipeline.py);
+  time, rendering on one thread (`--pipeline on`, runtime/pipeline.py);
 - dds: one process per component over Cyclone DDS, lockstep (runner/dds_run.py).
 
 Per mode: the RTF over stepping (median, min, max; component construction and start-up
@@ -61,22 +62,53 @@ def _plan(robots_dir: Path | None, scenes_dir: Path | None, robot: str,
 
 
 def _one_run(mode: str, plan: Any, compiled: Any, duration: float) -> Any:
+    """One run's report. The in-process modes run in a fresh interpreter each, as
+    `openral run` does: the renderer's threads are fixed by the first GL context of a
+    process (a pipelined run renders on one thread, runner/inprocess.py), so two modes in
+    one process would share the first one's."""
     if mode == "dds":
         from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
 
         outcome: Any = run_dds(plan, DdsRunSettings(
             robots_dir=compiled.robots_dir, scenes_dir=compiled.scenes_dir,
             duration_s=duration, recall="mug"))
-    else:
-        from openral_cfg.runner.inprocess import RunSettings, run_plan
+        if outcome.report is None or outcome.exit_code != 0:
+            raise typer.BadParameter(f"the dds run failed (exit {outcome.exit_code}): "
+                                     + "; ".join(d.message for d in outcome.diagnostics))
+        return outcome.report
+    import subprocess
+    import sys
 
-        outcome = run_plan(plan, RunSettings(robots_dir=compiled.robots_dir,
-                                             scenes_dir=compiled.scenes_dir,
-                                             duration_s=duration, recall="mug"))
+    from openral_cfg.contracts.report import RunReport
+
+    job = json.dumps({"plan": plan.model_dump(mode="json"), "duration": duration,
+                      "robots_dir": str(compiled.robots_dir),
+                      "scenes_dir": str(compiled.scenes_dir)})
+    done = subprocess.run([sys.executable, "-c", "from openral_cfg.bench.run import "
+                           "child_run; child_run()"], input=job, capture_output=True,
+                          text=True, timeout=600, check=False)
+    if done.returncode != 0:
+        raise typer.BadParameter(f"the {mode} run failed (exit {done.returncode}): "
+                                 f"{done.stderr.strip()[-2000:]}")
+    return RunReport.model_validate_json(done.stdout)
+
+
+def child_run() -> None:
+    """One in-process run of the plan on stdin (``_one_run``); its report on stdout."""
+    import sys
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from openral_cfg.compiler.plan import RuntimePlan
+    from openral_cfg.runner.inprocess import RunSettings, run_plan
+
+    job = json.loads(sys.stdin.read())
+    outcome = run_plan(RuntimePlan.model_validate(job["plan"]), RunSettings(
+        robots_dir=Path(job["robots_dir"]), scenes_dir=Path(job["scenes_dir"]),
+        duration_s=float(job["duration"]), recall="mug"))
     if outcome.report is None or outcome.exit_code != 0:
-        raise typer.BadParameter(f"the {mode} run failed (exit {outcome.exit_code}): "
-                                 + "; ".join(d.message for d in outcome.diagnostics))
-    return outcome.report
+        sys.stderr.write("; ".join(d.message for d in outcome.diagnostics) + "\n")
+        raise SystemExit(outcome.exit_code or 1)
+    sys.stdout.write(outcome.report.model_dump_json())
 
 
 def _summary(runs: list[Any]) -> dict[str, Any]:

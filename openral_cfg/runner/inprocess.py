@@ -162,10 +162,15 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
     taps = _TopicWatch(plan)
     bus.add_tap(taps)
     t_build = time.perf_counter()
+    renderer = _single_render_thread() if plan.pipeline is not None else contextlib.nullcontext()
+    renderer.__enter__()
     try:
         ex = executor_mod.build(plan, ctx, stage=_stage_factory(
             plan, settings, trees_read=recorder is not None or live is not None))
-    except executor_mod.BuildError as exc:
+    except BaseException as exc:
+        renderer.__exit__(None, None, None)
+        if not isinstance(exc, executor_mod.BuildError):
+            raise
         if recorder is not None:
             recorder.abort()
         if live is not None:
@@ -180,7 +185,10 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
         clock[0] = lambda: ex.now
-        started = ex.start()
+        try:
+            started = ex.start()  # the bridge makes its GL contexts here
+        finally:
+            renderer.__exit__(None, None, None)
         build_s = time.perf_counter() - t_build
         monitor, watched = _grab_watch(plan, ctx, ex, on_tick)
         ticked = watched
@@ -238,6 +246,29 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
     return outcome
+
+
+# A pipelined run renders on one thread: llvmpipe (software EGL) otherwise rasterises on
+# every core, and its second thread then takes the core the perception worker runs on
+# (a 320x240 frame: 8.6 ms on two threads, 10.4 ms on one; the README run pipelined:
+# RTF 4.7 with one render thread, 4.1 with two). llvmpipe reads the setting once, when
+# the process makes its first GL context: a process that rendered before keeps its
+# setting, and one set by the user is kept.
+RENDER_THREADS_ENV = "LP_NUM_THREADS"
+
+
+@contextlib.contextmanager
+def _single_render_thread() -> Any:
+    import os
+
+    if RENDER_THREADS_ENV in os.environ:
+        yield
+        return
+    os.environ[RENDER_THREADS_ENV] = "1"
+    try:
+        yield
+    finally:
+        os.environ.pop(RENDER_THREADS_ENV, None)
 
 
 def _stage_factory(plan: RuntimePlan, settings: RunSettings, trees_read: bool) -> Any:

@@ -68,6 +68,12 @@ READY_TIMEOUT_S = 60.0  # the worker's interpreter start, imports and component 
 RESULT_TIMEOUT_S = 30.0  # one job (a perception step is ~25 ms on an idle machine)
 CLOSE_TIMEOUT_S = 3.0
 POLL_S = 0.1  # how often a wait checks that the worker is alive
+# The worker runs below the main loop's priority. The main loop is the critical path (it
+# renders, and llvmpipe wants both cores while it does); the worker has a perception
+# period of slack and takes the CPU the renderer leaves. Measured on the 2-core machine:
+# README run RTF (median of 3) 3.17 at nice 0, 3.53 at 5, 3.80 at 10, 3.70 at 19. Only
+# wall time moves: what is delivered when is fixed by the latency, not by the schedule.
+WORKER_NICE = 10
 Prepare = Callable[[Any], Any]
 
 
@@ -85,6 +91,7 @@ class WorkerConfig:
     robots_dir: str
     scenes_dir: str
     prepare: Prepare | None = None
+    nice: int = 10  # WORKER_NICE
     # Tests: (component, sim time, "raise" | "exit" | "skip"): from the first job at or
     # after that time, that component's step raises, or the worker exits, or the
     # component is no longer stepped (a perception stage that went quiet).
@@ -216,6 +223,8 @@ def serve(fd: int) -> None:
     except (EOFError, OSError):
         return
     assert isinstance(cfg, WorkerConfig)
+    with contextlib.suppress(OSError):
+        os.nice(cfg.nice)
     try:
         worker = _Worker(cfg, conn)
     except Exception as exc:  # the run names the component from the last "in"
@@ -275,7 +284,7 @@ class ProcessStage:
         self.delivered = 0
         cfg = WorkerConfig(plan_json=plan.model_dump_json(), names=self.names, seed=ctx.seed,
                            robots_dir=str(ctx.robots_dir), scenes_dir=str(ctx.scenes_dir),
-                           prepare=prepare, fault_at=fault_at)
+                           prepare=prepare, nice=WORKER_NICE, fault_at=fault_at)
         self._in = self.names[0]  # the component the worker said it is running
         ours, theirs = socket.socketpair()
         try:
