@@ -70,9 +70,11 @@ CLOSE_TIMEOUT_S = 3.0
 POLL_S = 0.1  # how often a wait checks that the worker is alive
 # The worker runs below the main loop's priority. The main loop is the critical path (it
 # renders, and llvmpipe wants both cores while it does); the worker has a perception
-# period of slack and takes the CPU the renderer leaves. Measured on the 2-core machine:
-# README run RTF (median of 3) 3.17 at nice 0, 3.53 at 5, 3.80 at 10, 3.70 at 19. Only
-# wall time moves: what is delivered when is fixed by the latency, not by the schedule.
+# period of slack and takes the CPU the renderer leaves. Measured on the 2-core machine,
+# README run RTF (medians of 3) with llvmpipe on two threads: idle, 3.95 at nice 0 and
+# 4.12 at 10; at a load of ~2, 3.17 at 0, 3.53 at 5, 3.80 at 10, 3.70 at 19 (on one
+# render thread, runner/inprocess.py, it makes no difference: 4.74 and 4.66). Only wall
+# time moves: what is delivered when is fixed by the latency, not by the schedule.
 WORKER_NICE = 10
 Prepare = Callable[[Any], Any]
 
