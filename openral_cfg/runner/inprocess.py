@@ -26,7 +26,13 @@ import numpy as np
 from openral_cfg.compiler.plan import RuntimePlan
 from openral_cfg.compiler.verify import simulator_missing
 from openral_cfg.contracts.messages import DetectedObject, Image, KernelStatus, WorldObjects
-from openral_cfg.contracts.report import ComponentTiming, FaultReport, RecordingReport, RunReport
+from openral_cfg.contracts.report import (
+    ComponentTiming,
+    FaultReport,
+    PipelineReport,
+    RecordingReport,
+    RunReport,
+)
 from openral_cfg.diagnostics import Diagnostic, diag
 from openral_cfg.kinds import mujoco_sim as sim_kind
 from openral_cfg.kinds import object_detector as detector_kind
@@ -48,6 +54,7 @@ from openral_cfg.runner.terminate import last_resort
 from openral_cfg.runtime import executor as executor_mod
 from openral_cfg.runtime.bus import Bus
 from openral_cfg.runtime.component import RuntimeContext
+from openral_cfg.runtime.pipeline import ProcessStage, drop_live_state, process_stage
 from openral_cfg.runtime.ports import PortError
 from openral_cfg.safety.verification import KernelRefused, PlanVerification
 from openral_cfg.trust import verify_for_run
@@ -68,6 +75,10 @@ class RunSettings:
     # --require-signature PUBKEY: the plan must be signed by this key (trust.py).
     require_signature: Path | None = None
     foxglove: tuple[str, int] | None = None  # (host, port): live view (live/foxglove.py)
+    # Tests of a pipelined run (runtime/pipeline.py): (component, sim time, "raise" |
+    # "exit" | "skip") makes that component raise in the worker, or the worker exit, or
+    # the component go quiet, from then on.
+    pipeline_fault_at: tuple[str, float, str] | None = None
 
 
 @dataclass
@@ -151,9 +162,15 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
     taps = _TopicWatch(plan)
     bus.add_tap(taps)
     t_build = time.perf_counter()
+    renderer = _single_render_thread() if plan.pipeline is not None else contextlib.nullcontext()
+    renderer.__enter__()
     try:
-        ex = executor_mod.build(plan, ctx)
-    except executor_mod.BuildError as exc:
+        ex = executor_mod.build(plan, ctx, stage=_stage_factory(
+            plan, settings, trees_read=recorder is not None or live is not None))
+    except BaseException as exc:
+        renderer.__exit__(None, None, None)
+        if not isinstance(exc, executor_mod.BuildError):
+            raise
         if recorder is not None:
             recorder.abort()
         if live is not None:
@@ -162,11 +179,16 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         # A port violation is the plan's wiring refused (1); anything else a fault (3).
         return RunOutcome(exit_code=1 if exc.code else 3,
                           diagnostics=[diag(code, str(exc), path=shown)])
-    with ex:
+    stage = ex.stage
+    with ex, (last_resort(stage.kill_now) if isinstance(stage, ProcessStage)
+              else contextlib.nullcontext()):
         # start() (renderer contexts, initial poses) counts as setup, not as stepping:
         # the RTF is about the steady state. A start fault is returned by run() below.
         clock[0] = lambda: ex.now
-        started = ex.start()
+        try:
+            started = ex.start()  # the bridge makes its GL contexts here
+        finally:
+            renderer.__exit__(None, None, None)
         build_s = time.perf_counter() - t_build
         monitor, watched = _grab_watch(plan, ctx, ex, on_tick)
         ticked = watched
@@ -224,6 +246,52 @@ def _run_verified(plan: RuntimePlan, settings: RunSettings, on_tick: OnTick | No
         outcome.exit_code = 3
         outcome.diagnostics.append(diag("OR504", str(fault), path=shown))
     return outcome
+
+
+# A pipelined run renders on one thread: llvmpipe (software EGL) otherwise rasterises on
+# every core, and its second thread then takes the core the perception worker runs on
+# (a 320x240 frame: 8.6 ms on two threads, 10.4 ms on one; the README run pipelined:
+# RTF 4.7 with one render thread, 4.1 with two). llvmpipe reads the setting once, when
+# the process makes its first GL context: a process that rendered before keeps its
+# setting, and one set by the user is kept.
+RENDER_THREADS_ENV = "LP_NUM_THREADS"
+
+
+@contextlib.contextmanager
+def _single_render_thread() -> Any:
+    import os
+
+    if RENDER_THREADS_ENV in os.environ:
+        yield
+        return
+    os.environ[RENDER_THREADS_ENV] = "1"
+    try:
+        yield
+    finally:
+        os.environ.pop(RENDER_THREADS_ENV, None)
+
+
+def _stage_factory(plan: RuntimePlan, settings: RunSettings, trees_read: bool) -> Any:
+    """The perception worker of a pipelined plan (None: the serial run). ``trees_read``:
+    a recorder or live view encodes the octree, so its worker snapshots each tree."""
+    if plan.pipeline is None:
+        return None
+    if not trees_read:
+        return process_stage(prepare=drop_live_state, fault_at=settings.pipeline_fault_at)
+    # Only a run that encodes octrees loads the wire module in its worker.
+    from openral_cfg.wire.convert import detached
+
+    return process_stage(prepare=detached, fault_at=settings.pipeline_fault_at)
+
+
+def pipeline_report(plan: RuntimePlan, ex: Any) -> PipelineReport:
+    stage = getattr(ex, "stage", None)
+    if plan.pipeline is None or not isinstance(stage, ProcessStage):
+        return PipelineReport(mode="serial")
+    return PipelineReport(mode="pipelined", latency_s=plan.pipeline.latency_s,
+                          latency_ticks=plan.pipeline.latency_ticks,
+                          components=plan.pipeline.components, jobs=stage.jobs,
+                          delivered=stage.delivered)
 
 
 def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], float],
@@ -347,7 +415,9 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         plan, seed=settings.seed, duration_s=settings.duration_s, recall=settings.recall,
         completed=result.fault is None, kernel=kernel_report(plan, counters), objects=objects,
         truth=truth, sim_s=result.sim_time, wall_s=wall, build_s=build_s, timings=timings,
-        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault)
+        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault,
+        pipeline=pipeline_report(plan, ex),
+        pipeline_main_ms=round(ex.stage_timing.total_ms, 3) if ex.stage is not None else None)
     outcome = RunOutcome(exit_code=0, report=report, detection_image=watch.image,
                          detections=watch.detections)
     if watch.image is not None:
