@@ -107,6 +107,7 @@ def placement_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: li
     from openral_cfg.description.scene import load_scene, scene_path
     from openral_cfg.kinds.mujoco_sim import MujocoSimParams
     from openral_cfg.runner.inprocess import RunSettings, run_plan
+    from openral_cfg.runner.report import unmet_goal
 
     per_object: dict[str, dict[str, object]] = {}
     for label in labels:
@@ -147,7 +148,11 @@ def placement_bench(robots_dir: Path | None, scenes_dir: Path | None, labels: li
                 g = report.grab if report is not None else None
                 fault = report is None or report.fault is not None or g is None
                 row.update({
-                    "success": bool(g and g.success), "exit_code": outcome.exit_code,
+                    # What `openral run` would exit with: 4 for a run that completed
+                    # without doing what it was asked (commands/run.py).
+                    "success": bool(g and g.success),
+                    "exit_code": 4 if outcome.exit_code == 0 and report is not None
+                    and unmet_goal(report) is not None else outcome.exit_code,
                     "cause_kind": "fault" if fault and not (g and g.success)
                     else (g.cause_kind if g else None),
                     "why": "" if g is not None and g.success else

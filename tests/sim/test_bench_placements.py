@@ -45,6 +45,6 @@ def test_one_placement_of_the_mug_is_grabbed_where_the_sampler_put_it() -> None:
     first = pl.sample(checker, "mug", 1, [0, zlib.crc32(b"mug")]).kept[0]
     assert {k: run[k] for k in ("support", "x", "y", "yaw_deg")} == {
         k: pl.json_of(first)[k] for k in ("support", "x", "y", "yaw_deg")}
-    assert run["success"] and run["cause_kind"] is None, run
+    assert run["success"] and run["cause_kind"] is None and run["exit_code"] == 0, run
     assert mug["successes"] == 1 and mug["causes"] == {}
     assert mug["time_to_grasp_s_median"] == run["time_to_grasp_s"] > 0
