@@ -89,7 +89,7 @@ def test_grab_mug_with_the_readme_flags(tmp_path: Path) -> None:
     assert {p.name for p in tmp_path.iterdir()} == {"plan.json", "report.json",
                                                     "detection.png", "grab.png"}
     # Issue 17 part 4: the final list holds each kitchen object once (the banana was
-    # there twice, 16 cm apart), and the mug is the one the hand holds.
+    # there twice, 17 cm apart), and the mug is the one the hand holds.
     labels = [o["label"] for o in report["detected_objects"]]
     assert sorted(labels) == sorted({"mug", "bowl", "apple", "bottle", "can", "banana"})
     assert [o["label"] for o in report["detected_objects"] if o["held"]] == ["mug"]

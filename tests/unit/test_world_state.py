@@ -257,7 +257,7 @@ def test_a_lift_that_lands_away_from_the_object_its_box_shows_joins_that_track(
         ahead_m: float, aside_m: float, tracks_after: list[int]):
     """Issue 17 part 4: after a mug grab the banana was reported twice. Its box's lift
     alternated between the banana and cells in front of it, the track drifted onto those,
-    and the next true lift, 16 cm from the drifted track, opened a second banana. One box
+    and the next true lift, 17 cm from the drifted track, opened a second banana. One box
     shows one object: a lift that joins no track in reach joins the reported track its
     box alone shows."""
     from openral_cfg.components.world_state import Track
