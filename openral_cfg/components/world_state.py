@@ -367,6 +367,8 @@ class WorldState(Component[WorldStateParams]):
         for tr in group:
             if tr is not keep:
                 del self.tracks[tr.track_id]
+        if self.held in {tr.track_id for tr in group}:
+            self.held = keep.track_id  # the one object, still in the hand
         # Their measured points are of one object: kept together, measured again below.
         clouds = [tr.points for tr in group if tr.points is not None]
         keep.points = thin(np.concatenate(clouds))[-MAX_TRACK_POINTS:] if clouds else None

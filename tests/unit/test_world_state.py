@@ -243,6 +243,24 @@ def test_two_tracks_of_one_object_become_one_with_the_older_id():
     assert np.linalg.norm(np.array(obj.xyz) - truth) < 0.03
 
 
+def test_a_held_track_folded_into_an_older_one_stays_held():
+    from openral_cfg.components.world_state import Track
+
+    points, outline = scene_map()
+    ws = world_state(make_tf())
+    truth = truth_map()
+    tiny = np.full(3, 0.01)
+    ws.tracks = {
+        4: Track(4, "mug", truth + np.array([0.045, 0, 0]), tiny.copy(), 0.5, 1, 0.9),
+        7: Track(7, "mug", truth - np.array([0.045, 0, 0]), tiny.copy(), 0.6, 2, 0.9),
+    }
+    ws._next_id = 8
+    ws.held = 7  # the hand holds the younger of the two
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    (obj,) = ws.detected_objects
+    assert obj.track_id == 4 and obj.held and ws.held == 4
+
+
 
 def _camera_in_map(stamp: float) -> np.ndarray:
     t_cam_from_map = camera_pose() @ make_transform(None, -base_xy(stamp))
