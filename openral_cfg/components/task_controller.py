@@ -205,22 +205,22 @@ class TaskController(Component[TaskControllerParams]):
         for s in self._seen_sub.drain():
             self._seen = s
         cmd = self.task.update(self._observe(t))
-        if cmd.grasp_track != self._declared and self._grasp_out is not None:
-            track = cmd.grasp_track if cmd.grasp_track is not None else self._declared
-            assert track is not None
-            self._grasp_out.publish(GraspDeclaration(
-                stamp=t, track_id=track, label=self.spec.label,
-                active=cmd.grasp_track is not None, source=self.name))
+        if self._grasp_out is not None:
+            self._declare(self._grasp_out, self._declared, cmd.grasp_track, t)
         self._declared = cmd.grasp_track
-        if cmd.held_track != self._held:
-            track = cmd.held_track if cmd.held_track is not None else self._held
-            assert track is not None
-            self._held_out.publish(GraspDeclaration(
-                stamp=t, track_id=track, label=self.spec.label,
-                active=cmd.held_track is not None, source=self.name))
-            self._held = cmd.held_track
+        self._declare(self._held_out, self._held, cmd.held_track, t)
+        self._held = cmd.held_track
         if cmd.positions is not None:
             self._publish(t, cmd.positions)
+
+    def _declare(self, out: Any, was: int | None, now: int | None, t: float) -> None:
+        """On a change of the declared track: declare ``now``, or withdraw ``was``."""
+        if now == was:
+            return
+        track = now if now is not None else was
+        assert track is not None
+        out.publish(GraspDeclaration(stamp=t, track_id=track, label=self.spec.label,
+                                     active=now is not None, source=self.name))
 
     def _publish(self, t: float, positions: np.ndarray) -> None:
         self._out.publish(JointCommand(stamp=t, names=self.names, positions=positions,

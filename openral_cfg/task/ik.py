@@ -62,12 +62,7 @@ class ArmModel:
         self.shoulder = zero[self.tree.link_index[first.child_link], :3, 3].copy()
         chain = self.tree.edges_to([tcp_link])
         start = self.tree.link_index[first.child_link]
-        passed, total = False, 0.0
-        for e in chain:
-            if e.from_link == start:
-                passed = True
-            if passed:
-                total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
+        total = self._offsets_from(chain, start)
         self.reach_m = total + float(np.linalg.norm(self.tcp_offset))
         self._wrist_bound(by_name, zero, chain, start)
         # The geometric Jacobian's constants. The root -> TCP path as a plain chain of
@@ -110,17 +105,25 @@ class ArmModel:
         along = float(local @ axis)
         if float(np.linalg.norm(local - along * axis)) > 1e-9 or last.joint_type == "prismatic":
             return
+        self.wrist_back_m = along
+        self.wrist_axis_tcp = tcp[:3, :3].T @ (child[:3, :3] @ axis)
+        self.wrist_reach_m = self._offsets_from(chain, start,
+                                                self.tree.link_index[last.child_link])
+
+    def _offsets_from(self, chain: tuple[Any, ...], start: int,
+                      until: int | None = None) -> float:
+        """The sum of the joint offsets along ``chain`` from link ``start`` on, up to and
+        including the edge into link ``until`` (None: to the chain's end): by the triangle
+        inequality, no configuration puts the far end farther from ``start``."""
         passed, total = False, 0.0
         for e in chain:
             if e.from_link == start:
                 passed = True
             if passed:
                 total += float(np.linalg.norm(self.tree.joints[e.joint].origin_xyz))
-            if e.to_link == self.tree.link_index[last.child_link]:
+            if e.to_link == until:
                 break
-        self.wrist_back_m = along
-        self.wrist_axis_tcp = tcp[:3, :3].T @ (child[:3, :3] @ axis)
-        self.wrist_reach_m = total
+        return total
 
     def wrist_beyond_m(self, target: np.ndarray) -> float:
         """How far beyond its reach a TCP target (4x4, root frame) puts the wrist point

@@ -220,7 +220,9 @@ def test_a_ghost_seen_once_is_never_an_object_and_a_second_sighting_confirms_it(
     assert ws.params.report_after_observations == 2
 
 
-def test_two_tracks_of_one_object_become_one_with_the_older_id():
+@pytest.mark.parametrize("held", [None, 7])
+def test_two_tracks_of_one_object_become_one_with_the_older_id(held: int | None):
+    """With ``held`` the hand holds the younger of the two: the one object stays held."""
     from openral_cfg.components.world_state import Track
 
     points, outline = scene_map()
@@ -234,6 +236,7 @@ def test_two_tracks_of_one_object_become_one_with_the_older_id():
         7: Track(7, "mug", truth - np.array([0.045, 0, 0]), tiny.copy(), 0.6, 2, 0.9),
     }
     ws._next_id = 8
+    ws.held = held
     assert ws._near(ws.tracks[4].xyz, tiny, ws.tracks[7]) is None
     feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
     # The lift joins one track and pulls it within 8 cm of the other: one object.
@@ -241,24 +244,7 @@ def test_two_tracks_of_one_object_become_one_with_the_older_id():
     assert obj.track_id == 4 and obj.observations == 4 and obj.confidence == 0.9
     assert list(ws.tracks) == [4]
     assert np.linalg.norm(np.array(obj.xyz) - truth) < 0.03
-
-
-def test_a_held_track_folded_into_an_older_one_stays_held():
-    from openral_cfg.components.world_state import Track
-
-    points, outline = scene_map()
-    ws = world_state(make_tf())
-    truth = truth_map()
-    tiny = np.full(3, 0.01)
-    ws.tracks = {
-        4: Track(4, "mug", truth + np.array([0.045, 0, 0]), tiny.copy(), 0.5, 1, 0.9),
-        7: Track(7, "mug", truth - np.array([0.045, 0, 0]), tiny.copy(), 0.6, 2, 0.9),
-    }
-    ws._next_id = 8
-    ws.held = 7  # the hand holds the younger of the two
-    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
-    (obj,) = ws.detected_objects
-    assert obj.track_id == 4 and obj.held and ws.held == 4
+    assert (obj.held, ws.held) == ((False, None) if held is None else (True, 4))
 
 
 
