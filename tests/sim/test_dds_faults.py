@@ -27,6 +27,7 @@ from conftest import main_plan, pid_gone
 from openral_cfg import topics as T
 from openral_cfg.runner.dds_run import DdsRunSettings, run_dds
 from openral_cfg.transport.dds import lease_domain_id, loopback_config
+from openral_cfg.transport.node import processes, schedule
 
 pytestmark = pytest.mark.scenario
 
@@ -164,5 +165,11 @@ def test_a_stalled_process_is_a_fault(victim: str, tmp_path: Path) -> None:
         assert "the clock stood still" in report.fault.message
     else:
         assert f"{victim} stalled" in reaction
-        assert "dropped from the lockstep by mujoco_sim" in report.fault.message
+        # Whoever waits for it drops it first (the run-ahead makes that a race): the
+        # simulator (within its lead) or a reader of its detections, as the schedule says.
+        sched = schedule(plan, processes(plan))
+        waiting = [q for q in sched.order if victim in sched.peers_of(q)]
+        assert waiting == ["mujoco_sim", "world_state"]
+        assert any(f"dropped from the lockstep by {q})" in report.fault.message
+                   for q in waiting), report.fault.message
     assert all(pid_gone(p.pid) for p in report.dds.processes), "a process outlived the run"
