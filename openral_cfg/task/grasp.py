@@ -169,6 +169,13 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
 
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
+    # What the hand's underside must clear: the voxel box's top, or the measured top where
+    # that is higher. A thin neck fills its top cells only in part, so the voxel top of
+    # the bottle read 2.1 cm below its cap and the palm met the cap in 4 of 11 back-counter
+    # placements; a measured top lower than the voxel one (the apple) is not followed
+    # down (see above).
+    hand_top = top if measured is None else max(
+        top, float(measured.centre[2] + measured.size[2] / 2))
     lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
     lift = np.array([0.0, 0.0, lift_m])
     out: list[GraspChoice] = []
@@ -191,8 +198,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             # top, and a tilted hand's lower edge hangs lower by its half thickness.
             under = (gripper.hand_depth_m * np.cos(tilt)
                      - gripper.hand_half_thickness_m * np.sin(tilt))
-            z = max(top - (under - hand_clearance_m), lowest)
-            if top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
+            z = max(hand_top - (under - hand_clearance_m), lowest)
+            if hand_top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
                 continue  # the pads would hold less than min_grip_m of the object
             tcp = np.array([*pads_xy(axis), z])
             # Tilted about the closing axis, the wrist leans back toward the base: the
