@@ -24,7 +24,11 @@ N are kept or ``max_draws`` are spent. The object's body is set at that x, y and
    own above the face, (top, top + object height]: the stove, the kettle, the toaster,
    the island's board, a wall, the backsplash;
 3. *clear of the other objects*: that grown footprint overlaps no other scene object's
-   footprint at its home pose (the other objects stay where they are);
+   footprint at its home pose (the other objects stay where they are); and *clear of
+   the robot where it starts*: the object's box (its geoms' box in its body frame, at
+   the pose) keeps ``MARGIN_M`` from every capsule of the task's collision model with
+   the arm at home and the base at the start (a bottle drawn under the arm's home pose
+   was knocked off the counter at t = 0);
 4. *within the arm's reach from a free base pose*, by the task's own numbers
    (``ReachModel.from_plan``): some base pose of the task's standoff candidates
    (``task/grasp.standoff_candidates``: the task's standoff distances, 16 headings facing
@@ -39,7 +43,8 @@ N are kept or ``max_draws`` are spent. The object's body is set at that x, y and
    from the scene, and ``plan_base_path`` (turn in place, A*) finds a path on it. The
    floor map marks every cell of the voxel resolution whose square overlaps the
    footprint of a static geom whose height range, grown by half a cell, meets the task's
-   obstacle band: the cells OctoMap would fill if it had seen everything.
+   obstacle band (or touches it: a face on a cell's side fills that cell too, as
+   OctoMap does): the cells OctoMap would fill if it had seen everything.
 
 It is a necessary condition, not a plan: the arm's clearance to the voxels, the lines
 between the poses and what the camera sees from the start are the task's to find.
@@ -66,6 +71,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from openral_cfg.description.mjcf_geometry import BodyPose, GeomFact
+from openral_cfg.model.capsule_distance import capsule_clearances
 from openral_cfg.task.grasp import (
     GraspChoice,
     GraspRefusal,
@@ -88,7 +94,7 @@ if TYPE_CHECKING:
 MARGIN_M = 0.02  # an object's footprint is grown by this against fixtures and objects
 REST_GAP_M = 0.0005  # a placed object's lowest point over the face (as kitchen.xml)
 SUPPORT_NAME = re.compile(r"(^|_)top\d*$")
-REJECTIONS = ("off_support", "fixture", "object", "out_of_reach")
+REJECTIONS = ("off_support", "fixture", "object", "robot", "out_of_reach")
 
 
 # -- planar geometry ------------------------------------------------------------------------
@@ -267,8 +273,8 @@ def load_layout(scene_yaml: Path) -> SceneLayout:
 def floor_map(fixtures: tuple[Solid, ...], band: tuple[float, float],
               resolution: float) -> ObstacleMap:
     """The task's obstacle map as OctoMap would fill it having seen everything: every cell
-    whose square overlaps the footprint of a fixture whose height range, grown by half a
-    cell, meets ``band``."""
+    whose square overlaps or touches the footprint of a fixture whose height range, grown
+    by half a cell, meets ``band``."""
     tall = [f for f in fixtures if f.z[1] + resolution / 2 >= band[0]
             and f.z[0] - resolution / 2 <= band[1]]
     corners = np.vstack([f.footprint.corners() for f in tall])
@@ -279,15 +285,20 @@ def floor_map(fixtures: tuple[Solid, ...], band: tuple[float, float],
     square = np.array([[h, h], [-h, h], [-h, -h], [h, -h]])
     for f in tall:
         poly = f.footprint.corners()
-        i0, j0 = np.floor((poly.min(axis=0) - lo) / resolution).astype(int)
-        i1, j1 = np.floor((poly.max(axis=0) - lo) / resolution).astype(int)
+        # One cell beyond on each side: those a face on their side touches.
+        i0, j0 = np.floor((poly.min(axis=0) - lo) / resolution).astype(int) - 1
+        i1, j1 = np.floor((poly.max(axis=0) - lo) / resolution).astype(int) + 1
         for i in range(max(i0, 0), min(i1, n[0] - 1) + 1):
             for j in range(max(j0, 0), min(j1, n[1] - 1) + 1):
                 c = lo + (np.array([i, j]) + 0.5) * resolution
                 if occ[i, j]:
                     continue
                 cell = c + square
-                if overlap(cell, poly, touching=False):  # a face on a cell's side: not in it
+                # A face on a cell's side fills it: OctoMap fills the cell [1.35, 1.40) in
+                # front of the back counter's face at x = 1.40 (the face's points land on
+                # either side of it), and a standoff whose grown footprint reached that
+                # cell's centre was kept here and had no base path in the run.
+                if overlap(cell, poly):
                     occ[i, j] = True
     pts = lo + (np.argwhere(occ) + 0.5) * resolution
     return ObstacleMap(origin_xy=lo, resolution=resolution, occupied=occ, points=pts)
@@ -312,6 +323,9 @@ class ReachModel:
     obstacle_band: tuple[float, float]
     q_home: np.ndarray  # tree.movable_names order
     start: tuple[float, float, float]  # base_link x, y, yaw
+    # The task's capsules at home with the base at the start, map frame: the segments'
+    # ends (G, 3) each and the radii (G,), as GrabTask._clearance poses them.
+    start_capsules: tuple[np.ndarray, np.ndarray, np.ndarray]
 
     @staticmethod
     def from_plan(plan: RuntimePlan, robots_dir: Path, scenes_dir: Path) -> ReachModel:
@@ -346,13 +360,18 @@ class ReachModel:
         res = octo.typed(OctomapServerParams).resolution
         names = cfg.arm.tree.movable_names
         q = np.array([params.home_joint_positions.get(n, 0.0) for n in names])
+        a, b = cfg.capsules.segments(cfg.arm.tree.link_poses(q[None]))
+        map_from_base = _pose_matrix(start)
+        rot, shift = map_from_base[:3, :3], map_from_base[:3, 3]
         return ReachModel(
             arm=cfg.arm, gripper=cfg.gripper, footprint=for_planning(cfg.footprint, res),
             resolution=res, standoff_distances=cfg.standoff_distances,
             tilts_rad=cfg.tilts_rad, side_pitches_rad=cfg.side_pitches_rad,
             pregrasp_m=cfg.pregrasp_m, lift_m=cfg.lift_m,
             overhead_clearance_m=cfg.overhead_clearance_m, obstacle_band=cfg.obstacle_band,
-            q_home=q, start=start)
+            q_home=q, start=start,
+            start_capsules=(a[0] @ rot.T + shift, b[0] @ rot.T + shift,
+                            np.asarray(cfg.capsules.radius, dtype=float)))
 
 
 def within_reach_bound(arm: ArmModel, base: tuple[float, float, float],
@@ -471,10 +490,31 @@ class Checker:
                     grown, other.footprint(other.home[0], other.home[1], other.home[3]).corners()):
                 return Verdict(None, "object", other.label)
         z = shape.body_z(sup.top_z)
+        robot = self._robot_within_margin(shape, x, y, z, yaw)
+        if robot is not None:
+            return Verdict(None, "robot", robot)
         base, detail = self.reaching_base(fp, top, shape.height)
         if base is None:
             return Verdict(None, "out_of_reach", detail)
         return Verdict(Placement(label, support, x, y, z, yaw, base))
+
+    def _robot_within_margin(self, shape: ObjectShape, x: float, y: float, z: float,
+                             yaw: float) -> str | None:
+        """How close the object's box comes to the robot where it starts, if within
+        MARGIN_M of a capsule (None: clear)."""
+        a, b, radius = self.reach.start_capsules
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        lo, hi = np.array(shape.lo), np.array(shape.hi)
+        box = GeomFact(name=f"{shape.label} box", body=shape.body, kind="box",
+                       size=tuple(float(v) for v in (hi - lo) / 2),  # type: ignore[arg-type]
+                       pos=tuple(float(v) for v in np.array([x, y, z]) + rot @ ((lo + hi) / 2)),  # type: ignore[arg-type]
+                       mat=tuple(float(v) for v in rot.ravel()), group=0)  # type: ignore[arg-type]
+        least = float(capsule_clearances(a, b, radius, [box]).min(initial=math.inf))
+        if least >= MARGIN_M:
+            return None
+        return (f"{least * 100:.1f} cm from the robot at its start" if least >= 0 else
+                f"overlaps the robot at its start by {-least * 100:.1f} cm")
 
     def reaching_base(self, fp: Rect, bottom: float, height: float
                       ) -> tuple[tuple[float, float, float] | None, str]:

@@ -124,8 +124,10 @@ def test_the_floor_map_holds_the_counter_and_not_the_open_floor() -> None:
         return bool(fm.occupied[i, j])
 
     assert occupied(1.42, 0.0) and occupied(-0.2, -0.8) and occupied(-0.65, 1.65)
-    # 1.375 is the centre of the cell [1.35, 1.40] whose side the counter's face is.
-    assert not occupied(1.375, 0.0) and not occupied(0.5, 0.0) and not occupied(0.5, -0.8)
+    # 1.375 is the centre of the cell [1.35, 1.40] whose side the counter's face is: filled,
+    # as OctoMap fills it; the next one toward the robot is not.
+    assert occupied(1.375, 0.0) and not occupied(1.325, 0.0)
+    assert not occupied(0.5, 0.0) and not occupied(0.5, -0.8)
 
 
 def test_a_pose_on_the_stove_is_rejected_for_the_stove() -> None:
@@ -137,6 +139,45 @@ def test_a_pose_on_the_can_is_rejected_for_the_can() -> None:
     can = checker().layout.objects["can"]
     v = checker().check("mug", "counter_back_top", can.home[0], can.home[1] + 0.05, 0.0)
     assert (v.placement, v.reason, v.detail) == (None, "object", "can")
+
+
+def test_a_pose_under_the_arms_home_pose_is_rejected_for_the_robot(tmp_path: Path) -> None:
+    """The bottle drawn at (1.458, -0.001) on the back counter: the arm at home stands
+    there (a bench run knocked it off the counter at t = 0). Rejected for the robot, with
+    the overlap; in MuJoCo, with the robot composed at its start and at home, its geoms
+    indeed touch the bottle there. 20 cm deeper on the counter the pose is not the
+    robot's to reject."""
+    yaw = math.radians(-3.74)
+    v = checker().check("bottle", "counter_back_top", 1.4582, -0.0006, yaw)
+    assert (v.placement, v.reason) == (None, "robot")
+    assert re.fullmatch(r"overlaps the robot at its start by \d+\.\d cm", v.detail), v.detail
+    deeper = checker().check("bottle", "counter_back_top", 1.6582, -0.0006, yaw)
+    assert deeper.reason != "robot"
+    from openral_cfg.components.mujoco_sim import index_joints
+    from openral_cfg.kinds.mujoco_sim import MujocoSimParams
+    from openral_cfg.sim.world import compose
+
+    options = LaunchOptions(enable_octomap=True, enable_object_detector=True, grab="bottle")
+    plan = compile_robot("panda_mobile", ROOT / "robots", options, scenes_dir=SCENES).plan
+    assert plan is not None
+    node = plan.component("mujoco_sim")
+    assert node is not None
+    sim = node.typed(MujocoSimParams)
+    placed = pl.Placement("bottle", "counter_back_top", 1.4582, -0.0006,
+                          checker().layout.objects["bottle"].body_z(0.9), yaw, (0, 0, 0))
+    scenes = pl.write_scene(SCENES, tmp_path / "scenes", "kitchen", "obj_bottle", placed)
+    world = compose(scenes / "kitchen.yaml", ROOT / "robots" / sim.robot_mjcf, "panda_mobile")
+    m, d = world.model, world.data
+    joints = index_joints(world, sim)  # as mujoco_sim sets home at its start
+    for name, value in sim.home_joint_positions.items():
+        d.qpos[joints.qpos_adr[joints.names.index(name)]] = value
+    mujoco.mj_forward(m, d)
+    bottle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "obj_bottle")
+    fromto = np.zeros(6)
+    least = min(mujoco.mj_geomDistance(m, d, g, int(h), 1.0, fromto)
+                for g in range(m.ngeom) if m.geom_bodyid[g] == bottle
+                for h in world.robot_geom_ids)
+    assert least < 0.0  # in contact at t = 0
 
 
 def test_a_pose_hanging_over_the_edge_is_off_the_support() -> None:
@@ -151,8 +192,8 @@ def _counts(detail: str) -> tuple[int, ...]:
 def test_a_pose_clear_of_everything_but_too_deep_for_the_arm_is_out_of_reach() -> None:
     """With the base free to turn (started in the open), the banana (3.6 cm tall) on the
     side counter: 30 cm deep it is reached facing the counter; 40 cm deep the IK reaches
-    no grasp from the free standoffs within the reach bound; 50 cm deep none is even
-    within the bound."""
+    no grasp from the free standoffs within the reach bound; 50 cm deep no standoff is
+    free at all (the standoffs near enough cover the cell the counter's face fills)."""
     c = checker()
     open_start = pl.Checker(c.layout, dataclasses.replace(c.reach, start=(0.7, 0.5, 0.0)))
     near = open_start.check("banana", "counter_side_top", 0.6, 1.7, 0.0)
@@ -164,7 +205,7 @@ def test_a_pose_clear_of_everything_but_too_deep_for_the_arm_is_out_of_reach() -
     deepest = open_start.check("banana", "counter_side_top", 0.6, 1.9, 0.0)
     assert (deepest.placement, deepest.reason) == (None, "out_of_reach")
     free, turn, bound, ik = _counts(deepest.detail)
-    assert free > 0 and bound == 0, deepest.detail
+    assert free == 0, deepest.detail
 
 
 def test_from_the_kitchens_start_the_base_turns_to_no_other_heading() -> None:
