@@ -32,7 +32,9 @@ from openral_cfg.contracts.messages import (
     WorldObjects,
 )
 from openral_cfg.contracts.report import GrabPhase, GrabView
+from openral_cfg.geometry import Pinhole
 from openral_cfg.kinds.task_controller import RECHECK_SLACK_M, GrabSpec, TaskControllerParams
+from openral_cfg.model.collision import self_collision_pairs
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.runtime.component import Component
@@ -41,6 +43,7 @@ from openral_cfg.task.grasp import GripperModel
 from openral_cfg.task.ik import ArmModel
 from openral_cfg.task.navigation import Footprint
 from openral_cfg.task.trajectory import Limits
+from openral_cfg.task.views import ViewCamera
 
 
 def waypoint_table(params: TaskControllerParams) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
@@ -118,6 +121,7 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         search=params.search, look_after_s=params.look_after_s,
         view_dwell_s=params.view_dwell_s, seen_map=params.seen_map,
         start_clear_m=params.start_clear_m,
+        self_pairs=self_collision_pairs(capsules.links, spec.allowed_collision_pairs),
     )
 
 
@@ -155,6 +159,7 @@ class TaskController(Component[TaskControllerParams]):
         self._grid: VoxelGrid | None = None
         self._held: int | None = None
         self._declared: int | None = None
+        self._views: tuple[ViewCamera, ...] | None = None
 
     @property
     def finished(self) -> bool:
@@ -256,4 +261,18 @@ class TaskController(Component[TaskControllerParams]):
             SeenView(np.asarray(self._seen.origin, dtype=float), float(self._seen.resolution),
                      self._seen.cells)
         return Observation(t=t, q=q, map_from_base=map_from_base, target=target,
-                           target_reason=result.reason, voxels=voxels, seen=seen)
+                           target_reason=result.reason, voxels=voxels, seen=seen,
+                           views=self._view_cameras())
+
+    def _view_cameras(self) -> tuple[ViewCamera, ...]:
+        """The view cameras' mounts in the base frame, once /tf_static has them all
+        (fixed mounts: looked up once)."""
+        if self._views is None:
+            spec = self.spec
+            try:
+                self._views = tuple(
+                    ViewCamera(c.sensor_id, self._tf.lookup(spec.base_frame, c.frame_id, 0.0),
+                               Pinhole.of(c.intrinsics)) for c in spec.view_cameras)
+            except LookupError:
+                return ()
+        return self._views

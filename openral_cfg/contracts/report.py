@@ -183,7 +183,9 @@ class GrabView(ReportModel):
 
     t_s: float  # sim time the view began (its motion started)
     base_xy_yaw: tuple[float, float, float]  # map frame, yaw in degrees
-    arm: str  # "carry" (clear of the detection camera's view) or "as it was"
+    # "look" (the posture that hides the least of the cameras' views, task/views.py),
+    # "carry" (where the cameras' mounts are not known) or "as it was"
+    arm: str
     seen: bool  # the label was in the world state during the view
     detail: str = ""
 

@@ -17,6 +17,7 @@ from openral_cfg.description.models import (
     RosName,
 )
 from openral_cfg.kinds.spec import KindSpec, Ports, always
+from openral_cfg.kinds.world_state import LiftCamera
 from openral_cfg.safety.params import KernelPosture
 from openral_cfg.safety.posture import hand_links
 
@@ -62,6 +63,12 @@ class GrabSpec(Params):
     projected_map_topic: Topic = T.PROJECTED_MAP
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
     held_topic: Topic = T.HELD  # what the task holds, for world_state (never the kernel)
+    # The cameras a search view keeps the arm out of: the detection camera and the depth
+    # camera the map is built from (their mounts come from /tf_static at run time).
+    view_cameras: tuple[LiftCamera, ...] = ()
+    # The link pairs the kernel's self-collision check leaves out (robot.yaml's): the look
+    # posture keeps every other pair apart.
+    allowed_collision_pairs: tuple[tuple[RosName, RosName], ...] = ()
 
 class TaskControllerParams(Params):
     rate_hz: Rate = 50.0
@@ -134,6 +141,12 @@ def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         voxels_topic=T.WORLD_VOXELS,
         # The declaration exists only for a kernel that reads it (the grasp exclusion).
         grasp_topic=T.GRASP if posture.grasp_exclusion else None,
+        view_cameras=tuple(
+            LiftCamera(sensor_id=s.name, frame_id=s.frame_id, intrinsics=s.intrinsics)
+            for s in (*inputs.cameras.liftable[:1],
+                      *((inputs.cloud_source,) if inputs.cloud_source is not None else ()))
+            if s.intrinsics is not None),
+        allowed_collision_pairs=d.allowed_collision_pairs,
     )
 
 

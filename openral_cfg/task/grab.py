@@ -11,8 +11,10 @@ Phases and what ends them:
   none within ``look_after_s`` -> ``search`` (with ``search`` off: none within
   ``recall_timeout_s`` -> ``aborted``, nothing moved).
 - ``search``: a view the task chooses, its motion through the kernel like any other: the
-  arm to the carry posture (high and close to the base, clear of the detection camera's
-  view; the home pose hides part of the counter) where the base stands. It waits
+  arm to the look posture where the base stands: of hand-down postures over the base's
+  footprint, the one whose capsules hide the least of the detection and depth cameras'
+  images (task/views.py; the home pose and the carry posture hide part of the counter),
+  else the carry posture (high and close to the base). It waits
   ``view_dwell_s`` there for the label (the arm's motion is finished first: stopped half
   way it would still hide part of the view). Found -> ``plan``; not -> ``aborted`` ("not found after
   1 view"). The base is not turned: a turn sweeps space behind the base that no sensor
@@ -21,6 +23,11 @@ Phases and what ends them:
 - ``plan`` (one tick): grasp choice, standoff candidates nearest first; the first whose
   footprint is free, whose base path exists, whose pre-grasp/grasp/lift configurations
   solve, and whose every planned configuration clears the voxels -> the trajectories.
+  No plan, before any motion toward the object (and ``search`` on; not for an object too
+  wide for the gripper): one more look first,
+  a ``search`` view with the arm clear of the cameras' views, waited out for
+  ``view_dwell_s`` whatever it sees (the map and the object's box fill in where the home
+  pose hid them), then ``plan`` once more; no plan then -> ``aborted``.
 - ``pregrasp``: the arm goes to its pre-grasp posture at the current base pose (the hand
   high, so nothing sweeps low over a counter while the base drives).
 - ``navigate``: the base follows the planned path with that posture.
@@ -46,7 +53,11 @@ from typing import Any
 import numpy as np
 
 from openral_cfg.contracts.report import GrabAbortKind as AbortKind
-from openral_cfg.model.collision import capsules_vs_grid, exclude_object_cells
+from openral_cfg.model.collision import (
+    capsule_pair_clearance,
+    capsules_vs_grid,
+    exclude_object_cells,
+)
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.recall import RecallMatch
 from openral_cfg.task.grasp import (
@@ -68,6 +79,7 @@ from openral_cfg.task.navigation import (
     traversable_mask,
 )
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
+from openral_cfg.task.views import ViewCamera, hidden_fraction, look_targets
 
 PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "close",
           "lift", "hold", "done", "aborted")
@@ -101,6 +113,8 @@ class Observation:
     target_reason: str
     voxels: VoxelView | None
     seen: SeenView | None = None
+    # The cameras a search view keeps the arm out of, once their mounts are known (TF).
+    views: tuple[ViewCamera, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -155,6 +169,12 @@ class GrabConfig:
     tilts_rad: tuple[float, ...] = (0.0, 0.3, 0.5, 0.7, 0.9)
     side_pitches_rad: tuple[float, ...] = (0.0, 0.26, 0.52)
     carry_tcp_base: tuple[float, float, float] = (0.35, 0.0, 1.15)
+    # The capsule pairs the kernel's self-collision check tests (model/collision
+    # .self_collision_pairs of the description's allowed pairs), and what a look posture
+    # and the way to it keep between them.
+    self_pairs: tuple[np.ndarray, np.ndarray] | None = None
+    self_clearance_m: float = 0.02
+    look_heights_m: tuple[float, ...] = (1.05, 1.2)
     escape_up_m: float = 0.08
     hold_s: float = 1.5
     close_s: float = 1.0
@@ -220,10 +240,14 @@ class GrabTask:
     _wrist_short: tuple[float, np.ndarray] | None = None
     views: list[SearchView] = field(default_factory=list)  # the search's views, in order
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
+    _relook: bool = False  # the current search view is the look before a second plan
+    _relooked: bool = False  # that look was taken (once per task)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
     _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
     # The carry posture's IK for the arm configuration it was solved from.
     _carry_cache: tuple[bytes, np.ndarray | None] | None = None
+    # The look posture chosen from the arm configuration it was solved from (_look_rows).
+    _look_cache: tuple[bytes, tuple[list[np.ndarray], str] | None] | None = None
     _no_plan_kind: AbortKind = "no_arm_plan"  # what the last failed _make_plan ran into
     # Where the robot has been: map cells (global lattice keys) under its grown footprint
     # at every pose it was measured at (it stood there), and the declared start zone.
@@ -274,26 +298,47 @@ class GrabTask:
                     f"({m.xyz[0]:.3f}, {m.xyz[1]:.3f}, {m.xyz[2]:.3f})")
 
     # -- search --------------------------------------------------------------------------
-    def _start_search(self, obs: Observation) -> None:
+    def _start_search(self, obs: Observation, relook: bool = False) -> None:
         """The first view: the arm to the carry posture where the base stands (the home
-        pose hides part of the counter from a camera on the base)."""
+        pose hides part of the counter from a camera on the base). ``relook``: the view
+        is the look before a second plan (``_plan_phase``), not a search for the label."""
         assert obs.map_from_base is not None
         here = _pose_of(obs.map_from_base)
-        carry = self._carry_posture()
-        rows = None if carry is None or obs.voxels is None else \
-            self._carry_rows(carry, here, obs.voxels)
-        self._enter("search", obs.t, "the arm clear of the detection camera's view")
+        arm, rows, shown = "carry", None, ""
+        look = self._look_rows(obs, here)
+        if look is not None:
+            (rows, shown), arm = look, "look"
+        else:
+            carry = self._carry_posture()
+            rows = None if carry is None or obs.voxels is None else \
+                self._carry_rows(carry, here, obs.voxels)
+        self._relook = relook
+        self._enter("search", obs.t, "the arm clear of the cameras' views, to plan again"
+                    if relook else "the arm clear of the detection camera's view")
+        why = "to plan again" if relook else ""
         if rows is None:
-            self.views.append(SearchView(obs.t, here, "as it was",
-                                         detail="no carry posture clear of the map"))
+            self.views.append(SearchView(obs.t, here, "as it was", detail=", ".join(
+                w for w in (why, "no carry posture clear of the map") if w)))
             self._traj = self._timed(obs.t, [self._hold, self._hold])
         else:
-            self.views.append(SearchView(obs.t, here, "carry"))
+            self.views.append(SearchView(obs.t, here, arm,
+                                         detail=", ".join(w for w in (why, shown) if w)))
             self._traj = self._timed(obs.t, [self._hold, *rows])
         self._view_t0 = None
 
     def _search(self, obs: Observation) -> None:
         m, view = obs.target, self.views[-1]
+        if m is not None:
+            view.seen = True
+        if self._relook:
+            # Waited out whatever it sees: what is missing is the map around the object.
+            if self._view_t0 is None:
+                if not self._follow(obs):
+                    return
+                self._view_t0 = obs.t
+            if obs.t - self._view_t0 >= self.cfg.view_dwell_s:
+                self._enter("plan", obs.t, "after a second look")
+            return
         if m is not None:
             view.seen = True
             if self._observations_ok(m):
@@ -339,6 +384,12 @@ class GrabTask:
                 self._next_plan_t = obs.t + self.cfg.replan_every_s
                 return
             if self._keep_under_way(obs, result):
+                return
+            # Not for a width: the object's own measured box is what refused it.
+            if self.cfg.search and self._plan is None and self.replans == 0 \
+                    and not self._relooked and self._no_plan_kind != "too_wide":
+                self._relooked = True
+                self._start_search(obs, relook=True)
                 return
             self._abort(obs.t, f"no grasp plan: {result}", self._no_plan_kind)
             return
@@ -858,6 +909,56 @@ class GrabTask:
                     self._wrist_short = (beyond, target)
                 return False
         return True
+
+    def _look_rows(self, obs: Observation, here: tuple[float, float, float]
+                   ) -> tuple[list[np.ndarray], str] | None:
+        """The rows to the look posture, and how it is shown: of the hand-down postures
+        over the base's footprint (task/views.look_targets) that the IK reaches, that keep
+        the kernel's self-collision pairs ``self_clearance_m`` apart on the way, and whose
+        way the voxels allow (``_carry_rows``), the one whose capsules hide the least of
+        the view cameras' images (task/views.hidden_fraction, summed). None without the
+        cameras' mounts or the self-collision pairs (the caller takes the carry posture)."""
+        cfg = self.cfg
+        if not obs.views or cfg.self_pairs is None or obs.voxels is None:
+            return None
+        assert self._hold is not None
+        key = self._hold.tobytes() + repr(here).encode()
+        if self._look_cache is not None and self._look_cache[0] == key:
+            return self._look_cache[1]
+        if self._capsule_edges is None:
+            self._capsule_edges = cfg.arm.tree.edges_to(sorted(set(cfg.capsules.links)))
+        pi, pj = cfg.self_pairs
+        fp = cfg.footprint
+        down = look_rotation(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]))
+        best: tuple[float, list[np.ndarray], str] | None = None
+        for tcp in look_targets(fp.max_xy[0], -fp.min_xy[0], fp.max_xy[1], cfg.look_heights_m):
+            t = np.eye(4)
+            t[:3, :3], t[:3, 3] = down, tcp
+            r = solve_ik(cfg.arm, t, self._hold, extra_seeds=0, max_iter=100)
+            if not r.ok:
+                continue
+            q = r.q.copy()
+            q[cfg.gripper_cols] = cfg.gripper_open
+            start, end = cfg.capsules.segments(cfg.arm.tree.link_poses(q[None],
+                                                                       self._capsule_edges))
+            hidden = sum(hidden_fraction(start[0], end[0], cfg.capsules.radius, c)
+                         for c in obs.views)
+            if best is not None and hidden >= best[0]:
+                continue
+            rows = self._carry_rows(q, here, obs.voxels)
+            if rows is None:
+                continue
+            way = np.stack([a + u * (b - a) for a, b in itertools.pairwise([self._hold, *rows])
+                            for u in np.linspace(0, 1, 9)])
+            start, end = cfg.capsules.segments(cfg.arm.tree.link_poses(way, self._capsule_edges))
+            if not pi.size or float(capsule_pair_clearance(
+                    start, end, cfg.capsules.radius, pi, pj).min()) >= cfg.self_clearance_m:
+                shown = f"the hand at ({tcp[0]:.2f}, {tcp[1]:.2f}, {tcp[2]:.2f}) m, " \
+                    f"{hidden / len(obs.views) * 100:.0f} % of the views hidden"
+                best = (hidden, rows, shown)
+        out = None if best is None else (best[1], best[2])
+        self._look_cache = (key, out)
+        return out
 
     def _carry_posture(self) -> np.ndarray | None:
         """The arm high over the base's front edge, hand down, gripper open: what the base

@@ -9,6 +9,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,7 @@ def _run(scenes: Path, *flags: str) -> tuple[int, dict[str, Any], str]:
 def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view_and_lifted(tmp_path: Path) -> None:
     """The mug at (1.55, -0.15) on the back counter, which the arm's home pose hides from
     the detection camera: with the search off it is not found in 12 s; with it, the arm
-    goes to the carry posture at 2 s, the mug is in the world state within 2 s more, at
+    goes to the look posture at 2 s, the mug is in the world state within 2 s more, at
     its true place, and it is lifted (its measured box puts the fingers either side of
     it; the voxel box alone was 2 cm off across them)."""
     scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="1.55 -0.15 0.9005"')
@@ -52,8 +53,10 @@ def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view_and_lifted(tmp_pat
     assert search["start_s"] == pytest.approx(2.0, abs=0.1)  # look_after_s
     assert search["end_s"] < 4.0
     (view,) = g["views"]
-    assert view["arm"] == "carry" and view["seen"] and view["base_xy_yaw"][:2] == \
+    assert view["arm"] == "look" and view["seen"] and view["base_xy_yaw"][:2] == \
         pytest.approx([1.08, 0.0], abs=0.01)
+    assert re.fullmatch(r"the hand at \(-?\d\.\d\d, -?\d\.\d\d, \d\.\d\d\) m, \d % of "
+                        r"the views hidden", view["detail"]), view["detail"]
     found = next(p for p in g["phases"] if p["phase"] == "plan")["detail"]
     xyz = np.array([float(v) for v in found.split("(")[1].split(")")[0].split(",")])
     assert np.linalg.norm(xyz[:2] - [1.55, -0.15]) < 0.04, found
@@ -67,6 +70,26 @@ def test_a_mug_the_home_pose_hides_is_found_from_the_arm_view_and_lifted(tmp_pat
     assert [p["phase"] for p in g["phases"]] == ["recall", "aborted"]
     assert "found nothing within 12.0 s" in g["outcome"] and g["views"] == []
     assert g["cause_kind"] == "not_found"
+
+
+def test_a_mug_the_carry_posture_hides_too_is_found_from_the_look_posture(
+        tmp_path: Path) -> None:
+    """The mug deep on the back counter's right, (1.89, -0.26): 145 of its pixels show
+    from home and 128 from the carry posture, short of the detector's 150, so the old
+    search view never found it. The look posture (the least hidden of the cameras'
+    views) shows it: it is in the world state within 2 s of the view, near its place."""
+    scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="1.89 -0.26 0.9005"')
+    _, report, _ = _run(scenes, "--duration", "6")
+    g = report["grab"]
+    phases = [p["phase"] for p in g["phases"]]
+    assert phases[:3] == ["recall", "search", "plan"], (phases, g["outcome"])
+    search = next(p for p in g["phases"] if p["phase"] == "search")
+    assert search["end_s"] < search["start_s"] + 2.5
+    assert g["views"][0]["arm"] == "look" and g["views"][0]["seen"]
+    found = next(p for p in g["phases"] if p["phase"] == "plan")["detail"]
+    xyz = np.array([float(v) for v in found.split("(")[1].split(")")[0].split(",")])
+    assert np.linalg.norm(xyz[:2] - [1.89, -0.26]) < 0.06, found
+    assert all(c["allowed"] for c in g["contacts"]), g["contacts"]
 
 
 def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) -> None:
@@ -93,13 +116,17 @@ def test_on_the_map_of_seen_space_the_base_moves_only_over_seen_or_declared_floo
         tmp_path: Path) -> None:
     """The README mug with the base planned on the projected map (issue 17, part 2):
     strictly (nothing declared) every standoff's footprint covers floor the forward
-    camera never saw, beside or behind the base: no base pose, nothing moves. With the
-    floor within 30 cm of the start footprint declared clear (true at the kitchen's
-    default start: the island is 42 cm behind it) the base backs out and slides to the
-    standoff it always took, and the mug is lifted."""
-    code, report, _ = _run(ROOT / "scenes", "--duration", "3", *SEEN)
+    camera never saw, beside or behind the base: no base pose, nothing moves but the
+    arm, which takes one more look (the look posture, before the second plan: the same).
+    With the floor within 30 cm of the start footprint declared clear (true at the
+    kitchen's default start: the island is 42 cm behind it) the base backs out and slides
+    to the standoff it always took, and the mug is lifted."""
+    code, report, _ = _run(ROOT / "scenes", "--duration", "8", *SEEN)
     g = report["grab"]
     assert code == 4 and g["cause_kind"] == "no_base_pose", g["outcome"]
+    assert [p["phase"] for p in g["phases"]] == ["recall", "plan", "search", "plan",
+                                                 "aborted"]
+    assert g["views"][0]["detail"].startswith("to plan again, the hand at")
     assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
     code, report, _ = _run(ROOT / "scenes", *SEEN, "--set", "task_controller.start_clear_m=0.3")
     g = report["grab"]
