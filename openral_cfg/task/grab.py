@@ -299,9 +299,10 @@ class GrabTask:
 
     # -- search --------------------------------------------------------------------------
     def _start_search(self, obs: Observation, relook: bool = False) -> None:
-        """The first view: the arm to the carry posture where the base stands (the home
-        pose hides part of the counter from a camera on the base). ``relook``: the view
-        is the look before a second plan (``_plan_phase``), not a search for the label."""
+        """The view: the arm to the look posture where the base stands (``_look_rows``;
+        the home pose hides part of the counter from the cameras on the base), or to the
+        carry posture where the cameras' mounts are not known. ``relook``: the view is
+        the look before a second plan (``_plan_phase``), not a search for the label."""
         assert obs.map_from_base is not None
         here = _pose_of(obs.map_from_base)
         arm, rows, shown = "carry", None, ""
@@ -339,11 +340,9 @@ class GrabTask:
             if obs.t - self._view_t0 >= self.cfg.view_dwell_s:
                 self._enter("plan", obs.t, "after a second look")
             return
-        if m is not None:
-            view.seen = True
-            if self._observations_ok(m):
-                self._found(obs.t, m)
-                return
+        if m is not None and self._observations_ok(m):
+            self._found(obs.t, m)
+            return
         if self._view_t0 is None:
             if not self._follow(obs):
                 return
