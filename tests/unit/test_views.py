@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from openral_cfg.geometry import Pinhole
-from openral_cfg.task.views import RASTER_STEP_PX, ViewCamera, hidden_fraction, look_targets
+from openral_cfg.task.views import ViewCamera, hidden_fraction, look_targets
 
 K = Pinhole(width=320, height=240, fx=200.0, fy=200.0, cx=160.0, cy=120.0)
 AHEAD = ViewCamera("cam", np.eye(4), K)  # optical frame = base frame: looking along +z
@@ -53,7 +53,6 @@ def test_the_camera_mount_is_applied() -> None:
         hidden_fraction(np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, 1.0]]),
                         np.array([0.1]), AHEAD))
     assert hidden_fraction(-p, -p, np.array([0.1]), cam) == 0.0
-    assert RASTER_STEP_PX == 4
 
 
 def test_the_look_targets_cover_the_middle_of_the_footprint_centre_first() -> None:
