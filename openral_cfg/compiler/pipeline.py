@@ -13,6 +13,12 @@ judges against is older by L: just before the next grid arrives it is L + the gr
 period (+ the lag of its cloud when the cloud, octomap and voxel rates differ) old. If
 that can exceed ``world_voxel_deadline_s`` the plan is refused (OR457), so the limit is
 met by construction instead of discovered as rejected commands.
+
+Rendering: a depth camera of the sensor bridge whose depth and points topics are read by
+stage components only (``worker_cameras``) is rendered in the worker, from the kinematic
+state the main loop ships (runtime/remote_render.py): the main loop is the critical path
+and that render is a third of it. It needs the simulator's node (the worker composes its
+own copy of the world from it).
 """
 
 from __future__ import annotations
@@ -24,7 +30,8 @@ from openral_cfg.compiler.plan import ComponentNode, PipelinePlan
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.description.models import SensorSpec
 from openral_cfg.diagnostics import Diagnostic, diag
-from openral_cfg.kinds import octomap_server, voxel_bridge
+from openral_cfg.kinds import mujoco_sim, octomap_server, sim_sensor_bridge, voxel_bridge
+from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.safety.params import KernelPosture
 
 TICK_TOLERANCE = 1e-9  # latency x base rate this close to an integer is that integer
@@ -81,7 +88,26 @@ def pipeline_plan(nodes: list[ComponentNode], options: LaunchOptions, posture: K
             "deadline is never raised to make room for a pipeline")]
     return PipelinePlan(components=tuple(n.name for n in stage), latency_s=float(latency),
                         latency_ticks=int(whole), base_hz=float(base),
-                        kernel_grid_age_max_s=None if age is None else float(age)), []
+                        kernel_grid_age_max_s=None if age is None else float(age),
+                        worker_cameras=worker_cameras(nodes, stage)), []
+
+
+def worker_cameras(nodes: list[ComponentNode], stage: list[ComponentNode]) -> tuple[str, ...]:
+    """The bridge's depth cameras the worker can render: some stage component reads the
+    camera's depth or points topic and no other component reads either (a reader on the
+    main loop needs the frame there, on the tick it is rendered)."""
+    bridge = next((n for n in nodes if n.kind == sim_sensor_bridge.KIND.name), None)
+    if bridge is None or not any(n.kind == mujoco_sim.KIND.name for n in nodes):
+        return ()
+    names = {n.name for n in stage}
+    inside = {t for n in stage for t in n.subscribes}
+    outside = {t for n in nodes if n.name not in names for t in n.subscribes}
+    out = []
+    for cam in bridge.typed(SimSensorBridgeParams).cameras:
+        own = {t for t in (cam.depth_topic, cam.points_topic) if t is not None}
+        if cam.modality == "depth" and own & inside and not own & outside:
+            out.append(cam.sensor)
+    return tuple(out)
 
 
 def kernel_grid_age(nodes: list[ComponentNode], cloud_source: SensorSpec | None,

@@ -91,6 +91,12 @@ class PipelinePlan(Artifact):
     # The kernel's worst grid age with this latency, when its voxel check is on (None
     # otherwise): latency + the grid's own period and lag, <= its deadline (OR457).
     kernel_grid_age_max_s: float | None = None
+    # The depth cameras the worker renders itself (runtime/remote_render.py): the sensor
+    # bridge's depth cameras whose depth and points topics only stage components read,
+    # so the main loop ships the kinematic state instead of rendering. A run whose
+    # recorder or live view reads the bridge's topics renders them on the main loop all
+    # the same (runner/inprocess.py, worker_cameras).
+    worker_cameras: tuple[RosName, ...] = ()
 
 
 class PlanSignature(Artifact):

@@ -18,6 +18,7 @@ from openral_cfg.contracts.messages import JointCommand, JointState, TFMessage, 
 from openral_cfg.description.scene import scene_path
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.runtime.component import Component, RuntimeContext
+from openral_cfg.sim.render_offload import KinematicState
 from openral_cfg.sim.world import SimWorld, compose
 
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
@@ -102,6 +103,7 @@ class MujocoSim(Component[MujocoSimParams]):
         has = j.actuator >= 0
         d.ctrl[j.actuator[has]] = d.qpos[j.qpos_adr[has]]
         mujoco.mj_forward(m, d)
+        self._keep_kinematics()
         # In sim map, odom and the MuJoCo world coincide (REP-105 with perfect odometry):
         # a fixed transform, published once on /tf_static.
         self._tf_static.publish(TFMessage(stamp=0.0, transforms=(
@@ -111,9 +113,27 @@ class MujocoSim(Component[MujocoSimParams]):
         self._apply_commands()
         target = round(t / self.world.model.opt.timestep)
         if target > self._steps:
-            mujoco.mj_step(self.world.model, self.world.data, nstep=target - self._steps)
+            self._advance(target - self._steps)
             self._steps = target
         self._publish(t)
+
+    def _advance(self, nstep: int) -> None:
+        m, d = self.world.model, self.world.data
+        if self.ctx.sim.offload is None:
+            mujoco.mj_step(m, d, nstep=nstep)
+            return
+        # A camera rendered elsewhere is rendered from the state the last substep's
+        # kinematics were computed from (its qpos before integration), which the final
+        # MjData no longer holds: stop one substep short to keep it. The binding's nstep
+        # is this very loop, so the physics is the same (sim/render_offload.py).
+        if nstep > 1:
+            mujoco.mj_step(m, d, nstep=nstep - 1)
+        self._keep_kinematics()
+        mujoco.mj_step(m, d)
+
+    def _keep_kinematics(self) -> None:
+        if self.ctx.sim.offload is not None:
+            self.ctx.sim.kinematics = KinematicState.of(self.world.data)
 
     def _apply_commands(self) -> None:
         ctrl, act = self.world.data.ctrl, self.joints.actuator

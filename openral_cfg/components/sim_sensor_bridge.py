@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import time
+from collections.abc import Iterable
 
+import mujoco
 import numpy as np
 
 from openral_cfg.components.mujoco_sim import base_pose
@@ -35,6 +37,7 @@ from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, Pinhole, invert_t
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.runtime.component import Component
 from openral_cfg.sim.offscreen import OffscreenRenderer
+from openral_cfg.sim.render_offload import RenderJob, RenderSetup, model_fingerprint
 from openral_cfg.sim.world import SimWorld
 
 F_TOLERANCE = 5e-3  # relative; robot.yaml focal lengths are written to ~4 decimals
@@ -98,7 +101,7 @@ def ray_grid(k: Pinhole) -> tuple[np.ndarray, np.ndarray]:
     return np.broadcast_to(u, (k.height, k.width)), np.broadcast_to(v[:, None], (k.height, k.width))
 
 
-class _Camera:
+class BridgedCamera:
     """One bridged camera: its render size, schedule and precomputed rays."""
 
     def __init__(self, spec: BridgeCamera, world: SimWorld, scale: float) -> None:
@@ -111,6 +114,7 @@ class _Camera:
         self.last_seg_slot = -1  # likewise for the segmentation pass (its own rate)
         self.frames = 0
         self.render_ms = 0.0  # wall time spent rendering and publishing (benchmarks)
+        self.remote = False  # rendered in the pipeline's worker (sim/render_offload.py)
 
     def due(self, t: float) -> bool:
         # Period n covers [n/rate, (n+1)/rate); render once per period, at its first tick.
@@ -132,6 +136,68 @@ class _Camera:
         return True
 
 
+def robot_geom_mask(world: SimWorld) -> np.ndarray:
+    """(ngeom + 1,) bool: the robot's own geoms; the last entry (id -1) is background."""
+    mask = np.zeros(world.model.ngeom + 1, dtype=bool)
+    mask[world.robot_geom_ids] = True
+    return mask
+
+
+def render_sizes(cameras: Iterable[BridgedCamera]) -> list[tuple[int, int]]:
+    """(height, width) of every image size among ``cameras``, sorted."""
+    return sorted({(c.k.height, c.k.width) for c in cameras})
+
+
+def configure_offscreen(model: mujoco.MjModel, p: SimSensorBridgeParams,
+                        sizes: list[tuple[int, int]]) -> None:
+    """Multisampling, and an offscreen buffer that holds the largest image."""
+    vis = model.vis
+    vis.quality.offsamples = p.msaa_samples
+    if sizes:
+        vis.global_.offheight = max(vis.global_.offheight, max(h for h, _ in sizes))
+        vis.global_.offwidth = max(vis.global_.offwidth, max(w for _, w in sizes))
+
+
+def make_renderers(model: mujoco.MjModel, p: SimSensorBridgeParams,
+                   sizes: list[tuple[int, int]]) -> dict[tuple[int, int], OffscreenRenderer]:
+    """One renderer per image size (``configure_offscreen`` first). Shadows cost a second
+    pass per light; the scene still decides which lights cast them (castshadow,
+    <quality shadowsize>), the flag only allows them."""
+    return {(h, w): OffscreenRenderer(model, w, h, shadows=p.shadows) for h, w in sizes}
+
+
+def depth_frame(cam: BridgedCamera, renderer: OffscreenRenderer, data: mujoco.MjData,
+                robot_geom: np.ndarray, t: float) -> list[tuple[str, DepthImage | PointCloud]]:
+    """A depth camera's frame, as (topic, message) in publish order: the depth image,
+    then the point cloud. The same function wherever the camera renders (the main loop,
+    or the pipeline's worker: components/worker_render.py)."""
+    s, k = cam.spec, cam.k
+    # One pass gives both: the depth pass renders id colours anyway (see offscreen.py).
+    z, geom = renderer.depth_and_geom_ids(data, cam.cam_id)
+    lo, hi = s.range_min_m or 0.0, s.range_max_m or np.inf
+    # Background pixels carry the far-plane depth, not a return; range limits are the
+    # sensor's, as a real depth camera reports 0 outside them.
+    valid = (geom >= 0) & (z >= lo) & (z <= hi) & np.isfinite(z)
+    depth = np.where(valid, z, 0.0).astype(np.float32)
+    out: list[tuple[str, DepthImage | PointCloud]] = []
+    if s.depth_topic:
+        out.append((s.depth_topic, DepthImage(
+            stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=depth,
+            fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
+        )))
+    if s.points_topic:
+        # The robot seeing itself is not an obstacle: drop its own pixels here (the
+        # depth image keeps them, as a real sensor's would).
+        keep = valid & ~robot_geom[geom]
+        assert cam.rays is not None
+        zk = depth[keep]
+        pts = np.stack([cam.rays[0][keep] * zk, cam.rays[1][keep] * zk, zk], axis=1)
+        out.append((s.points_topic, PointCloud(
+            stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
+        )))
+    return out
+
+
 class SimSensorBridge(Component[SimSensorBridgeParams]):
     params_model = SimSensorBridgeParams
 
@@ -142,7 +208,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self.world: SimWorld = world
         p = self.params
         self._base_id = world.body_id(p.base_body)
-        self.cameras = [_Camera(c, world, p.render_scale) for c in p.cameras]
+        self.cameras = [BridgedCamera(c, world, p.render_scale) for c in p.cameras]
         for tf in p.tf_broadcasts:
             if tf.parent != p.base_frame:
                 raise ValueError(f"TF broadcast {tf.child} has parent {tf.parent}, "
@@ -150,10 +216,20 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
         self._tf_children = tuple(tf.child for tf in p.tf_broadcasts)
         self._tf_cams = np.array([world.camera_id(tf.mjcf_camera) for tf in p.tf_broadcasts],
                                  dtype=np.int64)
-        self._robot_geom = np.zeros(world.model.ngeom + 1, dtype=bool)  # [-1] = background
-        self._robot_geom[world.robot_geom_ids] = True
+        self._robot_geom = robot_geom_mask(world)
         self._label_of_geom = np.append(world.geom_label_ids, 0).astype(np.int32)
-        self._renderers = self._make_renderers()
+        offload = self.ctx.sim.offload
+        remote = offload.cameras if offload is not None else frozenset()
+        for cam in self.cameras:
+            cam.remote = cam.spec.sensor in remote
+        # The model's offscreen settings come from every camera, wherever it renders, so
+        # the worker's copy of the model is configured exactly as this one.
+        configure_offscreen(world.model, p, render_sizes(self.cameras))
+        self._renderers = make_renderers(
+            world.model, p, render_sizes(c for c in self.cameras if not c.remote))
+        if offload is not None and any(c.remote for c in self.cameras):
+            offload.hand_over(RenderSetup(model_fingerprint(world.model)))
+        self._offload = offload
         # A camera rigidly mounted on the base (no joint, no mocap body between them) has a
         # fixed base -> optical transform: published once on /tf_static (as ROS publishes
         # fixed mounts); the others, live, on /tf every step.
@@ -175,18 +251,6 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
                      for t in (c.image_topic, c.segmentation_topic, c.depth_topic,
                                c.points_topic) if t is not None}
 
-    def _make_renderers(self) -> dict[tuple[int, int], OffscreenRenderer]:
-        vis = self.world.model.vis
-        vis.quality.offsamples = self.params.msaa_samples
-        sizes = sorted({(c.k.height, c.k.width) for c in self.cameras})
-        if sizes:  # the offscreen buffer must hold the largest image
-            vis.global_.offheight = max(vis.global_.offheight, max(h for h, _ in sizes))
-            vis.global_.offwidth = max(vis.global_.offwidth, max(w for _, w in sizes))
-        # Shadows cost a second pass per light; the scene still decides which lights cast
-        # them (castshadow, <quality shadowsize>), the flag only allows them.
-        return {(h, w): OffscreenRenderer(self.world.model, w, h, shadows=self.params.shadows)
-                for h, w in sizes}
-
     # -- stepping ------------------------------------------------------------------
     def step(self, t: float) -> None:
         self._broadcast(t)
@@ -195,9 +259,15 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             s = cam.spec
             wanted = [topic for topic in (s.image_topic, s.segmentation_topic, s.depth_topic,
                                           s.points_topic) if topic and ports.has_subscribers(topic)]
-            if not wanted or not cam.due(t):
+            # A camera the worker renders has its readers there (compiler/pipeline.py).
+            if not (wanted or cam.remote) or not cam.due(t):
                 continue
             t0 = time.perf_counter()
+            if cam.remote:
+                self._hand_over(cam, t)
+                cam.frames += 1
+                cam.render_ms += (time.perf_counter() - t0) * 1e3
+                continue
             renderer = self._renderers[(cam.k.height, cam.k.width)]
             if s.modality == "rgb":
                 self._rgb(cam, renderer, t, wanted)
@@ -216,7 +286,7 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
             for child, pose in zip(self._tf_children, poses, strict=True)
         )))
 
-    def _rgb(self, cam: _Camera, renderer: OffscreenRenderer, t: float,
+    def _rgb(self, cam: BridgedCamera, renderer: OffscreenRenderer, t: float,
              wanted: list[str]) -> None:
         s, k, data = cam.spec, cam.k, self.world.data
         if s.image_topic in wanted:
@@ -232,37 +302,32 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
                 labels=dict(self.world.labels),
             ))
 
-    def _depth(self, cam: _Camera, renderer: OffscreenRenderer, t: float) -> None:
-        s, k = cam.spec, cam.k
-        # One pass gives both: the depth pass renders id colours anyway (see offscreen.py).
-        z, geom = renderer.depth_and_geom_ids(self.world.data, cam.cam_id)
-        lo, hi = s.range_min_m or 0.0, s.range_max_m or np.inf
-        # Background pixels carry the far-plane depth, not a return; range limits are the
-        # sensor's, as a real depth camera reports 0 outside them.
-        valid = (geom >= 0) & (z >= lo) & (z <= hi) & np.isfinite(z)
-        depth = np.where(valid, z, 0.0).astype(np.float32)
-        if s.depth_topic:
-            self._out[s.depth_topic].publish(DepthImage(
-                stamp=t, sensor=s.sensor, frame_id=s.frame_id, data=depth,
-                fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
-            ))
-        if s.points_topic:
-            # The robot seeing itself is not an obstacle: drop its own pixels here (the
-            # depth image keeps them, as a real sensor's would).
-            keep = valid & ~self._robot_geom[geom]
-            assert cam.rays is not None
-            zk = depth[keep]
-            pts = np.stack([cam.rays[0][keep] * zk, cam.rays[1][keep] * zk, zk], axis=1)
-            self._out[s.points_topic].publish(PointCloud(
-                stamp=t, sensor=s.sensor, frame_id=s.frame_id, points=pts.astype(np.float32),
-            ))
+    def _depth(self, cam: BridgedCamera, renderer: OffscreenRenderer, t: float) -> None:
+        for topic, msg in depth_frame(cam, renderer, self.world.data, self._robot_geom, t):
+            self._out[topic].publish(msg)
+
+    def _hand_over(self, cam: BridgedCamera, t: float) -> None:
+        """The worker renders this frame: hand it the state to render from, here, at the
+        place in the tick where this bridge would have published the frame."""
+        assert self._offload is not None
+        state = self.ctx.sim.kinematics
+        if state is None:
+            raise RuntimeError(f"camera {cam.spec.sensor} is rendered in the pipeline's "
+                               "worker, but the simulator kept no kinematic state")
+        self._offload.hand_over(RenderJob(cam.spec.sensor, t, state))
+        self._offload.count((cam.spec.depth_topic, cam.spec.points_topic))
 
     # -- introspection -------------------------------------------------------------
     def frame_counts(self) -> dict[str, int]:
         return {c.spec.sensor: c.frames for c in self.cameras}
 
     def render_ms(self) -> dict[str, float]:
+        """Per camera, ms spent on its frames here: rendering them, or, for a camera the
+        pipeline's worker renders (``rendered_in``), handing them over."""
         return {c.spec.sensor: c.render_ms for c in self.cameras}
+
+    def rendered_in(self) -> dict[str, str]:
+        return {c.spec.sensor: "worker" if c.remote else "main" for c in self.cameras}
 
     def close(self) -> None:
         for r in getattr(self, "_renderers", {}).values():

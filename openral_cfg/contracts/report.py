@@ -104,6 +104,9 @@ class TimingReport(ReportModel):
     # A pipelined run: wall ms of the main loop at the stage's place (waiting for a
     # result that is due, delivering it, handing over the next inputs).
     pipeline_main_ms: float | None = None
+    # A pipelined run rendering cameras in its worker (PipelineReport.worker_cameras):
+    # the frames it rendered, of the jobs delivered, and their wall ms, timed there.
+    worker_render: ComponentTiming | None = None
 
 
 class PipelineReport(ReportModel):
@@ -116,6 +119,9 @@ class PipelineReport(ReportModel):
     components: tuple[str, ...] = ()  # stepped by the worker process
     jobs: int = 0  # ticks whose inputs were handed to the worker
     delivered: int = 0  # results delivered (a job in flight at the end never is)
+    # The sensor bridge's cameras the worker rendered (sim/render_offload.py); the others
+    # render on the main loop, as in the serial run.
+    worker_cameras: tuple[str, ...] = ()
 
 
 class FaultReport(ReportModel):

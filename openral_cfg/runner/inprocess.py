@@ -79,6 +79,8 @@ class RunSettings:
     # "exit" | "skip") makes that component raise in the worker, or the worker exit, or
     # the component go quiet, from then on.
     pipeline_fault_at: tuple[str, float, str] | None = None
+    # Tests: the frames the worker renders, pickled to this file (runtime/pipeline.py).
+    pipeline_render_log: Path | None = None
 
 
 @dataclass
@@ -273,25 +275,60 @@ def _single_render_thread() -> Any:
 
 def _stage_factory(plan: RuntimePlan, settings: RunSettings, trees_read: bool) -> Any:
     """The perception worker of a pipelined plan (None: the serial run). ``trees_read``:
-    a recorder or live view encodes the octree, so its worker snapshots each tree."""
+    a recorder or live view encodes the octree, so its worker snapshots each tree; they
+    read the camera topics too, so its cameras render on the main loop."""
     if plan.pipeline is None:
         return None
+    cameras = worker_cameras(plan, main_readers=trees_read)
+    log = str(settings.pipeline_render_log) if settings.pipeline_render_log else None
     if not trees_read:
-        return process_stage(prepare=drop_live_state, fault_at=settings.pipeline_fault_at)
+        return process_stage(prepare=drop_live_state, fault_at=settings.pipeline_fault_at,
+                             worker_cameras=cameras, render_log=log)
     # Only a run that encodes octrees loads the wire module in its worker.
     from openral_cfg.wire.convert import detached
 
-    return process_stage(prepare=detached, fault_at=settings.pipeline_fault_at)
+    return process_stage(prepare=detached, fault_at=settings.pipeline_fault_at,
+                         worker_cameras=cameras, render_log=log)
+
+
+def worker_cameras(plan: RuntimePlan, main_readers: bool) -> tuple[str, ...]:
+    """Where each camera renders, decided here and only here: the plan names the cameras
+    only its pipeline stage reads (compiler/pipeline.py), and they render in the worker
+    unless a recorder or live view (``main_readers``) takes the bridge's topics on the
+    main bus; then every camera renders on the main loop, as in the serial run."""
+    if plan.pipeline is None or main_readers:
+        return ()
+    return plan.pipeline.worker_cameras
 
 
 def pipeline_report(plan: RuntimePlan, ex: Any) -> PipelineReport:
     stage = getattr(ex, "stage", None)
     if plan.pipeline is None or not isinstance(stage, ProcessStage):
         return PipelineReport(mode="serial")
+    offload = stage.offload
     return PipelineReport(mode="pipelined", latency_s=plan.pipeline.latency_s,
                           latency_ticks=plan.pipeline.latency_ticks,
                           components=plan.pipeline.components, jobs=stage.jobs,
-                          delivered=stage.delivered)
+                          delivered=stage.delivered,
+                          worker_cameras=tuple(sorted(offload.cameras)) if offload else ())
+
+
+def _worker_render_timing(ex: Any) -> ComponentTiming | None:
+    stage = getattr(ex, "stage", None)
+    if not isinstance(stage, ProcessStage) or stage.offload is None:
+        return None
+    n = stage.render_frames
+    return ComponentTiming(calls=n, total_ms=round(stage.render_ms, 3),
+                           mean_ms=round(stage.render_ms / n, 4) if n else 0.0)
+
+
+def _topic_counts(plan: RuntimePlan, ctx: RuntimeContext) -> dict[str, int]:
+    """Messages per plan topic: the run's bus, plus what the worker published in the
+    main loop's stead (its renders, counted when handed over, as the bridge would have
+    published them then)."""
+    offload = ctx.sim.offload
+    extra = offload.published if offload is not None else {}
+    return {t: ctx.bus.count(t) + extra.get(t, 0) for t in plan_topics(plan)}
 
 
 def _start_live(plan: RuntimePlan, settings: RunSettings, clock: Callable[[], float],
@@ -415,9 +452,9 @@ def _collect(plan: RuntimePlan, settings: RunSettings, ctx: RuntimeContext, ex: 
         plan, seed=settings.seed, duration_s=settings.duration_s, recall=settings.recall,
         completed=result.fault is None, kernel=kernel_report(plan, counters), objects=objects,
         truth=truth, sim_s=result.sim_time, wall_s=wall, build_s=build_s, timings=timings,
-        topics={t: ctx.bus.count(t) for t in plan_topics(plan)}, fault=fault,
-        pipeline=pipeline_report(plan, ex),
-        pipeline_main_ms=round(ex.stage_timing.total_ms, 3) if ex.stage is not None else None)
+        topics=_topic_counts(plan, ctx), fault=fault, pipeline=pipeline_report(plan, ex),
+        pipeline_main_ms=round(ex.stage_timing.total_ms, 3) if ex.stage is not None else None,
+        worker_render=_worker_render_timing(ex))
     outcome = RunOutcome(exit_code=0, report=report, detection_image=watch.image,
                          detections=watch.detections)
     if watch.image is not None:

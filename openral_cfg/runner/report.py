@@ -120,7 +120,8 @@ def run_report(plan: RuntimePlan, *, seed: int, duration_s: float, recall: str |
                build_s: float, timings: Mapping[str, ComponentTiming],
                topics: Mapping[str, int], fault: FaultReport | None,
                dds: DdsReport | None = None, pipeline: PipelineReport | None = None,
-               pipeline_main_ms: float | None = None) -> RunReport:
+               pipeline_main_ms: float | None = None,
+               worker_render: ComponentTiming | None = None) -> RunReport:
     return RunReport(
         plan_hash=plan.plan_hash, robot=plan.robot.name, scene=plan.scene,
         options=plan.options, seed=seed, duration_s=duration_s,
@@ -129,7 +130,8 @@ def run_report(plan: RuntimePlan, *, seed: int, duration_s: float, recall: str |
         ground_truth=truth,
         timing=TimingReport(sim_s=sim_s, wall_s=round(wall_s, 4), build_s=round(build_s, 4),
                             rtf=round(sim_s / wall_s, 3) if wall_s > 0 else 0.0,
-                            components=dict(timings), pipeline_main_ms=pipeline_main_ms),
+                            components=dict(timings), pipeline_main_ms=pipeline_main_ms,
+                            worker_render=worker_render),
         topics=dict(topics), fault=fault, pipeline=pipeline,
         **({"dds": dds} if dds is not None else {}))
 

@@ -35,9 +35,16 @@ P = TypeVar("P", bound=Params)
 class SimHost:
     """The simulated world of a run: set by mujoco_sim when it is built (or beforehand by
     a test or benchmark that composes the world itself), read by sim_sensor_bridge, which
-    renders the same MjData. ``world`` is a ``runtime.sim_world.SimWorld``."""
+    renders the same MjData. ``world`` is a ``runtime.sim_world.SimWorld``.
+
+    A pipelined run that renders cameras in its worker (sim/render_offload.py) sets
+    ``offload`` (a ``RenderOffload``) before any component is built; the simulator then
+    keeps ``kinematics``, the ``KinematicState`` its MjData's kinematics were last
+    computed from, which the bridge ships instead of rendering."""
 
     world: Any = None
+    offload: Any = None
+    kinematics: Any = None
 
 
 @dataclass

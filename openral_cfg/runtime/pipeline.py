@@ -31,6 +31,14 @@ results reach the rest of the plan are pure functions of the plan and seed:
   (``wire.convert.detached``, ~2 ms a tree); without, the tree stays behind
   (``drop_live_state``): no main-side consumer reads it.
 
+Rendering: the cameras the run moves to the worker (``worker_cameras``, from
+``plan.pipeline.worker_cameras``; sim/render_offload.py) are rendered there: the bridge
+puts a ``RenderJob`` (or, at start, the model's ``RenderSetup``) into the input record at
+its place, and the worker, replaying the record, renders it there with its own world
+(components/worker_render.py) and publishes the bridge's messages on its bus, so its
+components see the very messages, in the very order, of the serial run. Their topics are
+then not taken from the main bus: nothing is published on it.
+
 Faults: a component that raises in the worker comes back as a ``StageFault`` naming it,
 with the exception itself (exit 3 like a serial fault); a worker that dies or does not
 answer in time is a fault naming the component it was stepping. The worker is ended on
@@ -63,6 +71,7 @@ from openral_cfg.contracts.messages import OctreeHandle
 from openral_cfg.runtime.bus import Bus, MessageBus
 from openral_cfg.runtime.component import Component, RuntimeContext
 from openral_cfg.runtime.executor import StageFault
+from openral_cfg.sim.render_offload import RenderJob, RenderOffload, RenderSetup
 
 READY_TIMEOUT_S = 60.0  # the worker's interpreter start, imports and component builds
 RESULT_TIMEOUT_S = 30.0  # one job (a perception step is ~25 ms on an idle machine)
@@ -94,6 +103,10 @@ class WorkerConfig:
     scenes_dir: str
     prepare: Prepare | None = None
     nice: int = 10  # WORKER_NICE
+    render_cameras: tuple[str, ...] = ()  # rendered here (components/worker_render.py)
+    # Tests: every (topic, message) the worker renders is appended, pickled, to this file
+    # (the frames a run rendered in its worker are otherwise on no bus one can read).
+    render_log: str | None = None
     # Tests: (component, sim time, "raise" | "exit" | "skip"): from the first job at or
     # after that time, that component's step raises, or the worker exits, or the
     # component is no longer stepped (a perception stage that went quiet).
@@ -138,6 +151,10 @@ class _Worker:
         self.outputs: list[tuple[str, Any]] | None = None  # collecting while stepping
         self.bus.add_tap(self._collect)
         specs = {k.name: k for k in kinds.KINDS}
+        self.render: Any = None  # a WorkerRender, when cameras render here
+        self.render_ms: list[float] = []  # this job's frames
+        if cfg.render_cameras:
+            self._build_render()
         self.components: list[Component[Any]] = []
         for name in cfg.names:
             node = self.plan.component_named(name)
@@ -146,6 +163,16 @@ class _Worker:
             cls = specs[node.kind].runtime_class()
             cls.kind = node.kind
             self.components.append(cls(node, self.ctx))
+
+    def _build_render(self) -> None:
+        # Imported only when cameras render here: MuJoCo and the GL context load here.
+        from openral_cfg.components.worker_render import WorkerRender
+        from openral_cfg.kinds import sim_sensor_bridge
+
+        bridge = self.plan.component(sim_sensor_bridge.KIND.name)
+        self._mark(bridge.name if bridge is not None else "")
+        self.render = WorkerRender(self.plan, self.cfg.render_cameras, self.bus,
+                                   Path(self.cfg.robots_dir), Path(self.cfg.scenes_dir))
 
     def _mark(self, name: str) -> None:
         """Say which component is about to run, so a worker that dies in it is named."""
@@ -157,12 +184,40 @@ class _Worker:
             prepare = self.cfg.prepare
             self.outputs.append((topic, prepare(msg) if prepare is not None else msg))
 
-    def _replay(self, inputs: list[tuple[str, Any]]) -> None:
+    def _replay(self, inputs: list[tuple[str, Any]], t: float, phase: str
+                ) -> tuple[Any, ...] | None:
+        """Publish the record in order, rendering the frames in it at their places; a
+        fault reply if a render failed (naming the bridge), else None."""
+        self.render_ms = []
         for topic, msg in inputs:
-            self.bus.publish(topic, msg)
+            if not isinstance(msg, RenderJob | RenderSetup):
+                self.bus.publish(topic, msg)
+                continue
+            self._mark(self.render.name)
+            t0 = time.perf_counter()
+            try:
+                if isinstance(msg, RenderSetup):
+                    self.render.check(msg)
+                elif not self._injected(self.render.name, msg.t):
+                    frame = self.render.render(msg)
+                    self.render_ms.append((time.perf_counter() - t0) * 1e3)
+                    self._log(frame)
+            except Exception as exc:
+                return ("fault", self.render.name, _portable(exc), phase,
+                        msg.t if isinstance(msg, RenderJob) else t,
+                        "".join(traceback.format_exception(exc)))
+        return None
+
+    def _log(self, frame: list[tuple[str, Any]]) -> None:
+        if self.cfg.render_log is not None:
+            with open(self.cfg.render_log, "ab") as fh:
+                for item in frame:
+                    pickle.dump(item, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
     def start(self, inputs: list[tuple[str, Any]]) -> tuple[Any, ...]:
-        self._replay(inputs)
+        fault = self._replay(inputs, 0.0, "start")
+        if fault is not None:
+            return fault
         self.outputs = []
         for c in self.components:
             self._mark(c.name)
@@ -176,7 +231,9 @@ class _Worker:
 
     def job(self, tick: int, t: float, inputs: list[tuple[str, Any]], due: list[str]
             ) -> tuple[Any, ...]:
-        self._replay(inputs)
+        fault = self._replay(inputs, t, "step")
+        if fault is not None:
+            return fault
         self.outputs = []
         timings: list[tuple[str, float]] = []
         for c in self.components:
@@ -193,7 +250,7 @@ class _Worker:
                         "".join(traceback.format_exception(exc)))
             timings.append((c.name, (time.perf_counter() - t0) * 1e3))
         out, self.outputs = self.outputs, None
-        return ("result", tick, out, timings)
+        return ("result", tick, out, timings, self.render_ms)
 
     def _injected(self, name: str, t: float) -> bool:
         """The test hook (WorkerConfig.fault_at); True: skip this step."""
@@ -210,6 +267,8 @@ class _Worker:
         for c in reversed(self.components):
             with contextlib.suppress(Exception):
                 c.close()
+        if self.render is not None:
+            self.render.close()
 
 
 def serve(fd: int) -> None:
@@ -254,10 +313,15 @@ def serve(fd: int) -> None:
 # on one thread (a BLAS pool spinning on the second core would take it from the
 # renderer). Read by the libraries when they load: the worker's environment only.
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# Likewise llvmpipe, for the cameras the worker renders (one set by the user is kept, as
+# on the main loop: runner/inprocess.py). The thread count does not change a pixel
+# (tests/sim/test_worker_render.py).
+RENDER_THREADS = ("LP_NUM_THREADS", "1")
 
 
 def _worker_environment() -> dict[str, str]:
     env = dict(os.environ, **WORKER_ENV)
+    env.setdefault(*RENDER_THREADS)
     # The worker imports openral_cfg from where this process did (a checkout or a wheel).
     root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
@@ -270,14 +334,24 @@ class ProcessStage:
 
     def __init__(self, plan: RuntimePlan, ctx: RuntimeContext, nodes: list[ComponentNode],
                  prepare: Prepare | None = None,
-                 fault_at: tuple[str, float, str] | None = None) -> None:
+                 fault_at: tuple[str, float, str] | None = None,
+                 worker_cameras: tuple[str, ...] = (), render_log: str | None = None
+                 ) -> None:
         assert plan.pipeline is not None
         self.bus: MessageBus = ctx.bus
         self.latency = plan.pipeline.latency_ticks
         self.names = tuple(n.name for n in nodes)
-        own = {t for n in nodes for t in n.publishes}
+        self.offload: RenderOffload | None = None
+        rendered: set[str] = set()  # topics the worker's renders publish on its bus
+        if worker_cameras:
+            self.offload = RenderOffload(frozenset(worker_cameras), self._record_render)
+            ctx.sim.offload = self.offload  # before the simulator and bridge are built
+            rendered = _camera_topics(plan, worker_cameras)
+        own = {t for n in nodes for t in n.publishes} | rendered
         # Every topic a stage component reads from outside the stage.
         self.inputs = tuple(sorted({t for n in nodes for t in n.subscribes} - own))
+        self.render_frames = 0  # frames the worker rendered, of delivered jobs
+        self.render_ms = 0.0
         self._record: list[tuple[str, Any]] = []
         self._delivering = False
         self._inflight: deque[tuple[int, float]] = deque()  # (tick, t) of jobs sent
@@ -286,7 +360,8 @@ class ProcessStage:
         self.delivered = 0
         cfg = WorkerConfig(plan_json=plan.model_dump_json(), names=self.names, seed=ctx.seed,
                            robots_dir=str(ctx.robots_dir), scenes_dir=str(ctx.scenes_dir),
-                           prepare=prepare, nice=WORKER_NICE, fault_at=fault_at)
+                           prepare=prepare, nice=WORKER_NICE, fault_at=fault_at,
+                           render_cameras=tuple(worker_cameras), render_log=render_log)
         self._in = self.names[0]  # the component the worker said it is running
         ours, theirs = socket.socketpair()
         try:
@@ -342,6 +417,8 @@ class ProcessStage:
                 self._fail_protocol(reply, "step", sent_t)
             self._deliver(reply[2])
             timings.extend(reply[3])
+            self.render_frames += len(reply[4])
+            self.render_ms += sum(reply[4])
             self.delivered += 1
         if due:
             self._send(("job", tick, t, self._take(), due))
@@ -381,6 +458,10 @@ class ProcessStage:
             if not self._delivering:  # the stage's own outputs never come back to it
                 self._record.append((topic, msg))
         return record
+
+    def _record_render(self, item: RenderJob | RenderSetup) -> None:
+        """The bridge's hand-over (``RenderOffload``): into the record, at its place."""
+        self._record.append(("", item))
 
     def _take(self) -> list[tuple[str, Any]]:
         taken, self._record = self._record, []
@@ -454,11 +535,25 @@ class ProcessStage:
             f"the perception worker answered {reply[0]!r} out of turn"), phase, t)
 
 
+def _camera_topics(plan: RuntimePlan, sensors: tuple[str, ...]) -> set[str]:
+    from openral_cfg.kinds import sim_sensor_bridge
+    from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
+
+    bridge = plan.component(sim_sensor_bridge.KIND.name)
+    if bridge is None:
+        return set()
+    return {t for c in bridge.typed(SimSensorBridgeParams).cameras if c.sensor in sensors
+            for t in (c.depth_topic, c.points_topic) if t is not None}
+
+
 def process_stage(prepare: Prepare | None = None,
-                  fault_at: tuple[str, float, str] | None = None
+                  fault_at: tuple[str, float, str] | None = None,
+                  worker_cameras: tuple[str, ...] = (), render_log: str | None = None
                   ) -> Callable[[RuntimePlan, RuntimeContext, list[ComponentNode]], ProcessStage]:
-    """A ``StageFactory`` for ``executor.build``."""
+    """A ``StageFactory`` for ``executor.build``; ``worker_cameras``: the cameras its
+    worker renders (a subset of ``plan.pipeline.worker_cameras``)."""
     def make(plan: RuntimePlan, ctx: RuntimeContext, nodes: list[ComponentNode]
              ) -> ProcessStage:
-        return ProcessStage(plan, ctx, nodes, prepare=prepare, fault_at=fault_at)
+        return ProcessStage(plan, ctx, nodes, prepare=prepare, fault_at=fault_at,
+                            worker_cameras=worker_cameras, render_log=render_log)
     return make
