@@ -131,6 +131,11 @@ def _summary(runs: list[Any]) -> dict[str, Any]:
     }
     if t.pipeline_main_ms is not None:
         out["pipeline_main_ms_per_sim_s"] = round(t.pipeline_main_ms / sim, 2)
+    if t.worker_render is not None and median.pipeline is not None:
+        # The cameras the pipelined run rendered in its worker, timed there.
+        out["worker_cameras"] = list(median.pipeline.worker_cameras)
+        out["worker_render_ms_per_sim_s"] = round(t.worker_render.total_ms / sim, 2)
+        out["worker_render_ms_per_frame"] = t.worker_render.mean_ms
     return out
 
 
@@ -228,10 +233,19 @@ def _text(out: dict[str, Any]) -> list[str]:
                      + "".join(f"{s.get('pipeline_main_ms_per_sim_s', 0.0):>11.1f}"
                                if m == "pipelined" else f"{'-':>11}"
                                for m, s in modes.items()))
+    piped = modes.get("pipelined", {})
+    if "worker_render_ms_per_sim_s" in piped:
+        lines.append(f"  {'(worker render)':<20}" + "".join(
+            f"{s.get('worker_render_ms_per_sim_s', 0.0):>11.1f}" if m == "pipelined"
+            else f"{'-':>11}" for m, s in modes.items()))
+        lines.append(f"  pipelined: {', '.join(piped['worker_cameras'])} rendered in the "
+                     f"worker ({piped['worker_render_ms_per_frame']:.2f} ms per frame there); "
+                     "sim_sensor_bridge above is the main loop's share")
     floor = out.get("render_floor")
     if floor:
         lines.append(f"render floor (sensor bridge per frame vs a bare mujoco.Renderer, same "
-                     f"camera, size and process; goal <= {floor['goal_over_floor']:g}x):")
+                     f"camera, size and process, every camera on one loop as in the serial "
+                     f"run; goal <= {floor['goal_over_floor']:g}x):")
         lines.append(f"  {'camera':<16}{'modality':<9}{'size':<9}{'frames':>7}"
                      f"{'bridge ms':>11}{'floor ms':>10}{'x floor':>9}"
                      f"{'same-out ms':>13}{'x same':>8}")

@@ -19,6 +19,8 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -39,6 +41,11 @@ from openral_cfg.runtime.component import Component
 from openral_cfg.sim.offscreen import OffscreenRenderer
 from openral_cfg.sim.render_offload import RenderJob, RenderSetup, model_fingerprint
 from openral_cfg.sim.world import SimWorld
+
+if TYPE_CHECKING:
+    from openral_cfg.compiler.plan import RuntimePlan
+    from openral_cfg.components.worker_render import WorkerRender
+    from openral_cfg.runtime.bus import MessageBus
 
 F_TOLERANCE = 5e-3  # relative; robot.yaml focal lengths are written to ~4 decimals
 C_TOLERANCE_PX = 0.5
@@ -316,6 +323,15 @@ class SimSensorBridge(Component[SimSensorBridgeParams]):
                                "worker, but the simulator kept no kinematic state")
         self._offload.hand_over(RenderJob(cam.spec.sensor, t, state))
         self._offload.count((cam.spec.depth_topic, cam.spec.points_topic))
+
+    @staticmethod
+    def worker_render(plan: RuntimePlan, sensors: tuple[str, ...], bus: MessageBus,
+                      robots_dir: Path, scenes_dir: Path) -> WorkerRender:
+        """The pipeline worker's renderer of ``sensors`` (runtime/pipeline.py reaches it
+        through this kind's runtime class, as it builds the stage's components)."""
+        from openral_cfg.components.worker_render import WorkerRender
+
+        return WorkerRender(plan, sensors, bus, robots_dir, scenes_dir)
 
     # -- introspection -------------------------------------------------------------
     def frame_counts(self) -> dict[str, int]:

@@ -165,14 +165,16 @@ class _Worker:
             self.components.append(cls(node, self.ctx))
 
     def _build_render(self) -> None:
-        # Imported only when cameras render here: MuJoCo and the GL context load here.
-        from openral_cfg.components.worker_render import WorkerRender
+        # Through the bridge's kind, as the components are built: the runtime does not
+        # import the components (MuJoCo and the GL context load here, only when needed).
         from openral_cfg.kinds import sim_sensor_bridge
 
-        bridge = self.plan.component(sim_sensor_bridge.KIND.name)
+        kind = sim_sensor_bridge.KIND
+        bridge = self.plan.component(kind.name)
         self._mark(bridge.name if bridge is not None else "")
-        self.render = WorkerRender(self.plan, self.cfg.render_cameras, self.bus,
-                                   Path(self.cfg.robots_dir), Path(self.cfg.scenes_dir))
+        self.render = kind.runtime_class().worker_render(
+            self.plan, self.cfg.render_cameras, self.bus, Path(self.cfg.robots_dir),
+            Path(self.cfg.scenes_dir))
 
     def _mark(self, name: str) -> None:
         """Say which component is about to run, so a worker that dies in it is named."""

@@ -32,7 +32,9 @@ def test_the_default_latency_is_one_perception_period() -> None:
     assert p["pipeline"] == {
         "components": ["octomap_server", "voxel_bridge", "object_detector", "world_state"],
         "latency_s": 0.2, "latency_ticks": 10, "base_hz": 50.0,
-        "kernel_grid_age_max_s": None}
+        "kernel_grid_age_max_s": None,
+        # Only the stage reads the depth camera: the worker renders it (test_worker_render).
+        "worker_cameras": ["front_depth"]}
 
 
 def test_off_is_the_serial_plan() -> None:
