@@ -18,7 +18,7 @@ from openral_cfg.contracts.messages import JointCommand, JointState, TFMessage, 
 from openral_cfg.description.scene import scene_path
 from openral_cfg.kinds.mujoco_sim import MujocoSimParams
 from openral_cfg.runtime.component import Component, RuntimeContext
-from openral_cfg.sim.render_offload import KinematicState
+from openral_cfg.runtime.render_offload import KinematicState
 from openral_cfg.sim.world import SimWorld, compose
 
 _ONE_DOF = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
@@ -125,7 +125,7 @@ class MujocoSim(Component[MujocoSimParams]):
         # A camera rendered elsewhere is rendered from the state the last substep's
         # kinematics were computed from (its qpos before integration), which the final
         # MjData no longer holds: stop one substep short to keep it. The binding's nstep
-        # is this very loop, so the physics is the same (sim/render_offload.py).
+        # is this very loop, so the physics is the same (runtime/render_offload.py).
         if nstep > 1:
             mujoco.mj_step(m, d, nstep=nstep - 1)
         self._keep_kinematics()

@@ -38,8 +38,8 @@ from openral_cfg.description.models import Intrinsics
 from openral_cfg.geometry import R_MUJOCO_CAMERA_FROM_OPTICAL, Pinhole, invert_transform
 from openral_cfg.kinds.sim_sensor_bridge import BridgeCamera, SimSensorBridgeParams
 from openral_cfg.runtime.component import Component
+from openral_cfg.runtime.render_offload import RenderJob, RenderSetup, model_fingerprint
 from openral_cfg.sim.offscreen import OffscreenRenderer
-from openral_cfg.sim.render_offload import RenderJob, RenderSetup, model_fingerprint
 from openral_cfg.sim.world import SimWorld
 
 if TYPE_CHECKING:
@@ -121,7 +121,7 @@ class BridgedCamera:
         self.last_seg_slot = -1  # likewise for the segmentation pass (its own rate)
         self.frames = 0
         self.render_ms = 0.0  # wall time spent rendering and publishing (benchmarks)
-        self.remote = False  # rendered in the pipeline's worker (sim/render_offload.py)
+        self.remote = False  # rendered in the pipeline's worker (runtime/render_offload.py)
 
     def due(self, t: float) -> bool:
         # Period n covers [n/rate, (n+1)/rate); render once per period, at its first tick.

@@ -1,5 +1,5 @@
 """The pipeline worker's side of the sensor bridge: renders the cameras the plan moved off
-the main loop (``plan.pipeline.worker_cameras``; sim/render_offload.py says why and how
+the main loop (``plan.pipeline.worker_cameras``; runtime/render_offload.py says why and how
 the frames stay bit-identical).
 
 The worker composes its own world from the plan's simulator node, exactly as mujoco_sim
@@ -34,7 +34,7 @@ from openral_cfg.kinds.sim_sensor_bridge import SimSensorBridgeParams
 from openral_cfg.runtime.bus import MessageBus
 from openral_cfg.runtime.component import port_types
 from openral_cfg.runtime.ports import Ports
-from openral_cfg.sim.render_offload import RenderJob, RenderSetup, model_fingerprint
+from openral_cfg.runtime.render_offload import RenderJob, RenderSetup, model_fingerprint
 from openral_cfg.sim.world import compose
 
 

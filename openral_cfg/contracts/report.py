@@ -119,7 +119,7 @@ class PipelineReport(ReportModel):
     components: tuple[str, ...] = ()  # stepped by the worker process
     jobs: int = 0  # ticks whose inputs were handed to the worker
     delivered: int = 0  # results delivered (a job in flight at the end never is)
-    # The sensor bridge's cameras the worker rendered (sim/render_offload.py); the others
+    # The sensor bridge's cameras the worker rendered (runtime/render_offload.py); the others
     # render on the main loop, as in the serial run.
     worker_cameras: tuple[str, ...] = ()
 

@@ -37,7 +37,7 @@ class SimHost:
     a test or benchmark that composes the world itself), read by sim_sensor_bridge, which
     renders the same MjData. ``world`` is a ``runtime.sim_world.SimWorld``.
 
-    A pipelined run that renders cameras in its worker (sim/render_offload.py) sets
+    A pipelined run that renders cameras in its worker (runtime/render_offload.py) sets
     ``offload`` (a ``RenderOffload``) before any component is built; the simulator then
     keeps ``kinematics``, the ``KinematicState`` its MjData's kinematics were last
     computed from, which the bridge ships instead of rendering."""

@@ -32,7 +32,7 @@ results reach the rest of the plan are pure functions of the plan and seed:
   (``drop_live_state``): no main-side consumer reads it.
 
 Rendering: the cameras the run moves to the worker (``worker_cameras``, from
-``plan.pipeline.worker_cameras``; sim/render_offload.py) are rendered there: the bridge
+``plan.pipeline.worker_cameras``; runtime/render_offload.py) are rendered there: the bridge
 puts a ``RenderJob`` (or, at start, the model's ``RenderSetup``) into the input record at
 its place, and the worker, replaying the record, renders it there with its own world
 (components/worker_render.py) and publishes the bridge's messages on its bus, so its
@@ -71,7 +71,7 @@ from openral_cfg.contracts.messages import OctreeHandle
 from openral_cfg.runtime.bus import Bus, MessageBus
 from openral_cfg.runtime.component import Component, RuntimeContext
 from openral_cfg.runtime.executor import StageFault
-from openral_cfg.sim.render_offload import RenderJob, RenderOffload, RenderSetup
+from openral_cfg.runtime.render_offload import RenderJob, RenderOffload, RenderSetup
 
 READY_TIMEOUT_S = 60.0  # the worker's interpreter start, imports and component builds
 RESULT_TIMEOUT_S = 30.0  # one job (a perception step is ~25 ms on an idle machine)

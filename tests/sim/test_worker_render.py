@@ -1,4 +1,4 @@
-"""The depth camera rendered in the pipeline's worker (sim/render_offload.py): its frames
+"""The depth camera rendered in the pipeline's worker (runtime/render_offload.py): its frames
 are byte for byte the frames the main loop renders, and where it renders is decided once.
 
 - the plan names the cameras only the stage reads (``pipeline.worker_cameras``); a
@@ -184,7 +184,7 @@ def test_a_worker_render_fault_is_exit_3_naming_the_bridge(how: str) -> None:
 def test_a_worker_whose_model_differs_from_the_main_loops_refuses_to_render() -> None:
     from openral_cfg.components.worker_render import RenderSetupMismatch, WorkerRender
     from openral_cfg.runtime.bus import Bus
-    from openral_cfg.sim.render_offload import KinematicState, RenderJob, RenderSetup
+    from openral_cfg.runtime.render_offload import KinematicState, RenderJob, RenderSetup
 
     render = WorkerRender(main_plan(True), ("front_depth",), Bus(), ROBOTS, SCENES)
     try:
