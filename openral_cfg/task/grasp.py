@@ -33,6 +33,8 @@ GraspKind = Literal["top_down", "side"]
 # noisy seeds; 2 cm holds the can and the mug 10/10 and the apple by its upper half.
 # Geometry from depth (issue 17) is what removes the trade-off.
 HAND_CLEARANCE_M = 0.02
+# The hand's underside over a measured top (the object's own box from depth, to a few mm).
+MEASURED_TOP_CLEARANCE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -169,13 +171,17 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
 
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
-    # What the hand's underside must clear: the voxel box's top, or the measured top where
-    # that is higher. A thin neck fills its top cells only in part, so the voxel top of
-    # the bottle read 2.1 cm below its cap and the palm met the cap in 4 of 11 back-counter
-    # placements; a measured top lower than the voxel one (the apple) is not followed
-    # down (see above).
+    # What the hand's underside must clear: hand_clearance_m over the voxel box's top, and
+    # MEASURED_TOP_CLEARANCE_M over the measured top (a box from the depth image at full
+    # resolution: its top is good to a few mm, the voxel box's to a cell). A thin neck
+    # fills its top cells only in part: the bottle's voxel top read 2.1 cm below its cap
+    # and the palm met the cap in 4 of 11 back-counter placements. The apple's measured
+    # top, 0.5-1 cm over its voxel top, with 2 cm over it held the apple too high to lift
+    # it; 1 cm leaves the voxel rule in force there. ``hand_top`` is the top the
+    # underside is placed against with hand_clearance_m.
     hand_top = top if measured is None else max(
-        top, float(measured.centre[2] + measured.size[2] / 2))
+        top, float(measured.centre[2] + measured.size[2] / 2)
+        + MEASURED_TOP_CLEARANCE_M - hand_clearance_m)
     lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
     lift = np.array([0.0, 0.0, lift_m])
     out: list[GraspChoice] = []

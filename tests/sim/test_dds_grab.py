@@ -174,7 +174,7 @@ def test_a_dds_grab_that_finds_nothing_aborts_exit_4_one_second_later(tmp_path: 
     assert [p["phase"] for p in g["phases"]] == ["recall", "search", "aborted"]
     _same_phases(report, inproc, _controller_period())
     assert [(v["arm"], v["seen"]) for v in g["views"]] == [
-        (v.arm, v.seen) for v in inproc.grab.views] == [("carry", False)]
+        (v.arm, v.seen) for v in inproc.grab.views] == [("look", False)]
     aborted_at = g["phases"][-1]["start_s"]
     assert report["timing"]["sim_s"] == pytest.approx(aborted_at + 1.0, abs=1e-9)
     assert inproc.timing.sim_s == pytest.approx(inproc.grab.phases[-1].start_s + 1.0,

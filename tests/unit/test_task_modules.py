@@ -355,20 +355,21 @@ def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
 
 def test_the_hand_clears_the_measured_top_where_it_is_above_the_voxel_top() -> None:
     """The bottle: its voxel box's top (0.95 + 0.10 / 2 = 1.00) reads 2.1 cm below the
-    measured one (the cap at 1.021); the hand's underside stays 2 cm above the higher of
-    the two. A measured top below the voxel top (the apple) leaves the hand where the
-    voxel box puts it."""
+    measured one (the cap at 1.021); the hand's underside stays 2 cm over the voxel top
+    and 1 cm over the measured one: 1.031. A measured top below the voxel top, or above
+    it by less than 1 cm (the apple), leaves the hand where the voxel box puts it."""
     centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
     bottle = _measured((1.6, 0.3), (0.066, 0.062, 0.121), 0.0)  # top 0.9 + 0.121
     opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
                          overhead_free=True, measured=bottle)
     assert not isinstance(opts, GraspRefusal)
-    assert opts[0].tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.021 + 0.02, abs=1e-9)
-    apple = _measured((1.6, 0.3), (0.08, 0.08, 0.075), 0.0)  # top 0.975
-    opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
-                         overhead_free=True, measured=apple)
-    assert not isinstance(opts, GraspRefusal)
-    assert opts[0].tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.0 + 0.02, abs=1e-9)
+    assert opts[0].tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.021 + 0.01, abs=1e-9)
+    for h in (0.075, 0.105):  # tops 0.975 and 1.005: 2.5 cm under, 0.5 cm over
+        apple = _measured((1.6, 0.3), (0.08, 0.08, h), 0.0)
+        opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                             overhead_free=True, measured=apple)
+        assert not isinstance(opts, GraspRefusal)
+        assert opts[0].tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.0 + 0.02, abs=1e-9)
 
 
 def test_trajectory_never_exceeds_its_speed_fraction() -> None:
