@@ -849,6 +849,14 @@ class GrabTask:
             rows.append(q)
         return rows
 
+    def _segments(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The capsules' segment ends (B, G, 3), base frame, at each of ``rows`` (B, n).
+        Only the capsules' links are posed (the walk to them; the rest stay NaN, unread)."""
+        cfg = self.cfg
+        if self._capsule_edges is None:
+            self._capsule_edges = cfg.arm.tree.edges_to(sorted(set(cfg.capsules.links)))
+        return cfg.capsules.segments(cfg.arm.tree.link_poses(rows, self._capsule_edges))
+
     def _clearance(self, q: np.ndarray, pose: tuple[float, float, float], vox: VoxelView,
                    grasped: RecallMatch | None) -> float:
         """Least capsule-to-occupied-cell clearance at configuration ``q`` with the base at
@@ -857,11 +865,7 @@ class GrabTask:
         cfg = self.cfg
         if len(cfg.capsules) == 0:
             return math.inf
-        # Only the capsules' links are posed (the walk to them; the rest stay NaN, unread).
-        if self._capsule_edges is None:
-            self._capsule_edges = cfg.arm.tree.edges_to(sorted(set(cfg.capsules.links)))
-        poses = cfg.arm.tree.link_poses(q[None], self._capsule_edges)
-        start, end = cfg.capsules.segments(poses)
+        start, end = self._segments(q[None])
         grid_from_base = np.linalg.inv(vox.map_from_grid) @ _pose_matrix(pose)
         s = start[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
         e = end[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
@@ -924,8 +928,6 @@ class GrabTask:
         key = self._hold.tobytes() + repr(here).encode()
         if self._look_cache is not None and self._look_cache[0] == key:
             return self._look_cache[1]
-        if self._capsule_edges is None:
-            self._capsule_edges = cfg.arm.tree.edges_to(sorted(set(cfg.capsules.links)))
         pi, pj = cfg.self_pairs
         fp = cfg.footprint
         down = look_rotation(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]))
@@ -938,8 +940,7 @@ class GrabTask:
                 continue
             q = r.q.copy()
             q[cfg.gripper_cols] = cfg.gripper_open
-            start, end = cfg.capsules.segments(cfg.arm.tree.link_poses(q[None],
-                                                                       self._capsule_edges))
+            start, end = self._segments(q[None])
             hidden = sum(hidden_fraction(start[0], end[0], cfg.capsules.radius, c)
                          for c in obs.views)
             if best is not None and hidden >= best[0]:
@@ -949,7 +950,7 @@ class GrabTask:
                 continue
             way = np.stack([a + u * (b - a) for a, b in itertools.pairwise([self._hold, *rows])
                             for u in np.linspace(0, 1, 9)])
-            start, end = cfg.capsules.segments(cfg.arm.tree.link_poses(way, self._capsule_edges))
+            start, end = self._segments(way)
             if not pi.size or float(capsule_pair_clearance(
                     start, end, cfg.capsules.radius, pi, pj).min()) >= cfg.self_clearance_m:
                 shown = f"the hand at ({tcp[0]:.2f}, {tcp[1]:.2f}, {tcp[2]:.2f}) m, " \

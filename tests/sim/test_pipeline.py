@@ -193,22 +193,25 @@ def test_pipelined_detections_are_the_serial_ones_a_latency_later(runs) -> None:
 
 
 @pytest.mark.parametrize("how", ["raise", "exit"])
-def test_a_worker_fault_is_exit_3_naming_its_component(how: str) -> None:
+@pytest.mark.parametrize("component", ["world_state", "sim_sensor_bridge"])
+def test_a_worker_fault_is_exit_3_naming_its_component(component: str, how: str) -> None:
+    """A perception component, or the depth camera's render in the worker (the bridge's,
+    runtime/render_offload.py), that raises or takes the worker down."""
     started = time.monotonic()
     outcome = run(main_plan(True), duration=30.0,
-                  pipeline_fault_at=("world_state", 0.4, how))
+                  pipeline_fault_at=(component, 0.4, how))
     assert time.monotonic() - started < 60
     assert outcome.exit_code == 3
     assert [d.code for d in outcome.diagnostics] == ["OR504"]
     report = outcome.report
     assert report is not None and report.fault is not None and not report.completed
-    assert report.fault.component == "world_state"
+    assert report.fault.component == component
     assert report.fault.phase == "step"
     if how == "raise":
         # The exception itself, as a serial run reports it; it happened at 0.4 s and
         # was found when its result was due, at 0.6 s: late in sim time too.
         assert report.fault.message == \
-            "RuntimeError: injected pipeline fault in world_state at t=0.400 s"
+            f"RuntimeError: injected pipeline fault in {component} at t=0.400 s"
         assert report.fault.sim_time == pytest.approx(0.4)
         assert report.timing.sim_s == pytest.approx(0.6)
     else:

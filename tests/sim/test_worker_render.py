@@ -8,7 +8,8 @@ are byte for byte the frames the main loop renders, and where it renders is deci
   run's (rendered on the main loop, on two llvmpipe threads), on a moving arm, so the
   state at the last substep's kinematics (not the final qpos) is what is shipped;
 - with a recorder the camera renders on the main loop, as in the serial run;
-- a fault in the worker's render is exit 3 naming sim_sensor_bridge, nothing left.
+- a fault in the worker's render is exit 3 naming sim_sensor_bridge, nothing left
+  (test_pipeline.py's worker fault test, for the bridge).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import os
 import pickle
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -158,27 +158,6 @@ def test_with_a_recorder_the_camera_renders_on_the_main_loop(
         assert len(recorded[topic]) == len(want) == 11
         if topic == POINTS:  # the cloud's float32 xyz travel as they are
             assert all(w in raw for w, (_, raw) in zip(want, recorded[topic], strict=True))
-
-
-@pytest.mark.parametrize("how", ["raise", "exit"])
-def test_a_worker_render_fault_is_exit_3_naming_the_bridge(how: str) -> None:
-    started = time.monotonic()
-    outcome = run(main_plan(True), duration=30.0,
-                  pipeline_fault_at=("sim_sensor_bridge", 0.4, how))
-    assert time.monotonic() - started < 60
-    assert outcome.exit_code == 3
-    assert [d.code for d in outcome.diagnostics] == ["OR504"]
-    report = outcome.report
-    assert report is not None and report.fault is not None and not report.completed
-    assert report.fault.component == "sim_sensor_bridge"
-    assert report.fault.phase == "step"
-    if how == "raise":
-        assert report.fault.message == \
-            "RuntimeError: injected pipeline fault in sim_sensor_bridge at t=0.400 s"
-        assert report.fault.sim_time == pytest.approx(0.4)
-    else:
-        assert "exited with code 70" in report.fault.message
-    assert children() == [] and pipeline_threads() == []
 
 
 def test_a_worker_whose_model_differs_from_the_main_loops_refuses_to_render() -> None:
