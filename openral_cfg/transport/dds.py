@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from cyclonedds.core import (
+    DDSException,
     InstanceState,
     Listener,
     Policy,
@@ -49,6 +50,12 @@ from cyclonedds.idl import IdlStruct, make_idl_struct
 from cyclonedds.idl import types as t
 from cyclonedds.idl._machinery import BytesMachine
 from cyclonedds.pub import DataWriter
+
+try:  # what DataWriter.write calls once it has the bytes (cyclonedds' C layer)
+    from cyclonedds._clayer import ddspy_write as _write
+    from cyclonedds._clayer import ddspy_write_ts as _write_ts
+except ImportError:  # pragma: no cover - a cyclonedds without them: DataWriter.write
+    _write = _write_ts = None
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
@@ -418,10 +425,27 @@ class DdsPublisher:
         self.writer = DataWriter(transport.participant, dds_topic,
                                  qos=qos if qos is not None else qos_for(topic, msgtype).writer)
         transport.writer_gids.append(self.writer.guid.bytes)
+        # Raw bytes straight to the writer where this cyclonedds has the entry points
+        # DataWriter.write itself calls, and the writer speaks XCDR1 (every QoS here asks
+        # for it); otherwise the slower, equally correct DataWriter.write.
+        self._ref = getattr(self.writer, "_ref", None)
+        self._raw = (_write is not None and self._ref is not None
+                     and getattr(self.writer, "_use_version_2", True) is False)
 
     def publish(self, msg: Any, stamp_ns: int | None = None) -> None:
         """Write ``msg``; ``stamp_ns``: its source timestamp (an openral node gives the
         sim time of the tick that published it, which a recorder takes as log time)."""
+        if self._raw:
+            # rosbags' generated serialiser writes the same XCDR1 bytes as cyclonedds'
+            # (tests/unit/test_dds.py), 2-6x faster than building an IdlStruct and
+            # packing it member by member in Python; padded to 4 as DataWriter.write pads.
+            data = bytes(self._types.store.serialize_cdr(msg, self.msgtype))
+            data = data.ljust((len(data) + 3) & ~3, b"\0")
+            ret = (_write(self._ref, data) if stamp_ns is None
+                   else _write_ts(self._ref, data, stamp_ns))
+            if ret < 0:
+                raise DDSException(ret, f"writing a sample on {self.topic}")
+            return
         self.writer.write(self._types.to_idl(msg, self.msgtype), timestamp=stamp_ns)
 
     def matched(self) -> int:

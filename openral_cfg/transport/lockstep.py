@@ -78,6 +78,7 @@ kernel forwards nothing.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -93,6 +94,7 @@ from openral_cfg import topics as T
 from openral_cfg.transport.dds import DdsTransport, xcdr1_qos
 from openral_cfg.transport.pinning import WriterPins
 
+_MEMO_MAX = 4096  # answers a Schedule keeps (a few ticks' worth for every process)
 READY = -1  # the acknowledgement a process sends once it is ready for tick 0
 FINAL_BELOW = -2  # a final acknowledgement's sec is FINAL_BELOW - (its tick's sec)
 # One pass of a wait loop takes about its 50 ms wait; a pass much longer than that means
@@ -108,6 +110,9 @@ _CLOCK_READER_QOS = xcdr1_qos(Policy.Reliability.Reliable(duration(seconds=1)),
                          Policy.History.KeepLast(10))
 
 
+# Every acknowledgement is converted tick <-> time a few times on each side, exactly
+# (Fractions); the same few ticks come up again and again, so each is worked out once.
+@functools.lru_cache(maxsize=8192)
 def tick_time(tick: int, base_hz: Fraction) -> tuple[int, int]:
     """(sec, nanosec) of tick ``tick``, exact: the ns are rounded once from a fraction."""
     if tick < 0:
@@ -116,6 +121,7 @@ def tick_time(tick: int, base_hz: Fraction) -> tuple[int, int]:
     return (ns // 1_000_000_000, ns % 1_000_000_000)
 
 
+@functools.lru_cache(maxsize=8192)
 def tick_of(sec: int, nanosec: int, base_hz: Fraction) -> int:
     if sec < 0:
         return READY
@@ -140,7 +146,22 @@ def ack_of(sec: int, nanosec: int, base_hz: Fraction) -> tuple[int, bool]:
 def due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> bool:
     """Whether a process with components at ``rates`` steps at ``tick`` (the executor's
     rule: a component steps when its period counter advances, and always at tick 0)."""
-    return tick == 0 or any(tick * r // base_hz != (tick - 1) * r // base_hz for r in rates)
+    return _due_ratios(_ratios(rates, base_hz), tick)
+
+
+def _ratios(rates: tuple[Fraction, ...], base_hz: Fraction) -> tuple[tuple[int, int], ...]:
+    """Each rate over the base rate as (numerator, denominator): the executor's rule in
+    integers, ``floor(tick * r / base_hz)``, exactly, without a Fraction per tick (every
+    wait pass of every process asks it, many times a tick)."""
+    out = []
+    for r in rates:
+        f = Fraction(r) / base_hz
+        out.append((f.numerator, f.denominator))
+    return tuple(out)
+
+
+def _due_ratios(ratios: tuple[tuple[int, int], ...], tick: int) -> bool:
+    return tick == 0 or any(tick * p // q != (tick - 1) * p // q for p, q in ratios)
 
 
 def last_due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> int:
@@ -190,18 +211,41 @@ class Schedule:
         self.lead = lead if lead is not None else max([1, *periods])
         if self.lead < 1:
             raise ValueError("the lead is at least one tick")
+        self._ratios = {n: _ratios(r, base_hz) for n, r in self.rates.items() if r}
+        # Every wait pass asks the same (name, tick) questions again; the answers never
+        # change (the rule is pure), so each is worked out once. Bounded: a process asks
+        # about ticks near its own, so an old answer is not asked for again.
+        self._memo: dict[tuple[str, str, int], Any] = {}
+        self._producers = {n: sorted({e.writer for e in self.edges
+                                      if e.reader == n and e.writer != n},
+                                     key=self._index.__getitem__) for n in self.order}
 
     @property
     def clock(self) -> str:
         return self.order[0]
 
     def last_due(self, name: str, tick: int) -> int:
-        rates = self.rates.get(name, ())
-        return tick if tick < 0 or not rates else last_due(rates, self.base_hz, tick)
+        ratios = self._ratios.get(name)
+        if tick < 0 or ratios is None:
+            return tick
+        while tick > 0 and not _due_ratios(ratios, tick):
+            tick -= 1
+        return tick
 
     def due(self, name: str, tick: int) -> bool:
-        rates = self.rates.get(name, ())
-        return not rates or due(rates, self.base_hz, tick)
+        ratios = self._ratios.get(name)
+        return ratios is None or _due_ratios(ratios, tick)
+
+    def _remembered(self, what: str, name: str, tick: int,
+                    work: Callable[[str, int], dict[str, int]]) -> dict[str, int]:
+        """``work(name, tick)``, worked out once; a copy, so a caller may change it."""
+        key = (what, name, tick)
+        got = self._memo.get(key)
+        if got is None:
+            if len(self._memo) > _MEMO_MAX:
+                self._memo.clear()
+            got = self._memo[key] = work(name, tick)
+        return dict(got)
 
     def next_due(self, name: str, after: int) -> int:
         """The first tick > ``after`` that ``name`` steps on."""
@@ -214,8 +258,10 @@ class Schedule:
         return self._index[a] < self._index[b]
 
     def producers(self, name: str) -> list[str]:
-        return sorted({e.writer for e in self.edges if e.reader == name and e.writer != name},
-                      key=self._index.__getitem__)
+        got = self._producers.get(name)
+        if got is None:  # not a process of the plan: it reads nothing
+            return []
+        return list(got)
 
     def peers_of(self, name: str) -> list[str]:
         """Every process whose acknowledgements ``name`` may ever wait for."""
@@ -228,6 +274,9 @@ class Schedule:
         return sorted(out, key=self._index.__getitem__)
 
     def inputs(self, name: str, tick: int) -> dict[str, int]:
+        return self._remembered("inputs", name, tick, self._inputs)
+
+    def _inputs(self, name: str, tick: int) -> dict[str, int]:
         """What ``name`` must have seen acknowledged before it takes its input of ``tick``:
         a producer before it in plan order must have done ``tick``, one after it
         ``tick - 1`` (within a tick, plan order), each as the last tick <= that it steps
@@ -246,6 +295,9 @@ class Schedule:
         return out
 
     def outputs(self, name: str, tick: int) -> dict[str, int]:
+        return self._remembered("outputs", name, tick, self._outputs)
+
+    def _outputs(self, name: str, tick: int) -> dict[str, int]:
         """What ``name`` must have seen acknowledged (as done) before it publishes at
         ``tick``: a reader before it in plan order has done ``tick`` (within a tick it
         steps first, so it must not find the sample of ``tick`` in its input); the
@@ -261,6 +313,9 @@ class Schedule:
         return out
 
     def holds(self, name: str, tick: int) -> dict[str, int]:
+        return self._remembered("holds", name, tick, self._holds)
+
+    def _holds(self, name: str, tick: int) -> dict[str, int]:
         """What ``name`` must have seen acknowledged as *taken* before it publishes at
         ``tick`` (peer -> the least tick through which it took its input): no reader of
         its topics may lose a sample to its DDS history depth (the bounded lead)."""
@@ -281,6 +336,9 @@ class Schedule:
         return out
 
     def needs(self, name: str, tick: int) -> dict[str, int]:
+        return self._remembered("needs", name, tick, self._needs)
+
+    def _needs(self, name: str, tick: int) -> dict[str, int]:
         """Every acknowledgement ``name`` needs (as done) before it steps ``tick`` (peer ->
         the least tick it must have done); READY for everyone before tick 0 of the
         simulator. ``holds`` says what they must have taken."""
@@ -426,9 +484,11 @@ class Lockstep:
     def _admitted(self, reader: Any, stamps: bool = False) -> list[Any]:
         """The samples of ``reader``'s pinned writer, decoded (``stamps``: each with its
         source timestamp, ns)."""
+        taken = reader.take_with_writers(stamps=True)
+        if not taken:  # most passes: nothing new on most readers
+            return []
         t = float(max(self.clock_tick or 0, 0) / self.base_hz)
-        got = [(reader.decode(sample), ts) for sample, h, ts
-               in reader.take_with_writers(stamps=True)
+        got = [(reader.decode(sample), ts) for sample, h, ts in taken
                if self.pins.admit(reader.topic, h, reader.writers, reader.writer_guid, t)]
         return got if stamps else [msg for msg, _ in got]
 

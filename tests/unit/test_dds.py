@@ -202,6 +202,8 @@ def test_second_process_receives_joint_states() -> None:
         proc = _start("listen", str(lease.domain_id), "5", "30")
         dds = DdsTransport(lease.domain_id, config=loopback_config())
         pub = dds.publisher("/openral/joint_states", "sensor_msgs/msg/JointState")
+        # rosbags' bytes straight to the writer (the fast path every plan topic takes)
+        assert pub._raw is True
         assert wait_until(lambda: pub.matched() > 0, 20), "no subscriber matched in 20 s"
         deadline = time.monotonic() + 20
         while proc.poll() is None and time.monotonic() < deadline:

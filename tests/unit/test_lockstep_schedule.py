@@ -129,3 +129,39 @@ def test_a_reader_that_keeps_fewer_than_a_tick_is_refused() -> None:
     rates = {"sim": (Fraction(50),), "a": (Fraction(50),)}
     with pytest.raises(ValueError, match="keeps 1"):
         Schedule(["sim", "a"], rates, Fraction(50), [Edge("/tf", "sim", "a", 2, 1)])
+
+
+def _executor_rule(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> bool:
+    """The executor's own rule (runtime/executor.py ``Executor.due``), in Fractions."""
+    return tick == 0 or any(tick * r // base_hz != (tick - 1) * r // base_hz for r in rates)
+
+
+@pytest.mark.parametrize("rates", [
+    (Fraction(5),), (Fraction(50),), (Fraction(15, 2),), (Fraction(30),),
+    (Fraction(5), Fraction(30)), (Fraction(7),), (Fraction(1, 3),)])
+def test_the_due_rule_in_integers_is_the_executors(rates: tuple[Fraction, ...]) -> None:
+    from openral_cfg.transport.lockstep import due, last_due
+
+    base = Fraction(50)
+    s = Schedule(["sim", "p"], {"sim": (base,), "p": rates}, base, [])
+    want = [k for k in range(601) if _executor_rule(rates, base, k)]
+    assert [k for k in range(601) if s.due("p", k)] == want
+    assert [k for k in range(601) if due(rates, base, k)] == want
+    # last_due: the latest stepped tick <= k, for every k (the memoised path and the
+    # module function agree with a walk back over the rule)
+    for k in range(0, 601, 7):
+        walk = max(t for t in want if t <= k)
+        assert s.last_due("p", k) == walk == last_due(rates, base, k)
+
+
+def test_a_remembered_answer_is_not_changed_by_its_caller(readme: Schedule) -> None:
+    first = readme.needs(SIM, 20)
+    first[KER] = -5  # a caller adding to its copy (needs() itself adds to inputs())
+    first.clear()
+    assert readme.needs(SIM, 20) == {KER: 19, TASK: 19, OCT: 10, VOX: 10, DET: 10, WS: 10}
+    held = readme.holds(SIM, 20)
+    held.pop(OCT)
+    assert readme.holds(SIM, 20)[OCT] == 15
+    # and needs() on a tick whose inputs() were asked first is still the whole answer
+    assert readme.inputs(SIM, 33) == {KER: 32, TASK: 32}
+    assert readme.needs(SIM, 33) == {KER: 32, TASK: 32, OCT: 23, VOX: 23, DET: 23, WS: 23}
