@@ -116,6 +116,10 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         voxel_clearance_m=spec.voxel_clearance_m,
         recheck_clearance_m=spec.kernel_margin_m + RECHECK_SLACK_M,
         keep_clearance_m=spec.keep_clearance_m,
+        # keep_clearance_m is more than contact only with the kernel's voxel check on
+        # (kinds/task_controller.keep_clearance): then the kernel stops on voxels, and
+        # the motion toward the object is watched for cells that appear in its way.
+        guard_clearance_m=spec.keep_clearance_m if spec.keep_clearance_m > 0 else None,
         grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
         search=params.search, look_after_s=params.look_after_s,

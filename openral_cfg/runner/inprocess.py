@@ -387,7 +387,8 @@ def task_status(task: Any) -> str:
     words = {"recall": "looking for the object", "search": "searching",
              "plan": "planning the grasp", "carry": "arm to the carry posture",
              "navigate": "driving to the standoff", "pregrasp": "to the pre-grasp",
-             "approach": "approaching", "close": "closing the gripper", "lift": "lifting",
+             "approach": "approaching", "retreat": "backing off to the standoff",
+             "close": "closing the gripper", "lift": "lifting",
              "hold": "holding", "done": "done", "aborted": "aborted"}.get(r.phase, r.phase)
     return f"{words}: {r.detail}" if r.detail else words
 

@@ -43,6 +43,7 @@ Phases and what ends them:
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -81,8 +82,8 @@ from openral_cfg.task.navigation import (
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 from openral_cfg.task.views import ViewCamera, hidden_fraction, look_targets
 
-PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "close",
-          "lift", "hold", "done", "aborted")
+PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "retreat",
+          "close", "lift", "hold", "done", "aborted")
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,11 @@ class GrabConfig:
     # What the plan under way must keep to go on when that recheck's re-plan finds
     # nothing (kinds/task_controller.keep_clearance); None: abort as before.
     keep_clearance_m: float | None = None
+    # From the pre-grasp to the grasp pose, what the rest of the motion must still keep
+    # from the voxel map as it grows under the moving arm (None: not watched). With the
+    # kernel's voxel check on, its margin + 3 mm: the kernel E-stops on the first command
+    # that comes within its margin, so the task stops short of that and plans again.
+    guard_clearance_m: float | None = None
     grasp_lift_allowance_m: float = 0.0  # the kernel's (0 without the exclusion)
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
@@ -243,6 +249,11 @@ class GrabTask:
     _relook: bool = False  # the current search view is the look before a second plan
     _relooked: bool = False  # that look was taken (once per task)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
+    _guarded: VoxelView | None = None  # the last map the motion under way was checked on
+    _pre_start: np.ndarray | None = None  # where the pre-grasp motion began (the standoff)
+    # The object's box (lo, hi; map) when the grasp was declared: the kernel verifies the
+    # declaration on it and keeps it in its exclusion, joined with the track's box now.
+    _declared_box: tuple[np.ndarray, np.ndarray] | None = None
     _recheck_floor: float | None = None  # set when that plan was kept: what it must clear
     # The carry posture's IK for the arm configuration it was solved from.
     _carry_cache: tuple[bytes, np.ndarray | None] | None = None
@@ -278,7 +289,8 @@ class GrabTask:
         return {"recall": self._recall, "search": self._search, "plan": self._plan_phase,
                 "carry": self._carry,
                 "pregrasp": self._pregrasp,
-                "navigate": self._navigate, "approach": self._approach, "close": self._close,
+                "navigate": self._navigate, "approach": self._approach,
+                "retreat": self._retreat, "close": self._close,
                 "lift": self._lift, "hold": self._hold_phase, "done": self._idle,
                 "aborted": self._idle}
 
@@ -477,6 +489,10 @@ class GrabTask:
         # kernel (if it has the grasp exclusion) leaves the object's own cells to it.
         self._declared = p.target.track_id
         self._enter("pregrasp", obs.t)
+        self._pre_start = self._hold.copy()
+        if m is not None:
+            c, e = np.array(m.xyz, dtype=float), np.array(m.extent, dtype=float)
+            self._declared_box = (c - e / 2, c + e / 2)
         self._traj = self._timed(obs.t, [self._hold, *p.pregrasp])
 
     def _least_clearance(self, p: _Plan, vox: VoxelView, m: RecallMatch) -> float:
@@ -502,7 +518,85 @@ class GrabTask:
         self._traj = self._timed(obs.t, [self._hold, self._hold])
         return True
 
+    def _clear_ahead(self, obs: Observation) -> bool:
+        """On each new voxel map, from the pre-grasp to the grasp pose: the rest of the
+        motion under way (from the command of now to its last row) must still keep
+        ``guard_clearance_m`` from the map as it is, with the object's box as world_state
+        has it now (the kernel's grasp exclusion, as at the declaration). The map grows as
+        the arm moves and the camera sees past it; a cell that appeared in the way stops
+        the hand where it is and sends the task back to planning, before the kernel would
+        E-stop on the first command into it. True iff the motion goes on."""
+        floor, vox, m, p, traj = (self.cfg.guard_clearance_m, obs.voxels, obs.target,
+                                  self._plan, self._traj)
+        if floor is None or vox is None or m is None or p is None or traj is None \
+                or vox is self._guarded:
+            return True
+        self._guarded = vox
+        m = self._exclusion_as_the_kernel_has_it(m)
+        now = traj.sample(obs.t)
+        later = traj.rows[traj.times > obs.t]
+        # The kernel judges every command, so the segments in between too: 4 per row.
+        # The whole rest, not a horizon: watching only 0.6 s ahead backed the hand off
+        # later, nearer the object, and the mug at (1.564, 0.426) found no plan after.
+        rows = [a + u * (b - a) for a, b in itertools.pairwise([now, *later])
+                for u in np.linspace(0.0, 1.0, 5)[1:]] or [now]
+        least = self._least_of(rows, p, vox, m)
+        if least >= floor:
+            return True
+        why = (f"the voxel map grew within {max(least, 0.0) * 100:.1f} cm of the "
+               f"{self.phase} under way (it keeps {floor * 100:.1f} cm)")
+        self._hold = now
+        if self.phase == "retreat":  # already on the way back: stop there
+            self._traj = self._timed(obs.t, [now, now])
+            self._abort(obs.t, f"{why}; holding", "no_arm_plan")
+            return False
+        # Back the way the hand came, still declared (next to the object the kernel
+        # leaves its cells to the hand only while it is), to where the pre-grasp motion
+        # began; planning again starts there. That way must clear the map as it is now.
+        back = [now, *traj.rows[traj.times <= obs.t][::-1]]
+        if self.phase == "approach" and p.pregrasp:
+            back += [*p.pregrasp[::-1]]
+        if self._pre_start is not None:
+            back.append(self._pre_start)
+        dense = [a + u * (b - a) for a, b in itertools.pairwise(back)
+                 for u in np.linspace(0.0, 1.0, 5)[1:]]
+        if dense and self._least_of(dense, p, vox, m) < floor:
+            self._traj = self._timed(obs.t, [now, now])
+            self._abort(obs.t, f"{why}, and so is the way back; holding", "no_arm_plan")
+            return False
+        self._enter("retreat", obs.t, why)
+        self._guarded = vox
+        self._traj = self._timed(obs.t, back, self.cfg.pregrasp_m / self.cfg.approach_speed_mps)
+        return False
+
+    def _exclusion_as_the_kernel_has_it(self, m: RecallMatch) -> RecallMatch:
+        """The object with the box the kernel leaves to the hand (safety/decide.py,
+        ``_exclusion_box``): the box at the declaration joined with the track's box now.
+        With the box now alone, cells the kernel leaves out counted, and the watch
+        stopped approaches the kernel accepted."""
+        if self._declared_box is None:
+            return m
+        c, e = np.array(m.xyz, dtype=float), np.array(m.extent, dtype=float)
+        lo = np.minimum(self._declared_box[0], c - e / 2)
+        hi = np.maximum(self._declared_box[1], c + e / 2)
+        return dataclasses.replace(m, xyz=tuple(((lo + hi) / 2).tolist()),
+                                   extent=tuple((hi - lo).tolist()))
+
+    def _least_of(self, rows: list[np.ndarray], p: _Plan, vox: VoxelView,
+                  m: RecallMatch) -> float:
+        return min(self._clearance(row, p.standoff, vox, m) for row in rows)
+
+    def _retreat(self, obs: Observation) -> None:
+        if not self._clear_ahead(obs):
+            return
+        if self._follow(obs):
+            why = self.records[-1].detail
+            self._declared = None  # back at the standoff: the object's cells count again
+            self._replan(obs.t, why, "no_arm_plan")
+
     def _pregrasp(self, obs: Observation) -> None:
+        if not self._clear_ahead(obs):
+            return
         if not self._follow(obs) or not self._object_still_there(obs):
             return
         self._enter("approach", obs.t)
@@ -512,6 +606,8 @@ class GrabTask:
                                  self.cfg.pregrasp_m / self.cfg.approach_speed_mps)
 
     def _approach(self, obs: Observation) -> None:
+        if not self._clear_ahead(obs):
+            return
         if self._follow(obs) and not self._settled:
             # The hand did not get to the grasp pose (something is in the way, e.g. a
             # finger on the object's rim): do not close on it.
