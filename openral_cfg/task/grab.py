@@ -490,6 +490,7 @@ class GrabTask:
         self._declared = p.target.track_id
         self._enter("pregrasp", obs.t)
         self._pre_start = self._hold.copy()
+        self._declared_box = None
         if m is not None:
             c, e = np.array(m.xyz, dtype=float), np.array(m.extent, dtype=float)
             self._declared_box = (c - e / 2, c + e / 2)
@@ -521,8 +522,8 @@ class GrabTask:
     def _clear_ahead(self, obs: Observation) -> bool:
         """On each new voxel map, from the pre-grasp to the grasp pose: the rest of the
         motion under way (from the command of now to its last row) must still keep
-        ``guard_clearance_m`` from the map as it is, with the object's box as world_state
-        has it now (the kernel's grasp exclusion, as at the declaration). The map grows as
+        ``guard_clearance_m`` from the map as it is, with the object's box as the kernel
+        leaves it to the hand (``_exclusion_as_the_kernel_has_it``). The map grows as
         the arm moves and the camera sees past it; a cell that appeared in the way stops
         the hand where it is and sends the task back to planning, before the kernel would
         E-stop on the first command into it. True iff the motion goes on."""
@@ -565,7 +566,6 @@ class GrabTask:
             self._abort(obs.t, f"{why}, and so is the way back; holding", "no_arm_plan")
             return False
         self._enter("retreat", obs.t, why)
-        self._guarded = vox
         self._traj = self._timed(obs.t, back, self.cfg.pregrasp_m / self.cfg.approach_speed_mps)
         return False
 

@@ -50,18 +50,18 @@ from cyclonedds.idl import IdlStruct, make_idl_struct
 from cyclonedds.idl import types as t
 from cyclonedds.idl._machinery import BytesMachine
 from cyclonedds.pub import DataWriter
-
-try:  # what DataWriter.write calls once it has the bytes (cyclonedds' C layer)
-    from cyclonedds._clayer import ddspy_write as _write
-    from cyclonedds._clayer import ddspy_write_ts as _write_ts
-except ImportError:  # pragma: no cover - a cyclonedds without them: DataWriter.write
-    _write = _write_ts = None
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 from rosbags.typesys.store import Typestore
 
 from openral_cfg import topics as T
+
+try:  # what DataWriter.write calls once it has the bytes (cyclonedds' C layer)
+    from cyclonedds._clayer import ddspy_write as _write
+    from cyclonedds._clayer import ddspy_write_ts as _write_ts
+except ImportError:  # pragma: no cover - a cyclonedds without them: DataWriter.write
+    _write = _write_ts = None
 
 TOPIC = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
 MSGTYPE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/msg/[A-Za-z][A-Za-z0-9_]*$")
