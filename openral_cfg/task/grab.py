@@ -249,7 +249,9 @@ class GrabTask:
     _relook: bool = False  # the current search view is the look before a second plan
     _relooked: bool = False  # that look was taken (once per task)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
-    _guarded: VoxelView | None = None  # the last map the motion under way was checked on
+    # What the motion under way was last checked on: the grid's cells (the shell makes a
+    # new VoxelView every tick around the same array) and the object's box.
+    _guarded: tuple[np.ndarray, tuple[float, ...], tuple[float, ...]] | None = None
     _pre_start: np.ndarray | None = None  # where the pre-grasp motion began (the standoff)
     # The object's box (lo, hi; map) when the grasp was declared: the kernel verifies the
     # declaration on it and keeps it in its exclusion, joined with the track's box now.
@@ -521,7 +523,7 @@ class GrabTask:
 
     def _clear_ahead(self, obs: Observation) -> bool:
         """On each new voxel map, from the pre-grasp to the grasp pose: the rest of the
-        motion under way (from the command of now to its last row) must still keep
+        motion under way (from the command of now to the grasp pose) must still keep
         ``guard_clearance_m`` from the map as it is, with the object's box as the kernel
         leaves it to the hand (``_exclusion_as_the_kernel_has_it``). The map grows as
         the arm moves and the camera sees past it; a cell that appeared in the way stops
@@ -529,13 +531,17 @@ class GrabTask:
         E-stop on the first command into it. True iff the motion goes on."""
         floor, vox, m, p, traj = (self.cfg.guard_clearance_m, obs.voxels, obs.target,
                                   self._plan, self._traj)
-        if floor is None or vox is None or m is None or p is None or traj is None \
-                or vox is self._guarded:
+        if floor is None or vox is None or m is None or p is None or traj is None:
             return True
-        self._guarded = vox
+        g = self._guarded
+        if g is not None and g[0] is vox.occupancy and g[1] == m.xyz and g[2] == m.extent:
+            return True  # nothing new: the rest of the motion was checked on this map
+        self._guarded = (vox.occupancy, tuple(m.xyz), tuple(m.extent))
         m = self._exclusion_as_the_kernel_has_it(m)
         now = traj.sample(obs.t)
-        later = traj.rows[traj.times > obs.t]
+        later = list(traj.rows[traj.times > obs.t])
+        if self.phase == "pregrasp":  # and the approach after it, down to the grasp pose
+            later += list(p.approach)
         # The kernel judges every command, so the segments in between too: 4 per row.
         # The whole rest, not a horizon: watching only 0.6 s ahead backed the hand off
         # later, nearer the object, and the mug at (1.564, 0.426) found no plan after.

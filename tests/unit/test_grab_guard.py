@@ -8,6 +8,7 @@ it holds and aborts. Before this, the kernel E-stopped on the first command into
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -153,3 +154,21 @@ def test_the_box_left_to_the_hand_is_the_kernels_the_declared_one_joined_with_no
     lo = np.minimum(cell - 0.03, np.array(FAR.xyz) - np.array(FAR.extent) / 2)
     hi = np.maximum(cell + 0.03, np.array(FAR.xyz) + np.array(FAR.extent) / 2)
     assert np.allclose(joined.xyz, (lo + hi) / 2) and np.allclose(joined.extent, hi - lo)
+
+
+def test_it_checks_once_per_map_and_box_not_once_per_tick(on, monkeypatch) -> None:
+    """The shell wraps the same grid in a new VoxelView every tick: the watch checks again
+    only when the grid's cells or the object's box change."""
+    task, obs, _, _ = _approaching(on, 0.0235)
+    calls = []
+    least_of = task._least_of
+    monkeypatch.setattr(task, "_least_of", lambda *a: calls.append(1) or least_of(*a))
+    task._approach(obs)
+    same = VoxelView(obs.voxels.occupancy, obs.voxels.origin, RES, np.eye(4))
+    task._approach(Observation(obs.t + 0.02, obs.q, np.eye(4), FAR, "", same))
+    assert len(calls) == 1 and task.phase == "approach"
+    moved = dataclasses.replace(FAR, extent=(0.09, 0.08, 0.1))
+    task._approach(Observation(obs.t + 0.04, obs.q, np.eye(4), moved, "", same))
+    fresh = VoxelView(obs.voxels.occupancy.copy(), obs.voxels.origin, RES, np.eye(4))
+    task._approach(Observation(obs.t + 0.06, obs.q, np.eye(4), moved, "", fresh))
+    assert len(calls) == 3 and task.phase == "approach"
