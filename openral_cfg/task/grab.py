@@ -501,8 +501,7 @@ class GrabTask:
     def _least_clearance(self, p: _Plan, vox: VoxelView, m: RecallMatch) -> float:
         """The least clearance of what the hand does from the pre-grasp on, with the
         object's box as world_state has it now (the box the kernel's exclusion takes)."""
-        return min(self._clearance(row, p.standoff, vox, m)
-                   for row in (*p.pregrasp, *p.approach, *p.lift))
+        return self._least_of([*p.pregrasp, *p.approach, *p.lift], p, vox, m)
 
     def _keep_under_way(self, obs: Observation, why: str) -> bool:
         """After a failed recheck and a re-plan that found nothing: go on with the plan
@@ -545,8 +544,7 @@ class GrabTask:
         # The kernel judges every command, so the segments in between too: 4 per row.
         # The whole rest, not a horizon: watching only 0.6 s ahead backed the hand off
         # later, nearer the object, and the mug at (1.564, 0.426) found no plan after.
-        rows = [a + u * (b - a) for a, b in itertools.pairwise([now, *later])
-                for u in np.linspace(0.0, 1.0, 5)[1:]] or [now]
+        rows = _between([now, *later], 4) or [now]
         least = self._least_of(rows, p, vox, m)
         if least >= floor:
             return True
@@ -565,8 +563,7 @@ class GrabTask:
             back += [*p.pregrasp[::-1]]
         if self._pre_start is not None:
             back.append(self._pre_start)
-        dense = [a + u * (b - a) for a, b in itertools.pairwise(back)
-                 for u in np.linspace(0.0, 1.0, 5)[1:]]
+        dense = _between(back, 4)
         if dense and self._least_of(dense, p, vox, m) < floor:
             self._traj = self._timed(obs.t, [now, now])
             self._abort(obs.t, f"{why}, and so is the way back; holding", "no_arm_plan")
@@ -871,8 +868,7 @@ class GrabTask:
         # fail, fail there, and the approach and lift IK would be wasted on them (with
         # the voxel check on, this halved the mug's planning time).
         need = cfg.voxel_clearance_m
-        dense_pre = [a + u * (b - a) for a, b in itertools.pairwise([carry, *pre_path])
-                     for u in np.linspace(0, 1, 4)[1:]]
+        dense_pre = _between([carry, *pre_path], 3)
         if any(self._clearance(row, cand, vox, m) < need for row in dense_pre):
             reasons.append("the arm would come within the voxel clearance (pre-grasp)")
             return None
@@ -1127,6 +1123,13 @@ class GrabTask:
         self.outcome = why
         self.outcome_kind = kind
         self._enter("aborted", t, why)
+
+
+def _between(rows: list[np.ndarray], per_segment: int) -> list[np.ndarray]:
+    """``per_segment`` evenly spaced configurations along each joint-space segment of
+    ``rows``, each segment's end included and its start not (the first row is left out)."""
+    return [a + u * (b - a) for a, b in itertools.pairwise(rows)
+            for u in np.linspace(0.0, 1.0, per_segment + 1)[1:]]
 
 
 def _blend(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:

@@ -164,13 +164,6 @@ def _due_ratios(ratios: tuple[tuple[int, int], ...], tick: int) -> bool:
     return tick == 0 or any(tick * p // q != (tick - 1) * p // q for p, q in ratios)
 
 
-def last_due(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) -> int:
-    """The latest tick <= ``tick`` at which such a process steps (READY before tick 0)."""
-    while tick > 0 and not due(rates, base_hz, tick):
-        tick -= 1
-    return tick
-
-
 @dataclass(frozen=True)
 class Edge:
     """``writer``'s process publishes ``topic``, which ``reader``'s process reads.

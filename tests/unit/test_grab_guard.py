@@ -10,35 +10,24 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
+from grab_fixtures import task_params
 
 from openral_cfg.components.task_controller import grab_config
-from openral_cfg.compose import compile_robot
-from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.perception.recall import RecallMatch
 from openral_cfg.task.grab import GrabTask, Observation, VoxelView, _Plan
 
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 RES = 0.05
 HALF_DIAG = 0.5 * np.sqrt(3.0) * RES
 FAR = RecallMatch("mug", (5.0, 5.0, 1.0), (0.08, 0.08, 0.1), 0.9, 0.0, "exact", 3)
 
 
-def _params(check_on: bool) -> TaskControllerParams:
-    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check_on,
-                            enable_object_detector=True, grab="mug")
-    plan = compile_robot("panda_mobile", ROBOTS, options).plan
-    assert plan is not None
-    return plan.component("task_controller").typed(TaskControllerParams)  # type: ignore[union-attr]
-
-
 @pytest.fixture(scope="module")
 def on() -> TaskControllerParams:
-    return _params(True)
+    return task_params(True)
 
 
 def _finger_low(task: GrabTask, q: np.ndarray) -> tuple[np.ndarray, float]:
@@ -78,7 +67,7 @@ def _approaching(params: TaskControllerParams, clearance_m: float, back_blocked:
 
 
 def test_the_guard_is_on_only_with_the_kernels_voxel_check(on) -> None:
-    off = _params(False)
+    off = task_params(False)
     assert off.grab is not None and on.grab is not None
     assert grab_config(off.grab, off).guard_clearance_m is None
     assert grab_config(on.grab, on).guard_clearance_m == pytest.approx(
@@ -133,7 +122,7 @@ def test_with_the_way_back_blocked_too_it_holds_and_aborts(on) -> None:
 
 
 def test_with_the_check_off_nothing_is_watched() -> None:
-    off = _params(False)
+    off = task_params(False)
     task, obs, _, q1 = _approaching(off, -0.01)  # even a cell in contact ahead
     task._approach(obs)
     assert task.phase == "approach" and np.allclose(task._traj.rows[-1], q1)

@@ -5,29 +5,18 @@ contact with the kernel's voxel check off, the kernel's margin + 3 mm with it on
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from grab_fixtures import task_params
 
 from openral_cfg.components.task_controller import grab_config
-from openral_cfg.compose import compile_robot
-from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.kinds.task_controller import TaskControllerParams
 from openral_cfg.perception.recall import RecallMatch
 from openral_cfg.task.grab import GrabTask, Observation, VoxelView, _Plan
 
-ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 RES = 0.05
 HALF_DIAG = 0.5 * np.sqrt(3.0) * RES
-
-
-def task_params(check_on: bool) -> TaskControllerParams:
-    options = LaunchOptions(enable_octomap=True, enable_octomap_kernel_check=check_on,
-                            enable_object_detector=True, grab="mug")
-    plan = compile_robot("panda_mobile", ROBOTS, options).plan
-    assert plan is not None
-    return plan.component("task_controller").typed(TaskControllerParams)  # type: ignore[union-attr]
 
 
 @pytest.fixture(scope="module", params=[False, True], ids=["check-off", "check-on"])

@@ -140,18 +140,16 @@ def _executor_rule(rates: tuple[Fraction, ...], base_hz: Fraction, tick: int) ->
     (Fraction(5),), (Fraction(50),), (Fraction(15, 2),), (Fraction(30),),
     (Fraction(5), Fraction(30)), (Fraction(7),), (Fraction(1, 3),)])
 def test_the_due_rule_in_integers_is_the_executors(rates: tuple[Fraction, ...]) -> None:
-    from openral_cfg.transport.lockstep import due, last_due
+    from openral_cfg.transport.lockstep import due
 
     base = Fraction(50)
     s = Schedule(["sim", "p"], {"sim": (base,), "p": rates}, base, [])
     want = [k for k in range(601) if _executor_rule(rates, base, k)]
     assert [k for k in range(601) if s.due("p", k)] == want
     assert [k for k in range(601) if due(rates, base, k)] == want
-    # last_due: the latest stepped tick <= k, for every k (the memoised path and the
-    # module function agree with a walk back over the rule)
+    # last_due: the latest stepped tick <= k (a walk back over the executor's rule)
     for k in range(0, 601, 7):
-        walk = max(t for t in want if t <= k)
-        assert s.last_due("p", k) == walk == last_due(rates, base, k)
+        assert s.last_due("p", k) == max(t for t in want if t <= k)
 
 
 def test_a_remembered_answer_is_not_changed_by_its_caller(readme: Schedule) -> None:
