@@ -120,6 +120,9 @@ def grab_config(spec: GrabSpec, params: TaskControllerParams) -> GrabConfig:
         # (kinds/task_controller.keep_clearance): then the kernel stops on voxels, and
         # the motion toward the object is watched for cells that appear in its way.
         guard_clearance_m=spec.keep_clearance_m if spec.keep_clearance_m > 0 else None,
+        # With the check off nothing stops the arm on voxels, and the plan measures to
+        # each cell's cube, not to the kernel's bounding sphere of it.
+        cell_cubes=spec.keep_clearance_m == 0,
         grasp_lift_allowance_m=spec.grasp_lift_allowance_m,
         recall_timeout_s=params.recall_timeout_s, hold_s=params.hold_s, lift_m=params.lift_m,
         search=params.search, look_after_s=params.look_after_s,

@@ -245,7 +245,7 @@ class GrabReport(ReportModel):
     phases: tuple[GrabPhase, ...] = ()
     views: tuple[GrabView, ...] = ()  # the search's views, in order (none: found at once)
     time_to_grasp_s: float | None = None  # sim time at which the lift phase began
-    rest_height_m: float | None = None  # object's z at start (MuJoCo body position)
+    rest_height_m: float | None = None  # the object's centre of mass z at start (MuJoCo)
     final_height_m: float | None = None
     min_height_last_1s_m: float | None = None
     contacts: tuple[GrabContact, ...] = ()

@@ -1,4 +1,5 @@
-"""Distances for the safety kernel: segment-segment, capsule-capsule, capsule-vs-voxels.
+"""Distances for the safety kernel and the planner: segment-segment, capsule-capsule,
+capsule-vs-voxels.
 
 Everything is vectorised over leading axes; no Python loop runs per cell or per pair.
 """
@@ -87,7 +88,9 @@ def capsule_pair_clearance(
 class VoxelHit:
     capsule: int
     cell: tuple[int, int, int]
-    clearance_m: float  # dist(segment, cell centre) - radius - half diagonal
+    # capsules_vs_grid: dist(segment, cell centre) - radius - half diagonal;
+    # capsules_vs_cells: dist(segment, cell cube) - radius
+    clearance_m: float
 
 
 def capsules_vs_grid(
@@ -148,6 +151,93 @@ def capsules_vs_grid(
         if best is None or clearance < best.clearance_m:
             cell = (int(ii[m] + i0), int(jj[m] + j0), int(kk[m] + k0))
             best = VoxelHit(g, cell, clearance)
+    return best
+
+
+def segment_box_distance_sq(start: np.ndarray, end: np.ndarray, lo: np.ndarray,
+                            hi: np.ndarray) -> np.ndarray:
+    """Exact squared distance from the segment [start, end] (3,) to each axis-aligned box
+    [lo, hi] (N, 3).
+
+    The squared distance to a box along the segment is a piecewise quadratic in the
+    segment's parameter, with a break wherever the point crosses one of the box's six
+    planes. Between two consecutive breaks each axis is either inside its slab (no term)
+    or on one side of it (a square), so the quadratic is minimised in closed form on each
+    of the seven intervals and the least of them is the answer."""
+    d = end - start
+    moving = np.abs(d) > 1e-15
+    inv = np.where(moving, 1.0 / np.where(moving, d, 1.0), 0.0)
+    crossings = np.concatenate([(lo - start) * inv, (hi - start) * inv], axis=1)
+    crossings = np.where(np.tile(moving, 2), crossings, 0.0)
+    n = len(lo)
+    breaks = np.sort(np.concatenate(
+        [np.zeros((n, 1)), np.clip(crossings, 0.0, 1.0), np.ones((n, 1))], axis=1), axis=1)
+    a, b = breaks[:, :-1], breaks[:, 1:]  # (N, 7) intervals
+    mid = start + 0.5 * (a + b)[..., None] * d  # (N, 7, 3)
+    below = mid < lo[:, None, :]
+    above = mid > hi[:, None, :]
+    plane = np.where(below, lo[:, None, :], hi[:, None, :])
+    active = below | above
+    off = np.where(active, start - plane, 0.0)  # start minus the plane each active axis meets
+    dd = np.where(active, d, 0.0)
+    qa = np.einsum("nki,nki->nk", dd, dd)
+    qb = 2.0 * np.einsum("nki,nki->nk", dd, off)
+    qc = np.einsum("nki,nki->nk", off, off)
+    t = np.clip(-qb / np.where(qa > 0.0, 2.0 * qa, 1.0), a, b)
+    t = np.where(qa > 0.0, t, a)
+    return np.maximum((qa * t + qb) * t + qc, 0.0).min(axis=1)
+
+
+def capsules_vs_cells(
+    start: np.ndarray,
+    end: np.ndarray,
+    radius: np.ndarray,
+    occupancy: np.ndarray,
+    origin: np.ndarray,
+    resolution: float,
+    margin: float,
+) -> VoxelHit | None:
+    """As ``capsules_vs_grid``, with the exact distance from each capsule's segment to the
+    occupied cell's cube instead of to its centre less the half diagonal: a cell counts as
+    touching when some point of its cube lies within radius + margin of the segment.
+
+    Never less than ``capsules_vs_grid``'s clearance (the cube lies inside the sphere of
+    its half diagonal), more by up to (1 − 1/√3)·√3/2·res (1.8 cm at 5 cm) where the
+    segment faces a cube's side. The safety kernel keeps the conservative rule; this is
+    for a planner the kernel does not check against voxels (the grab with the voxel check
+    off), where the cube is all that is known of what made the cell occupied."""
+    coarse = capsules_vs_grid(start, end, radius, occupancy, origin, resolution, margin)
+    if coarse is None:
+        return None  # nothing within the bounding spheres, so nothing within the cubes
+    half_diag = 0.5 * np.sqrt(3.0) * resolution
+    reach = radius + margin + half_diag
+    shape = np.asarray(occupancy.shape)
+    inv = 1.0 / resolution
+    lo_f = (np.minimum(start, end) - reach[:, None] - origin) * inv - 0.5
+    hi_f = (np.maximum(start, end) + reach[:, None] - origin) * inv - 0.5
+    lo_i = np.maximum(np.ceil(lo_f), 0).astype(np.intp)
+    hi_i = np.minimum(np.floor(hi_f), shape - 1).astype(np.intp) + 1
+    best: VoxelHit | None = None
+    for g in range(len(radius)):
+        i0, j0, k0 = lo_i[g]
+        i1, j1, k1 = hi_i[g]
+        if i1 <= i0 or j1 <= j0 or k1 <= k0:
+            continue
+        cells = np.argwhere(occupancy[i0:i1, j0:j1, k0:k1]) + np.array([i0, j0, k0])
+        if cells.size == 0:
+            continue
+        centres = origin + (cells + 0.5) * resolution
+        # Only the cells the bounding-sphere rule touches can touch with their cubes.
+        near = point_segment_distance_sq(centres, start[g], end[g]) < reach[g] * reach[g]
+        if not near.any():
+            continue
+        cells, lo = cells[near], origin + cells[near] * resolution
+        dist_sq = segment_box_distance_sq(start[g], end[g], lo, lo + resolution)
+        m = int(np.argmin(dist_sq))
+        clearance = float(np.sqrt(dist_sq[m]) - radius[g])
+        if clearance < margin and (best is None or clearance < best.clearance_m):
+            best = VoxelHit(g, (int(cells[m][0]), int(cells[m][1]), int(cells[m][2])),
+                            clearance)
     return best
 
 

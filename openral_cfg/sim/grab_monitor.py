@@ -1,10 +1,11 @@
 """The grab's referee: MuJoCo ground truth, read by the runner only (never by the task).
 
-Every tick it records the target object's height and every contact the robot takes part
-in. A contact is allowed iff it is a finger (the body of a gripper joint) with the target
-object, or the base body with a plane of the world (the floor); anything else fails the
-grab. Success: the task ended ``done``, the object ends at least ``min_lift_m`` above its
-rest height and stayed so over the last ``hold_s``, no forbidden contact, no E-stop.
+Every tick it records the target object's height (its centre of mass) and every contact
+the robot takes part in. A contact is allowed iff it is a finger (the body of a gripper
+joint) with the target object, or the base body with a plane of the world (the floor);
+anything else fails the grab. Success: the task ended ``done``, the object ends at least
+``min_lift_m`` above its rest height and stayed so over the last ``hold_s``, no forbidden
+contact, no E-stop.
 
 In a DDS run the referee ticks in the simulator's process (the one holding MjData), and
 ``measured()`` carries what it measured to the run in that process's result file, where
@@ -48,9 +49,13 @@ class GrabMonitor:
         self.recent: deque[tuple[float, float]] = deque()
 
     def height(self) -> float | None:
+        """The object's centre of mass, not its body origin: an object that turns in the
+        hand keeps its height. (The kitchen's bodies have their origin at the bottom: the
+        apple, pinched from above and rolled half a turn between the pads, read 7 cm
+        lower by its origin while its centre stayed 8 cm up.)"""
         if self.object_body is None:
             return None
-        return float(self.world.data.xpos[self.object_body][2])
+        return float(self.world.data.xipos[self.object_body][2])
 
     def tick(self, t: float) -> None:
         d = self.world.data

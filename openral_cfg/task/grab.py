@@ -56,6 +56,7 @@ import numpy as np
 from openral_cfg.contracts.report import GrabAbortKind as AbortKind
 from openral_cfg.model.collision import (
     capsule_pair_clearance,
+    capsules_vs_cells,
     capsules_vs_grid,
     exclude_object_cells,
 )
@@ -153,6 +154,12 @@ class GrabConfig:
     # kernel's voxel check on, its margin + 3 mm: the kernel E-stops on the first command
     # that comes within its margin, so the task stops short of that and plans again.
     guard_clearance_m: float | None = None
+    # How a clearance to an occupied cell is measured. False: the kernel's rule, to the
+    # cell's centre less its half diagonal (model/collision.capsules_vs_grid), which a plan
+    # the kernel checks against voxels must keep. True: to the cell's cube exactly
+    # (capsules_vs_cells), up to 1.8 cm more at 5 cm cells; for the kernel's voxel check
+    # off, where nothing else judges the arm against the cells.
+    cell_cubes: bool = False
     grasp_lift_allowance_m: float = 0.0  # the kernel's (0 without the exclusion)
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
@@ -978,11 +985,12 @@ class GrabTask:
                                           np.array(grasped.extent) + np.array([0, 0, a]))
             groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
         best = math.inf
+        measure = capsules_vs_cells if cfg.cell_cubes else capsules_vs_grid
         for sel, occ in groups:
             if not sel.any():
                 continue
-            hit = capsules_vs_grid(s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
-                                   vox.resolution, reach)
+            hit = measure(s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
+                          vox.resolution, reach)
             if hit is not None:
                 best = min(best, hit.clearance_m)
         return best

@@ -32,9 +32,26 @@ def test_the_compiler_keeps_contact_with_the_check_off_and_the_kernel_margin_wit
     assert on.kernel_margin_m == pytest.approx(0.02, abs=1e-9)
 
 
+def test_the_task_measures_to_the_cube_only_with_the_check_off():
+    """With the check on, the plan keeps the kernel's own rule (or the kernel stops it);
+    off, it measures to the cell's cube, which is all the cell stands for."""
+    on, off = task_params(True), task_params(False)
+    assert on.grab is not None and off.grab is not None
+    assert grab_config(on.grab, on).cell_cubes is False
+    assert grab_config(off.grab, off).cell_cubes is True
+    # One cell, 0.4 cm under the finger by the kernel's rule: 1.83 cm more to its cube.
+    task, obs, plan = _scene(on, 0.004)
+    task_off = GrabTask(grab_config(off.grab, off))
+    assert task._least_clearance(plan, obs.voxels, obs.target) == pytest.approx(0.004, abs=2e-4)
+    assert task_off._least_clearance(plan, obs.voxels, obs.target) == pytest.approx(
+        0.004 + HALF_DIAG - RES / 2, abs=2e-4)
+
+
 def _scene(params: TaskControllerParams, clearance_m: float):
     """A task holding the home pose with a one-row plan under way, and a grid with one
-    occupied cell ``clearance_m`` (kernel measure) below the right finger's capsule."""
+    occupied cell ``clearance_m`` below the right finger's capsule, as the task measures
+    it: with the kernel's voxel check on, the kernel's rule (to the cell's centre less its
+    half diagonal); off, to the cell's cube (its top face, right under the finger)."""
     assert params.grab is not None
     cfg = grab_config(params.grab, params)
     task = GrabTask(cfg)
@@ -43,7 +60,8 @@ def _scene(params: TaskControllerParams, clearance_m: float):
     start, end = cfg.capsules.segments(poses)
     g = cfg.capsules.links.index("panda_rightfinger")
     low = start[0, g] if start[0, g, 2] < end[0, g, 2] else end[0, g]
-    cell_centre = low - np.array([0.0, 0.0, cfg.capsules.radius[g] + HALF_DIAG + clearance_m])
+    reach = RES / 2 if cfg.cell_cubes else HALF_DIAG
+    cell_centre = low - np.array([0.0, 0.0, cfg.capsules.radius[g] + reach + clearance_m])
     origin = cell_centre - 2.5 * RES  # the cell is (2, 2, 2) of a 5^3 grid
     occ = np.zeros((5, 5, 5), dtype=np.uint8)
     occ[2, 2, 2] = 1

@@ -30,7 +30,10 @@ ROOT = Path(__file__).resolve().parents[2]
 FINGER_BODIES = {"gripper0_leftfinger", "gripper0_rightfinger"}
 BASE_BODY = "mobilebase0_base"
 MUG_BODY = "obj_mug"
-REST_Z = 0.9005  # obj_mug's body z in kitchen.xml
+# obj_mug's centre of mass at rest, from kitchen.xml: its body at z 0.9005, and its geoms'
+# masses at their heights in the body (the cup 0.25 kg at 0.045, three handle boxes of
+# 0.01 kg at 0.075, 0.025 and 0.05). The referee measures the centre, not the body origin.
+REST_Z = 0.9005 + (0.25 * 0.045 + 0.01 * (0.075 + 0.025 + 0.05)) / 0.28
 DONE = (GrabPhase(phase="lift", start_s=1.0, end_s=2.0, planning_ms=0.0),)
 
 
@@ -303,6 +306,30 @@ def test_exactly_5_cm_is_enough_and_a_fall_is_reported_below_rest() -> None:
                                    "(lowest -10.0 cm)",)
 
 
+def test_an_object_turned_in_the_hand_keeps_its_height() -> None:
+    """The apple (a sphere, its body origin at its bottom in kitchen.xml) lifted 10 cm and
+    then rolled half a turn between the pads about its own centre: its origin goes 8 cm
+    down, its centre stays; the lift is judged by the centre."""
+    g = Grab("apple")
+    adr = g._adr("obj_apple")
+    g.lift(0.10, "obj_apple")
+    for t in np.arange(0.0, 1.0, 0.02):
+        g.monitor.tick(float(t))
+    centre = g.d.xipos[g.body("obj_apple")].copy()
+    g.d.qpos[adr + 3:adr + 7] = (0.0, 1.0, 0.0, 0.0)  # half a turn about x
+    ipos = g.m.body_ipos[g.body("obj_apple")]  # the centre in the body (4 cm up, a stem)
+    assert ipos[2] > 0.04
+    g.d.qpos[adr:adr + 3] = centre - ipos * (1.0, -1.0, -1.0)  # the origin now above it
+    mujoco.mj_forward(g.m, g.d)
+    assert g.d.xpos[g.body("obj_apple")][2] == pytest.approx(centre[2] + ipos[2], abs=1e-9)
+    assert g.d.xipos[g.body("obj_apple")] == pytest.approx(centre, abs=1e-9)
+    for t in np.arange(1.0, 2.5, 0.02):
+        g.monitor.tick(float(t))
+    r = g.report()
+    assert r.min_height_last_1s_m - r.rest_height_m == pytest.approx(0.10, abs=1e-5)
+    assert not any("not held" in f for f in r.failures), r.failures
+
+
 def test_never_ticked_is_a_failure_and_no_lift_phase_is_none() -> None:
     g = Grab()
     r = g.monitor.report("done", (), False, accepted=0, rejected={}, exclusion_ticks=0)
@@ -323,9 +350,9 @@ def test_the_report_carries_every_figure_as_given() -> None:
     r = monitor.report("done", DONE, False, accepted=41, rejected={"envelope": 2},
                        exclusion_ticks=17, grasp_events=events)
     assert r.success and r.phases == DONE and r.time_to_grasp_s == 1.0
-    assert r.rest_height_m == round(REST_Z + 0.0000013, 5) == 0.9005
-    assert r.final_height_m == round(REST_Z + 0.123456, 5) == 1.02396
-    assert r.min_height_last_1s_m == 1.02396
+    assert r.rest_height_m == round(REST_Z + 0.0000013, 5) == 0.94604
+    assert r.final_height_m == round(REST_Z + 0.123456, 5) == 1.06949
+    assert r.min_height_last_1s_m == 1.06949
     assert (r.kernel_accepted, r.kernel_rejected, r.grasp_exclusion_ticks, r.grasp_events) == (
         41, {"envelope": 2}, 17, events)
     assert r.label == "mug" and r.outcome == "done" and not r.kernel_estop
