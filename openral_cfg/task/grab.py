@@ -16,10 +16,13 @@ Phases and what ends them:
   images (task/views.py; the home pose and the carry posture hide part of the counter),
   else the carry posture (high and close to the base). It waits
   ``view_dwell_s`` there for the label (the arm's motion is finished first: stopped half
-  way it would still hide part of the view). Found -> ``plan``; not -> ``aborted`` ("not found after
-  1 view"). The base is not turned: a turn sweeps space behind the base that no sensor
-  of this robot has seen; on the map of seen space (``seen_map``) no turn is reachable
-  from the kitchen's starts (docs/grab.md).
+  way it would still hide part of the view). Not found: the base slides sideways, the arm
+  kept in that posture, to each of ``search_slides_m`` from where the search began
+  (left, then right), on the same base planner and with the same clearance as the drive
+  to a standoff, and waits there again. Found -> ``plan``; every view taken ->
+  ``aborted`` ("not found after 4 views"). The base is not turned: a turn sweeps space
+  behind the base that no sensor of this robot has seen; on the map of seen space
+  (``seen_map``) no turn is reachable from the kitchen's starts (docs/grab.md).
 - ``plan`` (one tick): grasp choice, standoff candidates nearest first; the first whose
   footprint is free, whose base path exists, whose pre-grasp/grasp/lift configurations
   solve, and whose every planned configuration clears the voxels -> the trajectories.
@@ -167,6 +170,14 @@ class GrabConfig:
     search: bool = True  # not in the world state after look_after_s: look (the arm view)
     look_after_s: float = 2.0  # recall this long where the robot starts, then search
     view_dwell_s: float = 4.0  # each search view waits this long for the label
+    # The base's sideways slides after the first view, from where the search began (+:
+    # the base's left), in order. 0.7 m apart: the detection camera's view across the
+    # counter is about 0.8 m wide. In the kitchen the back counter runs 1.4 m to the
+    # left of the default start (the stove from 0.8 m on, where nothing may stand) and
+    # 2.0 m to its right. A slide whose goal is outside the voxel grid (it follows the
+    # base, 2.4 m across) goes back where the search began first, without a wait.
+    search_slides_m: tuple[float, ...] = (0.7, -0.7, -1.4)
+    search_backoffs_m: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(9))
     seen_map: bool = False  # plan the base on the map of seen space (Lattice)
     start_clear_m: float = 0.0  # declared clear floor around the start footprint
     moved_tol_m: float = 0.05
@@ -255,6 +266,8 @@ class GrabTask:
     _view_t0: float | None = None  # when the current view's wait began (None: moving)
     _relook: bool = False  # the current search view is the look before a second plan
     _relooked: bool = False  # that look was taken (once per task)
+    _slides_tried: int = 0  # how many of cfg.search_slides_m were tried (taken or refused)
+    _transit: bool = False  # the base is on its way back where the search began (no view)
     _under_way: _Plan | None = None  # the plan a failed recheck sent back to planning
     # What the motion under way was last checked on: the grid's cells (the shell makes a
     # new VoxelView every tick around the same array) and the object's box.
@@ -350,7 +363,7 @@ class GrabTask:
 
     def _search(self, obs: Observation) -> None:
         m, view = obs.target, self.views[-1]
-        if m is not None:
+        if m is not None and not self._transit:
             view.seen = True
         if self._relook:
             # Waited out whatever it sees: what is missing is the map around the object.
@@ -368,12 +381,17 @@ class GrabTask:
             if not self._follow(obs):
                 return
             self._view_t0 = obs.t  # arrived (or stopped): wait for the label
-        if obs.t - self._view_t0 < self.cfg.view_dwell_s:
+        if self._transit:
+            self._transit = False  # back where the search began: on to the slide
+        elif obs.t - self._view_t0 < self.cfg.view_dwell_s:
             return
         self._search_failed(obs)
 
     def _search_failed(self, obs: Observation) -> None:
-        """Every view taken and the label not held: aborted, with what was seen."""
+        """The view waited out without the label: the next slide, or, every view taken,
+        aborted with what was seen."""
+        if self._slide(obs):
+            return
         n = len(self.views)
         views = f"{n} view{'s' if n != 1 else ''}"
         if any(v.seen for v in self.views):
@@ -383,6 +401,96 @@ class GrabTask:
             why = f"the label {self.cfg.label!r} was never detected"
         self._abort(obs.t, f"not found after {views}: {why} ({obs.target_reason})",
                     "not_found")
+
+    def _slide(self, obs: Observation) -> bool:
+        """Start the next sideways slide of the search that has a base path, with the arm
+        held as it is; False when none is left. The path is the base planner's, as for
+        a standoff (the lattice of seen space with ``seen_map``), and the held arm must
+        keep ``voxel_clearance_m`` (or, where the robot already stands closer, no less
+        than it does now) at every pose along it."""
+        cfg, vox = self.cfg, obs.voxels
+        if vox is None or not self.views or self._hold is None:
+            return False
+        assert obs.map_from_base is not None
+        here = _pose_of(obs.map_from_base)
+        omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
+                            *cfg.obstacle_band)
+        footprint = for_planning(cfg.footprint, vox.resolution)
+        lattice = None
+        if cfg.seen_map:
+            if obs.seen is None:
+                return False
+            lattice = self._lattice(obs.seen, here)
+        floor = min(cfg.voxel_clearance_m, self._clearance(self._hold, here, vox, None))
+
+        def beside(off: float) -> tuple[list[tuple[float, float, float]] | None, bool]:
+            """The path to ``off`` beside where the search began, or as little further
+            back as it takes for a free footprint (the kitchen's default start is within
+            the planning margin of the counter), clear for the held arm; and whether
+            the goal lay outside the grid."""
+            x0, y0, yaw0 = self.views[0].base
+            outside = False
+            for back in cfg.search_backoffs_m:
+                goal = (x0 - back * math.cos(yaw0) - off * math.sin(yaw0),
+                        y0 - back * math.sin(yaw0) + off * math.cos(yaw0), yaw0)
+                path = None
+                if lattice is not None:
+                    if lattice.pose_free(*goal):
+                        path = lattice.path(here, goal)
+                elif not omap.contains(goal[0], goal[1]):
+                    outside = True
+                elif footprint.free(omap, *goal):
+                    path = plan_base_path(omap, footprint, here, goal)
+                path = self._clear_drive(path, vox, floor)
+                if path is not None:
+                    return path, False
+            return None, outside
+
+        while self._slides_tried < len(cfg.search_slides_m):
+            off = cfg.search_slides_m[self._slides_tried]
+            path, outside = beside(off)
+            if path is None and outside and not self._transit:
+                back, _ = beside(0.0)
+                if back is not None and math.dist(back[-1][:2], here[:2]) > 0.05:
+                    self._transit = True
+                    self._traj = self._timed(obs.t, self._drive_rows(back))
+                    self._view_t0 = None
+                    return True
+            self._slides_tried += 1
+            if path is None:
+                continue
+            side = "left" if off > 0 else "right"
+            self.views.append(SearchView(obs.t, path[-1], self.views[-1].arm,
+                                         detail=f"the base {abs(off):.2f} m to the {side}"))
+            self._traj = self._timed(obs.t, self._drive_rows(path))
+            self._view_t0 = None
+            return True
+        return False
+
+    def _clear_drive(self, path: list[tuple[float, float, float]] | None, vox: VoxelView,
+                     floor: float) -> list[tuple[float, float, float]] | None:
+        """``path`` iff the held configuration keeps ``floor`` from the voxels at every
+        pose along it (half a cell apart)."""
+        assert self._hold is not None
+        if path is None or any(self._clearance(self._hold, pose, vox, None) < floor  # type: ignore[arg-type]
+                               for pose in _densify(path, vox.resolution / 2)):
+            return None
+        return path
+
+    def _drive_rows(self, path: list[tuple[float, float, float]]) -> list[np.ndarray]:
+        """The held configuration at each pose of a base path (its first is where the
+        base is)."""
+        assert self._hold is not None
+        rows = [self._hold]
+        yaw_col = self.cfg.base_cols[2]
+        for pose in path[1:]:
+            row = self._hold.copy()
+            row[list(self.cfg.base_cols)] = self._base_joints(pose)
+            # The yaw joint turns the way the path was checked (no 2 pi jump).
+            prev = rows[-1][yaw_col]
+            row[yaw_col] = prev + math.remainder(row[yaw_col] - prev, 2 * math.pi)
+            rows.append(row)
+        return rows
 
     def _plan_phase(self, obs: Observation) -> None:
         if obs.t < self._next_plan_t:
@@ -425,17 +533,8 @@ class GrabTask:
         if self._follow(obs):
             p = self._plan
             assert p is not None
-            rows = [self._hold]
-            yaw_col = self.cfg.base_cols[2]
-            for pose in p.base_path[1:]:
-                row = self._hold.copy()
-                row[list(self.cfg.base_cols)] = self._base_joints(pose)
-                # The yaw joint turns the way the path was checked (no 2 pi jump).
-                prev = rows[-1][yaw_col]
-                row[yaw_col] = prev + math.remainder(row[yaw_col] - prev, 2 * math.pi)
-                rows.append(row)
             self._enter("navigate", obs.t, f"{len(p.base_path)} waypoints")
-            self._traj = self._timed(obs.t, rows)
+            self._traj = self._timed(obs.t, self._drive_rows(p.base_path))
 
     def _object_still_there(self, obs: Observation) -> bool:
         """Re-recall: True iff the object is where the plan put it. Moved more than

@@ -92,21 +92,49 @@ def test_a_mug_the_carry_posture_hides_too_is_found_from_the_look_posture(
     assert all(c["allowed"] for c in g["contacts"]), g["contacts"]
 
 
-def test_a_mug_no_view_shows_is_not_found_after_one_view_exit_4(tmp_path: Path) -> None:
-    """The mug on the side counter (+y wall), which no view from the start pose shows:
-    the search takes its one view and the run says so in one sentence, exit 4. Turning
-    the base is not built: a turn sweeps space behind the base no sensor has seen."""
+def test_a_mug_no_view_shows_is_not_found_after_four_views_exit_4(tmp_path: Path) -> None:
+    """The mug on the side counter (+y wall), which no view of the search shows (the
+    look where the base stands, then the base 0.7 m to the left, 0.7 and 1.4 m to the
+    right, all facing the back counter): the run says so in one sentence, exit 4.
+    Turning the base is not built: a turn sweeps space behind the base no sensor has
+    seen."""
     scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="0.5 1.6 0.9005"')
     code, report, err = _run(scenes)
     assert code == 4
     g = report["grab"]
     assert [p["phase"] for p in g["phases"]] == ["recall", "search", "aborted"]
     assert g["outcome"].startswith(
-        "not found after 1 view: the label 'mug' was never detected"), g["outcome"]
-    assert err.count("not found after 1 view") == 1, err
+        "not found after 4 views: the label 'mug' was never detected"), g["outcome"]
+    assert err.count("not found after 4 views") == 1, err
     assert g["cause_kind"] == "not_found"
-    assert len(g["views"]) == 1 and not g["views"][0]["seen"]
+    assert [v["detail"] for v in g["views"][1:]] == [
+        "the base 0.70 m to the left", "the base 0.70 m to the right",
+        "the base 1.40 m to the right"]
+    assert [v["base_xy_yaw"][1] for v in g["views"]] == pytest.approx(
+        [0.0, 0.7, -0.7, -1.4], abs=0.02)
+    assert not any(v["seen"] for v in g["views"])
     assert g["contacts"] == [] and not report["kernel"]["estop"]["triggered"]
+
+
+def test_a_mug_at_the_far_end_of_the_back_counter_is_found_by_sliding_and_lifted(
+        tmp_path: Path) -> None:
+    """The mug past the sink, on the back counter's right end (1.61, -1.375): no view
+    from the start shows it. The search looks where the base stands, slides 0.7 m left,
+    back, and 0.7 m right, where the mug is seen; it is in the world state near its true
+    place, and lifted."""
+    scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="1.61 -1.375 0.9005"')
+    code, report, _ = _run(scenes)
+    g = report["grab"]
+    assert code == 0 and g["success"], g["failures"]
+    assert [v["detail"] for v in g["views"][1:]] == ["the base 0.70 m to the left",
+                                                     "the base 0.70 m to the right"]
+    assert [v["seen"] for v in g["views"]] == [False, False, True]
+    assert g["views"][2]["base_xy_yaw"] == pytest.approx([0.98, -0.7, 0.0], abs=0.02)
+    found = next(p for p in g["phases"] if p["phase"] == "plan")["detail"]
+    xyz = np.array([float(v) for v in found.split("(")[1].split(")")[0].split(",")])
+    assert np.linalg.norm(xyz[:2] - [1.61, -1.375]) < 0.04, found
+    assert g["min_height_last_1s_m"] - g["rest_height_m"] >= 0.05
+    assert all(c["allowed"] for c in g["contacts"]) and not report["kernel"]["estop"]["triggered"]
 
 
 SEEN = ["--set", "task_controller.seen_map=true"]
