@@ -8,7 +8,9 @@ lifted box grown by one voxel:
 1. Support. The support surface (a counter) shows around the object as the densest
    horizontal layer below the object's centre: the 5 mm bin of z with most points, refined
    to the median of the points within 5 mm of it.
-2. The object. Points more than ``above_support_m`` above the support; of those, the
+2. The object. Points more than ``above_support_m`` (2 cm) above the support, so that a
+   flat fixture standing a little above the counter (the stove's top, 1.2 cm; its
+   burners, 1.5 cm) is not taken into a neighbour's box; of those, the
    connected cluster (1 cm cells, gaps up to one cell bridged) nearest to the lifted
    centre, so a neighbour that the grown box reaches into is left out.
 3. The box. Its horizontal principal axis (the eigenvector of the points' xy covariance
@@ -91,7 +93,7 @@ def nearest_cluster(xy: np.ndarray, seed_xy: np.ndarray) -> np.ndarray:
 
 
 def object_points(points: np.ndarray, centre: np.ndarray, extent: np.ndarray,
-                  resolution: float, above_support_m: float = 0.008
+                  resolution: float, above_support_m: float = 0.02
                   ) -> tuple[np.ndarray, float] | None:
     """(the object's points, the support's height) from one cloud (map frame), or None
     when the lifted box shows no support or nothing above it."""

@@ -220,22 +220,22 @@ def test_other_objects_are_grabbed_the_same_way(label: str, body: str, kind: str
 
 
 @pytest.mark.scenario
-def test_a_grasp_clear_of_contact_goes_on_when_its_recheck_finds_no_better_plan() -> None:
+def test_the_apple_whose_recheck_failed_by_the_sphere_rule_passes_it_by_the_cubes() -> None:
     """The apple with detector noise, seed 2 (issue 18): seen from the standoff, the
-    refined box leaves a counter cell just outside the grasp exclusion, the kept grasp is
-    then short of the recheck's 2.3 cm, and no re-plan reaches it either. With the
-    kernel's voxel check off the grasp goes on, since it is clear of every occupied cell,
-    and lifts the apple; before, the run ended "no grasp plan"."""
+    refined box left a counter cell just outside the grasp exclusion, and by the kernel's
+    rule (to the cell's bounding sphere) the kept grasp was short of the recheck's 2.3 cm;
+    it went on only because it was clear of contact ("keep the plan under way", whose
+    rule tests/unit/test_grab_keep.py holds). With the kernel's voxel check off the plan
+    now measures to the cells' cubes: the recheck passes, nothing is re-planned, and
+    the apple is lifted."""
     report = _grab(*README_FLAGS, "--grab", "apple", "--seed", "2",
                    "--set", "object_detector.box_jitter_px=2.0",
                    "--set", "object_detector.drop_probability=0.1")
     _assert_success(report, "obj_apple")
     details = [(p["phase"], p["detail"]) for p in report["grab"]["phases"]]
-    assert ("plan", "the grasp is no longer clear of the voxel map (1)") in details, details
-    kept = [d for ph, d in details if ph == "navigate" and d.startswith("keep the plan under way")]
-    assert len(kept) == 1, details
-    clear_cm = float(kept[0].split(": ")[1].split(" cm")[0])
-    assert 0.0 <= clear_cm < 2.3, kept
+    assert not any(d.startswith("the grasp is no longer clear") for _, d in details), details
+    assert not any(d.startswith("keep the plan under way") for _, d in details), details
+    assert [ph for ph, _ in details].count("pregrasp") == 1, details
 
 
 def test_mug_moved_during_the_drive_is_re_recalled_and_handled_safely() -> None:

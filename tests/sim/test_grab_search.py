@@ -1,6 +1,6 @@
 """The grab's search (issue 17, part 1): the label not in the world state after
-look_after_s, the task moves the arm clear of the detection camera's view and looks again.
-Scene copies move the mug (kitchen_copy); the sim is MuJoCo, success MuJoCo's."""
+look_after_s, the task moves the arm clear of the detection camera's view and looks again,
+then slides the base sideways and looks from there. Scene copies move the mug (kitchen_copy); the sim is MuJoCo, success MuJoCo's."""
 
 from __future__ import annotations
 
@@ -165,7 +165,8 @@ def test_on_the_map_of_seen_space_the_base_moves_only_over_seen_or_declared_floo
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not built: a search view that turns or drives the base. On the map of seen space no "
+    "not built: a search view that turns the base (the search slides it sideways only, "
+    "facing the back counter). On the map of seen space no "
     "turn is reachable from the kitchen's starts: the depth camera looks only ahead "
     "(floor from 0.27 m, +-37 deg), so the floor beside and behind the base is unknown; "
     "the grown footprint (0.75 x 1.06 m) needs 1.28 m at 45 deg, the back counter and the "
