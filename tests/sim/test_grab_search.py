@@ -1,6 +1,7 @@
 """The grab's search (issue 17, part 1): the label not in the world state after
 look_after_s, the task moves the arm clear of the detection camera's view and looks again,
-then slides the base sideways and looks from there. Scene copies move the mug (kitchen_copy); the sim is MuJoCo, success MuJoCo's."""
+then slides the base sideways and looks from there. Scene copies move the mug
+(kitchen_copy); the sim is MuJoCo, success MuJoCo's."""
 
 from __future__ import annotations
 
