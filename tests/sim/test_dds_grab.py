@@ -158,15 +158,16 @@ def test_a_dds_grab_of_the_mug_succeeds_with_the_in_process_phases(tmp_path: Pat
 
 
 def test_a_dds_grab_that_finds_nothing_aborts_exit_4_one_second_later(tmp_path: Path) -> None:
-    """The mug where no view from the start shows it: the search's one view, aborted,
-    exit 4 with one sentence, and the run ends 1 s (ABORT_LINGER_S) after the abort, the
-    tick the in-process run ends on; the search's views come from the task's process."""
+    """The mug where no view of the search shows it: the search's four views (the look
+    where the base stands, then three slides of the base), aborted, exit 4 with one
+    sentence, and the run ends 1 s (ABORT_LINGER_S) after the abort, the tick the
+    in-process run ends on; the search's views come from the task's process."""
     scenes = kitchen_copy(tmp_path, MUG, '<body name="obj_mug" pos="0.5 1.6 0.9005"')
     inproc = _in_process(scenes)
     assert inproc.grab is not None and not inproc.grab.success
     code, report, err = _dds(scenes, tmp_path / "out")
     assert code == 4, err[-3000:]
-    assert err.count("not done: the grab of 'mug' failed: not found after 1 view") == 1, err
+    assert err.count("not done: the grab of 'mug' failed: not found after 4 views") == 1, err
     assert report["completed"] is True and report["fault"] is None
     _processes_ended(report)
     g = report["grab"]
@@ -174,7 +175,9 @@ def test_a_dds_grab_that_finds_nothing_aborts_exit_4_one_second_later(tmp_path: 
     assert [p["phase"] for p in g["phases"]] == ["recall", "search", "aborted"]
     _same_phases(report, inproc, _controller_period())
     assert [(v["arm"], v["seen"]) for v in g["views"]] == [
-        (v.arm, v.seen) for v in inproc.grab.views] == [("look", False)]
+        (v.arm, v.seen) for v in inproc.grab.views] == [("look", False)] * 4
+    assert [v["base_xy_yaw"] for v in g["views"]] == [
+        list(v.base_xy_yaw) for v in inproc.grab.views]
     aborted_at = g["phases"][-1]["start_s"]
     assert report["timing"]["sim_s"] == pytest.approx(aborted_at + 1.0, abs=1e-9)
     assert inproc.timing.sim_s == pytest.approx(inproc.grab.phases[-1].start_s + 1.0,
