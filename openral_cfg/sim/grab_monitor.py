@@ -50,9 +50,10 @@ class GrabMonitor:
 
     def height(self) -> float | None:
         """The object's centre of mass, not its body origin: an object that turns in the
-        hand keeps its height. (The kitchen's bodies have their origin at the bottom: the
-        apple, pinched from above and rolled half a turn between the pads, read 7 cm
-        lower by its origin while its centre stayed 8 cm up.)"""
+        hand keeps its height. (The kitchen's bodies have their origin at the bottom: an
+        apple pinched from above rolled between the pads during the hold, its origin
+        went 0.984 -> 0.910 -> 0.977 m within 0.6 s while it stayed in the hand, and
+        the grab was judged not held.)"""
         if self.object_body is None:
             return None
         return float(self.world.data.xipos[self.object_body][2])
