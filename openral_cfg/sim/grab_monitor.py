@@ -52,7 +52,7 @@ class GrabMonitor:
         """The object's centre of mass, not its body origin: an object that turns in the
         hand keeps its height. (The kitchen's bodies have their origin at the bottom: an
         apple pinched from above rolled between the pads during the hold, its origin
-        went 0.984 -> 0.910 -> 0.977 m within 0.6 s while it stayed in the hand, and
+        went 0.983 -> 0.910 -> 0.977 m within 0.6 s while it stayed in the hand, and
         the grab was judged not held.)"""
         if self.object_body is None:
             return None
