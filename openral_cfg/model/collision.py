@@ -93,6 +93,19 @@ class VoxelHit:
     clearance_m: float
 
 
+def _centre_index_bounds(start: np.ndarray, end: np.ndarray, reach: np.ndarray,
+                         origin: np.ndarray, resolution: float,
+                         shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Per capsule, the index range [lo, hi) of the grid cells whose centres lie in its
+    segment's AABB grown by ``reach``. Cell centre i sits at origin + (i + 0.5)·res."""
+    inv = 1.0 / resolution
+    lo_f = (np.minimum(start, end) - reach[:, None] - origin) * inv - 0.5
+    hi_f = (np.maximum(start, end) + reach[:, None] - origin) * inv - 0.5
+    lo = np.maximum(np.ceil(lo_f), 0).astype(np.intp)
+    hi = np.minimum(np.floor(hi_f), np.asarray(shape) - 1).astype(np.intp) + 1
+    return lo, hi
+
+
 def capsules_vs_grid(
     start: np.ndarray,
     end: np.ndarray,
@@ -113,13 +126,7 @@ def capsules_vs_grid(
     a hit is returned."""
     half_diag = 0.5 * np.sqrt(3.0) * resolution
     reach = radius + margin + half_diag
-    shape = np.asarray(occupancy.shape)
-    inv = 1.0 / resolution
-    # Cell centre i sits at origin + (i + 0.5)·res; index bounds of centres in [lo, hi].
-    lo_f = (np.minimum(start, end) - reach[:, None] - origin) * inv - 0.5
-    hi_f = (np.maximum(start, end) + reach[:, None] - origin) * inv - 0.5
-    lo = np.maximum(np.ceil(lo_f), 0).astype(np.intp)
-    hi = np.minimum(np.floor(hi_f), shape - 1).astype(np.intp) + 1
+    lo, hi = _centre_index_bounds(start, end, reach, origin, resolution, occupancy.shape)
     best: VoxelHit | None = None
     for g in range(len(radius)):
         i0, j0, k0 = lo[g]
@@ -206,17 +213,9 @@ def capsules_vs_cells(
     segment faces a cube's side. The safety kernel keeps the conservative rule; this is
     for a planner the kernel does not check against voxels (the grab with the voxel check
     off), where the cube is all that is known of what made the cell occupied."""
-    coarse = capsules_vs_grid(start, end, radius, occupancy, origin, resolution, margin)
-    if coarse is None:
-        return None  # nothing within the bounding spheres, so nothing within the cubes
     half_diag = 0.5 * np.sqrt(3.0) * resolution
     reach = radius + margin + half_diag
-    shape = np.asarray(occupancy.shape)
-    inv = 1.0 / resolution
-    lo_f = (np.minimum(start, end) - reach[:, None] - origin) * inv - 0.5
-    hi_f = (np.maximum(start, end) + reach[:, None] - origin) * inv - 0.5
-    lo_i = np.maximum(np.ceil(lo_f), 0).astype(np.intp)
-    hi_i = np.minimum(np.floor(hi_f), shape - 1).astype(np.intp) + 1
+    lo_i, hi_i = _centre_index_bounds(start, end, reach, origin, resolution, occupancy.shape)
     best: VoxelHit | None = None
     for g in range(len(radius)):
         i0, j0, k0 = lo_i[g]

@@ -78,6 +78,7 @@ from openral_cfg.task.ik import ArmModel, look_rotation, rotation_error, solve_i
 from openral_cfg.task.navigation import (
     Footprint,
     Lattice,
+    ObstacleMap,
     for_planning,
     obstacle_map,
     plan_base_path,
@@ -413,14 +414,10 @@ class GrabTask:
             return False
         assert obs.map_from_base is not None
         here = _pose_of(obs.map_from_base)
-        omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
-                            *cfg.obstacle_band)
-        footprint = for_planning(cfg.footprint, vox.resolution)
-        lattice = None
-        if cfg.seen_map:
-            if obs.seen is None:
-                return False
-            lattice = self._lattice(obs.seen, here)
+        maps = self._base_maps(vox, obs.seen, here)
+        if maps is None:
+            return False
+        omap, footprint, lattice = maps
         floor = min(cfg.voxel_clearance_m, self._clearance(self._hold, here, vox, None))
 
         def beside(off: float) -> tuple[list[tuple[float, float, float]] | None, bool]:
@@ -466,6 +463,22 @@ class GrabTask:
             self._view_t0 = None
             return True
         return False
+
+    def _base_maps(self, vox: VoxelView, seen: SeenView | None,
+                   here: tuple[float, float, float],
+                   ) -> tuple[ObstacleMap, Footprint, Lattice | None] | None:
+        """What the base is planned on: the voxel map's cells in the obstacle band and the
+        planning footprint, and with ``seen_map`` the lattice of seen space (None when
+        that map has not arrived)."""
+        cfg = self.cfg
+        omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
+                            *cfg.obstacle_band)
+        footprint = for_planning(cfg.footprint, vox.resolution)
+        if not cfg.seen_map:
+            return omap, footprint, None
+        if seen is None:
+            return None
+        return omap, footprint, self._lattice(seen, here)
 
     def _clear_drive(self, path: list[tuple[float, float, float]] | None, vox: VoxelView,
                      floor: float) -> list[tuple[float, float, float]] | None:
@@ -824,15 +837,11 @@ class GrabTask:
             return "no voxel map to plan the base path on"
         vox = obs.voxels
         base_now = _pose_of(obs.map_from_base)
-        omap = obstacle_map(vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
-                            *cfg.obstacle_band)
-        footprint = for_planning(cfg.footprint, vox.resolution)
-        lattice = None
-        if cfg.seen_map:
-            if obs.seen is None:
-                self._no_plan_kind = "no_map"
-                return "no map of seen space to plan the base path on"
-            lattice = self._lattice(obs.seen, base_now)
+        maps = self._base_maps(vox, obs.seen, base_now)
+        if maps is None:
+            self._no_plan_kind = "no_map"
+            return "no map of seen space to plan the base path on"
+        omap, footprint, lattice = maps
         pts_map = _occupied_points_map(vox)
         centre, extent = np.array(m.xyz), np.array(m.extent)
         # The object's own box, when world_state has measured it from the depth cloud:

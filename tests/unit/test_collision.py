@@ -101,17 +101,24 @@ def _brute_grid(start, end, radius, occ, origin, res, margin):
     return best
 
 
-@settings(max_examples=150, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.floats(0.02, 0.1), st.floats(0.0, 0.05))
-def test_capsules_vs_grid_matches_brute_force(seed, res, margin) -> None:
+def _random_scene(seed: int, res: float, shape: tuple[int, int, int], density: float,
+                  most: int):
+    """A seeded grid of occupied cells and 1 to ``most`` - 1 capsules in and around it."""
     rng = np.random.default_rng(seed)
-    occ = (rng.random((12, 10, 9)) < 0.05).astype(np.uint8)
+    occ = (rng.random(shape) < density).astype(np.uint8)
     origin = rng.uniform(-0.3, 0.0, 3)
     extent = np.array(occ.shape) * res
-    g = int(rng.integers(1, 5))
+    g = int(rng.integers(1, most))
     start = origin + rng.uniform(-0.2, 1.2, (g, 3)) * extent
     end = start + rng.normal(0, 0.1, (g, 3))
     radius = rng.uniform(0.01, 0.08, g)
+    return occ, origin, start, end, radius
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.02, 0.1), st.floats(0.0, 0.05))
+def test_capsules_vs_grid_matches_brute_force(seed, res, margin) -> None:
+    occ, origin, start, end, radius = _random_scene(seed, res, (12, 10, 9), 0.05, 5)
     hit = capsules_vs_grid(start, end, radius, occ, origin, res, margin)
     brute = _brute_grid(start, end, radius, occ, origin, res, margin)
     if brute is None:
@@ -164,16 +171,9 @@ def _brute_cubes(start, end, radius, occ, origin, res, n=4001):
 @settings(max_examples=120, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.floats(0.02, 0.1), st.floats(0.0, 0.05))
 def test_capsules_vs_cells_is_the_distance_to_the_cubes(seed, res, margin) -> None:
-    rng = np.random.default_rng(seed)
-    occ = (rng.random((8, 7, 6)) < 0.06).astype(np.uint8)
-    origin = rng.uniform(-0.3, 0.0, 3)
-    extent = np.array(occ.shape) * res
-    g = int(rng.integers(1, 4))
-    start = origin + rng.uniform(-0.2, 1.2, (g, 3)) * extent
-    end = start + rng.normal(0, 0.1, (g, 3))
+    occ, origin, start, end, radius = _random_scene(seed, res, (8, 7, 6), 0.06, 4)
     if seed % 7 == 0:
         end[0] = start[0]  # a sphere
-    radius = rng.uniform(0.01, 0.08, g)
     hit = capsules_vs_cells(start, end, radius, occ, origin, res, margin)
     coarse = capsules_vs_grid(start, end, radius, occ, origin, res, margin)
     if not occ.any():

@@ -111,4 +111,4 @@ def test_a_slide_backs_off_as_little_as_a_free_footprint_needs_and_skips_a_block
     assert task.phase == "aborted" and task.outcome_kind == "not_found"
     assert task.outcome.startswith("not found after 1 view: the label 'mug' was never "
                                    "detected")
-    assert math.isfinite(task.records[-1].start)
+    assert len(task.views) == 1 and task._slides_tried == 3
