@@ -25,8 +25,13 @@ exponential average (weight 0.2, so a moved object follows within a few frames);
 confidence is the max seen; observations counts merges. Eviction: a track that should be
 in view of the camera (its centre in front of the camera and inside the image) but has no
 same-label box around its projection in that camera's message counts a miss; after
-``evict_after_ticks`` consecutive misses it is dropped (no occlusion reasoning: an object
-hidden behind another for that long is forgotten, and re-found when seen again). The track
+``evict_after_ticks`` consecutive misses it is dropped. The robot's own arm is reasoned
+about (``arm``): its capsules, posed from the joint state at the detection's stamp, are
+painted into the camera's image (perception/self_occlusion.py), and a track whose image
+box they cover, in front of it, by ``hidden_share`` or more is hidden, not missing: no
+miss is counted (and none forgiven). Without a joint state within 0.1 s of the stamp
+every unseen track counts, as without ``arm``. Other objects are not reasoned about: one
+hidden behind another for that long is forgotten, and re-found when seen again. The track
 the grab task declares it holds (``held_topic``) is reported held and never counts a
 miss; its place still comes from its lifts, never from the hand's pose, so the kernel's
 grasp exclusion box (taken from these tracks) is never moved by what the task believes.
@@ -47,13 +52,15 @@ from openral_cfg.contracts.messages import (
     DetectedObject,
     Detection2D,
     Detections,
+    JointState,
     PointCloud,
     SkippedDetection,
     VoxelGrid,
     WorldObjects,
 )
 from openral_cfg.geometry import Pinhole, invert_transform
-from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
+from openral_cfg.kinds.world_state import ArmOccluder, LiftCamera, WorldStateParams
+from openral_cfg.model.kinematics import CapsuleSet, KinematicTree
 from openral_cfg.perception.geometry import ObjectGeometry, box_of, object_points, thin
 from openral_cfg.perception.lifter import (
     BoxQuery,
@@ -64,6 +71,7 @@ from openral_cfg.perception.lifter import (
     voxel_set_from_grid,
     voxel_set_from_points,
 )
+from openral_cfg.perception.self_occlusion import ArmRaster, paint_capsules
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
 
@@ -73,6 +81,8 @@ EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
 MAX_TRACK_POINTS = 4000  # a track's kept cloud points (5 mm cells): about 20 views' worth
 RESET_MOVED_M = 0.05  # a view's box this far from the kept one: the object moved, start over
+JOINT_HISTORY = 64  # joint states kept (50 Hz: over a second, past a detection's age)
+JOINT_STAMP_SLACK_S = 0.1  # a joint state this far from a detection's stamp poses no arm
 
 
 @dataclass
@@ -140,6 +150,30 @@ class _GridCache:
             self.voxels = voxel_set_from_points(np.zeros((0, 3)), grid.resolution)
 
 
+class _Arm:
+    """The robot's capsules posed at a joint state's time (ArmOccluder)."""
+
+    def __init__(self, spec: ArmOccluder, base_frame: str) -> None:
+        self.tree = KinematicTree(spec.joints, base_frame)
+        self.capsules = CapsuleSet(spec.collision_geometry, self.tree)
+        self.edges = self.tree.edges_to(sorted(set(self.capsules.links)))
+        self.states: deque[JointState] = deque(maxlen=JOINT_HISTORY)
+
+    def segments_at(self, stamp: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The capsules' segment ends (G, 3) each, base frame, at the newest joint state
+        not after ``stamp`` (within JOINT_STAMP_SLACK_S); None without one."""
+        state = next((s for s in reversed(self.states) if s.stamp <= stamp + 1e-9), None)
+        if state is None or stamp - state.stamp > JOINT_STAMP_SLACK_S:
+            return None
+        col = {n: i for i, n in enumerate(state.names)}
+        names = self.tree.movable_names
+        if not all(n in col for n in names):
+            return None
+        q = np.array([[state.positions[col[n]] for n in names]], dtype=float)
+        start, end = self.capsules.segments(self.tree.link_poses(q, self.edges))
+        return start[0], end[0]
+
+
 class WorldState(Component[WorldStateParams]):
     params_model = WorldStateParams
 
@@ -155,6 +189,10 @@ class WorldState(Component[WorldStateParams]):
         self._held_sub = (self.ports.subscribe(p.held_topic)
                           if p.held_topic is not None else None)
         self.held: int | None = None  # the track the grab task says it holds
+        self._arm = _Arm(p.arm, p.base_frame) if p.arm is not None else None
+        self._joints = (self.ports.subscribe(p.arm.joint_states_topic)
+                        if p.arm is not None else None)
+        self.hidden = 0  # misses not counted: the arm hid the track (tests, the report)
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
         self.cache = _GridCache()
@@ -171,6 +209,8 @@ class WorldState(Component[WorldStateParams]):
                      for k in sorted(self.tracks) if self.tracks[k].observations >= n)
 
     def step(self, t: float) -> None:
+        if self._joints is not None and self._arm is not None:
+            self._arm.states.extend(self._joints.drain())
         if self._held_sub is not None:
             for decl in self._held_sub.drain():
                 if decl.active:
@@ -243,7 +283,7 @@ class WorldState(Component[WorldStateParams]):
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
                                               res.detail))
-        self._age_tracks(dets, camera, t_cam_from_map)
+        self._age_tracks(dets, camera, t_cam_from_map, t_cam_from_base, stamp)
         return skips
 
     # -- memory ------------------------------------------------------------------
@@ -376,9 +416,11 @@ class WorldState(Component[WorldStateParams]):
         return keep
 
     def _age_tracks(self, dets: list[Detection2D], camera: Pinhole,
-                    t_cam_from_map: np.ndarray) -> None:
+                    t_cam_from_map: np.ndarray, t_cam_from_base: np.ndarray,
+                    stamp: float) -> None:
         """Count a miss for every track this camera should see but no same-label box
-        covers; evict after evict_after_ticks consecutive misses."""
+        covers, unless the arm hides it (module docstring); evict after
+        evict_after_ticks consecutive misses."""
         if not self.tracks:
             return
         ids = sorted(self.tracks)
@@ -392,6 +434,9 @@ class WorldState(Component[WorldStateParams]):
         boxes = [(d.label, scale_box(BoxQuery(d.label, d.bbox_xyxy,
                                               (d.image_width, d.image_height)), camera))
                  for d in dets]
+        # The arm is painted once per message, and only once a track goes unseen.
+        raster: ArmRaster | None = None
+        painted = False
         for n, tid in enumerate(ids):  # tracks (a handful), not voxels
             if not in_view[n]:
                 continue
@@ -403,6 +448,31 @@ class WorldState(Component[WorldStateParams]):
                 continue
             if tid == self.held:
                 continue  # the hand hides what it holds: not a miss
+            if not painted:
+                raster, painted = self._arm_raster(camera, t_cam_from_base, stamp), True
+            if raster is not None and self._arm_hides(tr, raster, camera, t_cam_from_map):
+                self.hidden += 1
+                continue
             tr.misses += 1
             if tr.misses >= self.params.evict_after_ticks:
                 del self.tracks[tid]
+
+    def _arm_raster(self, camera: Pinhole, t_cam_from_base: np.ndarray, stamp: float
+                    ) -> ArmRaster | None:
+        """The arm painted into ``camera`` at ``stamp``; None without an arm model or a
+        joint state near the stamp (then nothing is hidden)."""
+        if self._arm is None:
+            return None
+        segments = self._arm.segments_at(stamp)
+        if segments is None:
+            return None
+        return paint_capsules(segments[0], segments[1], self._arm.capsules.radius,
+                              t_cam_from_base, camera)
+
+    def _arm_hides(self, tr: Track, raster: ArmRaster, camera: Pinhole,
+                   t_cam_from_map: np.ndarray) -> bool:
+        assert self.params.arm is not None
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        corners = tr.xyz + signs * (np.asarray(tr.extent) / 2.0)
+        optical = corners @ t_cam_from_map[:3, :3].T + t_cam_from_map[:3, 3]
+        return raster.covered_share(optical, camera) >= self.params.arm.hidden_share

@@ -9,8 +9,11 @@ from pydantic import Field
 from openral_cfg import topics as T
 from openral_cfg.contracts.params import Params, Rate, Topic
 from openral_cfg.description.models import (
+    CollisionGeometry,
     Intrinsics,
+    JointSpec,
     RosName,
+    has_capsules,
 )
 from openral_cfg.kinds import object_detector
 from openral_cfg.kinds.spec import KindSpec, Ports
@@ -20,6 +23,18 @@ class LiftCamera(Params):
     sensor_id: RosName
     frame_id: RosName
     intrinsics: Intrinsics
+
+class ArmOccluder(Params):
+    """The robot's own collision model (the kernel's capsules) and the joint states that
+    pose it: what the arm hides from the detection camera is not missing there."""
+
+    joints: tuple[JointSpec, ...]
+    collision_geometry: tuple[CollisionGeometry, ...]
+    joint_states_topic: Topic = T.JOINT_STATES
+    # A track whose image box the arm, in front of it, covers this much is hidden: no
+    # miss. Half: a detector wants most of an object's pixels; less covered, it is seen.
+    hidden_share: Annotated[float, Field(gt=0, le=1)] = 0.5
+
 
 class WorldStateParams(Params):
     rate_hz: Rate = 5.0
@@ -44,6 +59,9 @@ class WorldStateParams(Params):
     # The grab task's declaration of the track it holds (a --grab plan): that track is
     # reported held and is not evicted while the hand hides it from the camera.
     held_topic: Topic | None = None
+    # The arm, so a track it hides from the camera is not counted missing (None: no
+    # occlusion reasoning; every in-view track without a box is a miss).
+    arm: ArmOccluder | None = None
 
 
 if TYPE_CHECKING:
@@ -59,6 +77,8 @@ def build(inputs: NodeInputs) -> WorldStateParams:
         cloud_pixel_rad=round(1.0 / cloud.intrinsics.fx, 9)
         if geometry and cloud and cloud.intrinsics else None,
         held_topic=T.HELD if inputs.options.grab is not None else None,
+        arm=ArmOccluder(joints=d.joints, collision_geometry=d.collision_geometry)
+        if has_capsules(d.collision_geometry) else None,
         map_frame=d.map_frame,
         base_frame=d.base_frame,
         cameras=tuple(
@@ -74,9 +94,11 @@ def ports(p: WorldStateParams) -> Ports:
         ((p.cloud_topic, T.POINT_CLOUD2_MSG),) if p.cloud_topic is not None else ())
     held: tuple[T.Port, ...] = (
         ((p.held_topic, T.GRASP_DECLARATION_MSG),) if p.held_topic is not None else ())
+    arm: tuple[T.Port, ...] = (
+        ((p.arm.joint_states_topic, T.JOINT_STATE_MSG),) if p.arm is not None else ())
     return ((p.objects_topic, T.WORLD_OBJECTS_MSG),), (
         (p.detections_topic, T.DETECTION2D_ARRAY_MSG), (p.voxels_topic, T.VOXEL_GRID_MSG),
-        *cloud, *held, *T.TF_IN)
+        *cloud, *held, *arm, *T.TF_IN)
 
 
 KIND = KindSpec(

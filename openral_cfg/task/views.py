@@ -7,10 +7,9 @@ puts the arm where it hides the least of both images, judged from what the task 
 without rendering: the kernel's capsules (the robot's collision model) projected through
 each camera's pinhole at its mount (base frame, from /tf_static).
 
-The estimate paints each capsule as the discs of spheres along its axis, on a grid a
-quarter of the image's resolution, and returns the covered fraction of each image. The
-spheres are spaced at most half a radius apart, so the painted area is within a few per
-cent of the capsule's silhouette; only comparisons between postures are made of it.
+The estimate paints the capsules on a grid a quarter of the image's resolution
+(perception/self_occlusion.py) and returns the covered fraction of each image; only
+comparisons between postures are made of it.
 """
 
 from __future__ import annotations
@@ -20,9 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from openral_cfg.geometry import Pinhole
-
-RASTER_STEP_PX = 4  # the coarse grid's cell, in image pixels
-NEAR_M = 0.02  # points closer to a camera than this (or behind it) are not painted
+from openral_cfg.perception.self_occlusion import paint_capsules
 
 
 @dataclass(frozen=True)
@@ -39,29 +36,9 @@ def hidden_fraction(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
                     camera: ViewCamera) -> float:
     """The fraction of ``camera``'s image the capsules (segments ``start``/``end`` (G, 3)
     in the base frame, radii (G,)) cover."""
-    k = camera.k
-    w, h = -(-k.width // RASTER_STEP_PX), -(-k.height // RASTER_STEP_PX)
-    mask = np.zeros((h, w), dtype=bool)
-    optical_from_base = np.linalg.inv(camera.base_from_optical)
-    rot, shift = optical_from_base[:3, :3], optical_from_base[:3, 3]
-    us = (np.arange(w) + 0.5) * RASTER_STEP_PX
-    vs = (np.arange(h) + 0.5) * RASTER_STEP_PX
-    for a, b, r in zip(start, end, radius, strict=True):
-        n = max(2, int(np.ceil(float(np.linalg.norm(b - a)) / (0.5 * float(r)))) + 1)
-        pts = np.linspace(a, b, n) @ rot.T + shift
-        for x, y, z in pts:
-            if z < NEAR_M:
-                continue
-            u, v = k.fx * x / z + k.cx, k.fy * y / z + k.cy
-            ru, rv = k.fx * float(r) / z, k.fy * float(r) / z
-            i0, i1 = np.searchsorted(vs, [v - rv, v + rv])
-            j0, j1 = np.searchsorted(us, [u - ru, u + ru])
-            if i0 >= i1 or j0 >= j1:
-                continue
-            dv = (vs[i0:i1, None] - v) / rv
-            du = (us[None, j0:j1] - u) / ru
-            mask[i0:i1, j0:j1] |= dv * dv + du * du <= 1.0
-    return float(mask.mean())
+    raster = paint_capsules(start, end, radius, np.linalg.inv(camera.base_from_optical),
+                            camera.k)
+    return float(raster.mask.mean())
 
 
 def look_targets(front_m: float, back_m: float, half_width_m: float,

@@ -31,9 +31,14 @@ from openral_cfg.contracts.messages import (
     VoxelGrid,
     WorldObjects,
 )
-from openral_cfg.description.models import Intrinsics
+from openral_cfg.description.models import (
+    CapsuleShape,
+    CollisionGeometry,
+    Intrinsics,
+    JointSpec,
+)
 from openral_cfg.geometry import invert_transform, make_transform
-from openral_cfg.kinds.world_state import LiftCamera, WorldStateParams
+from openral_cfg.kinds.world_state import ArmOccluder, LiftCamera, WorldStateParams
 from openral_cfg.perception.lifter import BoxQuery, LiftResult, lift_boxes
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.perception.voxels import bin_points, grid_centres, grid_size
@@ -314,6 +319,63 @@ def test_a_held_track_is_reported_held_and_not_evicted_while_the_hand_hides_it()
         assert [o.held for o in ws.detected_objects] == [False]
     unseen(7)
     assert ws.detected_objects == ()
+
+
+def arm_occluder() -> ArmOccluder:
+    """One capsule on a link that turns about the base's z: at 0 rad it stands between
+    the camera (base (0, 0, 1.2)) and the object (about 1 m ahead, on the counter); at
+    90 deg it is beside the robot, out of the camera's view."""
+    joint = JointSpec(name="arm_yaw", joint_type="revolute", parent_link="base_link",
+                      child_link="arm_link", position_limits=(-3.0, 3.0), velocity_limit=1.0)
+    shape = CapsuleShape(shape="capsule", radius_m=0.08, length_m=0.1)
+    return ArmOccluder(joints=(joint,), collision_geometry=(CollisionGeometry(
+        link_name="arm_link", shape=shape, origin_xyz_rpy=(0.5, 0.025, 1.03, 0, 0, 0)),))
+
+
+def test_a_track_the_arm_hides_is_not_missing_and_is_evicted_once_the_arm_moves_away():
+    from openral_cfg import topics as T
+    from openral_cfg.contracts.messages import JointState
+
+    points, outline = scene_map()
+    ws = world_state(make_tf(), evict_after_ticks=3, report_after_observations=1,
+                     arm=arm_occluder())
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    (obj,) = ws.detected_objects
+
+    def unseen(k: int, yaw: float) -> None:  # a bowl in a corner and no mug
+        stamp = 1.1 + 0.02 * k
+        ws.ctx.bus.publish(T.JOINT_STATES, JointState(stamp, ("arm_yaw",), np.array([yaw]),
+                                                      np.zeros(1)))
+        feed(ws, stamp, grid_at(1.1, points),
+             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
+
+    for k in range(6):
+        unseen(k, 0.0)
+    assert [o.track_id for o in ws.detected_objects] == [obj.track_id]
+    assert ws.hidden == 6
+    for k in range(6, 8):  # the arm turned away: the same frames are misses now
+        unseen(k, np.pi / 2)
+        assert [o.track_id for o in ws.detected_objects] == [obj.track_id]
+    unseen(8, np.pi / 2)
+    assert ws.detected_objects == () and ws.hidden == 6
+
+
+def test_without_a_joint_state_near_the_stamp_the_arm_hides_nothing():
+    from openral_cfg import topics as T
+    from openral_cfg.contracts.messages import JointState
+
+    points, outline = scene_map()
+    ws = world_state(make_tf(), evict_after_ticks=3, report_after_observations=1,
+                     arm=arm_occluder())
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    # The arm's last state is 0.12 s older than the frames: more than the 0.1 s allowed.
+    ws.ctx.bus.publish(T.JOINT_STATES, JointState(0.98, ("arm_yaw",), np.zeros(1),
+                                                  np.zeros(1)))
+    for k in range(3):
+        stamp = 1.1 + 0.02 * k
+        feed(ws, stamp, grid_at(1.1, points),
+             [Detection2D("bowl", 0.8, (0.0, 0.0, 10.0, 10.0), "cam", stamp, 320, 240)])
+    assert ws.detected_objects == () and ws.hidden == 0
 
 
 # -- the (sim) detector that feeds it ---------------------------------------------------
