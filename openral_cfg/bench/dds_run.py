@@ -72,8 +72,9 @@ def dds_run_bench(robots_dir: Path | None, scenes_dir: Path | None, duration: fl
 
 
 def _per_process(logs: Path) -> dict[str, dict[str, object]]:
-    """Each process's stepping work, lockstep waits (and for whom), CPU while stepping;
-    the simulator's largest lead over each peer (ticks)."""
+    """Each process's stepping work, lockstep waits (and for whom), CPU while stepping,
+    acknowledgements sent and wake-ups; the simulator's largest lead over each peer
+    (ticks)."""
     out: dict[str, dict[str, object]] = {}
     for f in sorted(logs.glob("*.result.json")):
         r = json.loads(f.read_text())
@@ -81,6 +82,8 @@ def _per_process(logs: Path) -> dict[str, dict[str, object]]:
             "ticks": r.get("ticks"), "work_s": round(float(r.get("work_s", 0.0)), 3),
             "wait_s": r.get("wait_s"), "waited_for_s": r.get("waited_for_s"),
             "stepping_cpu_s": r.get("stepping_cpu_s"),
+            # lockstep acknowledgements it sent and the wake-ups of its waits
+            "acks_sent": r.get("lockstep_sent"), "wakeups": r.get("lockstep_passes"),
             **({"lead_max": r["lead_max"]} if "lead_max" in r else {})}
     return out
 
@@ -106,7 +109,8 @@ def dds_run_command(
     typer.echo(f"  dds rtf / in-process rtf: {result['rtf_ratio']}")
     for name, p in result["dds"]["per_process"].items():  # type: ignore[index]
         typer.echo(f"    {name:<16} work {p['work_s']:.2f} s, waits {p['wait_s'] or 0:.2f} s, "
-                   f"cpu {p['stepping_cpu_s'] or 0:.2f} s")
+                   f"cpu {p['stepping_cpu_s'] or 0:.2f} s, acks sent {p['acks_sent']}, "
+                   f"wake-ups {p['wakeups']}")
 
 
 def register(app: typer.Typer) -> None:

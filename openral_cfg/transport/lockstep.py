@@ -419,6 +419,8 @@ class Lockstep:
         self.acked: int | None = None  # this process's last acknowledgement (not the clock)
         self.taken: int | None = None  # it took its input through this tick
         self._taken_sent = READY  # the taken tick of its last acknowledgement
+        # Progress between the ticks it steps on is said every this many ticks (progress).
+        self._stride = max(1, schedule.lead // 2)
         self._final_sent = False
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
         self.waited_s = 0.0  # wall time spent in the waits (the run's report: wait vs work)
@@ -645,10 +647,19 @@ class Lockstep:
                 if done < 0:
                     return  # before tick 0 there is nothing to say but "ready"
                 self.taken = tick if self.taken is None else max(self.taken, tick)
-                # Said when it is news: a tick done, or input taken 2 past the tick done
-                # (a process that steps every tick would otherwise send two a tick, one
-                # nobody waits for: its taken is never what holds anyone up).
-                if done > low or (self.taken > self._taken_sent and self.taken - done >= 2):
+                # Said when someone may be waiting for it. Between the ticks it steps on,
+                # only the simulator's lead and history bounds ask a process's progress,
+                # and both leave it at least ``lead`` ticks; so every ``_stride`` ticks
+                # (half the lead) is enough, and at once once every tick before the next
+                # one it steps on is done. Each acknowledgement wakes every peer that
+                # listens: a 5 Hz process saying every 50 Hz tick woke the simulator four
+                # times a tick for nothing. Taken input is said only 2 or more past the
+                # tick done (a process that steps every tick would otherwise send two a
+                # tick, one nobody waits for: its taken is never what holds anyone up).
+                news = done > low and (done >= before - 1 or done - low >= self._stride)
+                taken_news = (self.taken - done >= 2
+                              and self.taken - self._taken_sent >= self._stride)
+                if news or taken_news:
                     self.publish(max(done, low))
                 return
 
