@@ -28,9 +28,12 @@ has it; ``Schedule`` is the rule, which every process computes from the plan):
 - Every other process p acknowledges on ``/openral/lockstep/<p>`` (a Clock): the tick d it
   has done, with, as the sample's source timestamp, the tick a >= d through which it has
   *taken* its input (every sample of every producer stamped <= t_a is in the process, not
-  in a DDS history). It acknowledges while it waits too, whenever d or a advance, so "done"
-  covers the ticks it has nothing due on, and a process acknowledges a tick only once it
-  saw what ``Schedule.inputs`` asks for that tick and then took its input.
+  in a DDS history). It acknowledges while it waits too, so "done" covers the ticks it has
+  nothing due on: when d reaches the tick before the next one it steps on, and otherwise
+  every half ``lead`` ticks of d or a (the only bounds that ask for progress between its
+  steps, the simulator's lead and its readers' histories, allow ``lead``). A process
+  acknowledges a tick only once it saw what ``Schedule.inputs`` asks for that tick and
+  then took its input.
 - Its input of tick k: ``/clock`` >= t_k, and every *producer* (a process that publishes
   a topic p subscribes to, from the plan's wiring) done with tick k if it comes before p
   in plan order, with tick k - 1 if it comes after (within a tick, plan order). Nothing
