@@ -30,8 +30,8 @@ has it; ``Schedule`` is the rule, which every process computes from the plan):
   *taken* its input (every sample of every producer stamped <= t_a is in the process, not
   in a DDS history). It acknowledges while it waits too, so "done" covers the ticks it has
   nothing due on: when d reaches the tick before the next one it steps on, and otherwise
-  every half ``lead`` ticks of d or a (the only bounds that ask for progress between its
-  steps, the simulator's lead and its readers' histories, allow ``lead``). A process
+  every ``Schedule.progress_stride`` ticks of d or a (within the only bounds that ask for
+  progress between its steps: the simulator's lead and its readers' histories). A process
   acknowledges a tick only once it saw what ``Schedule.inputs`` asks for that tick and
   then took its input.
 - Its input of tick k: ``/clock`` >= t_k, and every *producer* (a process that publishes
@@ -349,6 +349,18 @@ class Schedule:
             out.pop(self.clock, None)
         return out
 
+    def progress_stride(self, name: str) -> int:
+        """How many ticks ``name`` may let pass between acknowledgements of its progress
+        between the ticks it steps on, so that no bound on it waits for one it has not
+        sent: half the simulator's lead (the lead asks done >= tick - lead), and one
+        less than the fewest writer ticks any of its readers keeps (a writer's ``holds``
+        asks it to have taken through ``depth // per_tick`` of the writer's ticks back,
+        one more for a writer after it in plan order; a writer that does not step every
+        tick keeps more ticks than that). At least 1."""
+        keeps = [e.depth // e.per_tick for e in self.edges
+                 if e.reader == name and e.writer != name and e.depth is not None]
+        return max(1, min([self.lead // 2, *(k - 1 for k in keeps)]))
+
     def _sample_ticks(self, name: str, tick: int, n: int) -> list[int]:
         """The latest ``n`` ticks <= ``tick`` at which ``name`` steps, newest first."""
         out: list[int] = []
@@ -423,7 +435,7 @@ class Lockstep:
         self.taken: int | None = None  # it took its input through this tick
         self._taken_sent = READY  # the taken tick of its last acknowledgement
         # Progress between the ticks it steps on is said every this many ticks (progress).
-        self._stride = max(1, schedule.lead // 2)
+        self._stride = schedule.progress_stride(me)
         self._final_sent = False
         self.clock_stall: tuple[int, float] | None = None  # (tick it stood at, wall s)
         self.waited_s = 0.0  # wall time spent in the waits (the run's report: wait vs work)
@@ -651,9 +663,9 @@ class Lockstep:
                     return  # before tick 0 there is nothing to say but "ready"
                 self.taken = tick if self.taken is None else max(self.taken, tick)
                 # Said when someone may be waiting for it. Between the ticks it steps on,
-                # only the simulator's lead and history bounds ask a process's progress,
-                # and both leave it at least ``lead`` ticks; so every ``_stride`` ticks
-                # (half the lead) is enough, and at once once every tick before the next
+                # only the simulator's lead and its readers' history bounds ask for a
+                # process's progress, so every ``_stride`` ticks is enough (within both:
+                # Schedule.progress_stride), and at once when every tick before the next
                 # one it steps on is done. Each acknowledgement wakes every peer that
                 # listens: a 5 Hz process saying every 50 Hz tick woke the simulator four
                 # times a tick for nothing. Taken input is said only 2 or more past the

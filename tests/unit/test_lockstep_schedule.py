@@ -117,6 +117,17 @@ def test_a_feedback_edge_and_a_depth_one_reader() -> None:
     assert s.next_due("a", 10) == 11
 
 
+def test_progress_between_steps_is_said_within_the_lead_and_every_history_bound(
+        readme: Schedule) -> None:
+    # README: /tf is 2 samples a tick into a history of 10, so 5 ticks; the lead is 10.
+    assert {n: readme.progress_stride(n) for n in PERCEPTION} == {n: 4 for n in PERCEPTION}
+    assert readme.progress_stride(TASK) == 5  # it reads no /tf: half the lead
+    # a keeps one of /y (written every tick): it must say every tick, as before
+    assert _small(lead=10).progress_stride("b") == 1
+    assert _small(lead=3).progress_stride("a") == 1  # half of a lead of 3
+    assert _small(lead=10).progress_stride("a") == 5
+
+
 def test_the_lead_bounds_the_simulator_over_everyone() -> None:
     s = _small(lead=3)
     assert s.needs("sim", 2) == {}  # it reads nothing of a or b
