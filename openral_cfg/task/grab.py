@@ -852,8 +852,9 @@ class GrabTask:
             or m.geometry_yaw is None else MeasuredBox(np.array(m.geometry_centre),
                                                        np.array(m.geometry_size),
                                                        float(m.geometry_yaw))
-        overhead = overhead_is_free(pts_map, centre, extent, cfg.overhead_clearance_m,
-                                    vox.resolution)
+        overhead = overhead_is_free(
+            pts_map, centre, extent, cfg.overhead_clearance_m, vox.resolution,
+            None if measured is None else float(measured.centre[2] + measured.size[2] / 2))
         reasons: list[str] = []
         self._short_m = math.inf
         self._wrist_short = None

@@ -251,14 +251,23 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
 
 
 def overhead_is_free(points_map: np.ndarray, centre: np.ndarray, extent: np.ndarray,
-                     clearance_m: float, resolution: float) -> bool:
+                     clearance_m: float, resolution: float,
+                     measured_top: float | None = None) -> bool:
     """No occupied voxel centre (map frame, (k, 3)) above the object's estimated top
-    within ``clearance_m``, over the object's footprint grown by one voxel."""
+    within ``clearance_m``, over the object's footprint grown by one voxel.
+
+    ``measured_top``: the object's own top from its measured box. The cell that holds it
+    is the object's, not something above it: a bottle's voxel box (its lifts' cells)
+    read its top at 1.008 m while its cap, measured at 1.061, filled the cell 1.05–1.10
+    above, and the grasp took that cell for a shelf and went in from the side, palm on
+    the cap (`openral bench grab --objects bottle`, placement 2)."""
     if len(points_map) == 0:
         return True
     size = estimate_size(extent, resolution)
     half = size[:2] / 2 + resolution
     top = centre[2] + size[2] / 2 + resolution
+    if measured_top is not None:
+        top = max(top, measured_top + resolution / 2)
     above = ((np.abs(points_map[:, 0] - centre[0]) <= half[0])
              & (np.abs(points_map[:, 1] - centre[1]) <= half[1])
              & (points_map[:, 2] > top) & (points_map[:, 2] <= top + clearance_m))

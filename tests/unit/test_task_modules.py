@@ -277,6 +277,20 @@ def test_grasp_options_only_side_under_a_shelf() -> None:
     assert np.allclose(opts[0].approach, [1, 0, 0])
 
 
+def test_the_cell_that_holds_the_measured_top_is_not_above_the_object() -> None:
+    """The bottle of bench placement 2: its voxel box tops out at 1.008 m, its cap (top
+    measured at 1.0615) fills the cell 1.05-1.10 above. That cell is the bottle's own;
+    the next one up (a shelf 1.10-1.15) is still something above it."""
+    centre, extent = np.array([1.614, -0.237, 0.957]), np.array([0.156, 0.13, 0.151])
+    cap = np.array([[1.625, -0.225, 1.075]])
+    assert not overhead_is_free(cap, centre, extent, 0.35, 0.05)
+    assert overhead_is_free(cap, centre, extent, 0.35, 0.05, measured_top=1.0615)
+    shelf = np.array([[1.625, -0.225, 1.125]])
+    assert not overhead_is_free(shelf, centre, extent, 0.35, 0.05, measured_top=1.0615)
+    # A measured top under the voxel box's changes nothing.
+    assert not overhead_is_free(cap, centre, extent, 0.35, 0.05, measured_top=0.99)
+
+
 def test_side_grasps_pitch_down_about_the_closing_axis() -> None:
     """Each side height is offered horizontal first, then pitched down: the approach
     tips toward -z about the closing axis, the TCP stays where the pads close."""
