@@ -884,8 +884,7 @@ class GrabTask:
                                         cfg.gripper, overhead_free=overhead,
                                         tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
                                         side_pitches_rad=cfg.side_pitches_rad,
-                                        lift_m=cfg.lift_m, measured=measured,
-                                        measured_heights=cfg.cell_cubes)
+                                        lift_m=cfg.lift_m, measured=measured)
                 if isinstance(options, GraspRefusal):
                     self._no_plan_kind = options.kind
                     return f"the {cfg.label} {options.reason}"
