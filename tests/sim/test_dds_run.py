@@ -178,12 +178,7 @@ def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
              "--robots-dir", str(ROBOTS), "--scenes-dir", str(SCENES), "--duration", "30",
              "--enable-octomap", "--no-enable-octomap-kernel-check", "--enable-object-detector",
              "--transport", "dds", "--domain-id", str(lease.domain_id)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
-            # A terminal's foreground job takes Ctrl-C; a job a non-interactive shell runs
-            # in the background inherits SIGINT ignored (POSIX), and Python then keeps
-            # ignoring it: the run went on to its end and exited 0 whenever this suite
-            # itself ran in the background. The run is started as a foreground job is.
-            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
         deadline = time.monotonic() + 60
         while len(_node_pids(lease.domain_id)) < 7 and time.monotonic() < deadline:
             time.sleep(0.2)
