@@ -72,6 +72,7 @@ from openral_cfg.perception.lifter import (
     voxel_set_from_points,
 )
 from openral_cfg.perception.self_occlusion import ArmRaster, paint_capsules
+from openral_cfg.perception.voxels import box_corners
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
 
@@ -192,7 +193,7 @@ class WorldState(Component[WorldStateParams]):
         self._arm = _Arm(p.arm, p.base_frame) if p.arm is not None else None
         self._joints = (self.ports.subscribe(p.arm.joint_states_topic)
                         if p.arm is not None else None)
-        self.hidden = 0  # misses not counted: the arm hid the track (tests, the report)
+        self.hidden = 0  # misses not counted because the arm hid the track
         self.cameras = {c.sensor_id: c for c in p.cameras}
         self.cfg = LiftConfig(min_voxels=p.min_voxels)
         self.cache = _GridCache()
@@ -472,7 +473,7 @@ class WorldState(Component[WorldStateParams]):
     def _arm_hides(self, tr: Track, raster: ArmRaster, camera: Pinhole,
                    t_cam_from_map: np.ndarray) -> bool:
         assert self.params.arm is not None
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        corners = tr.xyz + signs * (np.asarray(tr.extent) / 2.0)
+        half = np.asarray(tr.extent) / 2.0
+        corners = box_corners(tr.xyz - half, tr.xyz + half)
         optical = corners @ t_cam_from_map[:3, :3].T + t_cam_from_map[:3, 3]
         return raster.covered_share(optical, camera) >= self.params.arm.hidden_share

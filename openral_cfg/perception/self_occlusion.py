@@ -26,12 +26,16 @@ NEAR_M = 0.02  # points closer to a camera than this (or behind it) are not pain
 
 @dataclass(frozen=True)
 class ArmRaster:
-    """The painted capsules: ``mask`` (H, W) on a grid of ``step`` pixels, and ``depth``
-    (H, W), the nearest painted surface's optical z (inf where nothing is painted)."""
+    """The painted capsules on a grid of ``step`` pixels: ``depth`` (H, W), the nearest
+    painted surface's optical z, inf where nothing is painted."""
 
-    mask: np.ndarray
     depth: np.ndarray
     step: int
+
+    @property
+    def mask(self) -> np.ndarray:
+        """(H, W) the cells any capsule covers."""
+        return np.isfinite(self.depth)
 
     def covered_share(self, corners_optical: np.ndarray, k: Pinhole) -> float:
         """The share of a box's image (its 8 corners (8, 3) in the optical frame, their
@@ -43,7 +47,7 @@ class ArmRaster:
             return 0.0
         u = k.fx * front[:, 0] / front[:, 2] + k.cx
         v = k.fy * front[:, 1] / front[:, 2] + k.cy
-        h, w = self.mask.shape
+        h, w = self.depth.shape
         j0 = max(int(np.floor(u.min() / self.step)), 0)
         j1 = min(int(np.ceil(u.max() / self.step)), w)
         i0 = max(int(np.floor(v.min() / self.step)), 0)
@@ -61,7 +65,6 @@ def paint_capsules(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
     painted into camera ``k`` whose optical frame is ``optical_from_base`` (4, 4) from
     the base frame (REP-103: z forward, x right, y down)."""
     w, h = -(-k.width // step), -(-k.height // step)
-    mask = np.zeros((h, w), dtype=bool)
     depth = np.full((h, w), np.inf)
     rot, shift = optical_from_base[:3, :3], optical_from_base[:3, 3]
     us = (np.arange(w) + 0.5) * step
@@ -81,7 +84,6 @@ def paint_capsules(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
             dv = (vs[i0:i1, None] - v) / rv
             du = (us[None, j0:j1] - u) / ru
             disc = dv * dv + du * du <= 1.0
-            mask[i0:i1, j0:j1] |= disc
             patch = depth[i0:i1, j0:j1]
             np.minimum(patch, np.where(disc, z - float(r), np.inf), out=patch)
-    return ArmRaster(mask=mask, depth=depth, step=step)
+    return ArmRaster(depth=depth, step=step)
