@@ -309,6 +309,28 @@ def test_side_grasps_pitch_down_about_the_closing_axis() -> None:
     assert "pitched down 29 deg" in pitched.reason
 
 
+def test_a_side_grasp_keeps_the_palm_out_of_a_deep_object() -> None:
+    """The mug, 8 cm deep along the approach: pads on its middle would put the palm,
+    2.54 cm behind them, 1.46 cm into its near wall. The pads go back until the palm is
+    1 cm short of the measured box's near face, less far when pitched (the palm tips up
+    and back with the hand); a 3 cm stick (1.5 cm to its face, under the 1.54 cm the
+    palm needs) keeps the pads on its middle."""
+    centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
+    mug = _measured((1.6, 0.3), (0.08, 0.08, 0.095), 0.0)
+    opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                         overhead_free=False, side_pitches_rad=(0.0, 0.5), measured=mug)
+    assert not isinstance(opts, GraspRefusal)
+    flat, pitched = opts[0], opts[1]
+    assert flat.tcp[0] == pytest.approx(1.6 - 0.04 + 0.0254 - 0.01, abs=1e-12)
+    assert pitched.tcp[0] == pytest.approx(1.6 - 0.04 + 0.0254 * np.cos(0.5) - 0.01, abs=1e-12)
+    assert flat.tcp[1] == pytest.approx(0.3, abs=1e-12)  # across: the pads' rule, unchanged
+    np.testing.assert_allclose(flat.pregrasp, flat.tcp - 0.10 * flat.approach)
+    slim = _measured((1.6, 0.3), (0.03, 0.03, 0.095), 0.0)
+    opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                         overhead_free=False, measured=slim)
+    assert not isinstance(opts, GraspRefusal) and opts[0].tcp[0] == pytest.approx(1.6, abs=1e-12)
+
+
 def test_grasp_refused_when_clearly_wider_than_the_gripper() -> None:
     opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.3, 0.3, 0.1]), 0.05,
                          np.array([1.0, 0.3]), GRIPPER, overhead_free=True)
