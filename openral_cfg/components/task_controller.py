@@ -28,6 +28,7 @@ from openral_cfg.contracts.messages import (
     JointCommand,
     JointState,
     OccupancyGrid,
+    PointCloud,
     VoxelGrid,
     WorldObjects,
 )
@@ -36,6 +37,7 @@ from openral_cfg.geometry import Pinhole
 from openral_cfg.kinds.task_controller import RECHECK_SLACK_M, GrabSpec, TaskControllerParams
 from openral_cfg.model.collision import self_collision_pairs
 from openral_cfg.model.kinematics import CapsuleSet
+from openral_cfg.perception.cell_tops import PointTops
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.runtime.component import Component
 from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, SeenView, VoxelView
@@ -77,6 +79,8 @@ def sample(times: np.ndarray, rows: np.ndarray, t: float) -> np.ndarray:
     return rows[k - 1] + u * (rows[k] - rows[k - 1])
 
 
+# Depth clouds kept until the first voxel grid gives the map's lattice (5 s at 5 Hz).
+MAX_PENDING_CLOUDS = 25
 GRIPPER_OPEN_INSET_M = 0.002  # open just short of the limit, where the kernel trips
 # After the grab task aborted, a run goes on this long (the robot is seen to stay) before
 # it ends; after ``done`` it ends at once. One rule for both transports (run_may_end).
@@ -162,6 +166,11 @@ class TaskController(Component[TaskControllerParams]):
         self._grasp_out = (self.ports.publisher(spec.grasp_topic)
                            if spec.grasp_topic is not None else None)
         self._held_out = self.ports.publisher(spec.held_topic)
+        self._clouds_sub = (self.ports.subscribe(spec.cloud_topic)
+                            if spec.cloud_topic is not None else None)
+        self._tops: PointTops | None = None  # every cloud's highest point per map cell
+        self._pending: list[np.ndarray] = []  # map-frame clouds before the first grid
+        self._tops_off = False  # set for good when _pending overflowed
         self._objects: WorldObjects | None = None
         self._grid: VoxelGrid | None = None
         self._held: int | None = None
@@ -216,6 +225,9 @@ class TaskController(Component[TaskControllerParams]):
             self._grid = g
         for s in self._seen_sub.drain():
             self._seen = s
+        if self._clouds_sub is not None:
+            for c in self._clouds_sub.drain():
+                self._keep_cloud(c)
         cmd = self.task.update(self._observe(t))
         if self._grasp_out is not None:
             self._declare(self._grasp_out, self._declared, cmd.grasp_track, t)
@@ -239,6 +251,34 @@ class TaskController(Component[TaskControllerParams]):
                                        source=self.name))
         self.published += 1
 
+    def _keep_cloud(self, cloud: PointCloud) -> None:
+        """Add ``cloud``'s points, in the map frame as TF had its frame at its stamp, to
+        the tops (a cloud TF cannot place is dropped, as octomap_server drops it)."""
+        if self._tops_off:
+            return
+        try:
+            map_from_sensor = self._tf.lookup(self.spec.map_frame, cloud.frame_id,
+                                              cloud.stamp)
+        except LookupError:
+            return
+        pts = np.asarray(cloud.points, dtype=float)
+        pts = pts @ map_from_sensor[:3, :3].T + map_from_sensor[:3, 3]
+        # The tops' lattice is the map's (the grids' resolution is the octree's): until
+        # the first grid says what it is, the clouds wait.
+        if self._tops is None:
+            if self._grid is None:
+                # Bounded: a run whose map never comes keeps whole cubes (no tops at all,
+                # rather than tops that miss the clouds let go).
+                if len(self._pending) < MAX_PENDING_CLOUDS:
+                    self._pending.append(pts)
+                else:
+                    self._tops_off, self._pending = True, []
+                return
+            self._tops = PointTops.empty(float(self._grid.resolution))
+            pts = np.concatenate([*self._pending, pts])
+            self._pending = []
+        self._tops = self._tops.with_points(pts)
+
     def _observe(self, t: float) -> Observation:
         spec, s = self.spec, self.joint_state
         q = map_from_base = None
@@ -261,7 +301,8 @@ class TaskController(Component[TaskControllerParams]):
             try:
                 voxels = VoxelView(g.occupancy, np.asarray(g.origin, dtype=float),
                                    float(g.resolution),
-                                   self._tf.lookup(spec.map_frame, g.frame_id, g.stamp))
+                                   self._tf.lookup(spec.map_frame, g.frame_id, g.stamp),
+                                   self._tops)
             except LookupError:
                 voxels = None
         seen = None if self._seen is None or self._seen.frame_id != spec.map_frame else \

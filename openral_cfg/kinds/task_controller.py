@@ -62,6 +62,11 @@ class GrabSpec(Params):
     # plans on with ``seen_map`` (task/navigation.Lattice).
     projected_map_topic: Topic = T.PROJECTED_MAP
     grasp_topic: Topic | None = None  # set iff the kernel has the grasp exclusion
+    # The depth camera's cloud (the one the map is built from), read iff the kernel's
+    # voxel check is off: the plan then measures its clearance to each cell's box, lowered
+    # to where the cloud's points in the cell say its content reaches
+    # (perception/cell_tops.py). With the check on, the kernel's rule is the plan's.
+    cloud_topic: Topic | None = None
     held_topic: Topic = T.HELD  # what the task holds, for world_state (never the kernel)
     # The cameras a search view keeps the arm out of: the detection camera and the depth
     # camera the map is built from (their mounts come from /tf_static at run time).
@@ -141,6 +146,8 @@ def grab_spec(inputs: NodeInputs) -> GrabSpec | None:
         voxels_topic=T.WORLD_VOXELS,
         # The declaration exists only for a kernel that reads it (the grasp exclusion).
         grasp_topic=T.GRASP if posture.grasp_exclusion else None,
+        cloud_topic=T.points_topic(inputs.cloud_source.name)
+        if inputs.cloud_source is not None and keep_clearance(posture) == 0 else None,
         view_cameras=tuple(
             LiftCamera(sensor_id=s.name, frame_id=s.frame_id, intrinsics=s.intrinsics)
             for s in (*inputs.cameras.liftable[:1],
@@ -182,6 +189,8 @@ def ports(p: TaskControllerParams) -> Ports:
         pubs += ((g.held_topic, T.GRASP_DECLARATION_MSG),)
         subs += ((g.objects_topic, T.WORLD_OBJECTS_MSG), (g.voxels_topic, T.VOXEL_GRID_MSG),
                  (g.projected_map_topic, T.OCCUPANCY_GRID_MSG), *T.TF_IN)
+        if g.cloud_topic is not None:
+            subs += ((g.cloud_topic, T.POINT_CLOUD2_MSG),)
     return pubs, subs
 
 

@@ -203,16 +203,19 @@ def capsules_vs_cells(
     origin: np.ndarray,
     resolution: float,
     margin: float,
+    heights: np.ndarray | None = None,
 ) -> VoxelHit | None:
     """As ``capsules_vs_grid``, with the exact distance from each capsule's segment to the
     occupied cell's cube instead of to its centre less the half diagonal: a cell counts as
     touching when some point of its cube lies within radius + margin of the segment.
+    With ``heights`` (the occupancy's shape, perception/cell_tops.cell_heights), a cell
+    is the box from its floor up to its height instead of its whole cube.
 
-    Never less than ``capsules_vs_grid``'s clearance (the cube lies inside the sphere of
-    its half diagonal), more by up to (1 − 1/√3)·√3/2·res (1.8 cm at 5 cm) where the
-    segment faces a cube's side. The safety kernel keeps the conservative rule; this is
-    for a planner the kernel does not check against voxels (the grab with the voxel check
-    off), where the cube is all that is known of what made the cell occupied."""
+    Never less than ``capsules_vs_grid``'s clearance (the cube, and any box lowered
+    inside it, lies inside the sphere of its half diagonal), more by up to
+    (1 − 1/√3)·√3/2·res (1.8 cm at 5 cm) where the segment faces a whole cube's side.
+    The safety kernel keeps the conservative rule; this is for a planner the kernel does
+    not check against voxels (the grab with the voxel check off)."""
     half_diag = 0.5 * np.sqrt(3.0) * resolution
     reach = radius + margin + half_diag
     lo_i, hi_i = _centre_index_bounds(start, end, reach, origin, resolution, occupancy.shape)
@@ -231,7 +234,10 @@ def capsules_vs_cells(
         if not near.any():
             continue
         cells, lo = cells[near], origin + cells[near] * resolution
-        dist_sq = segment_box_distance_sq(start[g], end[g], lo, lo + resolution)
+        hi = lo + resolution
+        if heights is not None:
+            hi[:, 2] = lo[:, 2] + heights[cells[:, 0], cells[:, 1], cells[:, 2]]
+        dist_sq = segment_box_distance_sq(start[g], end[g], lo, hi)
         m = int(np.argmin(dist_sq))
         clearance = float(np.sqrt(dist_sq[m]) - radius[g])
         if clearance < margin and (best is None or clearance < best.clearance_m):

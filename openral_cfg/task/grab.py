@@ -64,6 +64,7 @@ from openral_cfg.model.collision import (
     exclude_object_cells,
 )
 from openral_cfg.model.kinematics import CapsuleSet
+from openral_cfg.perception.cell_tops import PointTops
 from openral_cfg.perception.recall import RecallMatch
 from openral_cfg.task.grasp import (
     GraspChoice,
@@ -93,12 +94,15 @@ PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach
 
 @dataclass(frozen=True)
 class VoxelView:
-    """The latest grid and where it sits: T_map_from_grid at the grid's stamp."""
+    """The latest grid and where it sits: T_map_from_grid at the grid's stamp; with the
+    highest depth point of every map cell so far when the plan lowers each cell to it
+    (GrabConfig.cell_cubes, perception/cell_tops.py)."""
 
     occupancy: np.ndarray
     origin: np.ndarray
     resolution: float
     map_from_grid: np.ndarray
+    point_tops: PointTops | None = None
 
 
 @dataclass(frozen=True)
@@ -164,6 +168,10 @@ class GrabConfig:
     # (capsules_vs_cells), up to 1.8 cm more at 5 cm cells; for the kernel's voxel check
     # off, where nothing else judges the arm against the cells.
     cell_cubes: bool = False
+    # With cell_cubes and the points' tops, each cell's box ends this far above the
+    # highest point the depth camera put in it (perception/cell_tops.py): the depth noise
+    # and what the camera's sampling (about 1 cm between pixels at 1 m) can miss.
+    cell_top_margin_m: float = 0.01
     grasp_lift_allowance_m: float = 0.0  # the kernel's (0 without the exclusion)
     max_arm_attempts: int = 60  # IK-planned (standoff, grasp) pairs per plan: bounds its time
     min_observations: int = 5
@@ -260,6 +268,8 @@ class GrabTask:
     _next_plan_t: float = 0.0
     _settled: bool = False
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
+    _heights: np.ndarray | None = None  # _cell_heights' result, for the grid _heights_of
+    _heights_of: VoxelView | None = None
     _short_m: float = math.inf  # this plan's least pre-grasp IK position error
     # The target the wrist bound missed least (excess, 4x4 base frame): _within_reach
     _wrist_short: tuple[float, np.ndarray] | None = None
@@ -1094,15 +1104,32 @@ class GrabTask:
                                           np.array(grasped.extent) + np.array([0, 0, a]))
             groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
         best = math.inf
-        measure = capsules_vs_cells if cfg.cell_cubes else capsules_vs_grid
+        heights = self._cell_heights(vox)
         for sel, occ in groups:
             if not sel.any():
                 continue
-            hit = measure(s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
-                          vox.resolution, reach)
+            if cfg.cell_cubes:
+                hit = capsules_vs_cells(s[sel], e[sel], cfg.capsules.radius[sel], occ,
+                                        vox.origin, vox.resolution, reach, heights)
+            else:
+                hit = capsules_vs_grid(s[sel], e[sel], cfg.capsules.radius[sel], occ,
+                                       vox.origin, vox.resolution, reach)
             if hit is not None:
                 best = min(best, hit.clearance_m)
         return best
+
+    def _cell_heights(self, vox: VoxelView) -> np.ndarray | None:
+        """How high each cell's content reaches (perception/cell_tops.py), once per grid:
+        None (whole cubes) unless the plan measures to the cells' boxes and has the
+        points' tops."""
+        if not self.cfg.cell_cubes or vox.point_tops is None:
+            return None
+        if self._heights_of is not vox:
+            self._heights = vox.point_tops.cell_heights(
+                vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
+                self.cfg.cell_top_margin_m)
+            self._heights_of = vox
+        return self._heights
 
     def _within_reach(self, cand: tuple[float, float, float], grasp: GraspChoice) -> bool:
         """Cheap necessary conditions before any IK: every TCP target of the grasp lies
