@@ -208,8 +208,8 @@ def capsules_vs_cells(
     """As ``capsules_vs_grid``, with the exact distance from each capsule's segment to the
     occupied cell's cube instead of to its centre less the half diagonal: a cell counts as
     touching when some point of its cube lies within radius + margin of the segment.
-    With ``heights`` (the occupancy's shape, perception/cell_tops.cell_heights), a cell
-    is the box from its floor up to its height instead of its whole cube.
+    With ``heights`` (the occupancy's shape, perception/cell_tops.PointTops.cell_heights),
+    a cell is the box from its floor up to its height instead of its whole cube.
 
     Never less than ``capsules_vs_grid``'s clearance (the cube, and any box lowered
     inside it, lies inside the sphere of its half diagonal), more by up to

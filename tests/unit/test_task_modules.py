@@ -312,8 +312,9 @@ def test_side_grasps_pitch_down_about_the_closing_axis() -> None:
 def test_a_side_grasp_keeps_the_palm_out_of_a_deep_object() -> None:
     """The mug, 8 cm deep along the approach: pads on its middle would put the palm,
     2.54 cm behind them, 1.46 cm into its near wall. The pads go back until the palm is
-    1 cm short of the measured box's near face, less far when pitched (the palm tips up
-    and back with the hand); a 3 cm stick (1.5 cm to its face, under the 1.54 cm the
+    1 cm short of the measured box's near face, 3 mm further when pitched 0.5 rad (the
+    palm, 2.54 cm behind the pads along the approach, is then only 2.54·cos 0.5 cm
+    behind them across the counter); a 3 cm stick (1.5 cm to its face, under the 1.54 cm the
     palm needs) keeps the pads on its middle."""
     centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
     mug = _measured((1.6, 0.3), (0.08, 0.08, 0.095), 0.0)
