@@ -894,7 +894,9 @@ class GrabTask:
                                         cfg.gripper, overhead_free=overhead,
                                         tilts_rad=cfg.tilts_rad, pregrasp_m=cfg.pregrasp_m,
                                         side_pitches_rad=cfg.side_pitches_rad,
-                                        lift_m=cfg.lift_m, measured=measured)
+                                        lift_m=cfg.lift_m, measured=measured,
+                                        measured_heights=self._heights_measured(measured,
+                                                                                vox))
                 if isinstance(options, GraspRefusal):
                     self._no_plan_kind = options.kind
                     return f"the {cfg.label} {options.reason}"
@@ -1117,6 +1119,16 @@ class GrabTask:
             if hit is not None:
                 best = min(best, hit.clearance_m)
         return best
+
+    def _heights_measured(self, measured: MeasuredBox | None, vox: VoxelView) -> bool:
+        """Whether the grasp's heights come from the measured box (grasp_options): for an
+        object lower than a cell, with the kernel's voxel check off. Its voxel box's top
+        is then anywhere in one cell over an object smaller than it (the banana, 3.6 cm:
+        3 cm over it). Taller objects keep the voxel heights: for all of them the
+        measured heights were tried twice (docs/grab.md) and let the noisy apple of seed
+        2 slip out of a pinch of its top, a sphere's top being a poor grip."""
+        return (self.cfg.cell_cubes and measured is not None
+                and float(measured.size[2]) < vox.resolution)
 
     def _cell_heights(self, vox: VoxelView) -> np.ndarray | None:
         """How high each cell's content reaches (perception/cell_tops.py), once per grid:

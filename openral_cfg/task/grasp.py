@@ -101,7 +101,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
                   fingertip_clearance_m: float = 0.012,
                   min_grip_m: float = 0.02,
                   side_pitches_rad: tuple[float, ...] = (0.0,),
-                  measured: MeasuredBox | None = None) -> list[GraspChoice] | GraspRefusal:
+                  measured: MeasuredBox | None = None,
+                  measured_heights: bool = False) -> list[GraspChoice] | GraspRefusal:
     """The grasps to try for an object seen from ``base_xy``, preferred first: top-down
     (upright, then tilted back toward the base by each of ``tilts_rad``) when the space
     above is free, then from the side at a few heights. The planner takes the first one
@@ -111,7 +112,14 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     the closing axis of an elongated object and the pads' place across their closing
     axis come from it; the heights and the place along the approach stay the voxel
     box's. Without, everything is the voxel box's (``estimate_size``), whose width is
-    only trusted to refuse an object clearly wider than the gripper."""
+    only trusted to refuse an object clearly wider than the gripper.
+
+    ``measured_heights``: the heights come from the measured box too, its top and its
+    bottom on the support. The voxel box's top is anywhere in its top cell: the banana's
+    (3.6 cm tall) read 0.967 m against its true 0.936, and its pads closed 2.4 cm over
+    it; its bottom, in the cell under the counter's top, let the fingertips aim below
+    the counter. The planner asks for it only where that error is most of the object
+    (GrabTask: lower than a cell, with the kernel's voxel check off)."""
     voxel_size = estimate_size(extent, resolution)
     if measured is not None:
         # How wide from the measured box; how high from the voxel box, as the clearance
@@ -121,6 +129,9 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
         # centre only beyond their slack (pads_xy, below).
         centre = np.asarray(centre, dtype=float)
         size = np.array([measured.size[0], measured.size[1], voxel_size[2]])
+        if measured_heights:
+            centre = np.array([centre[0], centre[1], float(measured.centre[2])])
+            size[2] = float(measured.size[2])
         narrowest = float(min(size[0], size[1]))
         if narrowest > gripper.max_opening_m:
             return GraspRefusal(f"is {narrowest * 100:.1f} cm across at its narrowest; the "
@@ -180,7 +191,8 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # it; 1 cm leaves the voxel rule in force there. ``hand_top`` is the top the
     # underside is placed against with hand_clearance_m.
     hand_top = top if measured is None else max(
-        top, float(measured.centre[2] + measured.size[2] / 2)
+        top if not measured_heights else -np.inf,
+        float(measured.centre[2] + measured.size[2] / 2)
         + MEASURED_TOP_CLEARANCE_M - hand_clearance_m)
     lowest = bottom + gripper.finger_half_length_m + fingertip_clearance_m
     lift = np.array([0.0, 0.0, lift_m])
@@ -205,7 +217,10 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             under = (gripper.hand_depth_m * np.cos(tilt)
                      - gripper.hand_half_thickness_m * np.sin(tilt))
             z = max(hand_top - (under - hand_clearance_m), lowest)
-            if hand_top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
+            # (With measured heights the grip is of the measured top: hand_top is where
+            # the underside rule is anchored, a centimetre under it.)
+            grip_top = top if measured_heights else hand_top
+            if grip_top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
                 continue  # the pads would hold less than min_grip_m of the object
             tcp = np.array([*pads_xy(axis), z])
             # Tilted about the closing axis, the wrist leans back toward the base: the

@@ -332,6 +332,43 @@ def test_a_side_grasp_keeps_the_palm_out_of_a_deep_object() -> None:
     assert not isinstance(opts, GraspRefusal) and opts[0].tcp[0] == pytest.approx(1.6, abs=1e-12)
 
 
+def test_an_object_lower_than_a_cell_is_held_at_its_measured_heights() -> None:
+    """The banana, 3.6 cm tall on a counter at 0.90: its voxel box tops out a cell over
+    it. With the measured heights the upright top-down pads sit as low as the fingertips'
+    clearance over its measured bottom allows (0.90 + 2.7 + 1.2 cm), holding 2.4 cm of
+    it; with the voxel heights the hand's underside stays 2 cm over the voxel box's top
+    (0.925 + 0.05 − 0.025 = 0.95), 5.6 mm higher here, and 3 cm in the bench's runs
+    (voxel tops 0.964–0.967)."""
+    centre, extent = np.array([1.6, 0.3, 0.925]), np.array([0.24, 0.1, 0.1])
+    banana = MeasuredBox(np.array([1.6, 0.3, 0.918]), np.array([0.19, 0.04, 0.036]), 0.0)
+    low = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                        overhead_free=True, measured=banana, measured_heights=True)
+    high = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                         overhead_free=True, measured=banana)
+    assert not isinstance(low, GraspRefusal) and not isinstance(high, GraspRefusal)
+    assert low[0].kind == high[0].kind == "top_down"
+    assert low[0].tcp[2] == pytest.approx(0.90 + 0.027 + 0.012, abs=1e-12)
+    assert high[0].tcp[2] == pytest.approx(0.95 - (0.0254 - 0.02), abs=1e-12)
+
+
+def test_the_plan_asks_for_measured_heights_only_below_a_cell_with_the_check_off() -> None:
+    from grab_fixtures import task_params
+
+    from openral_cfg.components.task_controller import grab_config
+    from openral_cfg.task.grab import GrabTask, VoxelView
+
+    vox = VoxelView(np.zeros((1, 1, 1), np.uint8), np.zeros(3), 0.05, np.eye(4))
+    flat = MeasuredBox(np.array([1.6, 0.3, 0.918]), np.array([0.19, 0.04, 0.0499]), 0.0)
+    tall = MeasuredBox(np.array([1.6, 0.3, 0.918]), np.array([0.08, 0.08, 0.05]), 0.0)
+    for check_on in (False, True):
+        p = task_params(check_on)
+        assert p.grab is not None
+        task = GrabTask(grab_config(p.grab, p))
+        assert task._heights_measured(flat, vox) is (not check_on)
+        assert task._heights_measured(tall, vox) is False
+        assert task._heights_measured(None, vox) is False
+
+
 def test_grasp_refused_when_clearly_wider_than_the_gripper() -> None:
     opts = grasp_options(np.array([1.6, 0.3, 0.95]), np.array([0.3, 0.3, 0.1]), 0.05,
                          np.array([1.0, 0.3]), GRIPPER, overhead_free=True)
