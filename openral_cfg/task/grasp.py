@@ -109,10 +109,11 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     the arm can reach without coming near other voxels.
 
     With ``measured`` (the object's own box), the width (and a refusal with its number),
-    the closing axis of an elongated object and the pads' place across their closing
-    axis come from it; the heights and the place along the approach stay the voxel
-    box's. Without, everything is the voxel box's (``estimate_size``), whose width is
-    only trusted to refuse an object clearly wider than the gripper.
+    the closing axis of an elongated object, the pads' place across their closing axis
+    and, for a side grasp, how deep along the approach (the palm short of its near face)
+    come from it; the heights stay the voxel box's unless ``measured_heights``. Without,
+    everything is the voxel box's (``estimate_size``), whose width is only trusted to
+    refuse an object clearly wider than the gripper.
 
     ``measured_heights``: the heights come from the measured box too, its top and its
     bottom on the support. The voxel box's top is anywhere in its top cell: the banana's
