@@ -236,12 +236,12 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # on the object first (the wrist stays clear of the support). Horizontal first, then
     # pitched down about the closing axis, which raises the wrist and forearm behind the
     # hand (over a counter's edge) while the pads still close on the object's side.
-    # The pads go to the object's middle, unless the palm would then be in it: an object
-    # deeper (along the approach) than twice the pads' depth in front of the palm is held
-    # nearer its front, the palm MEASURED_TOP_CLEARANCE_M short of its measured box's
-    # near face. (The voxel box, twice the object's size, would put the pads in front of
-    # it: without a measured box the pads stay on the middle.) The mug's side grasp, its
-    # pads on the centre, put the palm 1.5 cm into its wall.
+    # The pads go to the object's middle, unless the palm would then come within
+    # MEASURED_TOP_CLEARANCE_M of it: an object deeper along the approach than twice
+    # (hand_depth_m − that), 3.1 cm, is held nearer its front, the palm that far short of
+    # its measured box's near face. (The voxel box, twice the object's size, would put
+    # the pads in front of it: without a measured box the pads stay on the middle.) The
+    # mug's side grasp, its pads on the centre, put the palm 1.5 cm into its wall.
     near = (None if measured is None else
             float(measured.centre[:2] @ forward[:2]) - measured.width_along(forward) / 2)
     for f in (0.9, 0.7, 0.5):

@@ -446,6 +446,29 @@ def test_the_hand_clears_the_measured_top_where_it_is_above_the_voxel_top() -> N
         assert opts[0].tcp[2] + GRIPPER.hand_depth_m == pytest.approx(1.0 + 0.02, abs=1e-9)
 
 
+def test_with_measured_heights_the_hand_is_placed_on_the_measured_top_not_the_voxels() -> None:
+    """With ``measured_heights`` (the plan asks for it for an object lower than a cell,
+    check off; the rule itself is the same for any box) the heights are the measured
+    box's: the hand's underside 1 cm over its top, wherever the voxel top is.
+    The apple (top 0.975, its voxel top 1.00) is held 3.5 cm lower than from voxels; the
+    bottle (cap at 1.021) as high as before, where the measured top already ruled."""
+    centre, extent = np.array([1.6, 0.3, 0.95]), np.array([0.15, 0.15, 0.15])
+    lowest = 0.9 + GRIPPER.finger_half_length_m + 0.012  # the fingertips over the support
+    for h, underside in ((0.075, 0.985), (0.121, 1.031)):
+        box = _measured((1.6, 0.3), (0.08, 0.08, h), 0.0)
+        voxel = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                              overhead_free=True, measured=box)
+        opts = grasp_options(centre, extent, 0.05, np.array([1.0, 0.3]), GRIPPER,
+                             overhead_free=True, measured=box, measured_heights=True)
+        assert not isinstance(opts, GraspRefusal) and not isinstance(voxel, GraspRefusal)
+        assert opts[0].kind == "top_down" and opts[0].tcp[2] == pytest.approx(
+            max(underside - GRIPPER.hand_depth_m, lowest), abs=1e-9)
+        if h == 0.075:
+            assert voxel[0].tcp[2] - opts[0].tcp[2] == pytest.approx(0.035, abs=1e-9)
+        else:
+            assert voxel[0].tcp[2] == pytest.approx(opts[0].tcp[2], abs=1e-9)
+
+
 def test_trajectory_never_exceeds_its_speed_fraction() -> None:
     limits = Limits(lo=np.array([-1.0, -np.inf]), hi=np.array([1.0, np.inf]),
                     vmax=np.array([2.0, 0.5]))
