@@ -40,6 +40,7 @@ from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.cell_tops import PointTops
 from openral_cfg.perception.recall import recall_object
 from openral_cfg.runtime.component import Component
+from openral_cfg.task import compiled
 from openral_cfg.task.grab import GrabConfig, GrabTask, Observation, SeenView, VoxelView
 from openral_cfg.task.grasp import GripperModel
 from openral_cfg.task.ik import ArmModel
@@ -155,6 +156,7 @@ class TaskController(Component[TaskControllerParams]):
             return
         self.spec = spec
         self.task = GrabTask(grab_config(spec, p))
+        compiled.load()  # numba's start here, not in the first plan's time
         self.names = self.task.cfg.arm.tree.movable_names
         # Only what the robot perceives: world_state's tracks, the voxel map and TF.
         self._objects_sub = self.ports.subscribe(spec.objects_topic)

@@ -101,6 +101,17 @@ class KinematicTree:
     def column(self, name: str) -> int | None:
         return self._movable_col.get(name)
 
+    def joint_constants(self, joints: np.ndarray) -> tuple[np.ndarray, ...]:
+        """What ``joint_transforms`` builds joints ``joints`` from, for code that walks a
+        chain itself (the compiled IK): origin (J, 4, 4), the column of q (J,; -1 for a
+        joint with none), rotary and prismatic flags (J,), unit axis (J, 3), and its skew
+        matrix and square (J, 3, 3). Copies, contiguous."""
+        col = self._col[joints].copy()
+        col[col == len(self.movable_names)] = -1
+        return tuple(np.ascontiguousarray(a) for a in (
+            self._origin[joints], col, self._rotary[joints], self._prismatic[joints],
+            self._axis[joints], self._k[joints], self._k2[joints]))
+
     def joint_transforms(self, q: np.ndarray, joints: np.ndarray | None = None) -> np.ndarray:
         """(B, J, 4, 4) ``T_parent_from_child`` of every joint at configurations ``q``; with
         ``joints`` (indices into ``self.joints``), of those joints only, in that order."""

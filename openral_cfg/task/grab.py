@@ -50,19 +50,14 @@ import dataclasses
 import itertools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from openral_cfg.contracts.report import GrabAbortKind as AbortKind
-from openral_cfg.model.collision import (
-    capsule_pair_clearance,
-    capsules_vs_cells,
-    capsules_vs_grid,
-    exclude_object_cells,
-)
+from openral_cfg.model.collision import capsule_pair_clearance, exclude_object_cells
 from openral_cfg.model.kinematics import CapsuleSet
 from openral_cfg.perception.cell_tops import PointTops
 from openral_cfg.perception.recall import RecallMatch
@@ -87,6 +82,8 @@ from openral_cfg.task.navigation import (
 )
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 from openral_cfg.task.views import ViewCamera, hidden_fraction, look_targets
+
+_NO_HEIGHTS = np.zeros((1, 1, 1))  # voxel_clearance's heights argument, when there are none
 
 PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "retreat",
           "close", "lift", "hold", "done", "aborted")
@@ -270,6 +267,8 @@ class GrabTask:
     _capsule_edges: tuple[Any, ...] | None = None  # the FK walk to the capsules' links
     _heights: np.ndarray | None = None  # _cell_heights' result, for the grid _heights_of
     _heights_of: VoxelView | None = None
+    # _without_object's result: the grid, the object's box, and the grid without it.
+    _masked: tuple[VoxelView, tuple[Any, Any], np.ndarray] | None = None
     _short_m: float = math.inf  # this plan's least pre-grasp IK position error
     # The target the wrist bound missed least (excess, 4x4 base frame): _within_reach
     _wrist_short: tuple[float, np.ndarray] | None = None
@@ -716,7 +715,7 @@ class GrabTask:
 
     def _least_of(self, rows: list[np.ndarray], p: _Plan, vox: VoxelView,
                   m: RecallMatch) -> float:
-        return min(self._clearance(row, p.standoff, vox, m) for row in rows)
+        return float(self._clearances(rows, [p.standoff], vox, m).min())
 
     def _retreat(self, obs: Observation) -> None:
         if not self._clear_ahead(obs):
@@ -997,7 +996,7 @@ class GrabTask:
         # the voxel check on, this halved the mug's planning time).
         need = cfg.voxel_clearance_m
         dense_pre = _between([carry, *pre_path], 3)
-        if any(self._clearance(row, cand, vox, m) < need for row in dense_pre):
+        if (self._clearances(dense_pre, [cand], vox, m) < need).any():
             reasons.append("the arm would come within the voxel clearance (pre-grasp)")
             return None
         approach = self._ik_rows([target(grasp.pregrasp + u * (grasp.tcp - grasp.pregrasp))
@@ -1022,10 +1021,10 @@ class GrabTask:
         if to_carry is None:
             reasons.append("the arm would come within the voxel clearance (carry)")
             return None
-        stage = [(carry, pose, None, "drive") for pose in _densify(path, vox.resolution / 2)]
-        stage += [(row, cand, m, "approach/lift") for row in (*approach, *lift)]
-        for qc, pose, grasped, what in stage:
-            if self._clearance(qc, pose, vox, grasped) < need:
+        drive = _densify(path, vox.resolution / 2)
+        for rows, poses, grasped, what in (([carry] * len(drive), drive, None, "drive"),
+                                           ([*approach, *lift], [cand], m, "approach/lift")):
+            if (self._clearances(rows, poses, vox, grasped) < need).any():
                 reasons.append(f"the arm would come within the voxel clearance ({what})")
                 return None
         return _Plan(m, grasp, cand, to_carry, pre_path, path, approach, lift)
@@ -1044,9 +1043,9 @@ class GrabTask:
         def clear(rows: list[np.ndarray]) -> bool:
             # 1 mm of slack: where the nearest cell is beside a capsule rather than below
             # it, a straight lift keeps the clearance constant up to the IK's own error.
-            return all(self._clearance(a + u * (b - a), base_now, vox, None) >= here - 1e-3
-                       for a, b in itertools.pairwise([self._hold, *rows])
-                       for u in np.linspace(0, 1, 8)[1:])
+            way = [a + u * (b - a) for a, b in itertools.pairwise([self._hold, *rows])
+                   for u in np.linspace(0, 1, 8)[1:]]
+            return bool((self._clearances(way, [base_now], vox, None) >= here - 1e-3).all())
 
         if clear([carry]):
             return [carry]
@@ -1088,37 +1087,63 @@ class GrabTask:
         """Least capsule-to-occupied-cell clearance at configuration ``q`` with the base at
         ``pose`` (inf when nothing is within reach). With ``grasped``, the hand's capsules
         are tested without that object's cells, exactly as the kernel's grasp exclusion."""
+        return float(self._clearances([q], [pose], vox, grasped)[0])
+
+    def _clearances(self, rows: Sequence[np.ndarray],
+                    poses: Sequence[tuple[float, float, float]], vox: VoxelView,
+                    grasped: RecallMatch | None) -> np.ndarray:
+        """``_clearance`` of each row with the base at the pose beside it (one pose: all
+        rows there): one forward-kinematics call for them all."""
         cfg = self.cfg
-        if len(cfg.capsules) == 0:
-            return math.inf
-        start, end = self._segments(q[None])
-        grid_from_base = np.linalg.inv(vox.map_from_grid) @ _pose_matrix(pose)
-        s = start[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
-        e = end[0] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
+        assert len(poses) in (1, len(rows))
+        if len(cfg.capsules) == 0 or not len(rows):
+            return np.full(len(rows), math.inf)
+        from openral_cfg.task import voxel_clearance  # numba loads on the first plan only
+
+        start, end = self._segments(np.stack(rows))
+        grid_from_map = np.linalg.inv(vox.map_from_grid)
         reach = cfg.voxel_clearance_m + vox.resolution
-        groups = [(np.ones(len(s), dtype=bool), vox.occupancy)]
+        groups = [(np.ones(start.shape[1], dtype=bool), vox.occupancy)]
         if grasped is not None and cfg.hand_capsules.any():
-            # The kernel's rule (HZ-012): the box (+1 voxel), raised by the lift allowance.
-            a = cfg.grasp_lift_allowance_m
-            masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
-                                          vox.map_from_grid,
-                                          np.array(grasped.xyz) + np.array([0, 0, a / 2]),
-                                          np.array(grasped.extent) + np.array([0, 0, a]))
-            groups = [(~cfg.hand_capsules, vox.occupancy), (cfg.hand_capsules, masked)]
-        best = math.inf
+            groups = [(~cfg.hand_capsules, vox.occupancy),
+                      (cfg.hand_capsules, self._without_object(vox, grasped))]
         heights = self._cell_heights(vox)
-        for sel, occ in groups:
-            if not sel.any():
-                continue
-            if cfg.cell_cubes:
-                hit = capsules_vs_cells(s[sel], e[sel], cfg.capsules.radius[sel], occ,
-                                        vox.origin, vox.resolution, reach, heights)
-            else:
-                hit = capsules_vs_grid(s[sel], e[sel], cfg.capsules.radius[sel], occ,
-                                       vox.origin, vox.resolution, reach)
-            if hit is not None:
-                best = min(best, hit.clearance_m)
-        return best
+        out = np.full(len(rows), math.inf)
+        for r in range(len(rows)):
+            grid_from_base = grid_from_map @ _pose_matrix(poses[min(r, len(poses) - 1)])
+            s = start[r] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
+            e = end[r] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
+            for sel, occ in groups:
+                if not sel.any():
+                    continue
+                # model.collision's capsules_vs_cells / capsules_vs_grid, compiled (tested
+                # equal to them): the grid rule is the kernel's, kept with its check on.
+                if cfg.cell_cubes:
+                    got = voxel_clearance.cells_clearance(
+                        s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
+                        vox.resolution, reach, _NO_HEIGHTS if heights is None else heights,
+                        heights is not None)
+                else:
+                    got = voxel_clearance.grid_clearance(
+                        s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
+                        vox.resolution, reach)
+                out[r] = min(out[r], got)
+        return out
+
+    def _without_object(self, vox: VoxelView, grasped: RecallMatch) -> np.ndarray:
+        """The grid without the object's cells, by the kernel's rule (HZ-012): the box
+        (+1 voxel), raised by the lift allowance. Once per grid and box: a plan asks it
+        for every row near the object."""
+        key = (grasped.xyz, grasped.extent)
+        if self._masked is not None and self._masked[0] is vox and self._masked[1] == key:
+            return self._masked[2]
+        a = self.cfg.grasp_lift_allowance_m
+        masked = exclude_object_cells(vox.occupancy, vox.origin, vox.resolution,
+                                      vox.map_from_grid,
+                                      np.array(grasped.xyz) + np.array([0, 0, a / 2]),
+                                      np.array(grasped.extent) + np.array([0, 0, a]))
+        self._masked = (vox, key, masked)
+        return masked
 
     def _heights_measured(self, measured: MeasuredBox | None, vox: VoxelView) -> bool:
         """Whether the grasp's heights come from the measured box (grasp_options): for an

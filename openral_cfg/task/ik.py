@@ -10,6 +10,9 @@ for a chain walked backwards, where the child frame is not the moving one.
 
 Damped least squares on the 6-D pose error, joints clamped inside their limits every
 iteration, several seeds; a solution is accepted only within ``pos_tol_m``/``rot_tol_rad``.
+``_dls`` is the descent in numpy, the reference; on a plain root -> TCP chain (the Panda's)
+``ik_descent.descend`` runs the same rules compiled, some 50 times faster, and is tested
+against it step for step.
 """
 
 from __future__ import annotations
@@ -83,6 +86,13 @@ class ArmModel:
         self._arm_axis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
         self._arm_revolute = np.array([self.tree.joints[j].joint_type != "prismatic"
                                        for j in arm_joints])
+        # The compiled descent's arguments (ik_descent.descend), on the same chain.
+        self._descent: tuple[np.ndarray, ...] | None = None
+        if self._analytic:
+            self._descent = (*self.tree.joint_constants(self._chain_joints),
+                             self._arm_in_chain, np.ascontiguousarray(self._arm_axis),
+                             self._arm_revolute, self.arm_cols.astype(np.intp),
+                             self.tcp_offset.copy(), self.lo.copy(), self.hi.copy())
 
     def _wrist_bound(self, by_name: dict[str, JointSpec], zero: np.ndarray,
                      chain: tuple[Any, ...], start: int) -> None:
@@ -170,36 +180,6 @@ class ArmModel:
             jac[3:, prismatic] = 0.0
         return tcp, jac
 
-    def pose_and_jacobian_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``pose_and_jacobian`` for a (B, n) batch: (B, 4, 4) and (B, 6, n_arm), each
-        slice equal to the single configuration's. One numpy call per step for B seeds:
-        at this size the cost is the call, not the arithmetic."""
-        if not self._analytic:
-            out = [self._numeric_pose_and_jacobian(row) for row in q]
-            return np.stack([o[0] for o in out]), np.stack([o[1] for o in out])
-        local = self.tree.joint_transforms(q, self._chain_joints)  # (B, J, 4, 4)
-        b = local.shape[0]
-        chain = np.empty_like(local)
-        pose = np.broadcast_to(np.eye(4), (b, 4, 4))
-        for i in range(local.shape[1]):
-            pose = chain[:, i] = pose @ local[:, i]
-        tcp = pose.copy()
-        tcp[:, :3, 3] = pose[:, :3, 3] + np.einsum("bij,j->bi", pose[:, :3, :3],
-                                                   self.tcp_offset)
-        child = chain[:, self._arm_in_chain]  # (B, n_arm, 4, 4)
-        axis = np.einsum("bkij,kj->bki", child[..., :3, :3], self._arm_axis)
-        lever = tcp[:, None, :3, 3] - child[..., :3, 3]
-        ax, ay, az = axis[..., 0], axis[..., 1], axis[..., 2]
-        lx, ly, lz = lever[..., 0], lever[..., 1], lever[..., 2]
-        jac = np.empty((b, 6, axis.shape[1]))
-        jac[:, 0], jac[:, 1], jac[:, 2] = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx
-        jac[:, 3:] = np.swapaxes(axis, 1, 2)
-        prismatic = ~self._arm_revolute
-        if prismatic.any():
-            jac[:, :3, prismatic] = np.swapaxes(axis[:, prismatic], 1, 2)
-            jac[:, 3:, prismatic] = 0.0
-        return tcp, jac
-
     def _numeric_pose_and_jacobian(self, q: np.ndarray, eps: float = 1e-5,
                                    ) -> tuple[np.ndarray, np.ndarray]:
         """The same by central differences: one FK call on 2n + 1 configurations."""
@@ -215,20 +195,6 @@ class ArmModel:
         jr = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0],
                        d[:, 1, 0] - d[:, 0, 1]]) / (4 * eps)
         return poses[-1], np.vstack([jp, jr])
-
-
-def _rotation_errors(r_target: np.ndarray, rs: np.ndarray) -> np.ndarray:
-    """``rotation_error`` for a (B, 3, 3) stack (the rare half-turn case one by one)."""
-    m = r_target @ np.swapaxes(rs, 1, 2)
-    cos = np.clip((np.trace(m, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    v = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]],
-                 axis=1)
-    s = np.sqrt(np.einsum("bi,bi->b", v, v))
-    out = v / np.maximum(s, 1e-300)[:, None] * angle[:, None]
-    for k in np.flatnonzero(s < 1e-9):
-        out[k] = rotation_error(r_target, rs[k])
-    return out
 
 
 def rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -252,22 +218,33 @@ def solve_ik(model: ArmModel, target: np.ndarray, q_seed: np.ndarray, *,
              pos_tol_m: float = 2e-3, rot_tol_rad: float = 2e-2) -> IkResult:
     """Arm joints that put the TCP at ``target`` (4x4, root frame); other joints keep
     their ``q_seed`` values. Tries the seed first, then ``extra_seeds`` random ones within
-    limits (deterministic by ``seed``); returns the best, ``ok`` iff within tolerance."""
-    rng = np.random.default_rng(seed)
+    limits (deterministic by ``seed``), each in turn; returns the first that converges,
+    else the best; ``ok`` iff within tolerance.
+
+    On a plain root -> TCP chain (``ArmModel._descent``) each seed descends compiled
+    (``ik_descent``), on the kinematic tree's constants: its forward kinematics is the
+    tree's to float rounding (tested), and the kernel judges every command on the tree's
+    own. Otherwise ``_dls`` runs it."""
     q_seed = np.asarray(q_seed, dtype=float)
     seeds = [np.clip(q_seed[model.arm_cols], model.lo, model.hi)]
-    seeds += [rng.uniform(model.lo, model.hi) for _ in range(extra_seeds)]
-    first = _dls(model, target, q_seed, seeds[0], max_iter, pos_tol_m, rot_tol_rad)
-    if first.ok or len(seeds) == 1:
-        return first
-    # The given seed failed: the random ones descend side by side (one batched step each
-    # iteration), and the answer is the one trying them in turn would give: the first
-    # that converges, else the best. A target out of reach fails every seed, and that is
-    # where planning spent its time (issue 17 part 8).
-    results = [first, *_dls_batch(model, target, q_seed, np.array(seeds[1:]), max_iter,
-                                  pos_tol_m, rot_tol_rad)]
+    if extra_seeds:
+        rng = np.random.default_rng(seed)
+        seeds += [rng.uniform(model.lo, model.hi) for _ in range(extra_seeds)]
+    target = np.ascontiguousarray(target, dtype=float)
+    if model._descent is not None:
+        from openral_cfg.task import ik_descent  # numba loads on the first solve only
+
+        def run(arm: np.ndarray) -> IkResult:
+            ok, q, pe, re, it = ik_descent.descend(
+                q_seed, np.ascontiguousarray(arm), target, *model._descent,
+                max_iter, pos_tol_m, rot_tol_rad, STALL_ITERATIONS)
+            return IkResult(bool(ok), q, float(pe), float(re), int(it))
+    else:
+        def run(arm: np.ndarray) -> IkResult:
+            return _dls(model, target, q_seed, arm, max_iter, pos_tol_m, rot_tol_rad)
     best: IkResult | None = None
-    for res in results:
+    for arm in seeds:
+        res = run(arm)
         if best is None or (res.ok, -res.pos_err_m - 0.1 * res.rot_err_rad) > (
                 best.ok, -best.pos_err_m - 0.1 * best.rot_err_rad):
             best = res
@@ -275,62 +252,6 @@ def solve_ik(model: ArmModel, target: np.ndarray, q_seed: np.ndarray, *,
             break
     assert best is not None
     return best
-
-
-def _dls_batch(model: ArmModel, target: np.ndarray, q_full: np.ndarray, seeds: np.ndarray,
-               max_iter: int, pos_tol: float, rot_tol: float) -> list[IkResult]:
-    """``_dls`` from each of ``seeds`` (S, n_arm) at once, seed by seed the same rules
-    (convergence, the stall, the trust region). Stops once the first seed that converged
-    has every seed before it finished: the later seeds cannot change the answer. Seeds
-    not run to their end are returned as failures and are never read."""
-    cols = model.arm_cols
-    n = len(seeds)
-    q = np.repeat(q_full[None].astype(float), n, axis=0)
-    q[:, cols] = seeds
-    damping = 0.05 ** 2 * np.eye(6)
-    done: list[IkResult | None] = [None] * n
-    best = np.full(n, np.inf)
-    best_it = np.zeros(n, dtype=int)
-    pe = np.full(n, np.inf)
-    re = np.full(n, np.inf)
-    for it in range(max_iter):
-        live = [k for k in range(n) if done[k] is None]
-        now, jac = model.pose_and_jacobian_batch(q[live])
-        e_poss = target[:3, 3] - now[:, :3, 3]
-        e_rots = _rotation_errors(target[:3, :3], now[:, :3, :3])
-        pe[live] = np.sqrt(np.einsum("bi,bi->b", e_poss, e_poss))
-        re[live] = np.sqrt(np.einsum("bi,bi->b", e_rots, e_rots))
-        stepping = []
-        for j, k in enumerate(live):
-            e_pos, e_rot = e_poss[j], e_rots[j]
-            if pe[k] < pos_tol and re[k] < rot_tol:
-                done[k] = IkResult(True, q[k].copy(), pe[k], re[k], it)
-                continue
-            score = pe[k] + 0.1 * re[k]
-            if score < best[k] * (1.0 - 1e-3):
-                best[k], best_it[k] = score, it
-            elif it - best_it[k] >= STALL_ITERATIONS:
-                done[k] = IkResult(False, q[k].copy(), pe[k], re[k], it)
-                continue
-            stepping.append((j, k, np.concatenate([e_pos, 0.5 * e_rot])))
-        first_ok = next((k for k in range(n) if done[k] is not None and done[k].ok), None)
-        if first_ok is not None and all(done[k] is not None for k in range(first_ok)):
-            break
-        if not stepping:
-            break
-        rows = [j for j, _, _ in stepping]
-        jj = jac[rows]
-        jj[:, 3:] *= 0.5
-        err = np.stack([e for _, _, e in stepping])
-        step = np.einsum("bji,bj->bi", jj, np.linalg.solve(
-            jj @ np.swapaxes(jj, 1, 2) + damping, err[..., None])[..., 0])
-        norm = np.linalg.norm(step, axis=1)
-        scale = np.where(norm > 0.3, 0.3 / np.maximum(norm, 1e-300), 1.0)
-        for (_, k, _), st, sc in zip(stepping, step, scale, strict=True):
-            q[k, cols] = np.clip(q[k, cols] + st * sc, model.lo, model.hi)
-    return [r if r is not None else IkResult(False, q[k].copy(), float(pe[k]), float(re[k]),
-                                             max_iter)
-            for k, r in enumerate(done)]
 
 
 def _dls(model: ArmModel, target: np.ndarray, q_full: np.ndarray, q_arm: np.ndarray,

@@ -75,10 +75,27 @@ def test_the_geometric_jacobian_equals_central_differences(arm: ArmModel) -> Non
 
 
 
+def test_the_compiled_forward_kinematics_is_the_kernels(arm: ArmModel) -> None:
+    """What the compiled descent accepts is judged on its own FK: it must be the kinematic
+    tree's (the kernel's) to float rounding, at the home pose and at random
+    configurations within and beyond the limits."""
+    from openral_cfg.task import ik_descent
+
+    assert arm._descent is not None
+    consts = arm._descent[:7]
+    rng = np.random.default_rng(9)
+    for i in range(40):
+        q = _home(arm)
+        if i:
+            q[arm.arm_cols] = rng.uniform(arm.lo - 1.0, arm.hi + 1.0)
+        np.testing.assert_allclose(ik_descent.tcp_pose(q, *consts, arm.tcp_offset),
+                                   arm.tcp_poses(q)[0], atol=1e-12)
+
+
 def _one_seed_at_a_time(arm: ArmModel, target: np.ndarray, q: np.ndarray,
                         extra_seeds: int) -> IkResult:
-    """The reference: each seed run to its end in turn, the first that converges kept,
-    else the best (what solve_ik did before its random seeds were batched)."""
+    """The reference: each seed run to its end in turn by the numpy descent, the first
+    that converges kept, else the best."""
     rng = np.random.default_rng(0)
     seeds = [np.clip(q[arm.arm_cols], arm.lo, arm.hi)]
     seeds += [rng.uniform(arm.lo, arm.hi) for _ in range(extra_seeds)]
@@ -94,11 +111,12 @@ def _one_seed_at_a_time(arm: ArmModel, target: np.ndarray, q: np.ndarray,
     return best
 
 
-def test_batched_seeds_give_the_answer_of_trying_them_in_turn(arm: ArmModel) -> None:
-    """Issue 17 part 8: solve_ik's random seeds descend side by side. The answer must be
-    the one trying them in turn gives: the same seed kept (same iterations), the same
-    joints to float rounding, for targets in reach, beyond it, and where only a random
-    seed converges."""
+def test_the_compiled_descent_gives_the_answer_of_the_numpy_one(arm: ArmModel) -> None:
+    """Issue 17 part 8: solve_ik descends compiled (ik_descent). The answer must be the
+    one the numpy descent gives: the same seed kept (same iterations), the same joints
+    to float rounding, for targets in reach, beyond it, and where only a random seed
+    converges."""
+    assert arm._descent is not None  # the Panda's chain takes the compiled path
     rng = np.random.default_rng(3)
     home = _home(arm)
     kinds = {"first seed": 0, "a random seed": 0, "none": 0}
@@ -495,3 +513,32 @@ def test_the_script_is_sampled_at_its_first_row_before_it_starts() -> None:
         got = sample(one_t, one_row, t)
         assert np.isfinite(got).all()
         np.testing.assert_array_equal(got, one_row[0])
+
+
+def _rotation_of(v: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(v))
+    k = v / angle
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+
+
+def test_the_compiled_rotation_error_is_the_numpy_one_half_turns_included() -> None:
+    """ik_descent's axis-angle error against ik.rotation_error: equal to 1e-12 for
+    random rotations; for exact half turns (where the axis is read off the matrix, not
+    its skew part) a vector of length pi that turns r onto rt, as the numpy one is."""
+    from openral_cfg.task import ik_descent
+    from openral_cfg.task.ik import rotation_error
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        r = _rotation_of(rng.normal(size=3))
+        rt = _rotation_of(rng.normal(size=3))
+        np.testing.assert_allclose(ik_descent._rotation_error(rt, r),
+                                   rotation_error(rt, r), atol=1e-12)
+    for axis in (np.array([1.0, 0, 0]), np.array([0, 0.6, 0.8]), rng.normal(size=3)):
+        a = axis / np.linalg.norm(axis)
+        rt = 2.0 * np.outer(a, a) - np.eye(3)  # symmetric: no skew part to read an axis off
+        for v in (ik_descent._rotation_error(rt, np.eye(3)), rotation_error(rt, np.eye(3))):
+            assert np.linalg.norm(v) == pytest.approx(math.pi, abs=1e-6)
+            np.testing.assert_allclose(_rotation_of(v), rt, atol=1e-6)
+    assert not ik_descent._rotation_error(np.eye(3), np.eye(3)).any()
