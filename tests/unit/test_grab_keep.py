@@ -143,3 +143,27 @@ def test_a_grasp_only_the_reach_rules_out_says_by_how_much():
     assert 0.5 < float(found.group(1)) < 20.0
     # On the counter, in reach: a plan, no sentence.
     assert not isinstance(plan_for(0.95), str)
+
+
+def test_the_hand_ignores_the_held_objects_cells_and_the_cached_grid_follows_its_box(params):
+    """The plan's grasp exclusion (the kernel's rule, HZ-012) is computed once per grid
+    and box (GrabTask._without_object): with the object's box over the cell under the
+    finger, the hand no longer measures to it; a box moved away brings the cell back,
+    and so does a new grid with the same box."""
+    task, obs, plan = _scene(params, 0.004)
+    vox = obs.voxels
+    assert vox is not None
+    cell = vox.origin + 2.5 * RES
+    over = RecallMatch("mug", tuple(cell.tolist()), (0.02, 0.02, 0.02), 0.9, 0.0, "exact", 3)
+    rows = [plan.pregrasp[0]]
+    with_cell = task._clearances(rows, [plan.standoff], vox, obs.target)[0]
+    assert with_cell == pytest.approx(0.004, abs=2e-4)
+    assert task._clearances(rows, [plan.standoff], vox, over)[0] == np.inf
+    assert task._clearances(rows, [plan.standoff], vox, obs.target)[0] == with_cell
+    masked = task._without_object(vox, over)
+    assert task._without_object(vox, over) is masked  # once per grid and box
+    assert not masked.any() and vox.occupancy[2, 2, 2] == 1
+    fresh = VoxelView(vox.occupancy.copy(), vox.origin, RES, np.eye(4))
+    fresh.occupancy[2, 2, 0] = 1  # a new grid, one more cell, 10 cm under the box
+    again = task._without_object(fresh, over)
+    assert again is not masked and again.sum() == 1 and again[2, 2, 0] == 1
