@@ -11,8 +11,8 @@ for a chain walked backwards, where the child frame is not the moving one.
 Damped least squares on the 6-D pose error, joints clamped inside their limits every
 iteration, several seeds; a solution is accepted only within ``pos_tol_m``/``rot_tol_rad``.
 ``_dls`` is the descent in numpy, the reference; on a plain root -> TCP chain (the Panda's)
-``ik_descent.descend`` runs the same rules compiled, some 50 times faster, and is tested
-against it step for step.
+``ik_descent.descend`` runs the same rules compiled (17 to 32 times faster: a near target,
+an unreachable one; docs/grab.md), and is tested against it step for step.
 """
 
 from __future__ import annotations
