@@ -92,40 +92,11 @@ def _segment_box_sq(start: np.ndarray, d: np.ndarray, lo: np.ndarray,
 
 
 @njit(**JIT_OPTIONS)
-def grid_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
-                   occupancy: np.ndarray, origin: np.ndarray, resolution: float,
-                   margin: float) -> float:
-    """``capsules_vs_grid``'s clearance (inf for None); ``start``/``end`` (G, 3) in the
-    grid's frame."""
-    half_diag = 0.5 * math.sqrt(3.0) * resolution
-    shape = occupancy.shape
-    best = math.inf
-    for g in range(radius.shape[0]):
-        reach = radius[g] + margin + half_diag
-        b = _index_bounds(start[g], end[g], reach, origin, resolution, shape)
-        d = end[g] - start[g]
-        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        least = math.inf
-        for i in range(b[0], b[3]):
-            x = origin[0] + (i + 0.5) * resolution
-            for j in range(b[1], b[4]):
-                y = origin[1] + (j + 0.5) * resolution
-                for k in range(b[2], b[5]):
-                    if occupancy[i, j, k] == 0:
-                        continue
-                    z = origin[2] + (k + 0.5) * resolution
-                    least = min(least, _point_segment_sq(x, y, z, start[g], d, dd))
-        if least < reach * reach:
-            best = min(best, math.sqrt(least) - radius[g] - half_diag)
-    return best
-
-
-@njit(**JIT_OPTIONS)
-def cells_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
-                    occupancy: np.ndarray, origin: np.ndarray, resolution: float,
-                    margin: float, heights: np.ndarray, use_heights: bool) -> float:
-    """``capsules_vs_cells``' clearance (inf for None); with ``use_heights`` each cell
-    is the box from its floor up to ``heights`` (the occupancy's shape)."""
+def _least(start: np.ndarray, end: np.ndarray, radius: np.ndarray, occupancy: np.ndarray,
+           origin: np.ndarray, resolution: float, margin: float, cubes: bool,
+           heights: np.ndarray, use_heights: bool) -> float:
+    """Both rules: to the cells' centres less the half diagonal, or (``cubes``) to the
+    cells' boxes among those the first rule's sphere touches."""
     half_diag = 0.5 * math.sqrt(3.0) * resolution
     shape = occupancy.shape
     lo = np.empty(3)
@@ -142,18 +113,42 @@ def cells_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
                 for k in range(b[2], b[5]):
                     if occupancy[i, j, k] == 0:
                         continue
+                    sq = _point_segment_sq(origin[0] + (i + 0.5) * resolution,
+                                           origin[1] + (j + 0.5) * resolution,
+                                           origin[2] + (k + 0.5) * resolution, start[g], d,
+                                           dd)
+                    if not cubes:
+                        least = min(least, sq)
+                        continue
+                    if sq >= reach * reach:
+                        continue
                     lo[0] = origin[0] + i * resolution
                     lo[1] = origin[1] + j * resolution
                     lo[2] = origin[2] + k * resolution
-                    if _point_segment_sq(origin[0] + (i + 0.5) * resolution,
-                                         origin[1] + (j + 0.5) * resolution,
-                                         origin[2] + (k + 0.5) * resolution, start[g], d,
-                                         dd) >= reach * reach:
-                        continue
                     hi[0], hi[1] = lo[0] + resolution, lo[1] + resolution
                     hi[2] = lo[2] + (heights[i, j, k] if use_heights else resolution)
                     least = min(least, _segment_box_sq(start[g], d, lo, hi))
-        clearance = math.sqrt(least) - radius[g]
+        clearance = math.sqrt(least) - radius[g] - (0.0 if cubes else half_diag)
         if clearance < margin:
             best = min(best, clearance)
     return best
+
+
+@njit(**JIT_OPTIONS)
+def grid_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
+                   occupancy: np.ndarray, origin: np.ndarray, resolution: float,
+                   margin: float) -> float:
+    """``capsules_vs_grid``'s clearance (inf for None); ``start``/``end`` (G, 3) in the
+    grid's frame."""
+    return _least(start, end, radius, occupancy, origin, resolution, margin, False,
+                  np.zeros((1, 1, 1)), False)
+
+
+@njit(**JIT_OPTIONS)
+def cells_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
+                    occupancy: np.ndarray, origin: np.ndarray, resolution: float,
+                    margin: float, heights: np.ndarray, use_heights: bool) -> float:
+    """``capsules_vs_cells``' clearance (inf for None); with ``use_heights`` each cell
+    is the box from its floor up to ``heights`` (the occupancy's shape)."""
+    return _least(start, end, radius, occupancy, origin, resolution, margin, True, heights,
+                  use_heights)
