@@ -14,8 +14,9 @@ Its forward kinematics walks the kinematic tree's own constants (``joint_constan
 ``tcp_pose`` equals the tree's ``tcp_poses`` to float rounding (tested), so what the
 descent accepts is what the kernel's model says.
 
-numba is imported here only: ``ik`` imports this module on its first solve, so commands
-that plan no grab never load it, and the safety kernel never does (pyproject's contract).
+numba is imported by the compiled modules only (this one and ``voxel_clearance``), which
+``ik`` and ``grab`` import on their first use: commands that plan no grab never load it,
+and the safety kernel never does (pyproject's contract).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 from numba import njit
 
 # Cached to disk beside this file (or numba's user cache when that is read-only): the
-# compile, about a second, is paid once per install, not once per run.
+# compile (12.8 s for both modules here) is paid once per install, not once per run.
 JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False}
 
 
