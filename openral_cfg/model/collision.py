@@ -214,8 +214,9 @@ def capsules_vs_cells(
     Never less than ``capsules_vs_grid``'s clearance (the cube, and any box lowered
     inside it, lies inside the sphere of its half diagonal), more by up to
     (1 − 1/√3)·√3/2·res (1.8 cm at 5 cm) where the segment faces a whole cube's side.
-    The safety kernel keeps the conservative rule; this is for a planner the kernel does
-    not check against voxels (the grab with the voxel check off)."""
+    The safety kernel keeps the conservative rule; this is the rule of a planner the
+    kernel does not check against voxels (the grab with the voxel check off), which runs
+    it compiled (task/voxel_clearance.cells_clearance, tested equal to this one)."""
     half_diag = 0.5 * np.sqrt(3.0) * resolution
     reach = radius + margin + half_diag
     lo_i, hi_i = _centre_index_bounds(start, end, reach, origin, resolution, occupancy.shape)

@@ -26,4 +26,4 @@ def load() -> None:
     occ = np.zeros((1, 1, 1), dtype=np.uint8)
     voxel_clearance.grid_clearance(seg, seg, one, occ, np.zeros(3), 0.05, 0.01)
     voxel_clearance.cells_clearance(seg, seg, one, occ, np.zeros(3), 0.05, 0.01,
-                                    np.zeros((1, 1, 1)), False)
+                                    np.zeros((1, 1, 1)))

@@ -83,8 +83,6 @@ from openral_cfg.task.navigation import (
 from openral_cfg.task.trajectory import Limits, Trajectory, timed
 from openral_cfg.task.views import ViewCamera, hidden_fraction, look_targets
 
-_NO_HEIGHTS = np.zeros((1, 1, 1))  # voxel_clearance's heights argument, when there are none
-
 PHASES = ("recall", "search", "plan", "carry", "navigate", "pregrasp", "approach", "retreat",
           "close", "lift", "hold", "done", "aborted")
 
@@ -1107,10 +1105,11 @@ class GrabTask:
         if grasped is not None and cfg.hand_capsules.any():
             groups = [(~cfg.hand_capsules, vox.occupancy),
                       (cfg.hand_capsules, self._without_object(vox, grasped))]
-        heights = self._cell_heights(vox)
+        heights = self._cell_heights(vox) if cfg.cell_cubes else None
+        grid_from_bases = [grid_from_map @ _pose_matrix(p) for p in poses]
         out = np.full(len(rows), math.inf)
         for r in range(len(rows)):
-            grid_from_base = grid_from_map @ _pose_matrix(poses[min(r, len(poses) - 1)])
+            grid_from_base = grid_from_bases[min(r, len(poses) - 1)]
             s = start[r] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
             e = end[r] @ grid_from_base[:3, :3].T + grid_from_base[:3, 3]
             for sel, occ in groups:
@@ -1118,11 +1117,10 @@ class GrabTask:
                     continue
                 # model.collision's capsules_vs_cells / capsules_vs_grid, compiled (tested
                 # equal to them): the grid rule is the kernel's, kept with its check on.
-                if cfg.cell_cubes:
+                if heights is not None:
                     got = voxel_clearance.cells_clearance(
                         s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
-                        vox.resolution, reach, _NO_HEIGHTS if heights is None else heights,
-                        heights is not None)
+                        vox.resolution, reach, heights)
                 else:
                     got = voxel_clearance.grid_clearance(
                         s[sel], e[sel], cfg.capsules.radius[sel], occ, vox.origin,
@@ -1155,17 +1153,17 @@ class GrabTask:
         return (self.cfg.cell_cubes and measured is not None
                 and float(measured.size[2]) < vox.resolution)
 
-    def _cell_heights(self, vox: VoxelView) -> np.ndarray | None:
-        """How high each cell's content reaches (perception/cell_tops.py), once per grid:
-        None (whole cubes) unless the plan measures to the cells' boxes and has the
-        points' tops."""
-        if not self.cfg.cell_cubes or vox.point_tops is None:
-            return None
+    def _cell_heights(self, vox: VoxelView) -> np.ndarray:
+        """How high each cell's box reaches above its floor when the plan measures to the
+        cells' boxes (``cell_cubes``), once per grid: from the points' tops
+        (perception/cell_tops.py), or the whole cubes (``resolution``) without them."""
         if self._heights_of is not vox:
-            self._heights = vox.point_tops.cell_heights(
-                vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
-                self.cfg.cell_top_margin_m)
+            self._heights = np.full(vox.occupancy.shape, float(vox.resolution)) \
+                if vox.point_tops is None else vox.point_tops.cell_heights(
+                    vox.occupancy, vox.origin, vox.resolution, vox.map_from_grid,
+                    self.cfg.cell_top_margin_m)
             self._heights_of = vox
+        assert self._heights is not None
         return self._heights
 
     def _within_reach(self, cand: tuple[float, float, float], grasp: GraspChoice) -> bool:

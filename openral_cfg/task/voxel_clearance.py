@@ -94,9 +94,9 @@ def _segment_box_sq(start: np.ndarray, d: np.ndarray, lo: np.ndarray,
 @njit(**JIT_OPTIONS)
 def _least(start: np.ndarray, end: np.ndarray, radius: np.ndarray, occupancy: np.ndarray,
            origin: np.ndarray, resolution: float, margin: float, cubes: bool,
-           heights: np.ndarray, use_heights: bool) -> float:
+           heights: np.ndarray) -> float:
     """Both rules: to the cells' centres less the half diagonal, or (``cubes``) to the
-    cells' boxes among those the first rule's sphere touches."""
+    cells' boxes (up to ``heights``) among those the first rule's sphere touches."""
     half_diag = 0.5 * math.sqrt(3.0) * resolution
     shape = occupancy.shape
     lo = np.empty(3)
@@ -126,7 +126,7 @@ def _least(start: np.ndarray, end: np.ndarray, radius: np.ndarray, occupancy: np
                     lo[1] = origin[1] + j * resolution
                     lo[2] = origin[2] + k * resolution
                     hi[0], hi[1] = lo[0] + resolution, lo[1] + resolution
-                    hi[2] = lo[2] + (heights[i, j, k] if use_heights else resolution)
+                    hi[2] = lo[2] + heights[i, j, k]
                     least = min(least, _segment_box_sq(start[g], d, lo, hi))
         clearance = math.sqrt(least) - radius[g] - (0.0 if cubes else half_diag)
         if clearance < margin:
@@ -141,14 +141,14 @@ def grid_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
     """``capsules_vs_grid``'s clearance (inf for None); ``start``/``end`` (G, 3) in the
     grid's frame."""
     return _least(start, end, radius, occupancy, origin, resolution, margin, False,
-                  np.zeros((1, 1, 1)), False)
+                  np.zeros((1, 1, 1)))  # (the heights are the cubes' rule's only)
 
 
 @njit(**JIT_OPTIONS)
 def cells_clearance(start: np.ndarray, end: np.ndarray, radius: np.ndarray,
                     occupancy: np.ndarray, origin: np.ndarray, resolution: float,
-                    margin: float, heights: np.ndarray, use_heights: bool) -> float:
-    """``capsules_vs_cells``' clearance (inf for None); with ``use_heights`` each cell
-    is the box from its floor up to ``heights`` (the occupancy's shape)."""
-    return _least(start, end, radius, occupancy, origin, resolution, margin, True, heights,
-                  use_heights)
+                    margin: float, heights: np.ndarray) -> float:
+    """``capsules_vs_cells``' clearance (inf for None): each cell is the box from its
+    floor up to ``heights`` (the occupancy's shape; ``resolution`` everywhere: the whole
+    cubes, ``capsules_vs_cells`` without heights)."""
+    return _least(start, end, radius, occupancy, origin, resolution, margin, True, heights)

@@ -81,7 +81,8 @@ def test_with_the_check_on_no_cloud_is_read_and_the_cubes_stay_whole() -> None:
     assert tc.spec.cloud_topic is None and tc._clouds_sub is None
     _step(tc, bus, 0.2, (tc.spec.voxels_topic, _grid(0.2)))
     vox = tc._observe(0.2).voxels
-    assert vox is not None and vox.point_tops is None and tc.task._cell_heights(vox) is None
+    assert vox is not None and vox.point_tops is None
+    assert tc.task.cfg.cell_cubes is False  # the plan measures by the kernel's rule
 
 
 def test_a_map_that_never_comes_keeps_no_tops_at_all() -> None:
@@ -92,3 +93,4 @@ def test_a_map_that_never_comes_keeps_no_tops_at_all() -> None:
     _step(tc, bus, 0.7, (tc.spec.voxels_topic, _grid(0.7)), (tc.spec.cloud_topic, _cloud(0.7, 0.9)))
     vox = tc._observe(0.7).voxels
     assert vox is not None and vox.point_tops is None
+    assert (tc.task._cell_heights(vox) == vox.resolution).all()  # whole cubes

@@ -54,8 +54,10 @@ def test_the_compiled_cells_rule_is_capsules_vs_cells(with_heights: bool) -> Non
         heights = rng.uniform(0.002, RES, occ.shape)
         want = _value(capsules_vs_cells(start, end, radius, occ, origin, RES, margin,
                                         heights if with_heights else None))
+        # Without heights, capsules_vs_cells' whole cubes: a height of RES everywhere.
         got = voxel_clearance.cells_clearance(start, end, radius, occ, origin, RES, margin,
-                                              heights, with_heights)
+                                              heights if with_heights
+                                              else np.full(occ.shape, RES))
         assert got == pytest.approx(want, abs=1e-12) if math.isfinite(want) else got == want
         found += math.isfinite(want)
     assert 60 <= found <= 290
