@@ -374,9 +374,15 @@ class WorldState(Component[WorldStateParams]):
             return
         obj, support = found
         pixel_m = float(np.median(np.linalg.norm(obj - cam, axis=1))) * p.cloud_pixel_rad
+        view = box_of(obj, support, pixel_m)
+        if np.any(np.abs(view.centre[:2] - track.xyz[:2]) > np.asarray(track.extent[:2]) / 2):
+            # The cluster nearest the lifted centre stands outside the track's own voxel
+            # box: a neighbour's, the object's own points missing from this cloud. Not
+            # this object's view: a banana (placements bench, banana 11) was measured as
+            # the bottle's neck, 17 cm from its lifted centre, and the grasp went there.
+            return
         g = track.geometry
-        if g is not None and float(np.linalg.norm(
-                box_of(obj, support, pixel_m).centre[:2] - g.centre[:2])) > RESET_MOVED_M:
+        if g is not None and float(np.linalg.norm(view.centre[:2] - g.centre[:2])) > RESET_MOVED_M:
             # This view's box is elsewhere than the kept one: the object moved. Its old
             # points would make one box of both places (a moved mug read 19.5 cm wide).
             track.points, track.supports = None, None

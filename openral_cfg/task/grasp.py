@@ -71,6 +71,12 @@ def estimate_size(extent: np.ndarray, resolution: float) -> np.ndarray:
 
 # A measured footprint longer than wide by this much has an axis worth closing across.
 ELONGATED_BY_M = 0.02
+# How far a top-down grasp's pads may sit from the measured centre along their faces (the
+# horizontal axis across the closing one). A thin part meets the 2.2 cm pad off its middle
+# and is squeezed out sideways: the bottle's neck (1.2 cm in radius) slipped from pads on
+# the voxel box's centre, 1.6-2.2 cm off it along their faces, in 3 of 20 placements. At
+# 5 mm the contact's normal is 25 deg off the closing axis on the neck, within friction 1.
+FACE_SLACK_M = 0.005
 
 
 @dataclass(frozen=True)
@@ -159,27 +165,39 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
     # so the arm's wrist stays unrolled. Measured: across the box's axis when it is longer
     # than wide by ELONGATED_BY_M. From voxels: map axes, xy sizes a voxel apart.
     closing = across
+    elongated = measured is not None and size[0] - size[1] > ELONGATED_BY_M
     if measured is not None:
-        if size[0] - size[1] > ELONGATED_BY_M:
+        if elongated:
             closing = np.array([-np.sin(measured.yaw), np.cos(measured.yaw), 0.0])
     elif abs(size[0] - size[1]) > resolution:
         closing = np.array([1.0, 0.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0, 0.0])
     lifted_xy = centre[:2].copy()
 
-    def pads_xy(axis: np.ndarray) -> np.ndarray:
+    def pads_xy(axis: np.ndarray, along_faces: bool = False) -> np.ndarray:
         """Where the pads centre for fingers closing along ``axis``: the lifted centre, on
         which the voxel box (the exclusion every clearance check takes) is centred, moved
         across the pads only as far as the measured centre is beyond the pads' slack
         (half the opening left beside the measured width, less 3 mm): a lift off by more
-        than that puts a finger on the rim. It is the least move that lands both pads
-        clear of the object, so the grasp stays as near as it can to the lifted centre
-        the clearance checks and the exclusion box are centred on."""
+        than that puts a finger on the rim. With ``along_faces`` (top-down), also along
+        the pads' faces as far as it is beyond FACE_SLACK_M. These are the least moves
+        that land the pads on the object, so the grasp stays as near as it can to the
+        lifted centre the clearance checks and the exclusion box are centred on. Not
+        along an elongated object's axis: there the object runs along the pads' faces
+        anyway, and its measured centre is the least sure (a banana seen in part by the
+        counter's front edge measured 7 cm long, its centre 7 cm from the banana body's
+        origin; with the pads moved there it was not lifted)."""
         if measured is None:
             return lifted_xy
-        off = float((np.asarray(measured.centre[:2], dtype=float) - lifted_xy) @ axis[:2])
+        to_measured = np.asarray(measured.centre[:2], dtype=float) - lifted_xy
         slack = max((gripper.max_opening_m - measured.width_along(axis)) / 2 - 0.003, 0.0)
-        excess = float(np.sign(off)) * max(abs(off) - slack, 0.0)
-        return lifted_xy + excess * axis[:2]
+        moves = [(axis[:2], slack)]
+        if along_faces and not elongated:
+            moves.append((np.array([-axis[1], axis[0]]), FACE_SLACK_M))
+        xy = lifted_xy.copy()
+        for unit, allowed in moves:
+            off = float(to_measured @ unit)
+            xy = xy + float(np.sign(off)) * max(abs(off) - allowed, 0.0) * unit
+        return xy
 
     top = centre[2] + size[2] / 2
     bottom = centre[2] - size[2] / 2
@@ -223,7 +241,7 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
             grip_top = top if measured_heights else hand_top
             if grip_top - (z - gripper.finger_half_length_m * np.cos(tilt)) < min_grip_m:
                 continue  # the pads would hold less than min_grip_m of the object
-            tcp = np.array([*pads_xy(axis), z])
+            tcp = np.array([*pads_xy(axis, along_faces=True), z])
             # Tilted about the closing axis, the wrist leans back toward the base: the
             # same pads-across grasp, reached from a little closer.
             approach = down * np.cos(tilt) + forward * np.sin(tilt)

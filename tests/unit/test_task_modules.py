@@ -14,6 +14,7 @@ from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.task.grasp import (
+    FACE_SLACK_M,
     GraspRefusal,
     GripperModel,
     MeasuredBox,
@@ -429,8 +430,9 @@ def test_an_elongated_measured_box_is_closed_across_its_axis() -> None:
 
 def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
     """A lift 2 cm off across the pads (the mug the arm's home pose hid) is moved to
-    within the pads' slack of the measured centre; along the approach it stays, and a
-    lift within the slack is not moved at all."""
+    within the pads' slack of the measured centre; a lift within the slack is not moved
+    at all. Along the pads' faces a top-down grasp moves to within FACE_SLACK_M (5 mm)
+    of it: the bottle's neck is thinner than the pads are wide."""
     lifted = np.array([1.6, 0.30, 0.95])
     mug = _measured((1.6, 0.28), (0.088, 0.080, 0.09), 0.0)  # round: 8.8 cm whatever way
     opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05, np.array([1.0, 0.30]),
@@ -438,11 +440,35 @@ def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
     assert not isinstance(opts, GraspRefusal)
     slack = (GRIPPER.max_opening_m - 0.088) / 2 - 0.003  # 3 mm
     np.testing.assert_allclose(opts[0].tcp[:2], [1.6, 0.28 + slack], atol=1e-12)
-    near = _measured((1.61, 0.298), (0.088, 0.080, 0.09), 0.0)  # 2 mm across, 1 cm along
-    opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05, np.array([1.0, 0.30]),
-                         GRIPPER, overhead_free=True, measured=near)
-    assert not isinstance(opts, GraspRefusal)
-    np.testing.assert_allclose(opts[0].tcp[:2], lifted[:2], atol=1e-12)
+    assert FACE_SLACK_M == 0.005
+    for along, moved_to in ((0.0045, 1.6), (0.01, 1.605), (-0.022, 1.583)):
+        near = _measured((1.6 + along, 0.298), (0.088, 0.080, 0.09), 0.0)  # 2 mm across
+        opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05,
+                             np.array([1.0, 0.30]), GRIPPER, overhead_free=True,
+                             measured=near)
+        assert not isinstance(opts, GraspRefusal)
+        top = [o for o in opts if o.kind == "top_down" and not o.turned]
+        assert top
+        for o in top:  # across the pads (y) it stays: 2 mm is within their slack
+            np.testing.assert_allclose(o.tcp[:2], [moved_to, 0.30], atol=1e-12)
+
+
+def test_along_an_elongated_objects_axis_the_pads_stay_on_the_lifted_centre() -> None:
+    """An elongated box (closed across its axis) runs along the pads' faces: they stay
+    where the lift puts them along it, however far the measured centre (a banana seen in
+    part: 7 cm off); across the axis the slack rule holds as for a round object."""
+    lifted = np.array([1.6, 0.30, 0.93])
+    for off, length in ((0.07, 0.0705), (-0.03, 0.19)):  # 2.05 cm longer than wide at least
+        banana = _measured((1.6 + off, 0.30), (length, 0.05, 0.036), 0.0)  # its axis along x
+        opts = grasp_options(lifted, np.array([0.16, 0.12, 0.11]), 0.05,
+                             np.array([1.0, 0.30]), GRIPPER, overhead_free=True,
+                             measured=banana)
+        assert not isinstance(opts, GraspRefusal)
+        top = [o for o in opts if o.kind == "top_down" and not o.turned]
+        assert top
+        for o in top:
+            np.testing.assert_allclose(o.closing, [0.0, 1.0, 0.0], atol=1e-12)
+            np.testing.assert_allclose(o.tcp[:2], lifted[:2], atol=1e-12)
 
 
 def test_the_hand_clears_the_measured_top_where_it_is_above_the_voxel_top() -> None:

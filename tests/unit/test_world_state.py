@@ -442,3 +442,40 @@ def test_detector_noise_is_seeded_per_component():
     assert boxes == again and boxes != other
     assert all(m.detections == () for m in run_detector(
         detector(drop_probability=0.999999), frame(0.2)))
+
+
+def _counter_with_a_block(block_xy: tuple[float, float]) -> np.ndarray:
+    """A counter top at z 0.90 (1 cm grid over 0.4 × 0.4 m round (1.6, 0.3)) and a 4 cm
+    block, 6 cm tall, standing on it at ``block_xy`` (its top and sides, 5 mm grid)."""
+    g = np.arange(-0.2, 0.2001, 0.01)
+    top = np.array([[1.6 + x, 0.3 + y, 0.90] for x in g for y in g])
+    s = np.arange(-0.02, 0.0201, 0.005)
+    block = np.array([[block_xy[0] + x, block_xy[1] + y, z]
+                      for x in s for y in s for z in (0.94, 0.95, 0.96)])
+    return np.concatenate([top, block])
+
+
+@pytest.mark.parametrize(("block_xy", "measured"), [
+    ((1.655, 0.31), True),  # inside the voxel box (1.6 ± 0.06, 0.3 ± 0.06), 5 mm from +x
+    ((1.663, 0.31), False),  # its centre 3 mm past the box's +x face: a neighbour's
+    ((1.60, 0.237), False),  # 3 mm past the -y face
+])
+def test_a_view_whose_cluster_stands_outside_the_tracks_voxel_box_is_not_measured(
+        block_xy: tuple[float, float], measured: bool) -> None:
+    """world_state measures a track from the cluster of the cloud nearest its lifted
+    centre, inside its voxel box grown by a voxel. When the object's own points are
+    missing from the cloud, that cluster is a neighbour's: a view whose box centre lies
+    outside the track's voxel box is not taken (banana placement 11 was measured as the
+    bottle's neck, 17 cm away, and the grasp went there)."""
+    from openral_cfg.components.world_state import Track
+
+    ws = world_state(make_tf(), cloud_pixel_rad=0.002)
+    ws._cloud = (1.0, _counter_with_a_block(block_xy), np.array([1.0, 0.3, 1.5]))
+    track = Track(1, "mug", np.array([1.6, 0.3, 0.93]), np.array([0.12, 0.12, 0.10]),
+                  0.9, 3, 1.0)
+    ws._measure(track, 1.0, RES)
+    if not measured:
+        assert track.geometry is None and track.points is None
+        return
+    assert track.geometry is not None
+    np.testing.assert_allclose(track.geometry.centre[:2], block_xy, atol=0.003)
