@@ -15,6 +15,7 @@ from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.task.grasp import (
     FACE_SLACK_M,
+    GraspChoice,
     GraspRefusal,
     GripperModel,
     MeasuredBox,
@@ -428,6 +429,17 @@ def test_an_elongated_measured_box_is_closed_across_its_axis() -> None:
     np.testing.assert_allclose(opts[0].closing, [0.0, 1.0, 0.0], atol=1e-12)
 
 
+def _unturned_top_downs(lifted: np.ndarray, extent: tuple[float, float, float],
+                        measured: MeasuredBox) -> list[GraspChoice]:
+    """The top-down grasps with the fingers not turned a quarter, from a base at x 1.0."""
+    opts = grasp_options(lifted, np.array(extent), 0.05, np.array([1.0, float(lifted[1])]),
+                         GRIPPER, overhead_free=True, measured=measured)
+    assert not isinstance(opts, GraspRefusal)
+    top = [o for o in opts if o.kind == "top_down" and not o.turned]
+    assert top
+    return top
+
+
 def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
     """A lift 2 cm off across the pads (the mug the arm's home pose hid) is moved to
     within the pads' slack of the measured centre; a lift within the slack is not moved
@@ -443,13 +455,8 @@ def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
     assert FACE_SLACK_M == 0.005
     for along, moved_to in ((0.0045, 1.6), (0.01, 1.605), (-0.022, 1.583)):
         near = _measured((1.6 + along, 0.298), (0.088, 0.080, 0.09), 0.0)  # 2 mm across
-        opts = grasp_options(lifted, np.array([0.16, 0.15, 0.15]), 0.05,
-                             np.array([1.0, 0.30]), GRIPPER, overhead_free=True,
-                             measured=near)
-        assert not isinstance(opts, GraspRefusal)
-        top = [o for o in opts if o.kind == "top_down" and not o.turned]
-        assert top
-        for o in top:  # across the pads (y) it stays: 2 mm is within their slack
+        # Across the pads (y) it stays: 2 mm is within their slack.
+        for o in _unturned_top_downs(lifted, (0.16, 0.15, 0.15), near):
             np.testing.assert_allclose(o.tcp[:2], [moved_to, 0.30], atol=1e-12)
 
 
@@ -460,13 +467,7 @@ def test_along_an_elongated_objects_axis_the_pads_stay_on_the_lifted_centre() ->
     lifted = np.array([1.6, 0.30, 0.93])
     for off, length in ((0.07, 0.0705), (-0.03, 0.19)):  # 2.05 cm longer than wide at least
         banana = _measured((1.6 + off, 0.30), (length, 0.05, 0.036), 0.0)  # its axis along x
-        opts = grasp_options(lifted, np.array([0.16, 0.12, 0.11]), 0.05,
-                             np.array([1.0, 0.30]), GRIPPER, overhead_free=True,
-                             measured=banana)
-        assert not isinstance(opts, GraspRefusal)
-        top = [o for o in opts if o.kind == "top_down" and not o.turned]
-        assert top
-        for o in top:
+        for o in _unturned_top_downs(lifted, (0.16, 0.12, 0.11), banana):
             np.testing.assert_allclose(o.closing, [0.0, 1.0, 0.0], atol=1e-12)
             np.testing.assert_allclose(o.tcp[:2], lifted[:2], atol=1e-12)
 
