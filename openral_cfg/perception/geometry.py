@@ -102,6 +102,12 @@ def object_points(points: np.ndarray, centre: np.ndarray, extent: np.ndarray,
         return None
     support = support_height(near[:, 2], float(centre[2]))
     if support is None:
+        # A low object's lift can centre below its support: a banana (3.6 cm tall) was
+        # lifted at z 0.86 on the 0.90 m counter, its voxel box reaching into the
+        # counter's cells, and no view of it was ever measured. Then the support is
+        # looked for under the box's top.
+        support = support_height(near[:, 2], float(centre[2] + np.asarray(extent)[2] / 2))
+    if support is None:
         return None
     above = near[near[:, 2] > support + above_support_m]
     if len(above) < 5:

@@ -473,9 +473,61 @@ def test_a_view_whose_cluster_stands_outside_the_tracks_voxel_box_is_not_measure
     ws._cloud = (1.0, _counter_with_a_block(block_xy), np.array([1.0, 0.3, 1.5]))
     track = Track(1, "mug", np.array([1.6, 0.3, 0.93]), np.array([0.12, 0.12, 0.10]),
                   0.9, 3, 1.0)
+    ws.tracks[1] = track
     ws._measure(track, 1.0, RES)
     if not measured:
         assert track.geometry is None and track.points is None
         return
     assert track.geometry is not None
     np.testing.assert_allclose(track.geometry.centre[:2], block_xy, atol=0.003)
+
+
+def test_a_cluster_is_measured_for_the_track_whose_lifted_centre_is_nearest_it() -> None:
+    """The apple seen behind the can was lifted 5.6 cm from the can's cluster, the can
+    2 cm from it: the cluster is the can's, whichever track is measured first; the apple
+    gets no box from it."""
+    from openral_cfg.components.world_state import Track
+
+    ws = world_state(make_tf(), cloud_pixel_rad=0.002)
+    ws._cloud = (1.0, _counter_with_a_block((1.62, 0.31)), np.array([1.0, 0.3, 1.5]))
+    apple = Track(1, "apple", np.array([1.62 + 0.004, 0.31 - 0.050, 0.93]),
+                  np.array([0.12, 0.12, 0.10]), 0.9, 3, 1.0)
+    can = Track(2, "can", np.array([1.62 + 0.019, 0.31 + 0.006, 0.93]),
+                np.array([0.12, 0.12, 0.10]), 0.9, 3, 1.0)
+    ws.tracks.update({1: apple, 2: can})
+    for tr in (apple, can):
+        ws._measure(tr, 1.0, RES)
+    assert apple.geometry is None and apple.points is None
+    assert can.geometry is not None
+    np.testing.assert_allclose(can.geometry.centre[:2], (1.62, 0.31), atol=0.003)
+
+
+@pytest.mark.parametrize(("offset", "skipped"), [
+    ((0.0, 0.0), True),  # another label's measured centre on the lift's own centre
+    ((0.0, 0.5), False),  # half a metre away (map y): an object beside it, not in front
+])
+def test_a_lift_that_takes_in_another_objects_measured_centre_is_skipped(
+        offset: tuple[float, float], skipped: bool) -> None:
+    """A lift's depth is the nearest surface in its box: an object seen behind another is
+    lifted onto it. A lift whose box holds the measured centre of a track of another
+    label is skipped as ``behind_another`` and opens no track; one whose box does not is
+    lifted as before."""
+    from openral_cfg.components.world_state import Track
+    from openral_cfg.perception.geometry import ObjectGeometry
+
+    points, outline = scene_map()
+    ws = world_state(make_tf(), report_after_observations=1)
+    centre = truth_map()
+    front = Track(7, "can", centre.copy(), np.array([0.1, 0.1, 0.1]), 0.9, 5, 0.8)
+    front.geometry = ObjectGeometry(np.array([centre[0] + offset[0], centre[1] + offset[1],
+                                              centre[2]]), np.array([0.066, 0.066, 0.12]),
+                                    0.0, 0.9, 100)
+    ws.tracks[7] = front
+    feed(ws, 1.0, grid_at(1.0, points), [detection(1.0, outline)])
+    mugs = [tr for tr in ws.tracks.values() if tr.label == "mug"]
+    if skipped:
+        assert mugs == []
+        assert ws.skipped[-1].reason == "behind_another"
+        assert ws.skipped[-1].detail.endswith("the can is in front of it")
+    else:
+        assert len(mugs) == 1 and not any(s.reason == "behind_another" for s in ws.skipped)

@@ -2,6 +2,7 @@
 string label
 string sensor_id
 builtin_interfaces/Time stamp
-# stale_voxels | no_voxels | tf_missing | too_few_voxels | unknown_sensor_id
+# stale_voxels | no_voxels | tf_missing | too_few_voxels | unknown_sensor_id |
+# behind_another
 string reason
 string detail
