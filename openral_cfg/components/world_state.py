@@ -395,9 +395,16 @@ class WorldState(Component[WorldStateParams]):
     def _measure(self, track: Track, stamp: float, resolution: float) -> None:
         """Add what the newest cloud shows of ``track`` (inside its voxel box + 1 voxel)
         to its points and measure its box again. The cloud must be within the voxel
-        staleness of the detection; a view whose own box lies away from the kept one
-        means the object moved: its points start over."""
+        staleness of the detection; the cluster must be nearer this track's lifted
+        centre than any other track's. A view whose own box lies away from the kept one,
+        or a track whose lifts have moved away from it, means the object moved: its
+        points start over."""
         p = self.params
+        g = track.geometry
+        if g is not None and float(np.linalg.norm(track.xyz[:2] - g.centre[:2])) > RESET_MOVED_M:
+            # The lifts have moved the track away from its measured box: the object moved
+            # (a mug slid 10 cm while the robot drove) and the box is where it stood.
+            track.points, track.supports, track.geometry = None, None, None
         if self._cloud is None or p.cloud_pixel_rad is None:
             return
         cloud_stamp, pts, cam = self._cloud
@@ -409,18 +416,16 @@ class WorldState(Component[WorldStateParams]):
         obj, support = found
         pixel_m = float(np.median(np.linalg.norm(obj - cam, axis=1))) * p.cloud_pixel_rad
         view = box_of(obj, support, pixel_m)
-        if np.any(np.abs(view.centre[:2] - track.xyz[:2]) > np.asarray(track.extent[:2]) / 2):
-            # The cluster nearest the lifted centre stands outside the track's own voxel
-            # box: a neighbour's, the object's own points missing from this cloud. Not
-            # this object's view: a banana (placements bench, banana 11) was measured as
-            # the bottle's neck, 17 cm from its lifted centre, and the grasp went there.
-            return
         owner = min(self.tracks.values(),
                     key=lambda tr: float(np.linalg.norm(tr.xyz[:2] - view.centre[:2])),
                     default=track)
         if owner is not track:
-            # Another track's lifted centre is nearer this cluster: it is that object's
-            # (the can's points, taken by the apple lifted behind it, above).
+            # Another track's lifted centre is nearer this cluster: it is that object's.
+            # The apple lifted behind the can took the can's points (placements bench,
+            # apple 14), and a banana whose own points were not in the cloud the
+            # bottle's neck, 17 cm from its lifted centre (banana 11): the grasps went
+            # there. (Not "outside the track's voxel box": a moved object's view is, until
+            # its track follows the lifts.) The track keeps what it had.
             return
         g = track.geometry
         if g is not None and float(np.linalg.norm(view.centre[:2] - g.centre[:2])) > RESET_MOVED_M:

@@ -7,7 +7,8 @@ lifted box grown by one voxel:
 
 1. Support. The support surface (a counter) shows around the object as the densest
    horizontal layer below the object's centre: the 5 mm bin of z with most points, refined
-   to the median of the points within 5 mm of it.
+   to the median of the points within 5 mm of it. With nothing below the centre (a low
+   object's lift centred inside its support), the layer below the box's top.
 2. The object. Points more than ``above_support_m`` (2 cm) above the support, so that a
    flat fixture standing a little above the counter (the stove's top, 1.2 cm; its
    burners, 1.5 cm) is not taken into a neighbour's box; of those, the

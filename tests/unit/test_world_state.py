@@ -455,33 +455,6 @@ def _counter_with_a_block(block_xy: tuple[float, float]) -> np.ndarray:
     return np.concatenate([top, block])
 
 
-@pytest.mark.parametrize(("block_xy", "measured"), [
-    ((1.655, 0.31), True),  # inside the voxel box (1.6 ± 0.06, 0.3 ± 0.06), 5 mm from +x
-    ((1.663, 0.31), False),  # its centre 3 mm past the box's +x face: a neighbour's
-    ((1.60, 0.237), False),  # 3 mm past the -y face
-])
-def test_a_view_whose_cluster_stands_outside_the_tracks_voxel_box_is_not_measured(
-        block_xy: tuple[float, float], measured: bool) -> None:
-    """world_state measures a track from the cluster of the cloud nearest its lifted
-    centre, inside its voxel box grown by a voxel. When the object's own points are
-    missing from the cloud, that cluster is a neighbour's: a view whose box centre lies
-    outside the track's voxel box is not taken (banana placement 11 was measured as the
-    bottle's neck, 17 cm away, and the grasp went there)."""
-    from openral_cfg.components.world_state import Track
-
-    ws = world_state(make_tf(), cloud_pixel_rad=0.002)
-    ws._cloud = (1.0, _counter_with_a_block(block_xy), np.array([1.0, 0.3, 1.5]))
-    track = Track(1, "mug", np.array([1.6, 0.3, 0.93]), np.array([0.12, 0.12, 0.10]),
-                  0.9, 3, 1.0)
-    ws.tracks[1] = track
-    ws._measure(track, 1.0, RES)
-    if not measured:
-        assert track.geometry is None and track.points is None
-        return
-    assert track.geometry is not None
-    np.testing.assert_allclose(track.geometry.centre[:2], block_xy, atol=0.003)
-
-
 def test_a_cluster_is_measured_for_the_track_whose_lifted_centre_is_nearest_it() -> None:
     """The apple seen behind the can was lifted 5.6 cm from the can's cluster, the can
     2 cm from it: the cluster is the can's, whichever track is measured first; the apple
@@ -531,3 +504,26 @@ def test_a_lift_that_takes_in_another_objects_measured_centre_is_skipped(
         assert ws.skipped[-1].detail.endswith("the can is in front of it")
     else:
         assert len(mugs) == 1 and not any(s.reason == "behind_another" for s in ws.skipped)
+
+
+@pytest.mark.parametrize(("moved_m", "kept"), [(0.0475, True), (0.0525, False)])
+def test_a_track_whose_lifts_left_its_measured_box_drops_it(moved_m: float, kept: bool
+                                                          ) -> None:
+    """The mug slid 10 cm while the robot drove; its lifts followed, its measured box
+    stayed where it stood while no view of it came, and the re-plan's pads went there.
+    A track whose lifted centre is more than RESET_MOVED_M (5 cm) from its measured box
+    drops the box and its points, even with no cloud to measure again."""
+    from openral_cfg.components.world_state import Track
+    from openral_cfg.perception.geometry import ObjectGeometry
+
+    ws = world_state(make_tf(), cloud_pixel_rad=0.002)
+    track = Track(1, "mug", np.array([1.6, 0.3 - moved_m, 0.93]),
+                  np.array([0.12, 0.12, 0.10]), 0.9, 6, 1.0)
+    track.points = np.zeros((10, 3))
+    track.supports = [0.9]
+    track.geometry = ObjectGeometry(np.array([1.6, 0.3, 0.945]),
+                                    np.array([0.107, 0.08, 0.09]), 0.0, 0.9, 10)
+    ws.tracks[1] = track
+    ws._measure(track, 1.0, RES)  # no cloud yet: nothing to measure, only the check
+    assert (track.geometry is not None) is kept
+    assert (track.points is not None) is kept and (track.supports is not None) is kept
