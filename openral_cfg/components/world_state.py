@@ -31,11 +31,7 @@ painted into the camera's image (perception/self_occlusion.py), and a track whos
 box they cover, in front of it, by ``hidden_share`` or more is hidden, not missing: no
 miss is counted (and none forgiven). Without a joint state within 0.1 s of the stamp
 every unseen track counts, as without ``arm``. Other objects are not reasoned about: one
-hidden behind another for that long is forgotten, and re-found when seen again. A lift
-whose box holds the measured centre of another label's track is that object's surface
-(the lift takes the nearest depth in the box: an object seen behind another lands on it)
-and is skipped, "behind_another"; a cluster of the cloud is measured only for the track
-whose lifted centre is nearest it, once every lift of the message has its track. The track
+hidden behind another for that long is forgotten, and re-found when seen again. The track
 the grab task declares it holds (``held_topic``) is reported held and never counts a
 miss; its place still comes from its lifts, never from the hand's pose, so the kernel's
 grasp exclusion box (taken from these tracks) is never moved by what the task believes.
@@ -80,8 +76,7 @@ from openral_cfg.perception.voxels import box_corners
 from openral_cfg.runtime.component import Component
 from openral_cfg.runtime.tf import TfError
 
-SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_id",
-                     "behind_another"]
+SkipReason = Literal["stale_voxels", "no_voxels", "tf_missing", "unknown_sensor_id"]
 EMA_AFTER = 5
 EMA_WEIGHT = 0.2
 SKIP_HISTORY = 256
@@ -281,45 +276,16 @@ class WorldState(Component[WorldStateParams]):
         t_cam_from_map = t_cam_from_base @ invert_transform(t_map_from_base)
         shown = self._shown_in(dets, camera, t_cam_from_map)
         skips: list[SkippedDetection] = []
-        merged: list[Track] = []
         for i, (det, res) in enumerate(zip(dets, results, strict=True)):
             if isinstance(res, LiftResult):
-                front = self._in_front_of(det.label, res)
-                if front is not None:
-                    g = front.geometry
-                    assert g is not None
-                    skips.append(SkippedDetection(
-                        det.label, sensor_id, stamp, "behind_another",
-                        f"its lift at ({res.center_map[0]:.3f}, {res.center_map[1]:.3f}) "
-                        f"takes in the {front.label}'s measured centre ({g.centre[0]:.3f}, "
-                        f"{g.centre[1]:.3f}): the {front.label} is in front of it"))
-                    continue
-                merged.append(self._merge(det, res, stamp, shown.get(i)))
+                track = self._merge(det, res, stamp, shown.get(i))
+                self._measure(track, stamp, grid.resolution)
                 self.lifted += 1
             else:
                 skips.append(SkippedDetection(det.label, sensor_id, stamp, res.reason,
                                               res.detail))
-        # Measured once every lift of the message has its track, so that a cluster goes to
-        # the track it belongs to whatever the detections' order (_measure).
-        for track in merged:
-            if self.tracks.get(track.track_id) is track:
-                self._measure(track, stamp, grid.resolution)
         self._age_tracks(dets, camera, t_cam_from_map, t_cam_from_base, stamp)
         return skips
-
-    def _in_front_of(self, label: str, res: LiftResult) -> Track | None:
-        """The track of another label whose measured centre lies inside this lift's box
-        (xy), if any. The lift's depth is the nearest surface in the detection's box, so
-        an object seen behind another is lifted onto it: an apple behind the can was
-        lifted 4-5 cm from the can's centre and 9 cm from its own, and its grasp closed on
-        the can (placements bench, apple 14). Such a lift is not this object's."""
-        half = np.asarray(res.extent[:2], dtype=float) / 2
-        for tr in self.tracks.values():
-            g = tr.geometry
-            if tr.label != label and g is not None and np.all(
-                    np.abs(g.centre[:2] - res.center_map[:2]) <= half):
-                return tr
-        return None
 
     # -- memory ------------------------------------------------------------------
     def _near(self, xyz: np.ndarray, extent: np.ndarray, tr: Track) -> float | None:
@@ -395,16 +361,9 @@ class WorldState(Component[WorldStateParams]):
     def _measure(self, track: Track, stamp: float, resolution: float) -> None:
         """Add what the newest cloud shows of ``track`` (inside its voxel box + 1 voxel)
         to its points and measure its box again. The cloud must be within the voxel
-        staleness of the detection; the cluster must be nearer this track's lifted
-        centre than any other track's. A view whose own box lies away from the kept one,
-        or a track whose lifts have moved away from it, means the object moved: its
-        points start over."""
+        staleness of the detection; a view whose own box lies away from the kept one
+        means the object moved: its points start over."""
         p = self.params
-        g = track.geometry
-        if g is not None and float(np.linalg.norm(track.xyz[:2] - g.centre[:2])) > RESET_MOVED_M:
-            # The lifts have moved the track away from its measured box: the object moved
-            # (a mug slid 10 cm while the robot drove) and the box is where it stood.
-            track.points, track.supports, track.geometry = None, None, None
         if self._cloud is None or p.cloud_pixel_rad is None:
             return
         cloud_stamp, pts, cam = self._cloud
@@ -415,20 +374,9 @@ class WorldState(Component[WorldStateParams]):
             return
         obj, support = found
         pixel_m = float(np.median(np.linalg.norm(obj - cam, axis=1))) * p.cloud_pixel_rad
-        view = box_of(obj, support, pixel_m)
-        owner = min(self.tracks.values(),
-                    key=lambda tr: float(np.linalg.norm(tr.xyz[:2] - view.centre[:2])),
-                    default=track)
-        if owner is not track:
-            # Another track's lifted centre is nearer this cluster: it is that object's.
-            # The apple lifted behind the can took the can's points (placements bench,
-            # apple 14), and a banana whose own points were not in the cloud the
-            # bottle's neck, 17 cm from its lifted centre (banana 11): the grasps went
-            # there. (Not "outside the track's voxel box": a moved object's view is, until
-            # its track follows the lifts.) The track keeps what it had.
-            return
         g = track.geometry
-        if g is not None and float(np.linalg.norm(view.centre[:2] - g.centre[:2])) > RESET_MOVED_M:
+        if g is not None and float(np.linalg.norm(
+                box_of(obj, support, pixel_m).centre[:2] - g.centre[:2])) > RESET_MOVED_M:
             # This view's box is elsewhere than the kept one: the object moved. Its old
             # points would make one box of both places (a moved mug read 19.5 cm wide).
             track.points, track.supports = None, None

@@ -175,8 +175,7 @@ class SkippedDetection:
     sensor_id: str
     stamp: float
     reason: Literal[
-        "stale_voxels", "no_voxels", "tf_missing", "too_few_voxels", "unknown_sensor_id",
-        "behind_another",
+        "stale_voxels", "no_voxels", "tf_missing", "too_few_voxels", "unknown_sensor_id"
     ]
     detail: str = ""
 

@@ -2,7 +2,6 @@
 string label
 string sensor_id
 builtin_interfaces/Time stamp
-# stale_voxels | no_voxels | tf_missing | too_few_voxels | unknown_sensor_id |
-# behind_another
+# stale_voxels | no_voxels | tf_missing | too_few_voxels | unknown_sensor_id
 string reason
 string detail
