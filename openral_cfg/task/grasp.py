@@ -74,7 +74,7 @@ ELONGATED_BY_M = 0.02
 # How far a top-down grasp's pads may sit from the measured centre along their faces (the
 # horizontal axis across the closing one). A thin part meets the 2.2 cm pad off its middle
 # and is squeezed out sideways: the bottle's neck (1.2 cm in radius) slipped from pads on
-# the voxel box's centre, 1.6-2.2 cm off it along their faces, in 3 of 20 placements. At
+# the voxel box's centre, 1.3-1.6 cm off it along their faces, in 2 of 20 placements. At
 # 5 mm the contact's normal is 25 deg off the closing axis on the neck, within friction 1.
 FACE_SLACK_M = 0.005
 
@@ -183,9 +183,9 @@ def grasp_options(centre: np.ndarray, extent: np.ndarray, resolution: float,
         that land the pads on the object, so the grasp stays as near as it can to the
         lifted centre the clearance checks and the exclusion box are centred on. Not
         along an elongated object's axis: there the object runs along the pads' faces
-        anyway, and its measured centre is the least sure (a banana seen in part by the
-        counter's front edge measured 7 cm long, its centre 7 cm from the banana body's
-        origin; with the pads moved there it was not lifted)."""
+        anyway, and its measured centre is the least sure (a banana measured 7 cm long,
+        19 cm in truth, its centre 7 cm from the banana body's origin; with the pads
+        moved there it was not lifted)."""
         if measured is None:
             return lifted_xy
         to_measured = np.asarray(measured.centre[:2], dtype=float) - lifted_xy
