@@ -462,8 +462,8 @@ def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
 
 def test_along_an_elongated_objects_axis_the_pads_stay_on_the_lifted_centre() -> None:
     """An elongated box (closed across its axis) runs along the pads' faces: they stay
-    where the lift puts them along it, however far the measured centre (a banana seen in
-    part: 7 cm off); across the axis the slack rule holds as for a round object."""
+    where the lift puts them along it, however far the measured centre is (banana
+    placement 12's, measured in part, was 7 cm off)."""
     lifted = np.array([1.6, 0.30, 0.93])
     for off, length in ((0.07, 0.0705), (-0.03, 0.19)):  # 2.05 cm longer than wide at least
         banana = _measured((1.6 + off, 0.30), (length, 0.05, 0.036), 0.0)  # its axis along x
