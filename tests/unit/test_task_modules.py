@@ -14,7 +14,6 @@ from openral_cfg.compose import compile_robot
 from openral_cfg.contracts.options import LaunchOptions
 from openral_cfg.safety.params import SafetyKernelParams
 from openral_cfg.task.grasp import (
-    FACE_SLACK_M,
     GraspChoice,
     GraspRefusal,
     GripperModel,
@@ -452,7 +451,6 @@ def test_the_pads_move_to_the_measured_centre_only_beyond_their_slack() -> None:
     assert not isinstance(opts, GraspRefusal)
     slack = (GRIPPER.max_opening_m - 0.088) / 2 - 0.003  # 3 mm
     np.testing.assert_allclose(opts[0].tcp[:2], [1.6, 0.28 + slack], atol=1e-12)
-    assert FACE_SLACK_M == 0.005
     for along, moved_to in ((0.0045, 1.6), (0.01, 1.605), (-0.022, 1.583)):
         near = _measured((1.6 + along, 0.298), (0.088, 0.080, 0.09), 0.0)  # 2 mm across
         # Across the pads (y) it stays: 2 mm is within their slack.
